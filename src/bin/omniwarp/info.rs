@@ -1,0 +1,120 @@
+//! `omniwarp info`: what a calibration holds and how well its inverse polynomial works.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use omniwarp::camera::RoundTripError;
+use omniwarp::OcamModel;
+use serde_json::json;
+
+/// Arguments of `omniwarp info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The OCamCalib calibration file (calib_results.txt).
+    #[arg(long, value_name = "FILE")]
+    calib: PathBuf,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Everything `info` reports, computed once for both output forms.
+pub struct Report {
+    pub model: OcamModel,
+    pub fov: omniwarp::camera::FieldOfView,
+    pub invpol: RoundTripError,
+    pub exact: RoundTripError,
+}
+
+impl Report {
+    pub fn new(model: OcamModel) -> Self {
+        let exact_inv = model.exact_inverse();
+        Report {
+            fov: model.field_of_view(),
+            invpol: model.invpol_error(),
+            exact: model.round_trip_error(1, |r| exact_inv.world2cam(r)),
+            model,
+        }
+    }
+
+    fn rt_json(e: &RoundTripError) -> serde_json::Value {
+        json!({
+            "max_px": e.max_px, "rms_px": e.rms_px,
+            "worst_pixel": {"row": e.worst.0, "col": e.worst.1},
+            "pixels": e.count, "unmapped": e.failures,
+        })
+    }
+
+    pub fn to_json(&self, file: &str) -> serde_json::Value {
+        let m = &self.model;
+        json!({
+            "file": file,
+            "width": m.width, "height": m.height,
+            "centre": {"row": m.xc, "col": m.yc},
+            "affine": {"c": m.c, "d": m.d, "e": m.e},
+            "ss": m.ss, "invpol": m.invpol,
+            "ss_len": m.ss.len(), "invpol_len": m.invpol.len(),
+            "fov_deg": {
+                "max_off_axis": self.fov.max_off_axis_deg,
+                "horizontal": self.fov.horizontal_deg,
+                "vertical": self.fov.vertical_deg,
+                "diagonal": self.fov.diagonal_deg,
+            },
+            "max_radius_px": m.max_radius(),
+            "invpol_round_trip": Self::rt_json(&self.invpol),
+            "exact_round_trip": Self::rt_json(&self.exact),
+        })
+    }
+
+    pub fn write_text(&self, out: &mut impl Write, file: &str) -> std::io::Result<()> {
+        let m = &self.model;
+        let rt = |e: &RoundTripError| {
+            format!(
+                "max {:.3e} px at (row {}, col {}), RMS {:.3e} px over {} pixels{}",
+                e.max_px,
+                e.worst.0,
+                e.worst.1,
+                e.rms_px,
+                e.count,
+                if e.failures > 0 {
+                    format!(", {} unmapped", e.failures)
+                } else {
+                    String::new()
+                }
+            )
+        };
+        writeln!(out, "calibration      {file}")?;
+        writeln!(out, "image size       {}x{} (width x height)", m.width, m.height)?;
+        writeln!(out, "centre           row {}, col {}", m.xc, m.yc)?;
+        writeln!(out, "affine           c {}, d {}, e {}", m.c, m.d, m.e)?;
+        writeln!(out, "ss               {} coefficients, a0 = {}", m.ss.len(), m.ss[0])?;
+        writeln!(out, "invpol           {} coefficients", m.invpol.len())?;
+        writeln!(
+            out,
+            "field of view    {:.2}° horizontal, {:.2}° vertical, {:.2}° diagonal; \
+             largest off-axis angle {:.2}°",
+            self.fov.horizontal_deg,
+            self.fov.vertical_deg,
+            self.fov.diagonal_deg,
+            self.fov.max_off_axis_deg
+        )?;
+        writeln!(out, "invpol round trip {}", rt(&self.invpol))?;
+        writeln!(out, "exact round trip  {}", rt(&self.exact))?;
+        Ok(())
+    }
+}
+
+pub fn run(a: InfoArgs) -> anyhow::Result<()> {
+    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let report = Report::new(model);
+    let file = a.calib.display().to_string();
+    let mut out = std::io::stdout().lock();
+    if a.json {
+        serde_json::to_writer_pretty(&mut out, &report.to_json(&file))?;
+        writeln!(out)?;
+    } else {
+        report.write_text(&mut out, &file)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,155 @@
+//! The omniwarp command-line tool: thin argument parsing over the library.
+//!
+//! Exit status: 0 on success, 2 for bad usage (clap), 1 for bad input data or a runtime
+//! failure, always with one `error: ...` line on stderr. Never a panic.
+
+mod demo;
+mod info;
+mod points;
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+/// Undistort fisheye and omnidirectional (OCamCalib) images on the GPU.
+#[derive(Debug, Parser)]
+#[command(name = "omniwarp", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print a calibration's size, centre, affine, polynomials, field of view and round-trip errors.
+    Info(info::InfoArgs),
+    /// Pixels to rays: reads `row,col` CSV lines on stdin, writes unit rays `x,y,z`.
+    Cam2world(points::Cam2worldArgs),
+    /// Rays to pixels: reads `X,Y,Z` CSV lines on stdin, writes `row,col`.
+    World2cam(points::World2camArgs),
+    /// List the GPU adapters this machine offers.
+    Devices,
+    /// Run the main job on the bundled sample calibration and image; writes ./omniwarp-demo/.
+    Demo(demo::DemoArgs),
+}
+
+/// Where per-pixel work runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum BackendArg {
+    /// The GPU when an adapter exists, else the CPU with one warning line.
+    #[default]
+    Auto,
+    /// The GPU (an error when there is none).
+    Gpu,
+    /// The f64 CPU reference.
+    Cpu,
+}
+
+/// Points Mesa's drivers at a private runtime directory when `XDG_RUNTIME_DIR` is unset or
+/// unusable, so that they do not print `error: XDG_RUNTIME_DIR is invalid or not set`.
+/// Called before any thread starts and only by commands that open the GPU.
+pub fn quiet_gpu_env() {
+    let usable = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(PathBuf::from)
+        .is_some_and(|p| p.is_absolute() && p.is_dir());
+    if usable {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("omniwarp-runtime-{}", whoami_uid()));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        // SAFETY-free in edition 2021; no other thread exists yet when this runs.
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
+
+fn whoami_uid() -> String {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let Ok(m) = std::fs::metadata("/proc/self") {
+            return m.uid().to_string();
+        }
+    }
+    "user".into()
+}
+
+/// Opens the GPU for `backend`, or `None` for the CPU (with a warning when `auto` falls back).
+pub fn open_backend(backend: BackendArg) -> anyhow::Result<Option<omniwarp::gpu::GpuContext>> {
+    use omniwarp::gpu::{GpuContext, GpuOptions};
+    match backend {
+        BackendArg::Cpu => Ok(None),
+        BackendArg::Gpu => Ok(Some(GpuContext::new(&GpuOptions::default())?)),
+        BackendArg::Auto => match GpuContext::new(&GpuOptions::default()) {
+            Ok(ctx) => Ok(Some(ctx)),
+            Err(e) => {
+                eprintln!("warning: {e}; using the CPU backend");
+                Ok(None)
+            }
+        },
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Info(a) => info::run(a),
+        Command::Cam2world(a) => points::cam2world(a),
+        Command::World2cam(a) => points::world2cam(a),
+        Command::Devices => {
+            quiet_gpu_env();
+            let list = omniwarp::gpu::list_adapters();
+            let mut out = std::io::stdout().lock();
+            if list.is_empty() {
+                writeln!(out, "no adapters ({})", omniwarp::gpu::NO_ADAPTER_HINT)?;
+            }
+            for (i, a) in list.iter().enumerate() {
+                writeln!(out, "{i}: {a}  driver: {}", a.driver)?;
+            }
+            Ok(())
+        }
+        Command::Demo(a) => demo::run(a),
+    }
+}
+
+/// True when the error is only a closed stdout (e.g. piping into `head`): not a failure.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // Usage errors exit 2, --help and --version 0, as clap decides.
+        Err(e) => e.exit(),
+    };
+    // A panic is a bug; report it in the same one-line form instead of exit 101.
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        let at = info.location().map(|l| format!(" at {l}")).unwrap_or_default();
+        eprintln!("error: internal error (a bug in omniwarp, please report it){at}: {msg}");
+    }));
+    match std::panic::catch_unwind(|| run(cli)) {
+        Ok(Ok(())) => ExitCode::SUCCESS,
+        Ok(Err(e)) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Ok(Err(e)) => {
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            ExitCode::from(1)
+        }
+        Err(_) => ExitCode::from(1),
+    }
+}

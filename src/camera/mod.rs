@@ -1,0 +1,8 @@
+//! Camera models as plain structs with f64 CPU reference methods.
+
+mod lsq;
+pub mod ocam;
+pub mod pinhole;
+
+pub use ocam::{FieldOfView, InvpolFit, InvpolFitOptions, OcamModel, RoundTripError};
+pub use pinhole::Pinhole;

@@ -1,0 +1,9 @@
+//! wgpu plumbing: adapter, device, pipelines, dispatch, readback. Nothing geometric.
+
+mod context;
+pub mod kernels;
+mod readback;
+pub mod shaders;
+pub mod uniforms;
+
+pub use context::{list_adapters, AdapterSummary, GpuContext, GpuOptions, ADAPTER_ENV, NO_ADAPTER_HINT};

@@ -1,0 +1,92 @@
+//! GPU uniform structs: `#[repr(C)]` + bytemuck, laid out exactly as the WGSL structs of the
+//! same name (a test compares every size and offset with naga's layout).
+
+use bytemuck::{Pod, Zeroable};
+
+use crate::camera::ocam::{OcamModel, MAX_COEFFS};
+use crate::lie::SO3;
+
+/// `OcamParams` in `shaders/common/camera.wgsl`: the OCamCalib model in f32.
+///
+/// The direct polynomial is stored in the scaled variable t = rho / rho_max (coefficient k
+/// multiplied by rho_max^k), which keeps every term of the Horner sum near 1 in f32.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct OcamParams {
+    /// Distortion centre (row, col).
+    pub centre: [f32; 2],
+    /// 1 / (c - d e).
+    pub inv_det: f32,
+    /// Affine c.
+    pub c: f32,
+    /// Affine d.
+    pub d: f32,
+    /// Affine e.
+    pub e: f32,
+    /// Number of `ss` coefficients.
+    pub n_ss: u32,
+    /// Number of `invpol` coefficients.
+    pub n_invpol: u32,
+    /// rho_max, the scale of the `ss` variable.
+    pub rho_scale: f32,
+    /// Padding to the 16-byte alignment of the arrays.
+    pub _pad: [f32; 3],
+    /// `ss[k] * rho_scale^k`, packed four to a vec4.
+    pub ss: [[f32; 4]; MAX_COEFFS / 4],
+    /// `invpol[k]`, packed four to a vec4.
+    pub invpol: [[f32; 4]; MAX_COEFFS / 4],
+}
+
+fn pack(coeffs: impl Iterator<Item = f64>) -> [[f32; 4]; MAX_COEFFS / 4] {
+    let mut out = [[0f32; 4]; MAX_COEFFS / 4];
+    for (k, v) in coeffs.take(MAX_COEFFS).enumerate() {
+        out[k / 4][k % 4] = v as f32;
+    }
+    out
+}
+
+impl OcamParams {
+    /// The f32 parameters of a (validated) model.
+    pub fn new(m: &OcamModel) -> Self {
+        let rho_scale = m.max_radius().max(1.0);
+        OcamParams {
+            centre: [m.xc as f32, m.yc as f32],
+            inv_det: (1.0 / (m.c - m.d * m.e)) as f32,
+            c: m.c as f32,
+            d: m.d as f32,
+            e: m.e as f32,
+            n_ss: m.ss.len() as u32,
+            n_invpol: m.invpol.len() as u32,
+            rho_scale: rho_scale as f32,
+            _pad: [0.0; 3],
+            ss: pack(m.ss.iter().zip(0..).map(|(a, k)| a * rho_scale.powi(k))),
+            invpol: pack(m.invpol.iter().copied()),
+        }
+    }
+}
+
+/// A rotation as WGSL `mat3x3<f32>`: three columns, each padded to 16 bytes.
+pub type Mat3Std140 = [[f32; 4]; 3];
+
+/// Column-major f32 copy of a rotation for WGSL.
+pub fn mat3(r: &SO3) -> Mat3Std140 {
+    let m = r.matrix();
+    let col = |c: glam::DVec3| [c.x as f32, c.y as f32, c.z as f32, 0.0];
+    [col(m.x_axis), col(m.y_axis), col(m.z_axis)]
+}
+
+/// `UnprojectParams` in `shaders/unproject.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct UnprojectParams {
+    /// Rotation applied to every ray (camera -> target frame).
+    pub rotation: Mat3Std140,
+    /// Width of the map (columns).
+    pub width: u32,
+    /// Rows in this tile.
+    pub rows: u32,
+    /// First image row of this tile.
+    pub row0: u32,
+    /// Padding.
+    pub _pad: u32,
+}

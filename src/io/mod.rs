@@ -1,0 +1,3 @@
+//! File formats: calibration files.
+
+pub mod ocamcalib;

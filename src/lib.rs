@@ -1,0 +1,30 @@
+//! # omniwarp
+//!
+//! Undistortion of fisheye and omnidirectional images (the Scaramuzza / OCamCalib model) on the
+//! GPU through WebGPU (wgpu + WGSL), with an f64 CPU twin of every kernel as test oracle and
+//! no-GPU backend, and camera extrinsics as Lie groups (SO3, SE3, Sim3).
+//!
+//! ```
+//! let model = omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "sample")?;
+//! let ray = model.cam2world(model.xc, model.yc); // the optical axis is -z
+//! assert!((ray.z + 1.0).abs() < 1e-12);
+//! let px = model.world2cam(glam::DVec3::new(0.3, 0.1, -1.0)); // toolbox (invpol) projection
+//! let exact = model.world2cam_exact(glam::DVec3::new(0.3, 0.1, -1.0)).unwrap();
+//! assert!(px.distance(exact) < 0.1);
+//! # Ok::<(), omniwarp::Error>(())
+//! ```
+//!
+//! Conventions: pixels are (row, col), 0-based, integer values at pixel centres; the OCamCalib
+//! camera frame has x down the rows, y along the columns and the optical axis along -z.
+#![deny(missing_docs)]
+
+pub mod assets;
+pub mod camera;
+pub mod cpu;
+mod error;
+pub mod gpu;
+pub mod io;
+pub mod lie;
+
+pub use camera::{OcamModel, Pinhole};
+pub use error::{Error, Result};
