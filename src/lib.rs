@@ -28,3 +28,4 @@ pub mod lie;
 
 pub use camera::{OcamModel, Pinhole};
 pub use error::{Error, Result};
+pub use lie::{Sim3, SE3, SO3};

@@ -361,7 +361,11 @@ impl OcamModel {
     /// error over every pixel of the image is at most `opts.max_error_px`.
     pub fn fit_inverse_polynomial(&self, opts: &InvpolFitOptions) -> Result<InvpolFit> {
         self.validate()?;
-        if !(opts.max_error_px > 0.0) || opts.max_degree == 0 || opts.max_degree >= MAX_COEFFS {
+        if opts.max_error_px.is_nan()
+            || opts.max_error_px <= 0.0
+            || opts.max_degree == 0
+            || opts.max_degree >= MAX_COEFFS
+        {
             return Err(Error::param(
                 "invpol fit",
                 format!(
@@ -410,9 +414,8 @@ impl OcamModel {
                 break;
             }
         }
-        let (_, invpol) = best.ok_or_else(|| {
-            Error::param("invpol fit", "no degree gave a solvable least squares")
-        })?;
+        let (_, invpol) = best
+            .ok_or_else(|| Error::param("invpol fit", "no degree gave a solvable least squares"))?;
         let trial = OcamModel {
             invpol,
             ..self.clone()

@@ -77,10 +77,7 @@ impl Pinhole {
         } else {
             Err(Error::param(
                 "field of view",
-                format!(
-                    "{:.6}° (a pinhole needs 0° < fov < 180°)",
-                    fov.to_degrees()
-                ),
+                format!("{:.6}° (a pinhole needs 0° < fov < 180°)", fov.to_degrees()),
             ))
         }
     }
@@ -144,7 +141,7 @@ impl Pinhole {
 
     /// Point in camera axes -> pixel (x = column, y = row); `None` behind or on the camera plane.
     pub fn project(&self, p: DVec3) -> Option<DVec2> {
-        if !(p.z > 0.0) {
+        if p.z.is_nan() || p.z <= 0.0 {
             return None;
         }
         let (x, y) = (p.x / p.z, p.y / p.z);
@@ -184,7 +181,11 @@ mod tests {
         assert_eq!(k.row(1), DVec3::new(0.0, 1600.0, 240.0));
         assert_eq!(k.row(2), DVec3::Z);
         assert_eq!(Pinhole::from_k(k)?, cam);
-        for px in [DVec2::new(0.0, 0.0), DVec2::new(639.0, 479.0), DVec2::new(10.5, 300.25)] {
+        for px in [
+            DVec2::new(0.0, 0.0),
+            DVec2::new(639.0, 479.0),
+            DVec2::new(10.5, 300.25),
+        ] {
             let ray = cam.unproject(px);
             let back = cam.project(ray).expect("in front");
             assert!(back.distance(px) < ROUND_TRIP_TOL_PX, "{px} -> {back}");

@@ -34,7 +34,9 @@ pub fn unproject_map(ctx: &GpuContext, model: &OcamModel, rotation: &SO3) -> Res
     let pipeline = ctx.pipeline(shaders::UNPROJECT.name, &shaders::UNPROJECT.source())?;
     let cam = uniform(ctx, "ocam", bytemuck::bytes_of(&OcamParams::new(model)));
     // Rows per tile so that one tile's output fits the storage binding limit.
-    let max_binding = u64::from(ctx.limits.max_storage_buffer_binding_size)
+    let max_binding = ctx
+        .limits
+        .max_storage_buffer_binding_size
         .min(ctx.limits.max_buffer_size);
     let row_bytes = u64::from(w) * RAY_BYTES;
     let tile_rows = (max_binding / row_bytes).min(u64::from(h)) as u32;

@@ -6,4 +6,6 @@ mod readback;
 pub mod shaders;
 pub mod uniforms;
 
-pub use context::{list_adapters, AdapterSummary, GpuContext, GpuOptions, ADAPTER_ENV, NO_ADAPTER_HINT};
+pub use context::{
+    list_adapters, AdapterSummary, GpuContext, GpuOptions, ADAPTER_ENV, NO_ADAPTER_HINT,
+};

@@ -34,8 +34,12 @@ pub fn read(path: impl AsRef<Path>) -> Result<OcamModel> {
         )));
     }
     let bytes = std::fs::read(path).map_err(|e| calib_err(format!("cannot read: {e}")))?;
-    let text = String::from_utf8(bytes)
-        .map_err(|e| calib_err(format!("not a text file (invalid UTF-8 at byte {})", e.utf8_error().valid_up_to())))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        calib_err(format!(
+            "not a text file (invalid UTF-8 at byte {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })?;
     parse_str(&text, path)
 }
 
@@ -62,17 +66,17 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>) -> Result<OcamModel> {
             msg: format!("file ends before the {what} line"),
         })
     };
-    let ss_line = next("ss (direct polynomial)")?;
-    let invpol_line = next("invpol (inverse polynomial)")?;
-    let centre_line = next("centre (row col)")?;
-    let affine_line = next("affine (c d e)")?;
-    let size_line = next("image size (height width)")?;
-
+    // Each line is parsed as soon as it is found, so errors come in file order.
     let p = LineParser { source: &source };
+    let ss_line = next("ss (direct polynomial)")?;
     let ss = p.counted(ss_line, "ss")?;
+    let invpol_line = next("invpol (inverse polynomial)")?;
     let invpol = p.counted(invpol_line, "invpol")?;
+    let centre_line = next("centre (row col)")?;
     let [xc, yc] = p.fixed::<2>(centre_line, "centre (row col)")?;
+    let affine_line = next("affine (c d e)")?;
     let [c, d, e] = p.fixed::<3>(affine_line, "affine parameters (c d e)")?;
+    let size_line = next("image size (height width)")?;
     let [height, width] = p.fixed_int::<2>(size_line, "image size (height width)")?;
 
     let model = OcamModel {
@@ -176,7 +180,10 @@ impl LineParser<'_> {
             .map(|t| self.number(line, what, t))
             .collect::<Result<Vec<_>>>()?;
         vals.try_into().map_err(|v: Vec<f64>| {
-            self.err(line, format!("{what}: expected {N} numbers, found {}", v.len()))
+            self.err(
+                line,
+                format!("{what}: expected {N} numbers, found {}", v.len()),
+            )
         })
     }
 
@@ -195,9 +202,9 @@ impl LineParser<'_> {
         }
         let mut out = [0u32; N];
         for (o, t) in out.iter_mut().zip(toks) {
-            let v: i64 = t.parse().map_err(|_| {
-                self.err(line, format!("{what}: expected an integer, found {t:?}"))
-            })?;
+            let v: i64 = t
+                .parse()
+                .map_err(|_| self.err(line, format!("{what}: expected an integer, found {t:?}")))?;
             if v <= 0 || v > MAX_IMAGE_SIDE as i64 {
                 return Err(self.err(
                     line,
@@ -247,7 +254,10 @@ pub fn write(model: &OcamModel, path: impl AsRef<Path>) -> Result<()> {
         path: path.to_path_buf(),
         source,
     };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
     std::fs::write(&tmp, to_string(model)).map_err(io_err)?;
     std::fs::rename(&tmp, path).map_err(|e| {

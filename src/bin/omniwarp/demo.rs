@@ -27,10 +27,16 @@ fn ms(t: Instant) -> String {
 pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     quiet_gpu_env();
     let t = Instant::now();
-    let model = omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "<bundled sample>")?;
+    let model =
+        omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "<bundled sample>")?;
     let sample = image::load_from_memory(omniwarp::assets::SAMPLE_IMAGE_JPEG)
         .context("decoding the bundled sample image")?;
-    println!("sample           matsuren_0 (MIT, see {}/NOTICE.md), {}x{} photo", a.out_dir.display(), sample.width(), sample.height());
+    println!(
+        "sample           matsuren_0 (MIT, see {}/NOTICE.md), {}x{} photo",
+        a.out_dir.display(),
+        sample.width(),
+        sample.height()
+    );
     println!("load             {}", ms(t));
 
     let t = Instant::now();
@@ -44,7 +50,9 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     let ctx = open_backend(a.backend)?;
     println!(
         "backend          {} ({})",
-        ctx.as_ref().map_or("CPU (f64 reference)".to_string(), |c| c.adapter().to_string()),
+        ctx.as_ref().map_or("CPU (f64 reference)".to_string(), |c| c
+            .adapter()
+            .to_string()),
         ms(t)
     );
 
@@ -76,15 +84,22 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
         image::Rgb(r.map(|v| ((v + 1.0) * 127.5).round().clamp(0.0, 255.0) as u8))
     });
     let rays_png = a.out_dir.join("rays.png");
-    img.save(&rays_png).with_context(|| format!("writing {}", rays_png.display()))?;
+    img.save(&rays_png)
+        .with_context(|| format!("writing {}", rays_png.display()))?;
 
     let calib_out = a.out_dir.join("calib_results.txt");
     omniwarp::io::ocamcalib::write(&model, &calib_out)?;
     let back = omniwarp::io::ocamcalib::read(&calib_out)?;
-    anyhow::ensure!(back == model, "the written calibration did not read back identically");
+    anyhow::ensure!(
+        back == model,
+        "the written calibration did not read back identically"
+    );
     let json = a.out_dir.join("info.json");
-    std::fs::write(&json, serde_json::to_string_pretty(&report.to_json("<bundled sample>"))?)
-        .with_context(|| format!("writing {}", json.display()))?;
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&report.to_json("<bundled sample>"))?,
+    )
+    .with_context(|| format!("writing {}", json.display()))?;
     std::fs::write(a.out_dir.join("NOTICE.md"), omniwarp::assets::SAMPLE_NOTICE)?;
     println!(
         "wrote            {} (unprojection map), {} (full precision, reads back identically), {}",

@@ -85,10 +85,19 @@ impl Report {
             )
         };
         writeln!(out, "calibration      {file}")?;
-        writeln!(out, "image size       {}x{} (width x height)", m.width, m.height)?;
+        writeln!(
+            out,
+            "image size       {}x{} (width x height)",
+            m.width, m.height
+        )?;
         writeln!(out, "centre           row {}, col {}", m.xc, m.yc)?;
         writeln!(out, "affine           c {}, d {}, e {}", m.c, m.d, m.e)?;
-        writeln!(out, "ss               {} coefficients, a0 = {}", m.ss.len(), m.ss[0])?;
+        writeln!(
+            out,
+            "ss               {} coefficients, a0 = {}",
+            m.ss.len(),
+            m.ss[0]
+        )?;
         writeln!(out, "invpol           {} coefficients", m.invpol.len())?;
         writeln!(
             out,

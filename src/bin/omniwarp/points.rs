@@ -61,7 +61,9 @@ fn fields<const N: usize>(line: &str) -> Option<Result<[f64; N], String>> {
         numbers += 1;
     }
     if numbers != N {
-        return Some(Err(format!("expected {N} comma-separated numbers, found {numbers}")));
+        return Some(Err(format!(
+            "expected {N} comma-separated numbers, found {numbers}"
+        )));
     }
     Some(Ok(out))
 }

@@ -1,0 +1,151 @@
+//! Every WGSL kernel validated by naga, uniform layouts checked against naga's, and each GPU
+//! kernel compared with its f64 CPU twin over whole images (on lavapipe in CI).
+
+mod common;
+
+use std::mem::{offset_of, size_of};
+
+use omniwarp::gpu::shaders;
+use omniwarp::gpu::uniforms::{OcamParams, UnprojectParams};
+use omniwarp::SO3;
+
+type TestResult = Result<(), Box<dyn std::error::Error>>;
+
+/// f32 rays: |GPU - CPU| per component is a few f32 ulps of the unit vector (measured 6.4e-7
+/// on lavapipe for the sample); 4e-6 leaves room for other drivers' sqrt/division rounding.
+const UNPROJECT_RAY_TOL: f64 = 4e-6;
+
+fn parse(k: &shaders::KernelSource) -> Result<naga::Module, String> {
+    let src = k.source();
+    naga::front::wgsl::parse_str(&src).map_err(|e| e.emit_to_string_with_path(&src, k.name))
+}
+
+#[test]
+fn every_kernel_is_valid_wgsl() -> TestResult {
+    assert!(!shaders::ALL.is_empty());
+    for k in shaders::ALL {
+        let module = parse(k)?;
+        let src = k.source();
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        )
+        .validate(&module)
+        .map_err(|e| e.emit_to_string_with_path(&src, k.name))?;
+        assert!(
+            module.entry_points.iter().any(|e| e.name == "main"),
+            "{}: no `main` entry point",
+            k.name
+        );
+    }
+    Ok(())
+}
+
+/// Every `.wgsl` file under shaders/ is used by a kernel (nothing unvalidated lies around).
+#[test]
+fn every_wgsl_file_belongs_to_a_kernel() -> TestResult {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders");
+    let all: String = shaders::ALL.iter().map(|k| k.source()).collect();
+    let mut files = vec![];
+    for sub in ["", "common"] {
+        for e in std::fs::read_dir(format!("{dir}/{sub}"))? {
+            let p = e?.path();
+            if p.extension().is_some_and(|x| x == "wgsl") {
+                files.push(p);
+            }
+        }
+    }
+    assert!(files.len() >= 2);
+    for p in files {
+        let text = std::fs::read_to_string(&p)?;
+        assert!(all.contains(&text), "{} is not part of any kernel", p.display());
+    }
+    Ok(())
+}
+
+/// (member name, offset) of a WGSL struct, and its size, as naga lays it out.
+fn naga_layout(module: &naga::Module, name: &str) -> Option<(Vec<(String, u32)>, u32)> {
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).ok()?;
+    module.types.iter().find_map(|(h, ty)| match &ty.inner {
+        naga::TypeInner::Struct { members, span } if ty.name.as_deref() == Some(name) => {
+            assert_eq!(*span, layouter[h].size);
+            Some((
+                members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+                    .collect(),
+                *span,
+            ))
+        }
+        _ => None,
+    })
+}
+
+macro_rules! rust_layout {
+    ($t:ty { $($f:ident),* $(,)? }) => {
+        (vec![$((stringify!($f).to_string(), offset_of!($t, $f) as u32)),*], size_of::<$t>() as u32)
+    };
+}
+
+#[test]
+fn uniform_structs_match_naga_layouts() -> TestResult {
+    let module = parse(&shaders::UNPROJECT)?;
+    let checks = [
+        (
+            "OcamParams",
+            rust_layout!(OcamParams { centre, inv_det, c, d, e, n_ss, n_invpol, rho_scale, _pad, ss, invpol }),
+        ),
+        (
+            "UnprojectParams",
+            rust_layout!(UnprojectParams { rotation, width, rows, row0, _pad }),
+        ),
+    ];
+    for (name, (rust_fields, rust_size)) in checks {
+        let (wgsl_fields, wgsl_size) =
+            naga_layout(&module, name).ok_or(format!("no struct {name} in the WGSL"))?;
+        assert_eq!(rust_size, wgsl_size, "{name}: Rust size vs WGSL size");
+        // Rust may group padding in one array where WGSL names each word: compare the offsets
+        // of the fields both have.
+        for (field, offset) in &rust_fields {
+            let wgsl = wgsl_fields
+                .iter()
+                .find(|(n, _)| n == field || (field == "_pad" && n.starts_with("_pad")))
+                .ok_or(format!("{name}.{field} is missing in the WGSL"))?;
+            assert_eq!(*offset, wgsl.1, "{name}.{field}: Rust offset vs WGSL offset");
+        }
+        for (field, _) in &wgsl_fields {
+            assert!(
+                rust_fields.iter().any(|(n, _)| n == field || (n == "_pad" && field.starts_with("_pad"))),
+                "{name}.{field} is missing in the Rust struct"
+            );
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn unprojection_gpu_matches_the_cpu_twin_over_the_whole_image() -> TestResult {
+    let Some(ctx) = common::gpu() else { return Ok(()) };
+    let model = omniwarp::assets::sample_model();
+    for rotation in [SO3::identity(), SO3::from_euler_zyx(0.3, -0.2, 1.1)] {
+        let gpu = omniwarp::gpu::kernels::unproject_map(ctx, &model, &rotation)?;
+        let cpu = omniwarp::cpu::unproject_map(&model, &rotation)?;
+        assert_eq!(gpu.len(), cpu.len());
+        let (worst, i) = gpu
+            .iter()
+            .zip(&cpu)
+            .enumerate()
+            .map(|(i, (g, c))| ((g.as_dvec3() - *c).abs().max_element(), i))
+            .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
+        let (row, col) = (i as u32 / model.width, i as u32 % model.width);
+        println!("unproject: worst |GPU - CPU| {worst:.3e} at (row {row}, col {col})");
+        assert!(
+            worst <= UNPROJECT_RAY_TOL,
+            "unproject: pixel (row {row}, col {col}): GPU {} vs CPU {}, difference {worst:e} > {UNPROJECT_RAY_TOL:e}",
+            gpu[i],
+            cpu[i]
+        );
+    }
+    Ok(())
+}
