@@ -48,7 +48,10 @@ fn assert_data_error(out: &Output, must_contain: &str) {
     assert_eq!(out.status.code(), Some(1), "stderr: {err}");
     assert_eq!(err.lines().count(), 1, "one line expected: {err:?}");
     assert!(err.starts_with("error: "), "{err:?}");
-    assert!(err.contains(must_contain), "{err:?} should name {must_contain:?}");
+    assert!(
+        err.contains(must_contain),
+        "{err:?} should name {must_contain:?}"
+    );
 }
 
 #[test]
@@ -58,11 +61,24 @@ fn info_prints_text_and_json() -> TestResult {
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(out.stderr.is_empty(), "noise: {}", text(&out.stderr));
     let t = text(&out.stdout);
-    for want in ["1600x1600", "794.308657", "field of view", "invpol round trip", "exact round trip"] {
+    for want in [
+        "1600x1600",
+        "794.308657",
+        "field of view",
+        "invpol round trip",
+        "exact round trip",
+    ] {
         assert!(t.contains(want), "{want:?} missing in {t}");
     }
-    let out = run(&["info", "--calib", c.to_str().ok_or("path")?, "--json"], "")?;
-    assert!(out.status.success() && out.stderr.is_empty(), "{}", text(&out.stderr));
+    let out = run(
+        &["info", "--calib", c.to_str().ok_or("path")?, "--json"],
+        "",
+    )?;
+    assert!(
+        out.status.success() && out.stderr.is_empty(),
+        "{}",
+        text(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout)?;
     assert_eq!(v["width"], 1600);
     assert_eq!(v["centre"]["row"], 794.308657);
@@ -84,7 +100,10 @@ fn bad_calibrations_exit_1_naming_file_and_line() -> TestResult {
     let out = run(&["info", "--calib", bad.to_str().ok_or("path")?], "")?;
     assert_data_error(&out, "bad.txt:1");
     let missing = d.join("missing.txt");
-    let out = run(&["cam2world", "--calib", missing.to_str().ok_or("path")?], "1,2\n")?;
+    let out = run(
+        &["cam2world", "--calib", missing.to_str().ok_or("path")?],
+        "1,2\n",
+    )?;
     assert_data_error(&out, "missing.txt");
     Ok(())
 }
@@ -99,7 +118,12 @@ fn bad_usage_exits_2() -> TestResult {
         &[],
     ] {
         let out = run(args, "")?;
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", text(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
     }
     let out = run(&["--help"], "")?;
     assert_eq!(out.status.code(), Some(0));
@@ -128,7 +152,11 @@ fn cam2world_then_exact_world2cam_round_trips() -> TestResult {
         input.push_str(&format!("{r},{col}\n"));
     }
     let out = run(&["cam2world", "--calib", c], &input)?;
-    assert!(out.status.success() && out.stderr.is_empty(), "{}", text(&out.stderr));
+    assert!(
+        out.status.success() && out.stderr.is_empty(),
+        "{}",
+        text(&out.stderr)
+    );
     let rays = text(&out.stdout);
     let parsed = nums(&rays);
     assert_eq!(parsed.len(), pixels.len(), "one output line per input line");
@@ -150,7 +178,10 @@ fn cam2world_then_exact_world2cam_round_trips() -> TestResult {
     let axis = nums(&text(&out.stdout));
     assert!((axis[0][2] + 1.0).abs() < 1e-12, "{axis:?}");
     // A ray the lens cannot see.
-    let out = run(&["world2cam", "--calib", c, "--method", "exact"], "0,0,1\n0.1,0,-1\n")?;
+    let out = run(
+        &["world2cam", "--calib", c, "--method", "exact"],
+        "0,0,1\n0.1,0,-1\n",
+    )?;
     let t = text(&out.stdout);
     assert!(t.starts_with("nan,nan\n") && t.lines().count() == 2, "{t}");
     Ok(())
@@ -187,7 +218,11 @@ fn random_stdin_never_panics() -> TestResult {
         for cmd in ["cam2world", "world2cam"] {
             let out = run(&[cmd, "--calib", c], &s)?;
             let code = out.status.code();
-            assert!(code == Some(0) || code == Some(1), "{cmd} on {s:?}: {code:?} {}", text(&out.stderr));
+            assert!(
+                code == Some(0) || code == Some(1),
+                "{cmd} on {s:?}: {code:?} {}",
+                text(&out.stderr)
+            );
             assert!(!text(&out.stderr).contains("panicked"));
         }
     }
@@ -198,12 +233,19 @@ fn random_stdin_never_panics() -> TestResult {
 fn gpu_commands_print_no_driver_noise() -> TestResult {
     let out = run(&["devices"], "")?;
     assert!(out.status.success());
-    assert!(!text(&out.stderr).contains("XDG_RUNTIME_DIR"), "{}", text(&out.stderr));
+    assert!(
+        !text(&out.stderr).contains("XDG_RUNTIME_DIR"),
+        "{}",
+        text(&out.stderr)
+    );
     let d = tmp("demo");
     let out = run(&["demo", "--out-dir", d.to_str().ok_or("path")?], "")?;
     let err = text(&out.stderr);
     assert!(out.status.success(), "{err}");
-    assert!(!err.contains("XDG_RUNTIME_DIR") && !err.contains("panicked"), "{err}");
+    assert!(
+        !err.contains("XDG_RUNTIME_DIR") && !err.contains("panicked"),
+        "{err}"
+    );
     for f in ["rays.png", "calib_results.txt", "info.json", "NOTICE.md"] {
         assert!(d.join(f).is_file(), "demo did not write {f}");
     }

@@ -58,7 +58,11 @@ fn every_wgsl_file_belongs_to_a_kernel() -> TestResult {
     assert!(files.len() >= 2);
     for p in files {
         let text = std::fs::read_to_string(&p)?;
-        assert!(all.contains(&text), "{} is not part of any kernel", p.display());
+        assert!(
+            all.contains(&text),
+            "{} is not part of any kernel",
+            p.display()
+        );
     }
     Ok(())
 }
@@ -94,11 +98,29 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
     let checks = [
         (
             "OcamParams",
-            rust_layout!(OcamParams { centre, inv_det, c, d, e, n_ss, n_invpol, rho_scale, _pad, ss, invpol }),
+            rust_layout!(OcamParams {
+                centre,
+                inv_det,
+                c,
+                d,
+                e,
+                n_ss,
+                n_invpol,
+                rho_scale,
+                _pad,
+                ss,
+                invpol
+            }),
         ),
         (
             "UnprojectParams",
-            rust_layout!(UnprojectParams { rotation, width, rows, row0, _pad }),
+            rust_layout!(UnprojectParams {
+                rotation,
+                width,
+                rows,
+                row0,
+                _pad
+            }),
         ),
     ];
     for (name, (rust_fields, rust_size)) in checks {
@@ -112,11 +134,16 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 .iter()
                 .find(|(n, _)| n == field || (field == "_pad" && n.starts_with("_pad")))
                 .ok_or(format!("{name}.{field} is missing in the WGSL"))?;
-            assert_eq!(*offset, wgsl.1, "{name}.{field}: Rust offset vs WGSL offset");
+            assert_eq!(
+                *offset, wgsl.1,
+                "{name}.{field}: Rust offset vs WGSL offset"
+            );
         }
         for (field, _) in &wgsl_fields {
             assert!(
-                rust_fields.iter().any(|(n, _)| n == field || (n == "_pad" && field.starts_with("_pad"))),
+                rust_fields
+                    .iter()
+                    .any(|(n, _)| n == field || (n == "_pad" && field.starts_with("_pad"))),
                 "{name}.{field} is missing in the Rust struct"
             );
         }
@@ -126,7 +153,9 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
 
 #[test]
 fn unprojection_gpu_matches_the_cpu_twin_over_the_whole_image() -> TestResult {
-    let Some(ctx) = common::gpu() else { return Ok(()) };
+    let Some(ctx) = common::gpu() else {
+        return Ok(());
+    };
     let model = omniwarp::assets::sample_model();
     for rotation in [SO3::identity(), SO3::from_euler_zyx(0.3, -0.2, 1.1)] {
         let gpu = omniwarp::gpu::kernels::unproject_map(ctx, &model, &rotation)?;
