@@ -23,9 +23,11 @@ pub mod camera;
 pub mod cpu;
 mod error;
 pub mod gpu;
+pub mod image;
 pub mod io;
 pub mod lie;
 
 pub use camera::{OcamModel, Pinhole};
 pub use error::{Error, Result};
+pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 pub use lie::{Sim3, SE3, SO3};

@@ -18,6 +18,9 @@ pub struct GpuOptions {
     /// Pick the first adapter whose name contains this (case-insensitive); `None` reads
     /// [`ADAPTER_ENV`], and without it the high-performance adapter is chosen.
     pub adapter: Option<String>,
+    /// Lowers the largest storage binding used (bytes), e.g. to test tiling; `None` uses the
+    /// device's limit.
+    pub max_binding_bytes: Option<u64>,
 }
 
 /// A short description of an adapter.
@@ -74,10 +77,38 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
 pub struct GpuContext {
     pub(crate) device: wgpu::Device,
     pub(crate) queue: wgpu::Queue,
-    pub(crate) limits: wgpu::Limits,
     summary: AdapterSummary,
+    binding_limit: u64,
     pipelines: Mutex<HashMap<&'static str, Arc<wgpu::ComputePipeline>>>,
+    pool: Mutex<HashMap<(u64, u32), Vec<wgpu::Buffer>>>,
     errors: Arc<Mutex<Vec<String>>>,
+}
+
+/// Buffers kept per (size, usage) for reuse; more are dropped when returned.
+const POOL_PER_KEY: usize = 3;
+
+/// A buffer borrowed from the context's pool; it goes back to the pool when dropped.
+pub(crate) struct PooledBuffer<'a> {
+    ctx: &'a GpuContext,
+    buffer: Option<wgpu::Buffer>,
+}
+
+impl std::ops::Deref for PooledBuffer<'_> {
+    type Target = wgpu::Buffer;
+    fn deref(&self) -> &wgpu::Buffer {
+        self.buffer.as_ref().expect("present until drop")
+    }
+}
+
+impl Drop for PooledBuffer<'_> {
+    fn drop(&mut self) {
+        if let (Some(b), Ok(mut pool)) = (self.buffer.take(), self.ctx.pool.lock()) {
+            let list = pool.entry((b.size(), b.usage().bits())).or_default();
+            if list.len() < POOL_PER_KEY {
+                list.push(b);
+            }
+        }
+    }
 }
 
 impl std::fmt::Debug for GpuContext {
@@ -140,12 +171,19 @@ impl GpuContext {
                 v.push(e.to_string());
             }
         }));
+        let binding_limit = u64::from(limits.max_storage_buffer_binding_size)
+            .min(limits.max_buffer_size)
+            .min(opts.max_binding_bytes.unwrap_or(u64::MAX))
+            // Storage bindings are sized in 4-byte words; keep the limit a multiple of 256.
+            / 256
+            * 256;
         Ok(GpuContext {
             device,
             queue,
-            limits,
             summary,
+            binding_limit: binding_limit.max(256),
             pipelines: Mutex::default(),
+            pool: Mutex::default(),
             errors,
         })
     }
@@ -153,6 +191,89 @@ impl GpuContext {
     /// The adapter in use.
     pub fn adapter(&self) -> &AdapterSummary {
         &self.summary
+    }
+
+    /// The largest storage buffer binding kernels use, in bytes; larger work is tiled.
+    pub fn binding_limit(&self) -> u64 {
+        self.binding_limit
+    }
+
+    /// A buffer of exactly `size` bytes and `usage`, reused from earlier calls when possible.
+    pub(crate) fn buffer(
+        &self,
+        label: &str,
+        size: u64,
+        usage: wgpu::BufferUsages,
+    ) -> PooledBuffer<'_> {
+        let reused = self
+            .pool
+            .lock()
+            .ok()
+            .and_then(|mut p| p.get_mut(&(size, usage.bits())).and_then(Vec::pop));
+        let buffer = reused.unwrap_or_else(|| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        });
+        PooledBuffer {
+            ctx: self,
+            buffer: Some(buffer),
+        }
+    }
+
+    /// A uniform buffer holding `value`.
+    pub(crate) fn uniform<T: bytemuck::Pod>(&self, label: &str, value: &T) -> wgpu::Buffer {
+        use wgpu::util::DeviceExt;
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: bytemuck::bytes_of(value),
+                usage: wgpu::BufferUsages::UNIFORM,
+            })
+    }
+
+    /// A bind group for group 0 of `pipeline` with `buffers` at bindings 0, 1, 2, ...
+    pub(crate) fn bind_group(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        })
+    }
+
+    /// Records one dispatch of `pipeline` with `bind` into `enc`.
+    pub(crate) fn dispatch(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        pipeline: &wgpu::ComputePipeline,
+        bind: &wgpu::BindGroup,
+        groups: (u32, u32),
+    ) {
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bind, &[]);
+        pass.dispatch_workgroups(groups.0, groups.1, 1);
+    }
+
+    /// A new command encoder.
+    pub(crate) fn encoder(&self) -> wgpu::CommandEncoder {
+        self.device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default())
     }
 
     /// Returns the pipeline of `name`, compiling `source` on first use.

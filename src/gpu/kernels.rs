@@ -1,7 +1,6 @@
 //! Kernel drivers: upload parameters, dispatch, read back. Nothing geometric lives here.
 
 use glam::Vec3;
-use wgpu::util::DeviceExt;
 
 use crate::camera::OcamModel;
 use crate::error::{Error, Result};
@@ -16,15 +15,6 @@ const WORKGROUP: u32 = 16;
 /// Bytes per ray in the unprojection output (vec4<f32>).
 const RAY_BYTES: u64 = 16;
 
-fn uniform(ctx: &GpuContext, label: &str, bytes: &[u8]) -> wgpu::Buffer {
-    ctx.device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: bytes,
-            usage: wgpu::BufferUsages::UNIFORM,
-        })
-}
-
 /// The unprojection map on the GPU: the unit ray of every pixel of the model's image, rotated
 /// by `rotation` (camera frame -> target frame), row-major. The twin is
 /// [`crate::cpu::unproject_map`].
@@ -32,12 +22,9 @@ pub fn unproject_map(ctx: &GpuContext, model: &OcamModel, rotation: &SO3) -> Res
     model.validate()?;
     let (w, h) = (model.width, model.height);
     let pipeline = ctx.pipeline(shaders::UNPROJECT.name, &shaders::UNPROJECT.source())?;
-    let cam = uniform(ctx, "ocam", bytemuck::bytes_of(&OcamParams::new(model)));
+    let cam = ctx.uniform("ocam", &OcamParams::new(model));
     // Rows per tile so that one tile's output fits the storage binding limit.
-    let max_binding = ctx
-        .limits
-        .max_storage_buffer_binding_size
-        .min(ctx.limits.max_buffer_size);
+    let max_binding = ctx.binding_limit();
     let row_bytes = u64::from(w) * RAY_BYTES;
     let tile_rows = (max_binding / row_bytes).min(u64::from(h)) as u32;
     if tile_rows == 0 {
@@ -57,40 +44,16 @@ pub fn unproject_map(ctx: &GpuContext, model: &OcamModel, rotation: &SO3) -> Res
             row0,
             _pad: 0,
         };
-        let pbuf = uniform(ctx, "unproject params", bytemuck::bytes_of(&params));
-        let rays = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("rays"),
+        let pbuf = ctx.uniform("unproject params", &params);
+        let rays = ctx.buffer(
+            "rays",
             size,
-            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            mapped_at_creation: false,
-        });
-        let bind = ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("unproject"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: cam.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: pbuf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: rays.as_entire_binding(),
-                },
-            ],
-        });
-        let mut enc = ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
-            pass.set_pipeline(&pipeline);
-            pass.set_bind_group(0, &bind, &[]);
-            pass.dispatch_workgroups(w.div_ceil(WORKGROUP), rows.div_ceil(WORKGROUP), 1);
-        }
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        );
+        let bind = ctx.bind_group(&pipeline, &[&cam, &pbuf, &rays]);
+        let mut enc = ctx.encoder();
+        let groups = (w.div_ceil(WORKGROUP), rows.div_ceil(WORKGROUP));
+        ctx.dispatch(&mut enc, &pipeline, &bind, groups);
         ctx.queue.submit([enc.finish()]);
         let tile: Vec<[f32; 4]> = read_buffer(ctx, &rays, size)?;
         out.extend(tile.iter().map(|r| Vec3::new(r[0], r[1], r[2])));

@@ -2,7 +2,7 @@
 
 mod context;
 pub mod kernels;
-mod readback;
+pub(crate) mod readback;
 pub mod shaders;
 pub mod uniforms;
 

@@ -3,21 +3,18 @@
 use crate::error::{Error, Result};
 use crate::gpu::GpuContext;
 
-/// Copies `size` bytes of `src` into a staging buffer, waits, and returns them as `T`s.
+/// Copies `size` bytes (a multiple of 4) of `src` into a staging buffer, waits, and returns them as `T`s.
 pub(crate) fn read_buffer<T: bytemuck::Pod>(
     ctx: &GpuContext,
     src: &wgpu::Buffer,
     size: u64,
 ) -> Result<Vec<T>> {
-    let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("readback"),
+    let staging = ctx.buffer(
+        "readback",
         size,
-        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    });
-    let mut enc = ctx
-        .device
-        .create_command_encoder(&wgpu::CommandEncoderDescriptor::default());
+        wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+    );
+    let mut enc = ctx.encoder();
     enc.copy_buffer_to_buffer(src, 0, &staging, 0, size);
     ctx.queue.submit([enc.finish()]);
     let (tx, rx) = std::sync::mpsc::channel();
