@@ -26,8 +26,10 @@ pub mod gpu;
 pub mod image;
 pub mod io;
 pub mod lie;
+pub mod view;
 
 pub use camera::{OcamModel, Pinhole};
 pub use error::{Error, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 pub use lie::{Sim3, SE3, SO3};
+pub use view::{Projection, View, ViewKind};

@@ -1,5 +1,5 @@
 // Shared WGSL: the OCamCalib model in f32. Kernels that use it declare
-// `@group(0) @binding(0) var<uniform> cam: OcamParams;`.
+// `var<uniform> cam: OcamParams;`.
 
 struct OcamParams {
     centre: vec2<f32>,   // distortion centre (row, col)
@@ -9,26 +9,82 @@ struct OcamParams {
     e: f32,
     n_ss: u32,
     n_invpol: u32,
-    rho_scale: f32,      // ss is stored in t = rho / rho_scale
+    rho_scale: f32,      // ss is stored in t = rho / rho_scale; also the lens domain radius
+    max_off_axis: f32,   // the largest off-axis angle the lens sees (radians)
     _pad0: f32,
     _pad1: f32,
-    _pad2: f32,
-    ss: array<vec4<f32>, 16>,
-    invpol: array<vec4<f32>, 16>,
+    ss: array<vec4<f32>, 16>,      // ss[k] rho_scale^k
+    invpol: array<vec4<f32>, 16>,  // invpol[k] (pi/2)^k, in t = theta / (pi/2)
+}
+
+const HALF_PI: f32 = 1.5707963267948966;
+const PI: f32 = 3.141592653589793;
+const TAN_PI_8: f32 = 0.41421356237309503;
+const QUARTER_PI: f32 = 0.7853981633974483;
+
+// atan(u) for |u| <= tan(pi/8): its Taylor series to u^21 (truncation < 5e-10, far below f32),
+// by Horner in u^2, so results do not depend on the driver's atan (WGSL allows 4096 ulp).
+fn atan_small(u: f32) -> f32 {
+    let u2 = u * u;
+    var p = 1.0 / 21.0;
+    p = p * u2 - 1.0 / 19.0;
+    p = p * u2 + 1.0 / 17.0;
+    p = p * u2 - 1.0 / 15.0;
+    p = p * u2 + 1.0 / 13.0;
+    p = p * u2 - 1.0 / 11.0;
+    p = p * u2 + 1.0 / 9.0;
+    p = p * u2 - 1.0 / 7.0;
+    p = p * u2 + 1.0 / 5.0;
+    p = p * u2 - 1.0 / 3.0;
+    return u + u * u2 * p;
+}
+
+// atan2(y, x) to about 1 ulp with portable arithmetic only.
+fn atan2_accurate(y: f32, x: f32) -> f32 {
+    let ax = abs(x);
+    let ay = abs(y);
+    let hi = max(ax, ay);
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let t = min(ax, ay) / hi; // in [0, 1]
+    var r: f32;
+    if t > TAN_PI_8 {
+        r = QUARTER_PI + atan_small((t - 1.0) / (t + 1.0));
+    } else {
+        r = atan_small(t);
+    }
+    if ay > ax {
+        r = HALF_PI - r;
+    }
+    if x < 0.0 {
+        r = PI - r;
+    }
+    return select(r, -r, y < 0.0);
 }
 
 fn ocam_ss_coeff(k: u32) -> f32 {
     return cam.ss[k / 4u][k % 4u];
 }
 
-// ss(rho) by Horner in the scaled variable t = rho / rho_scale.
-fn ocam_ss(rho: f32) -> f32 {
-    let t = rho / cam.rho_scale;
-    var acc = 0.0;
+fn ocam_invpol_coeff(k: u32) -> f32 {
+    return cam.invpol[k / 4u][k % 4u];
+}
+
+// ss in the scaled variable t = rho / rho_scale, with its derivative d ss / d t.
+fn ocam_ss_t(t: f32) -> vec2<f32> {
+    var v = 0.0;
+    var dv = 0.0;
     for (var k = cam.n_ss; k > 0u; k--) {
-        acc = acc * t + ocam_ss_coeff(k - 1u);
+        dv = dv * t + v;
+        v = v * t + ocam_ss_coeff(k - 1u);
     }
-    return acc;
+    return vec2(v, dv);
+}
+
+// ss(rho).
+fn ocam_ss(rho: f32) -> f32 {
+    return ocam_ss_t(rho / cam.rho_scale).x;
 }
 
 // Pixel (row, col) -> unit ray in the OCamCalib camera frame (x down, y right, axis -z).
@@ -39,4 +95,54 @@ fn ocam_cam2world(row: f32, col: f32) -> vec3<f32> {
     let v = cam.inv_det * (-cam.e * dr + cam.c * dc);
     let w = ocam_ss(length(vec2(u, v)));
     return normalize(vec3(u, v, w));
+}
+
+// Sensor-plane (u, v) -> pixel (row, col).
+fn ocam_affine(uv: vec2<f32>) -> vec2<f32> {
+    return vec2(uv.x * cam.c + uv.y * cam.d + cam.centre.x, uv.x * cam.e + uv.y + cam.centre.y);
+}
+
+// The toolbox's world2cam (invpol) for a ray p (any scale): theta = atan2(z, n), not
+// atan(z / n), and Horner in theta / (pi/2). Returns the sensor radius rho.
+fn ocam_invpol_rho(n: f32, z: f32) -> f32 {
+    let t = atan2_accurate(z, n) / HALF_PI;
+    var rho = 0.0;
+    for (var k = cam.n_invpol; k > 0u; k--) {
+        rho = rho * t + ocam_invpol_coeff(k - 1u);
+    }
+    return rho;
+}
+
+// Ray -> pixel (row, col) by invpol; the z axis maps to the centre.
+fn ocam_world2cam(p: vec3<f32>) -> vec2<f32> {
+    let n = length(p.xy);
+    if n == 0.0 {
+        return cam.centre;
+    }
+    return ocam_affine(p.xy * (ocam_invpol_rho(n, p.z) / n));
+}
+
+// The exact inverse: Newton steps on g(t) = n ss(t) - z rho_scale t (t = rho / rho_scale) from
+// the invpol guess. Returns (row, col, 1), or (0, 0, 0) where the lens cannot see the ray.
+fn ocam_world2cam_exact(p_in: vec3<f32>, steps: u32) -> vec3<f32> {
+    let p = normalize(p_in);
+    let n = length(p.xy);
+    let off_axis = atan2_accurate(n, -p.z);
+    if off_axis > cam.max_off_axis || (n == 0.0 && p.z >= 0.0) {
+        return vec3(0.0);
+    }
+    if n == 0.0 {
+        return vec3(cam.centre, 1.0);
+    }
+    let zs = p.z * cam.rho_scale;
+    var t = clamp(ocam_invpol_rho(n, p.z) / cam.rho_scale, 0.0, 1.0);
+    for (var i = 0u; i < steps; i++) {
+        let s = ocam_ss_t(t);
+        let g = n * s.x - zs * t;
+        let dg = n * s.y - zs;
+        if dg != 0.0 {
+            t = clamp(t - g / dg, 0.0, 1.0);
+        }
+    }
+    return vec3(ocam_affine(p.xy * (t * cam.rho_scale / n)), 1.0);
 }

@@ -2,6 +2,7 @@
 
 mod context;
 pub mod kernels;
+pub mod lut;
 pub(crate) mod readback;
 pub mod shaders;
 pub mod uniforms;

@@ -2,6 +2,8 @@
 
 /// `shaders/common/camera.wgsl`.
 const CAMERA: &str = include_str!("../../shaders/common/camera.wgsl");
+/// `shaders/common/view.wgsl`.
+const VIEW: &str = include_str!("../../shaders/common/view.wgsl");
 
 /// A compute kernel's name and complete WGSL source.
 #[derive(Debug, Clone, Copy)]
@@ -25,5 +27,11 @@ pub const UNPROJECT: KernelSource = KernelSource {
     parts: &[CAMERA, include_str!("../../shaders/unproject.wgsl")],
 };
 
+/// The LUT generation kernel.
+pub const LUT: KernelSource = KernelSource {
+    name: "lut",
+    parts: &[CAMERA, VIEW, include_str!("../../shaders/lut.wgsl")],
+};
+
 /// Every kernel, for validation and pipeline warm-up.
-pub const ALL: &[KernelSource] = &[UNPROJECT];
+pub const ALL: &[KernelSource] = &[UNPROJECT, LUT];

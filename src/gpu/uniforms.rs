@@ -5,11 +5,13 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::camera::ocam::{OcamModel, MAX_COEFFS};
 use crate::lie::SO3;
+use crate::view::{Projection, View};
 
 /// `OcamParams` in `shaders/common/camera.wgsl`: the OCamCalib model in f32.
 ///
-/// The direct polynomial is stored in the scaled variable t = rho / rho_max (coefficient k
-/// multiplied by rho_max^k), which keeps every term of the Horner sum near 1 in f32.
+/// Both polynomials are stored in scaled variables so that every Horner step stays near 1 in
+/// f32: `ss` in t = rho / rho_scale (coefficient k times rho_scale^k), `invpol` in
+/// t = theta / (pi/2) (coefficient k times (pi/2)^k).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct OcamParams {
@@ -27,13 +29,15 @@ pub struct OcamParams {
     pub n_ss: u32,
     /// Number of `invpol` coefficients.
     pub n_invpol: u32,
-    /// rho_max, the scale of the `ss` variable.
+    /// rho_max, the scale of the `ss` variable and the lens domain's radius.
     pub rho_scale: f32,
+    /// The largest off-axis angle the lens sees (radians): rays beyond have no source.
+    pub max_off_axis: f32,
     /// Padding to the 16-byte alignment of the arrays.
-    pub _pad: [f32; 3],
+    pub _pad: [f32; 2],
     /// `ss[k] * rho_scale^k`, packed four to a vec4.
     pub ss: [[f32; 4]; MAX_COEFFS / 4],
-    /// `invpol[k]`, packed four to a vec4.
+    /// `invpol[k] * (pi/2)^k`, packed four to a vec4.
     pub invpol: [[f32; 4]; MAX_COEFFS / 4],
 }
 
@@ -49,6 +53,7 @@ impl OcamParams {
     /// The f32 parameters of a (validated) model.
     pub fn new(m: &OcamModel) -> Self {
         let rho_scale = m.max_radius().max(1.0);
+        let half_pi = std::f64::consts::FRAC_PI_2;
         OcamParams {
             centre: [m.xc as f32, m.yc as f32],
             inv_det: (1.0 / (m.c - m.d * m.e)) as f32,
@@ -58,9 +63,10 @@ impl OcamParams {
             n_ss: m.ss.len() as u32,
             n_invpol: m.invpol.len() as u32,
             rho_scale: rho_scale as f32,
-            _pad: [0.0; 3],
+            max_off_axis: m.field_of_view().max_off_axis_deg.to_radians() as f32,
+            _pad: [0.0; 2],
             ss: pack(m.ss.iter().zip(0..).map(|(a, k)| a * rho_scale.powi(k))),
-            invpol: pack(m.invpol.iter().copied()),
+            invpol: pack(m.invpol.iter().zip(0..).map(|(a, k)| a * half_pi.powi(k))),
         }
     }
 }
@@ -89,4 +95,62 @@ pub struct UnprojectParams {
     pub row0: u32,
     /// Padding.
     pub _pad: u32,
+}
+
+/// View kinds in `ViewParams.kind` (`shaders/common/view.wgsl`).
+pub mod view_kind {
+    /// A pinhole (the OCamCalib sf view is one too).
+    pub const PERSPECTIVE: u32 = 0;
+}
+
+/// `ViewParams` in `shaders/common/view.wgsl`: an output view and the projection method.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct ViewParams {
+    /// Virtual camera frame -> fisheye frame.
+    pub rotation: Mat3Std140,
+    /// One of [`view_kind`].
+    pub kind: u32,
+    /// Output width.
+    pub width: u32,
+    /// Output rows in this tile.
+    pub rows: u32,
+    /// First output row of this tile.
+    pub row0: u32,
+    /// 0 = invpol, 1 = exact (Newton steps from the invpol guess).
+    pub method: u32,
+    /// Newton steps of the exact method.
+    pub newton_steps: u32,
+    /// Padding.
+    pub _pad: [u32; 2],
+    /// Perspective: (fx, fy, cx, cy).
+    pub k: [f32; 4],
+    /// Perspective: (skew, 0, 0, 0).
+    pub k2: [f32; 4],
+}
+
+/// Newton steps of the GPU exact inverse from the invpol guess: invpol is within ~0.1 px, and
+/// each step squares the relative error, so 3 reach f32 resolution (measured in tests).
+pub const EXACT_NEWTON_STEPS: u32 = 3;
+
+impl ViewParams {
+    /// The f32 parameters of `view` for output rows `row0 .. row0 + rows`.
+    pub fn new(view: &View, projection: Projection, row0: u32, rows: u32) -> Self {
+        let k = view.pinhole_intrinsics();
+        ViewParams {
+            rotation: mat3(&view.rotation),
+            kind: view_kind::PERSPECTIVE,
+            width: view.width,
+            rows,
+            row0,
+            method: match projection {
+                Projection::Invpol => 0,
+                Projection::Exact => 1,
+            },
+            newton_steps: EXACT_NEWTON_STEPS,
+            _pad: [0; 2],
+            k: [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32],
+            k2: [k.skew as f32, 0.0, 0.0, 0.0],
+        }
+    }
 }

@@ -1,0 +1,43 @@
+//! f64 twin of `shaders/lut.wgsl`: the remap LUT of a view.
+
+use glam::DVec2;
+
+use crate::camera::OcamModel;
+use crate::error::Result;
+use crate::image::{RemapLut, NO_SOURCE};
+use crate::view::{Projection, View};
+
+/// For every output pixel of `view`, the fisheye pixel (col, row) it shows, in f64; `None`
+/// where the lens does not see the ray (only with [`Projection::Exact`]).
+pub fn lut_f64(
+    model: &OcamModel,
+    view: &View,
+    projection: Projection,
+) -> Result<Vec<Option<DVec2>>> {
+    model.validate()?;
+    let exact = model.exact_inverse();
+    let mut out = Vec::with_capacity(view.width as usize * view.height as usize);
+    for i in 0..view.height {
+        for j in 0..view.width {
+            let ray = view.ray(i as f64, j as f64);
+            let px = match projection {
+                Projection::Invpol => Some(model.world2cam(ray)),
+                Projection::Exact => exact.world2cam(ray),
+            };
+            // (row, col) -> (col, row) = (mapx, mapy)
+            out.push(px.map(|p| DVec2::new(p.y, p.x)));
+        }
+    }
+    Ok(out)
+}
+
+/// The same LUT as f32 (mapx, mapy) with [`NO_SOURCE`] where there is no source: with
+/// [`ViewKind::PerspectiveSf`](crate::view::ViewKind::PerspectiveSf) and the default size this
+/// is the toolbox's `create_perspecive_undistortion_LUT`.
+pub fn lut(model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+    let map = lut_f64(model, view, projection)?
+        .into_iter()
+        .map(|p| p.map_or([NO_SOURCE; 2], |p| [p.x as f32, p.y as f32]))
+        .collect();
+    RemapLut::new(view.width, view.height, map)
+}

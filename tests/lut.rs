@@ -1,0 +1,166 @@
+//! The GPU LUT kernel against its f64 twin over every pixel, on the real 185° calibration and a
+//! synthetic lens wider than 200°, for the OCamCalib sf view and rotated pinhole views.
+
+mod common;
+
+use glam::DVec2;
+use omniwarp::camera::{InvpolFitOptions, OcamModel};
+use omniwarp::image::NO_SOURCE;
+use omniwarp::{Pinhole, Projection, View, SO3};
+
+type TestResult = Result<(), Box<dyn std::error::Error>>;
+
+/// The issue's bound for GPU (f32) vs CPU (f64) LUTs over every pixel that has a source.
+const LUT_TOL_PX: f64 = 2e-3;
+
+/// Pixels whose ray is within this angle (rad) of the lens's field-of-view edge may be judged
+/// visible by one side and not by the other (f32 vs f64 of the same boundary).
+const FOV_EDGE_TOL_RAD: f64 = 1e-5;
+
+pub fn wide_lens() -> OcamModel {
+    let mut m = OcamModel {
+        ss: vec![-300.0, 0.0, 1.2e-3],
+        invpol: vec![0.0],
+        xc: 699.5,
+        yc: 699.5,
+        c: 1.0,
+        d: 0.0,
+        e: 0.0,
+        height: 1400,
+        width: 1400,
+    };
+    m.invpol = m
+        .fit_inverse_polynomial(&InvpolFitOptions::default())
+        .expect("fit")
+        .invpol;
+    m
+}
+
+struct Worst {
+    err: f64,
+    at: (u32, u32),
+    gpu: [f32; 2],
+    cpu: DVec2,
+}
+
+fn compare(name: &str, model: &OcamModel, view: &View, projection: Projection) -> TestResult {
+    let Some(ctx) = common::gpu() else {
+        return Ok(());
+    };
+    let gpu = omniwarp::gpu::lut::lut(ctx, model, view, projection)?;
+    let cpu = omniwarp::cpu::lut_f64(model, view, projection)?;
+    let max_off_axis = model.field_of_view().max_off_axis_deg.to_radians();
+    let mut worst = Worst {
+        err: 0.0,
+        at: (0, 0),
+        gpu: [0.0; 2],
+        cpu: DVec2::ZERO,
+    };
+    let (mut compared, mut no_source) = (0u64, 0u64);
+    let inside = |p: DVec2| {
+        p.x >= -1.0 && p.y >= -1.0 && p.x <= model.width as f64 && p.y <= model.height as f64
+    };
+    for y in 0..view.height {
+        for x in 0..view.width {
+            let g = gpu.at(x, y);
+            let c = cpu[(y * view.width + x) as usize];
+            match c {
+                Some(c) if g[0] != NO_SOURCE => {
+                    if !inside(c) {
+                        continue; // samples the border either way
+                    }
+                    compared += 1;
+                    let err = DVec2::new(g[0] as f64, g[1] as f64).distance(c);
+                    if err > worst.err {
+                        worst = Worst {
+                            err,
+                            at: (x, y),
+                            gpu: g,
+                            cpu: c,
+                        };
+                    }
+                }
+                None if g[0] == NO_SOURCE => no_source += 1,
+                _ => {
+                    let ray = view.ray(y as f64, x as f64).normalize();
+                    let off = ray.x.hypot(ray.y).atan2(-ray.z);
+                    assert!(
+                        (off - max_off_axis).abs() < FOV_EDGE_TOL_RAD,
+                        "{name}: pixel (x {x}, y {y}) visible on one side only: GPU {g:?}, CPU {c:?}, \
+                         {:.6}° off axis, lens edge {:.6}°",
+                        off.to_degrees(),
+                        max_off_axis.to_degrees()
+                    );
+                }
+            }
+        }
+    }
+    println!(
+        "{name} ({projection:?}, {}x{}): worst |GPU - CPU| {:.3e} px at (x {}, y {}) (GPU {:?}, CPU {:?}); \
+         {compared} pixels compared, {no_source} without source",
+        view.width, view.height, worst.err, worst.at.0, worst.at.1, worst.gpu, worst.cpu
+    );
+    assert!(compared > 10_000, "{name}: only {compared} pixels compared");
+    assert!(
+        worst.err <= LUT_TOL_PX,
+        "{name} ({projection:?}): pixel (x {}, y {}): GPU {:?} vs CPU {:?}: {:e} px > {LUT_TOL_PX:e}",
+        worst.at.0,
+        worst.at.1,
+        worst.gpu,
+        worst.cpu,
+        worst.err
+    );
+    Ok(())
+}
+
+#[test]
+fn sf_view_of_the_real_calibration() -> TestResult {
+    let m = omniwarp::assets::sample_model();
+    let view = View::perspective_sf(4.0, m.width, m.height)?;
+    compare("matsuren sf=4", &m, &view, Projection::Invpol)?;
+    compare("matsuren sf=4", &m, &view, Projection::Exact)
+}
+
+#[test]
+fn rotated_pinhole_views_of_the_real_calibration() -> TestResult {
+    let m = omniwarp::assets::sample_model();
+    let k = Pinhole::from_hfov(960, 720, 100f64.to_radians())?;
+    // Looking 60° to the side and down: the view reaches the 185° lens's edge.
+    let view = View::pinhole(k, 960, 720)?.rotated(SO3::from_euler_zyx(0.0, 1.05, 0.2));
+    compare("matsuren pinhole rotated", &m, &view, Projection::Invpol)?;
+    compare("matsuren pinhole rotated", &m, &view, Projection::Exact)?;
+    let skewed = Pinhole {
+        skew: 3.0,
+        fy: k.fy * 1.1,
+        ..k
+    };
+    let view = View::pinhole(skewed, 960, 720)?;
+    compare("matsuren pinhole skew", &m, &view, Projection::Exact)
+}
+
+#[test]
+fn views_beyond_90_degrees_of_a_lens_wider_than_200() -> TestResult {
+    let m = wide_lens();
+    assert!(m.field_of_view().horizontal_deg > 200.0);
+    let k = Pinhole::from_hfov(800, 600, 90f64.to_radians())?;
+    // Looking 95° off the fisheye's axis: much of the view is behind the image plane.
+    let view =
+        View::pinhole(k, 800, 600)?.rotated(SO3::from_euler_zyx(0.0, 95f64.to_radians(), 0.0));
+    compare("wide 224° sideways", &m, &view, Projection::Invpol)?;
+    compare("wide 224° sideways", &m, &view, Projection::Exact)?;
+    let view = View::perspective_sf(2.0, 1400, 1400)?;
+    compare("wide 224° sf=2", &m, &view, Projection::Exact)
+}
+
+#[test]
+fn the_sf_view_is_the_toolbox_lut() -> TestResult {
+    // Output pixel (H/2, W/2) looks along the axis: it maps to exactly the centre.
+    let m = omniwarp::assets::sample_model();
+    let view = View::perspective_sf(4.0, 640, 480)?;
+    let lut = omniwarp::cpu::lut(&m, &view, Projection::Invpol)?;
+    assert_eq!(lut.at(320, 240), [m.yc as f32, m.xc as f32]);
+    // Any other pixel: world2cam of M = (i - H/2, j - W/2, -W/sf), as (col, row).
+    let p = m.world2cam(glam::DVec3::new(100.0 - 240.0, 7.0 - 320.0, -640.0 / 4.0));
+    assert_eq!(lut.at(7, 100), [p.y as f32, p.x as f32]);
+    Ok(())
+}
