@@ -16,6 +16,14 @@ pub enum Error {
         /// What was expected and what was found.
         msg: String,
     },
+    /// A data file (image, LUT) could not be read or is malformed.
+    #[error("{}: {msg}", path.display())]
+    BadFile {
+        /// The file.
+        path: PathBuf,
+        /// What was wrong.
+        msg: String,
+    },
     /// A camera model or view parameter is out of its valid range.
     #[error("invalid {what}: {msg}")]
     InvalidParameter {

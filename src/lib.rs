@@ -19,6 +19,7 @@
 #![deny(missing_docs)]
 
 pub mod assets;
+pub mod backend;
 pub mod camera;
 pub mod cpu;
 mod error;
@@ -28,6 +29,7 @@ pub mod io;
 pub mod lie;
 pub mod view;
 
+pub use backend::Backend;
 pub use camera::{OcamModel, Pinhole};
 pub use error::{Error, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};

@@ -246,7 +246,7 @@ fn gpu_commands_print_no_driver_noise() -> TestResult {
         !err.contains("XDG_RUNTIME_DIR") && !err.contains("panicked"),
         "{err}"
     );
-    for f in ["rays.png", "calib_results.txt", "info.json", "NOTICE.md"] {
+    for f in ["perspective_sf4.png", "rays.png", "calib_results.txt", "info.json", "NOTICE.md"] {
         assert!(d.join(f).is_file(), "demo did not write {f}");
     }
     let notice = std::fs::read_to_string(d.join("NOTICE.md"))?;

@@ -251,3 +251,19 @@ fn validation_names_the_broken_invariant() {
     m.width = 0;
     assert!(m.validate().unwrap_err().to_string().contains("width"));
 }
+
+#[test]
+fn a_scaled_model_sees_the_same_rays() -> TestResult {
+    let m = sample();
+    let half = m.scaled(0.5, 800, 800)?;
+    for (r, c) in [(10.0, 20.0), (400.0, 1200.0), (m.xc, m.yc), (1599.0, 3.0)] {
+        let a = m.cam2world(r, c);
+        let b = half.cam2world(0.5 * (r + 0.5) - 0.5, 0.5 * (c + 0.5) - 0.5);
+        assert!((a - b).length() < 1e-12, "({r}, {c}): {a} vs {b}");
+        let p = half.world2cam(a);
+        let q = m.world2cam(a);
+        assert!((p * 2.0 + glam::DVec2::splat(0.5) - q).length() < 1e-9, "{p} vs {q}");
+    }
+    assert!(m.scaled(0.0, 1, 1).is_err());
+    Ok(())
+}

@@ -195,6 +195,26 @@ impl OcamModel {
         Ok(())
     }
 
+    /// The same lens for images resampled by `scale` (e.g. 0.5 for half resolution) to
+    /// `width` x `height`: pixel centres map by x' = scale (x + 0.5) - 0.5, radii by `scale`.
+    pub fn scaled(&self, scale: f64, width: u32, height: u32) -> Result<OcamModel> {
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(Error::param("scale", format!("{scale} (must be > 0)")));
+        }
+        let m = OcamModel {
+            // ss'(rho') = scale ss(rho' / scale): a_k' = a_k scale^(1 - k).
+            ss: self.ss.iter().zip(0..).map(|(a, k)| a * scale.powi(1 - k)).collect(),
+            invpol: self.invpol.iter().map(|a| a * scale).collect(),
+            xc: scale * (self.xc + 0.5) - 0.5,
+            yc: scale * (self.yc + 0.5) - 0.5,
+            width,
+            height,
+            ..self.clone()
+        };
+        m.validate()?;
+        Ok(m)
+    }
+
     /// Pixel (row, col) -> unit ray, bit-for-bit the toolbox's `cam2world` in double.
     pub fn cam2world(&self, row: f64, col: f64) -> DVec3 {
         let invdet = 1.0 / (self.c - self.d * self.e);

@@ -3,6 +3,7 @@
 mod context;
 pub mod kernels;
 pub mod lut;
+pub mod points;
 pub(crate) mod readback;
 pub mod shaders;
 pub mod uniforms;

@@ -33,5 +33,17 @@ pub const LUT: KernelSource = KernelSource {
     parts: &[CAMERA, VIEW, include_str!("../../shaders/lut.wgsl")],
 };
 
+/// cam2world over a list of pixels.
+pub const CAM2WORLD_POINTS: KernelSource = KernelSource {
+    name: "cam2world_points",
+    parts: &[CAMERA, include_str!("../../shaders/cam2world_points.wgsl")],
+};
+
+/// world2cam (invpol or exact) over a list of rays.
+pub const WORLD2CAM_POINTS: KernelSource = KernelSource {
+    name: "world2cam_points",
+    parts: &[CAMERA, include_str!("../../shaders/world2cam_points.wgsl")],
+};
+
 /// Every kernel, for validation and pipeline warm-up.
-pub const ALL: &[KernelSource] = &[UNPROJECT, LUT];
+pub const ALL: &[KernelSource] = &[UNPROJECT, LUT, CAM2WORLD_POINTS, WORLD2CAM_POINTS];

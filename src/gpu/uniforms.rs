@@ -154,3 +154,17 @@ impl ViewParams {
         }
     }
 }
+
+/// `PointsParams` in `shaders/cam2world_points.wgsl` and `shaders/world2cam_points.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct PointsParams {
+    /// Number of points.
+    pub count: u32,
+    /// world2cam: 0 = invpol, 1 = exact.
+    pub method: u32,
+    /// Newton steps of the exact method.
+    pub newton_steps: u32,
+    /// Padding.
+    pub _pad0: u32,
+}

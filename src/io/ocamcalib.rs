@@ -250,18 +250,8 @@ pub fn to_string(model: &OcamModel) -> String {
 pub fn write(model: &OcamModel, path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
     model.validate()?;
-    let io_err = |source| Error::Io {
-        path: path.to_path_buf(),
-        source,
-    };
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, to_string(model)).map_err(io_err)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io_err(e)
+    crate::io::atomic_write(path, |mut f| {
+        use std::io::Write;
+        f.write_all(to_string(model).as_bytes())
     })
 }

@@ -27,3 +27,54 @@ pub fn gpu() -> Option<&'static GpuContext> {
     })
     .as_ref()
 }
+
+/// A smooth procedural scene on the sphere of directions (values 0..255): sums of plane waves
+/// of a unit ray, periods of 4° to 30°, so that it has detail at every scale the views see and
+/// no alias in a 1600 px, 185° fisheye (about 0.12° per pixel).
+pub fn scene(d: glam::DVec3) -> [f64; 3] {
+    let d = d.normalize();
+    let wave = |a: f64, b: f64, c: f64, phase: f64| (a * d.x + b * d.y + c * d.z + phase).sin();
+    let r = 0.5 + 0.22 * wave(12.0, 3.0, -2.0, 0.3) + 0.18 * wave(-35.0, 60.0, 10.0, 1.1);
+    let g = 0.5 + 0.2 * wave(4.0, -14.0, 6.0, 2.0) + 0.2 * wave(50.0, 20.0, -45.0, 0.7);
+    let b = 0.5 + 0.25 * wave(-9.0, 7.0, 11.0, 0.1) + 0.15 * wave(30.0, -70.0, 25.0, 2.4);
+    [r * 255.0, g * 255.0, b * 255.0]
+}
+
+/// An RGB8 image of `scene` seen through `ray(row, col)` (None: black), point-sampled.
+pub fn render(
+    width: u32,
+    height: u32,
+    ray: impl Fn(f64, f64) -> Option<glam::DVec3>,
+) -> omniwarp::ImageBuf {
+    let mut img = omniwarp::ImageBuf::new(width, height, omniwarp::PixelFormat::Rgb8)
+        .expect("valid size");
+    for y in 0..height {
+        for x in 0..width {
+            if let Some(d) = ray(y as f64, x as f64) {
+                for (c, v) in scene(d).into_iter().enumerate() {
+                    img.set(x, y, c as u32, omniwarp::image::quantize(img.format, v));
+                }
+            }
+        }
+    }
+    img
+}
+
+/// PSNR (dB, peak 255) over the pixels where `mask` is true, and how many there were.
+pub fn psnr(a: &omniwarp::ImageBuf, b: &omniwarp::ImageBuf, mask: impl Fn(u32, u32) -> bool) -> (f64, u64) {
+    let (mut sum, mut n) = (0.0, 0u64);
+    for y in 0..a.height {
+        for x in 0..a.width {
+            if !mask(x, y) {
+                continue;
+            }
+            for c in 0..a.format.channels() {
+                let d = a.get(x, y, c) - b.get(x, y, c);
+                sum += d * d;
+            }
+            n += 1;
+        }
+    }
+    let mse = sum / (n.max(1) * u64::from(a.format.channels())) as f64;
+    (10.0 * (255.0 * 255.0 / mse.max(1e-12)).log10(), n)
+}

@@ -87,6 +87,22 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     img.save(&rays_png)
         .with_context(|| format!("writing {}", rays_png.display()))?;
 
+    // The toolbox's own undistortion: the sf = 4 perspective LUT, bilinear, constant 0 border.
+    let photo = omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "<bundled image>")?;
+    let view = omniwarp::View::perspective_sf(4.0, model.width, model.height)?;
+    let backend = ctx.as_ref().map_or(omniwarp::Backend::Cpu, omniwarp::Backend::Gpu);
+    let t = Instant::now();
+    let persp = backend.undistort(
+        &model,
+        &view,
+        omniwarp::Projection::Invpol,
+        &photo,
+        &omniwarp::SampleOptions::default(),
+    )?;
+    let persp_png = a.out_dir.join("perspective_sf4.png");
+    println!("undistort        sf = 4 perspective {}x{} ({})", view.width, view.height, ms(t));
+    omniwarp::io::image::write(&persp, &persp_png)?;
+
     let calib_out = a.out_dir.join("calib_results.txt");
     omniwarp::io::ocamcalib::write(&model, &calib_out)?;
     let back = omniwarp::io::ocamcalib::read(&calib_out)?;
@@ -102,7 +118,8 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     .with_context(|| format!("writing {}", json.display()))?;
     std::fs::write(a.out_dir.join("NOTICE.md"), omniwarp::assets::SAMPLE_NOTICE)?;
     println!(
-        "wrote            {} (unprojection map), {} (full precision, reads back identically), {}",
+        "wrote            {}, {} (unprojection map), {} (full precision, reads back identically), {}",
+        persp_png.display(),
         rays_png.display(),
         calib_out.display(),
         json.display()

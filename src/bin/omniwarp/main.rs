@@ -6,6 +6,7 @@
 mod demo;
 mod info;
 mod points;
+mod warp;
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -29,6 +30,12 @@ enum Command {
     Cam2world(points::Cam2worldArgs),
     /// Rays to pixels: reads `X,Y,Z` CSV lines on stdin, writes `row,col`.
     World2cam(points::World2camArgs),
+    /// Write the remap LUT of a view as a float32 .npy (H, W, 2): mapx, mapy.
+    Lut(warp::LutArgs),
+    /// Undistort a fisheye image into a perspective view.
+    Undistort(warp::UndistortArgs),
+    /// Sample an image through a LUT .npy.
+    Remap(warp::RemapArgs),
     /// List the GPU adapters this machine offers.
     Devices,
     /// Run the main job on the bundled sample calibration and image; writes ./omniwarp-demo/.
@@ -83,6 +90,9 @@ fn whoami_uid() -> String {
 /// Opens the GPU for `backend`, or `None` for the CPU (with a warning when `auto` falls back).
 pub fn open_backend(backend: BackendArg) -> anyhow::Result<Option<omniwarp::gpu::GpuContext>> {
     use omniwarp::gpu::{GpuContext, GpuOptions};
+    if backend != BackendArg::Cpu {
+        quiet_gpu_env();
+    }
     match backend {
         BackendArg::Cpu => Ok(None),
         BackendArg::Gpu => Ok(Some(GpuContext::new(&GpuOptions::default())?)),
@@ -114,6 +124,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Demo(a) => demo::run(a),
+        Command::Lut(a) => warp::lut(a),
+        Command::Undistort(a) => warp::undistort(a),
+        Command::Remap(a) => warp::remap(a),
     }
 }
 

@@ -5,7 +5,30 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
-use glam::DVec3;
+use glam::{DVec2, DVec3};
+use omniwarp::Projection;
+
+/// Where the points commands compute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum PointsBackend {
+    /// f64 on the CPU, bit for bit the toolbox (the default).
+    #[default]
+    Cpu,
+    /// f32 WGSL kernels on the GPU (about 1e-4 px / 1e-7 rad).
+    Gpu,
+    /// The GPU when there is one, else the CPU.
+    Auto,
+}
+
+impl PointsBackend {
+    fn open(self) -> anyhow::Result<Option<omniwarp::gpu::GpuContext>> {
+        crate::open_backend(match self {
+            PointsBackend::Cpu => crate::BackendArg::Cpu,
+            PointsBackend::Gpu => crate::BackendArg::Gpu,
+            PointsBackend::Auto => crate::BackendArg::Auto,
+        })
+    }
+}
 
 /// Arguments of `omniwarp cam2world`.
 #[derive(Debug, Args)]
@@ -13,6 +36,9 @@ pub struct Cam2worldArgs {
     /// The OCamCalib calibration file (calib_results.txt).
     #[arg(long, value_name = "FILE")]
     calib: PathBuf,
+    /// cpu: f64, the toolbox's formula; gpu: the f32 kernel.
+    #[arg(long, value_enum, default_value_t)]
+    backend: PointsBackend,
 }
 
 /// How `world2cam` maps rays to pixels.
@@ -34,6 +60,9 @@ pub struct World2camArgs {
     /// invpol: the toolbox's formula; exact: the exact inverse (`nan,nan` where the lens cannot see).
     #[arg(long, value_enum, default_value_t)]
     method: Method,
+    /// cpu: f64, the toolbox's formula; gpu: the f32 kernel.
+    #[arg(long, value_enum, default_value_t)]
+    backend: PointsBackend,
 }
 
 /// Formats an f64 in its shortest round-trip form (`nan` for NaN).
@@ -68,23 +97,28 @@ fn fields<const N: usize>(line: &str) -> Option<Result<[f64; N], String>> {
     Some(Ok(out))
 }
 
-/// Reads stdin line by line, mapping each line of `N` numbers through `f`.
-fn stream<const N: usize>(
-    columns: &str,
-    mut f: impl FnMut([f64; N]) -> String,
-) -> anyhow::Result<()> {
+/// Reads every line of stdin as `N` numbers (a first non-numeric line is a header).
+fn read_points<const N: usize>(columns: &str) -> anyhow::Result<Vec<[f64; N]>> {
     let stdin = std::io::stdin().lock();
-    let mut out = BufWriter::new(std::io::stdout().lock());
+    let mut points = vec![];
     for (i, line) in stdin.lines().enumerate() {
         let line_no = i + 1;
         let line = line.with_context(|| format!("<stdin>:{line_no}: cannot read"))?;
         let text = line.trim();
         match fields::<N>(text) {
-            Some(Ok(v)) => writeln!(out, "{}", f(v))?,
+            Some(Ok(v)) => points.push(v),
             Some(Err(msg)) => bail!("<stdin>:{line_no}: {msg} ({columns})"),
             None if line_no == 1 => {} // a header
             None => bail!("<stdin>:{line_no}: expected {columns}, found {text:?}"),
         }
+    }
+    Ok(points)
+}
+
+fn write_lines(lines: impl Iterator<Item = String>) -> anyhow::Result<()> {
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    for l in lines {
+        writeln!(out, "{l}")?;
     }
     out.flush()?;
     Ok(())
@@ -92,24 +126,41 @@ fn stream<const N: usize>(
 
 pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
-    stream::<2>("row,col", |[row, col]| {
-        let r = model.cam2world(row, col);
-        format!("{},{},{}", num(r.x), num(r.y), num(r.z))
-    })
+    let points = read_points::<2>("row,col")?;
+    let rays: Vec<DVec3> = match a.backend.open()? {
+        Some(ctx) => {
+            let px: Vec<DVec2> = points.iter().map(|&[r, c]| DVec2::new(r, c)).collect();
+            omniwarp::gpu::points::cam2world(&ctx, &model, &px)?
+        }
+        None => points.iter().map(|&[r, c]| model.cam2world(r, c)).collect(),
+    };
+    write_lines(rays.iter().map(|r| format!("{},{},{}", num(r.x), num(r.y), num(r.z))))
 }
 
 pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
-    let exact = model.exact_inverse();
-    stream::<3>("X,Y,Z", |[x, y, z]| {
-        let p = DVec3::new(x, y, z);
-        let px = match a.method {
-            Method::Invpol => Some(model.world2cam(p)),
-            Method::Exact => exact.world2cam(p),
-        };
-        match px {
-            Some(px) => format!("{},{}", num(px.x), num(px.y)),
-            None => "nan,nan".into(),
+    let rays: Vec<DVec3> = read_points::<3>("X,Y,Z")?
+        .into_iter()
+        .map(DVec3::from_array)
+        .collect();
+    let projection = match a.method {
+        Method::Invpol => Projection::Invpol,
+        Method::Exact => Projection::Exact,
+    };
+    let pixels: Vec<Option<DVec2>> = match a.backend.open()? {
+        Some(ctx) => omniwarp::gpu::points::world2cam(&ctx, &model, &rays, projection)?,
+        None => {
+            let exact = model.exact_inverse();
+            rays.iter()
+                .map(|&p| match projection {
+                    Projection::Invpol => Some(model.world2cam(p)),
+                    Projection::Exact => exact.world2cam(p),
+                })
+                .collect()
         }
-    })
+    };
+    write_lines(pixels.iter().map(|px| match px {
+        Some(px) => format!("{},{}", num(px.x), num(px.y)),
+        None => "nan,nan".into(),
+    }))
 }

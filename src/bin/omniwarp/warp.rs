@@ -1,0 +1,251 @@
+//! `lut`, `undistort` and `remap`: views, sampling options and backends from the command line.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use clap::{Args, ValueEnum};
+use omniwarp::image::{Border, Interp, SampleOptions};
+use omniwarp::{Backend, OcamModel, Projection, View};
+
+use crate::{open_backend, BackendArg};
+
+/// `WxH`, width first, as in ffmpeg and ImageMagick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Size {
+    pub width: u32,
+    pub height: u32,
+}
+
+pub fn parse_size(s: &str) -> Result<Size, String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("{s:?} is not WxH (e.g. 640x480: 640 wide, 480 high)"))?;
+    let side = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| n > 0 && n <= omniwarp::image::MAX_SIDE)
+            .ok_or_else(|| format!("{v:?} in {s:?} is not a size from 1 to {}", omniwarp::image::MAX_SIDE))
+    };
+    Ok(Size { width: side(w)?, height: side(h)? })
+}
+
+/// `world2cam` method on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum MethodArg {
+    /// The toolbox's inverse polynomial.
+    #[default]
+    Invpol,
+    /// The exact inverse of cam2world.
+    Exact,
+}
+
+impl From<MethodArg> for Projection {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Invpol => Projection::Invpol,
+            MethodArg::Exact => Projection::Exact,
+        }
+    }
+}
+
+/// The output view.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// OCamCalib-compatible perspective view with this zoom factor (focal length W/sf); the
+    /// toolbox's own programs use 4, which is the default.
+    #[arg(long, value_name = "S")]
+    sf: Option<f64>,
+    /// Output size WxH (width x height); default: the calibration's image size.
+    #[arg(long, value_name = "WxH", value_parser = parse_size)]
+    size: Option<Size>,
+    /// How rays become fisheye pixels: the toolbox's invpol, or the exact inverse.
+    #[arg(long, value_enum, default_value_t)]
+    method: MethodArg,
+}
+
+/// The toolbox's default zoom factor.
+const DEFAULT_SF: f64 = 4.0;
+
+impl ViewArgs {
+    pub fn view(&self, model: &OcamModel) -> anyhow::Result<View> {
+        let size = self.size.unwrap_or(Size { width: model.width, height: model.height });
+        Ok(View::perspective_sf(self.sf.unwrap_or(DEFAULT_SF), size.width, size.height)?)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum InterpArg {
+    Nearest,
+    #[default]
+    Bilinear,
+    Bicubic,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum BorderArg {
+    /// The --fill value.
+    #[default]
+    Constant,
+    /// The nearest edge pixel.
+    Replicate,
+    /// Mirrored, edge repeated (OpenCV BORDER_REFLECT).
+    Reflect,
+    /// Leave the output pixel (the fill value on a new output).
+    Transparent,
+}
+
+/// How the source is sampled.
+#[derive(Debug, Args)]
+pub struct SampleArgs {
+    /// Interpolation.
+    #[arg(long, value_enum, default_value_t)]
+    interp: InterpArg,
+    /// What samples outside the source read.
+    #[arg(long, value_enum, default_value_t)]
+    border: BorderArg,
+    /// The constant border value in the image's units (0..255 for 8-bit): one value, or one per
+    /// channel separated by commas.
+    #[arg(long, value_name = "V", default_value = "0")]
+    fill: String,
+}
+
+impl SampleArgs {
+    pub fn options(&self) -> anyhow::Result<SampleOptions> {
+        let vals: Vec<f64> = self
+            .fill
+            .split(',')
+            .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+            .collect::<Option<_>>()
+            .with_context(|| format!("--fill {:?}: expected numbers separated by commas", self.fill))?;
+        let fill = match vals[..] {
+            [v] => [v; 4],
+            [a, b, c] => [a, b, c, 255.0],
+            [a, b, c, d] => [a, b, c, d],
+            _ => bail!("--fill {:?}: give 1, 3 or 4 values", self.fill),
+        };
+        Ok(SampleOptions {
+            interp: match self.interp {
+                InterpArg::Nearest => Interp::Nearest,
+                InterpArg::Bilinear => Interp::Bilinear,
+                InterpArg::Bicubic => Interp::Bicubic,
+            },
+            border: match self.border {
+                BorderArg::Constant => Border::Constant,
+                BorderArg::Replicate => Border::Replicate,
+                BorderArg::Reflect => Border::Reflect,
+                BorderArg::Transparent => Border::Transparent,
+            },
+            fill,
+        })
+    }
+}
+
+/// Arguments of `omniwarp lut`.
+#[derive(Debug, Args)]
+pub struct LutArgs {
+    /// The OCamCalib calibration file (calib_results.txt).
+    #[arg(long, value_name = "FILE")]
+    calib: PathBuf,
+    /// The output .npy: float32 (H, W, 2), [..., 0] = mapx (source column), [..., 1] = mapy
+    /// (source row); pixels with no source hold -1e6 in both.
+    #[arg(long, value_name = "FILE.npy")]
+    out: PathBuf,
+    #[command(flatten)]
+    view: ViewArgs,
+    /// Where the work runs.
+    #[arg(long, value_enum, default_value_t)]
+    backend: BackendArg,
+}
+
+/// Arguments of `omniwarp undistort`.
+#[derive(Debug, Args)]
+pub struct UndistortArgs {
+    /// The OCamCalib calibration file (calib_results.txt).
+    #[arg(long, value_name = "FILE")]
+    calib: PathBuf,
+    /// The fisheye image (PNG, JPEG, TIFF; 8 or 16 bits, gray or colour).
+    input: PathBuf,
+    /// The output image (.png, .jpg, .tiff); default INPUT's name with `.undistorted.png`.
+    #[arg(short, long, value_name = "OUTPUT")]
+    output: Option<PathBuf>,
+    #[command(flatten)]
+    view: ViewArgs,
+    #[command(flatten)]
+    sample: SampleArgs,
+    /// Where the work runs.
+    #[arg(long, value_enum, default_value_t)]
+    backend: BackendArg,
+}
+
+/// Arguments of `omniwarp remap`.
+#[derive(Debug, Args)]
+pub struct RemapArgs {
+    /// A LUT .npy as `omniwarp lut` writes it (float32 or float64, shape (H, W, 2)).
+    #[arg(long, value_name = "FILE.npy")]
+    lut: PathBuf,
+    /// The source image.
+    input: PathBuf,
+    /// The output image (.png, .jpg, .tiff).
+    #[arg(short, long, value_name = "OUTPUT")]
+    output: PathBuf,
+    #[command(flatten)]
+    sample: SampleArgs,
+    /// Where the work runs.
+    #[arg(long, value_enum, default_value_t)]
+    backend: BackendArg,
+}
+
+fn with_backend<T>(arg: BackendArg, f: impl FnOnce(Backend<'_>) -> anyhow::Result<T>) -> anyhow::Result<T> {
+    let ctx = open_backend(arg)?;
+    f(ctx.as_ref().map_or(Backend::Cpu, Backend::Gpu))
+}
+
+/// Refuses to write over an input file.
+fn check_output(output: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
+    let out = std::fs::canonicalize(output).ok();
+    for input in inputs {
+        if out.is_some() && out == std::fs::canonicalize(input).ok() {
+            bail!("{}: the output would overwrite the input", output.display());
+        }
+    }
+    Ok(())
+}
+
+pub fn lut(a: LutArgs) -> anyhow::Result<()> {
+    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let view = a.view.view(&model)?;
+    check_output(&a.out, &[&a.calib])?;
+    let lut = with_backend(a.backend, |b| Ok(b.lut(&model, &view, a.view.method.into())?))?;
+    omniwarp::io::npy::write_lut(&lut, &a.out)?;
+    Ok(())
+}
+
+pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
+    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let view = a.view.view(&model)?;
+    let opts = a.sample.options()?;
+    let output = a.output.clone().unwrap_or_else(|| {
+        let stem = a.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        a.input.with_file_name(format!("{stem}.undistorted.png"))
+    });
+    omniwarp::io::image::format_for(&output)?;
+    check_output(&output, &[&a.input, &a.calib])?;
+    let src = omniwarp::io::image::read(&a.input)?;
+    let out = with_backend(a.backend, |b| {
+        Ok(b.undistort(&model, &view, a.view.method.into(), &src, &opts)?)
+    })?;
+    omniwarp::io::image::write(&out, &output)?;
+    Ok(())
+}
+
+pub fn remap(a: RemapArgs) -> anyhow::Result<()> {
+    let opts = a.sample.options()?;
+    omniwarp::io::image::format_for(&a.output)?;
+    check_output(&a.output, &[&a.input, &a.lut])?;
+    let lut = omniwarp::io::npy::read_lut(&a.lut)?;
+    let src = omniwarp::io::image::read(&a.input)?;
+    let out = with_backend(a.backend, |b| Ok(b.remap(&src, &lut, &opts, None)?))?;
+    omniwarp::io::image::write(&out, &a.output)?;
+    Ok(())
+}

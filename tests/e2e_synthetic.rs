@@ -1,0 +1,62 @@
+//! End to end with ground truth: a fisheye image of a procedural scene rendered through the
+//! exact model, undistorted to perspective views, against the same scene rendered directly by
+//! those pinholes.
+
+mod common;
+
+use omniwarp::image::{SampleOptions, NO_SOURCE};
+use omniwarp::{Backend, Pinhole, Projection, View, SO3};
+
+type TestResult = Result<(), Box<dyn std::error::Error>>;
+
+/// The bound inside the valid region.
+const MIN_PSNR_DB: f64 = 35.0;
+
+/// Output pixels whose source is within this many pixels of the fisheye image's edge are left
+/// out of the valid region (bilinear there mixes in the border).
+const EDGE_MARGIN_PX: f32 = 2.0;
+
+#[test]
+fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
+    let model = omniwarp::assets::sample_model();
+    let fisheye = common::render(model.width, model.height, |r, c| Some(model.cam2world(r, c)));
+    let k = Pinhole::from_hfov(640, 480, 100f64.to_radians())?;
+    let views = [
+        ("front", View::pinhole(k, 640, 480)?),
+        ("rotated", View::pinhole(k, 640, 480)?.rotated(SO3::from_euler_zyx(0.4, 0.9, -0.3))),
+        ("sf=4", View::perspective_sf(4.0, 800, 800)?),
+    ];
+    let mut backends = vec![Backend::Cpu];
+    if let Some(ctx) = common::gpu() {
+        backends.push(Backend::Gpu(ctx));
+    }
+    for (name, view) in views {
+        let truth = common::render(view.width, view.height, |r, c| Some(view.ray(r, c)));
+        // The valid region: pixels whose exact source lies inside the fisheye image.
+        let lut = omniwarp::cpu::lut(&model, &view, Projection::Exact)?;
+        let (w, h) = (model.width as f32, model.height as f32);
+        let valid = |x: u32, y: u32| {
+            let [c, r] = lut.at(x, y);
+            c != NO_SOURCE
+                && c >= EDGE_MARGIN_PX
+                && r >= EDGE_MARGIN_PX
+                && c <= w - 1.0 - EDGE_MARGIN_PX
+                && r <= h - 1.0 - EDGE_MARGIN_PX
+        };
+        for backend in &backends {
+            for projection in [Projection::Exact, Projection::Invpol] {
+                let out = backend.undistort(&model, &view, projection, &fisheye, &SampleOptions::default())?;
+                let (db, n) = common::psnr(&out, &truth, valid);
+                println!(
+                    "{name} {}x{} ({projection:?}, {}): PSNR {db:.2} dB over {n} valid pixels",
+                    view.width,
+                    view.height,
+                    backend.name()
+                );
+                assert!(n > 50_000, "{name}: only {n} valid pixels");
+                assert!(db >= MIN_PSNR_DB, "{name} ({projection:?}, {}): PSNR {db:.2} dB < {MIN_PSNR_DB}", backend.name());
+            }
+        }
+    }
+    Ok(())
+}
