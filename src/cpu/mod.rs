@@ -1,5 +1,9 @@
 //! The f64 CPU twin of every GPU entry point: the test oracle and the no-GPU backend.
 
+mod remap;
+pub(crate) mod sample;
 mod unproject;
 
+pub use remap::remap;
+pub(crate) use remap::{check_dst, check_lut};
 pub use unproject::unproject_map;

@@ -171,7 +171,7 @@ impl GpuContext {
                 v.push(e.to_string());
             }
         }));
-        let binding_limit = u64::from(limits.max_storage_buffer_binding_size)
+        let binding_limit = limits.max_storage_buffer_binding_size
             .min(limits.max_buffer_size)
             .min(opts.max_binding_bytes.unwrap_or(u64::MAX))
             // Storage bindings are sized in 4-byte words; keep the limit a multiple of 256.

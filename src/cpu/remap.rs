@@ -1,0 +1,249 @@
+//! f64 twin of `shaders/remap.wgsl`.
+
+use crate::cpu::sample::{check_image, Sampler};
+use crate::error::{Error, Result};
+use crate::image::{quantize, ImageBuf, RemapLut};
+use crate::image::{Border, SampleOptions};
+
+/// Checks a LUT's entry count against its size.
+pub(crate) fn check_lut(lut: &RemapLut) -> Result<()> {
+    crate::image::check_size("LUT size", lut.width, lut.height)?;
+    if lut.map.len() != lut.width as usize * lut.height as usize {
+        return Err(Error::param(
+            "LUT",
+            format!("{} entries for {}x{}", lut.map.len(), lut.width, lut.height),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that `dst` (if any) has the output's size and the source's format.
+pub(crate) fn check_dst(
+    src: &ImageBuf,
+    width: u32,
+    height: u32,
+    dst: Option<&ImageBuf>,
+) -> Result<()> {
+    if let Some(d) = dst {
+        check_image("destination image", d)?;
+        if (d.width, d.height, d.format) != (width, height, src.format) {
+            return Err(Error::param(
+                "destination image",
+                format!(
+                    "{}x{} {:?}, expected {width}x{height} {:?} (the LUT's size, the source's format)",
+                    d.width, d.height, d.format, src.format
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Remaps `src` through `lut`: output pixel (col x, row y) samples the source at `lut.at(x, y)`
+/// = (col, row), pixel centres at integers (OpenCV `remap`), per `opts` (see
+/// [`crate::image::SampleOptions`]; NaN or [`crate::image::NO_SOURCE`] entries read the fill
+/// value, or keep the destination pixel under [`Border::Transparent`]). Integer formats are
+/// rounded half up and clamped ([`quantize`]). The output has the LUT's size and the source's
+/// format and starts as `dst` (or zeros); only [`Border::Transparent`] leaves pixels of it.
+/// This is the f64 twin of [`crate::gpu::remap::remap`].
+///
+/// ```
+/// use omniwarp::image::{ImageBuf, PixelFormat, RemapLut, SampleOptions};
+/// let src = ImageBuf::from_bytes(2, 1, PixelFormat::Gray8, vec![10, 20])?;
+/// let lut = RemapLut::new(1, 1, vec![[0.25, 0.0]])?;
+/// let out = omniwarp::cpu::remap(&src, &lut, &SampleOptions::default(), None)?;
+/// assert_eq!(out.data, vec![13]); // 10 + 0.25 * 10 = 12.5, rounded half up
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+pub fn remap(
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+) -> Result<ImageBuf> {
+    check_image("source image", src)?;
+    check_lut(lut)?;
+    check_dst(src, lut.width, lut.height, dst)?;
+    let mut out = match dst {
+        Some(d) if opts.border == Border::Transparent => d.clone(),
+        _ => ImageBuf::new(lut.width, lut.height, src.format)?,
+    };
+    let sampler = Sampler::new(src, opts);
+    let channels = src.format.channels();
+    let mut px = [0.0; 4];
+    for y in 0..lut.height {
+        for x in 0..lut.width {
+            let [col, row] = lut.at(x, y);
+            if sampler.sample(f64::from(col), f64::from(row), &mut px) {
+                for (c, v) in px.iter().enumerate().take(channels as usize) {
+                    out.set(x, y, c as u32, quantize(src.format, *v));
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::{Interp, PixelFormat, NO_SOURCE};
+
+    /// A 4 x 3 gray f32 image with value 10 * row + col (a plane: every interpolation of a
+    /// plane inside the image is exact).
+    fn plane() -> ImageBuf {
+        let mut img = ImageBuf::new(4, 3, PixelFormat::GrayF32).unwrap();
+        for y in 0..3 {
+            for x in 0..4 {
+                img.set(x, y, 0, f64::from(10 * y + x));
+            }
+        }
+        img
+    }
+
+    fn one(src: &ImageBuf, col: f32, row: f32, interp: Interp, border: Border) -> f64 {
+        let lut = RemapLut::new(1, 1, vec![[col, row]]).unwrap();
+        let opts = SampleOptions {
+            interp,
+            border,
+            fill: [-1.0; 4],
+        };
+        remap(src, &lut, &opts, None).unwrap().get(0, 0, 0)
+    }
+
+    #[test]
+    fn nearest_rounds_half_up() {
+        let p = plane();
+        let n = |c, r| one(&p, c, r, Interp::Nearest, Border::Constant);
+        assert_eq!(n(1.0, 1.0), 11.0);
+        assert_eq!(n(1.49, 0.5), 11.0);
+        assert_eq!(n(1.5, 0.49), 2.0);
+        assert_eq!(n(-0.5, 0.0), 0.0); // rounds to 0: inside
+        assert_eq!(n(-0.51, 0.0), -1.0); // rounds to -1: fill
+        assert_eq!(n(3.49, 2.49), 23.0);
+        assert_eq!(n(3.5, 2.0), -1.0);
+        // The largest f32 below 0.5 rounds down (no f32 `c + 0.5` rounding on the way).
+        assert_eq!(n(0.499_999_97, 0.0), 0.0);
+    }
+
+    #[test]
+    fn bilinear_by_hand() {
+        let p = plane();
+        let b = |c, r, border| one(&p, c, r, Interp::Bilinear, border);
+        // Inside, a plane is reproduced exactly.
+        assert_eq!(b(1.25, 0.5, Border::Constant), 6.25);
+        assert_eq!(b(2.0, 2.0, Border::Constant), 22.0);
+        // (2.5, 1.5): 0.25 * (12 + 13 + 22 + 23) = 17.5.
+        assert_eq!(b(2.5, 1.5, Border::Constant), 17.5);
+        // (3.5, 0): half of pixel 3 and half the fill -1: 1.
+        assert_eq!(b(3.5, 0.0, Border::Constant), 1.0);
+        // Replicate: pixel 3 twice.
+        assert_eq!(b(3.5, 0.0, Border::Replicate), 3.0);
+        // (-0.25, 0): Reflect reads index -1 as 0 -> 0; Constant 0.25 * -1 + 0.75 * 0.
+        assert_eq!(b(-0.25, 0.0, Border::Reflect), 0.0);
+        assert_eq!(b(-0.25, 0.0, Border::Constant), -0.25);
+    }
+
+    #[test]
+    fn bicubic_by_hand() {
+        // A row 0, 0, 10, 0, 0 (5 x 1): at col 1.5 the neighbours 0..3 are 0, 0, 10, 0 with
+        // weights w(1.5), w(0.5), w(0.5), w(1.5) = -0.09375, 0.59375, 0.59375, -0.09375;
+        // rows all read row 0 (Replicate), whose weights sum to 1.
+        let mut img = ImageBuf::new(5, 1, PixelFormat::GrayF32).unwrap();
+        img.set(2, 0, 0, 10.0);
+        let c = |col, border| one(&img, col, 0.0, Interp::Bicubic, border);
+        assert!((c(1.5, Border::Replicate) - 5.9375).abs() < 1e-12);
+        assert!((c(2.5, Border::Replicate) - 5.9375).abs() < 1e-12);
+        // At 0.5 and 3.5 the 10 is the outer neighbour: 10 * -0.09375.
+        assert!((c(0.5, Border::Replicate) + 0.9375).abs() < 1e-12);
+        assert!((c(3.5, Border::Replicate) + 0.9375).abs() < 1e-12);
+        assert_eq!(c(2.0, Border::Replicate), 10.0);
+        // Constant fill -1 above and below: row weights at row 0 are 0, 1, 0, 0, so exact.
+        assert_eq!(c(2.0, Border::Constant), 10.0);
+        // The plane 10 row + col at (1.3, 1): weights of cols 0..3 are w(1.3), w(0.3), w(0.7),
+        // w(1.7) = -0.11025, 0.83125, 0.32625, -0.04725, so 10 + 0.83125 + 2 * 0.32625 - 3 *
+        // 0.04725 = 11.342 (a = -0.75 does not reproduce linear functions, only constants).
+        // Row 3 (fill) has weight w(2) = 0. Tolerance: 1.3 is not exact in f32.
+        let p = plane();
+        let v = one(&p, 1.3, 1.0, Interp::Bicubic, Border::Constant);
+        assert!((v - 11.342).abs() < 1e-6, "{v}");
+    }
+
+    #[test]
+    fn transparent_keeps_dst_outside_the_centre_rectangle() -> Result<()> {
+        let p = plane();
+        let lut = RemapLut::new(
+            5,
+            1,
+            vec![
+                [-0.01, 0.0],
+                [3.0, 2.0],
+                [3.01, 1.0],
+                [NO_SOURCE, NO_SOURCE],
+                [0.5, f32::NAN],
+            ],
+        )?;
+        let mut dst = ImageBuf::new(5, 1, PixelFormat::GrayF32)?;
+        for x in 0..5 {
+            dst.set(x, 0, 0, 100.0 + f64::from(x));
+        }
+        let opts = SampleOptions {
+            interp: Interp::Bicubic,
+            border: Border::Transparent,
+            fill: [7.0; 4],
+        };
+        let out = remap(&p, &lut, &opts, Some(&dst))?;
+        let got: Vec<f64> = (0..5).map(|x| out.get(x, 0, 0)).collect();
+        assert_eq!(got, vec![100.0, 23.0, 102.0, 103.0, 104.0]);
+        let zero = remap(&p, &lut, &opts, None)?;
+        assert_eq!(zero.get(0, 0, 0), 0.0);
+        Ok(())
+    }
+
+    #[test]
+    fn no_source_and_nan_read_the_fill() -> Result<()> {
+        let p = plane();
+        for border in [Border::Constant, Border::Replicate, Border::Reflect] {
+            for (c, r) in [(NO_SOURCE, NO_SOURCE), (f32::NAN, 1.0), (1.0, f32::NAN)] {
+                assert_eq!(one(&p, c, r, Interp::Bilinear, border), -1.0);
+            }
+        }
+        // Infinities are far outside: Replicate gives the edge.
+        assert_eq!(
+            one(&p, f32::INFINITY, 1.0, Interp::Bilinear, Border::Replicate),
+            13.0
+        );
+        Ok(())
+    }
+
+    #[test]
+    fn integer_formats_round_half_up_and_clamp() -> Result<()> {
+        let src = ImageBuf::from_bytes(2, 1, PixelFormat::Gray8, vec![10, 11])?;
+        let lut = RemapLut::new(3, 1, vec![[0.5, 0.0], [0.49, 0.0], [5.0, 0.0]])?;
+        let opts = SampleOptions {
+            fill: [300.0; 4],
+            ..Default::default()
+        };
+        let out = remap(&src, &lut, &opts, None)?;
+        assert_eq!(out.data, vec![11, 10, 255]);
+        Ok(())
+    }
+
+    #[test]
+    fn bad_shapes_are_errors() -> Result<()> {
+        let src = plane();
+        let lut = RemapLut::new(2, 2, vec![[0.0, 0.0]; 4])?;
+        let opts = SampleOptions::default();
+        let wrong_size = ImageBuf::new(3, 2, PixelFormat::GrayF32)?;
+        let wrong_format = ImageBuf::new(2, 2, PixelFormat::Gray8)?;
+        assert!(remap(&src, &lut, &opts, Some(&wrong_size)).is_err());
+        assert!(remap(&src, &lut, &opts, Some(&wrong_format)).is_err());
+        let mut short = src.clone();
+        short.data.pop();
+        assert!(remap(&short, &lut, &opts, None).is_err());
+        let mut bad_lut = lut.clone();
+        bad_lut.map.pop();
+        assert!(remap(&src, &bad_lut, &opts, None).is_err());
+        Ok(())
+    }
+}
