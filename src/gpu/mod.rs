@@ -3,6 +3,7 @@
 mod context;
 pub mod kernels;
 pub(crate) mod readback;
+pub mod remap;
 pub mod shaders;
 pub mod uniforms;
 

@@ -26,4 +26,13 @@ pub const UNPROJECT: KernelSource = KernelSource {
 };
 
 /// Every kernel, for validation and pipeline warm-up.
-pub const ALL: &[KernelSource] = &[UNPROJECT];
+pub const ALL: &[KernelSource] = &[UNPROJECT, REMAP];
+
+/// `shaders/common/sample.wgsl`: border modes, nearest/bilinear/bicubic fetch, word stores.
+const SAMPLE: &str = include_str!("../../shaders/common/sample.wgsl");
+
+/// The remap kernel (output pixel samples the source at its LUT entry).
+pub const REMAP: KernelSource = KernelSource {
+    name: "remap",
+    parts: &[SAMPLE, include_str!("../../shaders/remap.wgsl")],
+};

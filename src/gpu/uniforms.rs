@@ -90,3 +90,36 @@ pub struct UnprojectParams {
     /// Padding.
     pub _pad: u32,
 }
+
+/// `SampleParams` in `shaders/common/sample.wgsl`: one output tile of a sampling kernel (remap,
+/// undistortion) and the source row window uploaded for it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct SampleParams {
+    /// Constant border value per channel, in the format's units.
+    pub fill: [f32; 4],
+    /// Full source width (pixels).
+    pub src_width: u32,
+    /// Full source height (rows).
+    pub src_height: u32,
+    /// First source row in the uploaded window.
+    pub src_row0: u32,
+    /// Rows in the window (0: no source rows uploaded).
+    pub src_rows: u32,
+    /// Bytes per source row.
+    pub src_stride: u32,
+    /// Output width (pixels).
+    pub dst_width: u32,
+    /// Output rows in this tile.
+    pub dst_rows: u32,
+    /// First output row of this tile.
+    pub dst_row0: u32,
+    /// u32 words per (padded) output row in the tile buffer.
+    pub dst_row_words: u32,
+    /// Pixel format code (`FMT_*` in the WGSL).
+    pub format: u32,
+    /// Interpolation code (`INTERP_*`).
+    pub interp: u32,
+    /// Border code (`BORDER_*`).
+    pub border: u32,
+}
