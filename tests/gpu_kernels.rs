@@ -6,7 +6,7 @@ mod common;
 use std::mem::{offset_of, size_of};
 
 use omniwarp::gpu::shaders;
-use omniwarp::gpu::uniforms::{OcamParams, UnprojectParams};
+use omniwarp::gpu::uniforms::{OcamParams, SampleParams, UnprojectParams};
 use omniwarp::SO3;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -94,9 +94,11 @@ macro_rules! rust_layout {
 
 #[test]
 fn uniform_structs_match_naga_layouts() -> TestResult {
-    let module = parse(&shaders::UNPROJECT)?;
+    let unproject = parse(&shaders::UNPROJECT)?;
+    let remap = parse(&shaders::REMAP)?;
     let checks = [
         (
+            &unproject,
             "OcamParams",
             rust_layout!(OcamParams {
                 centre,
@@ -113,6 +115,7 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
             }),
         ),
         (
+            &unproject,
             "UnprojectParams",
             rust_layout!(UnprojectParams {
                 rotation,
@@ -122,10 +125,29 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 _pad
             }),
         ),
+        (
+            &remap,
+            "SampleParams",
+            rust_layout!(SampleParams {
+                fill,
+                src_width,
+                src_height,
+                src_row0,
+                src_rows,
+                src_stride,
+                dst_width,
+                dst_rows,
+                dst_row0,
+                dst_row_words,
+                format,
+                interp,
+                border
+            }),
+        ),
     ];
-    for (name, (rust_fields, rust_size)) in checks {
+    for (module, name, (rust_fields, rust_size)) in checks {
         let (wgsl_fields, wgsl_size) =
-            naga_layout(&module, name).ok_or(format!("no struct {name} in the WGSL"))?;
+            naga_layout(module, name).ok_or(format!("no struct {name} in the WGSL"))?;
         assert_eq!(rust_size, wgsl_size, "{name}: Rust size vs WGSL size");
         // Rust may group padding in one array where WGSL names each word: compare the offsets
         // of the fields both have.

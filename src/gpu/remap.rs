@@ -192,6 +192,23 @@ pub(crate) struct SamplerJob<'a, 'c> {
     pub extra: &'a dyn Fn(u32, u32) -> Result<Vec<ExtraBuffer<'c>>>,
 }
 
+impl SamplerJob<'_, '_> {
+    /// The bands [`run_sampler`] splits this job into on `ctx`.
+    pub(crate) fn bands(&self, ctx: &GpuContext) -> Result<Vec<Band>> {
+        let (group_px, group_words) = group_shape(self.src.format);
+        let dst_row_bytes = u64::from(self.out_width.div_ceil(group_px) * group_words) * 4;
+        plan_bands(
+            self.out_height,
+            dst_row_bytes,
+            self.extra_bytes_per_row,
+            self.src.stride() as u64,
+            self.src.height,
+            ctx.binding_limit(),
+            self.source_rows,
+        )
+    }
+}
+
 /// Runs a kernel built on sample.wgsl over the whole output, band by band (see
 /// [`plan_bands`]): per band it uploads the [`SampleParams`], the source row window (bytes of
 /// whole rows, tightly packed), the output tile (rows padded to whole u32 words; the `dst`
@@ -210,15 +227,7 @@ pub(crate) fn run_sampler<'c>(ctx: &'c GpuContext, job: &SamplerJob<'_, 'c>) -> 
     let dst_row_bytes = u64::from(row_words) * 4;
     let out_stride = job.out_width as usize * format.pixel_bytes() as usize;
     let src_stride = src.stride() as u64;
-    let bands = plan_bands(
-        job.out_height,
-        dst_row_bytes,
-        job.extra_bytes_per_row,
-        src_stride,
-        src.height,
-        ctx.binding_limit(),
-        job.source_rows,
-    )?;
+    let bands = job.bands(ctx)?;
     let pipeline = ctx.pipeline(job.kernel.name, &job.kernel.source())?;
     let transparent = job.opts.border == Border::Transparent;
     let mut out = ImageBuf::new(job.out_width, job.out_height, format)?;
@@ -371,12 +380,35 @@ pub fn remap(
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
+    with_remap_job(ctx, src, lut, opts, dst, |job| run_sampler(ctx, job))
+}
+
+/// The number of output tiles (row bands) [`remap`] uses for these inputs on `ctx`, for
+/// diagnostics and tests.
+pub fn remap_tile_count(
+    ctx: &GpuContext,
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+) -> Result<usize> {
+    with_remap_job(ctx, src, lut, opts, None, |job| Ok(job.bands(ctx)?.len()))
+}
+
+/// Builds the remap's [`SamplerJob`] and hands it to `f`.
+fn with_remap_job<'c, R>(
+    ctx: &'c GpuContext,
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+    f: impl FnOnce(&SamplerJob<'_, 'c>) -> Result<R>,
+) -> Result<R> {
     check_image("source image", src)?;
     check_lut(lut)?;
     let w = lut.width as usize;
     let entry_bytes = std::mem::size_of::<[f32; 2]>();
     let source_rows = |y0, rows| lut_source_rows(lut, src.width, src.height, opts, y0, rows);
-    let extra = |y0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'_>>> {
+    let extra = |y0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'c>>> {
         let part = &lut.map[y0 as usize * w..(y0 + rows) as usize * w];
         let buf = ctx.buffer(
             "remap lut",
@@ -386,20 +418,17 @@ pub fn remap(
         ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(part));
         Ok(vec![buf.into()])
     };
-    run_sampler(
-        ctx,
-        &SamplerJob {
-            kernel: &shaders::REMAP,
-            src,
-            out_width: lut.width,
-            out_height: lut.height,
-            opts,
-            dst,
-            source_rows: &source_rows,
-            extra_bytes_per_row: (w * entry_bytes) as u64,
-            extra: &extra,
-        },
-    )
+    f(&SamplerJob {
+        kernel: &shaders::REMAP,
+        src,
+        out_width: lut.width,
+        out_height: lut.height,
+        opts,
+        dst,
+        source_rows: &source_rows,
+        extra_bytes_per_row: (w * entry_bytes) as u64,
+        extra: &extra,
+    })
 }
 
 #[cfg(test)]
