@@ -106,6 +106,10 @@ fn mixed_lut(w: u32, h: u32, sw: u32, sh: u32, seed: u64) -> RemapLut {
                 19 => [f64::INFINITY, fh * v],
                 20 => [fw * u, f64::NEG_INFINITY],
                 21 => [1e9, -1e9],
+                // Where f32 `c + 0.5` rounds up: just below 0.5, and odd integers above 2^23
+                // (whose Reflect image depends on the exact index).
+                22 => [f64::from(f32::from_bits(0.5f32.to_bits() - 1)); 2],
+                23 => [8_388_609.0, -8_388_611.0],
                 // A smooth warp overshooting the image by 15 % on every side.
                 _ => {
                     let a = 0.1 * (v - 0.5);
@@ -123,8 +127,9 @@ fn mixed_lut(w: u32, h: u32, sw: u32, sh: u32, seed: u64) -> RemapLut {
     RemapLut::new(w, h, map).expect("valid LUT")
 }
 
-/// The worst difference of a case: (difference, x, y, channel, GPU value, CPU value).
-type Worst = (f64, u32, u32, u32, f64, f64);
+/// The worst difference of a case: (difference, x, y, channel, GPU value, CPU value), and the
+/// number of samples that differ at all.
+type Worst = ((f64, u32, u32, u32, f64, f64), usize);
 
 /// Compares two images of the same shape; `Err` names the worst pixel when it is over the
 /// format's tolerance.
@@ -148,7 +153,8 @@ fn compare(what: &str, gpu: &ImageBuf, cpu: &ImageBuf, src: &ImageBuf) -> Result
             F32_REL_TOL * scale
         }
     };
-    let mut worst: Worst = (0.0, 0, 0, 0, 0.0, 0.0);
+    let mut worst = (0.0, 0, 0, 0, 0.0, 0.0);
+    let mut differ = 0;
     for y in 0..gpu.height {
         for x in 0..gpu.width {
             for c in 0..f.channels() {
@@ -160,6 +166,7 @@ fn compare(what: &str, gpu: &ImageBuf, cpu: &ImageBuf, src: &ImageBuf) -> Result
                 } else {
                     (g - e).abs()
                 };
+                differ += usize::from(d > 0.0);
                 if d > worst.0 {
                     worst = (d, x, y, c, g, e);
                 }
@@ -173,7 +180,7 @@ fn compare(what: &str, gpu: &ImageBuf, cpu: &ImageBuf, src: &ImageBuf) -> Result
              tolerance {tol:e}"
         ));
     }
-    Ok(worst)
+    Ok((worst, differ))
 }
 
 fn opts(format: PixelFormat, interp: Interp, border: Border) -> SampleOptions {
@@ -196,17 +203,21 @@ fn gpu_matches_the_cpu_twin_for_every_format_interp_and_border() -> TestResult {
     for (k, format) in PixelFormat::ALL.into_iter().enumerate() {
         let src = random_image(sw, sh, format, 100 + k as u64);
         let dst = random_image(w, h, format, 200 + k as u64);
-        let mut line = format!("{format:?}: worst |GPU - CPU|");
+        let mut line = format!("{format:?}: worst |GPU - CPU| (samples differing of {})", {
+            w * h * format.channels() * BORDERS.len() as u32
+        });
         for interp in INTERPS {
-            let mut worst = 0.0f64;
+            let (mut worst, mut differ) = (0.0f64, 0);
             for border in BORDERS {
                 let o = opts(format, interp, border);
                 let what = format!("{format:?} {interp:?} {border:?}");
                 let gpu = remap::remap(ctx, &src, &lut, &o, Some(&dst))?;
                 let cpu = omniwarp::cpu::remap(&src, &lut, &o, Some(&dst))?;
-                worst = worst.max(compare(&what, &gpu, &cpu, &src)?.0);
+                let ((d, ..), n) = compare(&what, &gpu, &cpu, &src)?;
+                worst = worst.max(d);
+                differ += n;
             }
-            line += &format!(" {interp:?} {worst:.3e}");
+            line += &format!(" {interp:?} {worst:.3e} ({differ})");
         }
         println!("{line}");
     }
@@ -233,16 +244,54 @@ fn gpu_matches_the_cpu_twin_on_a_1024_x_768_image() -> TestResult {
         let o = opts(format, interp, border);
         let gpu = remap::remap(ctx, &src, &lut, &o, None)?;
         let cpu = omniwarp::cpu::remap(&src, &lut, &o, None)?;
-        let worst = compare(
-            &format!("1024x768 {format:?} {interp:?} {border:?}"),
-            &gpu,
-            &cpu,
-            &src,
-        )?;
-        println!(
-            "1024x768 {format:?} {interp:?} {border:?}: worst |GPU - CPU| {:.3e}",
-            worst.0
-        );
+        let what = format!("1024x768 {format:?} {interp:?} {border:?}");
+        let ((d, ..), differ) = compare(&what, &gpu, &cpu, &src)?;
+        let samples = w * h * format.channels();
+        println!("{what}: worst |GPU - CPU| {d:.3e} ({differ} of {samples} samples differ)");
+    }
+    Ok(())
+}
+
+/// On the half-pixel grid every weight is a short binary fraction (bilinear 1/2, 1/4; bicubic
+/// 19/32, -3/32), so the f32 sums are exact wherever they need at most 24 bits: 8-bit formats
+/// with every interpolation, 16-bit ones with nearest and bilinear. There the GPU must give the
+/// twin's bytes exactly, .5 ties (rounded half up) included.
+#[test]
+fn half_pixel_grid_gives_identical_bytes() -> TestResult {
+    let Some(ctx) = common::gpu() else {
+        return Ok(());
+    };
+    let (sw, sh) = (23, 17);
+    let (w, h) = (2 * sw + 13, 2 * sh + 13);
+    let map = (0..h)
+        .flat_map(|y| (0..w).map(move |x| [x as f32 / 2.0 - 3.5, y as f32 / 2.0 - 3.0]))
+        .collect();
+    let lut = RemapLut::new(w, h, map)?;
+    for (k, format) in PixelFormat::ALL.into_iter().enumerate() {
+        let interps: &[Interp] = match format.sample_bytes() {
+            1 => &INTERPS,
+            2 => &INTERPS[..2],
+            _ => &[],
+        };
+        let src = random_image(sw, sh, format, 600 + k as u64);
+        for &interp in interps {
+            for border in BORDERS {
+                let o = opts(format, interp, border);
+                let gpu = remap::remap(ctx, &src, &lut, &o, None)?;
+                let cpu = omniwarp::cpu::remap(&src, &lut, &o, None)?;
+                if gpu.data != cpu.data {
+                    let what = format!("{format:?} {interp:?} {border:?}");
+                    let msg = match compare(&what, &gpu, &cpu, &src) {
+                        Ok(((d, x, y, c, g, e), _)) => format!(
+                            "{what}: bytes differ; worst at (x {x}, y {y}) channel {c}: GPU {g} \
+                             vs CPU {e} (difference {d})"
+                        ),
+                        Err(msg) => msg,
+                    };
+                    return Err(msg.into());
+                }
+            }
+        }
     }
     Ok(())
 }

@@ -189,11 +189,26 @@ fn sample_at(c0: vec2<f32>) -> Sample {
     let n = floor(c);
     let f = c - n; // exact in f32
     let i = vec2<i32>(n);
+    // floor(c + 0.5) without the rounding of the f32 sum.
+    let k = i + select(vec2(0), vec2(1), f >= vec2(0.5));
+    if sp.border == BORDER_CONSTANT {
+        // A footprint wholly outside reads exactly the fill (not fill * sum of weights).
+        var lo = i - vec2(1);
+        var hi = i + vec2(2);
+        if sp.interp == INTERP_NEAREST {
+            lo = k;
+            hi = k;
+        } else if sp.interp == INTERP_BILINEAR {
+            lo = i;
+            hi = i + vec2(1);
+        }
+        if any(hi < vec2(0)) || any(lo >= vec2<i32>(vec2(sp.src_width, sp.src_height))) {
+            return Sample(sp.fill, true);
+        }
+    }
     var acc = vec4(0.0);
     switch sp.interp {
         case INTERP_NEAREST {
-            // floor(c + 0.5) without the rounding of the f32 sum.
-            let k = i + select(vec2(0), vec2(1), f >= vec2(0.5));
             acc = fetch(k.x, k.y);
         }
         case INTERP_BILINEAR {

@@ -230,6 +230,26 @@ mod tests {
     }
 
     #[test]
+    fn a_footprint_wholly_outside_reads_exactly_the_fill() -> Result<()> {
+        // 128.5 rounds to 129 only if it arrives exactly (not as 128.5 * sum of 16 weights).
+        let src = ImageBuf::from_bytes(3, 2, PixelFormat::Gray8, vec![0; 6])?;
+        let lut = RemapLut::new(3, 1, vec![[-10.3, 0.7], [1.2, 5.01], [4.3, 1.0]])?;
+        for interp in [Interp::Nearest, Interp::Bilinear, Interp::Bicubic] {
+            let opts = SampleOptions {
+                interp,
+                border: Border::Constant,
+                fill: [128.5; 4],
+            };
+            assert_eq!(
+                remap(&src, &lut, &opts, None)?.data,
+                vec![129; 3],
+                "{interp:?}"
+            );
+        }
+        Ok(())
+    }
+
+    #[test]
     fn bad_shapes_are_errors() -> Result<()> {
         let src = plane();
         let lut = RemapLut::new(2, 2, vec![[0.0, 0.0]; 4])?;

@@ -10,7 +10,8 @@
 //! - other coordinates are clamped to +-[`COORD_LIMIT`] (infinities become far outside), then
 //!   Nearest takes the pixel at floor(c + 0.5), Bilinear the pixels at floor and floor + 1,
 //!   Bicubic OpenCV's a = -0.75 kernel over floor - 1 ..= floor + 2;
-//! - a neighbour outside the image reads, per [`Border`]: Constant the fill value, Replicate the
+//! - a neighbour outside the image reads, per [`Border`]: Constant the fill value (exactly the
+//!   fill where the whole footprint is outside), Replicate the
 //!   clamped index, Reflect the mirrored index (OpenCV BORDER_REFLECT, repeated for far
 //!   indices); Transparent leaves the destination pixel unchanged when the point lies outside
 //!   the pixel-centre rectangle [0, W-1] x [0, H-1] and reads neighbours as Replicate inside it.
@@ -188,6 +189,19 @@ impl<'a> Sampler<'a> {
             && (0.0..=f64::from(self.src.height - 1)).contains(&row);
         if transparent && !inside {
             return false;
+        }
+        if self.opts.border == Border::Constant {
+            // A footprint wholly outside reads exactly the fill (not fill * sum of weights).
+            let (x0, x1) = footprint(col, self.opts.interp);
+            let (y0, y1) = footprint(row, self.opts.interp);
+            if x1 < 0
+                || y1 < 0
+                || x0 >= i64::from(self.src.width)
+                || y0 >= i64::from(self.src.height)
+            {
+                *out = self.opts.fill;
+                return true;
+            }
         }
         *out = [0.0; 4];
         let (fx, fy) = (col.floor(), row.floor());
