@@ -2,7 +2,7 @@
 //! `shaders/common/sample.wgsl` (remap, fused undistortion).
 //!
 //! The driver tiles the output in bands of rows so that every storage binding fits
-//! [`GpuContext::binding_limit`]: the output tile (rows padded to whole u32 words), the source
+//! [`GpuContext::binding_limit`] (and 2 GiB): the output tile (rows padded to whole u32 words), the source
 //! row window the band reads, and the kernel's own per-row data (bindings 3 and up).
 
 use std::ops::Deref;
@@ -19,6 +19,10 @@ use crate::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOption
 
 /// Workgroup edge of sampling kernels: their `main` is `@workgroup_size(16, 16)`.
 pub(crate) const WORKGROUP: u32 = 16;
+
+/// The largest binding a sampling kernel uses, whatever the device allows: its byte offsets
+/// and word indices are u32 (and row arithmetic i32) in the WGSL.
+pub(crate) const MAX_SAMPLER_BINDING: u64 = 1 << 31;
 
 /// Extra source rows taken on each side of a band's window (the footprint is exact for a
 /// LUT; the margin absorbs any disagreement between a row computed on the CPU and the GPU).
@@ -203,7 +207,7 @@ impl SamplerJob<'_, '_> {
             self.extra_bytes_per_row,
             self.src.stride() as u64,
             self.src.height,
-            ctx.binding_limit(),
+            ctx.binding_limit().min(MAX_SAMPLER_BINDING),
             self.source_rows,
         )
     }
