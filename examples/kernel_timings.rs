@@ -57,31 +57,64 @@ fn main() -> omniwarp::Result<()> {
             ..Default::default()
         };
         let rows: Vec<(&str, f64)> = vec![
-            ("unprojection map", median_ms(runs, || {
-                omniwarp::gpu::kernels::unproject_map(&ctx, &model, &SO3::identity()).map(drop)
-            })?),
-            ("LUT invpol", median_ms(runs, || {
-                omniwarp::gpu::lut::lut(&ctx, &model, &view, Projection::Invpol).map(drop)
-            })?),
-            ("LUT exact", median_ms(runs, || {
-                omniwarp::gpu::lut::lut(&ctx, &model, &view, Projection::Exact).map(drop)
-            })?),
-            ("remap rgba8 bilinear", median_ms(runs, || {
-                omniwarp::gpu::remap::remap(&ctx, &rgba, &lut, &bilinear, None).map(drop)
-            })?),
-            ("remap gray8 bilinear", median_ms(runs, || {
-                omniwarp::gpu::remap::remap(&ctx, &gray, &lut, &bilinear, None).map(drop)
-            })?),
-            ("remap rgba8 bicubic", median_ms(runs, || {
-                omniwarp::gpu::remap::remap(&ctx, &rgba, &lut, &bicubic, None).map(drop)
-            })?),
-            ("fused undistort rgba8 bilinear", median_ms(runs, || {
-                omniwarp::gpu::undistort::undistort(&ctx, &model, &view, Projection::Invpol, &rgba, &bilinear, None).map(drop)
-            })?),
+            (
+                "unprojection map",
+                median_ms(runs, || {
+                    omniwarp::gpu::kernels::unproject_map(&ctx, &model, &SO3::identity()).map(drop)
+                })?,
+            ),
+            (
+                "LUT invpol",
+                median_ms(runs, || {
+                    omniwarp::gpu::lut::lut(&ctx, &model, &view, Projection::Invpol).map(drop)
+                })?,
+            ),
+            (
+                "LUT exact",
+                median_ms(runs, || {
+                    omniwarp::gpu::lut::lut(&ctx, &model, &view, Projection::Exact).map(drop)
+                })?,
+            ),
+            (
+                "remap rgba8 bilinear",
+                median_ms(runs, || {
+                    omniwarp::gpu::remap::remap(&ctx, &rgba, &lut, &bilinear, None).map(drop)
+                })?,
+            ),
+            (
+                "remap gray8 bilinear",
+                median_ms(runs, || {
+                    omniwarp::gpu::remap::remap(&ctx, &gray, &lut, &bilinear, None).map(drop)
+                })?,
+            ),
+            (
+                "remap rgba8 bicubic",
+                median_ms(runs, || {
+                    omniwarp::gpu::remap::remap(&ctx, &rgba, &lut, &bicubic, None).map(drop)
+                })?,
+            ),
+            (
+                "fused undistort rgba8 bilinear",
+                median_ms(runs, || {
+                    omniwarp::gpu::undistort::undistort(
+                        &ctx,
+                        &model,
+                        &view,
+                        Projection::Invpol,
+                        &rgba,
+                        &bilinear,
+                        None,
+                    )
+                    .map(drop)
+                })?,
+            ),
         ];
         println!("{w}x{h} (median of {runs}, end to end incl. upload and readback):");
         for (name, ms) in rows {
-            println!("  {name:32} {ms:8.1} ms  {:7.1} Mpixel/s", (w * h) as f64 / ms / 1e3);
+            println!(
+                "  {name:32} {ms:8.1} ms  {:7.1} Mpixel/s",
+                (w * h) as f64 / ms / 1e3
+            );
         }
     }
     Ok(())

@@ -12,6 +12,10 @@ type TestResult = Result<(), Box<dyn std::error::Error>>;
 /// The bound inside the valid region.
 const MIN_PSNR_DB: f64 = 35.0;
 
+/// A view rendered half a pixel off must score below this (measured 39-42 dB), while the
+/// undistortion scores ~55 dB (8-bit quantisation of both images alone limits it to ~56 dB).
+const SHIFTED_MAX_DB: f64 = 45.0;
+
 /// Output pixels whose source is within this many pixels of the fisheye image's edge are left
 /// out of the valid region (bilinear there mixes in the border).
 const EDGE_MARGIN_PX: f32 = 2.0;
@@ -19,11 +23,16 @@ const EDGE_MARGIN_PX: f32 = 2.0;
 #[test]
 fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
     let model = omniwarp::assets::sample_model();
-    let fisheye = common::render(model.width, model.height, |r, c| Some(model.cam2world(r, c)));
+    let fisheye = common::render(model.width, model.height, |r, c| {
+        Some(model.cam2world(r, c))
+    });
     let k = Pinhole::from_hfov(640, 480, 100f64.to_radians())?;
     let views = [
         ("front", View::pinhole(k, 640, 480)?),
-        ("rotated", View::pinhole(k, 640, 480)?.rotated(SO3::from_euler_zyx(0.4, 0.9, -0.3))),
+        (
+            "rotated",
+            View::pinhole(k, 640, 480)?.rotated(SO3::from_euler_zyx(0.4, 0.9, -0.3)),
+        ),
         ("sf=4", View::perspective_sf(4.0, 800, 800)?),
     ];
     let mut backends = vec![Backend::Cpu];
@@ -43,9 +52,30 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
                 && c <= w - 1.0 - EDGE_MARGIN_PX
                 && r <= h - 1.0 - EDGE_MARGIN_PX
         };
+        // The comparison can fail: the scene rendered half a pixel off scores far lower.
+        let shifted = common::render(view.width, view.height, |r, c| Some(view.ray(r + 0.5, c)));
+        let cpu = Backend::Cpu.undistort(
+            &model,
+            &view,
+            Projection::Exact,
+            &fisheye,
+            &SampleOptions::default(),
+        )?;
+        let (off_db, _) = common::psnr(&cpu, &shifted, valid);
+        println!("{name}: half a pixel off: PSNR {off_db:.2} dB");
+        assert!(
+            off_db < SHIFTED_MAX_DB,
+            "{name}: a 0.5 px shift still scores {off_db:.2} dB"
+        );
         for backend in &backends {
             for projection in [Projection::Exact, Projection::Invpol] {
-                let out = backend.undistort(&model, &view, projection, &fisheye, &SampleOptions::default())?;
+                let out = backend.undistort(
+                    &model,
+                    &view,
+                    projection,
+                    &fisheye,
+                    &SampleOptions::default(),
+                )?;
                 let (db, n) = common::psnr(&out, &truth, valid);
                 println!(
                     "{name} {}x{} ({projection:?}, {}): PSNR {db:.2} dB over {n} valid pixels",
@@ -54,7 +84,11 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
                     backend.name()
                 );
                 assert!(n > 50_000, "{name}: only {n} valid pixels");
-                assert!(db >= MIN_PSNR_DB, "{name} ({projection:?}, {}): PSNR {db:.2} dB < {MIN_PSNR_DB}", backend.name());
+                assert!(
+                    db >= MIN_PSNR_DB,
+                    "{name} ({projection:?}, {}): PSNR {db:.2} dB < {MIN_PSNR_DB}",
+                    backend.name()
+                );
             }
         }
     }

@@ -6,7 +6,9 @@ mod common;
 use std::mem::{offset_of, size_of};
 
 use omniwarp::gpu::shaders;
-use omniwarp::gpu::uniforms::{OcamParams, UnprojectParams};
+use omniwarp::gpu::uniforms::{
+    OcamParams, PointsParams, SampleParams, UnprojectParams, ViewParams,
+};
 use omniwarp::SO3;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -94,9 +96,13 @@ macro_rules! rust_layout {
 
 #[test]
 fn uniform_structs_match_naga_layouts() -> TestResult {
-    let module = parse(&shaders::UNPROJECT)?;
+    let unproject = parse(&shaders::UNPROJECT)?;
+    let remap = parse(&shaders::REMAP)?;
+    let lut = parse(&shaders::LUT)?;
+    let points = parse(&shaders::WORLD2CAM_POINTS)?;
     let checks = [
         (
+            &unproject,
             "OcamParams",
             rust_layout!(OcamParams {
                 centre,
@@ -107,12 +113,14 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 n_ss,
                 n_invpol,
                 rho_scale,
+                max_off_axis,
                 _pad,
                 ss,
                 invpol
             }),
         ),
         (
+            &unproject,
             "UnprojectParams",
             rust_layout!(UnprojectParams {
                 rotation,
@@ -122,10 +130,55 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 _pad
             }),
         ),
+        (
+            &lut,
+            "ViewParams",
+            rust_layout!(ViewParams {
+                rotation,
+                kind,
+                width,
+                rows,
+                row0,
+                method,
+                newton_steps,
+                _pad,
+                k,
+                k2
+            }),
+        ),
+        (
+            &points,
+            "PointsParams",
+            rust_layout!(PointsParams {
+                count,
+                method,
+                newton_steps,
+                _pad0
+            }),
+        ),
+        (
+            &remap,
+            "SampleParams",
+            rust_layout!(SampleParams {
+                fill,
+                src_width,
+                src_height,
+                src_row0,
+                src_rows,
+                src_stride,
+                dst_width,
+                dst_rows,
+                dst_row0,
+                dst_row_words,
+                format,
+                interp,
+                border
+            }),
+        ),
     ];
-    for (name, (rust_fields, rust_size)) in checks {
+    for (module, name, (rust_fields, rust_size)) in checks {
         let (wgsl_fields, wgsl_size) =
-            naga_layout(&module, name).ok_or(format!("no struct {name} in the WGSL"))?;
+            naga_layout(module, name).ok_or(format!("no struct {name} in the WGSL"))?;
         assert_eq!(rust_size, wgsl_size, "{name}: Rust size vs WGSL size");
         // Rust may group padding in one array where WGSL names each word: compare the offsets
         // of the fields both have.

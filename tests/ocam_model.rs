@@ -262,7 +262,10 @@ fn a_scaled_model_sees_the_same_rays() -> TestResult {
         assert!((a - b).length() < 1e-12, "({r}, {c}): {a} vs {b}");
         let p = half.world2cam(a);
         let q = m.world2cam(a);
-        assert!((p * 2.0 + glam::DVec2::splat(0.5) - q).length() < 1e-9, "{p} vs {q}");
+        assert!(
+            (p * 2.0 + glam::DVec2::splat(0.5) - q).length() < 1e-9,
+            "{p} vs {q}"
+        );
     }
     assert!(m.scaled(0.0, 1, 1).is_err());
     Ok(())

@@ -15,9 +15,6 @@ struct ViewParams {
     k2: vec4<f32>,          // perspective: skew
 }
 
-// Marks an output pixel with no source (the `NO_SOURCE` of the Rust side).
-const NO_SOURCE: f32 = -1.0e6;
-
 // The ray of output pixel (col x, row y) in the fisheye frame (any scale).
 fn view_ray(x: u32, y: u32) -> vec3<f32> {
     let col = f32(x);

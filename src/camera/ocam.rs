@@ -203,7 +203,12 @@ impl OcamModel {
         }
         let m = OcamModel {
             // ss'(rho') = scale ss(rho' / scale): a_k' = a_k scale^(1 - k).
-            ss: self.ss.iter().zip(0..).map(|(a, k)| a * scale.powi(1 - k)).collect(),
+            ss: self
+                .ss
+                .iter()
+                .zip(0..)
+                .map(|(a, k)| a * scale.powi(1 - k))
+                .collect(),
             invpol: self.invpol.iter().map(|a| a * scale).collect(),
             xc: scale * (self.xc + 0.5) - 0.5,
             yc: scale * (self.yc + 0.5) - 0.5,

@@ -1,7 +1,11 @@
 //! The f64 CPU twin of every GPU entry point: the test oracle and the no-GPU backend.
 
 mod lut;
+mod remap;
+pub(crate) mod sample;
 mod unproject;
 
 pub use lut::{lut, lut_f64};
+pub use remap::remap;
+pub(crate) use remap::{check_dst, check_lut};
 pub use unproject::unproject_map;

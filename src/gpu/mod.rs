@@ -5,7 +5,9 @@ pub mod kernels;
 pub mod lut;
 pub mod points;
 pub(crate) mod readback;
+pub mod remap;
 pub mod shaders;
+pub mod undistort;
 pub mod uniforms;
 
 pub use context::{

@@ -1,5 +1,7 @@
 //! WGSL sources: each kernel file with the shared pieces it uses prepended.
 
+/// `shaders/common/consts.wgsl`.
+const CONSTS: &str = include_str!("../../shaders/common/consts.wgsl");
 /// `shaders/common/camera.wgsl`.
 const CAMERA: &str = include_str!("../../shaders/common/camera.wgsl");
 /// `shaders/common/view.wgsl`.
@@ -30,7 +32,7 @@ pub const UNPROJECT: KernelSource = KernelSource {
 /// The LUT generation kernel.
 pub const LUT: KernelSource = KernelSource {
     name: "lut",
-    parts: &[CAMERA, VIEW, include_str!("../../shaders/lut.wgsl")],
+    parts: &[CONSTS, CAMERA, VIEW, include_str!("../../shaders/lut.wgsl")],
 };
 
 /// cam2world over a list of pixels.
@@ -46,4 +48,32 @@ pub const WORLD2CAM_POINTS: KernelSource = KernelSource {
 };
 
 /// Every kernel, for validation and pipeline warm-up.
-pub const ALL: &[KernelSource] = &[UNPROJECT, LUT, CAM2WORLD_POINTS, WORLD2CAM_POINTS];
+pub const ALL: &[KernelSource] = &[
+    UNPROJECT,
+    LUT,
+    CAM2WORLD_POINTS,
+    WORLD2CAM_POINTS,
+    REMAP,
+    UNDISTORT,
+];
+
+/// `shaders/common/sample.wgsl`: border modes, nearest/bilinear/bicubic fetch, word stores.
+const SAMPLE: &str = include_str!("../../shaders/common/sample.wgsl");
+
+/// The remap kernel (output pixel samples the source at its LUT entry).
+pub const REMAP: KernelSource = KernelSource {
+    name: "remap",
+    parts: &[CONSTS, SAMPLE, include_str!("../../shaders/remap.wgsl")],
+};
+
+/// The fused undistortion kernel (mapping and sampling in one pass, no LUT).
+pub const UNDISTORT: KernelSource = KernelSource {
+    name: "undistort",
+    parts: &[
+        CONSTS,
+        CAMERA,
+        VIEW,
+        SAMPLE,
+        include_str!("../../shaders/undistort.wgsl"),
+    ],
+};

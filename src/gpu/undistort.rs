@@ -45,7 +45,9 @@ fn band_source_rows(
         }
     }
     let s0 = (lo - WINDOW_MARGIN_ROWS).floor().max(0.0);
-    let s1 = (hi + WINDOW_MARGIN_ROWS).ceil().min(src_height as f64 - 1.0);
+    let s1 = (hi + WINDOW_MARGIN_ROWS)
+        .ceil()
+        .min(src_height as f64 - 1.0);
     (s1 >= s0).then(|| (s0 as u32, (s1 - s0) as u32 + 1))
 }
 

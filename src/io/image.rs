@@ -41,7 +41,10 @@ pub fn decode_bytes(bytes: &[u8], name: impl AsRef<Path>) -> Result<ImageBuf> {
     decode(reader, path)
 }
 
-fn decode<R: std::io::BufRead + std::io::Seek>(mut reader: ImageReader<R>, path: &Path) -> Result<ImageBuf> {
+fn decode<R: std::io::BufRead + std::io::Seek>(
+    mut reader: ImageReader<R>,
+    path: &Path,
+) -> Result<ImageBuf> {
     let mut limits = Limits::default();
     limits.max_image_width = Some(MAX_SIDE);
     limits.max_image_height = Some(MAX_SIDE);
@@ -66,7 +69,10 @@ fn decode<R: std::io::BufRead + std::io::Seek>(mut reader: ImageReader<R>, path:
         other => {
             return Err(bad(
                 path,
-                format!("{:?} images are not supported (8/16-bit gray, RGB, RGBA are)", other.color()),
+                format!(
+                    "{:?} images are not supported (8/16-bit gray, RGB, RGBA are)",
+                    other.color()
+                ),
             ))
         }
     };
@@ -78,7 +84,9 @@ fn le16(v: Vec<u16>) -> Vec<u8> {
 }
 
 fn ne16(b: &[u8]) -> Vec<u16> {
-    b.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect()
+    b.chunks_exact(2)
+        .map(|c| u16::from_le_bytes([c[0], c[1]]))
+        .collect()
 }
 
 /// The `image` crate's view of an [`ImageBuf`].
@@ -102,7 +110,10 @@ fn to_dynamic(img: &ImageBuf, path: &Path) -> Result<DynamicImage> {
             ::image::ImageBuffer::from_raw(w, h, ne16(&img.data)).ok_or_else(short)?,
         ),
         PixelFormat::GrayF32 => {
-            return Err(bad(path, "gray f32 images cannot be written as PNG/JPEG/TIFF here"))
+            return Err(bad(
+                path,
+                "gray f32 images cannot be written as PNG/JPEG/TIFF here",
+            ))
         }
     })
 }
@@ -117,7 +128,10 @@ pub fn format_for(path: &Path) -> Result<ImageFormat> {
         "png" => Ok(ImageFormat::Png),
         "jpg" | "jpeg" => Ok(ImageFormat::Jpeg),
         "tif" | "tiff" => Ok(ImageFormat::Tiff),
-        _ => Err(bad(path, "unknown output extension (use .png, .jpg or .tiff)")),
+        _ => Err(bad(
+            path,
+            "unknown output extension (use .png, .jpg or .tiff)",
+        )),
     }
 }
 
@@ -126,10 +140,14 @@ pub fn format_for(path: &Path) -> Result<ImageFormat> {
 pub fn write(img: &ImageBuf, path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
     let format = format_for(path)?;
-    if format == ImageFormat::Jpeg && !matches!(img.format, PixelFormat::Gray8 | PixelFormat::Rgb8) {
+    if format == ImageFormat::Jpeg && !matches!(img.format, PixelFormat::Gray8 | PixelFormat::Rgb8)
+    {
         return Err(bad(
             path,
-            format!("JPEG cannot hold {:?} pixels; use .png or .tiff", img.format),
+            format!(
+                "JPEG cannot hold {:?} pixels; use .png or .tiff",
+                img.format
+            ),
         ));
     }
     let dynamic = to_dynamic(img, path)?;

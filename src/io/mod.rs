@@ -25,7 +25,7 @@ pub(crate) fn atomic_write(
         .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
     let result = std::fs::File::create(&tmp)
-        .and_then(|f| write(f))
+        .and_then(write)
         .and_then(|()| std::fs::rename(&tmp, path));
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);

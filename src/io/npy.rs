@@ -47,21 +47,39 @@ pub fn read_lut(path: impl AsRef<Path>) -> Result<RemapLut> {
         [h, w, 2] if h > 0 && w > 0 && h <= u64::from(u32::MAX) && w <= u64::from(u32::MAX) => {
             (h as u32, w as u32)
         }
-        _ => return Err(npy_err(path, format!("shape {shape:?}, expected (height, width, 2)"))),
+        _ => {
+            return Err(npy_err(
+                path,
+                format!("shape {shape:?}, expected (height, width, 2)"),
+            ))
+        }
     };
     crate::image::check_size("LUT size", w, h).map_err(|e| npy_err(path, e.to_string()))?;
     if npy.order() != npyz::Order::C {
-        return Err(npy_err(path, "Fortran order; expected C order (numpy's default)"));
+        return Err(npy_err(
+            path,
+            "Fortran order; expected C order (numpy's default)",
+        ));
     }
     let descr = npy.dtype().descr();
     let flat: Vec<f32> = match descr.as_str() {
         "<f4" => npy.into_vec::<f32>(),
-        "<f8" => npy.into_vec::<f64>().map(|v| v.into_iter().map(|x| x as f32).collect()),
-        other => return Err(npy_err(path, format!("dtype {other}, expected float32 (<f4) or float64"))),
+        "<f8" => npy
+            .into_vec::<f64>()
+            .map(|v| v.into_iter().map(|x| x as f32).collect()),
+        other => {
+            return Err(npy_err(
+                path,
+                format!("dtype {other}, expected float32 (<f4) or float64"),
+            ))
+        }
     }
     .map_err(|e| npy_err(path, format!("reading the data: {e}")))?;
     if flat.len() != w as usize * h as usize * 2 {
-        return Err(npy_err(path, format!("{} values for shape {shape:?}", flat.len())));
+        return Err(npy_err(
+            path,
+            format!("{} values for shape {shape:?}", flat.len()),
+        ));
     }
     let map = flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
     RemapLut::new(w, h, map)

@@ -88,9 +88,12 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", rays_png.display()))?;
 
     // The toolbox's own undistortion: the sf = 4 perspective LUT, bilinear, constant 0 border.
-    let photo = omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "<bundled image>")?;
+    let photo =
+        omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "<bundled image>")?;
     let view = omniwarp::View::perspective_sf(4.0, model.width, model.height)?;
-    let backend = ctx.as_ref().map_or(omniwarp::Backend::Cpu, omniwarp::Backend::Gpu);
+    let backend = ctx
+        .as_ref()
+        .map_or(omniwarp::Backend::Cpu, omniwarp::Backend::Gpu);
     let t = Instant::now();
     let persp = backend.undistort(
         &model,
@@ -100,7 +103,12 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
         &omniwarp::SampleOptions::default(),
     )?;
     let persp_png = a.out_dir.join("perspective_sf4.png");
-    println!("undistort        sf = 4 perspective {}x{} ({})", view.width, view.height, ms(t));
+    println!(
+        "undistort        sf = 4 perspective {}x{} ({})",
+        view.width,
+        view.height,
+        ms(t)
+    );
     omniwarp::io::image::write(&persp, &persp_png)?;
 
     let calib_out = a.out_dir.join("calib_results.txt");

@@ -134,7 +134,10 @@ pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
         }
         None => points.iter().map(|&[r, c]| model.cam2world(r, c)).collect(),
     };
-    write_lines(rays.iter().map(|r| format!("{},{},{}", num(r.x), num(r.y), num(r.z))))
+    write_lines(
+        rays.iter()
+            .map(|r| format!("{},{},{}", num(r.x), num(r.y), num(r.z))),
+    )
 }
 
 pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {

@@ -25,9 +25,17 @@ pub fn parse_size(s: &str) -> Result<Size, String> {
             .parse::<u32>()
             .ok()
             .filter(|&n| n > 0 && n <= omniwarp::image::MAX_SIDE)
-            .ok_or_else(|| format!("{v:?} in {s:?} is not a size from 1 to {}", omniwarp::image::MAX_SIDE))
+            .ok_or_else(|| {
+                format!(
+                    "{v:?} in {s:?} is not a size from 1 to {}",
+                    omniwarp::image::MAX_SIDE
+                )
+            })
     };
-    Ok(Size { width: side(w)?, height: side(h)? })
+    Ok(Size {
+        width: side(w)?,
+        height: side(h)?,
+    })
 }
 
 /// `world2cam` method on the command line.
@@ -69,8 +77,15 @@ const DEFAULT_SF: f64 = 4.0;
 
 impl ViewArgs {
     pub fn view(&self, model: &OcamModel) -> anyhow::Result<View> {
-        let size = self.size.unwrap_or(Size { width: model.width, height: model.height });
-        Ok(View::perspective_sf(self.sf.unwrap_or(DEFAULT_SF), size.width, size.height)?)
+        let size = self.size.unwrap_or(Size {
+            width: model.width,
+            height: model.height,
+        });
+        Ok(View::perspective_sf(
+            self.sf.unwrap_or(DEFAULT_SF),
+            size.width,
+            size.height,
+        )?)
     }
 }
 
@@ -117,7 +132,12 @@ impl SampleArgs {
             .split(',')
             .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
             .collect::<Option<_>>()
-            .with_context(|| format!("--fill {:?}: expected numbers separated by commas", self.fill))?;
+            .with_context(|| {
+                format!(
+                    "--fill {:?}: expected numbers separated by commas",
+                    self.fill
+                )
+            })?;
         let fill = match vals[..] {
             [v] => [v; 4],
             [a, b, c] => [a, b, c, 255.0],
@@ -196,7 +216,10 @@ pub struct RemapArgs {
     backend: BackendArg,
 }
 
-fn with_backend<T>(arg: BackendArg, f: impl FnOnce(Backend<'_>) -> anyhow::Result<T>) -> anyhow::Result<T> {
+fn with_backend<T>(
+    arg: BackendArg,
+    f: impl FnOnce(Backend<'_>) -> anyhow::Result<T>,
+) -> anyhow::Result<T> {
     let ctx = open_backend(arg)?;
     f(ctx.as_ref().map_or(Backend::Cpu, Backend::Gpu))
 }
@@ -216,7 +239,9 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
     let view = a.view.view(&model)?;
     check_output(&a.out, &[&a.calib])?;
-    let lut = with_backend(a.backend, |b| Ok(b.lut(&model, &view, a.view.method.into())?))?;
+    let lut = with_backend(a.backend, |b| {
+        Ok(b.lut(&model, &view, a.view.method.into())?)
+    })?;
     omniwarp::io::npy::write_lut(&lut, &a.out)?;
     Ok(())
 }
@@ -226,7 +251,11 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     let view = a.view.view(&model)?;
     let opts = a.sample.options()?;
     let output = a.output.clone().unwrap_or_else(|| {
-        let stem = a.input.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let stem = a
+            .input
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         a.input.with_file_name(format!("{stem}.undistorted.png"))
     });
     omniwarp::io::image::format_for(&output)?;
