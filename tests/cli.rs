@@ -260,3 +260,201 @@ fn gpu_commands_print_no_driver_noise() -> TestResult {
     std::fs::remove_dir_all(&d)?;
     Ok(())
 }
+
+fn sample_image() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/matsuren_0/image.jpg")
+}
+
+fn s(p: &std::path::Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+#[test]
+fn lut_writes_the_npy_contract() -> TestResult {
+    let d = tmp("lut");
+    let out = d.join("lut.npy");
+    let c = calib();
+    for backend in ["cpu", "auto"] {
+        let r = run(
+            &[
+                "lut",
+                "--calib",
+                s(&c),
+                "--sf",
+                "4",
+                "--size",
+                "640x480",
+                "--out",
+                s(&out),
+                "--backend",
+                backend,
+            ],
+            "",
+        )?;
+        assert!(r.status.success(), "{}", text(&r.stderr));
+        let lut = omniwarp::io::npy::read_lut(&out)?;
+        assert_eq!(
+            (lut.width, lut.height),
+            (640, 480),
+            "--size is width x height"
+        );
+        let [x, y] = lut.at(320, 240);
+        assert!(
+            (x - 798.175741).abs() < 1e-3 && (y - 794.308657).abs() < 1e-3,
+            "{x} {y}"
+        );
+        // The header is numpy's: float32, C order, (480, 640, 2).
+        let bytes = std::fs::read(&out)?;
+        let header = String::from_utf8_lossy(&bytes[..128]);
+        assert!(
+            header.contains("'descr': '<f4'") && header.contains("(480, 640, 2"),
+            "{header}"
+        );
+        assert!(header.contains("'fortran_order': False"), "{header}");
+    }
+    for bad in ["640", "0x480", "640x", "axb", "100000x2"] {
+        let r = run(
+            &["lut", "--calib", s(&c), "--size", bad, "--out", s(&out)],
+            "",
+        )?;
+        assert_eq!(
+            r.status.code(),
+            Some(2),
+            "--size {bad}: {}",
+            text(&r.stderr)
+        );
+    }
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}
+
+#[test]
+fn undistort_keeps_depth_and_channels_and_refuses_bad_input() -> TestResult {
+    let d = tmp("und");
+    let c = calib();
+    let photo = image::open(sample_image())?;
+    let gray = d.join("gray.png");
+    photo.to_luma8().save(&gray)?;
+    let deep = d.join("deep.png");
+    photo.to_rgba16().save(&deep)?;
+    for (input, color) in [
+        (&gray, image::ColorType::L8),
+        (&deep, image::ColorType::Rgba16),
+    ] {
+        let out = d.join("out.png");
+        let r = run(
+            &[
+                "undistort",
+                "--calib",
+                s(&c),
+                s(input),
+                "-o",
+                s(&out),
+                "--size",
+                "320x240",
+                "--interp",
+                "bicubic",
+            ],
+            "",
+        )?;
+        assert!(r.status.success(), "{}", text(&r.stderr));
+        let img = image::open(&out)?;
+        assert_eq!((img.width(), img.height(), img.color()), (320, 240, color));
+    }
+    // A corrupt image: exit 1, nothing written.
+    let bad = d.join("bad.jpg");
+    std::fs::write(&bad, b"\xff\xd8\xff garbage")?;
+    let out = d.join("never.png");
+    let r = run(&["undistort", "--calib", s(&c), s(&bad), "-o", s(&out)], "")?;
+    assert_data_error(&r, "bad.jpg");
+    assert!(!out.exists());
+    // The output may not be the input, which stays as it was.
+    let before = std::fs::read(&gray)?;
+    let r = run(
+        &["undistort", "--calib", s(&c), s(&gray), "-o", s(&gray)],
+        "",
+    )?;
+    assert_data_error(&r, "overwrite");
+    assert_eq!(std::fs::read(&gray)?, before);
+    // A size that does not match the calibration.
+    let small = d.join("small.png");
+    photo.thumbnail(400, 400).save(&small)?;
+    let r = run(
+        &["undistort", "--calib", s(&c), s(&small), "-o", s(&out)],
+        "",
+    )?;
+    assert_data_error(&r, "is for 1600x1600 images");
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}
+
+#[test]
+fn remap_through_the_lut_equals_undistort() -> TestResult {
+    let d = tmp("remap");
+    let c = calib();
+    let lut = d.join("lut.npy");
+    let r = run(
+        &[
+            "lut",
+            "--calib",
+            s(&c),
+            "--sf",
+            "3",
+            "--size",
+            "400x300",
+            "--out",
+            s(&lut),
+            "--backend",
+            "cpu",
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let (a, b) = (d.join("a.png"), d.join("b.png"));
+    let common = [
+        "--interp",
+        "bilinear",
+        "--border",
+        "replicate",
+        "--backend",
+        "cpu",
+    ];
+    let r = run(
+        &[
+            &["remap", "--lut", s(&lut), s(&sample_image()), "-o", s(&a)][..],
+            &common,
+        ]
+        .concat(),
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let r = run(
+        &[
+            &[
+                "undistort",
+                "--calib",
+                s(&c),
+                s(&sample_image()),
+                "-o",
+                s(&b),
+                "--sf",
+                "3",
+                "--size",
+                "400x300",
+            ][..],
+            &common,
+        ]
+        .concat(),
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    assert_eq!(image::open(&a)?.to_rgb8(), image::open(&b)?.to_rgb8());
+    // A file that is not a LUT.
+    let r = run(
+        &["remap", "--lut", s(&c), s(&sample_image()), "-o", s(&a)],
+        "",
+    )?;
+    assert_data_error(&r, "calib_results.txt");
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}

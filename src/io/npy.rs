@@ -61,7 +61,7 @@ pub fn read_lut(path: impl AsRef<Path>) -> Result<RemapLut> {
             "Fortran order; expected C order (numpy's default)",
         ));
     }
-    let descr = npy.dtype().descr();
+    let descr = npy.dtype().descr().trim_matches('\'').to_string();
     let flat: Vec<f32> = match descr.as_str() {
         "<f4" => npy.into_vec::<f32>(),
         "<f8" => npy

@@ -29,13 +29,13 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let model =
         omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "<bundled sample>")?;
-    let sample = image::load_from_memory(omniwarp::assets::SAMPLE_IMAGE_JPEG)
-        .context("decoding the bundled sample image")?;
+    let photo =
+        omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "<bundled image>")?;
     println!(
         "sample           matsuren_0 (MIT, see {}/NOTICE.md), {}x{} photo",
         a.out_dir.display(),
-        sample.width(),
-        sample.height()
+        photo.width,
+        photo.height
     );
     println!("load             {}", ms(t));
 
@@ -88,8 +88,6 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
         .with_context(|| format!("writing {}", rays_png.display()))?;
 
     // The toolbox's own undistortion: the sf = 4 perspective LUT, bilinear, constant 0 border.
-    let photo =
-        omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "<bundled image>")?;
     let view = omniwarp::View::perspective_sf(4.0, model.width, model.height)?;
     let backend = ctx
         .as_ref()

@@ -261,6 +261,17 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     omniwarp::io::image::format_for(&output)?;
     check_output(&output, &[&a.input, &a.calib])?;
     let src = omniwarp::io::image::read(&a.input)?;
+    if (src.width, src.height) != (model.width, model.height) {
+        bail!(
+            "{}: the image is {}x{} but the calibration {} is for {}x{} images",
+            a.input.display(),
+            src.width,
+            src.height,
+            a.calib.display(),
+            model.width,
+            model.height
+        );
+    }
     let out = with_backend(a.backend, |b| {
         Ok(b.undistort(&model, &view, a.view.method.into(), &src, &opts)?)
     })?;
