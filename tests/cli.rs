@@ -300,7 +300,7 @@ fn lut_writes_the_npy_contract() -> TestResult {
         );
         let [x, y] = lut.at(320, 240);
         assert!(
-            (x - 798.175741).abs() < 1e-3 && (y - 794.308657).abs() < 1e-3,
+            (f64::from(x) - 798.175741).abs() < 1e-3 && (f64::from(y) - 794.308657).abs() < 1e-3,
             "{x} {y}"
         );
         // The header is numpy's: float32, C order, (480, 640, 2).

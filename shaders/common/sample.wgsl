@@ -28,6 +28,12 @@ const BORDER_REPLICATE: u32 = 1u;
 const BORDER_REFLECT: u32 = 2u;
 const BORDER_TRANSPARENT: u32 = 3u;
 
+// The job's pixel format, interpolation and border: pipeline-overridable constants, so each
+// combination compiles to straight-line code (SampleParams carries the same codes for reference).
+override FORMAT: u32 = FMT_RGBA8;
+override INTERP: u32 = INTERP_BILINEAR;
+override BORDER: u32 = BORDER_CONSTANT;
+
 // Coordinates are clamped to +-2^24 (`COORD_LIMIT` in src/cpu/sample.rs).
 const COORD_LIMIT: f32 = 16777216.0;
 // OpenCV's bicubic parameter.
@@ -51,7 +57,7 @@ struct SampleParams {
 
 // Output pixels per invocation: enough to fill whole words.
 fn group_pixels() -> u32 {
-    switch sp.format {
+    switch FORMAT {
         case FMT_GRAY8, FMT_RGB8 { return 4u; }
         case FMT_GRAY16 { return 2u; }
         default { return 1u; }
@@ -60,7 +66,7 @@ fn group_pixels() -> u32 {
 
 // Words written per invocation.
 fn group_words() -> u32 {
-    switch sp.format {
+    switch FORMAT {
         case FMT_RGB8 { return 3u; }
         case FMT_RGBA16 { return 2u; }
         default { return 1u; }
@@ -78,7 +84,7 @@ fn src_half(o: u32) -> u32 {
 // Every channel of source pixel `x` in window row `wy`, format units.
 fn load_pixel(x: u32, wy: u32) -> vec4<f32> {
     let row = wy * sp.src_stride;
-    switch sp.format {
+    switch FORMAT {
         case FMT_GRAY8 {
             return vec4(f32(src_byte(row + x)), 0.0, 0.0, 0.0);
         }
@@ -120,7 +126,7 @@ fn reflect_index(i: i32, n: i32) -> i32 {
 
 // `i` mapped into 0..n by the border mode; -1 reads the fill value.
 fn border_index(i: i32, n: i32) -> i32 {
-    switch sp.border {
+    switch BORDER {
         case BORDER_CONSTANT {
             return select(-1, i, i >= 0 && i < n);
         }
@@ -175,7 +181,7 @@ struct Sample {
 
 // The sampled value at (col, row) = c, full-source coordinates.
 fn sample_at(c0: vec2<f32>) -> Sample {
-    let transparent = sp.border == BORDER_TRANSPARENT;
+    let transparent = BORDER == BORDER_TRANSPARENT;
     if is_nan_f32(c0.x) || is_nan_f32(c0.y) || c0.x == NO_SOURCE || c0.y == NO_SOURCE {
         return Sample(sp.fill, !transparent);
     }
@@ -189,14 +195,14 @@ fn sample_at(c0: vec2<f32>) -> Sample {
     let i = vec2<i32>(n);
     // floor(c + 0.5) without the rounding of the f32 sum.
     let k = i + select(vec2(0), vec2(1), f >= vec2(0.5));
-    if sp.border == BORDER_CONSTANT {
+    if BORDER == BORDER_CONSTANT {
         // A footprint wholly outside reads exactly the fill (not fill * sum of weights).
         var lo = i - vec2(1);
         var hi = i + vec2(2);
-        if sp.interp == INTERP_NEAREST {
+        if INTERP == INTERP_NEAREST {
             lo = k;
             hi = k;
-        } else if sp.interp == INTERP_BILINEAR {
+        } else if INTERP == INTERP_BILINEAR {
             lo = i;
             hi = i + vec2(1);
         }
@@ -205,7 +211,7 @@ fn sample_at(c0: vec2<f32>) -> Sample {
         }
     }
     var acc = vec4(0.0);
-    switch sp.interp {
+    switch INTERP {
         case INTERP_NEAREST {
             acc = fetch(k.x, k.y);
         }
@@ -249,7 +255,7 @@ fn put_bits(words: ptr<function, array<u32, 3>>, bit: u32, width: u32, value: u3
 
 // Encodes pixel `p` of the group into its words.
 fn store_pixel(words: ptr<function, array<u32, 3>>, p: u32, v: vec4<f32>) {
-    switch sp.format {
+    switch FORMAT {
         case FMT_GRAY8 {
             put_bits(words, 8u * p, 8u, quantize(v.x, 255.0));
         }
@@ -286,7 +292,7 @@ fn remap_group(gid: vec2<u32>) {
     }
     let base = gid.y * sp.dst_row_words + gid.x * nw;
     var words: array<u32, 3>;
-    if sp.border == BORDER_TRANSPARENT {
+    if BORDER == BORDER_TRANSPARENT {
         for (var i = 0u; i < nw; i++) {
             words[i] = dst[base + i];
         }

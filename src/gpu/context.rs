@@ -79,10 +79,13 @@ pub struct GpuContext {
     pub(crate) queue: wgpu::Queue,
     summary: AdapterSummary,
     binding_limit: u64,
-    pipelines: Mutex<HashMap<&'static str, Arc<wgpu::ComputePipeline>>>,
+    pipelines: Mutex<HashMap<PipelineKey, Arc<wgpu::ComputePipeline>>>,
     pool: Mutex<HashMap<(u64, u32), Vec<wgpu::Buffer>>>,
     errors: Arc<Mutex<Vec<String>>>,
 }
+
+/// A compiled pipeline: kernel name and its override constants (name, value bits).
+type PipelineKey = (&'static str, Vec<(&'static str, u64)>);
 
 /// Buffers kept per (size, usage) for reuse; more are dropped when returned.
 const POOL_PER_KEY: usize = 3;
@@ -276,17 +279,23 @@ impl GpuContext {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor::default())
     }
 
-    /// Returns the pipeline of `name`, compiling `source` on first use.
+    /// Returns the pipeline of `name` specialised by WGSL `override` `constants`, compiling
+    /// `source` on first use of that combination.
     pub(crate) fn pipeline(
         &self,
         name: &'static str,
         source: &str,
+        constants: &[(&'static str, f64)],
     ) -> Result<Arc<wgpu::ComputePipeline>> {
+        let key: PipelineKey = (
+            name,
+            constants.iter().map(|&(n, v)| (n, v.to_bits())).collect(),
+        );
         let mut cache = self
             .pipelines
             .lock()
             .map_err(|_| Error::Gpu("pipeline cache poisoned".into()))?;
-        if let Some(p) = cache.get(name) {
+        if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
         }
         let module = self
@@ -301,12 +310,15 @@ impl GpuContext {
                 layout: None,
                 module: &module,
                 entry_point: Some("main"),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    ..Default::default()
+                },
                 cache: None,
             },
         ));
         self.check(name)?;
-        cache.insert(name, pipeline.clone());
+        cache.insert(key, pipeline.clone());
         Ok(pipeline)
     }
 

@@ -21,7 +21,7 @@ const RAY_BYTES: u64 = 16;
 pub fn unproject_map(ctx: &GpuContext, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
     model.validate()?;
     let (w, h) = (model.width, model.height);
-    let pipeline = ctx.pipeline(shaders::UNPROJECT.name, &shaders::UNPROJECT.source())?;
+    let pipeline = ctx.pipeline(shaders::UNPROJECT.name, &shaders::UNPROJECT.source(), &[])?;
     let cam = ctx.uniform("ocam", &OcamParams::new(model));
     // Rows per tile so that one tile's output fits the storage binding limit.
     let max_binding = ctx.binding_limit();

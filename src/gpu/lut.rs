@@ -23,7 +23,7 @@ pub fn lut(
 ) -> Result<RemapLut> {
     model.validate()?;
     crate::image::check_size("output size", view.width, view.height)?;
-    let pipeline = ctx.pipeline(shaders::LUT.name, &shaders::LUT.source())?;
+    let pipeline = ctx.pipeline(shaders::LUT.name, &shaders::LUT.source(), &[])?;
     let cam = ctx.uniform("ocam", &OcamParams::new(model));
     let row_bytes = u64::from(view.width) * ENTRY_BYTES;
     let tile_rows = (ctx.binding_limit() / row_bytes).min(u64::from(view.height)) as u32;

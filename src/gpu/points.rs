@@ -25,7 +25,7 @@ fn run<const IN: usize>(
     input: &[[f32; IN]],
 ) -> Result<Vec<[f32; 4]>> {
     model.validate()?;
-    let pipeline = ctx.pipeline(kernel.name, &kernel.source())?;
+    let pipeline = ctx.pipeline(kernel.name, &kernel.source(), &[])?;
     let cam = ctx.uniform("ocam", &OcamParams::new(model));
     let chunk = (ctx.binding_limit() / 16).min(u64::from(u32::MAX / 2)) as usize;
     let mut out = Vec::with_capacity(input.len());

@@ -232,7 +232,14 @@ pub(crate) fn run_sampler<'c>(ctx: &'c GpuContext, job: &SamplerJob<'_, 'c>) -> 
     let out_stride = job.out_width as usize * format.pixel_bytes() as usize;
     let src_stride = src.stride() as u64;
     let bands = job.bands(ctx)?;
-    let pipeline = ctx.pipeline(job.kernel.name, &job.kernel.source())?;
+    // Format, interpolation and border are WGSL override constants: each combination is its
+    // own pipeline, so the driver's compiler removes every branch the job does not take.
+    let constants = [
+        ("FORMAT", f64::from(format_code(format))),
+        ("INTERP", f64::from(interp_code(job.opts.interp))),
+        ("BORDER", f64::from(border_code(job.opts.border))),
+    ];
+    let pipeline = ctx.pipeline(job.kernel.name, &job.kernel.source(), &constants)?;
     let transparent = job.opts.border == Border::Transparent;
     let mut out = ImageBuf::new(job.out_width, job.out_height, format)?;
     let fill = job.opts.fill.map(|v| v as f32);
