@@ -458,3 +458,41 @@ fn remap_through_the_lut_equals_undistort() -> TestResult {
     std::fs::remove_dir_all(&d)?;
     Ok(())
 }
+
+#[test]
+fn without_any_adapter_auto_warns_once_and_gpu_fails_clearly() -> TestResult {
+    let d = tmp("noadapter");
+    let out = d.join("lut.npy");
+    let c = calib();
+    let no_gpu = |args: &[&str]| {
+        Command::new(BIN)
+            .args(args)
+            .env("VK_ICD_FILENAMES", "/nonexistent.json")
+            .env("VK_DRIVER_FILES", "/nonexistent.json")
+            .env_remove("OMNIWARP_ADAPTER")
+            .output()
+    };
+    let r = no_gpu(&["lut", "--calib", s(&c), "--size", "64x48", "--out", s(&out)])?;
+    let err = text(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert_eq!(err.lines().count(), 1, "one warning line: {err:?}");
+    assert!(
+        err.starts_with("warning: ") && err.contains("CPU"),
+        "{err:?}"
+    );
+    assert!(out.is_file());
+    let r = no_gpu(&[
+        "lut",
+        "--calib",
+        s(&c),
+        "--size",
+        "64x48",
+        "--out",
+        s(&out),
+        "--backend",
+        "gpu",
+    ])?;
+    assert_data_error(&r, "mesa-vulkan-drivers");
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}
