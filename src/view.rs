@@ -1,9 +1,14 @@
-//! Output views as data: what ray every output pixel looks along. One LUT kernel and one fused
-//! kernel evaluate every view; a new view kind adds a case, not a kernel.
+//! Output views as data: what every output pixel looks at. One LUT kernel and one fused kernel
+//! evaluate every view; a new view kind adds a case, not a kernel.
+//!
+//! Ray-based views (perspective, cylindrical, equirectangular) build the ray of an output pixel
+//! in the virtual camera's OpenCV axes (x right, y down, z forward), turn it into OCamCalib axes
+//! ((x, y, z)_ocam = (y, x, -z)_cv) and rotate it by [`View::rotation`] into the fisheye frame.
+//! The panoramic view is the toolbox's polar unwrap around the distortion centre (no ray).
 
-use glam::{DVec2, DVec3};
+use glam::{DMat3, DVec2, DVec3};
 
-use crate::camera::Pinhole;
+use crate::camera::{OcamModel, Pinhole};
 use crate::error::{Error, Result};
 use crate::image::check_size;
 use crate::lie::SO3;
@@ -18,7 +23,7 @@ pub enum Projection {
     Exact,
 }
 
-/// The kind of output view and its parameters.
+/// The kind of output view and its parameters (angles in radians).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ViewKind {
     /// OCamCalib's perspective view: output pixel (i, j) looks along
@@ -29,8 +34,43 @@ pub enum ViewKind {
         /// The toolbox's zoom factor: larger sf, wider view.
         sf: f64,
     },
-    /// A virtual pinhole camera with any K (OpenCV axes: x right, y down, z forward).
+    /// A virtual pinhole camera with any K.
     Pinhole(Pinhole),
+    /// A cylinder around the virtual camera's vertical (y) axis: column j is the azimuth
+    /// (j - cx) / fx, row i the height (i - cy) / fy on a unit-radius cylinder.
+    Cylindrical {
+        /// Pixels per radian of azimuth.
+        fx: f64,
+        /// Pixels per unit of height (at unit radius).
+        fy: f64,
+        /// Column of azimuth 0.
+        cx: f64,
+        /// Row of height 0.
+        cy: f64,
+    },
+    /// Longitude / latitude: column j spans [lon_min, lon_max], row i [lat_max, lat_min] (row 0
+    /// at the top), pixel centres at (j + 0.5) and (i + 0.5) of the window. Longitude 0,
+    /// latitude 0 is the virtual camera's forward axis; latitude > 0 is up. The full sphere
+    /// (-180..180 x -90..90 degrees) is allowed.
+    Equirect {
+        /// Left edge longitude.
+        lon_min: f64,
+        /// Right edge longitude.
+        lon_max: f64,
+        /// Bottom edge latitude.
+        lat_min: f64,
+        /// Top edge latitude.
+        lat_max: f64,
+    },
+    /// The toolbox's panoramic unwrap (`create_panoramic_undistortion_LUT`) for catadioptric
+    /// cameras: theta = -j / W 2 pi, rho = rmax - (rmax - rmin) / H i,
+    /// mapx = yc + rho sin(theta), mapy = xc + rho cos(theta). Row 0 is the outer radius.
+    Panoramic {
+        /// Inner radius (pixels), at the last row.
+        rmin: f64,
+        /// Outer radius (pixels), at row 0.
+        rmax: f64,
+    },
 }
 
 /// An output view: kind, size and the virtual camera's orientation.
@@ -44,33 +84,159 @@ pub struct View {
     pub height: u32,
     /// Rotation from the virtual camera's frame to the fisheye camera frame (both with
     /// OCamCalib axes: x down, y right, -z forward). Identity looks along the fisheye's axis.
+    /// Not used by the panoramic view.
     pub rotation: SO3,
 }
 
+/// The rotation taking forward-left-up axes (x forward, y left, z up) to OCamCalib camera axes
+/// (forward = -z, left = -y, up = -x).
+pub fn ocam_from_flu() -> SO3 {
+    let m = DMat3::from_cols(
+        DVec3::new(0.0, 0.0, -1.0),
+        DVec3::new(0.0, -1.0, 0.0),
+        DVec3::new(-1.0, 0.0, 0.0),
+    );
+    SO3::from_matrix(m).expect("a constant proper rotation")
+}
+
+/// The virtual camera's orientation from yaw, pitch, roll (radians) in the forward-left-up
+/// convention of ROS / aerospace: R = Rz(yaw) Ry(pitch) Rx(roll), so yaw > 0 turns left,
+/// pitch > 0 looks down, roll > 0 rolls right; as a [`View::rotation`].
+pub fn rotation_from_ypr(yaw: f64, pitch: f64, roll: f64) -> SO3 {
+    conjugate_flu(SO3::from_euler_zyx(yaw, pitch, roll))
+}
+
+/// The virtual camera's orientation from a rotation vector (axis times angle, radians) in
+/// forward-left-up axes; as a [`View::rotation`].
+pub fn rotation_from_rotvec(v: DVec3) -> SO3 {
+    conjugate_flu(SO3::exp(v))
+}
+
+fn conjugate_flu(r: SO3) -> SO3 {
+    let m = ocam_from_flu();
+    m * r * m.inverse()
+}
+
+fn positive(what: &'static str, v: f64) -> Result<f64> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(Error::param(what, format!("{v} (must be > 0)")))
+    }
+}
+
 impl View {
-    /// The OCamCalib-compatible perspective view with zoom factor `sf`.
-    pub fn perspective_sf(sf: f64, width: u32, height: u32) -> Result<Self> {
-        if !(sf.is_finite() && sf > 0.0) {
-            return Err(Error::param("sf", format!("{sf} (must be > 0)")));
-        }
+    fn new(kind: ViewKind, width: u32, height: u32) -> Result<Self> {
         check_size("output size", width, height)?;
         Ok(View {
-            kind: ViewKind::PerspectiveSf { sf },
+            kind,
             width,
             height,
             rotation: SO3::identity(),
         })
     }
 
+    /// The OCamCalib-compatible perspective view with zoom factor `sf`.
+    pub fn perspective_sf(sf: f64, width: u32, height: u32) -> Result<Self> {
+        positive("sf", sf)?;
+        Self::new(ViewKind::PerspectiveSf { sf }, width, height)
+    }
+
     /// A virtual pinhole view.
     pub fn pinhole(k: Pinhole, width: u32, height: u32) -> Result<Self> {
+        Self::new(ViewKind::Pinhole(k), width, height)
+    }
+
+    /// A cylindrical view with the given horizontal field of view (radians, up to 2 pi) and a
+    /// vertical field of view (radians, < pi) or, if `None`, square pixels on the cylinder.
+    pub fn cylindrical(hfov: f64, vfov: Option<f64>, width: u32, height: u32) -> Result<Self> {
         check_size("output size", width, height)?;
-        Ok(View {
-            kind: ViewKind::Pinhole(k),
+        let hfov = positive("horizontal field of view", hfov)?;
+        if hfov > std::f64::consts::TAU {
+            return Err(Error::param("horizontal field of view", "at most 360°"));
+        }
+        let fx = width as f64 / hfov;
+        let fy = match vfov {
+            Some(v) if v > 0.0 && v < std::f64::consts::PI => {
+                (height as f64 / 2.0) / (v / 2.0).tan()
+            }
+            Some(v) => {
+                return Err(Error::param(
+                    "vertical field of view",
+                    format!("{:.3}° (a cylinder needs 0° < vfov < 180°)", v.to_degrees()),
+                ))
+            }
+            None => fx,
+        };
+        Self::new(
+            ViewKind::Cylindrical {
+                fx,
+                fy,
+                cx: (width as f64 - 1.0) / 2.0,
+                cy: (height as f64 - 1.0) / 2.0,
+            },
             width,
             height,
-            rotation: SO3::identity(),
-        })
+        )
+    }
+
+    /// An equirectangular window (radians); [`full_sphere`](Self::full_sphere) is the whole.
+    pub fn equirect(
+        (lon_min, lon_max): (f64, f64),
+        (lat_min, lat_max): (f64, f64),
+        width: u32,
+        height: u32,
+    ) -> Result<Self> {
+        let pi = std::f64::consts::PI;
+        let ok = lon_min < lon_max
+            && lat_min < lat_max
+            && lon_max - lon_min <= 2.0 * pi + 1e-12
+            && lat_min >= -pi / 2.0 - 1e-12
+            && lat_max <= pi / 2.0 + 1e-12;
+        if !ok
+            || ![lon_min, lon_max, lat_min, lat_max]
+                .iter()
+                .all(|v| v.is_finite())
+        {
+            return Err(Error::param(
+                "equirect window",
+                format!(
+                    "longitude {:.3}..{:.3}°, latitude {:.3}..{:.3}°: needs min < max, at most 360° \
+                     of longitude and latitudes within -90..90°",
+                    lon_min.to_degrees(),
+                    lon_max.to_degrees(),
+                    lat_min.to_degrees(),
+                    lat_max.to_degrees()
+                ),
+            ));
+        }
+        Self::new(
+            ViewKind::Equirect {
+                lon_min,
+                lon_max,
+                lat_min,
+                lat_max,
+            },
+            width,
+            height,
+        )
+    }
+
+    /// The whole sphere, -180..180° of longitude by -90..90° of latitude.
+    pub fn full_sphere(width: u32, height: u32) -> Result<Self> {
+        let pi = std::f64::consts::PI;
+        Self::equirect((-pi, pi), (-pi / 2.0, pi / 2.0), width, height)
+    }
+
+    /// The toolbox's panoramic unwrap between radii `rmin` and `rmax` (pixels).
+    pub fn panoramic(rmin: f64, rmax: f64, width: u32, height: u32) -> Result<Self> {
+        if !(rmin.is_finite() && rmax.is_finite() && rmin >= 0.0 && rmax > rmin) {
+            return Err(Error::param(
+                "panoramic radii",
+                format!("rmin {rmin}, rmax {rmax}: needs 0 <= rmin < rmax"),
+            ));
+        }
+        Self::new(ViewKind::Panoramic { rmin, rmax }, width, height)
     }
 
     /// The same view with the virtual camera rotated (virtual frame -> fisheye frame).
@@ -78,36 +244,87 @@ impl View {
         View { rotation, ..self }
     }
 
-    /// The pinhole intrinsics equivalent to this view (OpenCV axes), when it is a perspective.
-    pub fn pinhole_intrinsics(&self) -> Pinhole {
+    /// The pinhole intrinsics of a perspective view (OpenCV axes), `None` for other kinds.
+    pub fn pinhole_intrinsics(&self) -> Option<Pinhole> {
         match self.kind {
             ViewKind::PerspectiveSf { sf } => {
                 let f = self.width as f64 / sf;
-                Pinhole {
+                Some(Pinhole {
                     fx: f,
                     fy: f,
                     cx: self.width as f64 / 2.0,
                     cy: self.height as f64 / 2.0,
                     skew: 0.0,
-                }
+                })
             }
-            ViewKind::Pinhole(k) => k,
+            ViewKind::Pinhole(k) => Some(k),
+            _ => None,
         }
     }
 
-    /// The ray (any scale) of output pixel (row, col) in the fisheye camera frame, f64.
-    pub fn ray(&self, row: f64, col: f64) -> DVec3 {
-        let local = match self.kind {
-            // Exactly the toolbox's M (in double here; the toolbox uses float).
+    /// The ray of output pixel (row, col) in the virtual camera's OpenCV axes (any scale);
+    /// `None` for the panoramic view.
+    pub fn local_ray_cv(&self, row: f64, col: f64) -> Option<DVec3> {
+        match self.kind {
             ViewKind::PerspectiveSf { sf } => {
+                // Exactly the toolbox's M (in double here; the toolbox uses float), in cv axes.
                 let (w, h) = (self.width as f64, self.height as f64);
-                DVec3::new(row - h / 2.0, col - w / 2.0, -w / sf)
+                Some(DVec3::new(col - w / 2.0, row - h / 2.0, w / sf))
             }
-            ViewKind::Pinhole(k) => {
-                let cv = k.unproject(DVec2::new(col, row));
-                DVec3::new(cv.y, cv.x, -cv.z)
+            ViewKind::Pinhole(k) => Some(k.unproject(DVec2::new(col, row))),
+            ViewKind::Cylindrical { fx, fy, cx, cy } => {
+                let phi = (col - cx) / fx;
+                Some(DVec3::new(phi.sin(), (row - cy) / fy, phi.cos()))
             }
+            ViewKind::Equirect {
+                lon_min,
+                lon_max,
+                lat_min,
+                lat_max,
+            } => {
+                let lon = lon_min + (col + 0.5) * (lon_max - lon_min) / self.width as f64;
+                let lat = lat_max - (row + 0.5) * (lat_max - lat_min) / self.height as f64;
+                Some(DVec3::new(
+                    lat.cos() * lon.sin(),
+                    -lat.sin(),
+                    lat.cos() * lon.cos(),
+                ))
+            }
+            ViewKind::Panoramic { .. } => None,
+        }
+    }
+
+    /// The ray (any scale) of output pixel (row, col) in the fisheye camera frame, f64;
+    /// `None` for the panoramic view.
+    pub fn ray(&self, row: f64, col: f64) -> Option<DVec3> {
+        let cv = self.local_ray_cv(row, col)?;
+        Some(self.rotation.act(DVec3::new(cv.y, cv.x, -cv.z)))
+    }
+
+    /// The fisheye pixel (col, row) = (mapx, mapy) that output pixel (row, col) shows, in f64;
+    /// `None` where the lens cannot see the ray (only with [`Projection::Exact`]).
+    /// `exact` must be `model.exact_inverse()` (built once by callers mapping many pixels).
+    pub fn source(
+        &self,
+        model: &OcamModel,
+        exact: &crate::camera::ocam::ExactInverse<'_>,
+        projection: Projection,
+        row: f64,
+        col: f64,
+    ) -> Option<DVec2> {
+        if let ViewKind::Panoramic { rmin, rmax } = self.kind {
+            let theta = -col / self.width as f64 * 2.0 * std::f64::consts::PI;
+            let rho = rmax - (rmax - rmin) / self.height as f64 * row;
+            return Some(DVec2::new(
+                model.yc + rho * theta.sin(),
+                model.xc + rho * theta.cos(),
+            ));
+        }
+        let ray = self.ray(row, col)?;
+        let px = match projection {
+            Projection::Invpol => Some(model.world2cam(ray)),
+            Projection::Exact => exact.world2cam(ray),
         };
-        self.rotation.act(local)
+        px.map(|p| DVec2::new(p.y, p.x))
     }
 }

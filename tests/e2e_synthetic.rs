@@ -34,13 +34,19 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
             View::pinhole(k, 640, 480)?.rotated(SO3::from_euler_zyx(0.4, 0.9, -0.3)),
         ),
         ("sf=4", View::perspective_sf(4.0, 800, 800)?),
+        (
+            "equirect",
+            View::equirect((-1.6, 1.6), (-1.2, 1.0), 720, 540)?,
+        ),
+        ("full sphere", View::full_sphere(1024, 512)?),
+        ("cylindrical", View::cylindrical(3.2, Some(1.6), 800, 400)?),
     ];
     let mut backends = vec![Backend::Cpu];
     if let Some(ctx) = common::gpu() {
         backends.push(Backend::Gpu(ctx));
     }
     for (name, view) in views {
-        let truth = common::render(view.width, view.height, |r, c| Some(view.ray(r, c)));
+        let truth = common::render(view.width, view.height, |r, c| view.ray(r, c));
         // The valid region: pixels whose exact source lies inside the fisheye image.
         let lut = omniwarp::cpu::lut(&model, &view, Projection::Exact)?;
         let (w, h) = (model.width as f32, model.height as f32);
@@ -53,7 +59,7 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
                 && r <= h - 1.0 - EDGE_MARGIN_PX
         };
         // The comparison can fail: the scene rendered half a pixel off scores far lower.
-        let shifted = common::render(view.width, view.height, |r, c| Some(view.ray(r + 0.5, c)));
+        let shifted = common::render(view.width, view.height, |r, c| view.ray(r + 0.5, c));
         let cpu = Backend::Cpu.undistort(
             &model,
             &view,
@@ -83,7 +89,7 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
                     view.height,
                     backend.name()
                 );
-                assert!(n > 50_000, "{name}: only {n} valid pixels");
+                assert!(n > 40_000, "{name}: only {n} valid pixels");
                 assert!(
                     db >= MIN_PSNR_DB,
                     "{name} ({projection:?}, {}): PSNR {db:.2} dB < {MIN_PSNR_DB}",

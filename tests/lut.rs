@@ -82,7 +82,10 @@ fn compare(name: &str, model: &OcamModel, view: &View, projection: Projection) -
                 }
                 None if g[0] == NO_SOURCE => no_source += 1,
                 _ => {
-                    let ray = view.ray(y as f64, x as f64).normalize();
+                    let ray = view
+                        .ray(y as f64, x as f64)
+                        .ok_or("a ray view")?
+                        .normalize();
                     let off = ray.x.hypot(ray.y).atan2(-ray.z);
                     assert!(
                         (off - max_off_axis).abs() < FOV_EDGE_TOL_RAD,
@@ -162,5 +165,90 @@ fn the_sf_view_is_the_toolbox_lut() -> TestResult {
     // Any other pixel: world2cam of M = (i - H/2, j - W/2, -W/sf), as (col, row).
     let p = m.world2cam(glam::DVec3::new(100.0 - 240.0, 7.0 - 320.0, -640.0 / 4.0));
     assert_eq!(lut.at(7, 100), [p.y as f32, p.x as f32]);
+    Ok(())
+}
+
+#[test]
+fn cylindrical_and_equirect_views() -> TestResult {
+    let m = omniwarp::assets::sample_model();
+    let cyl = View::cylindrical(200f64.to_radians(), Some(100f64.to_radians()), 1000, 500)?;
+    compare("matsuren cylindrical 200x100°", &m, &cyl, Projection::Exact)?;
+    compare(
+        "matsuren cylindrical 200x100°",
+        &m,
+        &cyl,
+        Projection::Invpol,
+    )?;
+    let tilted = cyl.rotated(omniwarp::view::rotation_from_ypr(0.3, -0.4, 0.1));
+    compare(
+        "matsuren cylindrical tilted",
+        &m,
+        &tilted,
+        Projection::Exact,
+    )?;
+    // The full sphere shows what the > 180° lens covers; the rest has no source.
+    let sphere = View::full_sphere(1024, 512)?;
+    compare("matsuren full sphere", &m, &sphere, Projection::Exact)?;
+    let wide = wide_lens();
+    compare("wide 224° full sphere", &wide, &sphere, Projection::Exact)?;
+    let window = View::equirect(
+        (-100f64.to_radians(), 100f64.to_radians()),
+        (-60f64.to_radians(), 80f64.to_radians()),
+        800,
+        560,
+    )?;
+    compare(
+        "wide 224° equirect window",
+        &wide,
+        &window,
+        Projection::Invpol,
+    )
+}
+
+/// The toolbox's panoramic LUT, written out here independently of omniwarp's twin.
+#[test]
+fn panoramic_matches_the_toolbox_formula() -> TestResult {
+    /// The bound, met by the f64 twin stored as f32 (output coordinates near 1600 are
+    /// 1.2e-4 px apart in f32, so this is about the resolution of any f32 LUT).
+    const PANORAMIC_TOL_PX: f64 = 1e-4;
+    /// The f32 GPU kernel (angle reduced exactly in integers, portable sin/cos): measured
+    /// 2.3e-4 px; the toolbox's own C code, which forms theta in float, is off by up to ~4e-4 px.
+    const PANORAMIC_GPU_TOL_PX: f64 = 3e-4;
+    let m = omniwarp::assets::sample_model();
+    let (w, h, rmin, rmax) = (1200u32, 300u32, 150.0, 790.0);
+    let view = View::panoramic(rmin, rmax, w, h)?;
+    let cpu = omniwarp::cpu::lut(&m, &view, Projection::Invpol)?;
+    let gpu = match common::gpu() {
+        Some(ctx) => Some(omniwarp::gpu::lut::lut(ctx, &m, &view, Projection::Invpol)?),
+        None => None,
+    };
+    let mut worst = (0.0f64, 0.0f64);
+    for i in 0..h {
+        for j in 0..w {
+            let theta = -(j as f64) / w as f64 * 2.0 * std::f64::consts::PI;
+            let rho = rmax - (rmax - rmin) / h as f64 * i as f64;
+            let (mx, my) = (m.yc + rho * theta.sin(), m.xc + rho * theta.cos());
+            let c = cpu.at(j, i);
+            worst.0 = worst.0.max((c[0] as f64 - mx).hypot(c[1] as f64 - my));
+            if let Some(g) = &gpu {
+                let g = g.at(j, i);
+                worst.1 = worst.1.max((g[0] as f64 - mx).hypot(g[1] as f64 - my));
+            }
+        }
+    }
+    println!(
+        "panoramic vs the toolbox formula: CPU {:.2e} px, GPU {:.2e} px",
+        worst.0, worst.1
+    );
+    assert!(
+        worst.0 <= PANORAMIC_TOL_PX,
+        "CPU twin off by {:e} px",
+        worst.0
+    );
+    assert!(
+        worst.1 <= PANORAMIC_GPU_TOL_PX,
+        "GPU off by {:e} px",
+        worst.1
+    );
     Ok(())
 }

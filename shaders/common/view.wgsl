@@ -1,9 +1,9 @@
 // Shared WGSL: output views as data. Kernels that use it declare
-// `var<uniform> view: ViewParams;` (and `cam: OcamParams` for view_source).
+// `var<uniform> view: ViewParams;` and `var<uniform> cam: OcamParams;`.
 
 struct ViewParams {
-    rotation: mat3x3<f32>,  // virtual camera frame -> fisheye frame
-    kind: u32,              // 0 = perspective (pinhole K)
+    rotation: mat3x3<f32>,  // virtual camera frame -> fisheye frame (OCamCalib axes)
+    kind: u32,              // VIEW_*
     width: u32,
     rows: u32,              // output rows in this tile
     row0: u32,              // first output row of this tile
@@ -11,22 +11,83 @@ struct ViewParams {
     newton_steps: u32,
     _pad0: u32,
     _pad1: u32,
-    k: vec4<f32>,           // perspective: fx, fy, cx, cy
-    k2: vec4<f32>,          // perspective: skew
+    k: vec4<f32>,           // the kind's parameters (src/gpu/uniforms.rs, `view_kind`)
+    k2: vec4<f32>,
 }
 
-// The ray of output pixel (col x, row y) in the fisheye frame (any scale).
-fn view_ray(x: u32, y: u32) -> vec3<f32> {
+const VIEW_PERSPECTIVE: u32 = 0u;   // k = (fx, fy, cx, cy), k2.x = skew
+const VIEW_CYLINDRICAL: u32 = 1u;   // k = (fx, fy, cx, cy)
+const VIEW_EQUIRECT: u32 = 2u;      // k = (lon_min, dlon, lat_max, dlat)
+const VIEW_PANORAMIC: u32 = 3u;     // k = (rmin, rmax, height, 0)
+
+// Cody-Waite split of pi/2 (cephes): q * DP1 and q * DP2 are exact for the small q used here.
+const PIO2_DP1: f32 = 1.5703125;
+const PIO2_DP2: f32 = 4.837512969970703125e-4;
+const PIO2_DP3: f32 = 7.54978995489188216e-8;
+
+// (sin x, cos x) to about 1 ulp for |x| up to a few thousand, with portable arithmetic only
+// (WGSL allows the built-ins an absolute error of 2^-11).
+fn sincos_accurate(x: f32) -> vec2<f32> {
+    let q = round(x / HALF_PI);
+    let r = ((x - q * PIO2_DP1) - q * PIO2_DP2) - q * PIO2_DP3;
+    let r2 = r * r;
+    let s = r + r * r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362880.0))));
+    let c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0))));
+    let quadrant = i32(q) & 3;
+    switch quadrant {
+        case 0 { return vec2(s, c); }
+        case 1 { return vec2(c, -s); }
+        case 2 { return vec2(-s, -c); }
+        default { return vec2(-c, s); }
+    }
+}
+
+// The ray of output pixel (col x, row y) in the virtual camera's OpenCV axes.
+fn view_ray_cv(x: u32, y: u32) -> vec3<f32> {
     let col = f32(x);
     let row = f32(y);
-    // Pinhole in OpenCV axes, then (x, y, z)_cv = (y, x, -z)_ocam.
-    let ycv = (row - view.k.w) / view.k.y;
-    let xcv = (col - view.k.z - view.k2.x * ycv) / view.k.x;
-    return view.rotation * vec3(ycv, xcv, -1.0);
+    switch view.kind {
+        case VIEW_CYLINDRICAL {
+            let sc = sincos_accurate((col - view.k.z) / view.k.x);
+            return vec3(sc.x, (row - view.k.w) / view.k.y, sc.y);
+        }
+        case VIEW_EQUIRECT {
+            let lon = sincos_accurate(view.k.x + (col + 0.5) * view.k.y);
+            let lat = sincos_accurate(view.k.z - (row + 0.5) * view.k.w);
+            return vec3(lat.y * lon.x, -lat.x, lat.y * lon.y);
+        }
+        default {
+            let ycv = (row - view.k.w) / view.k.y;
+            let xcv = (col - view.k.z - view.k2.x * ycv) / view.k.x;
+            return vec3(xcv, ycv, 1.0);
+        }
+    }
+}
+
+// The ray of output pixel (x, y) in the fisheye frame (any scale).
+fn view_ray(x: u32, y: u32) -> vec3<f32> {
+    let cv = view_ray_cv(x, y);
+    return view.rotation * vec3(cv.y, cv.x, -cv.z);
 }
 
 // The fisheye pixel (col, row) = (mapx, mapy) that output pixel (x, y) shows.
 fn view_source(x: u32, y: u32) -> vec2<f32> {
+    if view.kind == VIEW_PANORAMIC {
+        // theta = -x / W 2 pi, reduced exactly in integers: 4x = q W + rem, so
+        // theta = -(q pi/2 + r) with r = rem / W pi/2 in [0, pi/2).
+        let q4 = 4u * x;
+        let q = (q4 / view.width) & 3u;
+        let sc_r = sincos_accurate(f32(q4 % view.width) / f32(view.width) * HALF_PI);
+        var sc: vec2<f32>; // (sin, cos) of q pi/2 + r
+        switch q {
+            case 0u { sc = sc_r; }
+            case 1u { sc = vec2(sc_r.y, -sc_r.x); }
+            case 2u { sc = -sc_r; }
+            default { sc = vec2(-sc_r.y, sc_r.x); }
+        }
+        let rho = view.k.y - (view.k.y - view.k.x) / view.k.z * f32(y);
+        return vec2(cam.centre.y - rho * sc.x, cam.centre.x + rho * sc.y);
+    }
     let ray = view_ray(x, y);
     if view.method == 1u {
         let r = ocam_world2cam_exact(ray, view.newton_steps);

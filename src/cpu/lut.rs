@@ -19,13 +19,7 @@ pub fn lut_f64(
     let mut out = Vec::with_capacity(view.width as usize * view.height as usize);
     for i in 0..view.height {
         for j in 0..view.width {
-            let ray = view.ray(i as f64, j as f64);
-            let px = match projection {
-                Projection::Invpol => Some(model.world2cam(ray)),
-                Projection::Exact => exact.world2cam(ray),
-            };
-            // (row, col) -> (col, row) = (mapx, mapy)
-            out.push(px.map(|p| DVec2::new(p.y, p.x)));
+            out.push(view.source(model, &exact, projection, i as f64, j as f64));
         }
     }
     Ok(out)

@@ -31,15 +31,10 @@ fn band_source_rows(
         .chain((row0..row0 + rows).flat_map(|y| [(y as f64, 0.0), (y as f64, last_col)]));
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (r, c) in outline {
-        let ray = view.ray(r, c);
-        let px = match projection {
-            Projection::Invpol => Some(model.world2cam(ray)),
-            Projection::Exact => exact.world2cam(ray),
-        };
-        match px {
-            Some(p) if p.x.is_finite() => {
-                lo = lo.min(p.x);
-                hi = hi.max(p.x);
+        match view.source(model, &exact, projection, r, c) {
+            Some(p) if p.y.is_finite() => {
+                lo = lo.min(p.y);
+                hi = hi.max(p.y);
             }
             _ => return Some((0, src_height)),
         }

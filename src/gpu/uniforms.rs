@@ -5,7 +5,7 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::camera::ocam::{OcamModel, MAX_COEFFS};
 use crate::lie::SO3;
-use crate::view::{Projection, View};
+use crate::view::{Projection, View, ViewKind};
 
 /// `OcamParams` in `shaders/common/camera.wgsl`: the OCamCalib model in f32.
 ///
@@ -99,8 +99,14 @@ pub struct UnprojectParams {
 
 /// View kinds in `ViewParams.kind` (`shaders/common/view.wgsl`).
 pub mod view_kind {
-    /// A pinhole (the OCamCalib sf view is one too).
+    /// A pinhole (the OCamCalib sf view is one too): k = (fx, fy, cx, cy), k2 = (skew, ..).
     pub const PERSPECTIVE: u32 = 0;
+    /// A cylinder: k = (fx, fy, cx, cy).
+    pub const CYLINDRICAL: u32 = 1;
+    /// Longitude / latitude: k = (lon_min, dlon per pixel, lat_max, dlat per pixel).
+    pub const EQUIRECT: u32 = 2;
+    /// The toolbox's polar unwrap: k = (rmin, rmax, height, 0).
+    pub const PANORAMIC: u32 = 3;
 }
 
 /// `ViewParams` in `shaders/common/view.wgsl`: an output view and the projection method.
@@ -123,9 +129,9 @@ pub struct ViewParams {
     pub newton_steps: u32,
     /// Padding.
     pub _pad: [u32; 2],
-    /// Perspective: (fx, fy, cx, cy).
+    /// The kind's parameters (see [`view_kind`]).
     pub k: [f32; 4],
-    /// Perspective: (skew, 0, 0, 0).
+    /// More of the kind's parameters (perspective: skew).
     pub k2: [f32; 4],
 }
 
@@ -136,10 +142,42 @@ pub const EXACT_NEWTON_STEPS: u32 = 3;
 impl ViewParams {
     /// The f32 parameters of `view` for output rows `row0 .. row0 + rows`.
     pub fn new(view: &View, projection: Projection, row0: u32, rows: u32) -> Self {
-        let k = view.pinhole_intrinsics();
+        let (kind, k, k2) = match view.kind {
+            ViewKind::PerspectiveSf { .. } | ViewKind::Pinhole(_) => {
+                let k = view.pinhole_intrinsics().unwrap_or_default();
+                (
+                    view_kind::PERSPECTIVE,
+                    [k.fx, k.fy, k.cx, k.cy],
+                    [k.skew, 0.0],
+                )
+            }
+            ViewKind::Cylindrical { fx, fy, cx, cy } => {
+                (view_kind::CYLINDRICAL, [fx, fy, cx, cy], [0.0; 2])
+            }
+            ViewKind::Equirect {
+                lon_min,
+                lon_max,
+                lat_min,
+                lat_max,
+            } => (
+                view_kind::EQUIRECT,
+                [
+                    lon_min,
+                    (lon_max - lon_min) / view.width as f64,
+                    lat_max,
+                    (lat_max - lat_min) / view.height as f64,
+                ],
+                [0.0; 2],
+            ),
+            ViewKind::Panoramic { rmin, rmax } => (
+                view_kind::PANORAMIC,
+                [rmin, rmax, view.height as f64, 0.0],
+                [0.0; 2],
+            ),
+        };
         ViewParams {
             rotation: mat3(&view.rotation),
-            kind: view_kind::PERSPECTIVE,
+            kind,
             width: view.width,
             rows,
             row0,
@@ -149,8 +187,8 @@ impl ViewParams {
             },
             newton_steps: EXACT_NEWTON_STEPS,
             _pad: [0; 2],
-            k: [k.fx as f32, k.fy as f32, k.cx as f32, k.cy as f32],
-            k2: [k.skew as f32, 0.0, 0.0, 0.0],
+            k: k.map(|v| v as f32),
+            k2: [k2[0] as f32, k2[1] as f32, 0.0, 0.0],
         }
     }
 }
