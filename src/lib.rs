@@ -23,6 +23,7 @@ pub mod backend;
 pub mod camera;
 pub mod cpu;
 mod error;
+pub mod fit;
 pub mod gpu;
 pub mod image;
 pub mod io;
