@@ -496,3 +496,171 @@ fn without_any_adapter_auto_warns_once_and_gpu_fails_clearly() -> TestResult {
     std::fs::remove_dir_all(&d)?;
     Ok(())
 }
+
+#[test]
+fn every_view_kind_and_the_side_outputs() -> TestResult {
+    let d = tmp("views");
+    let c = calib();
+    let img = sample_image();
+    let out = d.join("v.png");
+    for (args, size) in [
+        (
+            &[
+                "--view",
+                "perspective",
+                "--hfov",
+                "100",
+                "--yaw",
+                "30",
+                "--pitch",
+                "-10",
+            ][..],
+            (320, 240),
+        ),
+        (
+            &[
+                "--view",
+                "perspective",
+                "--k",
+                "200,210,160,120,0.5",
+                "--rotvec",
+                "0,0.3,0",
+            ],
+            (320, 240),
+        ),
+        (
+            &["--view", "perspective", "--fit", "valid", "--pitch", "40"],
+            (320, 240),
+        ),
+        (&["--view", "perspective", "--balance", "0.3"], (320, 240)),
+        (
+            &["--view", "cylindrical", "--hfov", "200", "--vfov", "90"],
+            (400, 200),
+        ),
+        (&["--view", "cylindrical", "--fit", "all"], (400, 200)),
+        (
+            &[
+                "--view", "equirect", "--lon", "-120,120", "--lat", "-60,70", "--method", "exact",
+            ],
+            (480, 260),
+        ),
+        (
+            &["--view", "panoramic", "--rmin", "100", "--rmax", "780"],
+            (600, 200),
+        ),
+    ] {
+        let size = format!("{}x{}", size.0, size.1);
+        let mask = d.join("mask.png");
+        let json = d.join("view.json");
+        let base = [
+            "undistort",
+            "--calib",
+            s(&c),
+            s(&img),
+            "-o",
+            s(&out),
+            "--size",
+            &size,
+        ];
+        let extra = ["--mask-out", s(&mask), "--view-json", s(&json)];
+        let r = run(&[&base[..], args, &extra].concat(), "")?;
+        assert!(r.status.success(), "{args:?}: {}", text(&r.stderr));
+        let (w, h) = image::image_dimensions(&out)?;
+        assert_eq!(format!("{w}x{h}"), size, "{args:?}");
+        let m = image::open(&mask)?.to_luma8();
+        assert_eq!(m.dimensions(), (w, h));
+        assert!(m.pixels().any(|p| p[0] == 255), "{args:?}: empty mask");
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json)?)?;
+        assert_eq!(v["width"], w, "{args:?}");
+        assert_eq!(
+            v["kind"],
+            args[1].replace("perspective", "perspective"),
+            "{args:?}: {v}"
+        );
+    }
+    // A full-sphere equirect with the exact method: part of the sphere has no source.
+    let mask = d.join("sphere_mask.png");
+    let r = run(
+        &[
+            "undistort",
+            "--calib",
+            s(&c),
+            s(&img),
+            "-o",
+            s(&out),
+            "--view",
+            "equirect",
+            "--method",
+            "exact",
+            "--mask-out",
+            s(&mask),
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let m = image::open(&mask)?.to_luma8();
+    assert_eq!(m.dimensions(), (1600, 800), "default full-sphere size");
+    assert!(m.pixels().any(|p| p[0] == 0) && m.pixels().any(|p| p[0] == 255));
+    // Six cube faces, one file each.
+    let cube = d.join("cube.png");
+    let r = run(
+        &[
+            "undistort",
+            "--calib",
+            s(&c),
+            s(&img),
+            "-o",
+            s(&cube),
+            "--faces",
+            "cube",
+            "--size",
+            "128x128",
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    for f in ["front", "left", "right", "back", "up", "down"] {
+        assert!(d.join(format!("cube_{f}.png")).is_file(), "{f}");
+    }
+    let lut = d.join("faces.npy");
+    let r = run(
+        &[
+            "lut",
+            "--calib",
+            s(&c),
+            "--out",
+            s(&lut),
+            "--faces",
+            "left,front,right",
+            "--size",
+            "64x64",
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    assert!(d.join("faces_left.npy").is_file() && d.join("faces_right.npy").is_file());
+    // Options that do not fit together are usage errors.
+    for bad in [
+        &["--sf", "4", "--hfov", "90"][..],
+        &["--view", "panoramic"],
+        &["--view", "equirect", "--sf", "2"],
+        &["--fit", "all", "--balance", "0.5"],
+        &["--rotvec", "0,0,1", "--yaw", "3"],
+        &["--faces", "sideways"],
+        &["--balance", "2"],
+        &["--lon", "1,2,3", "--view", "equirect"],
+    ] {
+        let r = run(
+            &[
+                &["undistort", "--calib", s(&c), s(&img), "-o", s(&out)][..],
+                bad,
+            ]
+            .concat(),
+            "",
+        )?;
+        assert_eq!(r.status.code(), Some(2), "{bad:?}: {}", text(&r.stderr));
+        assert!(text(&r.stderr).starts_with("error: "), "{bad:?}");
+    }
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}

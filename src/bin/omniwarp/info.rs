@@ -25,12 +25,34 @@ pub struct Report {
     pub fov: omniwarp::camera::FieldOfView,
     pub invpol: RoundTripError,
     pub exact: RoundTripError,
+    /// (strategy, fitted forward perspective view at the calibration's size).
+    pub fits: Vec<(&'static str, Option<omniwarp::View>)>,
 }
 
 impl Report {
     pub fn new(model: OcamModel) -> Self {
         let exact_inv = model.exact_inverse();
+        use omniwarp::fit::{fit_view, Fit, FitKind};
+        let fits = [
+            ("valid", Fit::Valid),
+            ("all", Fit::All),
+            ("balance 0.5", Fit::Balance(0.5)),
+        ]
+        .into_iter()
+        .map(|(name, fit)| {
+            let v = fit_view(
+                &model,
+                FitKind::Perspective,
+                fit,
+                model.width,
+                model.height,
+                omniwarp::SO3::identity(),
+            );
+            (name, v.ok())
+        })
+        .collect();
         Report {
+            fits,
             fov: model.field_of_view(),
             invpol: model.invpol_error(),
             exact: model.round_trip_error(1, |r| exact_inv.world2cam(r)),
@@ -64,6 +86,16 @@ impl Report {
             "max_radius_px": m.max_radius(),
             "invpol_round_trip": Self::rt_json(&self.invpol),
             "exact_round_trip": Self::rt_json(&self.exact),
+            "new_camera_matrix": {
+                "view": format!("perspective {}x{}, forward, square pixels, centred", m.width, m.height),
+                "fits": self.fits.iter().map(|(name, v)| {
+                    let k = v.and_then(|v| v.pinhole_intrinsics());
+                    json!({"fit": name, "K": k.map(|k| {
+                        let r = k.k();
+                        [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()]
+                    })})
+                }).collect::<Vec<_>>(),
+            },
         })
     }
 
@@ -110,6 +142,21 @@ impl Report {
         )?;
         writeln!(out, "invpol round trip {}", rt(&self.invpol))?;
         writeln!(out, "exact round trip  {}", rt(&self.exact))?;
+        for (name, v) in &self.fits {
+            match v.and_then(|v| v.pinhole_intrinsics()) {
+                Some(k) => writeln!(
+                    out,
+                    "K --fit {name:11} fx = fy = {:.3}, cx {}, cy {} ({}x{} forward perspective, {:.1}° across)",
+                    k.fx,
+                    k.cx,
+                    k.cy,
+                    m.width,
+                    m.height,
+                    k.hfov(m.width).to_degrees()
+                )?,
+                None => writeln!(out, "K --fit {name:11} none (the lens does not see forward)")?,
+            }
+        }
         Ok(())
     }
 }

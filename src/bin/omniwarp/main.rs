@@ -6,6 +6,7 @@
 mod demo;
 mod info;
 mod points;
+mod viewargs;
 mod warp;
 
 use std::io::Write;
@@ -130,6 +131,18 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     }
 }
 
+/// A usage error found after parsing (conflicting or irrelevant options): exit status 2.
+#[derive(Debug)]
+pub struct UsageError(pub String);
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
 /// True when the error is only a closed stdout (e.g. piping into `head`): not a failure.
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
@@ -161,6 +174,10 @@ fn main() -> ExitCode {
     match std::panic::catch_unwind(|| run(cli)) {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(e)) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Ok(Err(e)) if e.downcast_ref::<UsageError>().is_some() => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
         Ok(Err(e)) => {
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("error: {msg}");

@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Border, Interp, SampleOptions};
-use omniwarp::{Backend, OcamModel, Projection, View};
+use omniwarp::{Backend, Projection};
 
+use crate::viewargs::{suffixed, ViewArgs};
 use crate::{open_backend, BackendArg};
 
 /// `WxH`, width first, as in ffmpeg and ImageMagick.
@@ -57,37 +58,8 @@ impl From<MethodArg> for Projection {
     }
 }
 
-/// The output view.
-#[derive(Debug, Args)]
-pub struct ViewArgs {
-    /// OCamCalib-compatible perspective view with this zoom factor (focal length W/sf); the
-    /// toolbox's own programs use 4, which is the default.
-    #[arg(long, value_name = "S")]
-    sf: Option<f64>,
-    /// Output size WxH (width x height); default: the calibration's image size.
-    #[arg(long, value_name = "WxH", value_parser = parse_size)]
-    size: Option<Size>,
-    /// How rays become fisheye pixels: the toolbox's invpol, or the exact inverse.
-    #[arg(long, value_enum, default_value_t)]
-    method: MethodArg,
-}
-
 /// The toolbox's default zoom factor.
-const DEFAULT_SF: f64 = 4.0;
-
-impl ViewArgs {
-    pub fn view(&self, model: &OcamModel) -> anyhow::Result<View> {
-        let size = self.size.unwrap_or(Size {
-            width: model.width,
-            height: model.height,
-        });
-        Ok(View::perspective_sf(
-            self.sf.unwrap_or(DEFAULT_SF),
-            size.width,
-            size.height,
-        )?)
-    }
-}
+pub const DEFAULT_SF: f64 = 4.0;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
 pub enum InterpArg {
@@ -237,18 +209,29 @@ fn check_output(output: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
 
 pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
-    let view = a.view.view(&model)?;
-    check_output(&a.out, &[&a.calib])?;
-    let lut = with_backend(a.backend, |b| {
-        Ok(b.lut(&model, &view, a.view.method.into())?)
-    })?;
-    omniwarp::io::npy::write_lut(&lut, &a.out)?;
-    Ok(())
+    let views = a.view.views(&model)?;
+    for (name, _) in &views {
+        check_output(&suffixed(&a.out, name.as_deref()), &[&a.calib])?;
+    }
+    with_backend(a.backend, |b| {
+        let mut luts = vec![];
+        for (name, view) in &views {
+            let lut = b.lut(&model, view, a.view.projection())?;
+            omniwarp::io::npy::write_lut(&lut, suffixed(&a.out, name.as_deref()))?;
+            luts.push(lut);
+        }
+        let side: Vec<_> = views
+            .iter()
+            .zip(&luts)
+            .map(|((n, v), l)| (n.clone(), *v, l))
+            .collect();
+        a.view.write_side_outputs(&model, &side)
+    })
 }
 
 pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
-    let view = a.view.view(&model)?;
+    let views = a.view.views(&model)?;
     let opts = a.sample.options()?;
     let output = a.output.clone().unwrap_or_else(|| {
         let stem = a
@@ -259,7 +242,9 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
         a.input.with_file_name(format!("{stem}.undistorted.png"))
     });
     omniwarp::io::image::format_for(&output)?;
-    check_output(&output, &[&a.input, &a.calib])?;
+    for (name, _) in &views {
+        check_output(&suffixed(&output, name.as_deref()), &[&a.input, &a.calib])?;
+    }
     let src = omniwarp::io::image::read(&a.input)?;
     if (src.width, src.height) != (model.width, model.height) {
         bail!(
@@ -272,11 +257,27 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
             model.height
         );
     }
-    let out = with_backend(a.backend, |b| {
-        Ok(b.undistort(&model, &view, a.view.method.into(), &src, &opts)?)
-    })?;
-    omniwarp::io::image::write(&out, &output)?;
-    Ok(())
+    let projection: Projection = a.view.projection();
+    let side_outputs = a.view.wants_side_outputs();
+    with_backend(a.backend, |b| {
+        let mut luts = vec![];
+        for (name, view) in &views {
+            let out = b.undistort(&model, view, projection, &src, &opts)?;
+            omniwarp::io::image::write(&out, suffixed(&output, name.as_deref()))?;
+            if side_outputs {
+                luts.push(b.lut(&model, view, projection)?);
+            }
+        }
+        if side_outputs {
+            let side: Vec<_> = views
+                .iter()
+                .zip(&luts)
+                .map(|((n, v), l)| (n.clone(), *v, l))
+                .collect();
+            a.view.write_side_outputs(&model, &side)?;
+        }
+        Ok(())
+    })
 }
 
 pub fn remap(a: RemapArgs) -> anyhow::Result<()> {
