@@ -572,11 +572,7 @@ fn every_view_kind_and_the_side_outputs() -> TestResult {
         assert!(m.pixels().any(|p| p[0] == 255), "{args:?}: empty mask");
         let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json)?)?;
         assert_eq!(v["width"], w, "{args:?}");
-        assert_eq!(
-            v["kind"],
-            args[1].replace("perspective", "perspective"),
-            "{args:?}: {v}"
-        );
+        assert_eq!(v["kind"], args[1], "{args:?}: {v}");
     }
     // A full-sphere equirect with the exact method: part of the sphere has no source.
     let mask = d.join("sphere_mask.png");
