@@ -196,7 +196,9 @@ pub enum Border {
     Replicate,
     /// Mirrored with the edge repeated (OpenCV BORDER_REFLECT: cba|abcd|dcb).
     Reflect,
-    /// The destination pixel is left as it was wherever any needed source pixel is outside.
+    /// Where the sample point lies outside the pixel-centre rectangle [0, W-1] x [0, H-1] (or
+    /// has no source), the destination pixel is left as it was; inside it, neighbours beyond
+    /// the edge replicate.
     Transparent,
 }
 

@@ -19,7 +19,7 @@ pub struct Pinhole {
     pub cx: f64,
     /// Principal point, row.
     pub cy: f64,
-    /// Skew (K[0][1]).
+    /// Skew (`K[0][1]`).
     pub skew: f64,
 }
 
