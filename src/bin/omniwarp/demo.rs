@@ -87,27 +87,45 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     img.save(&rays_png)
         .with_context(|| format!("writing {}", rays_png.display()))?;
 
-    // The toolbox's own undistortion: the sf = 4 perspective LUT, bilinear, constant 0 border.
-    let view = omniwarp::View::perspective_sf(4.0, model.width, model.height)?;
+    // The views: the toolbox's own undistortion (sf = 4 perspective, bilinear, constant 0
+    // border), a rotated virtual pinhole, a cylinder and the full sphere.
     let backend = ctx
         .as_ref()
         .map_or(omniwarp::Backend::Cpu, omniwarp::Backend::Gpu);
+    let (w, h) = (model.width, model.height);
+    let pinhole = omniwarp::Pinhole::from_hfov(w, h * 3 / 4, 100f64.to_radians())?;
+    let views = [
+        ("perspective_sf4", "perspective, sf = 4 (OCamCalib)", omniwarp::View::perspective_sf(4.0, w, h)?, omniwarp::Projection::Invpol),
+        (
+            "perspective_rotated",
+            "perspective 100°, yaw 45°, pitch 20° down",
+            omniwarp::View::pinhole(pinhole, w, h * 3 / 4)?
+                .rotated(omniwarp::view::rotation_from_ypr(45f64.to_radians(), 20f64.to_radians(), 0.0)),
+            omniwarp::Projection::Exact,
+        ),
+        ("cylindrical", "cylindrical 200° x 100°", omniwarp::View::cylindrical(200f64.to_radians(), Some(100f64.to_radians()), w, w / 2)?, omniwarp::Projection::Exact),
+        ("equirect", "equirectangular, full sphere", omniwarp::View::full_sphere(w, w / 2)?, omniwarp::Projection::Exact),
+    ];
+    let mut tiles = vec![];
+    let mut written = vec![];
+    for (file, label, view, projection) in views {
+        let t = Instant::now();
+        let out = backend.undistort(&model, &view, projection, &photo, &omniwarp::SampleOptions::default())?;
+        println!("undistort        {label}: {}x{} ({})", view.width, view.height, ms(t));
+        let path = a.out_dir.join(format!("{file}.png"));
+        omniwarp::io::image::write(&out, &path)?;
+        written.push(path.display().to_string());
+        let rgb = image::RgbImage::from_raw(out.width, out.height, out.data)
+            .context("the undistorted photo is RGB")?;
+        tiles.push((label.to_string(), rgb));
+    }
     let t = Instant::now();
-    let persp = backend.undistort(
-        &model,
-        &view,
-        omniwarp::Projection::Invpol,
-        &photo,
-        &omniwarp::SampleOptions::default(),
-    )?;
-    let persp_png = a.out_dir.join("perspective_sf4.png");
-    println!(
-        "undistort        sf = 4 perspective {}x{} ({})",
-        view.width,
-        view.height,
-        ms(t)
-    );
-    omniwarp::io::image::write(&persp, &persp_png)?;
+    let sheet = crate::sheet::contact_sheet(&tiles, 360);
+    let sheet_png = a.out_dir.join("contact_sheet.png");
+    sheet
+        .save(&sheet_png)
+        .with_context(|| format!("writing {}", sheet_png.display()))?;
+    println!("contact sheet    {} ({})", sheet_png.display(), ms(t));
 
     let calib_out = a.out_dir.join("calib_results.txt");
     omniwarp::io::ocamcalib::write(&model, &calib_out)?;
@@ -125,7 +143,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     std::fs::write(a.out_dir.join("NOTICE.md"), omniwarp::assets::SAMPLE_NOTICE)?;
     println!(
         "wrote            {}, {} (unprojection map), {} (full precision, reads back identically), {}",
-        persp_png.display(),
+        written.join(", "),
         rays_png.display(),
         calib_out.display(),
         json.display()
