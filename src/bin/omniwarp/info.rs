@@ -17,6 +17,9 @@ pub struct InfoArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+    /// Also draw the lens curve and the invpol error against the exact inverse into this PNG.
+    #[arg(long, value_name = "FILE.png")]
+    plot: Option<PathBuf>,
 }
 
 /// Everything `info` reports, computed once for both output forms.
@@ -118,12 +121,19 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
     let report = Report::new(model);
     let file = a.calib.display().to_string();
+    // The plot first: a bad plot path fails before anything is printed.
+    if let Some(path) = &a.plot {
+        crate::plot::write(&report, &file, path)?;
+    }
     let mut out = std::io::stdout().lock();
     if a.json {
         serde_json::to_writer_pretty(&mut out, &report.to_json(&file))?;
         writeln!(out)?;
     } else {
         report.write_text(&mut out, &file)?;
+        if let Some(path) = &a.plot {
+            writeln!(out, "plot             {}", path.display())?;
+        }
     }
     Ok(())
 }

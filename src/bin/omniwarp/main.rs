@@ -8,6 +8,10 @@ mod info;
 mod points;
 mod warp;
 
+// Pictures: the embedded font and its plotters backend, `info --plot`.
+mod font;
+mod plot;
+
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
