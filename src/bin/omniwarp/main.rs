@@ -8,9 +8,11 @@ mod info;
 mod points;
 mod warp;
 
-// Pictures: the embedded font and its plotters backend, `info --plot`.
+// Pictures: the embedded font and its plotters backend, `info --plot`, contact sheets.
 mod font;
 mod plot;
+#[allow(dead_code)] // until `demo` draws its contact sheet
+mod sheet;
 
 use std::io::Write;
 use std::path::PathBuf;
