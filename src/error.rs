@@ -39,12 +39,12 @@ pub enum Error {
     #[error("{0}")]
     Gpu(String),
     /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
+        /// The underlying error (in the message, not chained, so it is said once).
+        error: std::io::Error,
     },
 }
 

@@ -15,9 +15,9 @@ pub(crate) fn atomic_write(
     path: &Path,
     write: impl FnOnce(std::fs::File) -> std::io::Result<()>,
 ) -> Result<()> {
-    let io_err = |source| Error::Io {
+    let io_err = |error| Error::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let name = path
         .file_name()

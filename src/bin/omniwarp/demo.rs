@@ -95,29 +95,54 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     let (w, h) = (model.width, model.height);
     let pinhole = omniwarp::Pinhole::from_hfov(w, h * 3 / 4, 100f64.to_radians())?;
     let views = [
-        ("perspective_sf4", "perspective, sf = 4 (OCamCalib)", omniwarp::View::perspective_sf(4.0, w, h)?, omniwarp::Projection::Invpol),
+        (
+            "perspective_sf4",
+            "perspective, sf = 4 (OCamCalib)",
+            omniwarp::View::perspective_sf(4.0, w, h)?,
+            omniwarp::Projection::Invpol,
+        ),
         (
             "perspective_rotated",
             "perspective 100°, yaw 45°, pitch 20° down",
-            omniwarp::View::pinhole(pinhole, w, h * 3 / 4)?
-                .rotated(omniwarp::view::rotation_from_ypr(45f64.to_radians(), 20f64.to_radians(), 0.0)),
+            omniwarp::View::pinhole(pinhole, w, h * 3 / 4)?.rotated(
+                omniwarp::view::rotation_from_ypr(45f64.to_radians(), 20f64.to_radians(), 0.0),
+            ),
             omniwarp::Projection::Exact,
         ),
-        ("cylindrical", "cylindrical 200° x 100°", omniwarp::View::cylindrical(200f64.to_radians(), Some(100f64.to_radians()), w, w / 2)?, omniwarp::Projection::Exact),
-        ("equirect", "equirectangular, full sphere", omniwarp::View::full_sphere(w, w / 2)?, omniwarp::Projection::Exact),
+        (
+            "cylindrical",
+            "cylindrical 200° x 100°",
+            omniwarp::View::cylindrical(200f64.to_radians(), Some(100f64.to_radians()), w, w / 2)?,
+            omniwarp::Projection::Exact,
+        ),
+        (
+            "equirect",
+            "equirectangular, full sphere",
+            omniwarp::View::full_sphere(w, w / 2)?,
+            omniwarp::Projection::Exact,
+        ),
     ];
     let mut tiles = vec![];
     let mut written = vec![];
     for (file, label, view, projection) in views {
         let t = Instant::now();
-        let out = backend.undistort(&model, &view, projection, &photo, &omniwarp::SampleOptions::default())?;
-        println!("undistort        {label}: {}x{} ({})", view.width, view.height, ms(t));
+        let out = backend.undistort(
+            &model,
+            &view,
+            projection,
+            &photo,
+            &omniwarp::SampleOptions::default(),
+        )?;
+        println!(
+            "undistort        {label}: {}x{} ({})",
+            view.width,
+            view.height,
+            ms(t)
+        );
         let path = a.out_dir.join(format!("{file}.png"));
         omniwarp::io::image::write(&out, &path)?;
         written.push(path.display().to_string());
-        let rgb = image::RgbImage::from_raw(out.width, out.height, out.data)
-            .context("the undistorted photo is RGB")?;
-        tiles.push((label.to_string(), rgb));
+        tiles.push((label.to_string(), crate::sheet::to_rgb8(&out)));
     }
     let t = Instant::now();
     let sheet = crate::sheet::contact_sheet(&tiles, 360);

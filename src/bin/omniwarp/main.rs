@@ -12,7 +12,6 @@ mod warp;
 // Pictures: the embedded font and its plotters backend, `info --plot`, contact sheets.
 mod font;
 mod plot;
-#[allow(dead_code)] // until `demo` draws its contact sheet
 mod sheet;
 
 use std::io::Write;
