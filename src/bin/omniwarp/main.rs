@@ -1,8 +1,10 @@
 //! The omniwarp command-line tool: thin argument parsing over the library.
 //!
 //! Exit status: 0 on success, 2 for bad usage (clap), 1 for bad input data or a runtime
-//! failure, always with one `error: ...` line on stderr. Never a panic.
+//! failure, always with one `error: ...` line on stderr (a batch lists one per failed file).
+//! Never a panic.
 
+mod batch;
 mod demo;
 mod info;
 mod points;
@@ -12,7 +14,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 
 /// Undistort fisheye and omnidirectional (OCamCalib) images on the GPU.
 #[derive(Debug, Parser)]
@@ -32,7 +34,7 @@ enum Command {
     World2cam(points::World2camArgs),
     /// Write the remap LUT of a view as a float32 .npy (H, W, 2): mapx, mapy.
     Lut(warp::LutArgs),
-    /// Undistort a fisheye image into a perspective view.
+    /// Undistort fisheye images into a perspective view (one file, or many into --out-dir).
     Undistort(warp::UndistortArgs),
     /// Sample an image through a LUT .npy.
     Remap(warp::RemapArgs),
@@ -53,6 +55,54 @@ pub enum BackendArg {
     /// The f64 CPU reference.
     Cpu,
 }
+
+/// Bad usage found after parsing (exit 2 with clap's usage text, as a parse error would).
+#[derive(Debug)]
+pub struct UsageError {
+    command: &'static str,
+    msg: String,
+}
+
+impl UsageError {
+    pub fn new(command: &'static str, msg: impl Into<String>) -> Self {
+        UsageError {
+            command,
+            msg: msg.into(),
+        }
+    }
+
+    /// Prints the error with the subcommand's usage and exits 2.
+    fn exit(&self) -> ! {
+        let mut cli = Cli::command();
+        cli.build();
+        let cmd = match cli.find_subcommand_mut(self.command) {
+            Some(sub) => sub,
+            None => &mut cli,
+        };
+        cmd.error(clap::error::ErrorKind::ArgumentConflict, &self.msg)
+            .exit()
+    }
+}
+
+impl std::fmt::Display for UsageError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.msg)
+    }
+}
+
+impl std::error::Error for UsageError {}
+
+/// The errors were already printed (a batch lists its failures): exit 1 with nothing more.
+#[derive(Debug)]
+pub struct Reported;
+
+impl std::fmt::Display for Reported {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("errors reported above")
+    }
+}
+
+impl std::error::Error for Reported {}
 
 /// Points Mesa's drivers at a private runtime directory when `XDG_RUNTIME_DIR` is unset or
 /// unusable, so that they do not print `error: XDG_RUNTIME_DIR is invalid or not set`.
@@ -161,6 +211,11 @@ fn main() -> ExitCode {
     match std::panic::catch_unwind(|| run(cli)) {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(e)) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Ok(Err(e)) if e.is::<Reported>() => ExitCode::from(1),
+        Ok(Err(e)) if e.is::<UsageError>() => match e.downcast_ref::<UsageError>() {
+            Some(u) => u.exit(),
+            None => ExitCode::from(2),
+        },
         Ok(Err(e)) => {
             let msg = format!("{e:#}").replace('\n', " ");
             eprintln!("error: {msg}");

@@ -7,7 +7,8 @@ use clap::{Args, ValueEnum};
 use omniwarp::image::{Border, Interp, SampleOptions};
 use omniwarp::{Backend, OcamModel, Projection, View};
 
-use crate::{open_backend, BackendArg};
+use crate::batch::{self, FormatArg};
+use crate::{open_backend, BackendArg, Reported, UsageError};
 
 /// `WxH`, width first, as in ffmpeg and ImageMagick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -180,15 +181,32 @@ pub struct LutArgs {
 
 /// Arguments of `omniwarp undistort`.
 #[derive(Debug, Args)]
+#[command(after_help = "\
+One INPUT file: written to -o OUTPUT, or next to it as NAME.undistorted.png (--format picks \
+the extension). Several inputs, a directory (the .png/.jpg/.jpeg/.tif/.tiff files directly \
+inside, sorted) or a quoted glob pattern ('frames/*.jpg') need --out-dir DIR: each image is \
+written there as NAME.png (NAME.jpg, NAME.tiff with --format). An input is never overwritten. \
+A bad file (unreadable, corrupt, wrong size, unwritable output) does not stop the batch: the \
+failures are listed at the end as `error: PATH: reason` and the exit status is 1.")]
 pub struct UndistortArgs {
     /// The OCamCalib calibration file (calib_results.txt).
     #[arg(long, value_name = "FILE")]
     calib: PathBuf,
-    /// The fisheye image (PNG, JPEG, TIFF; 8 or 16 bits, gray or colour).
-    input: PathBuf,
-    /// The output image (.png, .jpg, .tiff); default INPUT's name with `.undistorted.png`.
-    #[arg(short, long, value_name = "OUTPUT")]
+    /// Fisheye images (PNG, JPEG, TIFF; 8 or 16 bits, gray or colour), directories of them, or
+    /// quoted glob patterns; all of the calibration's size.
+    #[arg(value_name = "INPUT", required = true, num_args = 1..)]
+    inputs: Vec<PathBuf>,
+    /// The output image of a single INPUT (.png, .jpg, .tiff); default INPUT's name with
+    /// `.undistorted.png`.
+    #[arg(short, long, value_name = "OUTPUT", conflicts_with = "out_dir")]
     output: Option<PathBuf>,
+    /// Write every output into DIR (created if missing) as NAME.png (or --format's extension);
+    /// needed for several inputs, a directory or a pattern.
+    #[arg(long, value_name = "DIR")]
+    out_dir: Option<PathBuf>,
+    /// Format of the outputs that omniwarp names (default png; -o's extension picks its own).
+    #[arg(long, value_enum)]
+    format: Option<FormatArg>,
     #[command(flatten)]
     view: ViewArgs,
     #[command(flatten)]
@@ -246,32 +264,88 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn usage(msg: impl Into<String>) -> anyhow::Error {
+    UsageError::new("undistort", msg).into()
+}
+
 pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
+    let batch = a.inputs.len() > 1
+        || a.out_dir.is_some()
+        || a.inputs.iter().any(|i| i.is_dir() || batch::is_pattern(i));
+    if batch && a.output.is_some() {
+        return Err(usage(
+            "-o names the output of one input file; for several inputs, a directory or a \
+             pattern use --out-dir DIR",
+        ));
+    }
+    let Some(out_dir) = a.out_dir.clone() else {
+        if batch {
+            return Err(usage(
+                "several inputs, a directory or a pattern need --out-dir DIR",
+            ));
+        }
+        return undistort_one(a);
+    };
+    let started = std::time::Instant::now();
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
     let view = a.view.view(&model)?;
     let opts = a.sample.options()?;
-    let output = a.output.clone().unwrap_or_else(|| {
-        let stem = a
-            .input
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        a.input.with_file_name(format!("{stem}.undistorted.png"))
-    });
-    omniwarp::io::image::format_for(&output)?;
-    check_output(&output, &[&a.input, &a.calib])?;
-    let src = omniwarp::io::image::read(&a.input)?;
-    if (src.width, src.height) != (model.width, model.height) {
-        bail!(
-            "{}: the image is {}x{} but the calibration {} is for {}x{} images",
-            a.input.display(),
-            src.width,
-            src.height,
-            a.calib.display(),
-            model.width,
-            model.height
-        );
+    let (inputs, mut failures) = batch::expand_inputs(&a.inputs);
+    let (jobs, refused) = batch::plan(inputs, &out_dir, a.format.unwrap_or_default(), &[&a.calib])?;
+    failures.extend(refused);
+    let warp = batch::Warp {
+        model: &model,
+        calib: &a.calib,
+        view: &view,
+        projection: a.view.method.into(),
+        opts: &opts,
+    };
+    let failed = if jobs.is_empty() {
+        Vec::new()
+    } else {
+        std::fs::create_dir_all(&out_dir)
+            .with_context(|| format!("{}: cannot create the output folder", out_dir.display()))?;
+        with_backend(a.backend, |b| batch::run(b, &warp, &jobs))?
+    };
+    let written = jobs.len() - failed.len();
+    failures.extend(failed);
+    batch::report(written, &failures, &out_dir, started);
+    if failures.is_empty() {
+        Ok(())
+    } else {
+        Err(Reported.into())
     }
+}
+
+/// One input file, written to `-o` or next to it: any failure is the command's one error.
+fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
+    let input = &a.inputs[0];
+    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let view = a.view.view(&model)?;
+    let opts = a.sample.options()?;
+    let format = a.format.unwrap_or_default();
+    let output = match &a.output {
+        Some(o) => {
+            let from_name = omniwarp::io::image::format_for(o)?;
+            if a.format.is_some_and(|f| f.image_format() != from_name) {
+                return Err(usage(format!(
+                    "-o {} and --format {} disagree; -o's extension picks the format",
+                    o.display(),
+                    format.extension()
+                )));
+            }
+            o.clone()
+        }
+        None => {
+            let stem = input
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            input.with_file_name(format!("{stem}.undistorted.{}", format.extension()))
+        }
+    };
+    check_output(&output, &[input, &a.calib])?;
+    let src = batch::read_for(input, &model, &a.calib)?;
     let out = with_backend(a.backend, |b| {
         Ok(b.undistort(&model, &view, a.view.method.into(), &src, &opts)?)
     })?;
