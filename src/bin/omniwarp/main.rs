@@ -1,8 +1,10 @@
 //! The omniwarp command-line tool: thin argument parsing over the library.
 //!
 //! Exit status: 0 on success, 2 for bad usage (clap), 1 for bad input data or a runtime
-//! failure, always with one `error: ...` line on stderr. Never a panic.
+//! failure, always with one `error: ...` line on stderr (a batch lists one per failed file).
+//! Never a panic.
 
+mod batch;
 mod demo;
 mod info;
 mod points;
@@ -38,7 +40,7 @@ enum Command {
     World2cam(points::World2camArgs),
     /// Write the remap LUT of a view as a float32 .npy (H, W, 2): mapx, mapy.
     Lut(warp::LutArgs),
-    /// Undistort a fisheye image into a perspective view.
+    /// Undistort fisheye images into a perspective view (one file, or many into --out-dir).
     Undistort(warp::UndistortArgs),
     /// Sample an image through a LUT .npy.
     Remap(warp::RemapArgs),
@@ -59,6 +61,18 @@ pub enum BackendArg {
     /// The f64 CPU reference.
     Cpu,
 }
+
+/// The errors were already printed (a batch lists its failures): exit 1 with nothing more.
+#[derive(Debug)]
+pub struct Reported;
+
+impl std::fmt::Display for Reported {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("errors reported above")
+    }
+}
+
+impl std::error::Error for Reported {}
 
 /// Points Mesa's drivers at a private runtime directory when `XDG_RUNTIME_DIR` is unset or
 /// unusable, so that they do not print `error: XDG_RUNTIME_DIR is invalid or not set`.
@@ -179,7 +193,8 @@ fn main() -> ExitCode {
     match std::panic::catch_unwind(|| run(cli)) {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(e)) if is_broken_pipe(&e) => ExitCode::SUCCESS,
-        Ok(Err(e)) if e.downcast_ref::<UsageError>().is_some() => {
+        Ok(Err(e)) if e.is::<Reported>() => ExitCode::from(1),
+        Ok(Err(e)) if e.is::<UsageError>() => {
             eprintln!("error: {e}");
             ExitCode::from(2)
         }
