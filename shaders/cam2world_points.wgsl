@@ -1,12 +1,5 @@
 // cam2world for a list of pixels: (row, col) -> unit ray (x, y, z, 1).
 
-struct PointsParams {
-    count: u32,
-    method: u32,        // world2cam only: 0 = invpol, 1 = exact
-    newton_steps: u32,
-    _pad0: u32,
-}
-
 @group(0) @binding(0) var<uniform> cam: OcamParams;
 @group(0) @binding(1) var<uniform> params: PointsParams;
 @group(0) @binding(2) var<storage, read> pixels: array<vec2<f32>>;

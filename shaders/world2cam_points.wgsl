@@ -1,12 +1,5 @@
 // world2cam for a list of rays: (x, y, z) -> (row, col, visible, 0).
 
-struct PointsParams {
-    count: u32,
-    method: u32,        // 0 = invpol, 1 = exact
-    newton_steps: u32,
-    _pad0: u32,
-}
-
 @group(0) @binding(0) var<uniform> cam: OcamParams;
 @group(0) @binding(1) var<uniform> params: PointsParams;
 @group(0) @binding(2) var<storage, read> rays: array<vec4<f32>>;

@@ -3,8 +3,10 @@
 
 mod common;
 
+use common::wide_lens;
+
 use glam::DVec2;
-use omniwarp::camera::{InvpolFitOptions, OcamModel};
+use omniwarp::camera::OcamModel;
 use omniwarp::image::NO_SOURCE;
 use omniwarp::{Pinhole, Projection, View, SO3};
 
@@ -16,25 +18,6 @@ const LUT_TOL_PX: f64 = 2e-3;
 /// Pixels whose ray is within this angle (rad) of the lens's field-of-view edge may be judged
 /// visible by one side and not by the other (f32 vs f64 of the same boundary).
 const FOV_EDGE_TOL_RAD: f64 = 1e-5;
-
-pub fn wide_lens() -> OcamModel {
-    let mut m = OcamModel {
-        ss: vec![-300.0, 0.0, 1.2e-3],
-        invpol: vec![0.0],
-        xc: 699.5,
-        yc: 699.5,
-        c: 1.0,
-        d: 0.0,
-        e: 0.0,
-        height: 1400,
-        width: 1400,
-    };
-    m.invpol = m
-        .fit_inverse_polynomial(&InvpolFitOptions::default())
-        .expect("fit")
-        .invpol;
-    m
-}
 
 struct Worst {
     err: f64,

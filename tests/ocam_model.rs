@@ -1,6 +1,9 @@
 //! The OCamCalib model against the toolbox (bit for bit), and the exact inverse, field of view
 //! and invpol refit on the bundled real calibration and on a synthetic lens wider than 200°.
 
+mod common;
+
+use common::wide_lens;
 use glam::DVec3;
 use omniwarp::camera::{InvpolFitOptions, OcamModel};
 
@@ -11,27 +14,6 @@ const EXACT_ROUND_TRIP_TOL_PX: f64 = 1e-9;
 
 fn sample() -> OcamModel {
     omniwarp::assets::sample_model()
-}
-
-/// A synthetic 1400 x 1400 lens with a 224° horizontal field of view: ss = -300 + 1.2e-3 rho²
-/// crosses the image plane (90° off axis) at rho = 500 and reaches 112° at the edge midpoints.
-fn wide_lens() -> OcamModel {
-    let mut m = OcamModel {
-        ss: vec![-300.0, 0.0, 1.2e-3],
-        invpol: vec![0.0],
-        xc: 699.5,
-        yc: 699.5,
-        c: 1.0,
-        d: 0.0,
-        e: 0.0,
-        height: 1400,
-        width: 1400,
-    };
-    let fit = m
-        .fit_inverse_polynomial(&InvpolFitOptions::default())
-        .expect("the synthetic lens can be fitted");
-    m.invpol = fit.invpol;
-    m
 }
 
 fn bits(hex: &str) -> Result<f64, std::num::ParseIntError> {

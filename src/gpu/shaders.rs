@@ -4,6 +4,8 @@
 const CONSTS: &str = include_str!("../../shaders/common/consts.wgsl");
 /// `shaders/common/camera.wgsl`.
 const CAMERA: &str = include_str!("../../shaders/common/camera.wgsl");
+/// `shaders/common/points.wgsl`.
+const POINTS: &str = include_str!("../../shaders/common/points.wgsl");
 /// `shaders/common/view.wgsl`.
 const VIEW: &str = include_str!("../../shaders/common/view.wgsl");
 
@@ -38,13 +40,21 @@ pub const LUT: KernelSource = KernelSource {
 /// cam2world over a list of pixels.
 pub const CAM2WORLD_POINTS: KernelSource = KernelSource {
     name: "cam2world_points",
-    parts: &[CAMERA, include_str!("../../shaders/cam2world_points.wgsl")],
+    parts: &[
+        CAMERA,
+        POINTS,
+        include_str!("../../shaders/cam2world_points.wgsl"),
+    ],
 };
 
 /// world2cam (invpol or exact) over a list of rays.
 pub const WORLD2CAM_POINTS: KernelSource = KernelSource {
     name: "world2cam_points",
-    parts: &[CAMERA, include_str!("../../shaders/world2cam_points.wgsl")],
+    parts: &[
+        CAMERA,
+        POINTS,
+        include_str!("../../shaders/world2cam_points.wgsl"),
+    ],
 };
 
 /// Every kernel, for validation and pipeline warm-up.

@@ -86,3 +86,24 @@ pub fn psnr(
     let mse = sum / (n.max(1) * u64::from(a.format.channels())) as f64;
     (10.0 * (255.0 * 255.0 / mse.max(1e-12)).log10(), n)
 }
+
+/// A synthetic 1400 x 1400 lens with a 224° horizontal field of view: ss = -300 + 1.2e-3 rho²
+/// crosses the image plane (90° off axis) at rho = 500 and reaches 112° at the edge midpoints.
+pub fn wide_lens() -> omniwarp::OcamModel {
+    let mut m = omniwarp::OcamModel {
+        ss: vec![-300.0, 0.0, 1.2e-3],
+        invpol: vec![0.0],
+        xc: 699.5,
+        yc: 699.5,
+        c: 1.0,
+        d: 0.0,
+        e: 0.0,
+        height: 1400,
+        width: 1400,
+    };
+    let fit = m
+        .fit_inverse_polynomial(&omniwarp::camera::InvpolFitOptions::default())
+        .expect("the synthetic lens can be fitted");
+    m.invpol = fit.invpol;
+    m
+}
