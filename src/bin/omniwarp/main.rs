@@ -5,6 +5,7 @@
 //! Never a panic.
 
 mod batch;
+mod bench;
 mod demo;
 mod info;
 mod points;
@@ -46,6 +47,8 @@ enum Command {
     Remap(warp::RemapArgs),
     /// List the GPU adapters this machine offers.
     Devices,
+    /// Time the standard workloads (LUT, remap, fused undistortion, ...) on this machine.
+    Bench(bench::BenchArgs),
     /// Run the main job on the bundled sample calibration and image; writes ./omniwarp-demo/.
     Demo(demo::DemoArgs),
 }
@@ -144,6 +147,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             Ok(())
         }
         Command::Demo(a) => demo::run(a),
+        Command::Bench(a) => bench::run(a),
         Command::Lut(a) => warp::lut(a),
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
@@ -165,8 +169,11 @@ impl std::error::Error for UsageError {}
 /// True when the error is only a closed stdout (e.g. piping into `head`): not a failure.
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
+        let pipe = std::io::ErrorKind::BrokenPipe;
         c.downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            .is_some_and(|io| io.kind() == pipe)
+            || c.downcast_ref::<serde_json::Error>()
+                .is_some_and(|j| j.io_error_kind() == Some(pipe))
     })
 }
 

@@ -1,0 +1,226 @@
+//! `omniwarp bench`: the standard workloads on the chosen backend, so one command measures any
+//! machine. Times are end to end (upload, compute, readback) per call, after one warm-up call
+//! (pipeline compilation, buffer pool).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use omniwarp::image::{Border, Interp, SampleOptions};
+use omniwarp::{Backend, ImageBuf, OcamModel, PixelFormat, Projection, View, SO3};
+use serde_json::json;
+
+use crate::warp::{parse_size, Size};
+use crate::{open_backend, BackendArg};
+
+/// Arguments of `omniwarp bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Fewer runs and only the smallest size (a quick check that everything works).
+    #[arg(long)]
+    quick: bool,
+    /// Output sizes WxH, comma separated.
+    #[arg(long, value_name = "WxH,...", default_value = "1920x1080,3840x2160")]
+    sizes: String,
+    /// Timed runs per workload (default 7, or 3 with --quick).
+    #[arg(long, value_name = "N")]
+    runs: Option<usize>,
+    /// Where the work runs.
+    #[arg(long, value_enum, default_value_t)]
+    backend: BackendArg,
+    /// Also write each size's workload (calibration, source image, LUT .npy) into DIR, so other
+    /// tools (bench/compare_opencv.py) can time the very same work.
+    #[arg(long, value_name = "DIR")]
+    write_workload: Option<PathBuf>,
+}
+
+/// The bundled 185° lens scaled so that its image circle fills a `w` x `h` frame's height,
+/// centred: the calibration of each standard workload.
+pub fn workload_model(w: u32, h: u32) -> anyhow::Result<OcamModel> {
+    let sample = omniwarp::assets::sample_model();
+    let m = sample.scaled(h as f64 / sample.height as f64, w, h)?;
+    let m = OcamModel {
+        yc: m.yc + (w as f64 - h as f64) / 2.0,
+        ..m
+    };
+    m.validate()?;
+    Ok(m)
+}
+
+/// A deterministic noise image (incompressible, so nothing is faster than it should be).
+pub fn workload_image(w: u32, h: u32, format: PixelFormat) -> anyhow::Result<ImageBuf> {
+    let mut img = ImageBuf::new(w, h, format)?;
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    for b in img.data.iter_mut() {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        *b = (x >> 24) as u8;
+    }
+    Ok(img)
+}
+
+struct Stat {
+    median: f64,
+    min: f64,
+    max: f64,
+}
+
+fn time(runs: usize, mut f: impl FnMut() -> omniwarp::Result<()>) -> anyhow::Result<Stat> {
+    f()?;
+    let mut t = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let s = Instant::now();
+        f()?;
+        t.push(s.elapsed().as_secs_f64() * 1e3);
+    }
+    t.sort_by(f64::total_cmp);
+    Ok(Stat {
+        median: t[t.len() / 2],
+        min: t[0],
+        max: t[t.len() - 1],
+    })
+}
+
+pub fn run(a: BenchArgs) -> anyhow::Result<()> {
+    let mut sizes: Vec<Size> = a
+        .sizes
+        .split(',')
+        .map(|s| parse_size(s.trim()).map_err(|e| crate::UsageError(format!("--sizes: {e}"))))
+        .collect::<Result<_, _>>()?;
+    if a.quick {
+        sizes.truncate(1);
+    }
+    let runs = a.runs.unwrap_or(if a.quick { 3 } else { 7 }).max(1);
+    let ctx = open_backend(a.backend)?;
+    let backend = ctx.as_ref().map_or(Backend::Cpu, Backend::Gpu);
+    let mut results = vec![];
+    let mut out = std::io::stdout().lock();
+    if !a.json {
+        writeln!(out, "backend: {}", backend.name())?;
+        writeln!(
+            out,
+            "end to end per call (upload, compute, readback), median of {runs} after a warm-up"
+        )?;
+    }
+    for size in sizes {
+        let (w, h) = (size.width, size.height);
+        let model = workload_model(w, h)?;
+        let view = View::perspective_sf(4.0, w, h)?;
+        let rgba = workload_image(w, h, PixelFormat::Rgba8)?;
+        let gray = workload_image(w, h, PixelFormat::Gray8)?;
+        let lut = backend.lut(&model, &view, Projection::Invpol)?;
+        if let Some(dir) = &a.write_workload {
+            let d = dir.join(format!("{w}x{h}"));
+            std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
+            omniwarp::io::ocamcalib::write(&model, d.join("calib_results.txt"))?;
+            omniwarp::io::image::write(&rgba, d.join("source_rgba.png"))?;
+            omniwarp::io::image::write(&gray, d.join("source_gray.png"))?;
+            omniwarp::io::npy::write_lut(&lut, d.join("lut.npy"))?;
+        }
+        let bilinear = SampleOptions::default();
+        let bicubic = SampleOptions {
+            interp: Interp::Bicubic,
+            border: Border::Constant,
+            ..Default::default()
+        };
+        let unproject = |b: &Backend<'_>| match b {
+            Backend::Gpu(ctx) => {
+                omniwarp::gpu::kernels::unproject_map(ctx, &model, &SO3::identity()).map(drop)
+            }
+            Backend::Cpu => omniwarp::cpu::unproject_map(&model, &SO3::identity()).map(drop),
+        };
+        let workloads: Vec<(&str, &str, Stat)> = vec![
+            ("unproject", "rays", time(runs, || unproject(&backend))?),
+            (
+                "lut",
+                "invpol",
+                time(runs, || {
+                    backend.lut(&model, &view, Projection::Invpol).map(drop)
+                })?,
+            ),
+            (
+                "lut",
+                "exact",
+                time(runs, || {
+                    backend.lut(&model, &view, Projection::Exact).map(drop)
+                })?,
+            ),
+            (
+                "remap",
+                "rgba8 bilinear",
+                time(runs, || {
+                    backend.remap(&rgba, &lut, &bilinear, None).map(drop)
+                })?,
+            ),
+            (
+                "remap",
+                "gray8 bilinear",
+                time(runs, || {
+                    backend.remap(&gray, &lut, &bilinear, None).map(drop)
+                })?,
+            ),
+            (
+                "remap",
+                "rgba8 bicubic",
+                time(runs, || {
+                    backend.remap(&rgba, &lut, &bicubic, None).map(drop)
+                })?,
+            ),
+            (
+                "remap",
+                "gray8 bicubic",
+                time(runs, || {
+                    backend.remap(&gray, &lut, &bicubic, None).map(drop)
+                })?,
+            ),
+            (
+                "undistort",
+                "fused rgba8 bilinear",
+                time(runs, || {
+                    backend
+                        .undistort(&model, &view, Projection::Invpol, &rgba, &bilinear)
+                        .map(drop)
+                })?,
+            ),
+        ];
+        if !a.json {
+            writeln!(out, "{w}x{h}:")?;
+        }
+        for (name, variant, s) in workloads {
+            let mpix = (w as f64 * h as f64) / s.median / 1e3;
+            if !a.json {
+                writeln!(
+                    out,
+                    "  {:34} {:8.1} ms  (min {:.1}, max {:.1})  {:7.1} Mpixel/s",
+                    format!("{name} {variant}"),
+                    s.median,
+                    s.min,
+                    s.max,
+                    mpix
+                )?;
+            }
+            results.push(json!({
+                "workload": name, "variant": variant, "width": w, "height": h,
+                "median_ms": s.median, "min_ms": s.min, "max_ms": s.max, "mpix_per_s": mpix,
+            }));
+        }
+    }
+    if a.json {
+        let v = json!({
+            "backend": backend.name(),
+            "adapter": ctx.as_ref().map(|c| c.adapter().to_string()),
+            "runs": runs,
+            "timing": "end to end per call: upload, compute, readback",
+            "results": results,
+        });
+        serde_json::to_writer_pretty(&mut out, &v)?;
+        writeln!(out)?;
+    }
+    Ok(())
+}
