@@ -233,6 +233,10 @@ def abs_err(np, a, b):
 # ---------------------------------------------------------------------------------------------
 
 
+def fmt_mean(m):
+    return f"{m:.4f}" if m == 0 or m >= 1e-3 else f"{m:.1e}"
+
+
 def median_ms(runs, f):
     f()  # warm-up, as omniwarp bench does
     t = []
@@ -285,6 +289,7 @@ def main():
         raise Failure("--runs must be at least 1")
 
     exe = omniwarp_binary()
+    load_before = os.getloadavg()
     version = run_checked([exe, "--version"], "omniwarp --version").strip()
     tmp = tempfile.TemporaryDirectory(prefix="omniwarp-cmp-")
     work = Path(args.keep) if args.keep else Path(tmp.name)
@@ -309,6 +314,8 @@ def main():
         numpy=np.__version__,
         python=platform.python_version(),
         runs=runs,
+        loadavg_before=list(load_before),
+        loadavg_after=None,
     )
     rows = []  # the table
     raw = dict(machine=machine, omniwarp_bench=ow, sizes=[])
@@ -364,9 +371,9 @@ def main():
                         raise Failure(f"{out_png}: OpenCV could not read omniwarp's output")
                     ef, ex, eo = abs_err(np, out_f, ref), abs_err(np, out_x, ref), abs_err(np, out_o, ref)
                     per["accuracy"][fmt] = dict(opencv_float=ef, opencv_fixed=ex, omniwarp=eo)
-                    acc_f = f"{ef['max']} / {ef['mean']:.4f}"
-                    acc_x = f"{ex['max']} / {ex['mean']:.4f}"
-                    acc_o = f"{eo['max']} / {eo['mean']:.4f}"
+                    acc_f = f"{ef['max']} / {fmt_mean(ef['mean'])}"
+                    acc_x = f"{ex['max']} / {fmt_mean(ex['mean'])}"
+                    acc_o = f"{eo['max']} / {fmt_mean(eo['mean'])}"
                 rows.append((key, f"remap {fmt} {iname}", "cv2.remap float32 maps", t_float["median_ms"], o, acc_f, acc_o))
                 rows.append((key, f"remap {fmt} {iname}", "cv2.remap 16SC2 maps", t_fixed["median_ms"], o, acc_x, acc_o))
 
@@ -401,8 +408,21 @@ def main():
         rows.append((key, "LUT sf = 4 view", "cv2.fisheye.initUndistortRectifyMap (K-B fit; timing only)",
                      t_fe["median_ms"], o_lut,
                      f"K-B fit rms {kb['resid_rms_px']:.2f} px; map vs LUT median {view_diff['median_px']:.2f} px", ""))
+        rgba = imgs["rgba8"]
+
+        def fisheye_undistort():
+            m1, m2 = fisheye_map()
+            return cv2.remap(rgba, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+        t_fu = median_ms(runs, fisheye_undistort)
+        o_fused = ow_ms.get((w, h, "undistort", "fused rgba8 bilinear"))
+        per["undistort_rgba8_bilinear"] = dict(opencv_fisheye_map_and_remap=t_fu, omniwarp_fused_ms=o_fused)
+        rows.append((key, "undistort rgba8 bilinear, mapping every call (omniwarp: fused kernel)",
+                     "cv2.fisheye.initUndistortRectifyMap + cv2.remap (K-B fit; timing only)",
+                     t_fu["median_ms"], o_fused, "", ""))
         raw["sizes"].append(per)
 
+    machine["loadavg_after"] = list(os.getloadavg())
     print_report(machine, rows, raw)
     if args.json:
         Path(args.json).write_text(json.dumps(raw, indent=2) + "\n")
@@ -413,6 +433,8 @@ def print_report(m, rows, raw):
     print(f"machine: {m['cpu']}, {m['cores']} cores (OpenCV threads: {m['opencv_threads']})")
     print(f"omniwarp: {m['omniwarp']}, backend {m['omniwarp_backend']}, adapter: {m['adapter']}")
     print(f"OpenCV {m['opencv']}, NumPy {m['numpy']}, Python {m['python']}")
+    lb, la = m["loadavg_before"], m["loadavg_after"]
+    print(f"load average (1 min) before {lb[0]:.2f}, after {la[0]:.2f} (near or above the core count: other processes shared the cores)")
     print(f"median of {m['runs']} runs after one warm-up, same on both sides; omniwarp end to end "
           "(upload, compute, readback), OpenCV/NumPy in memory")
     print("accuracy: max / mean absolute grey-level error against exact f64 bilinear "
