@@ -1,4 +1,5 @@
-//! The library's entry points with an explicit backend: the GPU, or the f64 CPU twin.
+//! The library's entry points with an explicit backend: the GPU, the native f32 CPU path, or
+//! the f64 CPU twin.
 
 use crate::camera::OcamModel;
 use crate::error::Result;
@@ -13,6 +14,9 @@ pub enum Backend<'a> {
     Gpu(&'a GpuContext),
     /// The f64 CPU twin (the test oracle; no GPU needed).
     Cpu,
+    /// The native CPU fast path ([`crate::native`]): f32 on every core, within the GPU
+    /// kernels' accuracy contract; the choice when the only GPU is a software one.
+    Native,
 }
 
 impl Backend<'_> {
@@ -21,6 +25,7 @@ impl Backend<'_> {
         match self {
             Backend::Gpu(ctx) => ctx.adapter().to_string(),
             Backend::Cpu => "CPU (f64 reference)".into(),
+            Backend::Native => format!("native CPU (f32, {} threads)", crate::native::threads()),
         }
     }
 
@@ -29,6 +34,7 @@ impl Backend<'_> {
         match self {
             Backend::Gpu(ctx) => crate::gpu::lut::lut(ctx, model, view, projection),
             Backend::Cpu => crate::cpu::lut(model, view, projection),
+            Backend::Native => crate::native::lut(model, view, projection),
         }
     }
 
@@ -43,11 +49,13 @@ impl Backend<'_> {
         match self {
             Backend::Gpu(ctx) => crate::gpu::remap::remap(ctx, src, lut, opts, dst),
             Backend::Cpu => crate::cpu::remap(src, lut, opts, dst),
+            Backend::Native => crate::native::remap(src, lut, opts, dst),
         }
     }
 
     /// Undistorts `src` into `view`: on the GPU the fused kernel (mapping computed per pixel,
-    /// no LUT in memory), on the CPU the LUT then the remap.
+    /// no LUT in memory), natively the mapping per band of rows then its sampling (in cache),
+    /// on the f64 CPU twin the LUT then the remap.
     pub fn undistort(
         &self,
         model: &OcamModel,
@@ -64,6 +72,7 @@ impl Backend<'_> {
                 let lut = crate::cpu::lut(model, view, projection)?;
                 crate::cpu::remap(src, &lut, opts, None)
             }
+            Backend::Native => crate::native::undistort(model, view, projection, src, opts),
         }
     }
 }

@@ -28,6 +28,7 @@ pub mod gpu;
 pub mod image;
 pub mod io;
 pub mod lie;
+pub mod native;
 pub mod view;
 
 pub use backend::Backend;

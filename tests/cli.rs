@@ -274,7 +274,11 @@ fn lut_writes_the_npy_contract() -> TestResult {
     let d = tmp("lut");
     let out = d.join("lut.npy");
     let c = calib();
-    for backend in ["cpu", "auto"] {
+    let mut backends = vec!["cpu", "native", "auto"];
+    if std::env::var("OMNIWARP_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+        backends.push("gpu"); // auto may pick native where the only GPU is a software one
+    }
+    for backend in backends {
         let r = run(
             &[
                 "lut",
@@ -658,5 +662,57 @@ fn every_view_kind_and_the_side_outputs() -> TestResult {
         assert!(text(&r.stderr).starts_with("error: "), "{bad:?}");
     }
     std::fs::remove_dir_all(&d)?;
+    Ok(())
+}
+
+/// `bench` on each CPU backend names it; `auto` picks a hardware GPU when there is one, else
+/// the native CPU path (lavapipe alone, as on CI, is skipped without a warning).
+#[test]
+fn bench_names_the_backend_and_auto_skips_software_adapters() -> TestResult {
+    let bench = |backend: &str| {
+        run(
+            &[
+                "bench",
+                "--quick",
+                "--sizes",
+                "48x32",
+                "--runs",
+                "1",
+                "--backend",
+                backend,
+            ],
+            "",
+        )
+    };
+    for (backend, name) in [
+        ("native", "backend: native CPU"),
+        ("cpu", "backend: CPU (f64"),
+    ] {
+        let r = bench(backend)?;
+        assert!(r.status.success(), "{backend}: {}", text(&r.stderr));
+        assert!(
+            text(&r.stdout).starts_with(name),
+            "--backend {backend}: expected {name:?}, got {}",
+            text(&r.stdout)
+        );
+    }
+    let adapters = omniwarp::gpu::list_adapters();
+    let hardware = adapters.iter().any(|a| !a.is_software());
+    let r = bench("auto")?;
+    assert!(r.status.success(), "auto: {}", text(&r.stderr));
+    let out = text(&r.stdout);
+    assert_eq!(
+        out.starts_with("backend: native CPU"),
+        !hardware,
+        "adapters {adapters:?}: auto chose {}",
+        out.lines().next().unwrap_or_default()
+    );
+    // A software adapter is skipped quietly; only no adapter at all warns.
+    assert_eq!(
+        text(&r.stderr).contains("warning"),
+        adapters.is_empty(),
+        "{}",
+        text(&r.stderr)
+    );
     Ok(())
 }

@@ -41,7 +41,7 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
         ("full sphere", View::full_sphere(1024, 512)?),
         ("cylindrical", View::cylindrical(3.2, Some(1.6), 800, 400)?),
     ];
-    let mut backends = vec![Backend::Cpu];
+    let mut backends = vec![Backend::Cpu, Backend::Native];
     if let Some(ctx) = common::gpu() {
         backends.push(Backend::Gpu(ctx));
     }

@@ -367,7 +367,7 @@ pub struct Warp<'a> {
 /// image, so the result is identical.
 pub fn run(backend: Backend<'_>, warp: &Warp<'_>, jobs: &[Job]) -> anyhow::Result<Vec<Failure>> {
     let lut = match backend {
-        Backend::Cpu => Some(
+        Backend::Cpu | Backend::Native => Some(
             backend
                 .lut(warp.model, warp.view, warp.projection)
                 .context("computing the view's LUT")?,

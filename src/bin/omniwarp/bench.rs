@@ -97,8 +97,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         sizes.truncate(1);
     }
     let runs = a.runs.unwrap_or(if a.quick { 3 } else { 7 }).max(1);
-    let ctx = open_backend(a.backend)?;
-    let backend = ctx.as_ref().map_or(Backend::Cpu, Backend::Gpu);
+    let opened = open_backend(a.backend)?;
+    let backend = opened.backend();
     let mut results = vec![];
     let mut out = std::io::stdout().lock();
     if !a.json {
@@ -134,6 +134,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 omniwarp::gpu::kernels::unproject_map(ctx, &model, &SO3::identity()).map(drop)
             }
             Backend::Cpu => omniwarp::cpu::unproject_map(&model, &SO3::identity()).map(drop),
+            Backend::Native => omniwarp::native::unproject_map(&model, &SO3::identity()).map(drop),
         };
         let workloads: Vec<(&str, &str, Stat)> = vec![
             ("unproject", "rays", time(runs, || unproject(&backend))?),
@@ -214,7 +215,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     if a.json {
         let v = json!({
             "backend": backend.name(),
-            "adapter": ctx.as_ref().map(|c| c.adapter().to_string()),
+            "adapter": opened.gpu().map(|c| c.adapter().to_string()),
             "runs": runs,
             "timing": "end to end per call: upload, compute, readback",
             "results": results,

@@ -47,21 +47,16 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out_dir)
         .with_context(|| format!("creating {}", a.out_dir.display()))?;
     let t = Instant::now();
-    let ctx = open_backend(a.backend)?;
-    println!(
-        "backend          {} ({})",
-        ctx.as_ref().map_or("CPU (f64 reference)".to_string(), |c| c
-            .adapter()
-            .to_string()),
-        ms(t)
-    );
+    let opened = open_backend(a.backend)?;
+    let backend = opened.backend();
+    println!("backend          {} ({})", backend.name(), ms(t));
 
     // The unprojection map: the unit ray of every pixel, drawn as a normal map
     // (x, y, z) -> colour (x + 1, y + 1, z + 1) / 2.
     let t = Instant::now();
     let cpu = omniwarp::cpu::unproject_map(&model, &SO3::identity())?;
     let cpu_ms = ms(t);
-    let rays: Vec<[f32; 3]> = match &ctx {
+    let rays: Vec<[f32; 3]> = match opened.gpu() {
         Some(ctx) => {
             let t = Instant::now();
             let gpu = omniwarp::gpu::kernels::unproject_map(ctx, &model, &SO3::identity())?;
@@ -89,9 +84,6 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
 
     // The views: the toolbox's own undistortion (sf = 4 perspective, bilinear, constant 0
     // border), a rotated virtual pinhole, a cylinder and the full sphere.
-    let backend = ctx
-        .as_ref()
-        .map_or(omniwarp::Backend::Cpu, omniwarp::Backend::Gpu);
     let (w, h) = (model.width, model.height);
     let pinhole = omniwarp::Pinhole::from_hfov(w, h * 3 / 4, 100f64.to_radians())?;
     let views = [

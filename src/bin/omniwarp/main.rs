@@ -56,13 +56,46 @@ enum Command {
 /// Where per-pixel work runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
 pub enum BackendArg {
-    /// The GPU when an adapter exists, else the CPU with one warning line.
+    /// A hardware GPU when there is one, else the native CPU path (with one warning line when
+    /// there is no adapter at all; a software adapter such as lavapipe is skipped quietly).
     #[default]
     Auto,
-    /// The GPU (an error when there is none).
+    /// The GPU (an error when there is none), software adapters included.
     Gpu,
     /// The f64 CPU reference.
     Cpu,
+    /// The native CPU fast path (f32, every core).
+    Native,
+}
+
+/// The backend a command opened: the GPU context it owns, or a CPU path.
+#[derive(Debug)]
+pub enum Opened {
+    /// A GPU (boxed: the context is large).
+    Gpu(Box<omniwarp::gpu::GpuContext>),
+    /// The native CPU fast path.
+    Native,
+    /// The f64 CPU reference.
+    Cpu,
+}
+
+impl Opened {
+    /// The library backend over what was opened.
+    pub fn backend(&self) -> omniwarp::Backend<'_> {
+        match self {
+            Opened::Gpu(ctx) => omniwarp::Backend::Gpu(ctx),
+            Opened::Native => omniwarp::Backend::Native,
+            Opened::Cpu => omniwarp::Backend::Cpu,
+        }
+    }
+
+    /// The GPU context, if a GPU was opened.
+    pub fn gpu(&self) -> Option<&omniwarp::gpu::GpuContext> {
+        match self {
+            Opened::Gpu(ctx) => Some(ctx),
+            _ => None,
+        }
+    }
 }
 
 /// The errors were already printed (a batch lists its failures): exit 1 with nothing more.
@@ -110,20 +143,26 @@ fn whoami_uid() -> String {
     "user".into()
 }
 
-/// Opens the GPU for `backend`, or `None` for the CPU (with a warning when `auto` falls back).
-pub fn open_backend(backend: BackendArg) -> anyhow::Result<Option<omniwarp::gpu::GpuContext>> {
+/// Opens `backend`. `auto` takes a hardware GPU, else the native CPU path: quietly when the
+/// only adapter is a software one (lavapipe is slower than the native path), with one warning
+/// line when there is no adapter.
+pub fn open_backend(backend: BackendArg) -> anyhow::Result<Opened> {
     use omniwarp::gpu::{GpuContext, GpuOptions};
-    if backend != BackendArg::Cpu {
+    if matches!(backend, BackendArg::Gpu | BackendArg::Auto) {
         quiet_gpu_env();
     }
     match backend {
-        BackendArg::Cpu => Ok(None),
-        BackendArg::Gpu => Ok(Some(GpuContext::new(&GpuOptions::default())?)),
+        BackendArg::Cpu => Ok(Opened::Cpu),
+        BackendArg::Native => Ok(Opened::Native),
+        BackendArg::Gpu => Ok(Opened::Gpu(Box::new(GpuContext::new(
+            &GpuOptions::default(),
+        )?))),
         BackendArg::Auto => match GpuContext::new(&GpuOptions::default()) {
-            Ok(ctx) => Ok(Some(ctx)),
+            Ok(ctx) if ctx.adapter().is_software() => Ok(Opened::Native),
+            Ok(ctx) => Ok(Opened::Gpu(Box::new(ctx))),
             Err(e) => {
-                eprintln!("warning: {e}; using the CPU backend");
-                Ok(None)
+                eprintln!("warning: {e}; using the native CPU backend");
+                Ok(Opened::Native)
             }
         },
     }

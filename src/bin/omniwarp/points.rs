@@ -21,11 +21,17 @@ pub enum PointsBackend {
 }
 
 impl PointsBackend {
+    /// The GPU context to use, `None` for the f64 CPU (auto also takes the CPU where the only
+    /// GPU is a software one).
     fn open(self) -> anyhow::Result<Option<omniwarp::gpu::GpuContext>> {
-        crate::open_backend(match self {
+        let opened = crate::open_backend(match self {
             PointsBackend::Cpu => crate::BackendArg::Cpu,
             PointsBackend::Gpu => crate::BackendArg::Gpu,
             PointsBackend::Auto => crate::BackendArg::Auto,
+        })?;
+        Ok(match opened {
+            crate::Opened::Gpu(ctx) => Some(*ctx),
+            _ => None,
         })
     }
 }

@@ -210,8 +210,8 @@ fn with_backend<T>(
     arg: BackendArg,
     f: impl FnOnce(Backend<'_>) -> anyhow::Result<T>,
 ) -> anyhow::Result<T> {
-    let ctx = open_backend(arg)?;
-    f(ctx.as_ref().map_or(Backend::Cpu, Backend::Gpu))
+    let opened = open_backend(arg)?;
+    f(opened.backend())
 }
 
 /// Refuses to write over an input file.

@@ -1,0 +1,88 @@
+//! The row-band driver shared by remap and undistortion: the output is cut into bands of
+//! [`BAND_ROWS`] rows, one rayon task each; a band reads its rows of a LUT, or computes them
+//! into a band-sized buffer first (the fused undistortion: the LUT never exists whole).
+
+use rayon::prelude::*;
+
+use crate::image::{ImageBuf, PixelFormat, SampleOptions};
+
+use super::lut::Mapper;
+use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
+use super::texel::{Texel, F32, U16, U8};
+
+/// Output rows per task: a few hundred KiB of LUT and output per band at 1080p, many bands
+/// per thread for balance.
+pub(crate) const BAND_ROWS: usize = 8;
+
+/// Where a band's source coordinates come from.
+pub(crate) enum Map<'a> {
+    /// A whole LUT, row-major, `width` entries per row.
+    Table(&'a [[f32; 2]]),
+    /// Computed per band from a view.
+    View(&'a Mapper<'a>),
+}
+
+/// Samples `src` at every output pixel into `out` (the output image, already holding the
+/// destination pixels that a Transparent border keeps), `width` pixels per row.
+pub(crate) fn run(
+    src: &ImageBuf,
+    map: &Map<'_>,
+    width: usize,
+    opts: &SampleOptions,
+    out: &mut ImageBuf,
+) {
+    let i = interp_code(opts.interp);
+    match (src.format, i) {
+        (PixelFormat::Gray8, NEAREST) => bands::<U8, 1, NEAREST>(src, map, width, opts, out),
+        (PixelFormat::Gray8, BILINEAR) => bands::<U8, 1, BILINEAR>(src, map, width, opts, out),
+        (PixelFormat::Gray8, _) => bands::<U8, 1, BICUBIC>(src, map, width, opts, out),
+        (PixelFormat::Rgb8, NEAREST) => bands::<U8, 3, NEAREST>(src, map, width, opts, out),
+        (PixelFormat::Rgb8, BILINEAR) => bands::<U8, 3, BILINEAR>(src, map, width, opts, out),
+        (PixelFormat::Rgb8, _) => bands::<U8, 3, BICUBIC>(src, map, width, opts, out),
+        (PixelFormat::Rgba8, NEAREST) => bands::<U8, 4, NEAREST>(src, map, width, opts, out),
+        (PixelFormat::Rgba8, BILINEAR) => bands::<U8, 4, BILINEAR>(src, map, width, opts, out),
+        (PixelFormat::Rgba8, _) => bands::<U8, 4, BICUBIC>(src, map, width, opts, out),
+        (PixelFormat::Gray16, NEAREST) => bands::<U16, 1, NEAREST>(src, map, width, opts, out),
+        (PixelFormat::Gray16, BILINEAR) => bands::<U16, 1, BILINEAR>(src, map, width, opts, out),
+        (PixelFormat::Gray16, _) => bands::<U16, 1, BICUBIC>(src, map, width, opts, out),
+        (PixelFormat::Rgba16, NEAREST) => bands::<U16, 4, NEAREST>(src, map, width, opts, out),
+        (PixelFormat::Rgba16, BILINEAR) => bands::<U16, 4, BILINEAR>(src, map, width, opts, out),
+        (PixelFormat::Rgba16, _) => bands::<U16, 4, BICUBIC>(src, map, width, opts, out),
+        (PixelFormat::GrayF32, NEAREST) => bands::<F32, 1, NEAREST>(src, map, width, opts, out),
+        (PixelFormat::GrayF32, BILINEAR) => bands::<F32, 1, BILINEAR>(src, map, width, opts, out),
+        (PixelFormat::GrayF32, _) => bands::<F32, 1, BICUBIC>(src, map, width, opts, out),
+    }
+}
+
+fn bands<T: Texel, const C: usize, const I: u8>(
+    src: &ImageBuf,
+    map: &Map<'_>,
+    width: usize,
+    opts: &SampleOptions,
+    out: &mut ImageBuf,
+) {
+    let source = Source::new(&src.data, src.width, src.height, C * T::BYTES, opts);
+    let stride = width * C * T::BYTES;
+    out.data
+        .par_chunks_mut(stride * BAND_ROWS)
+        .enumerate()
+        .for_each_init(Vec::new, |scratch, (b, out)| {
+            let row0 = b * BAND_ROWS;
+            let rows = out.len() / stride;
+            let coords: &[[f32; 2]] = match map {
+                Map::Table(t) => &t[row0 * width..(row0 + rows) * width],
+                Map::View(m) => {
+                    scratch.resize(rows * width, [0.0; 2]);
+                    m.rows(row0, scratch);
+                    scratch
+                }
+            };
+            for (o, &[col, row]) in out.chunks_exact_mut(C * T::BYTES).zip(coords) {
+                if let Some(v) = source.sample::<T, C, I>(col, row) {
+                    for (c, v) in v.iter().enumerate() {
+                        T::store(o, c * T::BYTES, *v);
+                    }
+                }
+            }
+        });
+}

@@ -1,0 +1,26 @@
+//! The native CPU fast path: f32, multi-threaded (rayon over row bands) versions of the LUT,
+//! remap and undistortion entry points, for machines whose only GPU is a software one (Mesa's
+//! lavapipe) or none at all.
+//!
+//! The accuracy contract is the GPU kernels': LUT entries within 2e-3 px of the f64 twin
+//! ([`crate::cpu::lut`]), 8- and 16-bit samples within 1 level of [`crate::cpu::remap`]
+//! (the same neighbours, border rules and round-half-up), gray f32 within a small relative
+//! bound. Input is validated exactly as by the twins.
+
+mod band;
+mod lut;
+mod remap;
+mod sample;
+mod texel;
+mod undistort;
+mod unproject;
+
+pub use lut::lut;
+pub use remap::remap;
+pub use undistort::undistort;
+pub use unproject::unproject_map;
+
+/// The number of worker threads the native backend uses (rayon's global pool).
+pub fn threads() -> usize {
+    rayon::current_num_threads()
+}

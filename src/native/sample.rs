@@ -1,0 +1,279 @@
+//! The f32 sampler: the contract of [`crate::cpu::sample`] (no-source points, coordinate
+//! clamp, footprints, borders, exact fill outside) with a fast path for footprints wholly
+//! inside the image, which needs no border mapping. Monomorphised per sample type, channel
+//! count and interpolation, so the per-channel loops unroll and vectorise.
+
+use crate::cpu::sample::COORD_LIMIT;
+use crate::image::{Border, Interp, SampleOptions, NO_SOURCE};
+
+use super::texel::Texel;
+
+/// [`Interp::Nearest`] as a const generic parameter.
+pub(crate) const NEAREST: u8 = 0;
+/// [`Interp::Bilinear`] as a const generic parameter.
+pub(crate) const BILINEAR: u8 = 1;
+/// [`Interp::Bicubic`] as a const generic parameter.
+pub(crate) const BICUBIC: u8 = 2;
+
+/// The const generic code of `interp`.
+pub(crate) fn interp_code(interp: Interp) -> u8 {
+    match interp {
+        Interp::Nearest => NEAREST,
+        Interp::Bilinear => BILINEAR,
+        Interp::Bicubic => BICUBIC,
+    }
+}
+
+/// Fraction bits of the fixed-point bilinear weights of 8-bit images.
+const FRAC_BITS: u32 = 11;
+
+/// OpenCV's bicubic parameter in f32.
+const A: f32 = crate::cpu::sample::CUBIC_A as f32;
+
+/// Bicubic weights of floor - 1 ..= floor + 2 for the fraction `t` in [0, 1).
+#[inline(always)]
+fn cubic_weights(t: f32) -> [f32; 4] {
+    // w(1 + t), w(t), w(1 - t), w(2 - t) of the a = -0.75 kernel.
+    let near = |s: f32| ((A + 2.0) * s - (A + 3.0)) * s * s + 1.0;
+    let far = |s: f32| ((A * s - 5.0 * A) * s + 8.0 * A) * s - 4.0 * A;
+    [far(1.0 + t), near(t), near(1.0 - t), far(2.0 - t)]
+}
+
+/// floor(c) of |c| <= 2^24 as an integer, without a libm call on baseline x86-64.
+#[inline(always)]
+fn floor(c: f32) -> i32 {
+    let t = c as i32;
+    t - i32::from(c < t as f32)
+}
+
+/// OpenCV BORDER_REFLECT of `i` into 0..n, repeated for any distance.
+#[inline]
+fn reflect(i: i32, n: i32) -> i32 {
+    if n <= 1 {
+        return 0;
+    }
+    let m = i.rem_euclid(2 * n);
+    if m >= n {
+        2 * n - 1 - m
+    } else {
+        m
+    }
+}
+
+/// A checked source image and sampling options, in the sampler's units.
+#[derive(Clone, Copy)]
+pub(crate) struct Source<'a> {
+    data: &'a [u8],
+    w: i32,
+    h: i32,
+    stride: usize,
+    border: Border,
+    fill: [f32; 4],
+}
+
+impl<'a> Source<'a> {
+    /// `data` must hold `width * height` pixels of `channels` samples of `bytes` bytes.
+    pub(crate) fn new(
+        data: &'a [u8],
+        width: u32,
+        height: u32,
+        pixel_bytes: usize,
+        opts: &SampleOptions,
+    ) -> Self {
+        Source {
+            data,
+            w: width as i32,
+            h: height as i32,
+            stride: width as usize * pixel_bytes,
+            border: opts.border,
+            fill: opts.fill.map(|v| v as f32),
+        }
+    }
+
+    /// The fill value's first `C` channels.
+    #[inline(always)]
+    fn fill<const C: usize>(&self) -> [f32; C] {
+        std::array::from_fn(|c| self.fill[c])
+    }
+
+    /// The pixel at in-image index (x, y).
+    #[inline(always)]
+    fn pixel<T: Texel, const C: usize>(&self, x: i32, y: i32) -> [f32; C] {
+        let i = y as usize * self.stride + x as usize * C * T::BYTES;
+        // One bounds check per pixel, none per channel.
+        let p = &self.data[i..i + C * T::BYTES];
+        std::array::from_fn(|c| T::load(p, c * T::BYTES))
+    }
+
+    /// Raw index `i` mapped into 0..n by the border, `None` where it reads the fill.
+    #[inline]
+    fn map(&self, i: i32, n: i32) -> Option<i32> {
+        match self.border {
+            Border::Constant => (0..n).contains(&i).then_some(i),
+            Border::Replicate | Border::Transparent => Some(i.clamp(0, n - 1)),
+            Border::Reflect => Some(reflect(i, n)),
+        }
+    }
+
+    /// The weighted sum over a `K` x `K` footprint from raw index (x0, y0), through the border.
+    #[inline(never)]
+    fn footprint_slow<T: Texel, const C: usize, const K: usize>(
+        &self,
+        x0: i32,
+        y0: i32,
+        wx: [f32; K],
+        wy: [f32; K],
+    ) -> [f32; C] {
+        let (x1, y1) = (x0 + K as i32 - 1, y0 + K as i32 - 1);
+        if self.border == Border::Constant && (x1 < 0 || y1 < 0 || x0 >= self.w || y0 >= self.h) {
+            // A footprint wholly outside reads exactly the fill (not fill * sum of weights).
+            return self.fill();
+        }
+        let mut acc = [0.0f32; C];
+        for (j, wy) in wy.iter().enumerate() {
+            let y = self.map(y0 + j as i32, self.h);
+            for (i, wx) in wx.iter().enumerate() {
+                let w = wx * wy;
+                let p = match (self.map(x0 + i as i32, self.w), y) {
+                    (Some(x), Some(y)) => self.pixel::<T, C>(x, y),
+                    _ => self.fill(),
+                };
+                for c in 0..C {
+                    acc[c] += w * p[c];
+                }
+            }
+        }
+        acc
+    }
+
+    /// Bilinear of an 8-bit image (1 or 4 channels) inside it, in fixed point: weights in
+    /// units of 2^-[`FRAC_BITS`], so each coordinate moves by at most 2^-12 px (|error| <=
+    /// 255 * 2 * 2^-12 = 0.125 level before the exact round half up, within the 1-level bound);
+    /// RGBA pixels as two 32-bit lanes of a u64 (no lane can carry: 255 * 2^22 * 4 < 2^32).
+    #[inline(always)]
+    fn bilinear_u8<const C: usize>(&self, ix: i32, iy: i32, tx: f32, ty: f32) -> [f32; C] {
+        let one = 1u32 << FRAC_BITS;
+        let scale = one as f32;
+        let wx1 = (tx * scale + 0.5) as u32;
+        let wy1 = (ty * scale + 0.5) as u32;
+        let (wx0, wy0) = (one - wx1, one - wy1);
+        let w = [wx0 * wy0, wx1 * wy0, wx0 * wy1, wx1 * wy1];
+        let i = iy as usize * self.stride + ix as usize * C;
+        let top = &self.data[i..i + 2 * C];
+        let bottom = &self.data[i + self.stride..i + self.stride + 2 * C];
+        let half = 1u64 << (2 * FRAC_BITS - 1);
+        if C == 1 {
+            let acc = u64::from(top[0]) * u64::from(w[0])
+                + u64::from(top[1]) * u64::from(w[1])
+                + u64::from(bottom[0]) * u64::from(w[2])
+                + u64::from(bottom[1]) * u64::from(w[3]);
+            let v = ((acc + half) >> (2 * FRAC_BITS)) as f32;
+            return std::array::from_fn(|_| v);
+        }
+        let px = |p: &[u8]| -> (u64, u64) {
+            let p = u32::from_le_bytes([p[0], p[1], p[2], p[3]]);
+            let even = u64::from(p & 0xff) | (u64::from(p & 0x00ff_0000) << 16);
+            let odd = u64::from((p >> 8) & 0xff) | (u64::from(p & 0xff00_0000) << 8);
+            (even, odd)
+        };
+        let (mut even, mut odd) = (0u64, 0u64);
+        for (k, p) in [&top[..4], &top[4..8], &bottom[..4], &bottom[4..8]]
+            .into_iter()
+            .enumerate()
+        {
+            let (e, o) = px(p);
+            even += e * u64::from(w[k]);
+            odd += o * u64::from(w[k]);
+        }
+        let half2 = half | (half << 32);
+        let (even, odd) = (
+            (even + half2) >> (2 * FRAC_BITS),
+            (odd + half2) >> (2 * FRAC_BITS),
+        );
+        let lanes = [
+            even & 0xff,
+            odd & 0xff,
+            (even >> 32) & 0xff,
+            (odd >> 32) & 0xff,
+        ];
+        std::array::from_fn(|c| lanes[c] as f32)
+    }
+
+    /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).
+    #[inline(always)]
+    pub(crate) fn sample<T: Texel, const C: usize, const I: u8>(
+        &self,
+        col: f32,
+        row: f32,
+    ) -> Option<[f32; C]> {
+        let transparent = self.border == Border::Transparent;
+        if col.is_nan() || row.is_nan() || col == NO_SOURCE || row == NO_SOURCE {
+            return (!transparent).then(|| self.fill());
+        }
+        let lim = COORD_LIMIT as f32;
+        let col = col.clamp(-lim, lim);
+        let row = row.clamp(-lim, lim);
+        if transparent
+            && !(col >= 0.0
+                && row >= 0.0
+                && col <= (self.w - 1) as f32
+                && row <= (self.h - 1) as f32)
+        {
+            return None;
+        }
+        let (ix, iy) = (floor(col), floor(row));
+        let (tx, ty) = (col - ix as f32, row - iy as f32);
+        Some(match I {
+            NEAREST => {
+                let x = ix + i32::from(tx >= 0.5);
+                let y = iy + i32::from(ty >= 0.5);
+                if x >= 0 && y >= 0 && x < self.w && y < self.h {
+                    self.pixel::<T, C>(x, y)
+                } else {
+                    self.footprint_slow::<T, C, 1>(x, y, [1.0], [1.0])
+                }
+            }
+            BILINEAR => {
+                if ix >= 0 && iy >= 0 && ix + 1 < self.w && iy + 1 < self.h {
+                    if T::BYTES == 1 && (C == 1 || C == 4) {
+                        return Some(self.bilinear_u8::<C>(ix, iy, tx, ty));
+                    }
+                    let p00 = self.pixel::<T, C>(ix, iy);
+                    let p01 = self.pixel::<T, C>(ix + 1, iy);
+                    let p10 = self.pixel::<T, C>(ix, iy + 1);
+                    let p11 = self.pixel::<T, C>(ix + 1, iy + 1);
+                    let mut out = [0.0f32; C];
+                    for c in 0..C {
+                        let a = p00[c] + (p01[c] - p00[c]) * tx;
+                        let b = p10[c] + (p11[c] - p10[c]) * tx;
+                        out[c] = a + (b - a) * ty;
+                    }
+                    out
+                } else {
+                    self.footprint_slow::<T, C, 2>(ix, iy, [1.0 - tx, tx], [1.0 - ty, ty])
+                }
+            }
+            _ => {
+                let (wx, wy) = (cubic_weights(tx), cubic_weights(ty));
+                if ix >= 1 && iy >= 1 && ix + 2 < self.w && iy + 2 < self.h {
+                    let mut out = [0.0f32; C];
+                    for (j, wy) in wy.iter().enumerate() {
+                        let mut rowacc = [0.0f32; C];
+                        for (i, wx) in wx.iter().enumerate() {
+                            let p = self.pixel::<T, C>(ix - 1 + i as i32, iy - 1 + j as i32);
+                            for c in 0..C {
+                                rowacc[c] += wx * p[c];
+                            }
+                        }
+                        for c in 0..C {
+                            out[c] += wy * rowacc[c];
+                        }
+                    }
+                    out
+                } else {
+                    self.footprint_slow::<T, C, 4>(ix - 1, iy - 1, wx, wy)
+                }
+            }
+        })
+    }
+}

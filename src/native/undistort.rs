@@ -1,0 +1,36 @@
+//! The native fused undistortion: each band computes its rows of the LUT into a band-sized
+//! buffer and samples them at once, so the LUT never exists whole and stays in cache.
+
+use crate::camera::OcamModel;
+use crate::cpu::sample::check_image;
+use crate::error::Result;
+use crate::image::{ImageBuf, SampleOptions};
+use crate::view::{Projection, View};
+
+use super::band::{self, Map};
+use super::lut::Mapper;
+
+/// Undistorts `src` into `view`: the same result as [`super::lut`] then [`super::remap`] (and
+/// within the contract of [`crate::cpu::lut`] then [`crate::cpu::remap`]).
+pub fn undistort(
+    model: &OcamModel,
+    view: &View,
+    projection: Projection,
+    src: &ImageBuf,
+    opts: &SampleOptions,
+) -> Result<ImageBuf> {
+    check_image("source image", src)?;
+    crate::image::check_size("output size", view.width, view.height)?;
+    model.validate()?;
+    let exact = model.exact_inverse();
+    let mapper = Mapper::new(model, &exact, view, projection);
+    let mut out = ImageBuf::new(view.width, view.height, src.format)?;
+    band::run(
+        src,
+        &Map::View(&mapper),
+        view.width as usize,
+        opts,
+        &mut out,
+    );
+    Ok(out)
+}

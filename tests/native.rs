@@ -1,0 +1,423 @@
+//! The native CPU backend ([`omniwarp::native`]) against the f64 twins over whole images:
+//! remap for every format x interpolation x border on a LUT mixing a smooth warp, outside
+//! points, NO_SOURCE and NaN; the LUT of every view kind and both projections on the bundled
+//! calibration; the fused undistortion; bad input gives errors. Needs no GPU.
+
+use glam::DVec2;
+use omniwarp::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions, NO_SOURCE};
+use omniwarp::{Backend, Error, OcamModel, Pinhole, Projection, View, SO3};
+
+type TestResult = Result<(), Box<dyn std::error::Error>>;
+
+/// 8- and 16-bit outputs: the native path sums in f32 (|error| < 1e-4 of a level here), so its
+/// value can round to the other side of a .5 boundary than the f64 twin's: at most 1 level
+/// apart, the GPU kernels' bound.
+const INT_TOL_LEVELS: f64 = 1.0;
+
+/// Gray f32 outputs: the GPU kernels' bound (tests/remap.rs): up to 16 f32 products and sums of
+/// weights whose absolute sum is at most 1.89, each rounding by 2^-24 relative: about 2.3e-6
+/// of the largest |value|; 1e-5 leaves room for FMA contraction.
+const F32_REL_TOL: f64 = 1e-5;
+
+/// The GPU kernels' bound for f32 vs f64 LUTs over every pixel that has a source.
+const LUT_TOL_PX: f64 = 2e-3;
+
+const INTERPS: [Interp; 3] = [Interp::Nearest, Interp::Bilinear, Interp::Bicubic];
+const BORDERS: [Border; 4] = [
+    Border::Constant,
+    Border::Replicate,
+    Border::Reflect,
+    Border::Transparent,
+];
+
+/// splitmix64: reproducible content without a dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn unit(&mut self) -> f64 {
+        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn below(&mut self, n: u64) -> u64 {
+        self.next() % n
+    }
+}
+
+/// Random content; gray f32 samples uniform in [-100, 100).
+fn random_image(w: u32, h: u32, format: PixelFormat, seed: u64) -> ImageBuf {
+    let mut rng = Rng(seed);
+    let mut img = ImageBuf::new(w, h, format).expect("valid size");
+    if format == PixelFormat::GrayF32 {
+        for px in img.data.chunks_exact_mut(4) {
+            px.copy_from_slice(&((rng.unit() * 200.0 - 100.0) as f32).to_le_bytes());
+        }
+    } else {
+        img.data.iter_mut().for_each(|b| *b = rng.next() as u8);
+    }
+    img
+}
+
+/// The fill used for `format`: values off the integer grid, out of range and negative.
+fn fill(format: PixelFormat) -> [f64; 4] {
+    match format {
+        PixelFormat::GrayF32 => [-37.25, 0.0, 0.0, 0.0],
+        _ => [37.0, 128.5, 300.0, -5.0],
+    }
+}
+
+/// A LUT of `w` x `h` output pixels into a `sw` x `sh` source mixing every kind of point.
+fn mixed_lut(w: u32, h: u32, sw: u32, sh: u32, seed: u64) -> RemapLut {
+    let mut rng = Rng(seed);
+    let (fw, fh) = (f64::from(sw), f64::from(sh));
+    let mut map = Vec::with_capacity((w * h) as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let u = f64::from(x) / f64::from(w - 1);
+            let v = f64::from(y) / f64::from(h - 1);
+            let int_in = |rng: &mut Rng, n: u32| rng.below(u64::from(n) + 6) as f64 - 3.0;
+            let p: [f64; 2] = match rng.below(100) {
+                0..=2 => [f64::from(NO_SOURCE); 2],
+                3 => [f64::NAN, fh * v],
+                4 => [fw * u, f64::NAN],
+                // Exact integers from -3 to W + 2.
+                5..=11 => [int_in(&mut rng, sw), int_in(&mut rng, sh)],
+                // Exact edges and the half-pixel lines around them.
+                12..=17 => {
+                    let edge = |rng: &mut Rng, n: f64| {
+                        [0.0, n - 1.0, -0.5, n - 0.5, 0.5, n - 1.5][rng.below(6) as usize]
+                    };
+                    if rng.below(2) == 0 {
+                        [edge(&mut rng, fw), (rng.unit() * fh).floor()]
+                    } else {
+                        [rng.unit() * fw, edge(&mut rng, fh)]
+                    }
+                }
+                // Far outside (repeated reflection), infinities.
+                18 => [-5000.25, 3.0 * fh + 0.75],
+                19 => [f64::INFINITY, fh * v],
+                20 => [fw * u, f64::NEG_INFINITY],
+                21 => [1e9, -1e9],
+                // Where f32 `c + 0.5` rounds up: just below 0.5, and odd integers above 2^23
+                // (whose Reflect image depends on the exact index).
+                22 => [f64::from(f32::from_bits(0.5f32.to_bits() - 1)); 2],
+                23 => [8_388_609.0, -8_388_611.0],
+                // A smooth warp overshooting the image by 15 % on every side.
+                _ => {
+                    let a = 0.1 * (v - 0.5);
+                    let (s, c) = a.sin_cos();
+                    let (du, dv) = (1.3 * (u - 0.5), 1.3 * (v - 0.5));
+                    [
+                        fw * (0.5 + c * du - s * dv) + 4.0 * (6.0 * v).sin(),
+                        fh * (0.5 + s * du + c * dv) + 3.0 * (5.0 * u).cos(),
+                    ]
+                }
+            };
+            map.push([p[0] as f32, p[1] as f32]);
+        }
+    }
+    RemapLut::new(w, h, map).expect("valid LUT")
+}
+
+/// The worst difference of a case: (difference, x, y, channel, native value, CPU value), and the
+/// number of samples that differ at all.
+type Worst = ((f64, u32, u32, u32, f64, f64), usize);
+
+/// Compares two images of the same shape; `Err` names the worst pixel when it is over the
+/// format's tolerance.
+fn compare(what: &str, nat: &ImageBuf, cpu: &ImageBuf, src: &ImageBuf) -> Result<Worst, String> {
+    if (nat.width, nat.height, nat.format) != (cpu.width, cpu.height, cpu.format) {
+        return Err(format!(
+            "{what}: native {}x{} {:?} vs CPU {}x{} {:?}",
+            nat.width, nat.height, nat.format, cpu.width, cpu.height, cpu.format
+        ));
+    }
+    let f = nat.format;
+    let tol = match f.max_value() {
+        Some(_) => INT_TOL_LEVELS,
+        None => {
+            let mut scale = fill(f)[0].abs();
+            for x in 0..src.width {
+                for y in 0..src.height {
+                    scale = scale.max(src.get(x, y, 0).abs());
+                }
+            }
+            F32_REL_TOL * scale
+        }
+    };
+    let mut worst = (0.0, 0, 0, 0, 0.0, 0.0);
+    let mut differ = 0;
+    for y in 0..nat.height {
+        for x in 0..nat.width {
+            for c in 0..f.channels() {
+                let (g, e) = (nat.get(x, y, c), cpu.get(x, y, c));
+                let d = if g.is_nan() && e.is_nan() {
+                    0.0
+                } else if g.is_nan() || e.is_nan() {
+                    f64::INFINITY
+                } else {
+                    (g - e).abs()
+                };
+                differ += usize::from(d > 0.0);
+                if d > worst.0 {
+                    worst = (d, x, y, c, g, e);
+                }
+            }
+        }
+    }
+    let (d, x, y, c, g, e) = worst;
+    if d > tol {
+        return Err(format!(
+            "{what}: pixel (x {x}, y {y}) channel {c}: native {g} vs CPU {e}, |difference| {d:e} > \
+             tolerance {tol:e}"
+        ));
+    }
+    Ok((worst, differ))
+}
+
+fn opts(format: PixelFormat, interp: Interp, border: Border) -> SampleOptions {
+    SampleOptions {
+        interp,
+        border,
+        fill: fill(format),
+    }
+}
+
+/// Every format x interp x border on a 203 x 157 source (rows not word-aligned) and a 201 x 149
+/// output; Transparent runs over a random destination.
+#[test]
+fn native_remap_matches_the_twin_for_every_format_interp_and_border() -> TestResult {
+    let (sw, sh, w, h) = (203, 157, 201, 149);
+    let lut = mixed_lut(w, h, sw, sh, 7);
+    for (k, format) in PixelFormat::ALL.into_iter().enumerate() {
+        let src = random_image(sw, sh, format, 100 + k as u64);
+        let dst = random_image(w, h, format, 200 + k as u64);
+        let mut line = format!(
+            "{format:?}: worst |native - CPU| (samples differing of {})",
+            { w * h * format.channels() * BORDERS.len() as u32 }
+        );
+        for interp in INTERPS {
+            let (mut worst, mut differ) = (0.0f64, 0);
+            for border in BORDERS {
+                let o = opts(format, interp, border);
+                let what = format!("{format:?} {interp:?} {border:?}");
+                let nat = omniwarp::native::remap(&src, &lut, &o, Some(&dst))?;
+                let cpu = omniwarp::cpu::remap(&src, &lut, &o, Some(&dst))?;
+                let ((d, ..), n) = compare(&what, &nat, &cpu, &src)?;
+                worst = worst.max(d);
+                differ += n;
+                if border != Border::Transparent {
+                    // Without a destination: the same bytes as with one.
+                    let none = omniwarp::native::remap(&src, &lut, &o, None)?;
+                    if none != nat {
+                        return Err(format!("{what}: the destination changed the output").into());
+                    }
+                }
+            }
+            line += &format!(" {interp:?} {worst:.3e} ({differ})");
+        }
+        println!("{line}");
+    }
+    Ok(())
+}
+
+/// One output pixel per case through a tiny source: the twin's doc example, a 1 x 1 source
+/// (every border degenerates), fill values off the grid.
+#[test]
+fn native_remap_edge_cases() -> TestResult {
+    let src = ImageBuf::from_bytes(2, 1, PixelFormat::Gray8, vec![10, 20])?;
+    let lut = RemapLut::new(1, 1, vec![[0.25, 0.0]])?;
+    let out = omniwarp::native::remap(&src, &lut, &SampleOptions::default(), None)?;
+    if out.data != vec![13] {
+        return Err(format!(
+            "10 + 0.25 * 10 = 12.5 should round to 13, got {:?}",
+            out.data
+        )
+        .into());
+    }
+    let one = ImageBuf::from_bytes(1, 1, PixelFormat::Rgba8, vec![1, 2, 3, 4])?;
+    let lut = mixed_lut(40, 30, 1, 1, 3);
+    for interp in INTERPS {
+        for border in BORDERS {
+            let o = opts(PixelFormat::Rgba8, interp, border);
+            let nat = omniwarp::native::remap(&one, &lut, &o, None)?;
+            let cpu = omniwarp::cpu::remap(&one, &lut, &o, None)?;
+            compare(&format!("1x1 {interp:?} {border:?}"), &nat, &cpu, &one)?;
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn native_bad_shapes_are_errors() -> TestResult {
+    let src = ImageBuf::new(4, 3, PixelFormat::GrayF32)?;
+    let lut = RemapLut::new(2, 2, vec![[0.0, 0.0]; 4])?;
+    let opts = SampleOptions::default();
+    let wrong_size = ImageBuf::new(3, 2, PixelFormat::GrayF32)?;
+    let wrong_format = ImageBuf::new(2, 2, PixelFormat::Gray8)?;
+    let mut short = src.clone();
+    short.data.pop();
+    let mut bad_lut = lut.clone();
+    bad_lut.map.pop();
+    let cases = [
+        (
+            "wrong destination size",
+            omniwarp::native::remap(&src, &lut, &opts, Some(&wrong_size)),
+        ),
+        (
+            "wrong destination format",
+            omniwarp::native::remap(&src, &lut, &opts, Some(&wrong_format)),
+        ),
+        (
+            "short source",
+            omniwarp::native::remap(&short, &lut, &opts, None),
+        ),
+        (
+            "short LUT",
+            omniwarp::native::remap(&src, &bad_lut, &opts, None),
+        ),
+    ];
+    for (what, r) in cases {
+        match r {
+            Err(Error::InvalidParameter { .. }) => {}
+            other => {
+                return Err(format!("{what}: expected a parameter error, got {other:?}").into())
+            }
+        }
+    }
+    let mut bad = omniwarp::assets::sample_model();
+    bad.ss.clear();
+    let view = View::perspective_sf(4.0, 64, 48)?;
+    if omniwarp::native::lut(&bad, &view, Projection::Invpol).is_ok() {
+        return Err("a model without ss gave a LUT".into());
+    }
+    if omniwarp::native::undistort(&bad, &view, Projection::Invpol, &src, &opts).is_ok() {
+        return Err("a model without ss undistorted".into());
+    }
+    Ok(())
+}
+
+/// Every view kind of the bundled 185° calibration.
+fn views(m: &OcamModel) -> Result<Vec<(&'static str, View)>, Error> {
+    let k = Pinhole::from_hfov(480, 360, 100f64.to_radians())?;
+    Ok(vec![
+        ("sf=4", View::perspective_sf(4.0, 480, 360)?),
+        (
+            "pinhole rotated",
+            View::pinhole(k, 480, 360)?.rotated(SO3::from_euler_zyx(0.0, 1.05, 0.2)),
+        ),
+        (
+            "cylindrical 200°",
+            View::cylindrical(200f64.to_radians(), None, 640, 240)?
+                .rotated(omniwarp::view::rotation_from_ypr(0.0, -0.3, 0.0)),
+        ),
+        ("full sphere", View::full_sphere(640, 320)?),
+        (
+            "panoramic",
+            View::panoramic(50.0, m.height as f64 / 2.0, 720, 180)?,
+        ),
+    ])
+}
+
+/// The native LUT of every view kind and both projections within [`LUT_TOL_PX`] of the f64
+/// twin over every pixel with a source, and with the same pixels without one.
+#[test]
+fn native_lut_matches_the_twin_for_every_view_kind() -> TestResult {
+    let m = omniwarp::assets::sample_model();
+    for (name, view) in views(&m)? {
+        for projection in [Projection::Invpol, Projection::Exact] {
+            let nat = omniwarp::native::lut(&m, &view, projection)?;
+            let cpu = omniwarp::cpu::lut_f64(&m, &view, projection)?;
+            let (mut worst, mut at, mut compared) = (0.0f64, (0, 0), 0u64);
+            for y in 0..view.height {
+                for x in 0..view.width {
+                    let g = nat.at(x, y);
+                    match cpu[(y * view.width + x) as usize] {
+                        Some(c) if g[0] != NO_SOURCE => {
+                            compared += 1;
+                            let e = DVec2::new(g[0] as f64, g[1] as f64).distance(c);
+                            if e > worst {
+                                (worst, at) = (e, (x, y));
+                            }
+                        }
+                        None if g == [NO_SOURCE; 2] => {}
+                        c => {
+                            return Err(format!(
+                            "{name} {projection:?}: pixel (x {x}, y {y}): native {g:?}, CPU {c:?}"
+                        )
+                            .into())
+                        }
+                    }
+                }
+            }
+            println!(
+                "{name} {projection:?}: worst |native - CPU| {worst:.3e} px at (x {}, y {}),                  {compared} pixels",
+                at.0, at.1
+            );
+            if worst > LUT_TOL_PX {
+                let (x, y) = at;
+                return Err(format!(
+                    "{name} {projection:?}: pixel (x {x}, y {y}): native {:?} vs CPU {:?}:                      {worst:e} px > {LUT_TOL_PX:e}",
+                    nat.at(x, y),
+                    cpu[(y * view.width + x) as usize]
+                )
+                .into());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The fused undistortion: within the remap bounds of the twin's LUT + remap, and the same
+/// bytes as the native LUT + remap.
+#[test]
+fn native_undistort_matches_the_twin() -> TestResult {
+    let m = omniwarp::assets::sample_model();
+    let src = random_image(m.width, m.height, PixelFormat::Rgba8, 5);
+    for (name, view) in views(&m)?.into_iter().take(3) {
+        for (interp, border) in [
+            (Interp::Bilinear, Border::Constant),
+            (Interp::Bicubic, Border::Reflect),
+            (Interp::Nearest, Border::Transparent),
+        ] {
+            let o = opts(src.format, interp, border);
+            let what = format!("undistort {name} {interp:?} {border:?}");
+            let nat = Backend::Native.undistort(&m, &view, Projection::Invpol, &src, &o)?;
+            let cpu = Backend::Cpu.undistort(&m, &view, Projection::Invpol, &src, &o)?;
+            let ((d, ..), differ) = compare(&what, &nat, &cpu, &src)?;
+            println!("{what}: worst |native - CPU| {d} ({differ} samples differ)");
+            let lut = omniwarp::native::lut(&m, &view, Projection::Invpol)?;
+            if omniwarp::native::remap(&src, &lut, &o, None)? != nat {
+                return Err(format!("{what}: fused and LUT + remap differ").into());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The unprojection map: the twin's rays in f32.
+#[test]
+fn native_unprojection_matches_the_twin() -> TestResult {
+    let m = omniwarp::assets::sample_model();
+    let r = SO3::from_euler_zyx(0.1, 0.2, 0.3);
+    let nat = omniwarp::native::unproject_map(&m, &r)?;
+    let cpu = omniwarp::cpu::unproject_map(&m, &r)?;
+    let worst = nat
+        .iter()
+        .zip(&cpu)
+        .map(|(a, b)| (a.as_dvec3() - *b).length())
+        .fold(0.0, f64::max);
+    // f32 rounding of unit vectors: 3 components of at most 2^-25 each.
+    if nat.len() != cpu.len() || worst > 1e-7 {
+        return Err(format!("{} vs {} rays, worst {worst:e}", nat.len(), cpu.len()).into());
+    }
+    Ok(())
+}
