@@ -78,6 +78,14 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 }
             };
             for (o, &[col, row]) in out.chunks_exact_mut(C * T::BYTES).zip(coords) {
+                // The hot case: 8-bit bilinear with the footprint inside, in fixed point and
+                // straight to bytes (every border reads the same pixels there).
+                if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
+                    if let Some(v) = source.bilinear_u8::<C>(col, row) {
+                        o.copy_from_slice(&v);
+                        continue;
+                    }
+                }
                 if let Some(v) = source.sample::<T, C, I>(col, row) {
                     for (c, v) in v.iter().enumerate() {
                         T::store(o, c * T::BYTES, *v);

@@ -146,29 +146,47 @@ impl<'a> Source<'a> {
         acc
     }
 
-    /// Bilinear of an 8-bit image (1 or 4 channels) inside it, in fixed point: weights in
-    /// units of 2^-[`FRAC_BITS`], so each coordinate moves by at most 2^-12 px (|error| <=
-    /// 255 * 2 * 2^-12 = 0.125 level before the exact round half up, within the 1-level bound);
-    /// RGBA pixels as two 32-bit lanes of a u64 (no lane can carry: 255 * 2^22 * 4 < 2^32).
+    /// Bilinear of an 8-bit image (1 or 4 channels) at (`col`, `row`), or `None` unless its
+    /// footprint lies inside the image with a margin of 2^-11 px (false for NaN and
+    /// [`NO_SOURCE`]; there every border reads the same pixels). In fixed point: the point is
+    /// rounded to a multiple of 2^-[`FRAC_BITS`] px, so it moves by at most 2^-12 px per axis
+    /// (|error| <= 255 * 2 * 2^-12 = 0.125 level before the exact round half up: within the
+    /// 1-level bound); RGBA pixels as two 32-bit lanes of a u64 (no lane can carry:
+    /// 4 * 255 * 2^22 < 2^32).
     #[inline(always)]
-    fn bilinear_u8<const C: usize>(&self, ix: i32, iy: i32, tx: f32, ty: f32) -> [f32; C] {
-        let one = 1u32 << FRAC_BITS;
+    pub(crate) fn bilinear_u8<const C: usize>(&self, col: f32, row: f32) -> Option<[u8; C]> {
+        let one = 1i32 << FRAC_BITS;
         let scale = one as f32;
-        let wx1 = (tx * scale + 0.5) as u32;
-        let wy1 = (ty * scale + 0.5) as u32;
-        let (wx0, wy0) = (one - wx1, one - wy1);
-        let w = [wx0 * wy0, wx1 * wy0, wx0 * wy1, wx1 * wy1];
-        let i = iy as usize * self.stride + ix as usize * C;
+        let margin = 1.0 / scale;
+        if !(col >= 0.0
+            && row >= 0.0
+            && col < (self.w - 1) as f32 - margin
+            && row < (self.h - 1) as f32 - margin)
+        {
+            return None;
+        }
+        // SAFETY: checked above: both lie in [0, MAX_SIDE * 2^11] = [0, 2^27], not NaN.
+        let (cx, cy) = unsafe {
+            (
+                (col * scale + 0.5).to_int_unchecked::<i32>(),
+                (row * scale + 0.5).to_int_unchecked::<i32>(),
+            )
+        };
+        let (ix, iy) = ((cx >> FRAC_BITS) as usize, (cy >> FRAC_BITS) as usize);
+        let (wx1, wy1) = ((cx & (one - 1)) as u32, (cy & (one - 1)) as u32);
+        let (wx0, wy0) = (one as u32 - wx1, one as u32 - wy1);
+        let w = [wx0 * wy0, wx1 * wy0, wx0 * wy1, wx1 * wy1].map(u64::from);
+        let i = iy * self.stride + ix * C;
         let top = &self.data[i..i + 2 * C];
         let bottom = &self.data[i + self.stride..i + self.stride + 2 * C];
         let half = 1u64 << (2 * FRAC_BITS - 1);
         if C == 1 {
-            let acc = u64::from(top[0]) * u64::from(w[0])
-                + u64::from(top[1]) * u64::from(w[1])
-                + u64::from(bottom[0]) * u64::from(w[2])
-                + u64::from(bottom[1]) * u64::from(w[3]);
-            let v = ((acc + half) >> (2 * FRAC_BITS)) as f32;
-            return std::array::from_fn(|_| v);
+            let acc = u64::from(top[0]) * w[0]
+                + u64::from(top[1]) * w[1]
+                + u64::from(bottom[0]) * w[2]
+                + u64::from(bottom[1]) * w[3];
+            let v = ((acc + half) >> (2 * FRAC_BITS)) as u8;
+            return Some(std::array::from_fn(|_| v));
         }
         let px = |p: &[u8]| -> (u64, u64) {
             let p = u32::from_le_bytes([p[0], p[1], p[2], p[3]]);
@@ -176,27 +194,15 @@ impl<'a> Source<'a> {
             let odd = u64::from((p >> 8) & 0xff) | (u64::from(p & 0xff00_0000) << 8);
             (even, odd)
         };
-        let (mut even, mut odd) = (0u64, 0u64);
-        for (k, p) in [&top[..4], &top[4..8], &bottom[..4], &bottom[4..8]]
-            .into_iter()
-            .enumerate()
-        {
-            let (e, o) = px(p);
-            even += e * u64::from(w[k]);
-            odd += o * u64::from(w[k]);
-        }
+        let (e0, o0) = px(&top[..4]);
+        let (e1, o1) = px(&top[4..8]);
+        let (e2, o2) = px(&bottom[..4]);
+        let (e3, o3) = px(&bottom[4..8]);
         let half2 = half | (half << 32);
-        let (even, odd) = (
-            (even + half2) >> (2 * FRAC_BITS),
-            (odd + half2) >> (2 * FRAC_BITS),
-        );
-        let lanes = [
-            even & 0xff,
-            odd & 0xff,
-            (even >> 32) & 0xff,
-            (odd >> 32) & 0xff,
-        ];
-        std::array::from_fn(|c| lanes[c] as f32)
+        let even = (e0 * w[0] + e1 * w[1] + e2 * w[2] + e3 * w[3] + half2) >> (2 * FRAC_BITS);
+        let odd = (o0 * w[0] + o1 * w[1] + o2 * w[2] + o3 * w[3] + half2) >> (2 * FRAC_BITS);
+        let lanes = [even as u8, odd as u8, (even >> 32) as u8, (odd >> 32) as u8];
+        Some(std::array::from_fn(|c| lanes[c]))
     }
 
     /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).
@@ -235,9 +241,6 @@ impl<'a> Source<'a> {
             }
             BILINEAR => {
                 if ix >= 0 && iy >= 0 && ix + 1 < self.w && iy + 1 < self.h {
-                    if T::BYTES == 1 && (C == 1 || C == 4) {
-                        return Some(self.bilinear_u8::<C>(ix, iy, tx, ty));
-                    }
                     let p00 = self.pixel::<T, C>(ix, iy);
                     let p01 = self.pixel::<T, C>(ix + 1, iy);
                     let p10 = self.pixel::<T, C>(ix, iy + 1);
