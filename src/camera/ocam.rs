@@ -521,7 +521,7 @@ impl<'a> ExactInverse<'a> {
     }
 
     /// Smallest root in `(0, rho_max]` of `g(rho) = n ss(rho) - z rho`, or `None`.
-    fn solve_radius(&self, n: f64, z: f64) -> Option<f64> {
+    pub(crate) fn solve_radius(&self, n: f64, z: f64) -> Option<f64> {
         let ss = &self.model.ss;
         let g = |r: f64| n * poly_toolbox(ss, r) - z * r;
         let theta = z.atan2(n);

@@ -10,12 +10,82 @@ use crate::view::{Projection, View};
 
 use super::band::BAND_ROWS;
 
+/// Cells of the exact projection's table of the sensor radius over the ray elevation
+/// theta in [-pi/2, pi/2]: 4096 cells of 7.7e-4 rad, where the linear guess is within about
+/// 1e-4 px of the root for the bundled lens, so two Newton steps reach f64 precision.
+const EXACT_CELLS: usize = 4096;
+
+/// Newton steps from the table's guess.
+const EXACT_NEWTON_STEPS: usize = 2;
+
+/// A cell whose radii differ by more than this fraction of the lens domain holds a jump of
+/// the smallest root (a lens whose elevation curve is not monotonic): solved from scratch.
+const EXACT_JUMP: f64 = 0.01;
+
+/// The exact inverse as a function of the ray's elevation theta = atan2(z, n) alone: the
+/// smallest root rho(theta) of n ss(rho) - z rho on a uniform grid, refined per ray by Newton
+/// from the linear guess. Rays whose cell has an invisible end or a jump go to the exact
+/// solver itself, so visibility is decided exactly as by the twin.
+struct ExactTable {
+    rho: Vec<f64>,
+    rho_max: f64,
+}
+
+impl ExactTable {
+    fn new(exact: &ExactInverse<'_>) -> Self {
+        let rho = (0..=EXACT_CELLS)
+            .map(|k| {
+                let theta = Self::theta(k as f64);
+                exact
+                    .solve_radius(theta.cos(), theta.sin())
+                    .unwrap_or(f64::NAN)
+            })
+            .collect();
+        ExactTable {
+            rho,
+            rho_max: exact.rho_max(),
+        }
+    }
+
+    fn theta(k: f64) -> f64 {
+        let pi = std::f64::consts::PI;
+        -pi / 2.0 + pi * k / EXACT_CELLS as f64
+    }
+
+    /// The root for a ray with n = |(x, y)| > 0, or `None` to ask the exact solver.
+    #[inline]
+    fn radius(&self, ss: &[f64], n: f64, z: f64) -> Option<f64> {
+        let u = (z.atan2(n) + std::f64::consts::FRAC_PI_2)
+            * (EXACT_CELLS as f64 / std::f64::consts::PI);
+        let k = (u.floor() as usize).min(EXACT_CELLS - 1);
+        let (r0, r1) = (self.rho[k], self.rho[k + 1]);
+        if !(r0.is_finite() && r1.is_finite()) || (r1 - r0).abs() > EXACT_JUMP * self.rho_max {
+            return None;
+        }
+        let mut r = r0 + (r1 - r0) * (u - k as f64);
+        for _ in 0..EXACT_NEWTON_STEPS {
+            let (mut v, mut dv) = (0.0, 0.0);
+            for &a in ss.iter().rev() {
+                dv = dv * r + v;
+                v = v * r + a;
+            }
+            let d = n * dv - z;
+            if d == 0.0 {
+                return None;
+            }
+            r -= (n * v - z * r) / d;
+        }
+        (r.is_finite() && (0.0..=self.rho_max).contains(&r)).then_some(r)
+    }
+}
+
 /// Maps output pixels of one view to fisheye pixels, a band of rows at a time.
 pub(crate) struct Mapper<'a> {
     model: &'a OcamModel,
     exact: &'a ExactInverse<'a>,
     view: &'a View,
     projection: Projection,
+    table: Option<ExactTable>,
 }
 
 impl<'a> Mapper<'a> {
@@ -26,12 +96,31 @@ impl<'a> Mapper<'a> {
         view: &'a View,
         projection: Projection,
     ) -> Self {
+        let table = (projection == Projection::Exact).then(|| ExactTable::new(exact));
         Mapper {
             model,
             exact,
             view,
             projection,
+            table,
         }
+    }
+
+    /// [`View::source`], with the exact projection through the table.
+    #[inline]
+    fn source(&self, row: f64, col: f64) -> Option<glam::DVec2> {
+        if let (Some(table), Some(p)) = (&self.table, self.view.ray(row, col)) {
+            let n = (p.x * p.x + p.y * p.y).sqrt();
+            if n > 0.0 && p.is_finite() {
+                if let Some(rho) = table.radius(&self.model.ss, n, p.z) {
+                    let s = rho / n;
+                    let px = self.model.affine(p.x * s, p.y * s);
+                    return Some(glam::DVec2::new(px.y, px.x));
+                }
+            }
+        }
+        self.view
+            .source(self.model, self.exact, self.projection, row, col)
     }
 
     /// The (col, row) of output rows `row0..` into `out` (whole rows of the view's width).
@@ -41,8 +130,7 @@ impl<'a> Mapper<'a> {
             let i = (row0 + k) as f64;
             for (j, o) in row.iter_mut().enumerate() {
                 *o = self
-                    .view
-                    .source(self.model, self.exact, self.projection, i, j as f64)
+                    .source(i, j as f64)
                     .map_or([NO_SOURCE; 2], |p| [p.x as f32, p.y as f32]);
             }
         }
