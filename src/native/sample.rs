@@ -46,6 +46,41 @@ fn floor(c: f32) -> i32 {
     t - i32::from(c < t as f32)
 }
 
+/// The fixed-point bilinear of two horizontally adjacent RGBA8 pixel pairs (`top`, `bottom`,
+/// 8 bytes each) with weights in units of 2^-11, in SSE2 (x86-64's baseline): the horizontal
+/// pass exact in 16 x 16 -> 32-bit products, the vertical one in f32 (sums below 2^30: its
+/// rounding is under 2e-5 of a level), then round half up and saturate to bytes.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[inline(always)]
+fn bilinear_rgba8_sse2(top: u64, bottom: u64, wx: [u32; 2], wy: [u32; 2]) -> [u8; 4] {
+    use std::arch::x86_64::*;
+    // SAFETY: register-only SSE2 intrinsics (no memory access); SSE2 is enabled at compile
+    // time (checked by the cfg), x86-64's baseline.
+    unsafe {
+        let zero = _mm_setzero_si128();
+        // Bytes p0.rgba p1.rgba -> 16-bit lanes, then interleaved p0.r p1.r p0.g p1.g ...
+        let widen = |v: u64| {
+            let w = _mm_unpacklo_epi8(_mm_cvtsi64_si128(v as i64), zero);
+            _mm_unpacklo_epi16(w, _mm_srli_si128::<8>(w))
+        };
+        let w = _mm_set1_epi32(((wx[1] << 16) | wx[0]) as i32);
+        let t = _mm_cvtepi32_ps(_mm_madd_epi16(widen(top), w));
+        let b = _mm_cvtepi32_ps(_mm_madd_epi16(widen(bottom), w));
+        let v = _mm_add_ps(
+            _mm_mul_ps(t, _mm_set1_ps(wy[0] as f32)),
+            _mm_mul_ps(b, _mm_set1_ps(wy[1] as f32)),
+        );
+        let scale = 1.0 / (1u32 << (2 * FRAC_BITS)) as f32;
+        let r = _mm_cvttps_epi32(_mm_add_ps(
+            _mm_mul_ps(v, _mm_set1_ps(scale)),
+            _mm_set1_ps(0.5),
+        ));
+        let r = _mm_packs_epi32(r, r);
+        let r = _mm_packus_epi16(r, r);
+        (_mm_cvtsi128_si32(r) as u32).to_le_bytes()
+    }
+}
+
 /// OpenCV BORDER_REFLECT of `i` into 0..n, repeated for any distance.
 #[inline]
 fn reflect(i: i32, n: i32) -> i32 {
@@ -187,6 +222,13 @@ impl<'a> Source<'a> {
                 + u64::from(bottom[1]) * w[3];
             let v = ((acc + half) >> (2 * FRAC_BITS)) as u8;
             return Some(std::array::from_fn(|_| v));
+        }
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        if C == 4 {
+            let top = u64::from_le_bytes(std::array::from_fn(|k| top[k]));
+            let bottom = u64::from_le_bytes(std::array::from_fn(|k| bottom[k]));
+            let v = bilinear_rgba8_sse2(top, bottom, [wx0, wx1], [wy0, wy1]);
+            return Some(std::array::from_fn(|c| v[c]));
         }
         let px = |p: &[u8]| -> (u64, u64) {
             let p = u32::from_le_bytes([p[0], p[1], p[2], p[3]]);
