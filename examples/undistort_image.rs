@@ -19,9 +19,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     let gpu = GpuContext::new(&Default::default())
-        .map_err(|e| println!("no GPU ({e}); using the CPU twin"))
+        .map_err(|e| println!("no GPU ({e}); using the native CPU backend"))
         .ok();
-    let backend = gpu.as_ref().map_or(Backend::Cpu, Backend::Gpu);
+    let backend = gpu.as_ref().map_or(Backend::Native, Backend::Gpu);
     println!("backend: {}", backend.name());
 
     // A forward-looking virtual pinhole camera, 100° across, square pixels, centred.

@@ -16,9 +16,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = omniwarp::assets::sample_model();
     let photo = omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "sample")?;
     let gpu = GpuContext::new(&Default::default())
-        .map_err(|e| println!("no GPU ({e}); using the CPU twin"))
+        .map_err(|e| println!("no GPU ({e}); using the native CPU backend"))
         .ok();
-    let backend = gpu.as_ref().map_or(Backend::Cpu, Backend::Gpu);
+    let backend = gpu.as_ref().map_or(Backend::Native, Backend::Gpu);
     println!("backend: {}", backend.name());
 
     let (width, height) = (320, 240);

@@ -302,12 +302,16 @@ impl<'a> Source<'a> {
                 let (wx, wy) = (cubic_weights(tx), cubic_weights(ty));
                 if ix >= 1 && iy >= 1 && ix + 2 < self.w && iy + 2 < self.h {
                     let mut out = [0.0f32; C];
+                    let px = C * T::BYTES;
+                    let x0 = (ix - 1) as usize * px;
                     for (j, wy) in wy.iter().enumerate() {
+                        // One bounds check per footprint row, none per tap.
+                        let start = (iy - 1 + j as i32) as usize * self.stride + x0;
+                        let line = &self.data[start..start + 4 * px];
                         let mut rowacc = [0.0f32; C];
                         for (i, wx) in wx.iter().enumerate() {
-                            let p = self.pixel::<T, C>(ix - 1 + i as i32, iy - 1 + j as i32);
                             for c in 0..C {
-                                rowacc[c] += wx * p[c];
+                                rowacc[c] += wx * T::load(line, i * px + c * T::BYTES);
                             }
                         }
                         for c in 0..C {
