@@ -310,8 +310,8 @@ impl<'a> Source<'a> {
                         let line = &self.data[start..start + 4 * px];
                         let mut rowacc = [0.0f32; C];
                         for (i, wx) in wx.iter().enumerate() {
-                            for c in 0..C {
-                                rowacc[c] += wx * T::load(line, i * px + c * T::BYTES);
+                            for (c, a) in rowacc.iter_mut().enumerate() {
+                                *a += wx * T::load(line, i * px + c * T::BYTES);
                             }
                         }
                         for c in 0..C {
