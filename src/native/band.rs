@@ -86,6 +86,13 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                         continue;
                     }
                 }
+                #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+                if T::BYTES == 1 && C == 1 && I == BICUBIC {
+                    if let Some(v) = source.bicubic_gray8(col, row) {
+                        o[0] = v;
+                        continue;
+                    }
+                }
                 if let Some(v) = source.sample::<T, C, I>(col, row) {
                     for (c, v) in v.iter().enumerate() {
                         T::store(o, c * T::BYTES, *v);

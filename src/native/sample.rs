@@ -247,6 +247,50 @@ impl<'a> Source<'a> {
         Some(std::array::from_fn(|c| lanes[c]))
     }
 
+    /// Bicubic of a gray 8-bit image at (`col`, `row`), or `None` unless its 4 x 4 footprint
+    /// lies inside the image (false for NaN and [`NO_SOURCE`]): the f32 sums of
+    /// [`Self::sample`] with the four taps of a row in SSE2 lanes, rounded half up and
+    /// saturated to a byte. (For RGBA the lanes of [`Self::sample`]'s channel loop are as
+    /// fast.)
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    #[inline(always)]
+    pub(crate) fn bicubic_gray8(&self, col: f32, row: f32) -> Option<u8> {
+        use std::arch::x86_64::*;
+        if !(col >= 1.0 && row >= 1.0 && col < (self.w - 2) as f32 && row < (self.h - 2) as f32) {
+            return None;
+        }
+        let (ix, iy) = (col as usize, row as usize);
+        let (wx, wy) = (
+            cubic_weights(col - ix as f32),
+            cubic_weights(row - iy as f32),
+        );
+        let rows: [&[u8]; 4] = std::array::from_fn(|j| {
+            let start = (iy - 1 + j) * self.stride + ix - 1;
+            &self.data[start..start + 4]
+        });
+        let word = |p: &[u8]| i32::from_le_bytes([p[0], p[1], p[2], p[3]]);
+        // SAFETY: register-only SSE2 intrinsics (no memory access); SSE2 is enabled at compile
+        // time (checked by the cfg), x86-64's baseline.
+        unsafe {
+            let zero = _mm_setzero_si128();
+            let widen = |v: i32| {
+                let b = _mm_unpacklo_epi8(_mm_cvtsi32_si128(v), zero);
+                _mm_cvtepi32_ps(_mm_unpacklo_epi16(b, zero))
+            };
+            let mut acc = _mm_setzero_ps();
+            let w = _mm_set_ps(wx[3], wx[2], wx[1], wx[0]);
+            for (line, wy) in rows.iter().zip(wy) {
+                let v = _mm_mul_ps(widen(word(line)), w);
+                acc = _mm_add_ps(acc, _mm_mul_ps(v, _mm_set1_ps(wy)));
+            }
+            // Horizontal sum of the four taps.
+            let hi = _mm_movehl_ps(acc, acc);
+            let s2 = _mm_add_ps(acc, hi);
+            let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2));
+            Some((_mm_cvtss_f32(s1) + 0.5) as u8)
+        }
+    }
+
     /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).
     #[inline(always)]
     pub(crate) fn sample<T: Texel, const C: usize, const I: u8>(
