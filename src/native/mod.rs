@@ -6,6 +6,12 @@
 //! ([`crate::cpu::lut`]), 8- and 16-bit samples within 1 level of [`crate::cpu::remap`]
 //! (the same neighbours, border rules and round-half-up), gray f32 within a small relative
 //! bound. Input is validated exactly as by the twins.
+//!
+//! Design: [`band`] cuts the output into bands of rows, one rayon task each; the mapping is
+//! computed in f64 per pixel ([`crate::view::View::source`], the exact projection through an
+//! elevation table and Newton steps) and stored in f32; [`sample`] is the twin's sampler in f32,
+//! monomorphised per format and interpolation, with in-image fast paths (8-bit bilinear in fixed
+//! point, RGBA8 bilinear and gray8 bicubic in SSE2) and the twin's border rules elsewhere.
 
 mod band;
 mod lut;
