@@ -1,0 +1,372 @@
+//! The f32 sampler: the contract of [`crate::cpu::sample`] (no-source points, coordinate
+//! clamp, footprints, borders, exact fill outside) with a fast path for footprints wholly
+//! inside the image, which needs no border mapping. Monomorphised per sample type, channel
+//! count and interpolation, so the per-channel loops unroll and vectorise.
+
+use crate::cpu::sample::COORD_LIMIT;
+use crate::image::{Border, Interp, SampleOptions, NO_SOURCE};
+
+use super::texel::Texel;
+
+/// [`Interp::Nearest`] as a const generic parameter.
+pub(crate) const NEAREST: u8 = 0;
+/// [`Interp::Bilinear`] as a const generic parameter.
+pub(crate) const BILINEAR: u8 = 1;
+/// [`Interp::Bicubic`] as a const generic parameter.
+pub(crate) const BICUBIC: u8 = 2;
+
+/// The const generic code of `interp`.
+pub(crate) fn interp_code(interp: Interp) -> u8 {
+    match interp {
+        Interp::Nearest => NEAREST,
+        Interp::Bilinear => BILINEAR,
+        Interp::Bicubic => BICUBIC,
+    }
+}
+
+/// Fraction bits of the fixed-point bilinear weights of 8-bit images.
+const FRAC_BITS: u32 = 11;
+
+/// OpenCV's bicubic parameter in f32.
+const A: f32 = crate::cpu::sample::CUBIC_A as f32;
+
+/// Bicubic weights of floor - 1 ..= floor + 2 for the fraction `t` in [0, 1).
+#[inline(always)]
+fn cubic_weights(t: f32) -> [f32; 4] {
+    // w(1 + t), w(t), w(1 - t), w(2 - t) of the a = -0.75 kernel.
+    let near = |s: f32| ((A + 2.0) * s - (A + 3.0)) * s * s + 1.0;
+    let far = |s: f32| ((A * s - 5.0 * A) * s + 8.0 * A) * s - 4.0 * A;
+    [far(1.0 + t), near(t), near(1.0 - t), far(2.0 - t)]
+}
+
+/// floor(c) of |c| <= 2^24 as an integer, without a libm call on baseline x86-64.
+#[inline(always)]
+fn floor(c: f32) -> i32 {
+    let t = c as i32;
+    t - i32::from(c < t as f32)
+}
+
+/// The fixed-point bilinear of two horizontally adjacent RGBA8 pixel pairs (`top`, `bottom`,
+/// 8 bytes each) with weights in units of 2^-11, in SSE2 (x86-64's baseline): the horizontal
+/// pass exact in 16 x 16 -> 32-bit products, the vertical one in f32 (sums below 2^30: its
+/// rounding is under 2e-5 of a level), then round half up and saturate to bytes.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[inline(always)]
+fn bilinear_rgba8_sse2(top: u64, bottom: u64, wx: [u32; 2], wy: [u32; 2]) -> [u8; 4] {
+    use std::arch::x86_64::*;
+    // SAFETY: register-only SSE2 intrinsics (no memory access); SSE2 is enabled at compile
+    // time (checked by the cfg), x86-64's baseline.
+    unsafe {
+        let zero = _mm_setzero_si128();
+        // Bytes p0.rgba p1.rgba -> 16-bit lanes, then interleaved p0.r p1.r p0.g p1.g ...
+        let widen = |v: u64| {
+            let w = _mm_unpacklo_epi8(_mm_cvtsi64_si128(v as i64), zero);
+            _mm_unpacklo_epi16(w, _mm_srli_si128::<8>(w))
+        };
+        let w = _mm_set1_epi32(((wx[1] << 16) | wx[0]) as i32);
+        let t = _mm_cvtepi32_ps(_mm_madd_epi16(widen(top), w));
+        let b = _mm_cvtepi32_ps(_mm_madd_epi16(widen(bottom), w));
+        let v = _mm_add_ps(
+            _mm_mul_ps(t, _mm_set1_ps(wy[0] as f32)),
+            _mm_mul_ps(b, _mm_set1_ps(wy[1] as f32)),
+        );
+        let scale = 1.0 / (1u32 << (2 * FRAC_BITS)) as f32;
+        let r = _mm_cvttps_epi32(_mm_add_ps(
+            _mm_mul_ps(v, _mm_set1_ps(scale)),
+            _mm_set1_ps(0.5),
+        ));
+        let r = _mm_packs_epi32(r, r);
+        let r = _mm_packus_epi16(r, r);
+        (_mm_cvtsi128_si32(r) as u32).to_le_bytes()
+    }
+}
+
+/// OpenCV BORDER_REFLECT of `i` into 0..n, repeated for any distance.
+#[inline]
+fn reflect(i: i32, n: i32) -> i32 {
+    if n <= 1 {
+        return 0;
+    }
+    let m = i.rem_euclid(2 * n);
+    if m >= n {
+        2 * n - 1 - m
+    } else {
+        m
+    }
+}
+
+/// A checked source image and sampling options, in the sampler's units.
+#[derive(Clone, Copy)]
+pub(crate) struct Source<'a> {
+    data: &'a [u8],
+    w: i32,
+    h: i32,
+    stride: usize,
+    border: Border,
+    fill: [f32; 4],
+}
+
+impl<'a> Source<'a> {
+    /// `data` must hold `width * height` pixels of `channels` samples of `bytes` bytes.
+    pub(crate) fn new(
+        data: &'a [u8],
+        width: u32,
+        height: u32,
+        pixel_bytes: usize,
+        opts: &SampleOptions,
+    ) -> Self {
+        Source {
+            data,
+            w: width as i32,
+            h: height as i32,
+            stride: width as usize * pixel_bytes,
+            border: opts.border,
+            fill: opts.fill.map(|v| v as f32),
+        }
+    }
+
+    /// The fill value's first `C` channels.
+    #[inline(always)]
+    fn fill<const C: usize>(&self) -> [f32; C] {
+        std::array::from_fn(|c| self.fill[c])
+    }
+
+    /// The pixel at in-image index (x, y).
+    #[inline(always)]
+    fn pixel<T: Texel, const C: usize>(&self, x: i32, y: i32) -> [f32; C] {
+        let i = y as usize * self.stride + x as usize * C * T::BYTES;
+        // One bounds check per pixel, none per channel.
+        let p = &self.data[i..i + C * T::BYTES];
+        std::array::from_fn(|c| T::load(p, c * T::BYTES))
+    }
+
+    /// Raw index `i` mapped into 0..n by the border, `None` where it reads the fill.
+    #[inline]
+    fn map(&self, i: i32, n: i32) -> Option<i32> {
+        match self.border {
+            Border::Constant => (0..n).contains(&i).then_some(i),
+            Border::Replicate | Border::Transparent => Some(i.clamp(0, n - 1)),
+            Border::Reflect => Some(reflect(i, n)),
+        }
+    }
+
+    /// The weighted sum over a `K` x `K` footprint from raw index (x0, y0), through the border.
+    #[inline(never)]
+    fn footprint_slow<T: Texel, const C: usize, const K: usize>(
+        &self,
+        x0: i32,
+        y0: i32,
+        wx: [f32; K],
+        wy: [f32; K],
+    ) -> [f32; C] {
+        let (x1, y1) = (x0 + K as i32 - 1, y0 + K as i32 - 1);
+        if self.border == Border::Constant && (x1 < 0 || y1 < 0 || x0 >= self.w || y0 >= self.h) {
+            // A footprint wholly outside reads exactly the fill (not fill * sum of weights).
+            return self.fill();
+        }
+        let mut acc = [0.0f32; C];
+        for (j, wy) in wy.iter().enumerate() {
+            let y = self.map(y0 + j as i32, self.h);
+            for (i, wx) in wx.iter().enumerate() {
+                let w = wx * wy;
+                let p = match (self.map(x0 + i as i32, self.w), y) {
+                    (Some(x), Some(y)) => self.pixel::<T, C>(x, y),
+                    _ => self.fill(),
+                };
+                for c in 0..C {
+                    acc[c] += w * p[c];
+                }
+            }
+        }
+        acc
+    }
+
+    /// Bilinear of an 8-bit image (1 or 4 channels) at (`col`, `row`), or `None` unless its
+    /// footprint lies inside the image with a margin of 2^-11 px (false for NaN and
+    /// [`NO_SOURCE`]; there every border reads the same pixels). In fixed point: the point is
+    /// rounded to a multiple of 2^-[`FRAC_BITS`] px, so it moves by at most 2^-12 px per axis
+    /// (|error| <= 255 * 2 * 2^-12 = 0.125 level before the exact round half up: within the
+    /// 1-level bound); RGBA pixels as two 32-bit lanes of a u64 (no lane can carry:
+    /// 4 * 255 * 2^22 < 2^32).
+    #[inline(always)]
+    pub(crate) fn bilinear_u8<const C: usize>(&self, col: f32, row: f32) -> Option<[u8; C]> {
+        let one = 1i32 << FRAC_BITS;
+        let scale = one as f32;
+        let margin = 1.0 / scale;
+        if !(col >= 0.0
+            && row >= 0.0
+            && col < (self.w - 1) as f32 - margin
+            && row < (self.h - 1) as f32 - margin)
+        {
+            return None;
+        }
+        // SAFETY: checked above: both lie in [0, MAX_SIDE * 2^11] = [0, 2^27], not NaN.
+        let (cx, cy) = unsafe {
+            (
+                (col * scale + 0.5).to_int_unchecked::<i32>(),
+                (row * scale + 0.5).to_int_unchecked::<i32>(),
+            )
+        };
+        let (ix, iy) = ((cx >> FRAC_BITS) as usize, (cy >> FRAC_BITS) as usize);
+        let (wx1, wy1) = ((cx & (one - 1)) as u32, (cy & (one - 1)) as u32);
+        let (wx0, wy0) = (one as u32 - wx1, one as u32 - wy1);
+        let w = [wx0 * wy0, wx1 * wy0, wx0 * wy1, wx1 * wy1].map(u64::from);
+        let i = iy * self.stride + ix * C;
+        let top = &self.data[i..i + 2 * C];
+        let bottom = &self.data[i + self.stride..i + self.stride + 2 * C];
+        let half = 1u64 << (2 * FRAC_BITS - 1);
+        if C == 1 {
+            let acc = u64::from(top[0]) * w[0]
+                + u64::from(top[1]) * w[1]
+                + u64::from(bottom[0]) * w[2]
+                + u64::from(bottom[1]) * w[3];
+            let v = ((acc + half) >> (2 * FRAC_BITS)) as u8;
+            return Some(std::array::from_fn(|_| v));
+        }
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+        if C == 4 {
+            let top = u64::from_le_bytes(std::array::from_fn(|k| top[k]));
+            let bottom = u64::from_le_bytes(std::array::from_fn(|k| bottom[k]));
+            let v = bilinear_rgba8_sse2(top, bottom, [wx0, wx1], [wy0, wy1]);
+            return Some(std::array::from_fn(|c| v[c]));
+        }
+        let px = |p: &[u8]| -> (u64, u64) {
+            let p = u32::from_le_bytes([p[0], p[1], p[2], p[3]]);
+            let even = u64::from(p & 0xff) | (u64::from(p & 0x00ff_0000) << 16);
+            let odd = u64::from((p >> 8) & 0xff) | (u64::from(p & 0xff00_0000) << 8);
+            (even, odd)
+        };
+        let (e0, o0) = px(&top[..4]);
+        let (e1, o1) = px(&top[4..8]);
+        let (e2, o2) = px(&bottom[..4]);
+        let (e3, o3) = px(&bottom[4..8]);
+        let half2 = half | (half << 32);
+        let even = (e0 * w[0] + e1 * w[1] + e2 * w[2] + e3 * w[3] + half2) >> (2 * FRAC_BITS);
+        let odd = (o0 * w[0] + o1 * w[1] + o2 * w[2] + o3 * w[3] + half2) >> (2 * FRAC_BITS);
+        let lanes = [even as u8, odd as u8, (even >> 32) as u8, (odd >> 32) as u8];
+        Some(std::array::from_fn(|c| lanes[c]))
+    }
+
+    /// Bicubic of a gray 8-bit image at (`col`, `row`), or `None` unless its 4 x 4 footprint
+    /// lies inside the image (false for NaN and [`NO_SOURCE`]): the f32 sums of
+    /// [`Self::sample`] with the four taps of a row in SSE2 lanes, rounded half up and
+    /// saturated to a byte. (For RGBA the lanes of [`Self::sample`]'s channel loop are as
+    /// fast.)
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    #[inline(always)]
+    pub(crate) fn bicubic_gray8(&self, col: f32, row: f32) -> Option<u8> {
+        use std::arch::x86_64::*;
+        if !(col >= 1.0 && row >= 1.0 && col < (self.w - 2) as f32 && row < (self.h - 2) as f32) {
+            return None;
+        }
+        let (ix, iy) = (col as usize, row as usize);
+        let (wx, wy) = (
+            cubic_weights(col - ix as f32),
+            cubic_weights(row - iy as f32),
+        );
+        let rows: [&[u8]; 4] = std::array::from_fn(|j| {
+            let start = (iy - 1 + j) * self.stride + ix - 1;
+            &self.data[start..start + 4]
+        });
+        let word = |p: &[u8]| i32::from_le_bytes([p[0], p[1], p[2], p[3]]);
+        // SAFETY: register-only SSE2 intrinsics (no memory access); SSE2 is enabled at compile
+        // time (checked by the cfg), x86-64's baseline.
+        unsafe {
+            let zero = _mm_setzero_si128();
+            let widen = |v: i32| {
+                let b = _mm_unpacklo_epi8(_mm_cvtsi32_si128(v), zero);
+                _mm_cvtepi32_ps(_mm_unpacklo_epi16(b, zero))
+            };
+            let mut acc = _mm_setzero_ps();
+            let w = _mm_set_ps(wx[3], wx[2], wx[1], wx[0]);
+            for (line, wy) in rows.iter().zip(wy) {
+                let v = _mm_mul_ps(widen(word(line)), w);
+                acc = _mm_add_ps(acc, _mm_mul_ps(v, _mm_set1_ps(wy)));
+            }
+            // Horizontal sum of the four taps.
+            let hi = _mm_movehl_ps(acc, acc);
+            let s2 = _mm_add_ps(acc, hi);
+            let s1 = _mm_add_ss(s2, _mm_shuffle_ps::<0b01>(s2, s2));
+            Some((_mm_cvtss_f32(s1) + 0.5) as u8)
+        }
+    }
+
+    /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).
+    #[inline(always)]
+    pub(crate) fn sample<T: Texel, const C: usize, const I: u8>(
+        &self,
+        col: f32,
+        row: f32,
+    ) -> Option<[f32; C]> {
+        let transparent = self.border == Border::Transparent;
+        if col.is_nan() || row.is_nan() || col == NO_SOURCE || row == NO_SOURCE {
+            return (!transparent).then(|| self.fill());
+        }
+        let lim = COORD_LIMIT as f32;
+        let col = col.clamp(-lim, lim);
+        let row = row.clamp(-lim, lim);
+        if transparent
+            && !(col >= 0.0
+                && row >= 0.0
+                && col <= (self.w - 1) as f32
+                && row <= (self.h - 1) as f32)
+        {
+            return None;
+        }
+        let (ix, iy) = (floor(col), floor(row));
+        let (tx, ty) = (col - ix as f32, row - iy as f32);
+        Some(match I {
+            NEAREST => {
+                let x = ix + i32::from(tx >= 0.5);
+                let y = iy + i32::from(ty >= 0.5);
+                if x >= 0 && y >= 0 && x < self.w && y < self.h {
+                    self.pixel::<T, C>(x, y)
+                } else {
+                    self.footprint_slow::<T, C, 1>(x, y, [1.0], [1.0])
+                }
+            }
+            BILINEAR => {
+                if ix >= 0 && iy >= 0 && ix + 1 < self.w && iy + 1 < self.h {
+                    let p00 = self.pixel::<T, C>(ix, iy);
+                    let p01 = self.pixel::<T, C>(ix + 1, iy);
+                    let p10 = self.pixel::<T, C>(ix, iy + 1);
+                    let p11 = self.pixel::<T, C>(ix + 1, iy + 1);
+                    let mut out = [0.0f32; C];
+                    for c in 0..C {
+                        let a = p00[c] + (p01[c] - p00[c]) * tx;
+                        let b = p10[c] + (p11[c] - p10[c]) * tx;
+                        out[c] = a + (b - a) * ty;
+                    }
+                    out
+                } else {
+                    self.footprint_slow::<T, C, 2>(ix, iy, [1.0 - tx, tx], [1.0 - ty, ty])
+                }
+            }
+            _ => {
+                let (wx, wy) = (cubic_weights(tx), cubic_weights(ty));
+                if ix >= 1 && iy >= 1 && ix + 2 < self.w && iy + 2 < self.h {
+                    let mut out = [0.0f32; C];
+                    let px = C * T::BYTES;
+                    let x0 = (ix - 1) as usize * px;
+                    for (j, wy) in wy.iter().enumerate() {
+                        // One bounds check per footprint row, none per tap.
+                        let start = (iy - 1 + j as i32) as usize * self.stride + x0;
+                        let line = &self.data[start..start + 4 * px];
+                        let mut rowacc = [0.0f32; C];
+                        for (i, wx) in wx.iter().enumerate() {
+                            for (c, a) in rowacc.iter_mut().enumerate() {
+                                *a += wx * T::load(line, i * px + c * T::BYTES);
+                            }
+                        }
+                        for c in 0..C {
+                            out[c] += wy * rowacc[c];
+                        }
+                    }
+                    out
+                } else {
+                    self.footprint_slow::<T, C, 4>(ix - 1, iy - 1, wx, wy)
+                }
+            }
+        })
+    }
+}
