@@ -7,5 +7,5 @@ mod unproject;
 
 pub use lut::{lut, lut_f64};
 pub use remap::remap;
-pub(crate) use remap::{check_dst, check_lut};
+pub(crate) use remap::{check_dst, check_lut, checked_output};
 pub use unproject::unproject_map;

@@ -61,13 +61,7 @@ pub fn remap(
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
-    check_image("source image", src)?;
-    check_lut(lut)?;
-    check_dst(src, lut.width, lut.height, dst)?;
-    let mut out = match dst {
-        Some(d) if opts.border == Border::Transparent => d.clone(),
-        _ => ImageBuf::new(lut.width, lut.height, src.format)?,
-    };
+    let mut out = checked_output(src, lut, opts, dst)?;
     let sampler = Sampler::new(src, opts);
     let channels = src.format.channels();
     let mut px = [0.0; 4];
@@ -82,6 +76,23 @@ pub fn remap(
         }
     }
     Ok(out)
+}
+
+/// Validates a remap's inputs and returns its starting output: `dst` under Transparent, else a
+/// zeroed image of the LUT's size in the source's format. Shared by every CPU remap.
+pub(crate) fn checked_output(
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+) -> Result<ImageBuf> {
+    check_image("source image", src)?;
+    check_lut(lut)?;
+    check_dst(src, lut.width, lut.height, dst)?;
+    match dst {
+        Some(d) if opts.border == Border::Transparent => Ok(d.clone()),
+        _ => ImageBuf::new(lut.width, lut.height, src.format),
+    }
 }
 
 #[cfg(test)]

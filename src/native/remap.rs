@@ -1,9 +1,7 @@
 //! The native remap: validation of the twin, then the band driver over the LUT.
 
-use crate::cpu::sample::check_image;
-use crate::cpu::{check_dst, check_lut};
 use crate::error::Result;
-use crate::image::{Border, ImageBuf, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, RemapLut, SampleOptions};
 
 use super::band::{self, Map};
 
@@ -24,13 +22,7 @@ pub fn remap(
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
-    check_image("source image", src)?;
-    check_lut(lut)?;
-    check_dst(src, lut.width, lut.height, dst)?;
-    let mut out = match dst {
-        Some(d) if opts.border == Border::Transparent => d.clone(),
-        _ => ImageBuf::new(lut.width, lut.height, src.format)?,
-    };
+    let mut out = crate::cpu::checked_output(src, lut, opts, dst)?;
     band::run(
         src,
         &Map::Table(&lut.map),

@@ -1,6 +1,8 @@
 //! Shared test support: the GPU context for GPU tests.
 #![allow(dead_code)]
 
+pub mod sampling;
+
 use std::sync::OnceLock;
 
 use omniwarp::gpu::{GpuContext, GpuOptions};
