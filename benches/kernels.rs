@@ -1,8 +1,13 @@
 //! criterion benches of the standard workloads (`omniwarp bench` runs the same from the CLI):
 //! LUT generation (invpol, exact), remap (bilinear, bicubic; gray8, rgba8), fused undistortion
 //! and unprojection at 1920x1080 and 3840x2160, on every backend this machine has (the GPU
-//! adapter, the native CPU path). Times are end to end per call (upload, compute, readback on
-//! the GPU). `cargo bench --bench kernels`.
+//! adapter, the native CPU path). `cargo bench --bench kernels`.
+//!
+//! Each workload is measured end to end per call (upload, compute, readback on the GPU) as
+//! `WORKLOAD/BACKEND`, and on the GPU also as `WORKLOAD [gpu time]/gpu`: the compute passes
+//! alone, by timestamp queries where the adapter has them (else submit-to-done).
+
+use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use omniwarp::gpu::{GpuContext, GpuOptions};
@@ -32,6 +37,9 @@ fn noise(w: u32, h: u32, format: PixelFormat) -> ImageBuf {
     img
 }
 
+/// One workload: a name and the call it times.
+type Workload<'a> = (String, Box<dyn Fn() + 'a>);
+
 fn bench(c: &mut Criterion) {
     let ctx = GpuContext::new(&GpuOptions::default()).ok();
     let mut backends = vec![("native", Backend::Native)];
@@ -48,11 +56,13 @@ fn bench(c: &mut Criterion) {
         g.throughput(Throughput::Elements(u64::from(w) * u64::from(h)));
         for (name, b) in &backends {
             let lut = b.lut(&m, &view, Projection::Invpol).expect("lut");
+            let (m, view, lut) = (&m, &view, &lut);
+            let mut work: Vec<Workload<'_>> = vec![];
             for projection in [Projection::Invpol, Projection::Exact] {
-                g.bench_function(
-                    BenchmarkId::new(format!("lut {projection:?}"), name),
-                    |bn| bn.iter(|| b.lut(&m, &view, projection).expect("lut")),
-                );
+                work.push((
+                    format!("lut {projection:?}"),
+                    Box::new(move || drop(b.lut(m, view, projection).expect("lut"))),
+                ));
             }
             for (fmt, src) in [("gray8", &gray), ("rgba8", &rgba)] {
                 for interp in [Interp::Bilinear, Interp::Bicubic] {
@@ -60,35 +70,52 @@ fn bench(c: &mut Criterion) {
                         interp,
                         ..Default::default()
                     };
-                    g.bench_function(
-                        BenchmarkId::new(format!("remap {fmt} {interp:?}"), name),
-                        |bn| bn.iter(|| b.remap(src, &lut, &opts, None).expect("remap")),
-                    );
+                    work.push((
+                        format!("remap {fmt} {interp:?}"),
+                        Box::new(move || drop(b.remap(src, lut, &opts, None).expect("remap"))),
+                    ));
                 }
             }
-            g.bench_function(BenchmarkId::new("undistort rgba8 bilinear", name), |bn| {
-                bn.iter(|| {
-                    b.undistort(
-                        &m,
-                        &view,
-                        Projection::Invpol,
-                        &rgba,
-                        &SampleOptions::default(),
-                    )
-                    .expect("undistort")
-                })
-            });
+            let rgba = &rgba;
+            work.push((
+                "undistort rgba8 bilinear".into(),
+                Box::new(move || {
+                    let opts = SampleOptions::default();
+                    let out = b.undistort(m, view, Projection::Invpol, rgba, &opts);
+                    drop(out.expect("undistort"))
+                }),
+            ));
             if let Backend::Gpu(ctx) = b {
-                g.bench_function(BenchmarkId::new("unproject", name), |bn| {
-                    bn.iter(|| {
-                        omniwarp::gpu::kernels::unproject_map(ctx, &m, &SO3::identity())
-                            .expect("rays")
-                    })
-                });
+                work.push((
+                    "unproject".into(),
+                    Box::new(move || {
+                        let rays = omniwarp::gpu::kernels::unproject_map(ctx, m, &SO3::identity());
+                        drop(rays.expect("rays"))
+                    }),
+                ));
+            }
+            for (workload, f) in &work {
+                g.bench_function(BenchmarkId::new(workload, name), |bn| bn.iter(f));
+                if let Backend::Gpu(ctx) = b {
+                    let id = BenchmarkId::new(format!("{workload} [gpu time]"), name);
+                    g.bench_function(id, |bn| bn.iter_custom(|iters| gpu_time(ctx, iters, f)));
+                }
             }
         }
         g.finish();
     }
+}
+
+/// The summed GPU time of the compute passes of `iters` calls of `f`.
+fn gpu_time(ctx: &GpuContext, iters: u64, f: &dyn Fn()) -> Duration {
+    (0..iters)
+        .map(|_| {
+            ctx.start_gpu_timing();
+            f();
+            let t = ctx.take_gpu_time().expect("GPU timer");
+            t.expect("a GPU time for each call").total
+        })
+        .sum()
 }
 
 criterion_group!(benches, bench);

@@ -231,3 +231,54 @@ fn unprojection_gpu_matches_the_cpu_twin_over_the_whole_image() -> TestResult {
     }
     Ok(())
 }
+
+#[test]
+fn gpu_timing_counts_every_compute_pass_and_stops_when_taken() -> TestResult {
+    if common::gpu().is_none() {
+        return Ok(());
+    }
+    // Its own device: the shared one runs other tests' passes in parallel.
+    let ctx = omniwarp::gpu::GpuContext::new(&omniwarp::gpu::GpuOptions {
+        max_binding_bytes: Some(640 * 8 * 200),
+        ..Default::default()
+    })?;
+    println!(
+        "{}: timestamp queries {}",
+        ctx.adapter(),
+        ctx.has_timestamp_queries()
+    );
+    let model = omniwarp::assets::sample_model();
+    let view = omniwarp::View::perspective_sf(4.0, 640, 480)?;
+    let lut = |ctx: &omniwarp::gpu::GpuContext| {
+        omniwarp::gpu::lut::lut(ctx, &model, &view, omniwarp::Projection::Invpol)
+    };
+    lut(&ctx)?; // compile the pipeline first
+    assert_eq!(ctx.take_gpu_time()?, None, "timing was never started");
+    ctx.start_gpu_timing();
+    let t = std::time::Instant::now();
+    lut(&ctx)?;
+    let wall = t.elapsed();
+    let time = ctx
+        .take_gpu_time()?
+        .ok_or("no GPU time after start_gpu_timing")?;
+    println!(
+        "LUT 640x480 in 3 tiles: GPU {:?} ({:?}), end to end {wall:?}",
+        time.total, time.source
+    );
+    // 480 rows at 200 rows per tile: 3 dispatches, one pass each.
+    assert_eq!(time.passes, 3);
+    assert!(time.total > std::time::Duration::ZERO);
+    assert!(
+        time.total <= wall,
+        "GPU time {:?} > wall {wall:?}",
+        time.total
+    );
+    let expected = if ctx.has_timestamp_queries() {
+        omniwarp::gpu::GpuTimeSource::Timestamps
+    } else {
+        omniwarp::gpu::GpuTimeSource::SubmitToDone
+    };
+    assert_eq!(time.source, expected);
+    assert_eq!(ctx.take_gpu_time()?, None, "taking the time stops timing");
+    Ok(())
+}

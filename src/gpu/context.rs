@@ -4,6 +4,7 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
 use crate::error::{Error, Result};
+use crate::gpu::timer::GpuTimer;
 
 /// Environment variable that picks an adapter by (case-insensitive) name substring.
 pub const ADAPTER_ENV: &str = "OMNIWARP_ADAPTER";
@@ -82,6 +83,7 @@ pub struct GpuContext {
     pipelines: Mutex<HashMap<PipelineKey, Arc<wgpu::ComputePipeline>>>,
     pool: Mutex<HashMap<(u64, u32), Vec<wgpu::Buffer>>>,
     errors: Arc<Mutex<Vec<String>>>,
+    pub(crate) timer: GpuTimer,
 }
 
 /// A compiled pipeline: kernel name and its override constants (name, value bits).
@@ -161,8 +163,16 @@ impl GpuContext {
             max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
             ..wgpu::Limits::default()
         };
+        // Timestamp queries (GPU time apart from transfers) where the adapter has them.
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let required_features = if timestamps {
+            wgpu::Features::TIMESTAMP_QUERY
+        } else {
+            wgpu::Features::empty()
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("omniwarp"),
+            required_features,
             required_limits: limits.clone(),
             ..Default::default()
         }))
@@ -180,7 +190,9 @@ impl GpuContext {
             // Storage bindings are sized in 4-byte words; keep the limit a multiple of 256.
             / 256
             * 256;
+        let timer = GpuTimer::new(&device, &queue, timestamps);
         Ok(GpuContext {
+            timer,
             device,
             queue,
             summary,
@@ -257,20 +269,6 @@ impl GpuContext {
             layout: &pipeline.get_bind_group_layout(0),
             entries: &entries,
         })
-    }
-
-    /// Records one dispatch of `pipeline` with `bind` into `enc`.
-    pub(crate) fn dispatch(
-        &self,
-        enc: &mut wgpu::CommandEncoder,
-        pipeline: &wgpu::ComputePipeline,
-        bind: &wgpu::BindGroup,
-        groups: (u32, u32),
-    ) {
-        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, bind, &[]);
-        pass.dispatch_workgroups(groups.0, groups.1, 1);
     }
 
     /// A new command encoder.

@@ -50,7 +50,7 @@ pub(crate) fn run_row_tiles<T: bytemuck::Pod>(
         let mut enc = ctx.encoder();
         let groups = (width.div_ceil(WORKGROUP), rows.div_ceil(WORKGROUP));
         ctx.dispatch(&mut enc, pipeline, &bind, groups);
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit_compute(enc)?;
         out.extend(read_buffer::<T>(ctx, &tile, size)?);
         row0 += rows;
     }

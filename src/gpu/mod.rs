@@ -7,9 +7,11 @@ pub mod points;
 pub(crate) mod readback;
 pub mod remap;
 pub mod shaders;
+mod timer;
 pub mod undistort;
 pub mod uniforms;
 
 pub use context::{
     list_adapters, AdapterSummary, GpuContext, GpuOptions, ADAPTER_ENV, NO_ADAPTER_HINT,
 };
+pub use timer::{GpuTime, GpuTimeSource};

@@ -56,7 +56,7 @@ fn run<const IN: usize>(
         let bind = ctx.bind_group(&pipeline, &[&cam, &params, &in_buf, &out_buf]);
         let mut enc = ctx.encoder();
         ctx.dispatch(&mut enc, &pipeline, &bind, (n.div_ceil(WORKGROUP), 1));
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit_compute(enc)?;
         out.extend(read_buffer::<[f32; 4]>(ctx, &out_buf, size)?);
     }
     ctx.check(kernel.name)?;

@@ -300,7 +300,7 @@ pub(crate) fn run_sampler<'c>(ctx: &'c GpuContext, job: &SamplerJob<'_, 'c>) -> 
             band.rows.div_ceil(WORKGROUP),
         );
         ctx.dispatch(&mut enc, &pipeline, &bind, groups);
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit_compute(enc)?;
         let tile: Vec<u8> = read_buffer(ctx, &dbuf, tile_bytes)?;
         for (r, row) in tile.chunks_exact(dst_row_bytes as usize).enumerate() {
             let start = (band.row0 as usize + r) * out_stride;

@@ -1,6 +1,7 @@
 //! `omniwarp bench`: the standard workloads on the chosen backend, so one command measures any
 //! machine. Times are end to end (upload, compute, readback) per call, after one warm-up call
-//! (pipeline compilation, buffer pool).
+//! (pipeline compilation, buffer pool); on a GPU also the compute passes alone (timestamp
+//! queries where the adapter has them, else submit-to-done).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -69,21 +70,43 @@ struct Stat {
     median: f64,
     min: f64,
     max: f64,
+    /// Median GPU time of the compute passes (ms), on a GPU backend.
+    gpu: Option<f64>,
 }
 
-fn time(runs: usize, mut f: impl FnMut() -> omniwarp::Result<()>) -> anyhow::Result<Stat> {
+fn median(t: &mut [f64]) -> f64 {
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+/// Times `f` `runs` times after a warm-up: end to end, and on a GPU the compute passes alone
+/// (timestamp queries, or submit-to-done where the adapter has none).
+fn time(
+    runs: usize,
+    gpu: Option<&omniwarp::gpu::GpuContext>,
+    mut f: impl FnMut() -> omniwarp::Result<()>,
+) -> anyhow::Result<Stat> {
     f()?;
     let mut t = Vec::with_capacity(runs);
+    let mut g = Vec::with_capacity(runs);
     for _ in 0..runs {
+        if let Some(ctx) = gpu {
+            ctx.start_gpu_timing();
+        }
         let s = Instant::now();
         f()?;
         t.push(s.elapsed().as_secs_f64() * 1e3);
+        if let Some(time) = gpu.map(|ctx| ctx.take_gpu_time()).transpose()?.flatten() {
+            g.push(time.total.as_secs_f64() * 1e3);
+        }
     }
-    t.sort_by(f64::total_cmp);
+    let gpu = (!g.is_empty()).then(|| median(&mut g));
+    let median = median(&mut t);
     Ok(Stat {
-        median: t[t.len() / 2],
+        median,
         min: t[0],
         max: t[t.len() - 1],
+        gpu,
     })
 }
 
@@ -99,6 +122,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     let runs = a.runs.unwrap_or(if a.quick { 3 } else { 7 }).max(1);
     let opened = open_backend(a.backend)?;
     let backend = opened.backend();
+    let gpu = opened.gpu();
     let mut results = vec![];
     let mut out = std::io::stdout().lock();
     if !a.json {
@@ -107,6 +131,13 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             out,
             "end to end per call (upload, compute, readback), median of {runs} after a warm-up"
         )?;
+        if let Some(ctx) = gpu {
+            writeln!(
+                out,
+                "gpu: the compute passes alone ({})",
+                gpu_time_source(ctx)
+            )?;
+        }
     }
     for size in sizes {
         let (w, h) = (size.width, size.height);
@@ -137,53 +168,57 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             Backend::Native => omniwarp::native::unproject_map(&model, &SO3::identity()).map(drop),
         };
         let workloads: Vec<(&str, &str, Stat)> = vec![
-            ("unproject", "rays", time(runs, || unproject(&backend))?),
+            (
+                "unproject",
+                "rays",
+                time(runs, gpu, || unproject(&backend))?,
+            ),
             (
                 "lut",
                 "invpol",
-                time(runs, || {
+                time(runs, gpu, || {
                     backend.lut(&model, &view, Projection::Invpol).map(drop)
                 })?,
             ),
             (
                 "lut",
                 "exact",
-                time(runs, || {
+                time(runs, gpu, || {
                     backend.lut(&model, &view, Projection::Exact).map(drop)
                 })?,
             ),
             (
                 "remap",
                 "rgba8 bilinear",
-                time(runs, || {
+                time(runs, gpu, || {
                     backend.remap(&rgba, &lut, &bilinear, None).map(drop)
                 })?,
             ),
             (
                 "remap",
                 "gray8 bilinear",
-                time(runs, || {
+                time(runs, gpu, || {
                     backend.remap(&gray, &lut, &bilinear, None).map(drop)
                 })?,
             ),
             (
                 "remap",
                 "rgba8 bicubic",
-                time(runs, || {
+                time(runs, gpu, || {
                     backend.remap(&rgba, &lut, &bicubic, None).map(drop)
                 })?,
             ),
             (
                 "remap",
                 "gray8 bicubic",
-                time(runs, || {
+                time(runs, gpu, || {
                     backend.remap(&gray, &lut, &bicubic, None).map(drop)
                 })?,
             ),
             (
                 "undistort",
                 "fused rgba8 bilinear",
-                time(runs, || {
+                time(runs, gpu, || {
                     backend
                         .undistort(&model, &view, Projection::Invpol, &rgba, &bilinear)
                         .map(drop)
@@ -196,9 +231,10 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         for (name, variant, s) in workloads {
             let mpix = (w as f64 * h as f64) / s.median / 1e3;
             if !a.json {
+                let gpu = s.gpu.map_or(String::new(), |g| format!("  gpu {g:.1} ms"));
                 writeln!(
                     out,
-                    "  {:34} {:8.1} ms  (min {:.1}, max {:.1})  {:7.1} Mpixel/s",
+                    "  {:34} {:8.1} ms  (min {:.1}, max {:.1})  {:7.1} Mpixel/s{gpu}",
                     format!("{name} {variant}"),
                     s.median,
                     s.min,
@@ -209,6 +245,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             results.push(json!({
                 "workload": name, "variant": variant, "width": w, "height": h,
                 "median_ms": s.median, "min_ms": s.min, "max_ms": s.max, "mpix_per_s": mpix,
+                "gpu_median_ms": s.gpu,
             }));
         }
     }
@@ -218,10 +255,20 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             "adapter": opened.gpu().map(|c| c.adapter().to_string()),
             "runs": runs,
             "timing": "end to end per call: upload, compute, readback",
+            "gpu_timing": gpu.map(gpu_time_source),
             "results": results,
         });
         serde_json::to_writer_pretty(&mut out, &v)?;
         writeln!(out)?;
     }
     Ok(())
+}
+
+/// How `gpu_median_ms` is measured on `ctx`.
+fn gpu_time_source(ctx: &omniwarp::gpu::GpuContext) -> &'static str {
+    if ctx.has_timestamp_queries() {
+        "timestamp queries around each compute pass"
+    } else {
+        "submit-to-done of each compute submission (no timestamp queries)"
+    }
 }
