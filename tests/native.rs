@@ -54,6 +54,74 @@ fn native_remap_matches_the_twin_for_every_format_interp_and_border() -> TestRes
     Ok(())
 }
 
+/// 8-bit bilinear runs four pixels at a time where all four footprints lie inside, one by one
+/// elsewhere: both must give the same bytes. Row 2k of the LUT holds points inside the image
+/// (the four-pixel path), row 2k + 1 the same points with every fourth one moved outside (its
+/// neighbours then take the per-pixel path); the width is a multiple of 4, so groups never
+/// straddle rows.
+#[test]
+fn native_bilinear_four_pixel_path_equals_the_per_pixel_path() -> TestResult {
+    let (sw, sh, w, h) = (211u32, 97u32, 64u32, 80u32);
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut map = Vec::with_capacity((w * h) as usize);
+    for _ in 0..h / 2 {
+        // Anywhere inside, including the last column and row's margin and exact integers.
+        let row: Vec<[f32; 2]> = (0..w)
+            .map(|i| match i % 16 {
+                0 => [0.0, 0.0],
+                1 => [(sw - 2) as f32, (sh - 2) as f32],
+                2 => [(sw - 1) as f32 - 1e-3, (sh - 1) as f32 - 1e-3],
+                _ => [
+                    (next() * f64::from(sw - 1)) as f32,
+                    (next() * f64::from(sh - 1)) as f32,
+                ],
+            })
+            .collect();
+        map.extend_from_slice(&row);
+        map.extend(
+            row.iter()
+                .enumerate()
+                .map(|(i, &p)| if i % 4 == 3 { [-5.0, 3.0] } else { p }),
+        );
+    }
+    let lut = RemapLut::new(w, h, map)?;
+    for format in [PixelFormat::Gray8, PixelFormat::Rgba8] {
+        let src = random_image(sw, sh, format, 41);
+        let px = format.pixel_bytes() as usize;
+        for border in BORDERS {
+            let o = opts(format, Interp::Bilinear, border);
+            let out = omniwarp::native::remap(&src, &lut, &o, None)?;
+            let cpu = omniwarp::cpu::remap(&src, &lut, &o, None)?;
+            compare(&format!("{format:?} {border:?}"), &out, &cpu, &src)?;
+            let row_bytes = w as usize * px;
+            for (k, pair) in out.data.chunks_exact(2 * row_bytes).enumerate() {
+                let (four, single) = pair.split_at(row_bytes);
+                for (i, (a, b)) in four
+                    .chunks_exact(px)
+                    .zip(single.chunks_exact(px))
+                    .enumerate()
+                {
+                    if i % 4 != 3 && a != b {
+                        return Err(format!(
+                            "{format:?} {border:?}: row {}, col {i}: four-pixel path {a:?}, \
+                             per-pixel path {b:?}",
+                            2 * k
+                        )
+                        .into());
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// One output pixel per case through a tiny source: the twin's doc example, a 1 x 1 source
 /// (every border degenerates), fill values off the grid.
 #[test]

@@ -77,27 +77,55 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                     scratch
                 }
             };
-            for (o, &[col, row]) in out.chunks_exact_mut(C * T::BYTES).zip(coords) {
-                // The hot case: 8-bit bilinear with the footprint inside, in fixed point and
-                // straight to bytes (every border reads the same pixels there).
-                if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
-                    if let Some(v) = source.bilinear_u8::<C>(col, row) {
-                        o.copy_from_slice(&v);
-                        continue;
+            let px = C * T::BYTES;
+            let mut done = 0;
+            // The hot case: 8-bit bilinear, four pixels at a time where all four footprints
+            // lie inside (byte for byte the per-pixel fixed point below).
+            #[cfg(target_arch = "x86_64")]
+            if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
+                for (o, c) in out.chunks_exact_mut(4 * px).zip(coords.chunks_exact(4)) {
+                    let c: &[[f32; 2]; 4] = c.try_into().unwrap_or(&[[f32::NAN; 2]; 4]);
+                    if !source.bilinear4_u8::<C>(c, o) {
+                        for (o, &[col, row]) in o.chunks_exact_mut(px).zip(c) {
+                            pixel::<T, C, I>(&source, o, col, row);
+                        }
                     }
                 }
-                #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-                if T::BYTES == 1 && C == 1 && I == BICUBIC {
-                    if let Some(v) = source.bicubic_gray8(col, row) {
-                        o[0] = v;
-                        continue;
-                    }
-                }
-                if let Some(v) = source.sample::<T, C, I>(col, row) {
-                    for (c, v) in v.iter().enumerate() {
-                        T::store(o, c * T::BYTES, *v);
-                    }
-                }
+                done = coords.len() / 4 * 4;
+            }
+            for (o, &[col, row]) in out[done * px..].chunks_exact_mut(px).zip(&coords[done..]) {
+                pixel::<T, C, I>(&source, o, col, row);
             }
         });
+}
+
+/// Samples one output pixel `o` at (`col`, `row`); leaves it where a Transparent border
+/// samples nothing.
+#[inline(always)]
+fn pixel<T: Texel, const C: usize, const I: u8>(
+    source: &Source<'_>,
+    o: &mut [u8],
+    col: f32,
+    row: f32,
+) {
+    // 8-bit bilinear with the footprint inside: in fixed point and straight to bytes (every
+    // border reads the same pixels there).
+    if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
+        if let Some(v) = source.bilinear_u8::<C>(col, row) {
+            o.copy_from_slice(&v);
+            return;
+        }
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    if T::BYTES == 1 && C == 1 && I == BICUBIC {
+        if let Some(v) = source.bicubic_gray8(col, row) {
+            o[0] = v;
+            return;
+        }
+    }
+    if let Some(v) = source.sample::<T, C, I>(col, row) {
+        for (c, v) in v.iter().enumerate() {
+            T::store(o, c * T::BYTES, *v);
+        }
+    }
 }

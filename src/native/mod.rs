@@ -17,6 +17,8 @@ mod band;
 mod lut;
 mod remap;
 mod sample;
+#[cfg(target_arch = "x86_64")]
+mod simd4;
 mod texel;
 mod undistort;
 mod unproject;

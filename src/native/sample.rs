@@ -25,7 +25,7 @@ pub(crate) fn interp_code(interp: Interp) -> u8 {
 }
 
 /// Fraction bits of the fixed-point bilinear weights of 8-bit images.
-const FRAC_BITS: u32 = 11;
+pub(crate) const FRAC_BITS: u32 = 11;
 
 /// OpenCV's bicubic parameter in f32.
 const A: f32 = crate::cpu::sample::CUBIC_A as f32;
@@ -46,39 +46,17 @@ fn floor(c: f32) -> i32 {
     t - i32::from(c < t as f32)
 }
 
-/// The fixed-point bilinear of two horizontally adjacent RGBA8 pixel pairs (`top`, `bottom`,
-/// 8 bytes each) with weights in units of 2^-11, in SSE2 (x86-64's baseline): the horizontal
-/// pass exact in 16 x 16 -> 32-bit products, the vertical one in f32 (sums below 2^30: its
-/// rounding is under 2e-5 of a level), then round half up and saturate to bytes.
-#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+/// Fraction bits of the 2-D bilinear weights of 8-bit images: each weight wx * wy (in units
+/// of 2^-2·FRAC_BITS) rounded to a multiple of 2^-14, so that a weight fits a 16-bit lane
+/// (at most 2^14) and a pixel's four products sum in 32 bits (255 * 4 * 2^14 < 2^31).
+pub(crate) const WEIGHT_BITS: u32 = 14;
+
+/// The 2-D bilinear weight of the horizontal and vertical weights `wx`, `wy` (each in units of
+/// 2^-FRAC_BITS, at most 2^FRAC_BITS), in units of 2^-[`WEIGHT_BITS`], rounded half up.
 #[inline(always)]
-fn bilinear_rgba8_sse2(top: u64, bottom: u64, wx: [u32; 2], wy: [u32; 2]) -> [u8; 4] {
-    use std::arch::x86_64::*;
-    // SAFETY: register-only SSE2 intrinsics (no memory access); SSE2 is enabled at compile
-    // time (checked by the cfg), x86-64's baseline.
-    unsafe {
-        let zero = _mm_setzero_si128();
-        // Bytes p0.rgba p1.rgba -> 16-bit lanes, then interleaved p0.r p1.r p0.g p1.g ...
-        let widen = |v: u64| {
-            let w = _mm_unpacklo_epi8(_mm_cvtsi64_si128(v as i64), zero);
-            _mm_unpacklo_epi16(w, _mm_srli_si128::<8>(w))
-        };
-        let w = _mm_set1_epi32(((wx[1] << 16) | wx[0]) as i32);
-        let t = _mm_cvtepi32_ps(_mm_madd_epi16(widen(top), w));
-        let b = _mm_cvtepi32_ps(_mm_madd_epi16(widen(bottom), w));
-        let v = _mm_add_ps(
-            _mm_mul_ps(t, _mm_set1_ps(wy[0] as f32)),
-            _mm_mul_ps(b, _mm_set1_ps(wy[1] as f32)),
-        );
-        let scale = 1.0 / (1u32 << (2 * FRAC_BITS)) as f32;
-        let r = _mm_cvttps_epi32(_mm_add_ps(
-            _mm_mul_ps(v, _mm_set1_ps(scale)),
-            _mm_set1_ps(0.5),
-        ));
-        let r = _mm_packs_epi32(r, r);
-        let r = _mm_packus_epi16(r, r);
-        (_mm_cvtsi128_si32(r) as u32).to_le_bytes()
-    }
+pub(crate) const fn weight_q14(wx: u32, wy: u32) -> u32 {
+    const SHIFT: u32 = 2 * FRAC_BITS - WEIGHT_BITS;
+    (wx * wy + (1 << (SHIFT - 1))) >> SHIFT
 }
 
 /// OpenCV BORDER_REFLECT of `i` into 0..n, repeated for any distance.
@@ -123,6 +101,24 @@ impl<'a> Source<'a> {
             border: opts.border,
             fill: opts.fill.map(|v| v as f32),
         }
+    }
+
+    /// Width and height in pixels.
+    #[inline(always)]
+    pub(crate) fn size(&self) -> (i32, i32) {
+        (self.w, self.h)
+    }
+
+    /// Bytes per source row.
+    #[inline(always)]
+    pub(crate) fn stride(&self) -> usize {
+        self.stride
+    }
+
+    /// The source bytes, row-major.
+    #[inline(always)]
+    pub(crate) fn data(&self) -> &[u8] {
+        self.data
     }
 
     /// The fill value's first `C` channels.
@@ -185,9 +181,10 @@ impl<'a> Source<'a> {
     /// footprint lies inside the image with a margin of 2^-11 px (false for NaN and
     /// [`NO_SOURCE`]; there every border reads the same pixels). In fixed point: the point is
     /// rounded to a multiple of 2^-[`FRAC_BITS`] px, so it moves by at most 2^-12 px per axis
-    /// (|error| <= 255 * 2 * 2^-12 = 0.125 level before the exact round half up: within the
-    /// 1-level bound); RGBA pixels as two 32-bit lanes of a u64 (no lane can carry:
-    /// 4 * 255 * 2^22 < 2^32).
+    /// (|error| <= 255 * 2 * 2^-12 = 0.125 level), the four weights are rounded to multiples of
+    /// 2^-[`WEIGHT_BITS`] ([`weight_q14`]: |error| <= 255 * 4 * 2^-15 = 0.031 level), and the sum
+    /// is exact and rounded half up: within 0.16 + 0.5 level of the exact value, so within the
+    /// 1-level bound. The four-pixel SSE2 path (`simd4.rs`) is this arithmetic in vector lanes.
     #[inline(always)]
     pub(crate) fn bilinear_u8<const C: usize>(&self, col: f32, row: f32) -> Option<[u8; C]> {
         let one = 1i32 << FRAC_BITS;
@@ -210,41 +207,23 @@ impl<'a> Source<'a> {
         let (ix, iy) = ((cx >> FRAC_BITS) as usize, (cy >> FRAC_BITS) as usize);
         let (wx1, wy1) = ((cx & (one - 1)) as u32, (cy & (one - 1)) as u32);
         let (wx0, wy0) = (one as u32 - wx1, one as u32 - wy1);
-        let w = [wx0 * wy0, wx1 * wy0, wx0 * wy1, wx1 * wy1].map(u64::from);
+        let w = [
+            weight_q14(wx0, wy0),
+            weight_q14(wx1, wy0),
+            weight_q14(wx0, wy1),
+            weight_q14(wx1, wy1),
+        ];
         let i = iy * self.stride + ix * C;
         let top = &self.data[i..i + 2 * C];
         let bottom = &self.data[i + self.stride..i + self.stride + 2 * C];
-        let half = 1u64 << (2 * FRAC_BITS - 1);
-        if C == 1 {
-            let acc = u64::from(top[0]) * w[0]
-                + u64::from(top[1]) * w[1]
-                + u64::from(bottom[0]) * w[2]
-                + u64::from(bottom[1]) * w[3];
-            let v = ((acc + half) >> (2 * FRAC_BITS)) as u8;
-            return Some(std::array::from_fn(|_| v));
-        }
-        #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-        if C == 4 {
-            let top = u64::from_le_bytes(std::array::from_fn(|k| top[k]));
-            let bottom = u64::from_le_bytes(std::array::from_fn(|k| bottom[k]));
-            let v = bilinear_rgba8_sse2(top, bottom, [wx0, wx1], [wy0, wy1]);
-            return Some(std::array::from_fn(|c| v[c]));
-        }
-        let px = |p: &[u8]| -> (u64, u64) {
-            let p = u32::from_le_bytes([p[0], p[1], p[2], p[3]]);
-            let even = u64::from(p & 0xff) | (u64::from(p & 0x00ff_0000) << 16);
-            let odd = u64::from((p >> 8) & 0xff) | (u64::from(p & 0xff00_0000) << 8);
-            (even, odd)
-        };
-        let (e0, o0) = px(&top[..4]);
-        let (e1, o1) = px(&top[4..8]);
-        let (e2, o2) = px(&bottom[..4]);
-        let (e3, o3) = px(&bottom[4..8]);
-        let half2 = half | (half << 32);
-        let even = (e0 * w[0] + e1 * w[1] + e2 * w[2] + e3 * w[3] + half2) >> (2 * FRAC_BITS);
-        let odd = (o0 * w[0] + o1 * w[1] + o2 * w[2] + o3 * w[3] + half2) >> (2 * FRAC_BITS);
-        let lanes = [even as u8, odd as u8, (even >> 32) as u8, (odd >> 32) as u8];
-        Some(std::array::from_fn(|c| lanes[c]))
+        let half = 1u32 << (WEIGHT_BITS - 1);
+        Some(std::array::from_fn(|c| {
+            let acc = u32::from(top[c]) * w[0]
+                + u32::from(top[C + c]) * w[1]
+                + u32::from(bottom[c]) * w[2]
+                + u32::from(bottom[C + c]) * w[3];
+            ((acc + half) >> WEIGHT_BITS).min(255) as u8
+        }))
     }
 
     /// Bicubic of a gray 8-bit image at (`col`, `row`), or `None` unless its 4 x 4 footprint
