@@ -271,6 +271,51 @@ fn native_lut_matches_the_twin_for_every_view_kind() -> TestResult {
 
 /// The fused undistortion: within the remap bounds of the twin's LUT + remap, and the same
 /// bytes as the native LUT + remap.
+/// Nearest neighbour: the f32 mapping (within [`LUT_TOL_PX`] of the f64 one) may pick the
+/// other pixel where the f64 point lies that close to a pixel boundary (k + 0.5), or to the
+/// image's first or last pixel centre (a Transparent border's inside test); nowhere else may
+/// the outputs differ. Returns the number of such pixels.
+fn nearest_flips(
+    what: &str,
+    nat: &ImageBuf,
+    cpu: &ImageBuf,
+    m: &OcamModel,
+    view: &View,
+    src: &ImageBuf,
+) -> Result<usize, Box<dyn std::error::Error>> {
+    let twin = omniwarp::cpu::lut(m, view, Projection::Invpol)?;
+    let near = |c: f64, n: u32| {
+        let f = (c - 0.5).rem_euclid(1.0);
+        f.min(1.0 - f) < LUT_TOL_PX
+            || c.abs() < LUT_TOL_PX
+            || (c - f64::from(n - 1)).abs() < LUT_TOL_PX
+    };
+    let px = nat.format.pixel_bytes() as usize;
+    let mut flips = 0;
+    for (i, (a, b)) in nat
+        .data
+        .chunks_exact(px)
+        .zip(cpu.data.chunks_exact(px))
+        .enumerate()
+    {
+        if a == b {
+            continue;
+        }
+        let [col, row] = twin.map[i];
+        let (col, row) = (f64::from(col), f64::from(row));
+        if !(near(col, src.width) || near(row, src.height)) {
+            let (x, y) = (i as u32 % nat.width, i as u32 / nat.width);
+            return Err(format!(
+                "{what}: pixel (x {x}, y {y}) differs ({a:?} vs {b:?}) at source ({col}, {row}), \
+                 not within {LUT_TOL_PX} px of a pixel boundary"
+            )
+            .into());
+        }
+        flips += 1;
+    }
+    Ok(flips)
+}
+
 #[test]
 fn native_undistort_matches_the_twin() -> TestResult {
     let m = omniwarp::assets::sample_model();
@@ -285,8 +330,13 @@ fn native_undistort_matches_the_twin() -> TestResult {
             let what = format!("undistort {name} {interp:?} {border:?}");
             let nat = Backend::Native.undistort(&m, &view, Projection::Invpol, &src, &o)?;
             let cpu = Backend::Cpu.undistort(&m, &view, Projection::Invpol, &src, &o)?;
-            let ((d, ..), differ) = compare(&what, &nat, &cpu, &src)?;
-            println!("{what}: worst |native - CPU| {d} ({differ} samples differ)");
+            if interp == Interp::Nearest {
+                let flips = nearest_flips(&what, &nat, &cpu, &m, &view, &src)?;
+                println!("{what}: {flips} pixels pick the neighbour across a boundary");
+            } else {
+                let ((d, ..), differ) = compare(&what, &nat, &cpu, &src)?;
+                println!("{what}: worst |native - CPU| {d} ({differ} samples differ)");
+            }
             let lut = omniwarp::native::lut(&m, &view, Projection::Invpol)?;
             if omniwarp::native::remap(&src, &lut, &o, None)? != nat {
                 return Err(format!("{what}: fused and LUT + remap differ").into());

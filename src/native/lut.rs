@@ -9,6 +9,7 @@ use crate::image::{RemapLut, NO_SOURCE};
 use crate::view::{Projection, View};
 
 use super::band::BAND_ROWS;
+use super::invpol::InvpolRows;
 
 /// Cells of the exact projection's table of the sensor radius over the ray elevation
 /// theta in [-pi/2, pi/2]: 4096 cells of 7.7e-4 rad, where the linear guess is within about
@@ -86,6 +87,8 @@ pub(crate) struct Mapper<'a> {
     view: &'a View,
     projection: Projection,
     table: Option<ExactTable>,
+    /// The f32 row passes, for invpol perspective views.
+    fast: Option<InvpolRows>,
 }
 
 impl<'a> Mapper<'a> {
@@ -97,7 +100,11 @@ impl<'a> Mapper<'a> {
         projection: Projection,
     ) -> Self {
         let table = (projection == Projection::Exact).then(|| ExactTable::new(exact));
+        let fast = (projection == Projection::Invpol)
+            .then(|| InvpolRows::new(model, view))
+            .flatten();
         Mapper {
+            fast,
             model,
             exact,
             view,
@@ -126,6 +133,10 @@ impl<'a> Mapper<'a> {
     /// The (col, row) of output rows `row0..` into `out` (whole rows of the view's width).
     pub(crate) fn rows(&self, row0: usize, out: &mut [[f32; 2]]) {
         let w = self.view.width as usize;
+        if let Some(fast) = &self.fast {
+            fast.rows(row0, w, out);
+            return;
+        }
         for (k, row) in out.chunks_exact_mut(w).enumerate() {
             let i = (row0 + k) as f64;
             for (j, o) in row.iter_mut().enumerate() {

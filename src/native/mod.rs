@@ -14,6 +14,7 @@
 //! point, RGBA8 bilinear and gray8 bicubic in SSE2) and the twin's border rules elsewhere.
 
 mod band;
+mod invpol;
 mod lut;
 mod remap;
 mod sample;

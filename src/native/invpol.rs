@@ -1,0 +1,166 @@
+//! The fast native mapping for the toolbox's invpol projection of perspective views: per
+//! output row, the rays are linear in the column (computed in f64 at the row's start, stepped
+//! in f32), and `world2cam` runs in f32 as array passes over the row, each a branch-free loop
+//! that the compiler vectorises (8 lanes where the CPU has AVX2, found at run time; the same
+//! IEEE operations, so the same bits, either way). The arithmetic is the GPU kernel's
+//! (`shaders/common/camera.wgsl`): a portable atan2 and Horner in theta / (pi/2), so the
+//! accuracy contract is the GPU's (LUT within 2e-3 px of the f64 twin; measured in
+//! tests/native.rs).
+
+use crate::camera::OcamModel;
+use crate::view::{View, ViewKind};
+
+const HALF_PI: f32 = std::f32::consts::FRAC_PI_2;
+const QUARTER_PI: f32 = std::f32::consts::FRAC_PI_4;
+const TAN_PI_8: f32 = 0.414_213_57;
+
+/// The model in the units of the f32 passes.
+pub(crate) struct InvpolRows {
+    /// invpol[k] (pi/2)^k, in t = theta / (pi/2), highest power first (Horner order).
+    coeffs: Vec<f32>,
+    c: f32,
+    d: f32,
+    e: f32,
+    xc: f32,
+    yc: f32,
+    /// Ray of output pixel (row, col), any scale: `a + row * b + col * s` (fisheye frame).
+    a: glam::DVec3,
+    b: glam::DVec3,
+    s: glam::DVec3,
+}
+
+impl InvpolRows {
+    /// The fast mapping of `view` (perspective or pinhole: rays linear in the pixel), or `None`
+    /// for the other kinds.
+    pub(crate) fn new(model: &OcamModel, view: &View) -> Option<Self> {
+        // The view's ray in OpenCV axes before normalisation, as an affine function of
+        // (row, col): cv = a + row b + col s.
+        use glam::DVec3 as V;
+        let (a, b, s) = match view.kind {
+            ViewKind::PerspectiveSf { sf } => {
+                let (w, h) = (view.width as f64, view.height as f64);
+                (V::new(-w / 2.0, -h / 2.0, w / sf), V::Y, V::X)
+            }
+            ViewKind::Pinhole(k) => {
+                // y = (row - cy) / fy, x = (col - cx - skew y) / fx, z = 1.
+                let (fx, fy) = (k.fx, k.fy);
+                (
+                    V::new((-k.cx + k.skew * k.cy / fy) / fx, -k.cy / fy, 1.0),
+                    V::new(-k.skew / (fy * fx), 1.0 / fy, 0.0),
+                    V::new(1.0 / fx, 0.0, 0.0),
+                )
+            }
+            _ => return None,
+        };
+        // OpenCV axes -> OCamCalib axes (x = cv y, y = cv x, z = -cv z), then the rotation.
+        let r = view.rotation.matrix();
+        let to_fisheye = |v: V| r * V::new(v.y, v.x, -v.z);
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        Some(InvpolRows {
+            coeffs: model
+                .invpol
+                .iter()
+                .enumerate()
+                .rev()
+                .map(|(k, &c)| (c * half_pi.powi(k as i32)) as f32)
+                .collect(),
+            c: model.c as f32,
+            d: model.d as f32,
+            e: model.e as f32,
+            xc: model.xc as f32,
+            yc: model.yc as f32,
+            a: to_fisheye(a),
+            b: to_fisheye(b),
+            s: to_fisheye(s),
+        })
+    }
+
+    /// The (col, row) of output rows `row0..` into `out` (whole rows of `width`).
+    pub(crate) fn rows(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            unsafe { self.rows_avx2(row0, width, out) };
+            return;
+        }
+        self.rows_portable(row0, width, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn rows_avx2(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
+        self.rows_portable(row0, width, out);
+    }
+
+    #[inline(always)]
+    fn rows_portable(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
+        let mut x = vec![0f32; width];
+        let mut y = vec![0f32; width];
+        let mut z = vec![0f32; width];
+        let mut t = vec![0f32; width];
+        let mut rho = vec![0f32; width];
+        for (k, row) in out.chunks_exact_mut(width).enumerate() {
+            let p0 = self.a + (row0 + k) as f64 * self.b;
+            let (px, py, pz) = (p0.x as f32, p0.y as f32, p0.z as f32);
+            let (sx, sy, sz) = (self.s.x as f32, self.s.y as f32, self.s.z as f32);
+            for (j, ((x, y), z)) in x.iter_mut().zip(&mut y).zip(&mut z).enumerate() {
+                let j = j as f32;
+                *x = px + j * sx;
+                *y = py + j * sy;
+                *z = pz + j * sz;
+            }
+            // theta / (pi/2) = atan2(z, n) / (pi/2), n = |(x, y)|.
+            for (((t, x), y), z) in t.iter_mut().zip(&x).zip(&y).zip(&z) {
+                *t = atan2_nonneg_x(*z, (x * x + y * y).sqrt()) / HALF_PI;
+            }
+            rho.fill(0.0);
+            for &c in &self.coeffs {
+                for (r, t) in rho.iter_mut().zip(&t) {
+                    *r = *r * t + c;
+                }
+            }
+            for (((o, x), y), r) in row.iter_mut().zip(&x).zip(&y).zip(&rho) {
+                let n = (x * x + y * y).sqrt();
+                // The z axis maps to the centre.
+                let s = if n > 0.0 { r / n } else { 0.0 };
+                let (u, v) = (x * s, y * s);
+                *o = [u * self.e + v + self.yc, u * self.c + v * self.d + self.xc];
+            }
+        }
+    }
+}
+
+/// atan(u) for |u| <= tan(pi/8): the GPU's Taylor series to u^21 by Horner in u^2.
+#[inline(always)]
+fn atan_small(u: f32) -> f32 {
+    let u2 = u * u;
+    let mut p = 1.0 / 21.0;
+    p = p * u2 - 1.0 / 19.0;
+    p = p * u2 + 1.0 / 17.0;
+    p = p * u2 - 1.0 / 15.0;
+    p = p * u2 + 1.0 / 13.0;
+    p = p * u2 - 1.0 / 11.0;
+    p = p * u2 + 1.0 / 9.0;
+    p = p * u2 - 1.0 / 7.0;
+    p = p * u2 + 1.0 / 5.0;
+    p = p * u2 - 1.0 / 3.0;
+    u + u * u2 * p
+}
+
+/// atan2(y, x) for x >= 0 (the GPU's `atan2_accurate`), branch-free so that it vectorises.
+#[inline(always)]
+fn atan2_nonneg_x(y: f32, x: f32) -> f32 {
+    let ay = y.abs();
+    let hi = x.max(ay);
+    let lo = x.min(ay);
+    let t = if hi > 0.0 { lo / hi } else { 0.0 };
+    let big = t > TAN_PI_8;
+    let u = if big { (t - 1.0) / (t + 1.0) } else { t };
+    let r = atan_small(u) + if big { QUARTER_PI } else { 0.0 };
+    let r = if ay > x { HALF_PI - r } else { r };
+    if y < 0.0 {
+        -r
+    } else {
+        r
+    }
+}
