@@ -54,14 +54,15 @@ fn native_remap_matches_the_twin_for_every_format_interp_and_border() -> TestRes
     Ok(())
 }
 
-/// 8-bit bilinear runs four pixels at a time where all four footprints lie inside, one by one
-/// elsewhere: both must give the same bytes. Row 2k of the LUT holds points inside the image
-/// (the four-pixel path), row 2k + 1 the same points with every fourth one moved outside (its
-/// neighbours then take the per-pixel path); the width is a multiple of 4, so groups never
-/// straddle rows.
+/// 8-bit bilinear runs eight (AVX2) or four (SSE2) pixels at a time where all their
+/// footprints lie inside, one by one elsewhere: all must give the same bytes. The LUT's rows
+/// come in threes: row 3k holds points inside the image (the widest path), row 3k + 1 the same
+/// points with every eighth one moved outside (so its groups of eight fail and the first four
+/// of each take the four-pixel path), row 3k + 2 with every fourth one outside (the rest go
+/// one by one). The width is a multiple of 8, so groups never straddle rows.
 #[test]
-fn native_bilinear_four_pixel_path_equals_the_per_pixel_path() -> TestResult {
-    let (sw, sh, w, h) = (211u32, 97u32, 64u32, 80u32);
+fn native_bilinear_group_paths_equal_the_per_pixel_path() -> TestResult {
+    let (sw, sh, w, h) = (211u32, 97u32, 64u32, 81u32);
     let mut rng = 0x2545_f491_4f6c_dd1du64;
     let mut next = move || {
         rng ^= rng << 13;
@@ -70,7 +71,17 @@ fn native_bilinear_four_pixel_path_equals_the_per_pixel_path() -> TestResult {
         (rng >> 11) as f64 / (1u64 << 53) as f64
     };
     let mut map = Vec::with_capacity((w * h) as usize);
-    for _ in 0..h / 2 {
+    let outside = |row: &[[f32; 2]], every: usize| -> Vec<[f32; 2]> {
+        let moved = |(i, &p): (usize, &[f32; 2])| {
+            if i % every == every - 1 {
+                [-5.0, 3.0]
+            } else {
+                p
+            }
+        };
+        row.iter().enumerate().map(moved).collect()
+    };
+    for _ in 0..h / 3 {
         // Anywhere inside, including the last column and row's margin and exact integers.
         let row: Vec<[f32; 2]> = (0..w)
             .map(|i| match i % 16 {
@@ -84,11 +95,8 @@ fn native_bilinear_four_pixel_path_equals_the_per_pixel_path() -> TestResult {
             })
             .collect();
         map.extend_from_slice(&row);
-        map.extend(
-            row.iter()
-                .enumerate()
-                .map(|(i, &p)| if i % 4 == 3 { [-5.0, 3.0] } else { p }),
-        );
+        map.extend(outside(&row, 8));
+        map.extend(outside(&row, 4));
     }
     let lut = RemapLut::new(w, h, map)?;
     for format in [PixelFormat::Gray8, PixelFormat::Rgba8] {
@@ -100,20 +108,21 @@ fn native_bilinear_four_pixel_path_equals_the_per_pixel_path() -> TestResult {
             let cpu = omniwarp::cpu::remap(&src, &lut, &o, None)?;
             compare(&format!("{format:?} {border:?}"), &out, &cpu, &src)?;
             let row_bytes = w as usize * px;
-            for (k, pair) in out.data.chunks_exact(2 * row_bytes).enumerate() {
-                let (four, single) = pair.split_at(row_bytes);
-                for (i, (a, b)) in four
-                    .chunks_exact(px)
-                    .zip(single.chunks_exact(px))
-                    .enumerate()
-                {
-                    if i % 4 != 3 && a != b {
-                        return Err(format!(
-                            "{format:?} {border:?}: row {}, col {i}: four-pixel path {a:?}, \
-                             per-pixel path {b:?}",
-                            2 * k
-                        )
-                        .into());
+            for (k, rows) in out.data.chunks_exact(3 * row_bytes).enumerate() {
+                let (wide, rest) = rows.split_at(row_bytes);
+                for (r, every) in [(1, 8), (2, 4)] {
+                    let other = &rest[(r - 1) * row_bytes..r * row_bytes];
+                    let pixels = wide.chunks_exact(px).zip(other.chunks_exact(px));
+                    for (i, (a, b)) in pixels.enumerate() {
+                        if i % every != every - 1 && a != b {
+                            return Err(format!(
+                                "{format:?} {border:?}: col {i}: row {} gives {a:?}, row {} \
+                                 (every {every}th point outside) {b:?}",
+                                3 * k,
+                                3 * k + r
+                            )
+                            .into());
+                        }
                     }
                 }
             }

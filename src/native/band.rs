@@ -63,6 +63,8 @@ fn bands<T: Texel, const C: usize, const I: u8>(
 ) {
     let source = Source::new(&src.data, src.width, src.height, C * T::BYTES, opts);
     let stride = width * C * T::BYTES;
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
     out.data
         .par_chunks_mut(stride * BAND_ROWS)
         .enumerate()
@@ -79,19 +81,31 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             };
             let px = C * T::BYTES;
             let mut done = 0;
-            // The hot case: 8-bit bilinear, four pixels at a time where all four footprints
-            // lie inside (byte for byte the per-pixel fixed point below).
+            // The hot case: 8-bit bilinear, eight (AVX2) or four (SSE2) pixels at a time where
+            // all their footprints lie inside (byte for byte the per-pixel fixed point below).
             #[cfg(target_arch = "x86_64")]
             if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
-                for (o, c) in out.chunks_exact_mut(4 * px).zip(coords.chunks_exact(4)) {
-                    let c: &[[f32; 2]; 4] = c.try_into().unwrap_or(&[[f32::NAN; 2]; 4]);
+                let four = |o: &mut [u8], c: &[[f32; 2]; 4]| {
                     if !source.bilinear4_u8::<C>(c, o) {
                         for (o, &[col, row]) in o.chunks_exact_mut(px).zip(c) {
                             pixel::<T, C, I>(&source, o, col, row);
                         }
                     }
+                };
+                if avx2 {
+                    // SAFETY: the CPU has AVX2 (detected at run time).
+                    done =
+                        unsafe { super::simd8::bilinear_u8_avx2::<C>(&source, out, coords, four) };
                 }
-                done = coords.len() / 4 * 4;
+                for (o, c) in out[done * px..]
+                    .chunks_exact_mut(4 * px)
+                    .zip(coords[done..].chunks_exact(4))
+                {
+                    if let Ok(c) = <&[[f32; 2]; 4]>::try_from(c) {
+                        four(o, c);
+                    }
+                }
+                done += (coords.len() - done) / 4 * 4;
             }
             for (o, &[col, row]) in out[done * px..].chunks_exact_mut(px).zip(&coords[done..]) {
                 pixel::<T, C, I>(&source, o, col, row);

@@ -20,6 +20,8 @@ mod remap;
 mod sample;
 #[cfg(target_arch = "x86_64")]
 mod simd4;
+#[cfg(target_arch = "x86_64")]
+mod simd8;
 mod texel;
 mod undistort;
 mod unproject;

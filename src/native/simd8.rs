@@ -1,0 +1,197 @@
+//! 8-bit bilinear sampling of eight output pixels at a time in AVX2 (picked at run time where
+//! the CPU has it): [`Source::bilinear_u8`]'s arithmetic (the same pixel index, fixed-point
+//! fractions, 2^-14 weights and rounding, so the same bytes) with the footprints fetched by
+//! gathers. Groups that fail the bounds test fall back to the four-pixel SSE2 path, then to
+//! single pixels.
+
+use std::arch::x86_64::*;
+
+use super::sample::{Source, FRAC_BITS, WEIGHT_BITS};
+
+/// Samples `coords` into `out` (`C` bytes per point) eight at a time where all eight
+/// footprints lie inside, calling `single(out, point)` for the others. Returns the number of
+/// points done (a multiple of 8); the caller does the rest.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn bilinear_u8_avx2<const C: usize>(
+    source: &Source<'_>,
+    out: &mut [u8],
+    coords: &[[f32; 2]],
+    single: impl Fn(&mut [u8], &[[f32; 2]; 4]),
+) -> usize {
+    let n = coords.len() / 8 * 8;
+    for (o, c) in out.chunks_exact_mut(8 * C).zip(coords.chunks_exact(8)) {
+        let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
+            continue;
+        };
+        if !bilinear8::<C>(source, c, o) {
+            for (o, c) in o.chunks_exact_mut(4 * C).zip(c.chunks_exact(4)) {
+                if let Ok(c) = <&[[f32; 2]; 4]>::try_from(c) {
+                    single(o, c);
+                }
+            }
+        }
+    }
+    n
+}
+
+/// Bilinear of eight points (1 or 4 channels) into `out`, when all footprints lie inside the
+/// image with `bilinear_u8`'s margin and every gathered word lies inside the data; `false`
+/// (and `out` untouched) otherwise.
+#[inline(always)]
+unsafe fn bilinear8<const C: usize>(
+    s: &Source<'_>,
+    coords: &[[f32; 2]; 8],
+    out: &mut [u8],
+) -> bool {
+    let (w, h) = s.size();
+    let (data, stride) = (s.data(), s.stride());
+    // Gathers take 32-bit offsets.
+    if out.len() != 8 * C || !(C == 1 || C == 4) || data.len() > i32::MAX as usize {
+        return false;
+    }
+    let scale = (1u32 << FRAC_BITS) as f32;
+    let margin = 1.0 / scale;
+    let p = coords.as_ptr().cast::<f32>();
+    let a = _mm256_loadu_ps(p); // c0 r0 c1 r1 | c2 r2 c3 r3
+    let b = _mm256_loadu_ps(p.add(8)); // c4 r4 c5 r5 | c6 r6 c7 r7
+                                       // In-lane shuffles give points 0 1 4 5 | 2 3 6 7; the 64-bit permute restores the order.
+    let order =
+        |v: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
+    let col = order(_mm256_shuffle_ps::<0b10_00_10_00>(a, b));
+    let row = order(_mm256_shuffle_ps::<0b11_01_11_01>(a, b));
+    let zero = _mm256_setzero_ps();
+    let inside = _mm256_and_ps(
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_GE_OQ>(col, zero),
+            _mm256_cmp_ps::<_CMP_GE_OQ>(row, zero),
+        ),
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LT_OQ>(col, _mm256_set1_ps((w - 1) as f32 - margin)),
+            _mm256_cmp_ps::<_CMP_LT_OQ>(row, _mm256_set1_ps((h - 1) as f32 - margin)),
+        ),
+    );
+    if _mm256_movemask_ps(inside) != 0xff {
+        return false;
+    }
+    let half = _mm256_set1_ps(0.5);
+    let sc = _mm256_set1_ps(scale);
+    let cx = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(col, sc), half));
+    let cy = _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(row, sc), half));
+    let ix = _mm256_srli_epi32::<{ FRAC_BITS as i32 }>(cx);
+    let iy = _mm256_srli_epi32::<{ FRAC_BITS as i32 }>(cy);
+    // Each footprint's top-left byte; the last gathered word (the bottom pair, 4 bytes for
+    // gray, 8 for RGBA) must end inside the data.
+    let off = _mm256_add_epi32(
+        _mm256_mullo_epi32(iy, _mm256_set1_epi32(stride as i32)),
+        _mm256_mullo_epi32(ix, _mm256_set1_epi32(C as i32)),
+    );
+    let last = data.len() as i64 - stride as i64 - if C == 4 { 8 } else { 4 };
+    let ok = _mm256_and_si256(
+        _mm256_and_si256(
+            _mm256_cmpgt_epi32(_mm256_set1_epi32(w - 1), ix),
+            _mm256_cmpgt_epi32(_mm256_set1_epi32(h - 1), iy),
+        ),
+        _mm256_cmpgt_epi32(
+            _mm256_set1_epi32(last.clamp(-1, i32::MAX as i64) as i32 + 1),
+            off,
+        ),
+    );
+    if last < 0 || _mm256_movemask_epi8(ok) != -1 {
+        return false;
+    }
+    let fmask = _mm256_set1_epi32((1 << FRAC_BITS) - 1);
+    let one = _mm256_set1_epi32(1 << FRAC_BITS);
+    let (wx1, wy1) = (_mm256_and_si256(cx, fmask), _mm256_and_si256(cy, fmask));
+    let (wx0, wy0) = (_mm256_sub_epi32(one, wx1), _mm256_sub_epi32(one, wy1));
+    const SHIFT: i32 = (2 * FRAC_BITS - WEIGHT_BITS) as i32;
+    let wq = |a, b| {
+        _mm256_srli_epi32::<SHIFT>(_mm256_add_epi32(
+            _mm256_mullo_epi32(a, b),
+            _mm256_set1_epi32(1 << (SHIFT - 1)),
+        ))
+    };
+    let (w00, w01, w10, w11) = (wq(wx0, wy0), wq(wx1, wy0), wq(wx0, wy1), wq(wx1, wy1));
+    let pack = |a, b| _mm256_or_si256(a, _mm256_slli_epi32::<16>(b));
+    let (wt, wb) = (pack(w00, w01), pack(w10, w11));
+    let base = data.as_ptr().cast::<i32>();
+    let bottom = _mm256_add_epi32(off, _mm256_set1_epi32(stride as i32));
+    let hw = _mm256_set1_epi32(1 << (WEIGHT_BITS - 1));
+    let round = |v| _mm256_srli_epi32::<{ WEIGHT_BITS as i32 }>(_mm256_add_epi32(v, hw));
+    let z = _mm256_setzero_si256();
+    if C == 1 {
+        // The pair (p00, p01) of each point as 16-bit lanes, and (p10, p11).
+        let pairs = |g: __m256i| {
+            let m = _mm256_set1_epi32(0xff);
+            _mm256_or_si256(
+                _mm256_and_si256(g, m),
+                _mm256_slli_epi32::<8>(_mm256_and_si256(g, _mm256_set1_epi32(0xff00))),
+            )
+        };
+        let t = pairs(_mm256_i32gather_epi32::<1>(base, off));
+        let b = pairs(_mm256_i32gather_epi32::<1>(base, bottom));
+        let r = round(_mm256_add_epi32(
+            _mm256_madd_epi16(t, wt),
+            _mm256_madd_epi16(b, wb),
+        ));
+        // 8 x i32 -> bytes: packs within lanes give r0..3 r0..3 | r4..7 r4..7.
+        let r = _mm256_packs_epi32(r, r);
+        let r = _mm256_packus_epi16(r, r);
+        let lo = _mm_cvtsi128_si32(_mm256_castsi256_si128(r)) as u32;
+        let hi = _mm_cvtsi128_si32(_mm256_extracti128_si256::<1>(r)) as u32;
+        let bytes = (u64::from(hi) << 32 | u64::from(lo)).to_le_bytes();
+        out.copy_from_slice(&bytes[..8 * C]);
+    } else {
+        let g = |o: __m256i| _mm256_i32gather_epi32::<1>(base, o);
+        let four = _mm256_set1_epi32(4);
+        let (p00, p01) = (g(off), g(_mm256_add_epi32(off, four)));
+        let (p10, p11) = (g(bottom), g(_mm256_add_epi32(bottom, four)));
+        // Bytes of the two pixels of a row interleaved: points 0 1 | 4 5, and 2 3 | 6 7.
+        let (t01, t23) = (
+            _mm256_unpacklo_epi8(p00, p01),
+            _mm256_unpackhi_epi8(p00, p01),
+        );
+        let (b01, b23) = (
+            _mm256_unpacklo_epi8(p10, p11),
+            _mm256_unpackhi_epi8(p10, p11),
+        );
+        // Point k (and k + 4 in the high lane): its channels as (left, right) 16-bit pairs,
+        // times lane k's packed weights, top plus bottom.
+        let sum = |t: __m256i, b: __m256i, wt: __m256i, wb: __m256i| {
+            round(_mm256_add_epi32(
+                _mm256_madd_epi16(t, wt),
+                _mm256_madd_epi16(b, wb),
+            ))
+        };
+        let s0 = sum(
+            _mm256_unpacklo_epi8(t01, z),
+            _mm256_unpacklo_epi8(b01, z),
+            _mm256_shuffle_epi32::<0x00>(wt),
+            _mm256_shuffle_epi32::<0x00>(wb),
+        );
+        let s1 = sum(
+            _mm256_unpackhi_epi8(t01, z),
+            _mm256_unpackhi_epi8(b01, z),
+            _mm256_shuffle_epi32::<0x55>(wt),
+            _mm256_shuffle_epi32::<0x55>(wb),
+        );
+        let s2 = sum(
+            _mm256_unpacklo_epi8(t23, z),
+            _mm256_unpacklo_epi8(b23, z),
+            _mm256_shuffle_epi32::<0xaa>(wt),
+            _mm256_shuffle_epi32::<0xaa>(wb),
+        );
+        let s3 = sum(
+            _mm256_unpackhi_epi8(t23, z),
+            _mm256_unpackhi_epi8(b23, z),
+            _mm256_shuffle_epi32::<0xff>(wt),
+            _mm256_shuffle_epi32::<0xff>(wb),
+        );
+        // Points 0 1 | 4 5 and 2 3 | 6 7 as 16-bit, then bytes 0 1 2 3 | 4 5 6 7: in order.
+        let r = _mm256_packus_epi16(_mm256_packs_epi32(s0, s1), _mm256_packs_epi32(s2, s3));
+        _mm256_storeu_si256(out.as_mut_ptr().cast(), r);
+    }
+    true
+}
