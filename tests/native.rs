@@ -55,13 +55,14 @@ fn native_remap_matches_the_twin_for_every_format_interp_and_border() -> TestRes
 }
 
 /// 8-bit bilinear runs eight (AVX2) or four (SSE2) pixels at a time where all their
-/// footprints lie inside, one by one elsewhere: all must give the same bytes. The LUT's rows
+/// footprints lie inside, one by one elsewhere, and gray 8-bit bicubic eight at a time (AVX2)
+/// or one by one: all must give the same bytes. The LUT's rows
 /// come in threes: row 3k holds points inside the image (the widest path), row 3k + 1 the same
 /// points with every eighth one moved outside (so its groups of eight fail and the first four
 /// of each take the four-pixel path), row 3k + 2 with every fourth one outside (the rest go
 /// one by one). The width is a multiple of 8, so groups never straddle rows.
 #[test]
-fn native_bilinear_group_paths_equal_the_per_pixel_path() -> TestResult {
+fn native_group_paths_equal_the_per_pixel_path() -> TestResult {
     let (sw, sh, w, h) = (211u32, 97u32, 64u32, 81u32);
     let mut rng = 0x2545_f491_4f6c_dd1du64;
     let mut next = move || {
@@ -99,14 +100,24 @@ fn native_bilinear_group_paths_equal_the_per_pixel_path() -> TestResult {
         map.extend(outside(&row, 4));
     }
     let lut = RemapLut::new(w, h, map)?;
-    for format in [PixelFormat::Gray8, PixelFormat::Rgba8] {
+    let cases = [
+        (PixelFormat::Gray8, Interp::Bilinear),
+        (PixelFormat::Rgba8, Interp::Bilinear),
+        (PixelFormat::Gray8, Interp::Bicubic),
+    ];
+    for (format, interp) in cases {
         let src = random_image(sw, sh, format, 41);
         let px = format.pixel_bytes() as usize;
         for border in BORDERS {
-            let o = opts(format, Interp::Bilinear, border);
+            let o = opts(format, interp, border);
             let out = omniwarp::native::remap(&src, &lut, &o, None)?;
             let cpu = omniwarp::cpu::remap(&src, &lut, &o, None)?;
-            compare(&format!("{format:?} {border:?}"), &out, &cpu, &src)?;
+            compare(
+                &format!("{format:?} {interp:?} {border:?}"),
+                &out,
+                &cpu,
+                &src,
+            )?;
             let row_bytes = w as usize * px;
             for (k, rows) in out.data.chunks_exact(3 * row_bytes).enumerate() {
                 let (wide, rest) = rows.split_at(row_bytes);
@@ -116,7 +127,7 @@ fn native_bilinear_group_paths_equal_the_per_pixel_path() -> TestResult {
                     for (i, (a, b)) in pixels.enumerate() {
                         if i % every != every - 1 && a != b {
                             return Err(format!(
-                                "{format:?} {border:?}: col {i}: row {} gives {a:?}, row {} \
+                                "{format:?} {interp:?} {border:?}: col {i}: row {} gives {a:?}, row {} \
                                  (every {every}th point outside) {b:?}",
                                 3 * k,
                                 3 * k + r

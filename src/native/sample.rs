@@ -28,7 +28,8 @@ pub(crate) fn interp_code(interp: Interp) -> u8 {
 pub(crate) const FRAC_BITS: u32 = 11;
 
 /// OpenCV's bicubic parameter in f32.
-const A: f32 = crate::cpu::sample::CUBIC_A as f32;
+pub(crate) const CUBIC_A_F32: f32 = crate::cpu::sample::CUBIC_A as f32;
+const A: f32 = CUBIC_A_F32;
 
 /// Bicubic weights of floor - 1 ..= floor + 2 for the fraction `t` in [0, 1).
 #[inline(always)]

@@ -6,7 +6,7 @@
 
 use std::arch::x86_64::*;
 
-use super::sample::{Source, FRAC_BITS, WEIGHT_BITS};
+use super::sample::{Source, CUBIC_A_F32, FRAC_BITS, WEIGHT_BITS};
 
 /// Samples `coords` into `out` (`C` bytes per point) eight at a time where all eight
 /// footprints lie inside, calling `single(out, point)` for the others. Returns the number of
@@ -37,6 +37,21 @@ pub(crate) unsafe fn bilinear_u8_avx2<const C: usize>(
     n
 }
 
+/// The eight points' columns and rows, in order.
+#[inline(always)]
+unsafe fn load8(coords: &[[f32; 2]; 8]) -> (__m256, __m256) {
+    let p = coords.as_ptr().cast::<f32>();
+    let a = _mm256_loadu_ps(p); // c0 r0 c1 r1 | c2 r2 c3 r3
+    let b = _mm256_loadu_ps(p.add(8)); // c4 r4 c5 r5 | c6 r6 c7 r7
+                                       // In-lane shuffles give points 0 1 4 5 | 2 3 6 7; the 64-bit permute restores the order.
+    let order =
+        |v: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
+    (
+        order(_mm256_shuffle_ps::<0b10_00_10_00>(a, b)),
+        order(_mm256_shuffle_ps::<0b11_01_11_01>(a, b)),
+    )
+}
+
 /// Bilinear of eight points (1 or 4 channels) into `out`, when all footprints lie inside the
 /// image with `bilinear_u8`'s margin and every gathered word lies inside the data; `false`
 /// (and `out` untouched) otherwise.
@@ -54,14 +69,7 @@ unsafe fn bilinear8<const C: usize>(
     }
     let scale = (1u32 << FRAC_BITS) as f32;
     let margin = 1.0 / scale;
-    let p = coords.as_ptr().cast::<f32>();
-    let a = _mm256_loadu_ps(p); // c0 r0 c1 r1 | c2 r2 c3 r3
-    let b = _mm256_loadu_ps(p.add(8)); // c4 r4 c5 r5 | c6 r6 c7 r7
-                                       // In-lane shuffles give points 0 1 4 5 | 2 3 6 7; the 64-bit permute restores the order.
-    let order =
-        |v: __m256| _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(v)));
-    let col = order(_mm256_shuffle_ps::<0b10_00_10_00>(a, b));
-    let row = order(_mm256_shuffle_ps::<0b11_01_11_01>(a, b));
+    let (col, row) = load8(coords);
     let zero = _mm256_setzero_ps();
     let inside = _mm256_and_ps(
         _mm256_and_ps(
@@ -193,5 +201,120 @@ unsafe fn bilinear8<const C: usize>(
         let r = _mm256_packus_epi16(_mm256_packs_epi32(s0, s1), _mm256_packs_epi32(s2, s3));
         _mm256_storeu_si256(out.as_mut_ptr().cast(), r);
     }
+    true
+}
+
+/// Samples `coords` of a gray 8-bit image into `out` with [`Source::bicubic_gray8`] eight at a
+/// time where all eight 4 x 4 footprints lie inside, calling `single(out, col, row)` for the
+/// points of the other groups. Returns the number of points done (a multiple of 8).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn bicubic_gray8_avx2(
+    source: &Source<'_>,
+    out: &mut [u8],
+    coords: &[[f32; 2]],
+    single: impl Fn(&mut [u8], f32, f32),
+) -> usize {
+    let n = coords.len() / 8 * 8;
+    for (o, c) in out.chunks_exact_mut(8).zip(coords.chunks_exact(8)) {
+        let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
+            continue;
+        };
+        if !bicubic8(source, c, o) {
+            for (o, &[col, row]) in o.iter_mut().zip(c) {
+                single(std::slice::from_mut(o), col, row);
+            }
+        }
+    }
+    n
+}
+
+/// The bicubic weights of `cubic_weights` (sample.rs) for eight fractions: the same
+/// operations in the same order, so the same bits.
+#[inline(always)]
+unsafe fn cubic_weights8(t: __m256) -> [__m256; 4] {
+    const A: f32 = CUBIC_A_F32;
+    let (add, sub, mul, c) = (_mm256_add_ps, _mm256_sub_ps, _mm256_mul_ps, _mm256_set1_ps);
+    let near = |s: __m256| add(mul(mul(sub(mul(c(A + 2.0), s), c(A + 3.0)), s), s), c(1.0));
+    let far = |s: __m256| {
+        sub(
+            mul(add(mul(sub(mul(c(A), s), c(5.0 * A)), s), c(8.0 * A)), s),
+            c(4.0 * A),
+        )
+    };
+    let one = c(1.0);
+    [
+        far(add(one, t)),
+        near(t),
+        near(sub(one, t)),
+        far(sub(c(2.0), t)),
+    ]
+}
+
+/// Bicubic of eight points of a gray 8-bit image into `out` (8 bytes) when all footprints
+/// lie inside (`bicubic_gray8`'s test); `false` (and `out` untouched) otherwise.
+#[inline(always)]
+unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
+    let (w, h) = s.size();
+    let (data, stride) = (s.data(), s.stride());
+    if out.len() != 8 || data.len() > i32::MAX as usize || data.len() < h as usize * stride {
+        return false;
+    }
+    let (col, row) = load8(coords);
+    let one = _mm256_set1_ps(1.0);
+    let inside = _mm256_and_ps(
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_GE_OQ>(col, one),
+            _mm256_cmp_ps::<_CMP_GE_OQ>(row, one),
+        ),
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LT_OQ>(col, _mm256_set1_ps((w - 2) as f32)),
+            _mm256_cmp_ps::<_CMP_LT_OQ>(row, _mm256_set1_ps((h - 2) as f32)),
+        ),
+    );
+    if _mm256_movemask_ps(inside) != 0xff {
+        return false;
+    }
+    let (ix, iy) = (_mm256_cvttps_epi32(col), _mm256_cvttps_epi32(row));
+    let wx = cubic_weights8(_mm256_sub_ps(col, _mm256_cvtepi32_ps(ix)));
+    let wy = cubic_weights8(_mm256_sub_ps(row, _mm256_cvtepi32_ps(iy)));
+    // Row iy - 1's first tap (column ix - 1): with 1 <= ix < w - 2 and 1 <= iy < h - 2 the
+    // four rows' 4-byte words lie inside the image.
+    let one_i = _mm256_set1_epi32(1);
+    let off = _mm256_add_epi32(
+        _mm256_mullo_epi32(
+            _mm256_sub_epi32(iy, one_i),
+            _mm256_set1_epi32(stride as i32),
+        ),
+        _mm256_sub_epi32(ix, one_i),
+    );
+    let base = data.as_ptr().cast::<i32>();
+    let byte = _mm256_set1_epi32(0xff);
+    let mut acc = [_mm256_setzero_ps(); 4];
+    for (j, wy) in wy.iter().enumerate() {
+        let o = _mm256_add_epi32(off, _mm256_set1_epi32((j * stride) as i32));
+        let g = _mm256_i32gather_epi32::<1>(base, o);
+        let taps = [
+            _mm256_and_si256(g, byte),
+            _mm256_and_si256(_mm256_srli_epi32::<8>(g), byte),
+            _mm256_and_si256(_mm256_srli_epi32::<16>(g), byte),
+            _mm256_srli_epi32::<24>(g),
+        ];
+        for k in 0..4 {
+            let v = _mm256_mul_ps(_mm256_cvtepi32_ps(taps[k]), wx[k]);
+            acc[k] = _mm256_add_ps(acc[k], _mm256_mul_ps(v, *wy));
+        }
+    }
+    // bicubic_gray8's horizontal sum (a0 + a2) + (a1 + a3), then + 0.5, truncated and
+    // saturated to a byte.
+    let sum = _mm256_add_ps(_mm256_add_ps(acc[0], acc[2]), _mm256_add_ps(acc[1], acc[3]));
+    let r = _mm256_cvttps_epi32(_mm256_add_ps(sum, _mm256_set1_ps(0.5)));
+    let r = _mm256_packs_epi32(r, r);
+    let r = _mm256_packus_epi16(r, r);
+    let lo = _mm_cvtsi128_si32(_mm256_castsi256_si128(r)) as u32;
+    let hi = _mm_cvtsi128_si32(_mm256_extracti128_si256::<1>(r)) as u32;
+    out.copy_from_slice(&(u64::from(hi) << 32 | u64::from(lo)).to_le_bytes());
     true
 }
