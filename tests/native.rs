@@ -55,7 +55,7 @@ fn native_remap_matches_the_twin_for_every_format_interp_and_border() -> TestRes
 }
 
 /// 8-bit bilinear runs eight (AVX2) or four (SSE2) pixels at a time where all their
-/// footprints lie inside, one by one elsewhere, and gray 8-bit bicubic eight at a time (AVX2)
+/// footprints lie inside, one by one elsewhere, and 8-bit bicubic eight at a time (AVX2)
 /// or one by one: all must give the same bytes. The LUT's rows
 /// come in threes: row 3k holds points inside the image (the widest path), row 3k + 1 the same
 /// points with every eighth one moved outside (so its groups of eight fail and the first four
@@ -104,6 +104,7 @@ fn native_group_paths_equal_the_per_pixel_path() -> TestResult {
         (PixelFormat::Gray8, Interp::Bilinear),
         (PixelFormat::Rgba8, Interp::Bilinear),
         (PixelFormat::Gray8, Interp::Bicubic),
+        (PixelFormat::Rgba8, Interp::Bicubic),
     ];
     for (format, interp) in cases {
         let src = random_image(sw, sh, format, 41);

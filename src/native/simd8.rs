@@ -318,3 +318,112 @@ unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bo
     out.copy_from_slice(&(u64::from(hi) << 32 | u64::from(lo)).to_le_bytes());
     true
 }
+
+/// Samples `coords` of an RGBA 8-bit image into `out` by bicubic eight points at a time where
+/// all eight 4 x 4 footprints lie inside, calling `single(out, col, row)` for the points of the
+/// other groups. Returns the number of points done (a multiple of 8).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn bicubic_rgba8_avx2(
+    source: &Source<'_>,
+    out: &mut [u8],
+    coords: &[[f32; 2]],
+    single: impl Fn(&mut [u8], f32, f32),
+) -> usize {
+    let n = coords.len() / 8 * 8;
+    for (o, c) in out.chunks_exact_mut(32).zip(coords.chunks_exact(8)) {
+        let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
+            continue;
+        };
+        if !bicubic8_rgba(source, c, o) {
+            for (o, &[col, row]) in o.chunks_exact_mut(4).zip(c) {
+                single(o, col, row);
+            }
+        }
+    }
+    n
+}
+
+/// Bicubic of eight points of an RGBA 8-bit image into `out` (32 bytes) when all footprints
+/// lie inside; `false` (and `out` untouched) otherwise. The f32 operations of the per-pixel
+/// path (`Source::sample`) in the same order, per channel, with the eight points in lanes:
+/// per footprint row the taps' weighted sum left to right, then the rows' weighted sum top
+/// to bottom, rounded half up and saturated.
+#[inline(always)]
+unsafe fn bicubic8_rgba(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
+    let (w, h) = s.size();
+    let (data, stride) = (s.data(), s.stride());
+    if out.len() != 32 || data.len() > i32::MAX as usize || data.len() < h as usize * stride {
+        return false;
+    }
+    let (col, row) = load8(coords);
+    let one = _mm256_set1_ps(1.0);
+    let inside = _mm256_and_ps(
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_GE_OQ>(col, one),
+            _mm256_cmp_ps::<_CMP_GE_OQ>(row, one),
+        ),
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LT_OQ>(col, _mm256_set1_ps((w - 2) as f32)),
+            _mm256_cmp_ps::<_CMP_LT_OQ>(row, _mm256_set1_ps((h - 2) as f32)),
+        ),
+    );
+    if _mm256_movemask_ps(inside) != 0xff {
+        return false;
+    }
+    let (ix, iy) = (_mm256_cvttps_epi32(col), _mm256_cvttps_epi32(row));
+    let wx = cubic_weights8(_mm256_sub_ps(col, _mm256_cvtepi32_ps(ix)));
+    let wy = cubic_weights8(_mm256_sub_ps(row, _mm256_cvtepi32_ps(iy)));
+    // The footprint's top-left pixel (row iy - 1, column ix - 1); with 1 <= ix < w - 2 and
+    // 1 <= iy < h - 2 all sixteen 4-byte pixels lie inside the image.
+    let one_i = _mm256_set1_epi32(1);
+    let off = _mm256_add_epi32(
+        _mm256_mullo_epi32(
+            _mm256_sub_epi32(iy, one_i),
+            _mm256_set1_epi32(stride as i32),
+        ),
+        _mm256_slli_epi32::<2>(_mm256_sub_epi32(ix, one_i)),
+    );
+    let base = data.as_ptr().cast::<i32>();
+    let byte = _mm256_set1_epi32(0xff);
+    let channel = |g: __m256i, c: usize| {
+        _mm256_cvtepi32_ps(match c {
+            0 => _mm256_and_si256(g, byte),
+            1 => _mm256_and_si256(_mm256_srli_epi32::<8>(g), byte),
+            2 => _mm256_and_si256(_mm256_srli_epi32::<16>(g), byte),
+            _ => _mm256_srli_epi32::<24>(g),
+        })
+    };
+    let mut acc = [_mm256_setzero_ps(); 4];
+    for (j, wy) in wy.iter().enumerate() {
+        let mut rowacc = [_mm256_setzero_ps(); 4];
+        for (i, wx) in wx.iter().enumerate() {
+            let o = _mm256_add_epi32(off, _mm256_set1_epi32((j * stride + 4 * i) as i32));
+            let g = _mm256_i32gather_epi32::<1>(base, o);
+            for (c, a) in rowacc.iter_mut().enumerate() {
+                *a = _mm256_add_ps(*a, _mm256_mul_ps(*wx, channel(g, c)));
+            }
+        }
+        for (a, r) in acc.iter_mut().zip(&rowacc) {
+            *a = _mm256_add_ps(*a, _mm256_mul_ps(*wy, *r));
+        }
+    }
+    // (v + 0.5) truncated and saturated to 0..=255 per channel, then the channels of each
+    // point packed into its 4 bytes.
+    let (lo, hi) = (_mm256_setzero_si256(), _mm256_set1_epi32(255));
+    let q = |v: __m256| {
+        let r = _mm256_cvttps_epi32(_mm256_add_ps(v, _mm256_set1_ps(0.5)));
+        _mm256_max_epi32(_mm256_min_epi32(r, hi), lo)
+    };
+    let px = _mm256_or_si256(
+        _mm256_or_si256(q(acc[0]), _mm256_slli_epi32::<8>(q(acc[1]))),
+        _mm256_or_si256(
+            _mm256_slli_epi32::<16>(q(acc[2])),
+            _mm256_slli_epi32::<24>(q(acc[3])),
+        ),
+    );
+    _mm256_storeu_si256(out.as_mut_ptr().cast(), px);
+    true
+}
