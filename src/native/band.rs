@@ -108,16 +108,10 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 done += (coords.len() - done) / 4 * 4;
             }
             #[cfg(target_arch = "x86_64")]
-            if T::BYTES == 1 && C == 1 && I == BICUBIC && avx2 {
+            if T::BYTES == 1 && (C == 1 || C == 4) && I == BICUBIC && avx2 {
                 let single = |o: &mut [u8], col, row| pixel::<T, C, I>(&source, o, col, row);
                 // SAFETY: the CPU has AVX2 (detected at run time).
-                done = unsafe { super::simd8::bicubic_gray8_avx2(&source, out, coords, single) };
-            }
-            #[cfg(target_arch = "x86_64")]
-            if T::BYTES == 1 && C == 4 && I == BICUBIC && avx2 {
-                let single = |o: &mut [u8], col, row| pixel::<T, C, I>(&source, o, col, row);
-                // SAFETY: the CPU has AVX2 (detected at run time).
-                done = unsafe { super::simd8::bicubic_rgba8_avx2(&source, out, coords, single) };
+                done = unsafe { super::simd8::bicubic_u8_avx2::<C>(&source, out, coords, single) };
             }
             for (o, &[col, row]) in out[done * px..].chunks_exact_mut(px).zip(&coords[done..]) {
                 pixel::<T, C, I>(&source, o, col, row);

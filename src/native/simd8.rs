@@ -204,27 +204,33 @@ unsafe fn bilinear8<const C: usize>(
     true
 }
 
-/// Samples `coords` of a gray 8-bit image into `out` with [`Source::bicubic_gray8`] eight at a
-/// time where all eight 4 x 4 footprints lie inside, calling `single(out, col, row)` for the
-/// points of the other groups. Returns the number of points done (a multiple of 8).
+/// Samples `coords` of an 8-bit image with `C` = 1 (gray) or 4 (RGBA) channels into `out` by
+/// bicubic, eight points at a time where all eight 4 x 4 footprints lie inside, calling
+/// `single(out, col, row)` for the points of the other groups. Returns the number of points
+/// done (a multiple of 8).
 ///
 /// # Safety
 /// The CPU must have AVX2.
 #[target_feature(enable = "avx2")]
-pub(crate) unsafe fn bicubic_gray8_avx2(
+pub(crate) unsafe fn bicubic_u8_avx2<const C: usize>(
     source: &Source<'_>,
     out: &mut [u8],
     coords: &[[f32; 2]],
     single: impl Fn(&mut [u8], f32, f32),
 ) -> usize {
     let n = coords.len() / 8 * 8;
-    for (o, c) in out.chunks_exact_mut(8).zip(coords.chunks_exact(8)) {
+    for (o, c) in out.chunks_exact_mut(8 * C).zip(coords.chunks_exact(8)) {
         let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
             continue;
         };
-        if !bicubic8(source, c, o) {
-            for (o, &[col, row]) in o.iter_mut().zip(c) {
-                single(std::slice::from_mut(o), col, row);
+        let done = match C {
+            1 => bicubic8(source, c, o),
+            4 => bicubic8_rgba(source, c, o),
+            _ => false,
+        };
+        if !done {
+            for (o, &[col, row]) in o.chunks_exact_mut(C).zip(c) {
+                single(o, col, row);
             }
         }
     }
@@ -253,14 +259,19 @@ unsafe fn cubic_weights8(t: __m256) -> [__m256; 4] {
     ]
 }
 
-/// Bicubic of eight points of a gray 8-bit image into `out` (8 bytes) when all footprints
-/// lie inside (`bicubic_gray8`'s test); `false` (and `out` untouched) otherwise.
+/// A bicubic group of eight points of a `C`-byte-per-pixel image: the byte offset of each
+/// footprint's top-left pixel (row iy - 1, column ix - 1) and the horizontal and vertical
+/// weights, when all eight footprints lie inside (1 <= col < w - 2 and 1 <= row < h - 2, so
+/// every tap is inside the image) and the data fits 32-bit offsets; `None` otherwise.
 #[inline(always)]
-unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
+unsafe fn bicubic_group<const C: usize>(
+    s: &Source<'_>,
+    coords: &[[f32; 2]; 8],
+) -> Option<(__m256i, [__m256; 4], [__m256; 4])> {
     let (w, h) = s.size();
     let (data, stride) = (s.data(), s.stride());
-    if out.len() != 8 || data.len() > i32::MAX as usize || data.len() < h as usize * stride {
-        return false;
+    if data.len() > i32::MAX as usize || data.len() < h as usize * stride {
+        return None;
     }
     let (col, row) = load8(coords);
     let one = _mm256_set1_ps(1.0);
@@ -275,21 +286,30 @@ unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bo
         ),
     );
     if _mm256_movemask_ps(inside) != 0xff {
-        return false;
+        return None;
     }
     let (ix, iy) = (_mm256_cvttps_epi32(col), _mm256_cvttps_epi32(row));
     let wx = cubic_weights8(_mm256_sub_ps(col, _mm256_cvtepi32_ps(ix)));
     let wy = cubic_weights8(_mm256_sub_ps(row, _mm256_cvtepi32_ps(iy)));
-    // Row iy - 1's first tap (column ix - 1): with 1 <= ix < w - 2 and 1 <= iy < h - 2 the
-    // four rows' 4-byte words lie inside the image.
     let one_i = _mm256_set1_epi32(1);
     let off = _mm256_add_epi32(
         _mm256_mullo_epi32(
             _mm256_sub_epi32(iy, one_i),
             _mm256_set1_epi32(stride as i32),
         ),
-        _mm256_sub_epi32(ix, one_i),
+        _mm256_mullo_epi32(_mm256_sub_epi32(ix, one_i), _mm256_set1_epi32(C as i32)),
     );
+    Some((off, wx, wy))
+}
+
+/// Bicubic of eight points of a gray 8-bit image into `out` (8 bytes) when all footprints
+/// lie inside (`bicubic_gray8`'s test); `false` (and `out` untouched) otherwise.
+#[inline(always)]
+unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
+    let (data, stride) = (s.data(), s.stride());
+    let Some((off, wx, wy)) = bicubic_group::<1>(s, coords).filter(|_| out.len() == 8) else {
+        return false;
+    };
     let base = data.as_ptr().cast::<i32>();
     let byte = _mm256_set1_epi32(0xff);
     let mut acc = [_mm256_setzero_ps(); 4];
@@ -319,33 +339,6 @@ unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bo
     true
 }
 
-/// Samples `coords` of an RGBA 8-bit image into `out` by bicubic eight points at a time where
-/// all eight 4 x 4 footprints lie inside, calling `single(out, col, row)` for the points of the
-/// other groups. Returns the number of points done (a multiple of 8).
-///
-/// # Safety
-/// The CPU must have AVX2.
-#[target_feature(enable = "avx2")]
-pub(crate) unsafe fn bicubic_rgba8_avx2(
-    source: &Source<'_>,
-    out: &mut [u8],
-    coords: &[[f32; 2]],
-    single: impl Fn(&mut [u8], f32, f32),
-) -> usize {
-    let n = coords.len() / 8 * 8;
-    for (o, c) in out.chunks_exact_mut(32).zip(coords.chunks_exact(8)) {
-        let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
-            continue;
-        };
-        if !bicubic8_rgba(source, c, o) {
-            for (o, &[col, row]) in o.chunks_exact_mut(4).zip(c) {
-                single(o, col, row);
-            }
-        }
-    }
-    n
-}
-
 /// Bicubic of eight points of an RGBA 8-bit image into `out` (32 bytes) when all footprints
 /// lie inside; `false` (and `out` untouched) otherwise. The f32 operations of the per-pixel
 /// path (`Source::sample`) in the same order, per channel, with the eight points in lanes:
@@ -353,39 +346,10 @@ pub(crate) unsafe fn bicubic_rgba8_avx2(
 /// to bottom, rounded half up and saturated.
 #[inline(always)]
 unsafe fn bicubic8_rgba(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
-    let (w, h) = s.size();
     let (data, stride) = (s.data(), s.stride());
-    if out.len() != 32 || data.len() > i32::MAX as usize || data.len() < h as usize * stride {
+    let Some((off, wx, wy)) = bicubic_group::<4>(s, coords).filter(|_| out.len() == 32) else {
         return false;
-    }
-    let (col, row) = load8(coords);
-    let one = _mm256_set1_ps(1.0);
-    let inside = _mm256_and_ps(
-        _mm256_and_ps(
-            _mm256_cmp_ps::<_CMP_GE_OQ>(col, one),
-            _mm256_cmp_ps::<_CMP_GE_OQ>(row, one),
-        ),
-        _mm256_and_ps(
-            _mm256_cmp_ps::<_CMP_LT_OQ>(col, _mm256_set1_ps((w - 2) as f32)),
-            _mm256_cmp_ps::<_CMP_LT_OQ>(row, _mm256_set1_ps((h - 2) as f32)),
-        ),
-    );
-    if _mm256_movemask_ps(inside) != 0xff {
-        return false;
-    }
-    let (ix, iy) = (_mm256_cvttps_epi32(col), _mm256_cvttps_epi32(row));
-    let wx = cubic_weights8(_mm256_sub_ps(col, _mm256_cvtepi32_ps(ix)));
-    let wy = cubic_weights8(_mm256_sub_ps(row, _mm256_cvtepi32_ps(iy)));
-    // The footprint's top-left pixel (row iy - 1, column ix - 1); with 1 <= ix < w - 2 and
-    // 1 <= iy < h - 2 all sixteen 4-byte pixels lie inside the image.
-    let one_i = _mm256_set1_epi32(1);
-    let off = _mm256_add_epi32(
-        _mm256_mullo_epi32(
-            _mm256_sub_epi32(iy, one_i),
-            _mm256_set1_epi32(stride as i32),
-        ),
-        _mm256_slli_epi32::<2>(_mm256_sub_epi32(ix, one_i)),
-    );
+    };
     let base = data.as_ptr().cast::<i32>();
     let byte = _mm256_set1_epi32(0xff);
     let channel = |g: __m256i, c: usize| {
