@@ -29,6 +29,7 @@ pub mod image;
 pub mod io;
 pub mod lie;
 pub mod native;
+pub mod rig;
 pub mod view;
 
 pub use backend::Backend;
@@ -36,4 +37,5 @@ pub use camera::{OcamModel, Pinhole};
 pub use error::{Error, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 pub use lie::{Sim3, SE3, SO3};
+pub use rig::{OutputSurface, Rig, RigCamera};
 pub use view::{Projection, View, ViewKind};

@@ -1,5 +1,5 @@
 // Shared WGSL: output views as data. Kernels that use it declare
-// `var<uniform> view: ViewParams;` and `var<uniform> cam: OcamParams;`.
+// `var<uniform> view: ViewParams;` and `var<uniform> cam: OcamParams;`; needs common/trig.wgsl.
 
 struct ViewParams {
     rotation: mat3x3<f32>,  // virtual camera frame -> fisheye frame (OCamCalib axes)
@@ -19,28 +19,6 @@ const VIEW_PERSPECTIVE: u32 = 0u;   // k = (fx, fy, cx, cy), k2.x = skew
 const VIEW_CYLINDRICAL: u32 = 1u;   // k = (fx, fy, cx, cy)
 const VIEW_EQUIRECT: u32 = 2u;      // k = (lon_min, dlon, lat_max, dlat)
 const VIEW_PANORAMIC: u32 = 3u;     // k = (rmin, rmax, height, 0)
-
-// Cody-Waite split of pi/2 (cephes): q * DP1 and q * DP2 are exact for the small q used here.
-const PIO2_DP1: f32 = 1.5703125;
-const PIO2_DP2: f32 = 4.837512969970703125e-4;
-const PIO2_DP3: f32 = 7.54978995489188216e-8;
-
-// (sin x, cos x) to about 1 ulp for |x| up to a few thousand, with portable arithmetic only
-// (WGSL allows the built-ins an absolute error of 2^-11).
-fn sincos_accurate(x: f32) -> vec2<f32> {
-    let q = round(x / HALF_PI);
-    let r = ((x - q * PIO2_DP1) - q * PIO2_DP2) - q * PIO2_DP3;
-    let r2 = r * r;
-    let s = r + r * r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362880.0))));
-    let c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0))));
-    let quadrant = i32(q) & 3;
-    switch quadrant {
-        case 0 { return vec2(s, c); }
-        case 1 { return vec2(c, -s); }
-        case 2 { return vec2(-s, -c); }
-        default { return vec2(-c, s); }
-    }
-}
 
 // The ray of output pixel (col x, row y) in the virtual camera's OpenCV axes.
 fn view_ray_cv(x: u32, y: u32) -> vec3<f32> {

@@ -6,6 +6,7 @@ pub mod lut;
 pub mod points;
 pub(crate) mod readback;
 pub mod remap;
+pub mod rig;
 pub mod shaders;
 pub mod undistort;
 pub mod uniforms;

@@ -8,6 +8,8 @@ const CAMERA: &str = include_str!("../../shaders/common/camera.wgsl");
 const POINTS: &str = include_str!("../../shaders/common/points.wgsl");
 /// `shaders/common/view.wgsl`.
 const VIEW: &str = include_str!("../../shaders/common/view.wgsl");
+/// `shaders/common/trig.wgsl`: portable sin/cos (used by view.wgsl and the rig kernels).
+const TRIG: &str = include_str!("../../shaders/common/trig.wgsl");
 
 /// A compute kernel's name and complete WGSL source.
 #[derive(Debug, Clone, Copy)]
@@ -34,7 +36,13 @@ pub const UNPROJECT: KernelSource = KernelSource {
 /// The LUT generation kernel.
 pub const LUT: KernelSource = KernelSource {
     name: "lut",
-    parts: &[CONSTS, CAMERA, VIEW, include_str!("../../shaders/lut.wgsl")],
+    parts: &[
+        CONSTS,
+        CAMERA,
+        TRIG,
+        VIEW,
+        include_str!("../../shaders/lut.wgsl"),
+    ],
 };
 
 /// cam2world over a list of pixels.
@@ -65,6 +73,7 @@ pub const ALL: &[KernelSource] = &[
     WORLD2CAM_POINTS,
     REMAP,
     UNDISTORT,
+    RIG_MAP,
 ];
 
 /// `shaders/common/sample.wgsl`: border modes, nearest/bilinear/bicubic fetch, word stores.
@@ -82,8 +91,24 @@ pub const UNDISTORT: KernelSource = KernelSource {
     parts: &[
         CONSTS,
         CAMERA,
+        TRIG,
         VIEW,
         SAMPLE,
         include_str!("../../shaders/undistort.wgsl"),
+    ],
+};
+
+/// `shaders/common/rig.wgsl`: rig surfaces and one camera's view of them.
+const RIG: &str = include_str!("../../shaders/common/rig.wgsl");
+
+/// The rig camera map kernel (source pixel and blend weight per output pixel).
+pub const RIG_MAP: KernelSource = KernelSource {
+    name: "rig_map",
+    parts: &[
+        CONSTS,
+        CAMERA,
+        TRIG,
+        RIG,
+        include_str!("../../shaders/rig_map.wgsl"),
     ],
 };

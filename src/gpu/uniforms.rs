@@ -239,3 +239,120 @@ pub struct SampleParams {
     /// Border code (`BORDER_*`).
     pub border: u32,
 }
+
+/// Surface kinds in `RigParams.kind` (`shaders/common/rig.wgsl`).
+pub mod surface_kind {
+    /// The ground plane: k = (x_max, dx per row, y_max, dy per col), k2.x = z.
+    pub const BIRDSEYE: u32 = 0;
+    /// A sphere: k = (lon_min, dlon per col, lat_max, dlat per row), k2 = (centre, radius).
+    pub const EQUIRECT: u32 = 1;
+    /// A cylinder: k = (lon_min, dlon per col, h_max, dh per row), k2 = (centre, radius).
+    pub const CYLINDRICAL: u32 = 2;
+}
+
+/// `RigParams` in `shaders/common/rig.wgsl`: one rig camera and an output surface.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct RigParams {
+    /// Vehicle -> camera rotation R (OCamCalib camera axes).
+    pub rotation: Mat3Std140,
+    /// Vehicle -> camera translation t (metres), then padding.
+    pub translation: [f32; 4],
+    /// One of [`surface_kind`].
+    pub kind: u32,
+    /// Output width.
+    pub width: u32,
+    /// Output rows in this tile.
+    pub rows: u32,
+    /// First output row of this tile.
+    pub row0: u32,
+    /// 0 = invpol, 1 = exact.
+    pub method: u32,
+    /// Newton steps of the exact method.
+    pub newton_steps: u32,
+    /// The camera's image width.
+    pub src_width: u32,
+    /// The camera's image height.
+    pub src_height: u32,
+    /// The surface's parameters (see [`surface_kind`]).
+    pub k: [f32; 4],
+    /// More of the surface's parameters.
+    pub k2: [f32; 4],
+    /// (feather_px, angle_power, max_off_axis, 0).
+    pub blend: [f32; 4],
+}
+
+impl RigParams {
+    /// The f32 parameters of `camera` seeing `surface`, for output rows `row0 .. row0 + rows`.
+    pub fn new(
+        camera: &crate::rig::RigCamera,
+        surface: &crate::rig::OutputSurface,
+        blend: &crate::rig::BlendOptions,
+        projection: Projection,
+        row0: u32,
+        rows: u32,
+    ) -> Self {
+        use crate::rig::{OutputSurface, SurroundProjection};
+        let (w, h) = surface.size();
+        let (kind, k, k2) = match surface {
+            OutputSurface::Birdseye(b) => (
+                surface_kind::BIRDSEYE,
+                [
+                    b.x[1],
+                    (b.x[1] - b.x[0]) / f64::from(h),
+                    b.y[1],
+                    (b.y[1] - b.y[0]) / f64::from(w),
+                ],
+                [b.z, 0.0, 0.0, 0.0],
+            ),
+            OutputSurface::Surround(s) => {
+                let dlon = (s.lon[1] - s.lon[0]) / f64::from(w);
+                let centre = [s.centre.x, s.centre.y, s.centre.z, s.radius];
+                match s.projection {
+                    SurroundProjection::Equirect => (
+                        surface_kind::EQUIRECT,
+                        [
+                            s.lon[0],
+                            dlon,
+                            s.lat[1],
+                            (s.lat[1] - s.lat[0]) / f64::from(h),
+                        ],
+                        centre,
+                    ),
+                    SurroundProjection::Cylindrical => {
+                        let (h0, h1) = (s.lat[0].tan(), s.lat[1].tan());
+                        (
+                            surface_kind::CYLINDRICAL,
+                            [s.lon[0], dlon, h1, (h1 - h0) / f64::from(h)],
+                            centre,
+                        )
+                    }
+                }
+            }
+        };
+        let t = camera.pose.vehicle_to_camera().translation;
+        RigParams {
+            rotation: mat3(&camera.pose.vehicle_to_camera().rotation),
+            translation: [t.x as f32, t.y as f32, t.z as f32, 0.0],
+            kind,
+            width: w,
+            rows,
+            row0,
+            method: match projection {
+                Projection::Invpol => 0,
+                Projection::Exact => 1,
+            },
+            newton_steps: EXACT_NEWTON_STEPS,
+            src_width: camera.model.width,
+            src_height: camera.model.height,
+            k: k.map(|v| v as f32),
+            k2: k2.map(|v| v as f32),
+            blend: [
+                blend.feather_px as f32,
+                blend.angle_power as f32,
+                camera.max_off_axis as f32,
+                0.0,
+            ],
+        }
+    }
+}

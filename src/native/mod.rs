@@ -16,6 +16,7 @@
 mod band;
 mod lut;
 mod remap;
+mod rig;
 mod sample;
 mod texel;
 mod undistort;
@@ -23,6 +24,7 @@ mod unproject;
 
 pub use lut::lut;
 pub use remap::remap;
+pub use rig::rig_map;
 pub use undistort::undistort;
 pub use unproject::unproject_map;
 

@@ -1,0 +1,34 @@
+//! The native rig camera map: the f64 twin's per-pixel mapping, rows in parallel.
+
+use rayon::prelude::*;
+
+use crate::error::Result;
+use crate::image::RemapLut;
+use crate::rig::{map_row, BlendOptions, CameraMap, OutputSurface, RigCamera};
+use crate::view::Projection;
+
+/// [`crate::cpu::rig_map`] on every core (the same f64 mapping per pixel, stored in f32).
+pub fn rig_map(
+    camera: &RigCamera,
+    surface: &OutputSurface,
+    blend: &BlendOptions,
+    projection: Projection,
+) -> Result<CameraMap> {
+    camera.model.validate()?;
+    surface.validate()?;
+    blend.validate()?;
+    let exact = camera.model.exact_inverse();
+    let (w, h) = surface.size();
+    let mut entries = vec![([0f32; 2], 0f32); w as usize * h as usize];
+    entries
+        .par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(row, out)| {
+            map_row(camera, &exact, surface, blend, projection, row as u32, out)
+        });
+    let (map, weight) = entries.into_iter().unzip();
+    Ok(CameraMap {
+        lut: RemapLut::new(w, h, map)?,
+        weight,
+    })
+}
