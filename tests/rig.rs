@@ -107,13 +107,6 @@ fn birdseye_reproduces_the_ground_texture() -> TestResult {
             };
             let out = omniwarp::rig::render(&backend, &rig, &surface, &images, &opts)?;
             let (db, n) = covered_psnr(&out, &truth);
-            if std::env::var("RIG_DUMP").is_ok() {
-                omniwarp::io::image::write(&out.image, "/tmp/rig_be.png")?;
-                omniwarp::io::image::write(&truth, "/tmp/rig_truth.png")?;
-                for (i, im) in images.iter().enumerate() {
-                    omniwarp::io::image::write(im, format!("/tmp/rig_cam{i}.png"))?;
-                }
-            }
             let total = u64::from(b.width * b.height);
             println!(
                 "bird's-eye {}x{} ({projection:?}, {}): PSNR {db:.2} dB over {n} of {total} covered pixels",
@@ -394,5 +387,152 @@ fn render_rejects_bad_inputs() -> TestResult {
     let e = omniwarp::rig::render(&Backend::Cpu, &rig, &surface, &mixed, &Default::default())
         .unwrap_err();
     assert!(e.to_string().contains("camera `left` is Gray8"), "{e}");
+    Ok(())
+}
+
+/// The bundled rig file against the cameras it was generated from: its four pose formats
+/// (forward-left-up yaw/pitch/roll and quaternion, OpenCV 4x4 vehicle-to-camera, OCamCalib
+/// 3x3) give the same vehicle-to-camera motions to this tolerance (the file's decimals).
+const BUNDLED_POSE_TOL: f64 = 1e-12;
+
+fn bundled_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/synthetic_rig")
+}
+
+#[test]
+fn the_bundled_rig_has_the_synthetic_poses_and_reproduces_its_ground() -> TestResult {
+    let dir = bundled_dir();
+    let rig = omniwarp::rig::read(dir.join("rig.toml"))?;
+    assert_eq!(rig.cameras.len(), rig_scene::CAMERAS.len());
+    for (cam, spec) in rig.cameras.iter().zip(&rig_scene::CAMERAS) {
+        assert_eq!(cam.name, spec.name);
+        let (a, b) = (
+            cam.pose.vehicle_to_camera().matrix(),
+            spec.pose().vehicle_to_camera().matrix(),
+        );
+        let err = (a - b)
+            .to_cols_array()
+            .iter()
+            .fold(0f64, |m, v| m.max(v.abs()));
+        println!("bundled camera {}: pose differs by {err:.1e}", cam.name);
+        assert!(
+            err <= BUNDLED_POSE_TOL,
+            "{}: file pose {a} vs {b}",
+            cam.name
+        );
+        assert!((cam.max_off_axis - rig_scene::MAX_OFF_AXIS_DEG.to_radians()).abs() < 1e-12);
+    }
+    let images = rig
+        .cameras
+        .iter()
+        .map(|c| omniwarp::io::image::read(dir.join(format!("{}.png", c.name))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let b = rig.birdseye.ok_or("the bundled rig has a [birdseye]")?;
+    let truth = rig_scene::render_ground_truth(b.x, b.y, b.width, b.height);
+    let surface = OutputSurface::Birdseye(b);
+    let out = omniwarp::rig::render(
+        &Backend::Native,
+        &rig,
+        &surface,
+        &images,
+        &Default::default(),
+    )?;
+    let (db, n) = covered_psnr(&out, &truth);
+    println!(
+        "bundled rig bird's-eye {}x{}: PSNR {db:.2} dB over {n} covered pixels",
+        b.width, b.height
+    );
+    assert!(db >= MIN_PSNR_DB, "PSNR {db:.2} dB < {MIN_PSNR_DB}");
+    Ok(())
+}
+
+const GOOD_CAMERA: &str = r#"
+[[camera]]
+name = "front"
+calib = "fisheye.txt"
+[camera.camera_to_vehicle]
+axes = "flu"
+translation = [2.3, 0.0, 0.9]
+ypr_deg = [0.0, 35.0, 0.0]
+"#;
+
+#[test]
+fn rig_file_errors_name_the_file_and_the_key() -> TestResult {
+    let dir = bundled_dir();
+    let parse = |text: &str| omniwarp::rig::parse_str(text, "my_rig.toml", &dir);
+    let rig = parse(GOOD_CAMERA)?;
+    assert_eq!(rig.cameras.len(), 1);
+    let cases: [(&str, String, &[&str]); 10] = [
+        (
+            "unknown key",
+            GOOD_CAMERA.replace("calib =", "colour = 1\ncalib ="),
+            &["line 4", "unknown field `colour`"],
+        ),
+        (
+            "non-orthonormal rotation",
+            GOOD_CAMERA.replace(
+                "ypr_deg = [0.0, 35.0, 0.0]",
+                "rotation = [[1, 0, 0], [0, 1, 0], [0, 0.2, 1]]",
+            ),
+            &["camera[0] `front`.camera_to_vehicle: rotation: matrix is not a rotation"],
+        ),
+        (
+            "missing calibration",
+            GOOD_CAMERA.replace("fisheye.txt", "nope.txt"),
+            &["camera[0] `front`: calib:", "nope.txt"],
+        ),
+        (
+            "bad bottom row",
+            GOOD_CAMERA.replace(
+                "translation = [2.3, 0.0, 0.9]\nypr_deg = [0.0, 35.0, 0.0]",
+                "matrix = [[1, 0, 0, 1], [0, 1, 0, 2], [0, 0, 1, 3], [0, 0, 1, 1]]",
+            ),
+            &["camera_to_vehicle: matrix: bottom row"],
+        ),
+        (
+            "matrix with a translation",
+            GOOD_CAMERA.replace(
+                "ypr_deg = [0.0, 35.0, 0.0]",
+                "matrix = [[1, 0, 0, 1], [0, 1, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1]]",
+            ),
+            &["matrix: give the 4x4 matrix alone"],
+        ),
+        (
+            "two poses",
+            format!("{GOOD_CAMERA}[camera.vehicle_to_camera]\ntranslation = [0, 0, 0]\nrotvec = [0, 0, 0]\n"),
+            &["camera[0] `front`: give camera_to_vehicle or vehicle_to_camera, not both"],
+        ),
+        (
+            "two rotations",
+            GOOD_CAMERA.replace("ypr_deg", "rotvec = [0, 0, 0]\nypr_deg"),
+            &["exactly one rotation", "found 2"],
+        ),
+        (
+            "unknown axes",
+            GOOD_CAMERA.replace("\"flu\"", "\"enu\""),
+            &["line 6", "unknown variant `enu`"],
+        ),
+        (
+            "duplicate name",
+            format!("{GOOD_CAMERA}{GOOD_CAMERA}"),
+            &["camera[1] `front`: name: another camera has this name"],
+        ),
+        (
+            "size and resolution",
+            format!("{GOOD_CAMERA}[birdseye]\nsize = [100, 100]\npixels_per_metre = 10\n"),
+            &["[birdseye]", "not both"],
+        ),
+    ];
+    for (what, text, wants) in &cases {
+        let e = match parse(text) {
+            Ok(_) => return Err(format!("{what}: parsed without error").into()),
+            Err(e) => e.to_string(),
+        };
+        println!("{what}: {e}");
+        assert!(e.starts_with("my_rig.toml: "), "{what}: {e}");
+        for want in *wants {
+            assert!(e.contains(want), "{what}: {e:?} lacks {want:?}");
+        }
+    }
     Ok(())
 }

@@ -179,12 +179,10 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>, base: impl AsRef<Path>) -
             }
         }
         .map_err(|m| {
-            let which = if c.camera_to_vehicle.is_some() {
-                ".camera_to_vehicle"
-            } else if c.vehicle_to_camera.is_some() {
-                ".vehicle_to_camera"
-            } else {
-                ""
+            let which = match (&c.camera_to_vehicle, &c.vehicle_to_camera) {
+                (Some(_), None) => ".camera_to_vehicle",
+                (None, Some(_)) => ".vehicle_to_camera",
+                _ => "",
             };
             bad(format!("{key}{which}: {m}"))
         })?;
