@@ -9,6 +9,7 @@ mod bench;
 mod demo;
 mod info;
 mod points;
+mod rig;
 mod viewargs;
 mod warp;
 
@@ -45,6 +46,8 @@ enum Command {
     Undistort(warp::UndistortArgs),
     /// Sample an image through a LUT .npy.
     Remap(warp::RemapArgs),
+    /// Compose a multi-camera rig's images into a bird's-eye view or a surround panorama.
+    Rig(rig::RigArgs),
     /// List the GPU adapters this machine offers.
     Devices,
     /// Time the standard workloads (LUT, remap, fused undistortion, ...) on this machine.
@@ -190,6 +193,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Lut(a) => warp::lut(a),
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
+        Command::Rig(a) => rig::run(a),
     }
 }
 

@@ -1,0 +1,257 @@
+//! `rig`: a multi-camera rig's images composed into a bird's-eye view or a surround panorama.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use omniwarp::image::{Interp, SampleOptions};
+use omniwarp::rig::{Birdseye, OutputSurface, Rig, RigOptions, Surround, SurroundProjection};
+
+use crate::warp::{parse_size, InterpArg, MethodArg, Size};
+use crate::{open_backend, BackendArg, UsageError};
+
+/// Which output of the rig to render.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OutputKind {
+    /// The ground plane seen from above.
+    Birdseye,
+    /// A 360° panorama around a point of the vehicle.
+    Surround,
+}
+
+/// The surround projection on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ProjectionArg {
+    /// Azimuth x elevation on a sphere.
+    Equirect,
+    /// Azimuth x height on a vertical cylinder.
+    Cylindrical,
+}
+
+#[derive(Debug, Args)]
+pub struct RigArgs {
+    /// The rig file (TOML: cameras, calibrations, poses, outputs; see README, Rigs).
+    #[arg(long, value_name = "FILE")]
+    rig: PathBuf,
+    /// One image per camera, in the rig file's camera order.
+    #[arg(value_name = "IMAGES", required = true)]
+    images: Vec<PathBuf>,
+    /// The output image (PNG, JPEG or TIFF by extension).
+    #[arg(short, long, value_name = "OUT")]
+    output: PathBuf,
+    /// What to render; default: birdseye, or surround when the file has only a [surround].
+    #[arg(long = "view", value_enum, value_name = "KIND")]
+    kind: Option<OutputKind>,
+    /// Output size WxH (keeps the extent: bird's-eye pixels need not be square).
+    #[arg(long, value_parser = parse_size, value_name = "WxH")]
+    size: Option<Size>,
+    /// Bird's-eye: forward extent MIN,MAX (metres).
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
+    x: Option<String>,
+    /// Bird's-eye: lateral extent MIN,MAX (metres, left > 0).
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
+    y: Option<String>,
+    /// Bird's-eye: the ground plane's height in the vehicle frame (metres).
+    #[arg(long, value_name = "Z", allow_hyphen_values = true)]
+    z: Option<f64>,
+    /// Bird's-eye: pixels per metre (instead of --size).
+    #[arg(long, value_name = "N")]
+    ppm: Option<f64>,
+    /// Surround: equirect or cylindrical.
+    #[arg(long, value_enum)]
+    projection: Option<ProjectionArg>,
+    /// Surround: the projection surface's radius (metres).
+    #[arg(long, value_name = "R")]
+    radius: Option<f64>,
+    /// Surround: its centre X,Y,Z in the vehicle frame (metres).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    centre: Option<String>,
+    /// Surround: azimuth range MIN,MAX (degrees, 0 = forward, > 0 right).
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
+    lon: Option<String>,
+    /// Surround: elevation range MIN,MAX (degrees).
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
+    lat: Option<String>,
+    /// world2cam method.
+    #[arg(long, value_enum, default_value_t)]
+    method: MethodArg,
+    /// Interpolation.
+    #[arg(long, value_enum, default_value_t)]
+    interp: InterpArg,
+    /// Value of output pixels no camera sees, in the images' units (one value or one per channel).
+    #[arg(long, value_name = "V", default_value = "0")]
+    fill: String,
+    /// Also write a mask: 255 where some camera sees the output pixel.
+    #[arg(long, value_name = "FILE.png")]
+    mask_out: Option<PathBuf>,
+    /// Where the work runs.
+    #[arg(long, value_enum, default_value_t)]
+    backend: BackendArg,
+}
+
+fn usage(msg: impl Into<String>) -> anyhow::Error {
+    UsageError(msg.into()).into()
+}
+
+fn numbers<const N: usize>(flag: &str, s: &str) -> anyhow::Result<[f64; N]> {
+    let v: Option<Vec<f64>> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect();
+    v.and_then(|v| v.try_into().ok()).ok_or_else(|| {
+        usage(format!(
+            "{flag} {s:?}: expected {N} comma-separated numbers"
+        ))
+    })
+}
+
+impl RigArgs {
+    fn birdseye(&self, rig: &Rig) -> anyhow::Result<Birdseye> {
+        let base = match rig.birdseye {
+            Some(b) => b,
+            None => rig.default_birdseye()?,
+        };
+        let x = self.x.as_deref().map(|s| numbers("--x", s)).transpose()?;
+        let y = self.y.as_deref().map(|s| numbers("--y", s)).transpose()?;
+        let (x, y, z) = (
+            x.unwrap_or(base.x),
+            y.unwrap_or(base.y),
+            self.z.unwrap_or(base.z),
+        );
+        Ok(match (self.size, self.ppm) {
+            (Some(_), Some(_)) => return Err(usage("give --size or --ppm, not both")),
+            (Some(s), None) => Birdseye::new(z, x, y, s.width, s.height)?,
+            (None, Some(ppm)) => Birdseye::with_resolution(z, x, y, ppm)?,
+            // Keep the file's pixel size over a new extent.
+            (None, None) => {
+                let ppm = f64::from(base.height) / (base.x[1] - base.x[0]);
+                Birdseye::with_resolution(z, x, y, ppm)?
+            }
+        })
+    }
+
+    fn surround(&self, rig: &Rig) -> anyhow::Result<Surround> {
+        let mut s = rig.surround.unwrap_or_else(|| rig.default_surround());
+        if let Some(p) = self.projection {
+            s.projection = match p {
+                ProjectionArg::Equirect => SurroundProjection::Equirect,
+                ProjectionArg::Cylindrical => SurroundProjection::Cylindrical,
+            };
+        }
+        if let Some(r) = self.radius {
+            s.radius = r;
+        }
+        if let Some(c) = &self.centre {
+            s.centre = glam::DVec3::from_array(numbers("--centre", c)?);
+        }
+        if let Some(l) = &self.lon {
+            s.lon = numbers("--lon", l)?.map(f64::to_radians);
+        }
+        if let Some(l) = &self.lat {
+            s.lat = numbers("--lat", l)?.map(f64::to_radians);
+        }
+        if let Some(size) = self.size {
+            (s.width, s.height) = (size.width, size.height);
+        }
+        s.validate()?;
+        Ok(s)
+    }
+
+    fn fill(&self) -> anyhow::Result<[f64; 4]> {
+        let v: Option<Vec<f64>> = self
+            .fill
+            .split(',')
+            .map(|t| t.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+            .collect();
+        match v.as_deref() {
+            Some(&[v]) => Ok([v; 4]),
+            Some(&[a, b, c]) => Ok([a, b, c, 255.0]),
+            Some(&[a, b, c, d]) => Ok([a, b, c, d]),
+            _ => Err(usage(format!(
+                "--fill {:?}: give 1, 3 or 4 numbers",
+                self.fill
+            ))),
+        }
+    }
+}
+
+pub fn run(a: RigArgs) -> anyhow::Result<()> {
+    let rig = omniwarp::rig::read(&a.rig)?;
+    if a.images.len() != rig.cameras.len() {
+        let names: Vec<_> = rig.cameras.iter().map(|c| c.name.as_str()).collect();
+        return Err(usage(format!(
+            "{} images for the {} cameras of {} ({}): give one per camera, in this order",
+            a.images.len(),
+            rig.cameras.len(),
+            a.rig.display(),
+            names.join(", ")
+        )));
+    }
+    let kind = a
+        .kind
+        .unwrap_or(if rig.birdseye.is_none() && rig.surround.is_some() {
+            OutputKind::Surround
+        } else {
+            OutputKind::Birdseye
+        });
+    let surround_only = a.projection.is_some()
+        || a.radius.is_some()
+        || a.centre.is_some()
+        || a.lon.is_some()
+        || a.lat.is_some();
+    let birdseye_only = a.x.is_some() || a.y.is_some() || a.z.is_some() || a.ppm.is_some();
+    let surface = match kind {
+        OutputKind::Birdseye if surround_only => {
+            return Err(usage(
+                "--projection, --radius, --centre, --lon and --lat apply to --view surround",
+            ))
+        }
+        OutputKind::Surround if birdseye_only => {
+            return Err(usage("--x, --y, --z and --ppm apply to --view birdseye"))
+        }
+        OutputKind::Birdseye => OutputSurface::Birdseye(a.birdseye(&rig)?),
+        OutputKind::Surround => OutputSurface::Surround(a.surround(&rig)?),
+    };
+    let fill = a.fill()?;
+    for img in &a.images {
+        if std::fs::canonicalize(img).ok() == std::fs::canonicalize(&a.output).ok() && img.exists()
+        {
+            anyhow::bail!(
+                "{}: the output would overwrite an input",
+                a.output.display()
+            );
+        }
+    }
+    let images = a
+        .images
+        .iter()
+        .map(omniwarp::io::image::read)
+        .collect::<Result<Vec<_>, _>>()?;
+    let opts = RigOptions {
+        projection: a.method.into(),
+        sample: SampleOptions {
+            interp: match a.interp {
+                InterpArg::Nearest => Interp::Nearest,
+                InterpArg::Bilinear => Interp::Bilinear,
+                InterpArg::Bicubic => Interp::Bicubic,
+            },
+            fill,
+            ..Default::default()
+        },
+    };
+    let opened = open_backend(a.backend)?;
+    let out = omniwarp::rig::render(&opened.backend(), &rig, &surface, &images, &opts)
+        .with_context(|| format!("rendering {}", a.rig.display()))?;
+    omniwarp::io::image::write(&out.image, &a.output)?;
+    if let Some(path) = &a.mask_out {
+        let (w, h) = surface.size();
+        let mask: Vec<u8> = out
+            .weight_sum
+            .iter()
+            .map(|&s| if s > 0.0 { 255 } else { 0 })
+            .collect();
+        let img = omniwarp::ImageBuf::from_bytes(w, h, omniwarp::PixelFormat::Gray8, mask)?;
+        omniwarp::io::image::write(&img, path)?;
+    }
+    Ok(())
+}
