@@ -7,7 +7,7 @@ use std::mem::{offset_of, size_of};
 
 use omniwarp::gpu::shaders;
 use omniwarp::gpu::uniforms::{
-    OcamParams, PointsParams, SampleParams, UnprojectParams, ViewParams,
+    OcamParams, PointsParams, RigParams, SampleParams, UnprojectParams, ViewParams,
 };
 use omniwarp::SO3;
 
@@ -100,6 +100,7 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
     let remap = parse(&shaders::REMAP)?;
     let lut = parse(&shaders::LUT)?;
     let points = parse(&shaders::WORLD2CAM_POINTS)?;
+    let rig_map = parse(&shaders::RIG_MAP)?;
     let checks = [
         (
             &unproject,
@@ -144,6 +145,25 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 _pad,
                 k,
                 k2
+            }),
+        ),
+        (
+            &rig_map,
+            "RigParams",
+            rust_layout!(RigParams {
+                rotation,
+                translation,
+                kind,
+                width,
+                rows,
+                row0,
+                method,
+                newton_steps,
+                src_width,
+                src_height,
+                k,
+                k2,
+                blend
             }),
         ),
         (

@@ -78,7 +78,8 @@ impl RigCamera {
     ) -> Option<(DVec2, f64)> {
         let p = self.pose.vehicle_point_to_camera(p_vehicle);
         let off_axis = p.x.hypot(p.y).atan2(-p.z);
-        if !(off_axis < self.max_off_axis) {
+        // NaN (a non-finite point) fails the comparison too.
+        if off_axis.partial_cmp(&self.max_off_axis) != Some(std::cmp::Ordering::Less) {
             return None;
         }
         let px = match projection {
