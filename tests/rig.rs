@@ -7,6 +7,8 @@ mod common;
 #[path = "common/rig_scene.rs"]
 mod rig_scene;
 
+use std::path::Path;
+
 use glam::{DVec2, DVec3};
 use omniwarp::rig::{
     Birdseye, OutputSurface, Rig, RigOptions, RigRender, Surround, SurroundProjection,
@@ -534,5 +536,46 @@ fn rig_file_errors_name_the_file_and_the_key() -> TestResult {
             assert!(e.contains(want), "{what}: {e:?} lacks {want:?}");
         }
     }
+    Ok(())
+}
+
+#[test]
+fn the_readme_rig_file_parses() -> TestResult {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md"))?;
+    let rigs = readme
+        .split("## Rigs")
+        .nth(1)
+        .ok_or("README has a Rigs section")?;
+    let block = rigs
+        .split("```toml\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .ok_or("the Rigs section has a toml block")?;
+    let text = block
+        .replace("front.txt", "fisheye.txt")
+        .replace("rear.txt", "fisheye.txt");
+    let rig = omniwarp::rig::parse_str(&text, "README.md", bundled_dir())?;
+    assert_eq!(rig.cameras.len(), 2);
+    let rear = rig.cameras[1].pose;
+    let centre = rear.camera_centre_in_vehicle();
+    assert!(
+        centre.distance(DVec3::new(-2.3, 0.0, 1.0)) < 1e-12,
+        "rear centre {centre}"
+    );
+    // It looks straight back: its optical axis (-z in OCamCalib axes) is -x of the vehicle.
+    let axis = rear.camera_direction_to_vehicle(DVec3::new(0.0, 0.0, -1.0));
+    assert!(
+        axis.distance(DVec3::new(-1.0, 0.0, 0.0)) < 1e-12,
+        "rear axis {axis}"
+    );
+    let front_axis = rig.cameras[0]
+        .pose
+        .camera_direction_to_vehicle(DVec3::new(0.0, 0.0, -1.0));
+    let down = 35f64.to_radians();
+    assert!(
+        front_axis.distance(DVec3::new(down.cos(), 0.0, -down.sin())) < 1e-12,
+        "front axis {front_axis}"
+    );
+    assert!(rig.birdseye.is_some() && rig.surround.is_some());
     Ok(())
 }
