@@ -17,6 +17,7 @@ mod band;
 mod invpol;
 mod lut;
 mod remap;
+mod rig;
 mod sample;
 #[cfg(target_arch = "x86_64")]
 mod simd4;
@@ -28,6 +29,7 @@ mod unproject;
 
 pub use lut::lut;
 pub use remap::remap;
+pub use rig::rig_map;
 pub use undistort::undistort;
 pub use unproject::unproject_map;
 
