@@ -1,39 +1,17 @@
 //! Vehicle ↔ camera transforms and the OCamCalib ↔ OpenCV axis change.
 
-use std::error::Error;
+mod common;
 
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DVec3};
 use omniwarp::lie::{ocam_from_opencv, opencv_from_ocam, CameraPose, SE3, SO3};
 use proptest::prelude::*;
 
-type TestResult = Result<(), Box<dyn Error>>;
+use common::lie::{check, rotation, vec3, TestResult};
 
 /// Point round trips with coordinates up to ≈ 100 m: a few hundred ulps.
 const POINT_TOL: f64 = 1e-12;
 /// The axis change is built from 1/√2, so its entries are exact up to a few ulps.
 const AXIS_TOL: f64 = 1e-15;
-
-fn check(ok: bool, what: impl FnOnce() -> String) -> TestResult {
-    if ok {
-        Ok(())
-    } else {
-        Err(what().into())
-    }
-}
-
-fn vec3(r: f64) -> impl Strategy<Value = DVec3> {
-    (-r..r, -r..r, -r..r).prop_map(|(x, y, z)| DVec3::new(x, y, z))
-}
-
-fn rotation() -> impl Strategy<Value = SO3> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_filter_map(
-        "quaternion too short",
-        |(x, y, z, w)| {
-            let q = DQuat::from_xyzw(x, y, z, w);
-            (q.length() > 0.1).then(|| SO3::from_quat(q).ok()).flatten()
-        },
-    )
-}
 
 fn pose() -> impl Strategy<Value = CameraPose> {
     (rotation(), vec3(5.0)).prop_map(|(r, t)| CameraPose::from_vehicle_to_camera(SE3::new(r, t)))

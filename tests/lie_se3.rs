@@ -1,14 +1,15 @@
 //! SE(3) axioms and edge cases (after the Sophus / manif test suites).
 
-use std::error::Error;
+mod common;
+
 use std::f64::consts::PI;
 
-use glam::{DMat3, DMat4, DQuat, DVec3, DVec4};
+use glam::{DMat3, DMat4, DVec3, DVec4};
 use omniwarp::lie::{LieError, Twist, SE3, SO3};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
-type TestResult = Result<(), Box<dyn Error>>;
+use common::lie::{check, mat_vec, max_abs4, rotation, unit_axis, vec3, TestResult};
 
 /// Round trips: a few hundred ulps of quantities up to ≈ 30 (|v| ≤ 17, |t| ≤ 17 · ‖V‖).
 const ROUND_TRIP_TOL: f64 = 1e-11;
@@ -17,20 +18,6 @@ const GROUP_TOL: f64 = 1e-12;
 /// Interpolation endpoints: t = 0 is exact up to rounding, t = 1 one exp/log round trip.
 const INTERP_TOL: f64 = 1e-11;
 
-fn check(ok: bool, what: impl FnOnce() -> String) -> TestResult {
-    if ok {
-        Ok(())
-    } else {
-        Err(what().into())
-    }
-}
-
-fn max_abs4(m: DMat4) -> f64 {
-    m.to_cols_array()
-        .iter()
-        .fold(0.0, |acc, x| acc.max(x.abs()))
-}
-
 /// Distance used in the checks: rotation angle plus translation gap.
 fn gap(a: &SE3, b: &SE3) -> f64 {
     a.rotation.angle_to(&b.rotation) + (a.translation - b.translation).length()
@@ -38,40 +25,6 @@ fn gap(a: &SE3, b: &SE3) -> f64 {
 
 fn twist_gap(a: &Twist, b: &Twist) -> f64 {
     (a.v - b.v).length() + (a.w - b.w).length()
-}
-
-fn mat6_mul_twist(m: &[[f64; 6]; 6], xi: &Twist) -> Twist {
-    let x = xi.to_array();
-    let mut out = [0.0; 6];
-    for (o, row) in out.iter_mut().zip(m.iter()) {
-        *o = row.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
-    }
-    Twist::from_array(out)
-}
-
-fn unit_axis() -> impl Strategy<Value = DVec3> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_map(|(x, y, z)| {
-        let v = DVec3::new(x, y, z);
-        if v.length() > 1e-3 {
-            v.normalize()
-        } else {
-            DVec3::X
-        }
-    })
-}
-
-fn vec3(r: f64) -> impl Strategy<Value = DVec3> {
-    (-r..r, -r..r, -r..r).prop_map(|(x, y, z)| DVec3::new(x, y, z))
-}
-
-fn rotation() -> impl Strategy<Value = SO3> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_filter_map(
-        "quaternion too short",
-        |(x, y, z, w)| {
-            let q = DQuat::from_xyzw(x, y, z, w);
-            (q.length() > 0.1).then(|| SO3::from_quat(q).ok()).flatten()
-        },
-    )
 }
 
 fn se3() -> impl Strategy<Value = SE3> {
@@ -327,7 +280,7 @@ proptest! {
 
     #[test]
     fn adjoint_conjugates_hat(a in se3(), xi in twist(PI)) {
-        let lhs = mat6_mul_twist(&a.adjoint(), &xi).hat();
+        let lhs = Twist::from_array(mat_vec(&a.adjoint(), &xi.to_array())).hat();
         let rhs = a.matrix() * xi.hat() * a.inverse().matrix();
         prop_assert!(max_abs4(lhs - rhs) < 10.0 * GROUP_TOL,
             "(Ad ξ)^: expected T ξ^ T⁻¹ = {}, got {}", rhs, lhs);

@@ -1,14 +1,17 @@
 //! Sim(3): the closed form of W against quadrature, and group axioms.
 
-use std::error::Error;
+mod common;
+
 use std::f64::consts::PI;
 
-use glam::{DMat3, DMat4, DQuat, DVec3};
+use glam::{DMat3, DMat4, DVec3};
 use omniwarp::lie::{LieError, Sim3, SimTwist, Twist, SE3, SO3};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
-type TestResult = Result<(), Box<dyn Error>>;
+use common::lie::{
+    check, mat_vec, max_abs, max_abs4, rotation, rotation_vector, unit_axis, vec3, TestResult,
+};
 
 /// Simpson steps for the reference integral W = ∫₀¹ e^{στ} exp(τ w^) dτ.
 const SIMPSON_STEPS: usize = 2000;
@@ -24,26 +27,6 @@ const BRANCH_TOL: f64 = 1e-13;
 const ROUND_TRIP_TOL: f64 = 1e-10;
 /// Group identities on entries up to ≈ 600 (scale e³, translations ≤ 10 · e³).
 const GROUP_TOL: f64 = 1e-11;
-
-fn check(ok: bool, what: impl FnOnce() -> String) -> TestResult {
-    if ok {
-        Ok(())
-    } else {
-        Err(what().into())
-    }
-}
-
-fn max_abs(m: DMat3) -> f64 {
-    m.to_cols_array()
-        .iter()
-        .fold(0.0, |acc, x| acc.max(x.abs()))
-}
-
-fn max_abs4(m: DMat4) -> f64 {
-    m.to_cols_array()
-        .iter()
-        .fold(0.0, |acc, x| acc.max(x.abs()))
-}
 
 fn gap(a: &Sim3, b: &Sim3) -> f64 {
     a.rotation.angle_to(&b.rotation)
@@ -78,40 +61,6 @@ fn check_w_against_quadrature(sigma: f64, omega: DVec3) -> Result<(), String> {
             "W(σ = {sigma}, w = {omega}): quadrature gives {q}, closed form {w} (error {err:e})"
         ))
     }
-}
-
-fn mat7_mul(m: &[[f64; 7]; 7], xi: &SimTwist) -> SimTwist {
-    let x = xi.to_array();
-    let mut out = [0.0; 7];
-    for (o, row) in out.iter_mut().zip(m.iter()) {
-        *o = row.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
-    }
-    SimTwist::from_array(out)
-}
-
-fn unit_axis() -> impl Strategy<Value = DVec3> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_map(|(x, y, z)| {
-        let v = DVec3::new(x, y, z);
-        if v.length() > 1e-3 {
-            v.normalize()
-        } else {
-            DVec3::X
-        }
-    })
-}
-
-fn vec3(r: f64) -> impl Strategy<Value = DVec3> {
-    (-r..r, -r..r, -r..r).prop_map(|(x, y, z)| DVec3::new(x, y, z))
-}
-
-fn rotation() -> impl Strategy<Value = SO3> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_filter_map(
-        "quaternion too short",
-        |(x, y, z, w)| {
-            let q = DQuat::from_xyzw(x, y, z, w);
-            (q.length() > 0.1).then(|| SO3::from_quat(q).ok()).flatten()
-        },
-    )
 }
 
 fn sim3() -> impl Strategy<Value = Sim3> {
@@ -341,8 +290,7 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(1000))]
 
     #[test]
-    fn w_matches_quadrature(sigma in -3.0..3.0f64, omega in (unit_axis(), 0.0..PI)
-                                .prop_map(|(a, t)| a * t)) {
+    fn w_matches_quadrature(sigma in -3.0..3.0f64, omega in rotation_vector(PI)) {
         check_w_against_quadrature(sigma, omega).map_err(TestCaseError::fail)?;
     }
 
@@ -406,7 +354,7 @@ proptest! {
 
     #[test]
     fn adjoint_conjugates_hat(a in sim3(), xi in sim_twist(PI)) {
-        let lhs = mat7_mul(&a.adjoint(), &xi).hat();
+        let lhs = SimTwist::from_array(mat_vec(&a.adjoint(), &xi.to_array())).hat();
         let rhs = a.matrix() * xi.hat() * a.inverse().matrix();
         prop_assert!(max_abs4(lhs - rhs) < GROUP_TOL * 10.0,
             "(Ad ξ)^: expected T ξ^ T⁻¹ = {}, got {}", rhs, lhs);

@@ -1,6 +1,7 @@
 //! SO(3) axioms and edge cases (after the Sophus / manif test suites).
 
-use std::error::Error;
+mod common;
+
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use glam::{DMat3, DQuat, DVec3};
@@ -8,7 +9,7 @@ use omniwarp::lie::{LieError, SO3};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
-type TestResult = Result<(), Box<dyn Error>>;
+use common::lie::{check, max_abs, rotation, rotation_vector, vec3, TestResult};
 
 /// Round trips of rotation vectors (|ω| ≤ π): a few hundred ulps of π (ε·π ≈ 7e-16).
 const ROUND_TRIP_TOL: f64 = 1e-12;
@@ -30,20 +31,6 @@ const EULER_TOL: f64 = 1e-11;
 /// Rotation reconstructed from Euler angles near gimbal lock: the worst case of the
 /// two branches is ≈ √ε ≈ 1.5e-8.
 const GIMBAL_TOL: f64 = 5e-8;
-
-fn max_abs(m: DMat3) -> f64 {
-    m.to_cols_array()
-        .iter()
-        .fold(0.0, |acc, x| acc.max(x.abs()))
-}
-
-fn check(ok: bool, what: impl FnOnce() -> String) -> TestResult {
-    if ok {
-        Ok(())
-    } else {
-        Err(what().into())
-    }
-}
 
 fn axes() -> Vec<DVec3> {
     vec![
@@ -70,36 +57,6 @@ fn left_jacobian_series(omega: DVec3) -> DMat3 {
         sum += term;
     }
     sum
-}
-
-fn unit_axis() -> impl Strategy<Value = DVec3> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_map(|(x, y, z)| {
-        let v = DVec3::new(x, y, z);
-        if v.length() > 1e-3 {
-            v.normalize()
-        } else {
-            DVec3::X
-        }
-    })
-}
-
-/// Rotation vectors with angle uniform in [0, max_angle).
-fn rotation_vector(max_angle: f64) -> impl Strategy<Value = DVec3> {
-    (unit_axis(), 0.0..max_angle).prop_map(|(a, t)| a * t)
-}
-
-fn rotation() -> impl Strategy<Value = SO3> {
-    (-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64).prop_filter_map(
-        "quaternion too short",
-        |(x, y, z, w)| {
-            let q = DQuat::from_xyzw(x, y, z, w);
-            (q.length() > 0.1).then(|| SO3::from_quat(q).ok()).flatten()
-        },
-    )
-}
-
-fn point() -> impl Strategy<Value = DVec3> {
-    (-10.0..10.0f64, -10.0..10.0f64, -10.0..10.0f64).prop_map(|(x, y, z)| DVec3::new(x, y, z))
 }
 
 fn rx(a: f64) -> DMat3 {
@@ -541,7 +498,7 @@ proptest! {
     }
 
     #[test]
-    fn composition_and_action_match_matrices(a in rotation(), b in rotation(), p in point()) {
+    fn composition_and_action_match_matrices(a in rotation(), b in rotation(), p in vec3(10.0)) {
         let prod = (a * b).matrix();
         let expected = a.matrix() * b.matrix();
         prop_assert!(max_abs(prod - expected) < GROUP_TOL,
@@ -553,7 +510,7 @@ proptest! {
     }
 
     #[test]
-    fn adjoint_conjugates_hat(r in rotation(), w in point()) {
+    fn adjoint_conjugates_hat(r in rotation(), w in vec3(10.0)) {
         let lhs = SO3::hat(r.adjoint() * w);
         let rhs = r.matrix() * SO3::hat(w) * r.matrix().transpose();
         prop_assert!(max_abs(lhs - rhs) < 10.0 * GROUP_TOL,
@@ -611,7 +568,7 @@ proptest! {
     }
 
     #[test]
-    fn quaternion_round_trip(r in rotation(), p in point()) {
+    fn quaternion_round_trip(r in rotation(), p in vec3(10.0)) {
         let q = r.to_quat();
         prop_assert!((q.length() - 1.0).abs() < 1e-15, "to_quat not unit: {}", q.length());
         let back = SO3::from_quat(q).map_err(|e| TestCaseError::fail(e.to_string()))?;

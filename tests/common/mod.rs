@@ -1,6 +1,8 @@
-//! Shared test support: the GPU context for GPU tests.
+//! Shared test support: the GPU context for GPU tests; `lie` and `sampling` hold the helpers of
+//! the Lie group and sampling tests.
 #![allow(dead_code)]
 
+pub mod lie;
 pub mod sampling;
 
 use std::sync::OnceLock;
