@@ -1,16 +1,29 @@
-//! Pans a virtual pinhole camera across the bundled fisheye photo, one small PNG per frame.
+//! A virtual pan/tilt (PTZ) camera on the bundled fisheye photo: a pose path of yaw / pitch
+//! keyframes, interpolated on SO3, drives a frame loop that undistorts one frame per step.
 //!
 //! `cargo run --release --example virtual_pan` writes `omniwarp-examples/pan/frame_00.png` ..
-//! `frame_11.png`, panning left to right (yaw +60° to -60°; yaw > 0 turns left, as the CLI's
-//! `--yaw`), on the GPU when there is an adapter.
+//! `frame_23.png`: the camera pans from 60° left to 60° right while tilting down and back up
+//! (yaw > 0 turns left, pitch > 0 looks down, as the CLI's `--yaw` / `--pitch`), on the GPU
+//! when there is an adapter, else on the native CPU path. The same path as a CSV file drives
+//! `omniwarp stream --path` (see the README).
 
 use std::time::Instant;
 
-use glam::DVec3;
 use omniwarp::gpu::GpuContext;
-use omniwarp::{Backend, Pinhole, Projection, SampleOptions, View, SO3};
+use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, PosePath};
+use omniwarp::{Backend, Pinhole, Projection, View};
 
-const FRAMES: u32 = 12;
+/// Frames rendered, at FPS frames per second of path time.
+const FRAMES: u64 = 24;
+const FPS: f64 = 8.0;
+
+/// The PTZ move: t (s), yaw, pitch, roll (degrees), as `omniwarp stream --path` reads it.
+const PATH_CSV: &str = "\
+t,yaw,pitch,roll
+0.0,60,0,0
+1.5,0,35,0
+3.0,-60,0,0
+";
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = omniwarp::assets::sample_model();
@@ -27,34 +40,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         width,
         height,
     )?;
+    let path = PosePath::parse_csv(PATH_CSV, "<virtual_pan path>")?;
+    let mut config = FrameLoopConfig::new(&model, &view, photo.format);
+    config.projection = Projection::Exact;
+    let mut frames = FrameLoop::new(backend, &config)?;
     let dir = std::path::Path::new("omniwarp-examples").join("pan");
     std::fs::create_dir_all(&dir)?;
 
-    // A view's rotation takes the virtual camera's frame to the fisheye's, both in OCamCalib
-    // axes (x down, y right, optical axis -z). Yaw turns about the vertical: a turn to the left
-    // is a negative rotation about the downward x axis.
     let started = Instant::now();
+    let write =
+        |index: u64, image: &omniwarp::ImageBuf| -> Result<(), Box<dyn std::error::Error>> {
+            let p = dir.join(format!("frame_{index:02}.png"));
+            omniwarp::io::image::write(image, &p)?;
+            println!(
+                "frame {index:2} (t {:.2} s): {}",
+                frame_time(index, FPS),
+                p.display()
+            );
+            Ok(())
+        };
+    // A live camera would deliver a new photo each frame; here the same photo is panned over.
     for i in 0..FRAMES {
-        let yaw = 60.0 - 120.0 * f64::from(i) / f64::from(FRAMES - 1);
-        let rotation = SO3::from_axis_angle(DVec3::X, -yaw.to_radians());
-        let t = Instant::now();
-        let frame = backend.undistort(
-            &model,
-            &view.rotated(rotation),
-            Projection::Exact,
-            &photo,
-            &SampleOptions::default(),
-        )?;
-        let ms = t.elapsed().as_secs_f64() * 1e3;
-        let path = dir.join(format!("frame_{i:02}.png"));
-        omniwarp::io::image::write(&frame, &path)?;
-        println!(
-            "frame {i:2}: yaw {yaw:+6.1}°  {ms:6.1} ms  {}",
-            path.display()
-        );
+        let rotation = path.rotation_at(frame_time(i, FPS));
+        if let Some(out) = frames.submit(&photo, rotation)? {
+            write(out.index, &out.image)?;
+            frames.recycle(out.image);
+        }
+    }
+    while let Some(out) = frames.next_output()? {
+        write(out.index, &out.image)?;
     }
     println!(
-        "{FRAMES} frames of {width}x{height} in {:.2} s (undistort and PNG write)",
+        "{FRAMES} frames of {width}x{height} in {:.2} s (frame loop and PNG writes)",
         started.elapsed().as_secs_f64()
     );
     Ok(())

@@ -29,6 +29,7 @@ pub mod image;
 pub mod io;
 pub mod lie;
 pub mod native;
+pub mod realtime;
 pub mod view;
 
 pub use backend::Backend;

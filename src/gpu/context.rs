@@ -1,6 +1,7 @@
 //! Adapter selection and the one device shared by all kernels.
 
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 use crate::error::{Error, Result};
@@ -82,6 +83,27 @@ pub struct GpuContext {
     pipelines: Mutex<HashMap<PipelineKey, Arc<wgpu::ComputePipeline>>>,
     pool: Mutex<HashMap<(u64, u32), Vec<wgpu::Buffer>>>,
     errors: Arc<Mutex<Vec<String>>>,
+    counters: Counters,
+}
+
+/// How many GPU objects a context has created: the frame loop's tests assert that none are
+/// created after its first frame.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GpuStats {
+    /// Pipelines compiled (pipeline-cache misses).
+    pub pipelines_compiled: u64,
+    /// Buffers created (pool misses, uniforms and buffers owned by callers).
+    pub buffers_created: u64,
+    /// Bind groups created.
+    pub bind_groups_created: u64,
+}
+
+/// The atomic counters behind [`GpuStats`].
+#[derive(Debug, Default)]
+struct Counters {
+    pipelines: AtomicU64,
+    buffers: AtomicU64,
+    bind_groups: AtomicU64,
 }
 
 /// A compiled pipeline: kernel name and its override constants (name, value bits).
@@ -188,6 +210,7 @@ impl GpuContext {
             pipelines: Mutex::default(),
             pool: Mutex::default(),
             errors,
+            counters: Counters::default(),
         })
     }
 
@@ -199,6 +222,31 @@ impl GpuContext {
     /// The largest storage buffer binding kernels use, in bytes; larger work is tiled.
     pub fn binding_limit(&self) -> u64 {
         self.binding_limit
+    }
+
+    /// How many pipelines, buffers and bind groups this context has created so far.
+    pub fn stats(&self) -> GpuStats {
+        GpuStats {
+            pipelines_compiled: self.counters.pipelines.load(Ordering::Relaxed),
+            buffers_created: self.counters.buffers.load(Ordering::Relaxed),
+            bind_groups_created: self.counters.bind_groups.load(Ordering::Relaxed),
+        }
+    }
+
+    /// A new buffer of `size` bytes and `usage` (counted in [`GpuStats::buffers_created`]).
+    pub(crate) fn create_buffer(
+        &self,
+        label: &str,
+        size: u64,
+        usage: wgpu::BufferUsages,
+    ) -> wgpu::Buffer {
+        self.counters.buffers.fetch_add(1, Ordering::Relaxed);
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage,
+            mapped_at_creation: false,
+        })
     }
 
     /// A buffer of exactly `size` bytes and `usage`, reused from earlier calls when possible.
@@ -213,14 +261,7 @@ impl GpuContext {
             .lock()
             .ok()
             .and_then(|mut p| p.get_mut(&(size, usage.bits())).and_then(Vec::pop));
-        let buffer = reused.unwrap_or_else(|| {
-            self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage,
-                mapped_at_creation: false,
-            })
-        });
+        let buffer = reused.unwrap_or_else(|| self.create_buffer(label, size, usage));
         PooledBuffer {
             ctx: self,
             buffer: Some(buffer),
@@ -230,6 +271,7 @@ impl GpuContext {
     /// A uniform buffer holding `value`.
     pub(crate) fn uniform<T: bytemuck::Pod>(&self, label: &str, value: &T) -> wgpu::Buffer {
         use wgpu::util::DeviceExt;
+        self.counters.buffers.fetch_add(1, Ordering::Relaxed);
         self.device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some(label),
@@ -252,6 +294,7 @@ impl GpuContext {
                 resource: b.as_entire_binding(),
             })
             .collect();
+        self.counters.bind_groups.fetch_add(1, Ordering::Relaxed);
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: None,
             layout: &pipeline.get_bind_group_layout(0),
@@ -304,6 +347,7 @@ impl GpuContext {
                 label: Some(name),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             });
+        self.counters.pipelines.fetch_add(1, Ordering::Relaxed);
         let pipeline = Arc::new(self.device.create_compute_pipeline(
             &wgpu::ComputePipelineDescriptor {
                 label: Some(name),

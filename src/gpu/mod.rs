@@ -11,5 +11,5 @@ pub mod undistort;
 pub mod uniforms;
 
 pub use context::{
-    list_adapters, AdapterSummary, GpuContext, GpuOptions, ADAPTER_ENV, NO_ADAPTER_HINT,
+    list_adapters, AdapterSummary, GpuContext, GpuOptions, GpuStats, ADAPTER_ENV, NO_ADAPTER_HINT,
 };

@@ -41,7 +41,7 @@ pub(crate) const fn group_shape(f: PixelFormat) -> (u32, u32) {
 }
 
 /// `FMT_*` in sample.wgsl.
-const fn format_code(f: PixelFormat) -> u32 {
+pub(crate) const fn format_code(f: PixelFormat) -> u32 {
     match f {
         PixelFormat::Gray8 => 0,
         PixelFormat::Rgb8 => 1,
@@ -53,7 +53,7 @@ const fn format_code(f: PixelFormat) -> u32 {
 }
 
 /// `INTERP_*` in sample.wgsl.
-const fn interp_code(i: Interp) -> u32 {
+pub(crate) const fn interp_code(i: Interp) -> u32 {
     match i {
         Interp::Nearest => 0,
         Interp::Bilinear => 1,
@@ -62,7 +62,7 @@ const fn interp_code(i: Interp) -> u32 {
 }
 
 /// `BORDER_*` in sample.wgsl.
-const fn border_code(b: Border) -> u32 {
+pub(crate) const fn border_code(b: Border) -> u32 {
     match b {
         Border::Constant => 0,
         Border::Replicate => 1,
@@ -113,7 +113,7 @@ pub(crate) struct Band {
 }
 
 /// Bytes rounded up to whole u32 words.
-const fn align4(n: u64) -> u64 {
+pub(crate) const fn align4(n: u64) -> u64 {
     n.div_ceil(4) * 4
 }
 
@@ -313,7 +313,7 @@ pub(crate) fn run_sampler<'c>(ctx: &'c GpuContext, job: &SamplerJob<'_, 'c>) -> 
 
 /// Writes `bytes` to the start of `buf` (whose size is `bytes` rounded up to whole words),
 /// zero-padding the last word.
-fn write_padded(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: &[u8]) {
+pub(crate) fn write_padded(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: &[u8]) {
     let whole = bytes.len() / 4 * 4;
     if whole > 0 {
         ctx.queue.write_buffer(buf, 0, &bytes[..whole]);

@@ -141,12 +141,24 @@ impl<'a> Mapper<'a> {
 pub fn lut(model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
     model.validate()?;
     crate::image::check_size("output size", view.width, view.height)?;
+    let mut map = Vec::new();
+    lut_into(model, view, projection, &mut map);
+    RemapLut::new(view.width, view.height, map)
+}
+
+/// The LUT entries of `view` (a validated model, a checked size) into `map`, resized to the
+/// view's pixel count: [`lut`] for callers that reuse the table, e.g. the frame loop.
+pub(crate) fn lut_into(
+    model: &OcamModel,
+    view: &View,
+    projection: Projection,
+    map: &mut Vec<[f32; 2]>,
+) {
     let exact = model.exact_inverse();
     let mapper = Mapper::new(model, &exact, view, projection);
     let w = view.width as usize;
-    let mut map = vec![[0.0f32; 2]; w * view.height as usize];
+    map.resize(w * view.height as usize, [0.0f32; 2]);
     map.par_chunks_mut(w * BAND_ROWS)
         .enumerate()
         .for_each(|(b, band)| mapper.rows(b * BAND_ROWS, band));
-    RemapLut::new(view.width, view.height, map)
 }

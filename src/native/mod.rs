@@ -22,8 +22,10 @@ mod undistort;
 mod unproject;
 
 pub use lut::lut;
+pub(crate) use lut::lut_into;
 pub use remap::remap;
 pub use undistort::undistort;
+pub(crate) use undistort::{remap_into, undistort_into};
 pub use unproject::unproject_map;
 
 /// The number of worker threads the native backend uses (rayon's global pool).

@@ -22,15 +22,34 @@ pub fn undistort(
     check_image("source image", src)?;
     crate::image::check_size("output size", view.width, view.height)?;
     model.validate()?;
+    let mut out = ImageBuf::new(view.width, view.height, src.format)?;
+    undistort_into(model, view, projection, src, opts, &mut out);
+    Ok(out)
+}
+
+/// [`undistort`] into `out` (already checked: `view`'s size, `src`'s format, holding what a
+/// Transparent border keeps) for callers that reuse their output, e.g. the frame loop.
+pub(crate) fn undistort_into(
+    model: &OcamModel,
+    view: &View,
+    projection: Projection,
+    src: &ImageBuf,
+    opts: &SampleOptions,
+    out: &mut ImageBuf,
+) {
     let exact = model.exact_inverse();
     let mapper = Mapper::new(model, &exact, view, projection);
-    let mut out = ImageBuf::new(view.width, view.height, src.format)?;
-    band::run(
-        src,
-        &Map::View(&mapper),
-        view.width as usize,
-        opts,
-        &mut out,
-    );
-    Ok(out)
+    band::run(src, &Map::View(&mapper), view.width as usize, opts, out);
+}
+
+/// Samples `src` through the LUT entries `map` (`out`'s size, row-major) into `out`, as
+/// [`super::remap`] after its checks (the frame loop's LUT mode with a reused output).
+pub(crate) fn remap_into(
+    src: &ImageBuf,
+    map: &[[f32; 2]],
+    opts: &SampleOptions,
+    out: &mut ImageBuf,
+) {
+    let width = out.width as usize;
+    band::run(src, &Map::Table(map), width, opts, out);
 }

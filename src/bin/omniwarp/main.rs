@@ -9,6 +9,7 @@ mod bench;
 mod demo;
 mod info;
 mod points;
+mod stream;
 mod viewargs;
 mod warp;
 
@@ -45,6 +46,9 @@ enum Command {
     Undistort(warp::UndistortArgs),
     /// Sample an image through a LUT .npy.
     Remap(warp::RemapArgs),
+    /// Undistort a stream of raw frames (stdin -> stdout, as ffmpeg's rawvideo), the view
+    /// turned along a pose path frame by frame.
+    Stream(stream::StreamArgs),
     /// List the GPU adapters this machine offers.
     Devices,
     /// Time the standard workloads (LUT, remap, fused undistortion, ...) on this machine.
@@ -190,6 +194,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Lut(a) => warp::lut(a),
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
+        Command::Stream(a) => stream::run(a),
     }
 }
 

@@ -413,6 +413,11 @@ impl ViewArgs {
         Ok(vec![(None, view)])
     }
 
+    /// Sets the output size used when `--size` was not given (`stream`: the frame size).
+    pub fn default_size(&mut self, width: u32, height: u32) {
+        self.size.get_or_insert(Size { width, height });
+    }
+
     /// Whether `--mask-out` or `--view-json` was asked for.
     pub fn wants_side_outputs(&self) -> bool {
         self.mask_out.is_some() || self.view_json.is_some()

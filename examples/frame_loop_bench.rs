@@ -1,0 +1,131 @@
+//! Frames per second of the frame loop: RGB8 frames of the bundled 185° lens (scaled so its
+//! image circle fills the frame's height, as `omniwarp bench`'s workloads), undistorted into a
+//! 90° perspective view of the same size whose pan changes every frame, against the one-shot
+//! calls a loop without the frame loop would make.
+//!
+//! `cargo run --release --example frame_loop_bench [-- --frames N --sizes 1920x1080,3840x2160
+//! --backends gpu,native --depth 2]`: for each size, backend and mode (fused, lut) it times
+//! N frames (after 2 warm-up frames) and prints frames/s.
+
+use std::time::Instant;
+
+use omniwarp::gpu::{GpuContext, GpuOptions};
+use omniwarp::image::{ImageBuf, PixelFormat};
+use omniwarp::realtime::{FrameLoop, FrameLoopConfig, LoopMode};
+use omniwarp::view::rotation_from_ypr;
+use omniwarp::{Backend, OcamModel, Pinhole, View};
+
+/// Frames not timed at the start of each run.
+const WARMUP: usize = 2;
+
+fn model(w: u32, h: u32) -> omniwarp::Result<OcamModel> {
+    let sample = omniwarp::assets::sample_model();
+    let m = sample.scaled(f64::from(h) / f64::from(sample.height), w, h)?;
+    let m = OcamModel {
+        yc: m.yc + (f64::from(w) - f64::from(h)) / 2.0,
+        ..m
+    };
+    m.validate()?;
+    Ok(m)
+}
+
+fn noise(w: u32, h: u32) -> omniwarp::Result<ImageBuf> {
+    let mut img = ImageBuf::new(w, h, PixelFormat::Rgb8)?;
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    for b in img.data.iter_mut() {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        *b = (x >> 24) as u8;
+    }
+    Ok(img)
+}
+
+fn arg(name: &str) -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1).cloned())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let frames: usize = arg("--frames").map_or(Ok(10), |s| s.parse())?;
+    let depth: usize = arg("--depth").map_or(Ok(2), |s| s.parse())?;
+    let sizes = arg("--sizes").unwrap_or_else(|| "1920x1080,3840x2160".into());
+    let backends = arg("--backends").unwrap_or_else(|| "gpu,native".into());
+    let gpu = if backends.contains("gpu") {
+        Some(GpuContext::new(&GpuOptions::default())?)
+    } else {
+        None
+    };
+    println!("| size | backend | mode | frame loop (frames/s) | one-shot calls (frames/s) |");
+    println!("|---|---|---|---|---|");
+    for size in sizes.split(',') {
+        let (w, h) = size.split_once('x').ok_or("--sizes: WxH,...")?;
+        let (w, h): (u32, u32) = (w.parse()?, h.parse()?);
+        let model = model(w, h)?;
+        let src = noise(w, h)?;
+        let view = View::pinhole(Pinhole::from_hfov(w, h, 90f64.to_radians())?, w, h)?;
+        let mut list: Vec<Backend<'_>> = vec![];
+        if let Some(ctx) = &gpu {
+            list.push(Backend::Gpu(ctx));
+        }
+        if backends.contains("native") {
+            list.push(Backend::Native);
+        }
+        for backend in list {
+            for mode in [LoopMode::Fused, LoopMode::Lut] {
+                let mut config = FrameLoopConfig::new(&model, &view, PixelFormat::Rgb8);
+                config.mode = mode;
+                config.depth = depth;
+                let pose = |k: usize| rotation_from_ypr((k as f64 * 0.5).to_radians(), 0.1, 0.0);
+                // The frame loop, frames overlapping up to `depth`.
+                let mut fl = FrameLoop::new(backend, &config)?;
+                let mut t0 = Instant::now();
+                for k in 0..WARMUP + frames {
+                    if k == WARMUP {
+                        while let Some(out) = fl.next_output()? {
+                            fl.recycle(out.image);
+                        }
+                        t0 = Instant::now();
+                    }
+                    if let Some(out) = fl.submit(&src, pose(k))? {
+                        fl.recycle(out.image);
+                    }
+                }
+                while let Some(out) = fl.next_output()? {
+                    fl.recycle(out.image);
+                }
+                let looped = frames as f64 / t0.elapsed().as_secs_f64();
+                // One-shot calls per frame (new buffers and bind groups each time, no overlap).
+                let mut t1 = Instant::now();
+                for k in 0..WARMUP + frames {
+                    if k == WARMUP {
+                        t1 = Instant::now();
+                    }
+                    let v = view.rotated(pose(k));
+                    let _out = match mode {
+                        LoopMode::Fused => backend.undistort(
+                            &model,
+                            &v,
+                            config.projection,
+                            &src,
+                            &config.sample,
+                        )?,
+                        LoopMode::Lut => {
+                            let lut = backend.lut(&model, &v, config.projection)?;
+                            backend.remap(&src, &lut, &config.sample, None)?
+                        }
+                    };
+                }
+                let once = frames as f64 / t1.elapsed().as_secs_f64();
+                let name = match backend {
+                    Backend::Gpu(ctx) => ctx.adapter().name.clone(),
+                    other => other.name(),
+                };
+                println!("| {w}x{h} | {name} | {mode:?} | {looped:.2} | {once:.2} |");
+            }
+        }
+    }
+    Ok(())
+}

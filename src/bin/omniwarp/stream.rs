@@ -1,0 +1,312 @@
+//! `omniwarp stream`: raw frames on stdin, undistorted raw frames on stdout, the view turned
+//! along a pose path frame by frame. A reader thread and a writer thread around the frame loop
+//! let I/O overlap the compute.
+
+use std::io::{ErrorKind, Read, Write};
+use std::path::PathBuf;
+use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use omniwarp::image::{ImageBuf, PixelFormat};
+use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, LoopMode, PosePath, MAX_DEPTH};
+use omniwarp::OcamModel;
+
+use crate::viewargs::ViewArgs;
+use crate::warp::{parse_size, SampleArgs, Size};
+use crate::{open_backend, BackendArg, UsageError};
+
+/// Raw pixel formats, named as ffmpeg's `-pix_fmt`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum PixFmt {
+    /// 8-bit gray, 1 byte per pixel.
+    Gray,
+    /// 8-bit RGB, 3 bytes per pixel.
+    #[default]
+    Rgb24,
+    /// 8-bit RGBA, 4 bytes per pixel.
+    Rgba,
+}
+
+impl From<PixFmt> for PixelFormat {
+    fn from(p: PixFmt) -> Self {
+        match p {
+            PixFmt::Gray => PixelFormat::Gray8,
+            PixFmt::Rgb24 => PixelFormat::Rgb8,
+            PixFmt::Rgba => PixelFormat::Rgba8,
+        }
+    }
+}
+
+/// How each frame is mapped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum ModeArg {
+    /// The fused kernel: mapping and sampling in one pass, no LUT.
+    #[default]
+    Fused,
+    /// Regenerate the LUT every frame, then remap through it.
+    Lut,
+}
+
+/// Arguments of `omniwarp stream`.
+#[derive(Debug, Args)]
+#[command(
+    mut_arg("size", |a| a
+        .long("out-size")
+        .help("Output size WxH (width x height); default: the frame size")),
+    after_help = "\
+Reads raw frames (rows top to bottom, pixels packed, no header: what `ffmpeg -f rawvideo \
+-pix_fmt rgb24 -` writes) from stdin and writes undistorted raw frames of the same pixel format \
+to stdout, nothing else. Frame n (0-based) is shown at time n / --fps through the pose path: the \
+path's orientation (--path keyframes, or --pan-rate) turns the view, applied before the fixed \
+--yaw/--pitch/--roll/--rotvec rotation (so --pan-rate adds to the yaw). The stream ends cleanly \
+at the end of input; a short last frame is an error naming its (0-based) number. \
+Example: ffmpeg -i in.mp4 -f rawvideo -pix_fmt rgb24 - | omniwarp stream --calib calib.txt \
+--pan-rate 10 --out-size 960x540 | ffplay -f rawvideo -pixel_format rgb24 -video_size 960x540 -"
+)]
+pub struct StreamArgs {
+    /// The OCamCalib calibration file (calib_results.txt).
+    #[arg(long, value_name = "FILE")]
+    calib: PathBuf,
+    /// Input frame size WxH; default: the calibration's. A size of the calibration's aspect
+    /// ratio uses the calibration scaled to it.
+    #[arg(id = "frame_size", long = "size", value_name = "WxH", value_parser = parse_size)]
+    frame_size: Option<Size>,
+    /// Pixel format of the input and output frames (ffmpeg's -pix_fmt names).
+    #[arg(long, value_enum, default_value_t)]
+    pix_fmt: PixFmt,
+    #[command(flatten)]
+    view: ViewArgs,
+    #[command(flatten)]
+    sample: SampleArgs,
+    /// Keyframes of the virtual camera's orientation (CSV with a header `t,yaw,pitch,roll`,
+    /// `t,rx,ry,rz` or `t,rx,ry,rz,tx,ty,tz`; see the README), interpolated on SO3 / SE3.
+    #[arg(long, value_name = "FILE.csv", conflicts_with = "pan_rate")]
+    path: Option<PathBuf>,
+    /// Pan at a constant rate, degrees per second (> 0 turns left).
+    #[arg(long, value_name = "DEG/S", allow_hyphen_values = true)]
+    pan_rate: Option<f64>,
+    /// Frame rate of the input, for the frame times of the pose path.
+    #[arg(long, value_name = "FPS", default_value_t = 30.0)]
+    fps: f64,
+    /// Fused kernel, or LUT then remap, per frame.
+    #[arg(long, value_enum, default_value_t)]
+    mode: ModeArg,
+    /// Frames in flight on the GPU (1 to 3).
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    depth: usize,
+    /// Where the work runs.
+    #[arg(long, value_enum, default_value_t)]
+    backend: BackendArg,
+    /// A summary (frames, frames/s) on stderr at the end.
+    #[arg(short, long)]
+    verbose: bool,
+}
+
+/// What the reader thread sends.
+enum Input {
+    Frame(ImageBuf),
+    /// The input ended inside frame `index`.
+    Short {
+        index: u64,
+        got: usize,
+        want: usize,
+    },
+    Failed(std::io::Error),
+}
+
+/// Reads as much of `buf` as the input holds; the number of bytes read.
+fn read_full(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match r.read(&mut buf[got..]) {
+            Ok(0) => break,
+            Ok(n) => got += n,
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(got)
+}
+
+/// The calibration for frames of `size`: the calibration's own size, or one of the same
+/// aspect ratio (the calibration scaled to it).
+fn model_for(model: OcamModel, size: Option<Size>) -> anyhow::Result<OcamModel> {
+    let Some(s) = size else { return Ok(model) };
+    if (s.width, s.height) == (model.width, model.height) {
+        return Ok(model);
+    }
+    if u64::from(s.width) * u64::from(model.height) != u64::from(s.height) * u64::from(model.width)
+    {
+        return Err(UsageError(format!(
+            "--size {}x{}: the calibration is for {}x{} frames (give that size, or one of the \
+             same aspect ratio)",
+            s.width, s.height, model.width, model.height
+        ))
+        .into());
+    }
+    let scale = f64::from(s.width) / f64::from(model.width);
+    Ok(model.scaled(scale, s.width, s.height)?)
+}
+
+pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
+    if a.view.wants_side_outputs() {
+        return Err(UsageError("--mask-out and --view-json do not apply to stream".into()).into());
+    }
+    if !(a.fps.is_finite() && a.fps > 0.0) {
+        return Err(UsageError(format!("--fps {}: must be > 0", a.fps)).into());
+    }
+    if !(1..=MAX_DEPTH).contains(&a.depth) {
+        return Err(UsageError(format!("--depth {}: must be 1 to {MAX_DEPTH}", a.depth)).into());
+    }
+    let path = match (&a.path, a.pan_rate) {
+        (Some(p), _) => Some(PosePath::read_csv(p)?),
+        (None, Some(rate)) => {
+            Some(PosePath::pan_rate(rate).map_err(|e| UsageError(e.to_string()))?)
+        }
+        (None, None) => None,
+    };
+    let model = model_for(omniwarp::io::ocamcalib::read(&a.calib)?, a.frame_size)?;
+    a.view.default_size(model.width, model.height);
+    let mut views = a.view.views(&model)?;
+    if views.len() != 1 {
+        return Err(
+            UsageError("--faces does not apply to stream (one view per frame)".into()).into(),
+        );
+    }
+    let (_, view) = views.remove(0);
+    let format = PixelFormat::from(a.pix_fmt);
+    let mut config = FrameLoopConfig::new(&model, &view, format);
+    config.projection = a.view.projection();
+    config.sample = a.sample.options()?;
+    config.depth = a.depth;
+    config.mode = match a.mode {
+        ModeArg::Fused => LoopMode::Fused,
+        ModeArg::Lut => LoopMode::Lut,
+    };
+    let opened = open_backend(a.backend)?;
+    let backend = opened.backend();
+    let mut frames = FrameLoop::new(backend, &config)?;
+
+    let (fw, fh) = (model.width, model.height);
+    let want = fw as usize * fh as usize * format.pixel_bytes() as usize;
+    let (in_tx, in_rx) = sync_channel::<Input>(a.depth);
+    let (back_tx, back_rx) = channel::<Vec<u8>>();
+    std::thread::spawn(move || reader(in_tx, back_rx, fw, fh, format, want));
+    let (out_tx, out_rx) = sync_channel::<ImageBuf>(a.depth);
+    let (done_tx, done_rx) = channel::<ImageBuf>();
+    let writer = std::thread::spawn(move || writer(out_rx, done_tx));
+
+    let started = Instant::now();
+    let base = view.rotation;
+    let mut count = 0u64;
+    let mut ended: anyhow::Result<()> = Ok(());
+    // Sends an output to the writer; false when the writer stopped (its error says why).
+    let send = |img: ImageBuf| out_tx.send(img).is_ok();
+    let mut writer_open = true;
+    for input in in_rx.iter() {
+        let frame = match input {
+            Input::Frame(f) => f,
+            Input::Short { index, got, want } => {
+                ended = Err(anyhow::anyhow!(
+                    "frame {index} (0-based) is short: got {got} of {want} bytes ({}x{} {:?}) \
+                     before the input ended",
+                    fw,
+                    fh,
+                    a.pix_fmt
+                ));
+                break;
+            }
+            Input::Failed(e) => {
+                ended =
+                    Err(anyhow::Error::new(e).context(format!("reading frame {count} from stdin")));
+                break;
+            }
+        };
+        let rotation = match &path {
+            Some(p) => p.rotation_at(frame_time(count, a.fps)) * base,
+            None => base,
+        };
+        let ready = frames.submit(&frame, rotation)?;
+        let _ = back_tx.send(frame.data);
+        count += 1;
+        while let Ok(img) = done_rx.try_recv() {
+            frames.recycle(img);
+        }
+        if let Some(out) = ready {
+            if !send(out.image) {
+                writer_open = false;
+                break;
+            }
+        }
+    }
+    if writer_open {
+        while let Some(out) = frames.next_output()? {
+            if !send(out.image) {
+                break;
+            }
+        }
+    }
+    drop(out_tx);
+    let written = writer
+        .join()
+        .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+    if a.verbose {
+        let s = started.elapsed().as_secs_f64();
+        eprintln!(
+            "stream: {written} frames {fw}x{fh} -> {}x{} {:?} ({:?} mode) on {} in {s:.2} s: {:.2} frames/s",
+            view.width,
+            view.height,
+            a.pix_fmt,
+            config.mode,
+            backend.name(),
+            written as f64 / s.max(1e-9)
+        );
+    }
+    ended
+}
+
+fn reader(
+    tx: std::sync::mpsc::SyncSender<Input>,
+    back: Receiver<Vec<u8>>,
+    w: u32,
+    h: u32,
+    format: PixelFormat,
+    want: usize,
+) {
+    let mut stdin = std::io::stdin().lock();
+    for index in 0u64.. {
+        let mut buf = back.try_recv().unwrap_or_default();
+        buf.resize(want, 0);
+        let msg = match read_full(&mut stdin, &mut buf) {
+            Ok(0) => return,
+            Ok(got) if got < want => Input::Short { index, got, want },
+            Ok(_) => match ImageBuf::from_bytes(w, h, format, buf) {
+                Ok(img) => Input::Frame(img),
+                Err(e) => Input::Failed(std::io::Error::other(e.to_string())),
+            },
+            Err(e) => Input::Failed(e),
+        };
+        let last = !matches!(msg, Input::Frame(_));
+        if tx.send(msg).is_err() || last {
+            return;
+        }
+    }
+}
+
+/// Writes every output to stdout; the number written. A closed stdout is an `Err` of kind
+/// BrokenPipe, which the caller treats as a quiet end.
+fn writer(rx: Receiver<ImageBuf>, done: Sender<ImageBuf>) -> anyhow::Result<u64> {
+    let mut stdout = std::io::stdout().lock();
+    let mut n = 0;
+    for img in rx {
+        stdout
+            .write_all(&img.data)
+            .with_context(|| format!("writing frame {n} to stdout"))?;
+        n += 1;
+        let _ = done.send(img);
+    }
+    stdout.flush().context("flushing stdout")?;
+    Ok(n)
+}
