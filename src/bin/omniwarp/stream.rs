@@ -55,6 +55,10 @@ pub enum ModeArg {
     mut_arg("size", |a| a
         .long("out-size")
         .help("Output size WxH (width x height); default: the frame size")),
+    // One view per frame, no side files: hidden here (and refused if given).
+    mut_arg("faces", |a| a.hide(true)),
+    mut_arg("mask_out", |a| a.hide(true)),
+    mut_arg("view_json", |a| a.hide(true)),
     after_help = "\
 Reads raw frames (rows top to bottom, pixels packed, no header: what `ffmpeg -f rawvideo \
 -pix_fmt rgb24 -` writes) from stdin and writes undistorted raw frames of the same pixel format \
@@ -200,12 +204,11 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
 
     let started = Instant::now();
     let base = view.rotation;
-    let mut count = 0u64;
     let mut ended: anyhow::Result<()> = Ok(());
     // Sends an output to the writer; false when the writer stopped (its error says why).
     let send = |img: ImageBuf| out_tx.send(img).is_ok();
     let mut writer_open = true;
-    for input in in_rx.iter() {
+    for (count, input) in (0u64..).zip(in_rx.iter()) {
         let frame = match input {
             Input::Frame(f) => f,
             Input::Short { index, got, want } => {
@@ -230,7 +233,6 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
         };
         let ready = frames.submit(&frame, rotation)?;
         let _ = back_tx.send(frame.data);
-        count += 1;
         while let Ok(img) = done_rx.try_recv() {
             frames.recycle(img);
         }
