@@ -5,7 +5,9 @@
 //!
 //! `cargo run --release --example frame_loop_bench [-- --frames N --sizes 1920x1080,3840x2160
 //! --backends gpu,native --depth 2]`: for each size, backend and mode (fused, lut) it times
-//! N frames (after 2 warm-up frames) and prints frames/s.
+//! N frames (after 2 warm-up frames) and prints frames/s. `--write-calib DIR` also writes each
+//! size's calibration as `DIR/WxH/calib_results.txt`, for timing `omniwarp stream` on the same
+//! workload (BENCHMARKS.md).
 
 use std::time::Instant;
 
@@ -64,6 +66,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (w, h) = size.split_once('x').ok_or("--sizes: WxH,...")?;
         let (w, h): (u32, u32) = (w.parse()?, h.parse()?);
         let model = model(w, h)?;
+        if let Some(dir) = arg("--write-calib") {
+            let d = std::path::Path::new(&dir).join(format!("{w}x{h}"));
+            std::fs::create_dir_all(&d)?;
+            omniwarp::io::ocamcalib::write(&model, d.join("calib_results.txt"))?;
+        }
         let src = noise(w, h)?;
         let view = View::pinhole(Pinhole::from_hfov(w, h, 90f64.to_radians())?, w, h)?;
         let mut list: Vec<Backend<'_>> = vec![];

@@ -19,12 +19,9 @@
 //! ```
 //! use omniwarp::realtime::{Extrinsics, FrameLoop, FrameLoopConfig};
 //! use omniwarp::{Backend, ImageBuf, PixelFormat, View, SO3};
-//! let model = omniwarp::assets::sample_model();
+//! let model = omniwarp::assets::sample_model().scaled(0.1, 160, 160)?; // 160 x 160 frames
 //! let view = View::perspective_sf(4.0, 64, 48)?;
-//! let mut config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
-//! (config.input_width, config.input_height) = (160, 160);
-//! let model = model.scaled(0.1, 160, 160)?;
-//! config.model = model;
+//! let config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
 //! let mut frames = FrameLoop::new(Backend::Native, &config)?;
 //! let frame = ImageBuf::new(160, 160, PixelFormat::Gray8)?;
 //! for k in 0..3 {
