@@ -157,13 +157,15 @@ fn check_backend(backend: Backend<'_>) -> TestResult {
             let mut c = config.clone();
             c.depth = depth;
             let mut fl = FrameLoop::new(backend, &c)?;
-            let mut got = vec![];
+            let (mut got, mut most) = (vec![], 0);
             for (k, f) in frames.iter().enumerate() {
                 if let Some(out) = fl.submit(f, pose(k))? {
                     got.push(out);
                 }
-                assert!(fl.in_flight() <= depth, "at most {depth} frames in flight");
+                most = most.max(fl.in_flight());
             }
+            // Frame N + 1 was submitted before frame N was taken, up to `depth` at once.
+            assert_eq!(most, depth, "frames in flight at once");
             while let Some(out) = fl.next_output()? {
                 got.push(out);
             }
