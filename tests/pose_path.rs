@@ -147,7 +147,7 @@ fn a_pan_rate_adds_to_the_yaw() -> TestResult {
 }
 
 #[test]
-fn bad_csvs_are_rejected_with_file_and_line() {
+fn bad_csvs_are_rejected_with_file_and_line() -> TestResult {
     let cases = [
         ("", "bad.csv: empty"),
         ("# only a comment\n", "bad.csv: empty"),
@@ -200,4 +200,5 @@ fn bad_csvs_are_rejected_with_file_and_line() {
     ]);
     assert!(unsorted.is_err());
     assert!(PosePath::from_poses(vec![]).is_err());
+    Ok(())
 }
