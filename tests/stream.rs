@@ -362,3 +362,69 @@ fn bad_arguments_are_usage_errors() -> TestResult {
     }
     Ok(())
 }
+
+#[test]
+fn a_keyframe_path_turns_the_view_frame_by_frame() -> TestResult {
+    let model = model()?;
+    let frames: Vec<ImageBuf> = (0..5).map(|k| frame(&model, k)).collect();
+    let raw: Vec<u8> = frames.iter().flat_map(|f| f.data.iter().copied()).collect();
+    let dir = tmp("path");
+    let csv = dir.join("ptz.csv");
+    // Frames at 0, 0.1, ... 0.4 s: two between the keyframes, the last two held at the end.
+    std::fs::write(
+        &csv,
+        "# pan right, tilt down\nt,yaw,pitch,roll\n0,20,0,0\n0.25,-20,15,5\n",
+    )?;
+    let calib = calib();
+    let args = [
+        "stream",
+        "--calib",
+        calib.to_str().ok_or("path")?,
+        "--size",
+        "160x160",
+        "--out-size",
+        "96x64",
+        "--hfov",
+        "100",
+        "--path",
+        csv.to_str().ok_or("path")?,
+        "--fps",
+        "10",
+        "--backend",
+        "native",
+        "--interp",
+        "bicubic",
+    ];
+    let out = run_with_input(&args, raw)?;
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let path = PosePath::read_csv(&csv)?;
+    let view = View::pinhole(
+        Pinhole::from_hfov(OUT.0, OUT.1, HFOV_DEG.to_radians())?,
+        OUT.0,
+        OUT.1,
+    )?;
+    let opts = SampleOptions {
+        interp: omniwarp::Interp::Bicubic,
+        ..Default::default()
+    };
+    let n = (OUT.0 * OUT.1 * 3) as usize;
+    assert_eq!(out.stdout.len(), 5 * n, "5 frames");
+    let mut previous: Option<&[u8]> = None;
+    for (k, got) in out.stdout.chunks_exact(n).enumerate() {
+        let v = view.rotated(path.rotation_at(frame_time(k as u64, 10.0)));
+        let want = Backend::Native.undistort(&model, &v, Projection::Invpol, &frames[k], &opts)?;
+        assert!(
+            want.data == got,
+            "frame {k} differs from the one-shot of its keyframe pose"
+        );
+        if let Some(p) = previous {
+            assert!(p != got, "frame {k} should differ from frame {}", k - 1);
+        }
+        previous = Some(got);
+    }
+    Ok(())
+}
