@@ -322,3 +322,30 @@ fn bad_input_is_a_clear_error() -> TestResult {
     }
     Ok(())
 }
+
+#[test]
+fn odd_frame_sizes_pad_the_upload() -> TestResult {
+    // 157 x 157 gray frames are 24649 bytes, not whole words; the output rows are not either.
+    let model = omniwarp::assets::sample_model().scaled(157.0 / 1600.0, 157, 157)?;
+    let view = View::perspective_sf(3.0, 61, 37)?;
+    let config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
+    let mut backends = vec![Backend::Native];
+    if let Some(ctx) = common::gpu() {
+        backends.push(Backend::Gpu(ctx));
+    }
+    for backend in backends {
+        let mut fl = FrameLoop::new(backend, &config)?;
+        for k in 0..4 {
+            let f = frame(&model, k, PixelFormat::Gray8)?;
+            let want = one_shot(backend, &config, &view.rotated(pose(k)), &f)?;
+            let got = fl.process(&f, pose(k))?;
+            assert!(
+                got == want,
+                "{} frame {k}: {}",
+                backend.name(),
+                first_difference(&got, &want)
+            );
+        }
+    }
+    Ok(())
+}
