@@ -30,6 +30,7 @@ pub mod io;
 pub mod lie;
 pub mod native;
 pub mod realtime;
+pub mod rig;
 pub mod view;
 
 pub use backend::Backend;
@@ -37,4 +38,5 @@ pub use camera::{OcamModel, Pinhole};
 pub use error::{Error, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 pub use lie::{Sim3, SE3, SO3};
+pub use rig::{OutputSurface, Rig, RigCamera};
 pub use view::{Projection, View, ViewKind};

@@ -63,6 +63,8 @@ fn bands<T: Texel, const C: usize, const I: u8>(
 ) {
     let source = Source::new(&src.data, src.width, src.height, C * T::BYTES, opts);
     let stride = width * C * T::BYTES;
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
     out.data
         .par_chunks_mut(stride * BAND_ROWS)
         .enumerate()
@@ -77,27 +79,73 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                     scratch
                 }
             };
-            for (o, &[col, row]) in out.chunks_exact_mut(C * T::BYTES).zip(coords) {
-                // The hot case: 8-bit bilinear with the footprint inside, in fixed point and
-                // straight to bytes (every border reads the same pixels there).
-                if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
-                    if let Some(v) = source.bilinear_u8::<C>(col, row) {
-                        o.copy_from_slice(&v);
-                        continue;
+            let px = C * T::BYTES;
+            let mut done = 0;
+            // The hot case: 8-bit bilinear, eight (AVX2) or four (SSE2) pixels at a time where
+            // all their footprints lie inside (byte for byte the per-pixel fixed point below).
+            #[cfg(target_arch = "x86_64")]
+            if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
+                let four = |o: &mut [u8], c: &[[f32; 2]; 4]| {
+                    if !source.bilinear4_u8::<C>(c, o) {
+                        for (o, &[col, row]) in o.chunks_exact_mut(px).zip(c) {
+                            pixel::<T, C, I>(&source, o, col, row);
+                        }
+                    }
+                };
+                if avx2 {
+                    // SAFETY: the CPU has AVX2 (detected at run time).
+                    done =
+                        unsafe { super::simd8::bilinear_u8_avx2::<C>(&source, out, coords, four) };
+                }
+                for (o, c) in out[done * px..]
+                    .chunks_exact_mut(4 * px)
+                    .zip(coords[done..].chunks_exact(4))
+                {
+                    if let Ok(c) = <&[[f32; 2]; 4]>::try_from(c) {
+                        four(o, c);
                     }
                 }
-                #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-                if T::BYTES == 1 && C == 1 && I == BICUBIC {
-                    if let Some(v) = source.bicubic_gray8(col, row) {
-                        o[0] = v;
-                        continue;
-                    }
-                }
-                if let Some(v) = source.sample::<T, C, I>(col, row) {
-                    for (c, v) in v.iter().enumerate() {
-                        T::store(o, c * T::BYTES, *v);
-                    }
-                }
+                done += (coords.len() - done) / 4 * 4;
+            }
+            #[cfg(target_arch = "x86_64")]
+            if T::BYTES == 1 && (C == 1 || C == 4) && I == BICUBIC && avx2 {
+                let single = |o: &mut [u8], col, row| pixel::<T, C, I>(&source, o, col, row);
+                // SAFETY: the CPU has AVX2 (detected at run time).
+                done = unsafe { super::simd8::bicubic_u8_avx2::<C>(&source, out, coords, single) };
+            }
+            for (o, &[col, row]) in out[done * px..].chunks_exact_mut(px).zip(&coords[done..]) {
+                pixel::<T, C, I>(&source, o, col, row);
             }
         });
+}
+
+/// Samples one output pixel `o` at (`col`, `row`); leaves it where a Transparent border
+/// samples nothing.
+#[inline(always)]
+fn pixel<T: Texel, const C: usize, const I: u8>(
+    source: &Source<'_>,
+    o: &mut [u8],
+    col: f32,
+    row: f32,
+) {
+    // 8-bit bilinear with the footprint inside: in fixed point and straight to bytes (every
+    // border reads the same pixels there).
+    if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
+        if let Some(v) = source.bilinear_u8::<C>(col, row) {
+            o.copy_from_slice(&v);
+            return;
+        }
+    }
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    if T::BYTES == 1 && C == 1 && I == BICUBIC {
+        if let Some(v) = source.bicubic_gray8(col, row) {
+            o[0] = v;
+            return;
+        }
+    }
+    if let Some(v) = source.sample::<T, C, I>(col, row) {
+        for (c, v) in v.iter().enumerate() {
+            T::store(o, c * T::BYTES, *v);
+        }
+    }
 }

@@ -14,9 +14,15 @@
 //! point, RGBA8 bilinear and gray8 bicubic in SSE2) and the twin's border rules elsewhere.
 
 mod band;
+mod invpol;
 mod lut;
 mod remap;
+mod rig;
 mod sample;
+#[cfg(target_arch = "x86_64")]
+mod simd4;
+#[cfg(target_arch = "x86_64")]
+mod simd8;
 mod texel;
 mod undistort;
 mod unproject;
@@ -24,6 +30,7 @@ mod unproject;
 pub use lut::lut;
 pub(crate) use lut::lut_into;
 pub use remap::remap;
+pub use rig::rig_map;
 pub use undistort::undistort;
 pub(crate) use undistort::{remap_into, undistort_into};
 pub use unproject::unproject_map;

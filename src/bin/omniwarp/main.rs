@@ -10,6 +10,7 @@ mod demo;
 mod info;
 mod points;
 mod stream;
+mod rig;
 mod viewargs;
 mod warp;
 
@@ -49,6 +50,8 @@ enum Command {
     /// Undistort a stream of raw frames (stdin -> stdout, as ffmpeg's rawvideo), the view
     /// turned along a pose path frame by frame.
     Stream(stream::StreamArgs),
+    /// Compose a multi-camera rig's images into a bird's-eye view or a surround panorama.
+    Rig(rig::RigArgs),
     /// List the GPU adapters this machine offers.
     Devices,
     /// Time the standard workloads (LUT, remap, fused undistortion, ...) on this machine.
@@ -195,6 +198,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
         Command::Stream(a) => stream::run(a),
+        Command::Rig(a) => rig::run(a),
     }
 }
 
