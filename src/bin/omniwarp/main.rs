@@ -9,8 +9,8 @@ mod bench;
 mod demo;
 mod info;
 mod points;
-mod stream;
 mod rig;
+mod stream;
 mod viewargs;
 mod warp;
 
