@@ -50,7 +50,7 @@ use crate::gpu::uniforms::{OcamParams, SampleParams, ViewParams};
 use crate::gpu::{shaders, GpuContext};
 use crate::image::{Border, ImageBuf, PixelFormat, SampleOptions};
 use crate::lie::CameraPose;
-use crate::lie::SO3;
+use crate::lie::{SE3, SO3};
 use crate::view::{Projection, View};
 
 /// The most frames a loop keeps in flight.
@@ -77,6 +77,10 @@ pub enum Extrinsics {
     /// The virtual camera's orientation relative to the fisheye camera: the rotation taking
     /// the virtual frame to the fisheye frame (both OCamCalib axes), as [`View::rotation`].
     Camera(SO3),
+    /// The virtual camera's pose relative to the fisheye camera: the virtual -> fisheye
+    /// motion (OCamCalib axes), as [`PosePath::pose_at`](crate::realtime::PosePath::pose_at)
+    /// gives it; its rotation is used.
+    CameraSe3(SE3),
     /// The virtual camera's pose in the vehicle frame: its vehicle -> virtual-camera motion
     /// (P_C = R P_V + t, camera in OCamCalib axes), with the fisheye's own pose
     /// [`FrameLoopConfig::camera_pose`]. The rotation used is R_fisheye · R_virtualᵀ.
@@ -86,6 +90,12 @@ pub enum Extrinsics {
 impl From<SO3> for Extrinsics {
     fn from(r: SO3) -> Self {
         Extrinsics::Camera(r)
+    }
+}
+
+impl From<SE3> for Extrinsics {
+    fn from(p: SE3) -> Self {
+        Extrinsics::CameraSe3(p)
     }
 }
 
@@ -142,6 +152,7 @@ impl FrameLoopConfig {
     pub fn rotation(&self, pose: &Extrinsics) -> SO3 {
         match pose {
             Extrinsics::Camera(r) => *r,
+            Extrinsics::CameraSe3(p) => p.rotation,
             Extrinsics::Vehicle(v) => {
                 self.camera_pose.vehicle_to_camera.rotation * v.vehicle_to_camera.rotation.inverse()
             }
