@@ -10,6 +10,7 @@ mod demo;
 mod info;
 mod points;
 mod rig;
+mod stream;
 mod viewargs;
 mod warp;
 
@@ -46,6 +47,9 @@ enum Command {
     Undistort(warp::UndistortArgs),
     /// Sample an image through a LUT .npy.
     Remap(warp::RemapArgs),
+    /// Undistort a stream of raw frames (stdin -> stdout, as ffmpeg's rawvideo), the view
+    /// turned along a pose path frame by frame.
+    Stream(stream::StreamArgs),
     /// Compose a multi-camera rig's images into a bird's-eye view or a surround panorama.
     Rig(rig::RigArgs),
     /// List the GPU adapters this machine offers.
@@ -193,6 +197,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Lut(a) => warp::lut(a),
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
+        Command::Stream(a) => stream::run(a),
         Command::Rig(a) => rig::run(a),
     }
 }
