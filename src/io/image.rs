@@ -135,11 +135,10 @@ pub fn format_for(path: &Path) -> Result<ImageFormat> {
     }
 }
 
-/// Encodes an image to the format of `path`'s extension and writes it atomically. JPEG takes
+/// Encodes an image in memory as `format` (PNG, JPEG, TIFF); `name` labels errors. JPEG takes
 /// 8-bit gray and RGB only (RGBA loses nothing by being refused: use PNG).
-pub fn write(img: &ImageBuf, path: impl AsRef<Path>) -> Result<()> {
-    let path = path.as_ref();
-    let format = format_for(path)?;
+pub fn encode(img: &ImageBuf, format: ImageFormat, name: impl AsRef<Path>) -> Result<Vec<u8>> {
+    let path = name.as_ref();
     if format == ImageFormat::Jpeg && !matches!(img.format, PixelFormat::Gray8 | PixelFormat::Rgb8)
     {
         return Err(bad(
@@ -155,8 +154,16 @@ pub fn write(img: &ImageBuf, path: impl AsRef<Path>) -> Result<()> {
     dynamic
         .write_to(&mut bytes, format)
         .map_err(|e| bad(path, format!("cannot encode: {e}")))?;
+    Ok(bytes.into_inner())
+}
+
+/// Encodes an image to the format of `path`'s extension and writes it atomically. JPEG takes
+/// 8-bit gray and RGB only (RGBA loses nothing by being refused: use PNG).
+pub fn write(img: &ImageBuf, path: impl AsRef<Path>) -> Result<()> {
+    let path = path.as_ref();
+    let bytes = encode(img, format_for(path)?, path)?;
     crate::io::atomic_write(path, |mut f| {
         use std::io::Write;
-        f.write_all(bytes.get_ref())
+        f.write_all(&bytes)
     })
 }

@@ -15,10 +15,9 @@ fn npy_err(path: &Path, msg: impl Into<String>) -> Error {
     }
 }
 
-/// Writes a LUT as `.npy` atomically (temporary file + rename).
-pub fn write_lut(lut: &RemapLut, path: impl AsRef<Path>) -> Result<()> {
+/// The `.npy` file of a LUT, in memory.
+pub fn encode_lut(lut: &RemapLut) -> Result<Vec<u8>> {
     use npyz::WriterBuilder;
-    let path = path.as_ref();
     let mut bytes = Vec::with_capacity(lut.map.len() * 8 + 128);
     npyz::WriteOptions::<f32>::new()
         .default_dtype()
@@ -29,7 +28,17 @@ pub fn write_lut(lut: &RemapLut, path: impl AsRef<Path>) -> Result<()> {
             w.extend(lut.map.iter().flatten().copied())?;
             w.finish()
         })
-        .map_err(|e| npy_err(path, format!("encoding: {e}")))?;
+        .map_err(|e| npy_err(Path::new("<memory>"), format!("encoding: {e}")))?;
+    Ok(bytes)
+}
+
+/// Writes a LUT as `.npy` atomically (temporary file + rename).
+pub fn write_lut(lut: &RemapLut, path: impl AsRef<Path>) -> Result<()> {
+    let path = path.as_ref();
+    let bytes = encode_lut(lut).map_err(|e| match e {
+        Error::BadFile { msg, .. } => npy_err(path, msg),
+        other => other,
+    })?;
     atomic_write(path, |mut file| {
         use std::io::Write;
         file.write_all(&bytes)

@@ -9,6 +9,7 @@ mod bench;
 mod demo;
 mod info;
 mod points;
+mod serve;
 mod viewargs;
 mod warp;
 
@@ -51,6 +52,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Run the main job on the bundled sample calibration and image; writes ./omniwarp-demo/.
     Demo(demo::DemoArgs),
+    /// Serve undistortion over HTTP: cameras from a calibration directory, images in,
+    /// undistorted images or LUTs out.
+    Serve(serve::ServeArgs),
 }
 
 /// Where per-pixel work runs.
@@ -190,6 +194,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Lut(a) => warp::lut(a),
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
+        Command::Serve(a) => serve::run(a),
     }
 }
 

@@ -1,0 +1,210 @@
+//! `omniwarp serve`: the undistortion service, an HTTP API over the library.
+//!
+//! The calibration directory is the only state (one `ID.txt` per camera, read again on every
+//! request), so replicas that share it behind a load balancer agree without talking to each
+//! other. Backend work goes through a bounded queue to a fixed set of worker threads; LUTs are
+//! cached (LRU, bounded in bytes).
+
+mod cache;
+mod metrics;
+mod openapi;
+mod query;
+mod queue;
+mod routes;
+mod store;
+
+use std::io::Write;
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::Args;
+
+use crate::{open_backend, BackendArg, Opened};
+
+/// Arguments of `omniwarp serve`.
+#[derive(Debug, Args)]
+#[command(after_help = "\
+Routes: GET /healthz, /readyz, /metrics, /openapi.json, /v1/cameras; GET|PUT|DELETE \
+/v1/cameras/{id}; POST /v1/cameras/{id}/undistort and /v1/cameras/{id}/lut, with the view \
+and sampling options of `omniwarp undistort` as query parameters (?view=cylindrical&hfov=150). \
+Errors are JSON {\"error\": \"...\"}. The first line on stdout is `listening on http://ADDR`. \
+SIGTERM or Ctrl-C: stop accepting, finish the requests in flight, exit 0.")]
+pub struct ServeArgs {
+    /// The address to listen on (port 0: any free port; the bound one is printed).
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    addr: SocketAddr,
+    /// The calibration directory: one ID.txt (calib_results.txt format) per camera; created
+    /// if missing. The service's only state.
+    #[arg(long, value_name = "DIR", default_value = "cameras")]
+    calib_dir: PathBuf,
+    /// Where the work runs.
+    #[arg(long, value_enum, default_value_t)]
+    backend: BackendArg,
+    /// Worker threads running backend jobs (decode, LUT, remap, encode).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..=256))]
+    workers: u16,
+    /// Jobs that may wait for a worker; beyond that a request gets 503 with Retry-After.
+    #[arg(long, default_value_t = 16)]
+    queue: usize,
+    /// Largest request body in bytes (413 beyond).
+    #[arg(long, default_value_t = 32 << 20)]
+    max_body_bytes: usize,
+    /// Largest input image in pixels, read from the header before decoding (413 beyond).
+    #[arg(long, default_value_t = 40_000_000)]
+    max_pixels: u64,
+    /// Time limit of a whole request, body upload included, in milliseconds (504 beyond).
+    #[arg(long, default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
+    timeout_ms: u64,
+    /// Bytes of LUTs the cache keeps (0: no cache).
+    #[arg(long, default_value_t = 512 << 20)]
+    cache_bytes: usize,
+    /// Log level on stderr: error, warn, info (start, stop, failures) or debug (every request).
+    #[arg(long, default_value = "info")]
+    log_level: tracing::Level,
+    /// Test hook: every job sleeps this long before it runs (makes overload and shutdown
+    /// tests deterministic).
+    #[arg(long, default_value_t = 0, hide = true)]
+    test_job_delay_ms: u64,
+}
+
+/// The limits a request is held to.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Largest body.
+    pub max_body_bytes: usize,
+    /// Largest input image.
+    pub max_pixels: u64,
+    /// Whole-request time limit.
+    pub timeout: Duration,
+}
+
+/// What every handler shares.
+pub struct AppState {
+    store: store::Store,
+    cache: cache::LutCache,
+    queue: queue::WorkQueue,
+    metrics: metrics::Metrics,
+    backend: Arc<Opened>,
+    backend_name: String,
+    limits: Limits,
+    workers: usize,
+    draining: AtomicBool,
+}
+
+impl std::fmt::Debug for AppState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AppState")
+            .field("dir", &self.store.dir())
+            .field("backend", &self.backend_name)
+            .field("limits", &self.limits)
+            .finish()
+    }
+}
+
+/// Runs the service until SIGTERM or Ctrl-C.
+pub fn run(a: ServeArgs) -> anyhow::Result<()> {
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_max_level(a.log_level)
+        .with_target(false)
+        .with_ansi(false)
+        .init();
+    let store = store::Store::open(&a.calib_dir)?;
+    let ids = store.ids().map_err(|e| anyhow::anyhow!("{e:?}"))?;
+    let mut valid = 0;
+    for id in &ids {
+        match store.get(id) {
+            Ok(_) => valid += 1,
+            Err(e) => tracing::warn!("camera {id}: skipped until fixed: {e:?}"),
+        }
+    }
+    tracing::info!(
+        "{}: {valid} camera(s) loaded, {} invalid",
+        a.calib_dir.display(),
+        ids.len() - valid
+    );
+    let opened = open_backend(a.backend)?;
+    let backend_name = opened.backend().name();
+    tracing::info!("backend: {backend_name}");
+    let workers = usize::from(a.workers);
+    let queue = queue::WorkQueue::new(
+        workers,
+        a.queue,
+        Duration::from_millis(a.test_job_delay_ms),
+    )
+    .context("starting the worker threads")?;
+    let state = Arc::new(AppState {
+        store,
+        cache: cache::LutCache::new(a.cache_bytes),
+        queue,
+        metrics: metrics::Metrics::default(),
+        backend: Arc::new(opened),
+        backend_name,
+        limits: Limits {
+            max_body_bytes: a.max_body_bytes,
+            max_pixels: a.max_pixels,
+            timeout: Duration::from_millis(a.timeout_ms),
+        },
+        workers,
+        draining: AtomicBool::new(false),
+    });
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .thread_name("omniwarp-http")
+        .build()
+        .context("starting the async runtime")?;
+    let result = rt.block_on(serve(a.addr, state.clone()));
+    // Every request has been answered; the queue is empty or holds only abandoned jobs.
+    state.queue.shutdown();
+    result
+}
+
+async fn serve(addr: SocketAddr, state: Arc<AppState>) -> anyhow::Result<()> {
+    let listener = tokio::net::TcpListener::bind(addr)
+        .await
+        .with_context(|| format!("cannot listen on {addr}"))?;
+    let bound = listener.local_addr()?;
+    {
+        let mut out = std::io::stdout().lock();
+        writeln!(out, "listening on http://{bound}")?;
+        out.flush()?;
+    }
+    tracing::info!("listening on http://{bound}");
+    let app = routes::router(state.clone());
+    axum::serve(listener, app)
+        .with_graceful_shutdown(shutdown_signal(state))
+        .await
+        .context("serving")?;
+    tracing::info!("stopped: every request in flight was answered");
+    Ok(())
+}
+
+/// Resolves on SIGTERM or Ctrl-C; from then /readyz says 503 and no new connection is taken.
+async fn shutdown_signal(state: Arc<AppState>) {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = term => {},
+    }
+    state
+        .draining
+        .store(true, std::sync::atomic::Ordering::SeqCst);
+    tracing::info!("shutting down: finishing the requests in flight");
+}

@@ -1,0 +1,857 @@
+//! The routes, their errors, and the middleware (time limit, metrics, JSON errors).
+
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::Instant;
+
+use axum::body::Body;
+use axum::extract::rejection::{PathRejection, QueryRejection};
+use axum::extract::{MatchedPath, Path, Query, Request, State};
+use axum::http::{header, HeaderMap, HeaderValue, StatusCode};
+use axum::middleware::Next;
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use image::ImageFormat;
+use omniwarp::{OcamModel, RemapLut, View};
+use serde::Serialize;
+use serde_json::json;
+use utoipa::ToSchema;
+
+use super::cache::Key;
+use super::metrics::Gauges;
+use super::queue::Refused;
+use super::store::{valid_id, Camera, StoreError, MAX_ID_LEN};
+use super::{query, AppState};
+use crate::viewargs::ViewArgs;
+
+/// Seconds a client is told to wait after a 503.
+const RETRY_AFTER_S: u32 = 1;
+
+/// The body of every error response.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct ErrorBody {
+    /// What was wrong.
+    pub error: String,
+}
+
+/// An error answer: a status and one message.
+#[derive(Debug)]
+pub struct ApiError {
+    status: StatusCode,
+    msg: String,
+}
+
+impl ApiError {
+    fn new(status: StatusCode, msg: impl Into<String>) -> Self {
+        ApiError {
+            status,
+            msg: msg.into(),
+        }
+    }
+
+    fn bad(msg: impl Into<String>) -> Self {
+        Self::new(StatusCode::BAD_REQUEST, msg)
+    }
+
+    fn internal(msg: impl Into<String>) -> Self {
+        let msg = msg.into();
+        tracing::error!("internal error: {msg}");
+        Self::new(StatusCode::INTERNAL_SERVER_ERROR, msg)
+    }
+}
+
+impl IntoResponse for ApiError {
+    fn into_response(self) -> Response {
+        let mut r = (self.status, Json(ErrorBody { error: self.msg })).into_response();
+        if self.status == StatusCode::SERVICE_UNAVAILABLE {
+            r.headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_S));
+        }
+        r
+    }
+}
+
+impl From<StoreError> for ApiError {
+    fn from(e: StoreError) -> Self {
+        match e {
+            StoreError::NotFound => ApiError::new(StatusCode::NOT_FOUND, "no such camera"),
+            StoreError::Invalid(m) => ApiError::bad(m),
+            StoreError::Io(m) => ApiError::internal(m),
+        }
+    }
+}
+
+type ApiResult<T> = Result<T, ApiError>;
+
+/// The router over `state`.
+pub fn router(state: Arc<AppState>) -> Router {
+    Router::new()
+        .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
+        .route("/metrics", get(metrics))
+        .route("/openapi.json", get(openapi))
+        .route("/v1/cameras", get(list_cameras))
+        .route(
+            "/v1/cameras/{id}",
+            get(get_camera).put(put_camera).delete(delete_camera),
+        )
+        .route("/v1/cameras/{id}/undistort", post(undistort))
+        .route("/v1/cameras/{id}/lut", post(lut))
+        .fallback(not_found)
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            time_limit,
+        ))
+        .layer(axum::middleware::map_response(json_errors))
+        .layer(tower_http::catch_panic::CatchPanicLayer::custom(panicked))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            count_requests,
+        ))
+        .layer(tower_http::trace::TraceLayer::new_for_http())
+        .with_state(state)
+}
+
+fn panicked(_: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    ApiError::internal("internal error (a bug in omniwarp, please report it)").into_response()
+}
+
+async fn not_found() -> ApiError {
+    ApiError::new(StatusCode::NOT_FOUND, "no such route")
+}
+
+/// The whole request, body upload included, within `--timeout-ms`: else 504. Work a worker has
+/// begun runs to its end (CPU and GPU work cannot be interrupted) but its answer is dropped; a
+/// job still queued is skipped.
+async fn time_limit(State(s): State<Arc<AppState>>, req: Request, next: Next) -> Response {
+    match tokio::time::timeout(s.limits.timeout, next.run(req)).await {
+        Ok(r) => r,
+        Err(_) => ApiError::new(
+            StatusCode::GATEWAY_TIMEOUT,
+            format!(
+                "the request took longer than the time limit ({} ms)",
+                s.limits.timeout.as_millis()
+            ),
+        )
+        .into_response(),
+    }
+}
+
+/// Request counts and latency per route.
+async fn count_requests(State(s): State<Arc<AppState>>, req: Request, next: Next) -> Response {
+    let route = req
+        .extensions()
+        .get::<MatchedPath>()
+        .map(|p| p.as_str().to_string())
+        .unwrap_or_else(|| "unmatched".into());
+    let method = req.method().to_string();
+    let start = Instant::now();
+    s.metrics.in_flight.fetch_add(1, Ordering::Relaxed);
+    let r = next.run(req).await;
+    s.metrics.in_flight.fetch_sub(1, Ordering::Relaxed);
+    s.metrics.record_request(
+        &route,
+        &method,
+        r.status().as_u16(),
+        start.elapsed().as_secs_f64(),
+    );
+    r
+}
+
+/// Error answers made by axum itself (405, a rejected extractor) become `{ "error": ... }`.
+async fn json_errors(r: Response) -> Response {
+    let status = r.status();
+    let is_json = r
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .is_some_and(|v| v.as_bytes().starts_with(b"application/json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return r;
+    }
+    let (mut parts, body) = r.into_parts();
+    let text = axum::body::to_bytes(body, 4096).await.unwrap_or_default();
+    let text = String::from_utf8_lossy(&text).trim().to_string();
+    let msg = if text.is_empty() {
+        status
+            .canonical_reason()
+            .unwrap_or("error")
+            .to_lowercase()
+    } else {
+        text
+    };
+    parts.headers.remove(header::CONTENT_LENGTH);
+    parts.headers.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    let body = serde_json::to_vec(&ErrorBody { error: msg }).unwrap_or_default();
+    Response::from_parts(parts, Body::from(body))
+}
+
+/// Runs blocking work (file system) off the async threads.
+async fn blocking<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> ApiResult<T> {
+    tokio::task::spawn_blocking(f)
+        .await
+        .map_err(|e| ApiError::internal(format!("a blocking task failed: {e}")))
+}
+
+fn camera_id(path: Result<Path<String>, PathRejection>) -> ApiResult<String> {
+    let Path(id) = path.map_err(|e| ApiError::bad(format!("camera id: {e}")))?;
+    if valid_id(&id) {
+        Ok(id)
+    } else {
+        Err(ApiError::bad(format!(
+            "camera id {id:?}: expected 1 to {MAX_ID_LEN} of A-Z a-z 0-9 _ -"
+        )))
+    }
+}
+
+fn query_pairs(
+    q: Result<Query<Vec<(String, String)>>, QueryRejection>,
+) -> ApiResult<Vec<(String, String)>> {
+    q.map(|Query(p)| p)
+        .map_err(|e| ApiError::bad(format!("query: {e}")))
+}
+
+async fn load_camera(s: &Arc<AppState>, id: &str) -> ApiResult<Camera> {
+    let (s2, id2) = (s.clone(), id.to_string());
+    Ok(blocking(move || s2.store.get(&id2)).await??)
+}
+
+/// Reads the body, refusing more than `limit` bytes with 413.
+async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> ApiResult<axum::body::Bytes> {
+    let too_large = || {
+        ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!("the body is larger than the limit ({limit} bytes)"),
+        )
+    };
+    let declared = headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok());
+    if declared.is_some_and(|n| n > limit as u64) {
+        return Err(too_large());
+    }
+    axum::body::to_bytes(body, limit).await.map_err(|e| {
+        let over = std::error::Error::source(&e)
+            .is_some_and(|s| s.is::<http_body_util::LengthLimitError>());
+        if over {
+            too_large()
+        } else {
+            ApiError::bad(format!("reading the body: {e}"))
+        }
+    })
+}
+
+fn content_type(headers: &HeaderMap) -> Option<String> {
+    headers
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .map(|v| {
+            v.split(';')
+                .next()
+                .unwrap_or_default()
+                .trim()
+                .to_ascii_lowercase()
+        })
+}
+
+/// The image format an upload's Content-Type declares: image/png, image/jpeg, image/tiff, or
+/// `None` for application/octet-stream (the body's first bytes decide). Any other type, or
+/// none, is 415, before the body is read.
+fn declared_format(headers: &HeaderMap) -> ApiResult<Option<ImageFormat>> {
+    match content_type(headers).as_deref() {
+        Some("image/png") => Ok(Some(ImageFormat::Png)),
+        Some("image/jpeg" | "image/jpg") => Ok(Some(ImageFormat::Jpeg)),
+        Some("image/tiff") => Ok(Some(ImageFormat::Tiff)),
+        Some("application/octet-stream") => Ok(None),
+        other => Err(ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            format!(
+                "Content-Type {}: send image/png, image/jpeg, image/tiff or \
+                 application/octet-stream",
+                other.map_or("missing".to_string(), |t| format!("{t:?}"))
+            ),
+        )),
+    }
+}
+
+/// The upload's format from its first bytes, which must agree with the declared type (400
+/// otherwise); with application/octet-stream, anything but PNG, JPEG or TIFF is 415.
+fn upload_format(declared: Option<ImageFormat>, body: &[u8]) -> ApiResult<ImageFormat> {
+    let sniffed = image::guess_format(body)
+        .ok()
+        .filter(|f| matches!(f, ImageFormat::Png | ImageFormat::Jpeg | ImageFormat::Tiff));
+    match (declared, sniffed) {
+        (Some(d), Some(s)) if d == s => Ok(s),
+        (Some(d), _) => Err(ApiError::bad(format!(
+            "the body is not a {} image, as its Content-Type says",
+            format_name(d)
+        ))),
+        (None, Some(s)) => Ok(s),
+        (None, None) => Err(ApiError::new(
+            StatusCode::UNSUPPORTED_MEDIA_TYPE,
+            "the body is not a PNG, JPEG or TIFF image",
+        )),
+    }
+}
+
+fn format_name(f: ImageFormat) -> &'static str {
+    match f {
+        ImageFormat::Png => "PNG",
+        ImageFormat::Jpeg => "JPEG",
+        ImageFormat::Tiff => "TIFF",
+        _ => "supported",
+    }
+}
+
+/// The image's size from its header alone, checked against `--max-pixels` and the camera
+/// before a pixel is decoded (decompression bombs).
+fn check_dimensions(
+    body: &[u8],
+    format: ImageFormat,
+    model: &OcamModel,
+    max_pixels: u64,
+) -> ApiResult<()> {
+    let reader = image::ImageReader::with_format(std::io::Cursor::new(body), format);
+    let (w, h) = reader.into_dimensions().map_err(|e| {
+        ApiError::bad(format!(
+            "corrupt {} image: {e}",
+            format_name(format)
+        ))
+    })?;
+    if u64::from(w) * u64::from(h) > max_pixels {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!("the image is {w}x{h}, more than the limit of {max_pixels} pixels"),
+        ));
+    }
+    if (w, h) != (model.width, model.height) {
+        return Err(ApiError::new(
+            StatusCode::UNPROCESSABLE_ENTITY,
+            format!(
+                "the image is {w}x{h} but the camera is calibrated for {}x{} images",
+                model.width, model.height
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The one view a query asks for (view errors are the client's: 400).
+fn resolve_view(view: &ViewArgs, model: &OcamModel) -> ApiResult<View> {
+    let views = view
+        .views(model)
+        .map_err(|e| ApiError::bad(query::query_names(&format!("{e:#}"))))?;
+    match &views[..] {
+        [(None, v)] => Ok(*v),
+        _ => Err(ApiError::bad("the query gives several views; ask for one")),
+    }
+}
+
+/// The LUT of `view` for `camera`, from the cache or computed (and then cached); also whether
+/// it was a hit.
+fn lut_for(
+    s: &AppState,
+    id: &str,
+    camera: &Camera,
+    view: &View,
+    projection: omniwarp::Projection,
+) -> ApiResult<(Arc<RemapLut>, bool)> {
+    let key = Key {
+        camera: id.to_string(),
+        version: camera.version,
+        view: format!("{view:?} {projection:?}"),
+    };
+    if let Some(lut) = s.cache.get(&key) {
+        return Ok((lut, true));
+    }
+    let start = Instant::now();
+    let lut = s
+        .backend
+        .backend()
+        .lut(&camera.model, view, projection)
+        .map_err(|e| ApiError::internal(format!("computing the LUT: {e}")))?;
+    s.metrics
+        .record_backend("lut", start.elapsed().as_secs_f64());
+    let lut = Arc::new(lut);
+    s.cache.insert(key, lut.clone());
+    Ok((lut, false))
+}
+
+/// Queues `job` and waits for it: 503 when the queue is full or the service stops.
+async fn run_job<T: Send + 'static>(
+    s: &Arc<AppState>,
+    job: impl FnOnce(&AppState) -> T + Send + 'static,
+) -> ApiResult<T> {
+    let s2 = s.clone();
+    let rx = s.queue.submit(move || job(&s2)).map_err(|e| match e {
+        Refused::Full => ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            format!(
+                "busy: {} jobs are waiting (the queue's limit); retry after {RETRY_AFTER_S} s",
+                s.queue.capacity()
+            ),
+        ),
+        Refused::Closed => ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "shutting down"),
+    })?;
+    rx.await
+        .map_err(|_| ApiError::internal("the worker dropped the job"))
+}
+
+/// `x-omniwarp-lut-cache: hit|miss`: whether the LUT came from the cache.
+fn cache_header(hit: bool) -> (header::HeaderName, &'static str) {
+    (
+        header::HeaderName::from_static("x-omniwarp-lut-cache"),
+        if hit { "hit" } else { "miss" },
+    )
+}
+
+// ----- the routes -----
+
+/// Liveness: the process answers.
+#[utoipa::path(get, path = "/healthz", tag = "health",
+    responses((status = 200, description = "Alive", content_type = "application/json")))]
+async fn healthz() -> Json<serde_json::Value> {
+    Json(json!({ "status": "ok" }))
+}
+
+/// Readiness: the backend is up and the service is not shutting down.
+#[utoipa::path(get, path = "/readyz", tag = "health",
+    responses(
+        (status = 200, description = "Ready; names the backend", content_type = "application/json"),
+        (status = 503, description = "Shutting down", body = ErrorBody),
+    ))]
+async fn readyz(State(s): State<Arc<AppState>>) -> ApiResult<Json<serde_json::Value>> {
+    if s.draining.load(Ordering::SeqCst) {
+        return Err(ApiError::new(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "shutting down",
+        ));
+    }
+    Ok(Json(json!({
+        "status": "ready",
+        "backend": s.backend_name,
+        "gpu": s.backend.gpu().is_some(),
+        "workers": s.workers,
+    })))
+}
+
+/// Prometheus metrics (text exposition format).
+#[utoipa::path(get, path = "/metrics", tag = "health",
+    responses((status = 200, description = "Prometheus text", content_type = "text/plain")))]
+async fn metrics(State(s): State<Arc<AppState>>) -> impl IntoResponse {
+    let q = &s.queue.stats;
+    let c = &s.cache.stats;
+    let (entries, bytes) = s.cache.usage();
+    let g = Gauges {
+        queue_waiting: q.waiting.load(Ordering::SeqCst) as u64,
+        queue_running: q.running.load(Ordering::SeqCst) as u64,
+        queue_capacity: s.queue.capacity() as u64,
+        queue_rejected: q.rejected.load(Ordering::Relaxed) as u64,
+        workers: s.workers as u64,
+        cache_hits: c.hits.load(Ordering::Relaxed),
+        cache_misses: c.misses.load(Ordering::Relaxed),
+        cache_evictions: c.evictions.load(Ordering::Relaxed),
+        cache_entries: entries as u64,
+        cache_bytes: bytes as u64,
+        cache_capacity: s.cache.capacity() as u64,
+    };
+    (
+        [(
+            header::CONTENT_TYPE,
+            "text/plain; version=0.0.4; charset=utf-8",
+        )],
+        s.metrics.render(&g, &s.backend_name),
+    )
+}
+
+/// This document.
+#[utoipa::path(get, path = "/openapi.json", tag = "health",
+    responses((status = 200, description = "OpenAPI 3.1", content_type = "application/json")))]
+async fn openapi() -> Json<utoipa::openapi::OpenApi> {
+    Json(super::openapi::document())
+}
+
+/// One camera in a listing.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CameraSummary {
+    /// The id.
+    pub id: String,
+    /// Image width the camera is calibrated for.
+    pub width: Option<u32>,
+    /// Image height.
+    pub height: Option<u32>,
+    /// Why the file is unusable, when it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// The cameras in the calibration directory.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CameraList {
+    /// Sorted by id.
+    pub cameras: Vec<CameraSummary>,
+}
+
+/// Lists the cameras (the directory now, including other replicas' changes).
+#[utoipa::path(get, path = "/v1/cameras", tag = "cameras",
+    responses((status = 200, body = CameraList)))]
+async fn list_cameras(State(s): State<Arc<AppState>>) -> ApiResult<Json<CameraList>> {
+    let list = blocking(move || -> Result<Vec<CameraSummary>, StoreError> {
+        let ids = s.store.ids()?;
+        Ok(ids
+            .into_iter()
+            .map(|id| match s.store.get(&id) {
+                Ok(c) => CameraSummary {
+                    width: Some(c.model.width),
+                    height: Some(c.model.height),
+                    id,
+                    error: None,
+                },
+                Err(e) => CameraSummary {
+                    id,
+                    width: None,
+                    height: None,
+                    error: Some(match e {
+                        StoreError::Invalid(m) | StoreError::Io(m) => m,
+                        StoreError::NotFound => "removed".into(),
+                    }),
+                },
+            })
+            .collect())
+    })
+    .await??;
+    Ok(Json(CameraList { cameras: list }))
+}
+
+/// A camera's parameters.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct CameraInfo {
+    /// The id.
+    pub id: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// Distortion centre (row, col).
+    pub centre: [f64; 2],
+    /// Affine parameters c, d, e.
+    pub affine: [f64; 3],
+    /// The direct polynomial.
+    pub ss: Vec<f64>,
+    /// The inverse polynomial.
+    pub invpol: Vec<f64>,
+}
+
+/// A camera: its parameters as JSON, or its calibration file with `Accept: text/plain`.
+#[utoipa::path(get, path = "/v1/cameras/{id}", tag = "cameras",
+    params(("id" = String, Path, description = "Camera id, [A-Za-z0-9_-]{1,64}")),
+    responses(
+        (status = 200, content((CameraInfo = "application/json"), (String = "text/plain"))),
+        (status = 400, description = "Malformed id", body = ErrorBody),
+        (status = 404, description = "No such camera", body = ErrorBody),
+    ))]
+async fn get_camera(
+    State(s): State<Arc<AppState>>,
+    path: Result<Path<String>, PathRejection>,
+    headers: HeaderMap,
+) -> ApiResult<Response> {
+    let id = camera_id(path)?;
+    let c = load_camera(&s, &id).await?;
+    let wants_text = headers
+        .get(header::ACCEPT)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.contains("text/plain"));
+    if wants_text {
+        return Ok((
+            [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
+            c.text.to_string(),
+        )
+            .into_response());
+    }
+    let m = &c.model;
+    Ok(Json(CameraInfo {
+        id,
+        width: m.width,
+        height: m.height,
+        centre: [m.xc, m.yc],
+        affine: [m.c, m.d, m.e],
+        ss: m.ss.clone(),
+        invpol: m.invpol.clone(),
+    })
+    .into_response())
+}
+
+/// The answer to a PUT.
+#[derive(Debug, Serialize, ToSchema)]
+pub struct PutResult {
+    /// The id.
+    pub id: String,
+    /// Image width.
+    pub width: u32,
+    /// Image height.
+    pub height: u32,
+    /// True when the camera is new (201), false when it replaced one (200).
+    pub created: bool,
+}
+
+/// Stores a camera: the body is a calib_results.txt, validated by the library's parser, then
+/// written atomically (temporary file, flush, rename). Once answered, it survives a restart.
+#[utoipa::path(put, path = "/v1/cameras/{id}", tag = "cameras",
+    params(("id" = String, Path, description = "Camera id, [A-Za-z0-9_-]{1,64}")),
+    request_body(content = String, content_type = "text/plain",
+        description = "An OCamCalib calib_results.txt (text/plain, application/octet-stream or no Content-Type)"),
+    responses(
+        (status = 201, description = "Created", body = PutResult),
+        (status = 200, description = "Replaced", body = PutResult),
+        (status = 400, description = "Malformed id or calibration", body = ErrorBody),
+        (status = 413, description = "Body too large", body = ErrorBody),
+        (status = 415, description = "Wrong Content-Type", body = ErrorBody),
+    ))]
+async fn put_camera(
+    State(s): State<Arc<AppState>>,
+    path: Result<Path<String>, PathRejection>,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Response> {
+    let id = camera_id(path)?;
+    match content_type(&headers).as_deref() {
+        None | Some("text/plain" | "application/octet-stream") => {}
+        Some(other) => {
+            return Err(ApiError::new(
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                format!("Content-Type {other:?}: send the calibration as text/plain"),
+            ))
+        }
+    }
+    let limit = (omniwarp::io::ocamcalib::MAX_FILE_BYTES as usize).min(s.limits.max_body_bytes);
+    let bytes = read_body(&headers, body, limit).await?;
+    let text = String::from_utf8(bytes.to_vec()).map_err(|e| {
+        ApiError::bad(format!(
+            "the calibration is not UTF-8 text (invalid at byte {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })?;
+    let s2 = s.clone();
+    let id2 = id.clone();
+    let (model, created) = blocking(move || s2.store.put(&id2, &text)).await??;
+    s.cache.remove_camera(&id);
+    tracing::info!(
+        "camera {id} {}",
+        if created { "created" } else { "replaced" }
+    );
+    let status = if created {
+        StatusCode::CREATED
+    } else {
+        StatusCode::OK
+    };
+    Ok((
+        status,
+        Json(PutResult {
+            id,
+            width: model.width,
+            height: model.height,
+            created,
+        }),
+    )
+        .into_response())
+}
+
+/// Removes a camera.
+#[utoipa::path(delete, path = "/v1/cameras/{id}", tag = "cameras",
+    params(("id" = String, Path, description = "Camera id, [A-Za-z0-9_-]{1,64}")),
+    responses(
+        (status = 204, description = "Removed"),
+        (status = 400, description = "Malformed id", body = ErrorBody),
+        (status = 404, description = "No such camera", body = ErrorBody),
+    ))]
+async fn delete_camera(
+    State(s): State<Arc<AppState>>,
+    path: Result<Path<String>, PathRejection>,
+) -> ApiResult<StatusCode> {
+    let id = camera_id(path)?;
+    let s2 = s.clone();
+    let id2 = id.clone();
+    blocking(move || s2.store.delete(&id2)).await??;
+    s.cache.remove_camera(&id);
+    tracing::info!("camera {id} deleted");
+    Ok(StatusCode::NO_CONTENT)
+}
+
+/// The view query parameters, for the OpenAPI document (parsed by the CLI's own options: the
+/// same names without `--`; see `omniwarp undistort --help`).
+#[derive(Debug, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[allow(dead_code)] // documentation only
+pub struct ViewParams {
+    /// perspective (default), cylindrical, equirect or panoramic.
+    view: Option<String>,
+    /// Perspective: OCamCalib zoom factor (focal length W/sf); default 4.
+    sf: Option<f64>,
+    /// Perspective / cylindrical: horizontal field of view, degrees.
+    hfov: Option<f64>,
+    /// Perspective / cylindrical: vertical field of view, degrees.
+    vfov: Option<f64>,
+    /// Perspective / cylindrical: focal length in pixels.
+    focal: Option<f64>,
+    /// Perspective: fx,fy,cx,cy[,skew].
+    k: Option<String>,
+    /// Perspective / cylindrical: valid or all.
+    fit: Option<String>,
+    /// Perspective / cylindrical: 0 (valid) .. 1 (all).
+    balance: Option<f64>,
+    /// Yaw in degrees (> 0 turns left).
+    yaw: Option<f64>,
+    /// Pitch in degrees (> 0 looks down).
+    pitch: Option<f64>,
+    /// Roll in degrees (> 0 rolls right).
+    roll: Option<f64>,
+    /// Rotation vector x,y,z in radians instead of yaw/pitch/roll.
+    rotvec: Option<String>,
+    /// Equirect: longitude window MIN,MAX in degrees.
+    lon: Option<String>,
+    /// Equirect: latitude window MIN,MAX in degrees.
+    lat: Option<String>,
+    /// Panoramic: inner radius, pixels.
+    rmin: Option<f64>,
+    /// Panoramic: outer radius, pixels.
+    rmax: Option<f64>,
+    /// Output size WxH (default: the calibration's image size).
+    size: Option<String>,
+    /// invpol (default) or exact.
+    method: Option<String>,
+}
+
+/// The sampling query parameters of `/undistort`, for the OpenAPI document.
+#[derive(Debug, utoipa::IntoParams)]
+#[into_params(parameter_in = Query)]
+#[allow(dead_code)] // documentation only
+pub struct SampleParams {
+    /// nearest, bilinear (default) or bicubic.
+    interp: Option<String>,
+    /// constant (default), replicate, reflect or transparent.
+    border: Option<String>,
+    /// The constant border value: one number, or 3 or 4 comma-separated.
+    fill: Option<String>,
+    /// The response's format: png (default), jpeg or tiff.
+    format: Option<String>,
+}
+
+/// Undistorts an image of the camera into the view of the query.
+#[utoipa::path(post, path = "/v1/cameras/{id}/undistort", tag = "work",
+    params(("id" = String, Path, description = "Camera id"), ViewParams, SampleParams),
+    request_body(description = "The fisheye image, of the calibration's size",
+        content(("image/png"), ("image/jpeg"), ("image/tiff"), ("application/octet-stream"))),
+    responses(
+        (status = 200, description = "The undistorted image",
+            content(("image/png"), ("image/jpeg"), ("image/tiff"))),
+        (status = 400, description = "Malformed id or query, corrupt image", body = ErrorBody),
+        (status = 404, description = "No such camera", body = ErrorBody),
+        (status = 413, description = "Body or image too large", body = ErrorBody),
+        (status = 415, description = "Wrong Content-Type", body = ErrorBody),
+        (status = 422, description = "Image size is not the calibration's, or the format cannot hold the pixels", body = ErrorBody),
+        (status = 503, description = "Queue full or shutting down (Retry-After)", body = ErrorBody),
+        (status = 504, description = "Time limit", body = ErrorBody),
+    ))]
+async fn undistort(
+    State(s): State<Arc<AppState>>,
+    path: Result<Path<String>, PathRejection>,
+    q: Result<Query<Vec<(String, String)>>, QueryRejection>,
+    headers: HeaderMap,
+    body: Body,
+) -> ApiResult<Response> {
+    let id = camera_id(path)?;
+    let q = query::undistort(&query_pairs(q)?).map_err(ApiError::bad)?;
+    let camera = load_camera(&s, &id).await?;
+    let declared = declared_format(&headers)?;
+    let body = read_body(&headers, body, s.limits.max_body_bytes).await?;
+    let format = upload_format(declared, &body)?;
+    check_dimensions(&body, format, &camera.model, s.limits.max_pixels)?;
+    let opts = q
+        .sample
+        .options()
+        .map_err(|e| ApiError::bad(format!("{e:#}")))?;
+    let out_format = q.format;
+    let (bytes, hit) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool)> {
+        let view = resolve_view(&q.view, &camera.model)?;
+        let (lut, hit) = lut_for(s, &id, &camera, &view, q.view.projection())?;
+        let src = omniwarp::io::image::decode_bytes(&body, "upload")
+            .map_err(|e| ApiError::bad(format!("corrupt image: {e}")))?;
+        let start = Instant::now();
+        let out = s
+            .backend
+            .backend()
+            .remap(&src, &lut, &opts, None)
+            .map_err(|e| ApiError::internal(format!("undistorting: {e}")))?;
+        s.metrics
+            .record_backend("remap", start.elapsed().as_secs_f64());
+        let bytes = omniwarp::io::image::encode(&out, out_format.image_format(), "response")
+            .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string()))?;
+        Ok((bytes, hit))
+    })
+    .await??;
+    let mime = match out_format.image_format() {
+        ImageFormat::Jpeg => "image/jpeg",
+        ImageFormat::Tiff => "image/tiff",
+        _ => "image/png",
+    };
+    Ok((
+        [(header::CONTENT_TYPE, mime), cache_header(hit)],
+        bytes,
+    )
+        .into_response())
+}
+
+/// The remap LUT of the view, as NumPy `.npy` float32 (H, W, 2): mapx, mapy.
+#[utoipa::path(post, path = "/v1/cameras/{id}/lut", tag = "work",
+    params(("id" = String, Path, description = "Camera id"), ViewParams),
+    responses(
+        (status = 200, description = "The .npy file", content_type = "application/octet-stream"),
+        (status = 400, description = "Malformed id or query", body = ErrorBody),
+        (status = 404, description = "No such camera", body = ErrorBody),
+        (status = 503, description = "Queue full or shutting down (Retry-After)", body = ErrorBody),
+        (status = 504, description = "Time limit", body = ErrorBody),
+    ))]
+async fn lut(
+    State(s): State<Arc<AppState>>,
+    path: Result<Path<String>, PathRejection>,
+    q: Result<Query<Vec<(String, String)>>, QueryRejection>,
+) -> ApiResult<Response> {
+    let id = camera_id(path)?;
+    let view_args = query::lut(&query_pairs(q)?).map_err(ApiError::bad)?;
+    let camera = load_camera(&s, &id).await?;
+    let id2 = id.clone();
+    let (bytes, hit) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool)> {
+        let view = resolve_view(&view_args, &camera.model)?;
+        let (lut, hit) = lut_for(s, &id2, &camera, &view, view_args.projection())?;
+        let bytes = omniwarp::io::npy::encode_lut(&lut)
+            .map_err(|e| ApiError::internal(e.to_string()))?;
+        Ok((bytes, hit))
+    })
+    .await??;
+    let disposition = format!("attachment; filename=\"{id}.npy\"");
+    let mut r = (
+        [
+            (header::CONTENT_TYPE, "application/octet-stream"),
+            cache_header(hit),
+        ],
+        bytes,
+    )
+        .into_response();
+    if let Ok(v) = HeaderValue::from_str(&disposition) {
+        r.headers_mut().insert(header::CONTENT_DISPOSITION, v);
+    }
+    Ok(r)
+}
+
+/// The route table the OpenAPI document is built from.
+#[derive(utoipa::OpenApi)]
+#[openapi(
+    info(title = "omniwarp serve", description = "Fisheye (OCamCalib) undistortion as a service: cameras are calibration files in one directory; images in, undistorted images or LUTs out."),
+    paths(healthz, readyz, metrics, openapi, list_cameras, get_camera, put_camera, delete_camera, undistort, lut),
+    components(schemas(ErrorBody, CameraList, CameraSummary, CameraInfo, PutResult)),
+)]
+pub struct ApiDoc;

@@ -1,0 +1,772 @@
+//! `omniwarp serve` over loopback: the real binary on a free port, every route, each bad input
+//! (a 4xx, never a crash), overload (503 + Retry-After), the time limit, concurrent PUT and
+//! undistort of one camera, restart persistence and SIGTERM draining.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use omniwarp::image::{ImageBuf, PixelFormat};
+use omniwarp::{Backend, OcamModel, Projection, SampleOptions, View};
+use reqwest::blocking::{Client, Response};
+use reqwest::StatusCode;
+
+type TestResult = Result<(), Box<dyn std::error::Error>>;
+type Res<T> = Result<T, Box<dyn std::error::Error>>;
+
+const BIN: &str = env!("CARGO_BIN_EXE_omniwarp");
+
+/// Side of the small test camera (the sample calibration scaled down, so a request is fast
+/// in a debug build).
+const SIDE: u32 = 160;
+
+/// Longest wait for the server to start or for a state it must reach.
+const WAIT: Duration = Duration::from_secs(20);
+
+fn tmp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("omniwarp-serve-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// The sample calibration scaled to SIDE x SIDE, with its centre moved by `shift` pixels.
+fn small_model(shift: f64) -> Res<OcamModel> {
+    let full = omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "sample")?;
+    let mut m = full.scaled(f64::from(SIDE) / f64::from(full.width), SIDE, SIDE)?;
+    m.xc += shift;
+    m.yc += shift;
+    Ok(m)
+}
+
+fn small_calib(shift: f64) -> Res<String> {
+    Ok(omniwarp::io::ocamcalib::to_string(&small_model(shift)?))
+}
+
+/// A SIDE x SIDE RGB test pattern.
+fn test_image() -> Res<ImageBuf> {
+    let mut data = Vec::with_capacity((SIDE * SIDE * 3) as usize);
+    for y in 0..SIDE {
+        for x in 0..SIDE {
+            data.extend([(x * 255 / SIDE) as u8, (y * 255 / SIDE) as u8, ((x ^ y) & 255) as u8]);
+        }
+    }
+    Ok(ImageBuf::from_bytes(SIDE, SIDE, PixelFormat::Rgb8, data)?)
+}
+
+fn png(img: &ImageBuf) -> Res<Vec<u8>> {
+    Ok(omniwarp::io::image::encode(img, image::ImageFormat::Png, "test")?)
+}
+
+/// The running binary; killed when dropped.
+struct Server {
+    child: Child,
+    base: String,
+    client: Client,
+}
+
+impl Server {
+    fn start(dir: &Path, extra: &[&str]) -> Res<Server> {
+        let mut child = Command::new(BIN)
+            .args(["serve", "--addr", "127.0.0.1:0", "--backend", "native"])
+            .arg("--calib-dir")
+            .arg(dir)
+            .args(["--log-level", "warn"])
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()?;
+        let stdout = child.stdout.take().ok_or("no stdout")?;
+        let mut line = String::new();
+        BufReader::new(stdout).read_line(&mut line)?;
+        let Some(addr) = line.trim().strip_prefix("listening on ") else {
+            let status = child.wait()?;
+            return Err(format!("first stdout line {line:?} (exit {status})").into());
+        };
+        let client = Client::builder().timeout(Duration::from_secs(60)).build()?;
+        Ok(Server {
+            child,
+            base: addr.to_string(),
+            client,
+        })
+    }
+
+    fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    fn get(&self, path: &str) -> Res<Response> {
+        Ok(self.client.get(self.url(path)).send()?)
+    }
+
+    fn put_camera(&self, id: &str, text: &str) -> Res<Response> {
+        Ok(self
+            .client
+            .put(self.url(&format!("/v1/cameras/{id}")))
+            .header("content-type", "text/plain")
+            .body(text.to_string())
+            .send()?)
+    }
+
+    fn undistort(&self, id: &str, query: &str, ctype: &str, body: Vec<u8>) -> Res<Response> {
+        Ok(self
+            .client
+            .post(self.url(&format!("/v1/cameras/{id}/undistort?{query}")))
+            .header("content-type", ctype)
+            .body(body)
+            .send()?)
+    }
+
+    /// A metric's value (the first sample whose name and labels start with `prefix`).
+    fn metric(&self, prefix: &str) -> Res<f64> {
+        let text = self.get("/metrics")?.text()?;
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(prefix))
+            .ok_or_else(|| format!("no metric {prefix:?} in:\n{text}"))?;
+        Ok(line.rsplit(' ').next().unwrap_or_default().parse()?)
+    }
+
+    /// Waits until `metric` reaches `value`.
+    fn wait_metric(&self, metric: &str, value: f64) -> TestResult {
+        let start = Instant::now();
+        while self.metric(metric)? != value {
+            if start.elapsed() > WAIT {
+                return Err(format!("{metric} did not reach {value}").into());
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        Ok(())
+    }
+
+    /// Fails when the process has exited (a crash).
+    fn alive(&mut self) -> TestResult {
+        if let Some(status) = self.child.try_wait()? {
+            return Err(format!("the server exited: {status}").into());
+        }
+        expect(self.get("/healthz")?, StatusCode::OK, "")?;
+        Ok(())
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Checks the status; an error answer must be JSON `{ "error": ... }` containing `needle`.
+/// Returns the body.
+fn expect(r: Response, status: StatusCode, needle: &str) -> Res<Vec<u8>> {
+    let got = r.status();
+    let ctype = r
+        .headers()
+        .get("content-type")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or_default()
+        .to_string();
+    let body = r.bytes()?.to_vec();
+    let text = String::from_utf8_lossy(&body).into_owned();
+    if got != status {
+        return Err(format!("status {got}, expected {status}: {text}").into());
+    }
+    if status.is_client_error() || status.is_server_error() {
+        if !ctype.starts_with("application/json") {
+            return Err(format!("error with Content-Type {ctype:?}: {text}").into());
+        }
+        let v: serde_json::Value = serde_json::from_slice(&body)?;
+        let msg = v["error"].as_str().ok_or(format!("no error field: {text}"))?;
+        if !msg.contains(needle) {
+            return Err(format!("error {msg:?} should contain {needle:?}").into());
+        }
+    }
+    Ok(body)
+}
+
+/// What the library itself gives for the default view of `model` at `size`.
+fn reference(model: &OcamModel, src: &ImageBuf, w: u32, h: u32) -> Res<ImageBuf> {
+    let view = View::perspective_sf(4.0, w, h)?;
+    let lut = Backend::Native.lut(model, &view, Projection::Invpol)?;
+    Ok(Backend::Native.remap(src, &lut, &SampleOptions::default(), None)?)
+}
+
+fn decode(bytes: &[u8]) -> Res<ImageBuf> {
+    Ok(omniwarp::io::image::decode_bytes(bytes, "response")?)
+}
+
+#[test]
+fn health_metrics_openapi_and_unknown_routes() -> TestResult {
+    let dir = tmp_dir("health");
+    let s = Server::start(&dir, &[])?;
+    let v: serde_json::Value = serde_json::from_slice(&expect(s.get("/healthz")?, StatusCode::OK, "")?)?;
+    if v["status"] != "ok" {
+        return Err(format!("healthz {v}").into());
+    }
+    let v: serde_json::Value = serde_json::from_slice(&expect(s.get("/readyz")?, StatusCode::OK, "")?)?;
+    let backend = v["backend"].as_str().unwrap_or_default();
+    if !backend.starts_with("native CPU") {
+        return Err(format!("readyz backend {v}").into());
+    }
+    expect(s.get("/no/such/route")?, StatusCode::NOT_FOUND, "no such route")?;
+    expect(
+        s.client.post(s.url("/healthz")).send()?,
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method not allowed",
+    )?;
+
+    // Every sample line of /metrics is `name{labels} number`; the families are there.
+    let text = s.get("/metrics")?.text()?;
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let (name, value) = line.rsplit_once(' ').ok_or(format!("metric line {line:?}"))?;
+        value
+            .parse::<f64>()
+            .map_err(|e| format!("metric line {line:?}: {e}"))?;
+        let bare = name.split('{').next().unwrap_or_default();
+        if bare.is_empty() || !bare.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+            return Err(format!("metric name in {line:?}").into());
+        }
+        if name.contains('{') && !name.ends_with('}') {
+            return Err(format!("labels in {line:?}").into());
+        }
+    }
+    for family in [
+        "omniwarp_http_requests_total{route=\"/healthz\",method=\"GET\",status=\"200\"} 1",
+        "omniwarp_http_request_duration_seconds_bucket{route=\"/readyz\",le=\"+Inf\"} 1",
+        "omniwarp_http_requests_total{route=\"unmatched\",method=\"GET\",status=\"404\"} 1",
+        "omniwarp_queue_depth 0",
+        "omniwarp_queue_capacity 16",
+        "omniwarp_lut_cache_hits_total 0",
+        "omniwarp_backend_info{backend=",
+    ] {
+        if !text.contains(family) {
+            return Err(format!("/metrics lacks {family:?}:\n{text}").into());
+        }
+    }
+
+    // The OpenAPI document lists exactly the routes and methods served.
+    let doc: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/openapi.json")?, StatusCode::OK, "")?)?;
+    let paths = doc["paths"].as_object().ok_or("no paths in /openapi.json")?;
+    let mut got: Vec<String> = paths
+        .iter()
+        .flat_map(|(p, ops)| {
+            ops.as_object()
+                .into_iter()
+                .flat_map(|o| o.keys())
+                .filter(|m| ["get", "put", "post", "delete"].contains(&m.as_str()))
+                .map(move |m| format!("{m} {p}"))
+        })
+        .collect();
+    got.sort();
+    let mut want = vec![
+        "get /healthz",
+        "get /readyz",
+        "get /metrics",
+        "get /openapi.json",
+        "get /v1/cameras",
+        "get /v1/cameras/{id}",
+        "put /v1/cameras/{id}",
+        "delete /v1/cameras/{id}",
+        "post /v1/cameras/{id}/undistort",
+        "post /v1/cameras/{id}/lut",
+    ];
+    want.sort();
+    if got != want {
+        return Err(format!("OpenAPI routes {got:?}, expected {want:?}").into());
+    }
+    // ...and each of them answers (not the 404 fallback).
+    for route in &want {
+        let (method, path) = route.split_once(' ').ok_or("route")?;
+        let path = path.replace("{id}", "nosuchcamera");
+        let method = reqwest::Method::from_bytes(method.to_uppercase().as_bytes())?;
+        let r = s.client.request(method, s.url(&path)).send()?;
+        let body = r.text()?;
+        if body.contains("no such route") {
+            return Err(format!("{route}: not served").into());
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn cameras_crud_and_bad_ids() -> TestResult {
+    let dir = tmp_dir("crud");
+    let s = Server::start(&dir, &[])?;
+    let list: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/v1/cameras")?, StatusCode::OK, "")?)?;
+    if list["cameras"] != serde_json::json!([]) {
+        return Err(format!("empty directory lists {list}").into());
+    }
+    let calib = small_calib(0.0)?;
+    let v: serde_json::Value =
+        serde_json::from_slice(&expect(s.put_camera("front-0", &calib)?, StatusCode::CREATED, "")?)?;
+    if v["created"] != true || v["width"] != SIDE {
+        return Err(format!("PUT answered {v}").into());
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&expect(s.put_camera("front-0", &calib)?, StatusCode::OK, "")?)?;
+    if v["created"] != false {
+        return Err(format!("second PUT answered {v}").into());
+    }
+    let on_disk = std::fs::read_to_string(dir.join("front-0.txt"))?;
+    if on_disk != calib {
+        return Err("the file on disk is not the body PUT".into());
+    }
+    let v: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/v1/cameras/front-0")?, StatusCode::OK, "")?)?;
+    let m = small_model(0.0)?;
+    if v["height"] != SIDE || v["centre"][0].as_f64() != Some(m.xc) || v["ss"].as_array().map(Vec::len) != Some(m.ss.len()) {
+        return Err(format!("GET answered {v}").into());
+    }
+    let text = s
+        .client
+        .get(s.url("/v1/cameras/front-0"))
+        .header("accept", "text/plain")
+        .send()?
+        .text()?;
+    if text != calib {
+        return Err(format!("GET text/plain gave {text:?}").into());
+    }
+    let list: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/v1/cameras")?, StatusCode::OK, "")?)?;
+    if list["cameras"][0]["id"] != "front-0" || list["cameras"].as_array().map(Vec::len) != Some(1) {
+        return Err(format!("list {list}").into());
+    }
+
+    // Bad input, each a 4xx with a JSON error.
+    for bad in ["..", "a.b", "%2e%2e", "a%2Fb", "%2F%2Fetc%2Fpasswd", &"x".repeat(65), "caf%C3%A9"] {
+        expect(s.put_camera(bad, &calib)?, StatusCode::BAD_REQUEST, "camera id")?;
+        expect(s.get(&format!("/v1/cameras/{bad}"))?, StatusCode::BAD_REQUEST, "camera id")?;
+    }
+    expect(
+        s.put_camera("broken", "# not a calibration\n1 2 3\n")?,
+        StatusCode::BAD_REQUEST,
+        "camera broken",
+    )?;
+    expect(
+        s.client
+            .put(s.url("/v1/cameras/json"))
+            .header("content-type", "application/json")
+            .body(calib.clone())
+            .send()?,
+        StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        "Content-Type",
+    )?;
+    expect(
+        s.put_camera("huge", &"#".repeat(2 << 20))?,
+        StatusCode::PAYLOAD_TOO_LARGE,
+        "limit",
+    )?;
+    expect(
+        s.client
+            .put(s.url("/v1/cameras/binary"))
+            .body(vec![0xff, 0xfe, 0x00])
+            .send()?,
+        StatusCode::BAD_REQUEST,
+        "UTF-8",
+    )?;
+    // Nothing but the one camera was written, inside the directory or out of it.
+    let names: Vec<String> = std::fs::read_dir(&dir)?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    if names != ["front-0.txt"] {
+        return Err(format!("directory holds {names:?}").into());
+    }
+    if dir.parent().ok_or("parent")?.join("a.b.txt").exists() {
+        return Err("a file was written outside the directory".into());
+    }
+
+    expect(
+        s.client.delete(s.url("/v1/cameras/front-0")).send()?,
+        StatusCode::NO_CONTENT,
+        "",
+    )?;
+    expect(s.get("/v1/cameras/front-0")?, StatusCode::NOT_FOUND, "no such camera")?;
+    expect(
+        s.client.delete(s.url("/v1/cameras/front-0")).send()?,
+        StatusCode::NOT_FOUND,
+        "no such camera",
+    )?;
+    Ok(())
+}
+
+#[test]
+fn undistort_and_lut_match_the_library() -> TestResult {
+    let dir = tmp_dir("work");
+    let mut s = Server::start(&dir, &[])?;
+    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let src = test_image()?;
+    let model = small_model(0.0)?;
+    let want = reference(&model, &src, 80, 60)?;
+
+    let r = s.undistort("cam", "size=80x60", "image/png", png(&src)?)?;
+    let ctype = r.headers().get("content-type").cloned();
+    let cache = r.headers().get("x-omniwarp-lut-cache").cloned();
+    let got = decode(&expect(r, StatusCode::OK, "")?)?;
+    if ctype.as_ref().map(|v| v.as_bytes()) != Some(b"image/png") {
+        return Err(format!("Content-Type {ctype:?}").into());
+    }
+    if got != want {
+        return Err(format!(
+            "the served image ({}x{}) differs from the library's ({}x{})",
+            got.width, got.height, want.width, want.height
+        )
+        .into());
+    }
+    if cache.as_ref().map(|v| v.as_bytes()) != Some(b"miss") {
+        return Err(format!("first request: cache {cache:?}").into());
+    }
+    // Same view spelled another way (sf=4 is the default): a cache hit, same answer, as
+    // application/octet-stream sniffed.
+    let r = s.undistort("cam", "sf=4&size=80x60", "application/octet-stream", png(&src)?)?;
+    let cache = r.headers().get("x-omniwarp-lut-cache").cloned();
+    if decode(&expect(r, StatusCode::OK, "")?)? != want {
+        return Err("the cached LUT gave another image".into());
+    }
+    if cache.as_ref().map(|v| v.as_bytes()) != Some(b"hit") {
+        return Err(format!("second request: cache {cache:?}").into());
+    }
+    if s.metric("omniwarp_lut_cache_hits_total")? != 1.0 {
+        return Err("the metrics should count one cache hit".into());
+    }
+    // JPEG out, JPEG in, other view kinds.
+    let r = s.undistort("cam", "view=cylindrical&hfov=150&size=96x48&format=jpeg&interp=bicubic", "image/png", png(&src)?)?;
+    let img = decode(&expect(r, StatusCode::OK, "")?)?;
+    if (img.width, img.height) != (96, 48) {
+        return Err(format!("cylindrical jpeg is {}x{}", img.width, img.height).into());
+    }
+    let jpeg = omniwarp::io::image::encode(&src, image::ImageFormat::Jpeg, "test")?;
+    let r = s.undistort("cam", "view=equirect&size=64x32&yaw=-30", "image/jpeg", jpeg)?;
+    let img = decode(&expect(r, StatusCode::OK, "")?)?;
+    if (img.width, img.height) != (64, 32) {
+        return Err(format!("equirect is {}x{}", img.width, img.height).into());
+    }
+
+    // The LUT as .npy, equal to the library's.
+    let r = s
+        .client
+        .post(s.url("/v1/cameras/cam/lut?size=40x30&method=exact"))
+        .send()?;
+    let npy = expect(r, StatusCode::OK, "")?;
+    let path = dir.join("lut.npy");
+    std::fs::write(&path, &npy)?;
+    let got = omniwarp::io::npy::read_lut(&path)?;
+    std::fs::remove_file(&path)?;
+    let want = Backend::Native.lut(&model, &View::perspective_sf(4.0, 40, 30)?, Projection::Exact)?;
+    if got != want {
+        return Err("the served LUT differs from the library's".into());
+    }
+    s.alive()
+}
+
+#[test]
+fn bad_uploads_and_queries_are_4xx() -> TestResult {
+    let dir = tmp_dir("bad");
+    let mut s = Server::start(&dir, &["--max-pixels", "1000000", "--max-body-bytes", "200000"])?;
+    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let body = png(&test_image()?)?;
+
+    expect(s.undistort("nope", "", "image/png", body.clone())?, StatusCode::NOT_FOUND, "no such camera")?;
+    for (q, needle) in [
+        ("interp=magic", "invalid value"),
+        ("bogus=1", "unknown query parameter"),
+        ("size=0x0", "size"),
+        ("sf=abc", "invalid value"),
+        ("sf=4&sf=5", "more than once"),
+        ("view=equirect&sf=4", "sf does not apply"),
+        ("mask_out=/tmp/x.png", "not served"),
+        ("fill=1,2", "fill"),
+        ("hfov=-5", "hfov"),
+    ] {
+        expect(s.undistort("cam", q, "image/png", body.clone())?, StatusCode::BAD_REQUEST, needle)
+            .map_err(|e| format!("?{q}: {e}"))?;
+    }
+    expect(
+        s.client.post(s.url("/v1/cameras/cam/lut?interp=nearest")).send()?,
+        StatusCode::BAD_REQUEST,
+        "unknown query parameter",
+    )?;
+    // Content types.
+    expect(s.undistort("cam", "", "text/plain", body.clone())?, StatusCode::UNSUPPORTED_MEDIA_TYPE, "Content-Type")?;
+    expect(
+        s.client.post(s.url("/v1/cameras/cam/undistort")).body(body.clone()).send()?,
+        StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        "missing",
+    )?;
+    expect(s.undistort("cam", "", "application/octet-stream", b"GIF89a....".to_vec())?, StatusCode::UNSUPPORTED_MEDIA_TYPE, "not a PNG")?;
+    expect(s.undistort("cam", "", "image/jpeg", body.clone())?, StatusCode::BAD_REQUEST, "not a JPEG")?;
+    // Corrupt: a PNG signature then garbage; a PNG cut in half (header fine, data short).
+    let mut garbage = body[..8].to_vec();
+    garbage.extend([7u8; 100]);
+    expect(s.undistort("cam", "", "image/png", garbage)?, StatusCode::BAD_REQUEST, "corrupt")?;
+    expect(s.undistort("cam", "", "image/png", body[..body.len() / 2].to_vec())?, StatusCode::BAD_REQUEST, "corrupt")?;
+    // Not the calibration's size.
+    let small = ImageBuf::new(SIDE / 2, SIDE, PixelFormat::Gray8)?;
+    expect(s.undistort("cam", "", "image/png", png(&small)?)?, StatusCode::UNPROCESSABLE_ENTITY, "calibrated for")?;
+    // A decompression bomb: a tiny PNG whose header says 20000 x 20000; refused from the
+    // header, before any decoding (a decode would need 400 MB).
+    let bomb = {
+        let mut enc = Vec::new();
+        let img = image::GrayImage::new(20000, 20000);
+        image::DynamicImage::ImageLuma8(img).write_to(&mut std::io::Cursor::new(&mut enc), image::ImageFormat::Png)?;
+        enc
+    };
+    if bomb.len() > 200_000 {
+        return Err(format!("the bomb is {} bytes", bomb.len()).into());
+    }
+    let t = Instant::now();
+    expect(s.undistort("cam", "", "image/png", bomb)?, StatusCode::PAYLOAD_TOO_LARGE, "more than the limit")?;
+    if t.elapsed() > Duration::from_secs(2) {
+        return Err(format!("the bomb took {:?} to refuse", t.elapsed()).into());
+    }
+    // Body limit, declared and chunked.
+    expect(s.undistort("cam", "", "image/png", vec![0u8; 300_000])?, StatusCode::PAYLOAD_TOO_LARGE, "larger than the limit")?;
+    let chunked = reqwest::blocking::Body::new(std::io::Cursor::new(vec![0u8; 300_000]));
+    expect(
+        s.client
+            .post(s.url("/v1/cameras/cam/undistort"))
+            .header("content-type", "image/png")
+            .body(chunked)
+            .send()?,
+        StatusCode::PAYLOAD_TOO_LARGE,
+        "larger than the limit",
+    )?;
+    // A 16-bit image cannot be sent back as JPEG.
+    let deep = ImageBuf::new(SIDE, SIDE, PixelFormat::Gray16)?;
+    expect(s.undistort("cam", "format=jpeg", "image/png", png(&deep)?)?, StatusCode::UNPROCESSABLE_ENTITY, "JPEG")?;
+    // Still serving.
+    s.alive()?;
+    expect(s.undistort("cam", "size=32x32", "image/png", body)?, StatusCode::OK, "")?;
+    Ok(())
+}
+
+/// Spawns a request on its own thread.
+fn spawn_undistort(s: &Server, query: &str) -> Res<std::thread::JoinHandle<Res<(StatusCode, Vec<u8>)>>> {
+    let client = s.client.clone();
+    let url = s.url(&format!("/v1/cameras/cam/undistort?{query}"));
+    let body = png(&test_image()?)?;
+    Ok(std::thread::spawn(move || -> Res<(StatusCode, Vec<u8>)> {
+        let r = client.post(url).header("content-type", "image/png").body(body).send()?;
+        let status = r.status();
+        Ok((status, r.bytes()?.to_vec()))
+    }))
+}
+
+fn join<T>(h: std::thread::JoinHandle<Res<T>>) -> Res<T> {
+    h.join().map_err(|_| "a request thread panicked")?
+}
+
+#[test]
+fn full_queue_is_503_with_retry_after() -> TestResult {
+    let dir = tmp_dir("overload");
+    // One worker, one waiting job, and every job takes 1.5 s: the third request in is refused.
+    let mut s = Server::start(&dir, &["--workers", "1", "--queue", "1", "--test-job-delay-ms", "1500"])?;
+    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let first = spawn_undistort(&s, "size=16x16")?;
+    s.wait_metric("omniwarp_queue_running", 1.0)?;
+    let second = spawn_undistort(&s, "size=16x16")?;
+    s.wait_metric("omniwarp_queue_depth", 1.0)?;
+    let r = s.undistort("cam", "size=16x16", "image/png", png(&test_image()?)?)?;
+    let retry = r.headers().get("retry-after").cloned();
+    expect(r, StatusCode::SERVICE_UNAVAILABLE, "busy")?;
+    if retry.as_ref().map(|v| v.as_bytes()) != Some(b"1") {
+        return Err(format!("Retry-After {retry:?}").into());
+    }
+    for h in [first, second] {
+        let (status, _) = join(h)?;
+        if status != StatusCode::OK {
+            return Err(format!("a queued request got {status}").into());
+        }
+    }
+    if s.metric("omniwarp_queue_rejected_total")? != 1.0 {
+        return Err("one rejection should be counted".into());
+    }
+    s.alive()
+}
+
+#[test]
+fn slow_request_times_out_with_504() -> TestResult {
+    let dir = tmp_dir("timeout");
+    let mut s = Server::start(&dir, &["--timeout-ms", "300", "--test-job-delay-ms", "800"])?;
+    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let t = Instant::now();
+    expect(s.undistort("cam", "size=16x16", "image/png", png(&test_image()?)?)?, StatusCode::GATEWAY_TIMEOUT, "time limit")?;
+    if t.elapsed() > Duration::from_millis(790) {
+        return Err(format!("the 504 came after {:?}", t.elapsed()).into());
+    }
+    s.alive()
+}
+
+#[test]
+fn concurrent_put_and_undistort_of_one_camera() -> TestResult {
+    let dir = tmp_dir("race");
+    let s = Server::start(&dir, &["--workers", "2", "--queue", "64"])?;
+    let calibs = [small_calib(0.0)?, small_calib(3.0)?];
+    let src = test_image()?;
+    let refs = [
+        reference(&small_model(0.0)?, &src, 48, 48)?,
+        reference(&small_model(3.0)?, &src, 48, 48)?,
+    ];
+    if refs[0] == refs[1] {
+        return Err("the two calibrations should give different images".into());
+    }
+    expect(s.put_camera("cam", &calibs[0])?, StatusCode::CREATED, "")?;
+    const ROUNDS: usize = 12;
+    let writer = {
+        let client = s.client.clone();
+        let url = s.url("/v1/cameras/cam");
+        let calibs = calibs.clone();
+        std::thread::spawn(move || -> Res<()> {
+            for i in 0..ROUNDS {
+                let r = client.put(&url).body(calibs[(i + 1) % 2].clone()).send()?;
+                if r.status() != StatusCode::OK {
+                    return Err(format!("PUT {i}: {}", r.status()).into());
+                }
+            }
+            Ok(())
+        })
+    };
+    let readers: Vec<_> = (0..2)
+        .map(|_| {
+            (0..ROUNDS / 2)
+                .map(|_| spawn_undistort(&s, "size=48x48"))
+                .collect::<Res<Vec<_>>>()
+        })
+        .collect::<Res<Vec<_>>>()?;
+    join(writer)?;
+    let mut seen = [0, 0];
+    for h in readers.into_iter().flatten() {
+        let (status, body) = join(h)?;
+        if status != StatusCode::OK {
+            return Err(format!("an undistort during PUTs got {status}").into());
+        }
+        let img = decode(&body)?;
+        let which = refs.iter().position(|r| *r == img).ok_or("an image matches neither calibration")?;
+        seen[which] += 1;
+    }
+    // The last PUT wrote calibs[ROUNDS % 2]: that is what is served and stored now.
+    let last = &calibs[ROUNDS % 2];
+    if std::fs::read_to_string(dir.join("cam.txt"))? != *last {
+        return Err("the stored file is not the last PUT".into());
+    }
+    let r = s.undistort("cam", "size=48x48", "image/png", png(&src)?)?;
+    if decode(&expect(r, StatusCode::OK, "")?)? != refs[ROUNDS % 2] {
+        return Err("after the PUTs the old calibration is served".into());
+    }
+    eprintln!("undistorts served by calibration: {seen:?}");
+    Ok(())
+}
+
+#[test]
+fn restart_keeps_every_acknowledged_camera() -> TestResult {
+    let dir = tmp_dir("restart");
+    let ids = ["a", "b-1", "c_2", "D3", "e"];
+    {
+        let mut s = Server::start(&dir, &[])?;
+        for (i, id) in ids.iter().enumerate() {
+            expect(s.put_camera(id, &small_calib(i as f64)?)?, StatusCode::CREATED, "")?;
+        }
+        // No goodbye: SIGKILL right after the last acknowledgement.
+        s.child.kill()?;
+        s.child.wait()?;
+    }
+    // A stray temporary file (as a crash mid-write would leave) is not a camera.
+    std::fs::write(dir.join(".x.txt.tmp-1-2-3"), "partial")?;
+    let s = Server::start(&dir, &[])?;
+    let list: serde_json::Value = serde_json::from_slice(&expect(s.get("/v1/cameras")?, StatusCode::OK, "")?)?;
+    let got: Vec<&str> = list["cameras"]
+        .as_array()
+        .ok_or("cameras")?
+        .iter()
+        .filter_map(|c| c["id"].as_str())
+        .collect();
+    let mut want = ids.to_vec();
+    want.sort();
+    if got != want {
+        return Err(format!("after restart {got:?}, expected {want:?}").into());
+    }
+    for (i, id) in ids.iter().enumerate() {
+        let text = s.client.get(s.url(&format!("/v1/cameras/{id}"))).header("accept", "text/plain").send()?.text()?;
+        if text != small_calib(i as f64)? {
+            return Err(format!("camera {id} changed across the restart").into());
+        }
+    }
+    Ok(())
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_finishes_the_request_in_flight() -> TestResult {
+    let dir = tmp_dir("sigterm");
+    let mut s = Server::start(&dir, &["--test-job-delay-ms", "1000", "--log-level", "info"])?;
+    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let in_flight = spawn_undistort(&s, "size=24x24")?;
+    s.wait_metric("omniwarp_queue_running", 1.0)?;
+    let kill = Command::new("kill").args(["-TERM", &s.child.id().to_string()]).status()?;
+    if !kill.success() {
+        return Err("kill -TERM failed".into());
+    }
+    let (status, body) = join(in_flight)?;
+    if status != StatusCode::OK || decode(&body)?.width != 24 {
+        return Err(format!("the request in flight got {status}").into());
+    }
+    let start = Instant::now();
+    let code = loop {
+        if let Some(st) = s.child.try_wait()? {
+            break st.code();
+        }
+        if start.elapsed() > WAIT {
+            return Err("the server did not exit after SIGTERM".into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    if code != Some(0) {
+        return Err(format!("exit status {code:?} after SIGTERM").into());
+    }
+    if s.get("/healthz").is_ok() {
+        return Err("still answering after shutdown".into());
+    }
+    Ok(())
+}
+
+/// The same over the GPU backend, when there is a GPU (lavapipe counts; CI sets
+/// OMNIWARP_REQUIRE_GPU=1 to make its absence a failure).
+#[test]
+fn gpu_backend_serves_the_same_image() -> TestResult {
+    let dir = tmp_dir("gpu");
+    let s = match Server::start(&dir, &["--backend", "gpu"]) {
+        Ok(s) => s,
+        Err(e) if std::env::var("OMNIWARP_REQUIRE_GPU").as_deref() != Ok("1") => {
+            eprintln!("skipping the GPU service test: {e}");
+            return Ok(());
+        }
+        Err(e) => return Err(e),
+    };
+    let v: serde_json::Value = serde_json::from_slice(&expect(s.get("/readyz")?, StatusCode::OK, "")?)?;
+    if v["gpu"] != true {
+        return Err(format!("readyz {v}").into());
+    }
+    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let src = test_image()?;
+    let got = decode(&expect(s.undistort("cam", "size=64x48", "image/png", png(&src)?)?, StatusCode::OK, "")?)?;
+    let want = reference(&small_model(0.0)?, &src, 64, 48)?;
+    // The GPU and native paths agree within the kernels' accuracy contract, not bit for bit.
+    let worst = got
+        .data
+        .iter()
+        .zip(&want.data)
+        .map(|(a, b)| a.abs_diff(*b))
+        .max()
+        .ok_or("empty image")?;
+    if (got.width, got.height) != (64, 48) || worst > GPU_MAX_DIFF {
+        return Err(format!("GPU image {}x{}, worst difference {worst}", got.width, got.height).into());
+    }
+    Ok(())
+}
+
+/// Largest 8-bit difference between the GPU and native images: both sample the same f32 map
+/// within the remap accuracy contract (a fraction of a level), a level of rounding each way.
+const GPU_MAX_DIFF: u8 = 2;
