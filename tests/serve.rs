@@ -12,8 +12,8 @@ use omniwarp::{Backend, OcamModel, Projection, SampleOptions, View};
 use reqwest::blocking::{Client, Response};
 use reqwest::StatusCode;
 
-type TestResult = Result<(), Box<dyn std::error::Error>>;
-type Res<T> = Result<T, Box<dyn std::error::Error>>;
+type TestResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
+type Res<T> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
 
 const BIN: &str = env!("CARGO_BIN_EXE_omniwarp");
 
@@ -49,14 +49,22 @@ fn test_image() -> Res<ImageBuf> {
     let mut data = Vec::with_capacity((SIDE * SIDE * 3) as usize);
     for y in 0..SIDE {
         for x in 0..SIDE {
-            data.extend([(x * 255 / SIDE) as u8, (y * 255 / SIDE) as u8, ((x ^ y) & 255) as u8]);
+            data.extend([
+                (x * 255 / SIDE) as u8,
+                (y * 255 / SIDE) as u8,
+                ((x ^ y) & 255) as u8,
+            ]);
         }
     }
     Ok(ImageBuf::from_bytes(SIDE, SIDE, PixelFormat::Rgb8, data)?)
 }
 
 fn png(img: &ImageBuf) -> Res<Vec<u8>> {
-    Ok(omniwarp::io::image::encode(img, image::ImageFormat::Png, "test")?)
+    Ok(omniwarp::io::image::encode(
+        img,
+        image::ImageFormat::Png,
+        "test",
+    )?)
 }
 
 /// The running binary; killed when dropped.
@@ -68,8 +76,15 @@ struct Server {
 
 impl Server {
     fn start(dir: &Path, extra: &[&str]) -> Res<Server> {
+        // The native backend unless the test names one (no GPU start-up in most tests).
+        let backend: &[&str] = if extra.contains(&"--backend") {
+            &[]
+        } else {
+            &["--backend", "native"]
+        };
         let mut child = Command::new(BIN)
-            .args(["serve", "--addr", "127.0.0.1:0", "--backend", "native"])
+            .args(["serve", "--addr", "127.0.0.1:0"])
+            .args(backend)
             .arg("--calib-dir")
             .arg(dir)
             .args(["--log-level", "warn"])
@@ -90,6 +105,29 @@ impl Server {
             base: addr.to_string(),
             client,
         })
+    }
+
+    /// Sends `request` as is over a new connection (no client-side URL normalisation) and
+    /// returns the status and body.
+    fn raw(&self, request: &str) -> Res<(u16, String)> {
+        use std::io::{Read, Write};
+        let addr = self.base.strip_prefix("http://").ok_or("base")?;
+        let mut stream = std::net::TcpStream::connect(addr)?;
+        stream.set_read_timeout(Some(WAIT))?;
+        stream.write_all(request.as_bytes())?;
+        let mut answer = String::new();
+        stream.read_to_string(&mut answer)?;
+        let status = answer
+            .split(' ')
+            .nth(1)
+            .and_then(|c| c.parse().ok())
+            .ok_or(format!("answer {answer:?}"))?;
+        let body = answer
+            .split("\r\n\r\n")
+            .nth(1)
+            .unwrap_or_default()
+            .to_string();
+        Ok((status, body))
     }
 
     fn url(&self, path: &str) -> String {
@@ -177,7 +215,9 @@ fn expect(r: Response, status: StatusCode, needle: &str) -> Res<Vec<u8>> {
             return Err(format!("error with Content-Type {ctype:?}: {text}").into());
         }
         let v: serde_json::Value = serde_json::from_slice(&body)?;
-        let msg = v["error"].as_str().ok_or(format!("no error field: {text}"))?;
+        let msg = v["error"]
+            .as_str()
+            .ok_or(format!("no error field: {text}"))?;
         if !msg.contains(needle) {
             return Err(format!("error {msg:?} should contain {needle:?}").into());
         }
@@ -200,16 +240,22 @@ fn decode(bytes: &[u8]) -> Res<ImageBuf> {
 fn health_metrics_openapi_and_unknown_routes() -> TestResult {
     let dir = tmp_dir("health");
     let s = Server::start(&dir, &[])?;
-    let v: serde_json::Value = serde_json::from_slice(&expect(s.get("/healthz")?, StatusCode::OK, "")?)?;
+    let v: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/healthz")?, StatusCode::OK, "")?)?;
     if v["status"] != "ok" {
         return Err(format!("healthz {v}").into());
     }
-    let v: serde_json::Value = serde_json::from_slice(&expect(s.get("/readyz")?, StatusCode::OK, "")?)?;
+    let v: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/readyz")?, StatusCode::OK, "")?)?;
     let backend = v["backend"].as_str().unwrap_or_default();
     if !backend.starts_with("native CPU") {
         return Err(format!("readyz backend {v}").into());
     }
-    expect(s.get("/no/such/route")?, StatusCode::NOT_FOUND, "no such route")?;
+    expect(
+        s.get("/no/such/route")?,
+        StatusCode::NOT_FOUND,
+        "no such route",
+    )?;
     expect(
         s.client.post(s.url("/healthz")).send()?,
         StatusCode::METHOD_NOT_ALLOWED,
@@ -219,7 +265,9 @@ fn health_metrics_openapi_and_unknown_routes() -> TestResult {
     // Every sample line of /metrics is `name{labels} number`; the families are there.
     let text = s.get("/metrics")?.text()?;
     for line in text.lines().filter(|l| !l.starts_with('#')) {
-        let (name, value) = line.rsplit_once(' ').ok_or(format!("metric line {line:?}"))?;
+        let (name, value) = line
+            .rsplit_once(' ')
+            .ok_or(format!("metric line {line:?}"))?;
         value
             .parse::<f64>()
             .map_err(|e| format!("metric line {line:?}: {e}"))?;
@@ -248,7 +296,9 @@ fn health_metrics_openapi_and_unknown_routes() -> TestResult {
     // The OpenAPI document lists exactly the routes and methods served.
     let doc: serde_json::Value =
         serde_json::from_slice(&expect(s.get("/openapi.json")?, StatusCode::OK, "")?)?;
-    let paths = doc["paths"].as_object().ok_or("no paths in /openapi.json")?;
+    let paths = doc["paths"]
+        .as_object()
+        .ok_or("no paths in /openapi.json")?;
     let mut got: Vec<String> = paths
         .iter()
         .flat_map(|(p, ops)| {
@@ -300,13 +350,19 @@ fn cameras_crud_and_bad_ids() -> TestResult {
         return Err(format!("empty directory lists {list}").into());
     }
     let calib = small_calib(0.0)?;
-    let v: serde_json::Value =
-        serde_json::from_slice(&expect(s.put_camera("front-0", &calib)?, StatusCode::CREATED, "")?)?;
+    let v: serde_json::Value = serde_json::from_slice(&expect(
+        s.put_camera("front-0", &calib)?,
+        StatusCode::CREATED,
+        "",
+    )?)?;
     if v["created"] != true || v["width"] != SIDE {
         return Err(format!("PUT answered {v}").into());
     }
-    let v: serde_json::Value =
-        serde_json::from_slice(&expect(s.put_camera("front-0", &calib)?, StatusCode::OK, "")?)?;
+    let v: serde_json::Value = serde_json::from_slice(&expect(
+        s.put_camera("front-0", &calib)?,
+        StatusCode::OK,
+        "",
+    )?)?;
     if v["created"] != false {
         return Err(format!("second PUT answered {v}").into());
     }
@@ -317,7 +373,10 @@ fn cameras_crud_and_bad_ids() -> TestResult {
     let v: serde_json::Value =
         serde_json::from_slice(&expect(s.get("/v1/cameras/front-0")?, StatusCode::OK, "")?)?;
     let m = small_model(0.0)?;
-    if v["height"] != SIDE || v["centre"][0].as_f64() != Some(m.xc) || v["ss"].as_array().map(Vec::len) != Some(m.ss.len()) {
+    if v["height"] != SIDE
+        || v["centre"][0].as_f64() != Some(m.xc)
+        || v["ss"].as_array().map(Vec::len) != Some(m.ss.len())
+    {
         return Err(format!("GET answered {v}").into());
     }
     let text = s
@@ -331,14 +390,36 @@ fn cameras_crud_and_bad_ids() -> TestResult {
     }
     let list: serde_json::Value =
         serde_json::from_slice(&expect(s.get("/v1/cameras")?, StatusCode::OK, "")?)?;
-    if list["cameras"][0]["id"] != "front-0" || list["cameras"].as_array().map(Vec::len) != Some(1) {
+    if list["cameras"][0]["id"] != "front-0" || list["cameras"].as_array().map(Vec::len) != Some(1)
+    {
         return Err(format!("list {list}").into());
     }
 
-    // Bad input, each a 4xx with a JSON error.
-    for bad in ["..", "a.b", "%2e%2e", "a%2Fb", "%2F%2Fetc%2Fpasswd", &"x".repeat(65), "caf%C3%A9"] {
-        expect(s.put_camera(bad, &calib)?, StatusCode::BAD_REQUEST, "camera id")?;
-        expect(s.get(&format!("/v1/cameras/{bad}"))?, StatusCode::BAD_REQUEST, "camera id")?;
+    // Bad ids, each a 400 with a JSON error; sent raw, as a hostile client would (an HTTP
+    // library would normalise the dots away).
+    for bad in [
+        "..",
+        "a.b",
+        "%2e%2e",
+        "..%2F..%2Fetc%2Fpasswd",
+        "a%2Fb",
+        &"x".repeat(65),
+        "caf%C3%A9",
+        "%FF",
+    ] {
+        for method in ["GET", "PUT", "DELETE"] {
+            let req = format!(
+                "{method} /v1/cameras/{bad} HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\
+                 Content-Type: text/plain\r\nContent-Length: {}\r\n\r\n{calib}",
+                calib.len()
+            );
+            let (status, body) = s.raw(&req)?;
+            let v: serde_json::Value = serde_json::from_str(&body)?;
+            let msg = v["error"].as_str().unwrap_or_default();
+            if status != 400 || !msg.contains("camera id") {
+                return Err(format!("{method} id {bad:?}: {status} {body}").into());
+            }
+        }
     }
     expect(
         s.put_camera("broken", "# not a calibration\n1 2 3\n")?,
@@ -384,7 +465,11 @@ fn cameras_crud_and_bad_ids() -> TestResult {
         StatusCode::NO_CONTENT,
         "",
     )?;
-    expect(s.get("/v1/cameras/front-0")?, StatusCode::NOT_FOUND, "no such camera")?;
+    expect(
+        s.get("/v1/cameras/front-0")?,
+        StatusCode::NOT_FOUND,
+        "no such camera",
+    )?;
     expect(
         s.client.delete(s.url("/v1/cameras/front-0")).send()?,
         StatusCode::NOT_FOUND,
@@ -397,7 +482,11 @@ fn cameras_crud_and_bad_ids() -> TestResult {
 fn undistort_and_lut_match_the_library() -> TestResult {
     let dir = tmp_dir("work");
     let mut s = Server::start(&dir, &[])?;
-    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
     let src = test_image()?;
     let model = small_model(0.0)?;
     let want = reference(&model, &src, 80, 60)?;
@@ -421,7 +510,12 @@ fn undistort_and_lut_match_the_library() -> TestResult {
     }
     // Same view spelled another way (sf=4 is the default): a cache hit, same answer, as
     // application/octet-stream sniffed.
-    let r = s.undistort("cam", "sf=4&size=80x60", "application/octet-stream", png(&src)?)?;
+    let r = s.undistort(
+        "cam",
+        "sf=4&size=80x60",
+        "application/octet-stream",
+        png(&src)?,
+    )?;
     let cache = r.headers().get("x-omniwarp-lut-cache").cloned();
     if decode(&expect(r, StatusCode::OK, "")?)? != want {
         return Err("the cached LUT gave another image".into());
@@ -433,13 +527,23 @@ fn undistort_and_lut_match_the_library() -> TestResult {
         return Err("the metrics should count one cache hit".into());
     }
     // JPEG out, JPEG in, other view kinds.
-    let r = s.undistort("cam", "view=cylindrical&hfov=150&size=96x48&format=jpeg&interp=bicubic", "image/png", png(&src)?)?;
+    let r = s.undistort(
+        "cam",
+        "view=cylindrical&hfov=150&size=96x48&format=jpeg&interp=bicubic",
+        "image/png",
+        png(&src)?,
+    )?;
     let img = decode(&expect(r, StatusCode::OK, "")?)?;
     if (img.width, img.height) != (96, 48) {
         return Err(format!("cylindrical jpeg is {}x{}", img.width, img.height).into());
     }
     let jpeg = omniwarp::io::image::encode(&src, image::ImageFormat::Jpeg, "test")?;
-    let r = s.undistort("cam", "view=equirect&size=64x32&yaw=-30", "image/jpeg", jpeg)?;
+    let r = s.undistort(
+        "cam",
+        "view=equirect&size=64x32&yaw=-30",
+        "image/jpeg",
+        jpeg,
+    )?;
     let img = decode(&expect(r, StatusCode::OK, "")?)?;
     if (img.width, img.height) != (64, 32) {
         return Err(format!("equirect is {}x{}", img.width, img.height).into());
@@ -455,7 +559,11 @@ fn undistort_and_lut_match_the_library() -> TestResult {
     std::fs::write(&path, &npy)?;
     let got = omniwarp::io::npy::read_lut(&path)?;
     std::fs::remove_file(&path)?;
-    let want = Backend::Native.lut(&model, &View::perspective_sf(4.0, 40, 30)?, Projection::Exact)?;
+    let want = Backend::Native.lut(
+        &model,
+        &View::perspective_sf(4.0, 40, 30)?,
+        Projection::Exact,
+    )?;
     if got != want {
         return Err("the served LUT differs from the library's".into());
     }
@@ -465,11 +573,22 @@ fn undistort_and_lut_match_the_library() -> TestResult {
 #[test]
 fn bad_uploads_and_queries_are_4xx() -> TestResult {
     let dir = tmp_dir("bad");
-    let mut s = Server::start(&dir, &["--max-pixels", "1000000", "--max-body-bytes", "200000"])?;
-    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let mut s = Server::start(
+        &dir,
+        &["--max-pixels", "1000000", "--max-body-bytes", "200000"],
+    )?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
     let body = png(&test_image()?)?;
 
-    expect(s.undistort("nope", "", "image/png", body.clone())?, StatusCode::NOT_FOUND, "no such camera")?;
+    expect(
+        s.undistort("nope", "", "image/png", body.clone())?,
+        StatusCode::NOT_FOUND,
+        "no such camera",
+    )?;
     for (q, needle) in [
         ("interp=magic", "invalid value"),
         ("bogus=1", "unknown query parameter"),
@@ -481,49 +600,87 @@ fn bad_uploads_and_queries_are_4xx() -> TestResult {
         ("fill=1,2", "fill"),
         ("hfov=-5", "hfov"),
     ] {
-        expect(s.undistort("cam", q, "image/png", body.clone())?, StatusCode::BAD_REQUEST, needle)
-            .map_err(|e| format!("?{q}: {e}"))?;
+        expect(
+            s.undistort("cam", q, "image/png", body.clone())?,
+            StatusCode::BAD_REQUEST,
+            needle,
+        )
+        .map_err(|e| format!("?{q}: {e}"))?;
     }
     expect(
-        s.client.post(s.url("/v1/cameras/cam/lut?interp=nearest")).send()?,
+        s.client
+            .post(s.url("/v1/cameras/cam/lut?interp=nearest"))
+            .send()?,
         StatusCode::BAD_REQUEST,
         "unknown query parameter",
     )?;
     // Content types.
-    expect(s.undistort("cam", "", "text/plain", body.clone())?, StatusCode::UNSUPPORTED_MEDIA_TYPE, "Content-Type")?;
     expect(
-        s.client.post(s.url("/v1/cameras/cam/undistort")).body(body.clone()).send()?,
+        s.undistort("cam", "", "text/plain", body.clone())?,
+        StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        "Content-Type",
+    )?;
+    expect(
+        s.client
+            .post(s.url("/v1/cameras/cam/undistort"))
+            .body(body.clone())
+            .send()?,
         StatusCode::UNSUPPORTED_MEDIA_TYPE,
         "missing",
     )?;
-    expect(s.undistort("cam", "", "application/octet-stream", b"GIF89a....".to_vec())?, StatusCode::UNSUPPORTED_MEDIA_TYPE, "not a PNG")?;
-    expect(s.undistort("cam", "", "image/jpeg", body.clone())?, StatusCode::BAD_REQUEST, "not a JPEG")?;
+    expect(
+        s.undistort(
+            "cam",
+            "",
+            "application/octet-stream",
+            b"GIF89a....".to_vec(),
+        )?,
+        StatusCode::UNSUPPORTED_MEDIA_TYPE,
+        "not a PNG",
+    )?;
+    expect(
+        s.undistort("cam", "", "image/jpeg", body.clone())?,
+        StatusCode::BAD_REQUEST,
+        "not a JPEG",
+    )?;
     // Corrupt: a PNG signature then garbage; a PNG cut in half (header fine, data short).
     let mut garbage = body[..8].to_vec();
     garbage.extend([7u8; 100]);
-    expect(s.undistort("cam", "", "image/png", garbage)?, StatusCode::BAD_REQUEST, "corrupt")?;
-    expect(s.undistort("cam", "", "image/png", body[..body.len() / 2].to_vec())?, StatusCode::BAD_REQUEST, "corrupt")?;
+    expect(
+        s.undistort("cam", "", "image/png", garbage)?,
+        StatusCode::BAD_REQUEST,
+        "corrupt",
+    )?;
+    expect(
+        s.undistort("cam", "", "image/png", body[..body.len() / 2].to_vec())?,
+        StatusCode::BAD_REQUEST,
+        "corrupt",
+    )?;
     // Not the calibration's size.
     let small = ImageBuf::new(SIDE / 2, SIDE, PixelFormat::Gray8)?;
-    expect(s.undistort("cam", "", "image/png", png(&small)?)?, StatusCode::UNPROCESSABLE_ENTITY, "calibrated for")?;
+    expect(
+        s.undistort("cam", "", "image/png", png(&small)?)?,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "calibrated for",
+    )?;
     // A decompression bomb: a tiny PNG whose header says 20000 x 20000; refused from the
     // header, before any decoding (a decode would need 400 MB).
-    let bomb = {
-        let mut enc = Vec::new();
-        let img = image::GrayImage::new(20000, 20000);
-        image::DynamicImage::ImageLuma8(img).write_to(&mut std::io::Cursor::new(&mut enc), image::ImageFormat::Png)?;
-        enc
-    };
-    if bomb.len() > 200_000 {
-        return Err(format!("the bomb is {} bytes", bomb.len()).into());
-    }
+    let bomb = png_header_only(20000, 20000);
     let t = Instant::now();
-    expect(s.undistort("cam", "", "image/png", bomb)?, StatusCode::PAYLOAD_TOO_LARGE, "more than the limit")?;
+    expect(
+        s.undistort("cam", "", "image/png", bomb)?,
+        StatusCode::PAYLOAD_TOO_LARGE,
+        "more than the limit",
+    )?;
     if t.elapsed() > Duration::from_secs(2) {
         return Err(format!("the bomb took {:?} to refuse", t.elapsed()).into());
     }
     // Body limit, declared and chunked.
-    expect(s.undistort("cam", "", "image/png", vec![0u8; 300_000])?, StatusCode::PAYLOAD_TOO_LARGE, "larger than the limit")?;
+    expect(
+        s.undistort("cam", "", "image/png", vec![0u8; 300_000])?,
+        StatusCode::PAYLOAD_TOO_LARGE,
+        "larger than the limit",
+    )?;
     let chunked = reqwest::blocking::Body::new(std::io::Cursor::new(vec![0u8; 300_000]));
     expect(
         s.client
@@ -536,20 +693,71 @@ fn bad_uploads_and_queries_are_4xx() -> TestResult {
     )?;
     // A 16-bit image cannot be sent back as JPEG.
     let deep = ImageBuf::new(SIDE, SIDE, PixelFormat::Gray16)?;
-    expect(s.undistort("cam", "format=jpeg", "image/png", png(&deep)?)?, StatusCode::UNPROCESSABLE_ENTITY, "JPEG")?;
+    expect(
+        s.undistort("cam", "format=jpeg", "image/png", png(&deep)?)?,
+        StatusCode::UNPROCESSABLE_ENTITY,
+        "JPEG",
+    )?;
     // Still serving.
     s.alive()?;
-    expect(s.undistort("cam", "size=32x32", "image/png", body)?, StatusCode::OK, "")?;
+    expect(
+        s.undistort("cam", "size=32x32", "image/png", body)?,
+        StatusCode::OK,
+        "",
+    )?;
     Ok(())
 }
 
+/// The CRC-32 of PNG chunks.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// A valid PNG signature, IHDR (8-bit gray, `w` x `h`), a short IDAT and IEND: a few dozen
+/// bytes whose header promises `w * h` pixels.
+fn png_header_only(w: u32, h: u32) -> Vec<u8> {
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |kind: &[u8], data: &[u8]| {
+        out.extend((data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend(data);
+        out.extend(&body);
+        out.extend(crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = w.to_be_bytes().to_vec();
+    ihdr.extend(h.to_be_bytes());
+    ihdr.extend([8, 0, 0, 0, 0]);
+    chunk(b"IHDR", &ihdr);
+    chunk(b"IDAT", &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
+    chunk(b"IEND", &[]);
+    out
+}
+
+/// A request running on its own thread: its status and body.
+type Pending = std::thread::JoinHandle<Res<(StatusCode, Vec<u8>)>>;
+
 /// Spawns a request on its own thread.
-fn spawn_undistort(s: &Server, query: &str) -> Res<std::thread::JoinHandle<Res<(StatusCode, Vec<u8>)>>> {
+fn spawn_undistort(s: &Server, query: &str) -> Res<Pending> {
     let client = s.client.clone();
     let url = s.url(&format!("/v1/cameras/cam/undistort?{query}"));
     let body = png(&test_image()?)?;
     Ok(std::thread::spawn(move || -> Res<(StatusCode, Vec<u8>)> {
-        let r = client.post(url).header("content-type", "image/png").body(body).send()?;
+        let r = client
+            .post(url)
+            .header("content-type", "image/png")
+            .body(body)
+            .send()?;
         let status = r.status();
         Ok((status, r.bytes()?.to_vec()))
     }))
@@ -563,8 +771,22 @@ fn join<T>(h: std::thread::JoinHandle<Res<T>>) -> Res<T> {
 fn full_queue_is_503_with_retry_after() -> TestResult {
     let dir = tmp_dir("overload");
     // One worker, one waiting job, and every job takes 1.5 s: the third request in is refused.
-    let mut s = Server::start(&dir, &["--workers", "1", "--queue", "1", "--test-job-delay-ms", "1500"])?;
-    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let mut s = Server::start(
+        &dir,
+        &[
+            "--workers",
+            "1",
+            "--queue",
+            "1",
+            "--test-job-delay-ms",
+            "1500",
+        ],
+    )?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
     let first = spawn_undistort(&s, "size=16x16")?;
     s.wait_metric("omniwarp_queue_running", 1.0)?;
     let second = spawn_undistort(&s, "size=16x16")?;
@@ -591,9 +813,17 @@ fn full_queue_is_503_with_retry_after() -> TestResult {
 fn slow_request_times_out_with_504() -> TestResult {
     let dir = tmp_dir("timeout");
     let mut s = Server::start(&dir, &["--timeout-ms", "300", "--test-job-delay-ms", "800"])?;
-    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
     let t = Instant::now();
-    expect(s.undistort("cam", "size=16x16", "image/png", png(&test_image()?)?)?, StatusCode::GATEWAY_TIMEOUT, "time limit")?;
+    expect(
+        s.undistort("cam", "size=16x16", "image/png", png(&test_image()?)?)?,
+        StatusCode::GATEWAY_TIMEOUT,
+        "time limit",
+    )?;
     if t.elapsed() > Duration::from_millis(790) {
         return Err(format!("the 504 came after {:?}", t.elapsed()).into());
     }
@@ -644,7 +874,10 @@ fn concurrent_put_and_undistort_of_one_camera() -> TestResult {
             return Err(format!("an undistort during PUTs got {status}").into());
         }
         let img = decode(&body)?;
-        let which = refs.iter().position(|r| *r == img).ok_or("an image matches neither calibration")?;
+        let which = refs
+            .iter()
+            .position(|r| *r == img)
+            .ok_or("an image matches neither calibration")?;
         seen[which] += 1;
     }
     // The last PUT wrote calibs[ROUNDS % 2]: that is what is served and stored now.
@@ -667,7 +900,11 @@ fn restart_keeps_every_acknowledged_camera() -> TestResult {
     {
         let mut s = Server::start(&dir, &[])?;
         for (i, id) in ids.iter().enumerate() {
-            expect(s.put_camera(id, &small_calib(i as f64)?)?, StatusCode::CREATED, "")?;
+            expect(
+                s.put_camera(id, &small_calib(i as f64)?)?,
+                StatusCode::CREATED,
+                "",
+            )?;
         }
         // No goodbye: SIGKILL right after the last acknowledgement.
         s.child.kill()?;
@@ -676,7 +913,8 @@ fn restart_keeps_every_acknowledged_camera() -> TestResult {
     // A stray temporary file (as a crash mid-write would leave) is not a camera.
     std::fs::write(dir.join(".x.txt.tmp-1-2-3"), "partial")?;
     let s = Server::start(&dir, &[])?;
-    let list: serde_json::Value = serde_json::from_slice(&expect(s.get("/v1/cameras")?, StatusCode::OK, "")?)?;
+    let list: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/v1/cameras")?, StatusCode::OK, "")?)?;
     let got: Vec<&str> = list["cameras"]
         .as_array()
         .ok_or("cameras")?
@@ -689,7 +927,12 @@ fn restart_keeps_every_acknowledged_camera() -> TestResult {
         return Err(format!("after restart {got:?}, expected {want:?}").into());
     }
     for (i, id) in ids.iter().enumerate() {
-        let text = s.client.get(s.url(&format!("/v1/cameras/{id}"))).header("accept", "text/plain").send()?.text()?;
+        let text = s
+            .client
+            .get(s.url(&format!("/v1/cameras/{id}")))
+            .header("accept", "text/plain")
+            .send()?
+            .text()?;
         if text != small_calib(i as f64)? {
             return Err(format!("camera {id} changed across the restart").into());
         }
@@ -701,11 +944,17 @@ fn restart_keeps_every_acknowledged_camera() -> TestResult {
 #[test]
 fn sigterm_finishes_the_request_in_flight() -> TestResult {
     let dir = tmp_dir("sigterm");
-    let mut s = Server::start(&dir, &["--test-job-delay-ms", "1000", "--log-level", "info"])?;
-    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    let mut s = Server::start(&dir, &["--test-job-delay-ms", "1000"])?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
     let in_flight = spawn_undistort(&s, "size=24x24")?;
     s.wait_metric("omniwarp_queue_running", 1.0)?;
-    let kill = Command::new("kill").args(["-TERM", &s.child.id().to_string()]).status()?;
+    let kill = Command::new("kill")
+        .args(["-TERM", &s.child.id().to_string()])
+        .status()?;
     if !kill.success() {
         return Err("kill -TERM failed".into());
     }
@@ -745,13 +994,22 @@ fn gpu_backend_serves_the_same_image() -> TestResult {
         }
         Err(e) => return Err(e),
     };
-    let v: serde_json::Value = serde_json::from_slice(&expect(s.get("/readyz")?, StatusCode::OK, "")?)?;
+    let v: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/readyz")?, StatusCode::OK, "")?)?;
     if v["gpu"] != true {
         return Err(format!("readyz {v}").into());
     }
-    expect(s.put_camera("cam", &small_calib(0.0)?)?, StatusCode::CREATED, "")?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
     let src = test_image()?;
-    let got = decode(&expect(s.undistort("cam", "size=64x48", "image/png", png(&src)?)?, StatusCode::OK, "")?)?;
+    let got = decode(&expect(
+        s.undistort("cam", "size=64x48", "image/png", png(&src)?)?,
+        StatusCode::OK,
+        "",
+    )?)?;
     let want = reference(&small_model(0.0)?, &src, 64, 48)?;
     // The GPU and native paths agree within the kernels' accuracy contract, not bit for bit.
     let worst = got
@@ -762,7 +1020,11 @@ fn gpu_backend_serves_the_same_image() -> TestResult {
         .max()
         .ok_or("empty image")?;
     if (got.width, got.height) != (64, 48) || worst > GPU_MAX_DIFF {
-        return Err(format!("GPU image {}x{}, worst difference {worst}", got.width, got.height).into());
+        return Err(format!(
+            "GPU image {}x{}, worst difference {worst}",
+            got.width, got.height
+        )
+        .into());
     }
     Ok(())
 }

@@ -132,7 +132,11 @@ impl Metrics {
             "gauge",
             "The backend the work runs on (always 1).",
         );
-        let _ = writeln!(out, "omniwarp_backend_info{{backend=\"{}\"}} 1", label(backend));
+        let _ = writeln!(
+            out,
+            "omniwarp_backend_info{{backend=\"{}\"}} 1",
+            label(backend)
+        );
         {
             let h = self.lock_http();
             family(
@@ -186,7 +190,11 @@ impl Metrics {
             .unwrap_or_else(|p| p.into_inner())
             .iter()
         {
-            hist.write(&mut out, "omniwarp_backend_seconds", &format!("op=\"{op}\""));
+            hist.write(
+                &mut out,
+                "omniwarp_backend_seconds",
+                &format!("op=\"{op}\""),
+            );
         }
         let gauges: [(&str, &str, &str, u64); 11] = [
             (

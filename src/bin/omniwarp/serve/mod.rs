@@ -131,12 +131,8 @@ pub fn run(a: ServeArgs) -> anyhow::Result<()> {
     let backend_name = opened.backend().name();
     tracing::info!("backend: {backend_name}");
     let workers = usize::from(a.workers);
-    let queue = queue::WorkQueue::new(
-        workers,
-        a.queue,
-        Duration::from_millis(a.test_job_delay_ms),
-    )
-    .context("starting the worker threads")?;
+    let queue = queue::WorkQueue::new(workers, a.queue, Duration::from_millis(a.test_job_delay_ms))
+        .context("starting the worker threads")?;
     let state = Arc::new(AppState {
         store,
         cache: cache::LutCache::new(a.cache_bytes),

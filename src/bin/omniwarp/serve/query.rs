@@ -10,8 +10,8 @@ use crate::warp::SampleArgs;
 
 /// Query keys that choose the view (both routes).
 pub const VIEW_KEYS: [&str; 18] = [
-    "view", "sf", "hfov", "vfov", "focal", "k", "fit", "balance", "yaw", "pitch", "roll",
-    "rotvec", "lon", "lat", "rmin", "rmax", "size", "method",
+    "view", "sf", "hfov", "vfov", "focal", "k", "fit", "balance", "yaw", "pitch", "roll", "rotvec",
+    "lon", "lat", "rmin", "rmax", "size", "method",
 ];
 
 /// Query keys that only `/undistort` takes.
@@ -67,10 +67,7 @@ fn to_args(pairs: &[(String, String)], allowed: &[&[&str]]) -> Result<Vec<String
             return Err(format!("query parameter {k:?} is not served: it {why}"));
         }
         if !allowed.iter().any(|set| set.contains(&key.as_str())) {
-            let mut names: Vec<&str> = allowed
-                .iter()
-                .flat_map(|s| s.iter().copied())
-                .collect();
+            let mut names: Vec<&str> = allowed.iter().flat_map(|s| s.iter().copied()).collect();
             names.sort_unstable();
             return Err(format!(
                 "unknown query parameter {k:?} (known: {})",
@@ -147,7 +144,9 @@ mod tests {
     use super::*;
 
     fn pairs(q: &[(&str, &str)]) -> Vec<(String, String)> {
-        q.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect()
+        q.iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
     }
 
     #[test]
@@ -173,7 +172,11 @@ mod tests {
         ] {
             match undistort(&pairs(&bad)) {
                 Err(e) if e.contains(want) && !e.contains("--") => {}
-                other => return Err(format!("{bad:?}: {other:?}, expected an error with {want:?}")),
+                other => {
+                    return Err(format!(
+                        "{bad:?}: {other:?}, expected an error with {want:?}"
+                    ))
+                }
             }
         }
         if lut(&pairs(&[("interp", "nearest")])).is_ok() {

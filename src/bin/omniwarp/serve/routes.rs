@@ -64,6 +64,10 @@ impl ApiError {
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         let mut r = (self.status, Json(ErrorBody { error: self.msg })).into_response();
+        if self.status == StatusCode::PAYLOAD_TOO_LARGE {
+            r.headers_mut()
+                .insert(header::CONNECTION, HeaderValue::from_static("close"));
+        }
         if self.status == StatusCode::SERVICE_UNAVAILABLE {
             r.headers_mut()
                 .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_S));
@@ -109,7 +113,13 @@ pub fn router(state: Arc<AppState>) -> Router {
             state.clone(),
             count_requests,
         ))
-        .layer(tower_http::trace::TraceLayer::new_for_http())
+        .layer(
+            // Requests at debug level; 5xx answers too (503s under overload are expected and
+            // counted in the metrics; a real failure is logged where it happens).
+            tower_http::trace::TraceLayer::new_for_http().on_failure(
+                tower_http::trace::DefaultOnFailure::new().level(tracing::Level::DEBUG),
+            ),
+        )
         .with_state(state)
 }
 
@@ -173,10 +183,7 @@ async fn json_errors(r: Response) -> Response {
     let text = axum::body::to_bytes(body, 4096).await.unwrap_or_default();
     let text = String::from_utf8_lossy(&text).trim().to_string();
     let msg = if text.is_empty() {
-        status
-            .canonical_reason()
-            .unwrap_or("error")
-            .to_lowercase()
+        status.canonical_reason().unwrap_or("error").to_lowercase()
     } else {
         text
     };
@@ -219,8 +226,14 @@ async fn load_camera(s: &Arc<AppState>, id: &str) -> ApiResult<Camera> {
     Ok(blocking(move || s2.store.get(&id2)).await??)
 }
 
-/// Reads the body, refusing more than `limit` bytes with 413.
+/// Bytes of an oversized body read and thrown away before the 413 is sent, so that an
+/// ordinary client, still sending, reads the answer instead of a connection reset. A larger
+/// body gets the 413 at once and the connection closed.
+const DRAIN_BYTES: u64 = 8 << 20;
+
+/// Reads the body, refusing more than `limit` bytes with 413 (and `Connection: close`).
 async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> ApiResult<axum::body::Bytes> {
+    use http_body_util::BodyExt;
     let too_large = || {
         ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
@@ -231,18 +244,30 @@ async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> ApiResult<a
         .get(header::CONTENT_LENGTH)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.parse::<u64>().ok());
-    if declared.is_some_and(|n| n > limit as u64) {
+    let limit64 = limit as u64;
+    if declared.is_some_and(|n| n > limit64.saturating_add(DRAIN_BYTES)) {
         return Err(too_large());
     }
-    axum::body::to_bytes(body, limit).await.map_err(|e| {
-        let over = std::error::Error::source(&e)
-            .is_some_and(|s| s.is::<http_body_util::LengthLimitError>());
-        if over {
-            too_large()
-        } else {
-            ApiError::bad(format!("reading the body: {e}"))
+    let mut data = Vec::with_capacity(declared.unwrap_or(0).min(limit64) as usize);
+    let mut seen: u64 = 0;
+    let mut body = body;
+    while let Some(frame) = body.frame().await {
+        let frame = frame.map_err(|e| ApiError::bad(format!("reading the body: {e}")))?;
+        let Ok(chunk) = frame.into_data() else {
+            continue;
+        };
+        seen += chunk.len() as u64;
+        if seen > limit64.saturating_add(DRAIN_BYTES) {
+            break;
         }
-    })
+        if seen <= limit64 {
+            data.extend_from_slice(&chunk);
+        }
+    }
+    if seen > limit64 {
+        return Err(too_large());
+    }
+    Ok(data.into())
 }
 
 fn content_type(headers: &HeaderMap) -> Option<String> {
@@ -316,12 +341,9 @@ fn check_dimensions(
     max_pixels: u64,
 ) -> ApiResult<()> {
     let reader = image::ImageReader::with_format(std::io::Cursor::new(body), format);
-    let (w, h) = reader.into_dimensions().map_err(|e| {
-        ApiError::bad(format!(
-            "corrupt {} image: {e}",
-            format_name(format)
-        ))
-    })?;
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| ApiError::bad(format!("corrupt {} image: {e}", format_name(format))))?;
     if u64::from(w) * u64::from(h) > max_pixels {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
@@ -340,15 +362,38 @@ fn check_dimensions(
     Ok(())
 }
 
-/// The one view a query asks for (view errors are the client's: 400).
-fn resolve_view(view: &ViewArgs, model: &OcamModel) -> ApiResult<View> {
-    let views = view
-        .views(model)
-        .map_err(|e| ApiError::bad(query::query_names(&format!("{e:#}"))))?;
-    match &views[..] {
-        [(None, v)] => Ok(*v),
-        _ => Err(ApiError::bad("the query gives several views; ask for one")),
+/// Something that holds the view options of a query.
+trait HasView: Send + 'static {
+    fn view_args(&self) -> &ViewArgs;
+}
+
+impl HasView for ViewArgs {
+    fn view_args(&self) -> &ViewArgs {
+        self
     }
+}
+
+impl HasView for query::Undistort {
+    fn view_args(&self) -> &ViewArgs {
+        &self.view
+    }
+}
+
+/// The one view a query asks for, resolved off the async threads (a fit searches) before any
+/// body is read or work queued: view errors are the client's, 400.
+async fn resolve_view<Q: HasView>(q: Q, camera: &Camera) -> ApiResult<(View, Q)> {
+    let model = camera.model.clone();
+    blocking(move || {
+        let views = q
+            .view_args()
+            .views(&model)
+            .map_err(|e| ApiError::bad(query::query_names(&format!("{e:#}"))))?;
+        match &views[..] {
+            [(None, v)] => Ok((*v, q)),
+            _ => Err(ApiError::bad("the query gives several views; ask for one")),
+        }
+    })
+    .await?
 }
 
 /// The LUT of `view` for `camera`, from the cache or computed (and then cached); also whether
@@ -766,6 +811,7 @@ async fn undistort(
     let id = camera_id(path)?;
     let q = query::undistort(&query_pairs(q)?).map_err(ApiError::bad)?;
     let camera = load_camera(&s, &id).await?;
+    let (view, q) = resolve_view(q, &camera).await?;
     let declared = declared_format(&headers)?;
     let body = read_body(&headers, body, s.limits.max_body_bytes).await?;
     let format = upload_format(declared, &body)?;
@@ -774,10 +820,9 @@ async fn undistort(
         .sample
         .options()
         .map_err(|e| ApiError::bad(format!("{e:#}")))?;
-    let out_format = q.format;
+    let (out_format, projection) = (q.format, q.view.projection());
     let (bytes, hit) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool)> {
-        let view = resolve_view(&q.view, &camera.model)?;
-        let (lut, hit) = lut_for(s, &id, &camera, &view, q.view.projection())?;
+        let (lut, hit) = lut_for(s, &id, &camera, &view, projection)?;
         let src = omniwarp::io::image::decode_bytes(&body, "upload")
             .map_err(|e| ApiError::bad(format!("corrupt image: {e}")))?;
         let start = Instant::now();
@@ -798,11 +843,7 @@ async fn undistort(
         ImageFormat::Tiff => "image/tiff",
         _ => "image/png",
     };
-    Ok((
-        [(header::CONTENT_TYPE, mime), cache_header(hit)],
-        bytes,
-    )
-        .into_response())
+    Ok(([(header::CONTENT_TYPE, mime), cache_header(hit)], bytes).into_response())
 }
 
 /// The remap LUT of the view, as NumPy `.npy` float32 (H, W, 2): mapx, mapy.
@@ -823,12 +864,13 @@ async fn lut(
     let id = camera_id(path)?;
     let view_args = query::lut(&query_pairs(q)?).map_err(ApiError::bad)?;
     let camera = load_camera(&s, &id).await?;
+    let (view, view_args) = resolve_view(view_args, &camera).await?;
+    let projection = view_args.projection();
     let id2 = id.clone();
     let (bytes, hit) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool)> {
-        let view = resolve_view(&view_args, &camera.model)?;
-        let (lut, hit) = lut_for(s, &id2, &camera, &view, view_args.projection())?;
-        let bytes = omniwarp::io::npy::encode_lut(&lut)
-            .map_err(|e| ApiError::internal(e.to_string()))?;
+        let (lut, hit) = lut_for(s, &id2, &camera, &view, projection)?;
+        let bytes =
+            omniwarp::io::npy::encode_lut(&lut).map_err(|e| ApiError::internal(e.to_string()))?;
         Ok((bytes, hit))
     })
     .await??;
@@ -850,8 +892,22 @@ async fn lut(
 /// The route table the OpenAPI document is built from.
 #[derive(utoipa::OpenApi)]
 #[openapi(
-    info(title = "omniwarp serve", description = "Fisheye (OCamCalib) undistortion as a service: cameras are calibration files in one directory; images in, undistorted images or LUTs out."),
-    paths(healthz, readyz, metrics, openapi, list_cameras, get_camera, put_camera, delete_camera, undistort, lut),
-    components(schemas(ErrorBody, CameraList, CameraSummary, CameraInfo, PutResult)),
+    info(
+        title = "omniwarp serve",
+        description = "Fisheye (OCamCalib) undistortion as a service: cameras are calibration files in one directory; images in, undistorted images or LUTs out."
+    ),
+    paths(
+        healthz,
+        readyz,
+        metrics,
+        openapi,
+        list_cameras,
+        get_camera,
+        put_camera,
+        delete_camera,
+        undistort,
+        lut
+    ),
+    components(schemas(ErrorBody, CameraList, CameraSummary, CameraInfo, PutResult))
 )]
 pub struct ApiDoc;

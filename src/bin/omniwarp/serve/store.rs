@@ -119,14 +119,11 @@ impl Store {
         let path = self.path(id);
         let bytes = match std::fs::read(&path) {
             Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                return Err(StoreError::NotFound)
-            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(StoreError::NotFound),
             Err(e) => return Err(StoreError::Io(format!("{}: {e}", path.display()))),
         };
-        let text = String::from_utf8(bytes).map_err(|_| {
-            StoreError::Invalid(format!("{}: not UTF-8 text", path.display()))
-        })?;
+        let text = String::from_utf8(bytes)
+            .map_err(|_| StoreError::Invalid(format!("{}: not UTF-8 text", path.display())))?;
         let (model, version) = self.parse(id, &text)?;
         Ok(Camera {
             model,
@@ -230,7 +227,16 @@ mod tests {
         for good in ["a", "cam-0_front", &"x".repeat(64)] {
             assert!(valid_id(good), "{good:?} should be a valid id");
         }
-        for bad in ["", "..", "a/b", "a.txt", "é", " a", &"x".repeat(65), "%2e%2e"] {
+        for bad in [
+            "",
+            "..",
+            "a/b",
+            "a.txt",
+            "é",
+            " a",
+            &"x".repeat(65),
+            "%2e%2e",
+        ] {
             assert!(!valid_id(bad), "{bad:?} should be refused");
         }
     }
