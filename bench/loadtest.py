@@ -135,6 +135,7 @@ def main():
                     results.append((status, dt, retry))
             h.close()
 
+        load_before = os.getloadavg()[0]
         start = time.monotonic()
         threads = [threading.Thread(target=client) for _ in range(a.concurrency)]
         for t in threads:
@@ -142,6 +143,7 @@ def main():
         for t in threads:
             t.join()
         wall = time.monotonic() - start
+        load_after = os.getloadavg()[0]
 
         hwm = vm_hwm_kib(server.pid)
         alive = server.poll() is None
@@ -183,6 +185,8 @@ def main():
             "max_ms_all": round(allv[-1] * 1000, 1) if allv else None,
             "mean_ms_ok": round(statistics.fmean(ok) * 1000, 1) if ok else None,
             "server_peak_rss_mib": round(hwm / 1024, 1) if hwm else None,
+            "cpus": os.cpu_count(),
+            "load_1min_before_after": [round(load_before, 2), round(load_after, 2)],
             "server_alive": alive,
             "server_healthy_after": healthy,
             "every_503_has_retry_after": retry_ok,
