@@ -54,6 +54,95 @@ fn native_remap_matches_the_twin_for_every_format_interp_and_border() -> TestRes
     Ok(())
 }
 
+/// 8-bit bilinear runs eight (AVX2) or four (SSE2) pixels at a time where all their
+/// footprints lie inside, one by one elsewhere, and 8-bit bicubic eight at a time (AVX2)
+/// or one by one: all must give the same bytes. The LUT's rows
+/// come in threes: row 3k holds points inside the image (the widest path), row 3k + 1 the same
+/// points with every eighth one moved outside (so its groups of eight fail and the first four
+/// of each take the four-pixel path), row 3k + 2 with every fourth one outside (the rest go
+/// one by one). The width is a multiple of 8, so groups never straddle rows.
+#[test]
+fn native_group_paths_equal_the_per_pixel_path() -> TestResult {
+    let (sw, sh, w, h) = (211u32, 97u32, 64u32, 81u32);
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut map = Vec::with_capacity((w * h) as usize);
+    let outside = |row: &[[f32; 2]], every: usize| -> Vec<[f32; 2]> {
+        let moved = |(i, &p): (usize, &[f32; 2])| {
+            if i % every == every - 1 {
+                [-5.0, 3.0]
+            } else {
+                p
+            }
+        };
+        row.iter().enumerate().map(moved).collect()
+    };
+    for _ in 0..h / 3 {
+        // Anywhere inside, including the last column and row's margin and exact integers.
+        let row: Vec<[f32; 2]> = (0..w)
+            .map(|i| match i % 16 {
+                0 => [0.0, 0.0],
+                1 => [(sw - 2) as f32, (sh - 2) as f32],
+                2 => [(sw - 1) as f32 - 1e-3, (sh - 1) as f32 - 1e-3],
+                _ => [
+                    (next() * f64::from(sw - 1)) as f32,
+                    (next() * f64::from(sh - 1)) as f32,
+                ],
+            })
+            .collect();
+        map.extend_from_slice(&row);
+        map.extend(outside(&row, 8));
+        map.extend(outside(&row, 4));
+    }
+    let lut = RemapLut::new(w, h, map)?;
+    let cases = [
+        (PixelFormat::Gray8, Interp::Bilinear),
+        (PixelFormat::Rgba8, Interp::Bilinear),
+        (PixelFormat::Gray8, Interp::Bicubic),
+        (PixelFormat::Rgba8, Interp::Bicubic),
+    ];
+    for (format, interp) in cases {
+        let src = random_image(sw, sh, format, 41);
+        let px = format.pixel_bytes() as usize;
+        for border in BORDERS {
+            let o = opts(format, interp, border);
+            let out = omniwarp::native::remap(&src, &lut, &o, None)?;
+            let cpu = omniwarp::cpu::remap(&src, &lut, &o, None)?;
+            compare(
+                &format!("{format:?} {interp:?} {border:?}"),
+                &out,
+                &cpu,
+                &src,
+            )?;
+            let row_bytes = w as usize * px;
+            for (k, rows) in out.data.chunks_exact(3 * row_bytes).enumerate() {
+                let (wide, rest) = rows.split_at(row_bytes);
+                for (r, every) in [(1, 8), (2, 4)] {
+                    let other = &rest[(r - 1) * row_bytes..r * row_bytes];
+                    let pixels = wide.chunks_exact(px).zip(other.chunks_exact(px));
+                    for (i, (a, b)) in pixels.enumerate() {
+                        if i % every != every - 1 && a != b {
+                            return Err(format!(
+                                "{format:?} {interp:?} {border:?}: col {i}: row {} gives {a:?}, row {} \
+                                 (every {every}th point outside) {b:?}",
+                                3 * k,
+                                3 * k + r
+                            )
+                            .into());
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// One output pixel per case through a tiny source: the twin's doc example, a 1 x 1 source
 /// (every border degenerates), fill values off the grid.
 #[test]
@@ -203,6 +292,51 @@ fn native_lut_matches_the_twin_for_every_view_kind() -> TestResult {
 
 /// The fused undistortion: within the remap bounds of the twin's LUT + remap, and the same
 /// bytes as the native LUT + remap.
+/// Nearest neighbour: the f32 mapping (within [`LUT_TOL_PX`] of the f64 one) may pick the
+/// other pixel where the f64 point lies that close to a pixel boundary (k + 0.5), or to the
+/// image's first or last pixel centre (a Transparent border's inside test); nowhere else may
+/// the outputs differ. Returns the number of such pixels.
+fn nearest_flips(
+    what: &str,
+    nat: &ImageBuf,
+    cpu: &ImageBuf,
+    m: &OcamModel,
+    view: &View,
+    src: &ImageBuf,
+) -> Result<usize, Box<dyn std::error::Error>> {
+    let twin = omniwarp::cpu::lut(m, view, Projection::Invpol)?;
+    let near = |c: f64, n: u32| {
+        let f = (c - 0.5).rem_euclid(1.0);
+        f.min(1.0 - f) < LUT_TOL_PX
+            || c.abs() < LUT_TOL_PX
+            || (c - f64::from(n - 1)).abs() < LUT_TOL_PX
+    };
+    let px = nat.format.pixel_bytes() as usize;
+    let mut flips = 0;
+    for (i, (a, b)) in nat
+        .data
+        .chunks_exact(px)
+        .zip(cpu.data.chunks_exact(px))
+        .enumerate()
+    {
+        if a == b {
+            continue;
+        }
+        let [col, row] = twin.map[i];
+        let (col, row) = (f64::from(col), f64::from(row));
+        if !(near(col, src.width) || near(row, src.height)) {
+            let (x, y) = (i as u32 % nat.width, i as u32 / nat.width);
+            return Err(format!(
+                "{what}: pixel (x {x}, y {y}) differs ({a:?} vs {b:?}) at source ({col}, {row}), \
+                 not within {LUT_TOL_PX} px of a pixel boundary"
+            )
+            .into());
+        }
+        flips += 1;
+    }
+    Ok(flips)
+}
+
 #[test]
 fn native_undistort_matches_the_twin() -> TestResult {
     let m = omniwarp::assets::sample_model();
@@ -217,8 +351,13 @@ fn native_undistort_matches_the_twin() -> TestResult {
             let what = format!("undistort {name} {interp:?} {border:?}");
             let nat = Backend::Native.undistort(&m, &view, Projection::Invpol, &src, &o)?;
             let cpu = Backend::Cpu.undistort(&m, &view, Projection::Invpol, &src, &o)?;
-            let ((d, ..), differ) = compare(&what, &nat, &cpu, &src)?;
-            println!("{what}: worst |native - CPU| {d} ({differ} samples differ)");
+            if interp == Interp::Nearest {
+                let flips = nearest_flips(&what, &nat, &cpu, &m, &view, &src)?;
+                println!("{what}: {flips} pixels pick the neighbour across a boundary");
+            } else {
+                let ((d, ..), differ) = compare(&what, &nat, &cpu, &src)?;
+                println!("{what}: worst |native - CPU| {d} ({differ} samples differ)");
+            }
             let lut = omniwarp::native::lut(&m, &view, Projection::Invpol)?;
             if omniwarp::native::remap(&src, &lut, &o, None)? != nat {
                 return Err(format!("{what}: fused and LUT + remap differ").into());

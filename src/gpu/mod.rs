@@ -6,10 +6,13 @@ pub mod lut;
 pub mod points;
 pub(crate) mod readback;
 pub mod remap;
+pub mod rig;
 pub mod shaders;
+mod timer;
 pub mod undistort;
 pub mod uniforms;
 
 pub use context::{
     list_adapters, AdapterSummary, GpuContext, GpuOptions, ADAPTER_ENV, NO_ADAPTER_HINT,
 };
+pub use timer::{GpuTime, GpuTimeSource};

@@ -14,15 +14,22 @@
 //! point, RGBA8 bilinear and gray8 bicubic in SSE2) and the twin's border rules elsewhere.
 
 mod band;
+mod invpol;
 mod lut;
 mod remap;
+mod rig;
 mod sample;
+#[cfg(target_arch = "x86_64")]
+mod simd4;
+#[cfg(target_arch = "x86_64")]
+mod simd8;
 mod texel;
 mod undistort;
 mod unproject;
 
 pub use lut::lut;
 pub use remap::remap;
+pub use rig::rig_map;
 pub use undistort::undistort;
 pub use unproject::unproject_map;
 

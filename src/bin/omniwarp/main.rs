@@ -9,6 +9,7 @@ mod bench;
 mod demo;
 mod info;
 mod points;
+mod rig;
 mod serve;
 mod viewargs;
 mod warp;
@@ -46,6 +47,8 @@ enum Command {
     Undistort(warp::UndistortArgs),
     /// Sample an image through a LUT .npy.
     Remap(warp::RemapArgs),
+    /// Compose a multi-camera rig's images into a bird's-eye view or a surround panorama.
+    Rig(rig::RigArgs),
     /// List the GPU adapters this machine offers.
     Devices,
     /// Time the standard workloads (LUT, remap, fused undistortion, ...) on this machine.
@@ -195,6 +198,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
         Command::Serve(a) => serve::run(a),
+        Command::Rig(a) => rig::run(a),
     }
 }
 
