@@ -1032,3 +1032,35 @@ fn gpu_backend_serves_the_same_image() -> TestResult {
 /// Largest 8-bit difference between the GPU and native images: both sample the same f32 map
 /// within the remap accuracy contract (a fraction of a level), a level of rounding each way.
 const GPU_MAX_DIFF: u8 = 2;
+
+#[test]
+fn startup_errors_exit_1_with_one_error_line() -> TestResult {
+    let dir = tmp_dir("startup");
+    let s = Server::start(&dir, &[])?;
+    let taken = s.base.strip_prefix("http://").ok_or("base")?.to_string();
+    let not_dir = dir.join("file");
+    std::fs::write(&not_dir, "x")?;
+    for (args, needle) in [
+        (vec!["--addr", taken.as_str()], "cannot listen on"),
+        (
+            vec!["--calib-dir", not_dir.to_str().ok_or("path")?],
+            "not a directory",
+        ),
+    ] {
+        let out = Command::new(BIN)
+            .args(["serve", "--backend", "native", "--log-level", "error"])
+            .args(if args[0] == "--addr" {
+                vec!["--calib-dir", dir.to_str().ok_or("path")?]
+            } else {
+                vec![]
+            })
+            .args(&args)
+            .output()?;
+        let err = String::from_utf8_lossy(&out.stderr);
+        let errors: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
+        if out.status.code() != Some(1) || errors.len() != 1 || !errors[0].contains(needle) {
+            return Err(format!("{args:?}: exit {:?}, stderr {err:?}", out.status.code()).into());
+        }
+    }
+    Ok(())
+}

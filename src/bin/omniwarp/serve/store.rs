@@ -68,15 +68,15 @@ fn content_hash(text: &str) -> u64 {
 impl Store {
     /// Opens (creating it if missing) the directory.
     pub fn open(dir: &Path) -> anyhow::Result<Self> {
+        if dir.exists() && !dir.is_dir() {
+            anyhow::bail!("{}: not a directory", dir.display());
+        }
         std::fs::create_dir_all(dir).map_err(|e| {
             anyhow::anyhow!(
                 "{}: cannot create the calibration directory: {e}",
                 dir.display()
             )
         })?;
-        if !dir.is_dir() {
-            anyhow::bail!("{}: not a directory", dir.display());
-        }
         Ok(Store {
             dir: dir.to_path_buf(),
             parsed: Mutex::new(HashMap::new()),
