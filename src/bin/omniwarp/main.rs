@@ -10,6 +10,7 @@ mod demo;
 mod info;
 mod points;
 mod rig;
+mod serve;
 mod stream;
 mod viewargs;
 mod warp;
@@ -58,6 +59,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Run the main job on the bundled sample calibration and image; writes ./omniwarp-demo/.
     Demo(demo::DemoArgs),
+    /// Serve undistortion over HTTP: cameras from a calibration directory, images in,
+    /// undistorted images or LUTs out.
+    Serve(serve::ServeArgs),
 }
 
 /// Where per-pixel work runs.
@@ -198,6 +202,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Undistort(a) => warp::undistort(a),
         Command::Remap(a) => warp::remap(a),
         Command::Stream(a) => stream::run(a),
+        Command::Serve(a) => serve::run(a),
         Command::Rig(a) => rig::run(a),
     }
 }
