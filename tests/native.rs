@@ -103,6 +103,7 @@ fn native_group_paths_equal_the_per_pixel_path() -> TestResult {
     let cases = [
         (PixelFormat::Gray8, Interp::Bilinear),
         (PixelFormat::Rgba8, Interp::Bilinear),
+        (PixelFormat::Rgb8, Interp::Bilinear),
         (PixelFormat::Gray8, Interp::Bicubic),
         (PixelFormat::Rgba8, Interp::Bicubic),
     ];

@@ -84,9 +84,10 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             // The hot case: 8-bit bilinear, eight (AVX2) or four (SSE2) pixels at a time where
             // all their footprints lie inside (byte for byte the per-pixel fixed point below).
             #[cfg(target_arch = "x86_64")]
-            if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
+            if T::BYTES == 1 && (C == 1 || C == 3 || C == 4) && I == BILINEAR {
                 let four = |o: &mut [u8], c: &[[f32; 2]; 4]| {
-                    if !source.bilinear4_u8::<C>(c, o) {
+                    // (SSE2 groups of four for gray and RGBA; RGB one by one.)
+                    if C == 3 || !source.bilinear4_u8::<C>(c, o) {
                         for (o, &[col, row]) in o.chunks_exact_mut(px).zip(c) {
                             pixel::<T, C, I>(&source, o, col, row);
                         }
@@ -130,7 +131,7 @@ fn pixel<T: Texel, const C: usize, const I: u8>(
 ) {
     // 8-bit bilinear with the footprint inside: in fixed point and straight to bytes (every
     // border reads the same pixels there).
-    if T::BYTES == 1 && (C == 1 || C == 4) && I == BILINEAR {
+    if T::BYTES == 1 && (C == 1 || C == 3 || C == 4) && I == BILINEAR {
         if let Some(v) = source.bilinear_u8::<C>(col, row) {
             o.copy_from_slice(&v);
             return;

@@ -178,7 +178,7 @@ impl<'a> Source<'a> {
         acc
     }
 
-    /// Bilinear of an 8-bit image (1 or 4 channels) at (`col`, `row`), or `None` unless its
+    /// Bilinear of an 8-bit image (1, 3 or 4 channels) at (`col`, `row`), or `None` unless its
     /// footprint lies inside the image with a margin of 2^-11 px (false for NaN and
     /// [`NO_SOURCE`]; there every border reads the same pixels). In fixed point: the point is
     /// rounded to a multiple of 2^-[`FRAC_BITS`] px, so it moves by at most 2^-12 px per axis

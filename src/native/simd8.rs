@@ -52,7 +52,7 @@ unsafe fn load8(coords: &[[f32; 2]; 8]) -> (__m256, __m256) {
     )
 }
 
-/// Bilinear of eight points (1 or 4 channels) into `out`, when all footprints lie inside the
+/// Bilinear of eight points (1, 3 or 4 channels) into `out`, when all footprints lie inside the
 /// image with `bilinear_u8`'s margin and every gathered word lies inside the data; `false`
 /// (and `out` untouched) otherwise.
 #[inline(always)]
@@ -64,7 +64,7 @@ unsafe fn bilinear8<const C: usize>(
     let (w, h) = s.size();
     let (data, stride) = (s.data(), s.stride());
     // Gathers take 32-bit offsets.
-    if out.len() != 8 * C || !(C == 1 || C == 4) || data.len() > i32::MAX as usize {
+    if out.len() != 8 * C || !(C == 1 || C == 3 || C == 4) || data.len() > i32::MAX as usize {
         return false;
     }
     let scale = (1u32 << FRAC_BITS) as f32;
@@ -96,7 +96,14 @@ unsafe fn bilinear8<const C: usize>(
         _mm256_mullo_epi32(iy, _mm256_set1_epi32(stride as i32)),
         _mm256_mullo_epi32(ix, _mm256_set1_epi32(C as i32)),
     );
-    let last = data.len() as i64 - stride as i64 - if C == 4 { 8 } else { 4 };
+    // (RGB reads each pixel as a 4-byte word: its bottom-right one ends at byte 7.)
+    let last = data.len() as i64
+        - stride as i64
+        - match C {
+            4 => 8,
+            3 => 7,
+            _ => 4,
+        };
     let ok = _mm256_and_si256(
         _mm256_and_si256(
             _mm256_cmpgt_epi32(_mm256_set1_epi32(w - 1), ix),
@@ -152,10 +159,12 @@ unsafe fn bilinear8<const C: usize>(
         let bytes = (u64::from(hi) << 32 | u64::from(lo)).to_le_bytes();
         out.copy_from_slice(&bytes[..8 * C]);
     } else {
+        // RGBA pixels as 32-bit words; RGB ones too, their fourth byte (the next pixel's red)
+        // giving a fourth channel that is dropped at the end.
         let g = |o: __m256i| _mm256_i32gather_epi32::<1>(base, o);
-        let four = _mm256_set1_epi32(4);
-        let (p00, p01) = (g(off), g(_mm256_add_epi32(off, four)));
-        let (p10, p11) = (g(bottom), g(_mm256_add_epi32(bottom, four)));
+        let px = _mm256_set1_epi32(C as i32);
+        let (p00, p01) = (g(off), g(_mm256_add_epi32(off, px)));
+        let (p10, p11) = (g(bottom), g(_mm256_add_epi32(bottom, px)));
         // Bytes of the two pixels of a row interleaved: points 0 1 | 4 5, and 2 3 | 6 7.
         let (t01, t23) = (
             _mm256_unpacklo_epi8(p00, p01),
@@ -199,7 +208,19 @@ unsafe fn bilinear8<const C: usize>(
         );
         // Points 0 1 | 4 5 and 2 3 | 6 7 as 16-bit, then bytes 0 1 2 3 | 4 5 6 7: in order.
         let r = _mm256_packus_epi16(_mm256_packs_epi32(s0, s1), _mm256_packs_epi32(s2, s3));
-        _mm256_storeu_si256(out.as_mut_ptr().cast(), r);
+        if C == 4 {
+            _mm256_storeu_si256(out.as_mut_ptr().cast(), r);
+        } else {
+            // RGB: drop every fourth byte, 12 bytes from each 128-bit lane.
+            let keep = _mm256_setr_epi8(
+                0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, //
+                0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1,
+            );
+            let mut bytes = [0u8; 32];
+            _mm256_storeu_si256(bytes.as_mut_ptr().cast(), _mm256_shuffle_epi8(r, keep));
+            out[..12].copy_from_slice(&bytes[..12]);
+            out[12..24].copy_from_slice(&bytes[16..28]);
+        }
     }
     true
 }
