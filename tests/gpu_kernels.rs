@@ -115,6 +115,7 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 n_invpol,
                 rho_scale,
                 max_off_axis,
+                invpol_scale,
                 _pad,
                 ss,
                 invpol

@@ -13,7 +13,7 @@ use omniwarp::{Pinhole, Projection, View, SO3};
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 /// The bound for GPU (f32) vs CPU (f64) LUTs over every pixel that has a source.
-const LUT_TOL_PX: f64 = 2e-3;
+const LUT_TOL_PX: f64 = 1e-3;
 
 /// Pixels whose ray is within this angle (rad) of the lens's field-of-view edge may be judged
 /// visible by one side and not by the other (f32 vs f64 of the same boundary).

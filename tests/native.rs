@@ -12,7 +12,7 @@ use omniwarp::{Backend, Error, OcamModel, Pinhole, Projection, View, SO3};
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 /// The GPU kernels' bound for f32 vs f64 LUTs over every pixel that has a source.
-const LUT_TOL_PX: f64 = 2e-3;
+const LUT_TOL_PX: f64 = 1e-3;
 
 use common::sampling::*;
 

@@ -23,13 +23,13 @@ const MIN_PSNR_DB: f64 = 30.0;
 /// A rig with one camera 0.3 m off, or turned 3°, must score below this: "well below" 30 dB.
 const WRONG_POSE_MAX_DB: f64 = 24.0;
 
-/// The same pixels from different backends: f32 vs f64 coordinates (< 2e-3 px) and weights
+/// The same pixels from different backends: f32 vs f64 coordinates (< 1e-3 px) and weights
 /// move a bilinear sample by far less than a level; the blend rounds once, so 1 level, plus 1
 /// for a rounding boundary crossed in a per-camera remap.
 const BACKEND_MAX_LEVELS: f64 = 2.0;
 
 /// GPU (f32) vs f64 twin source coordinates, the LUT kernel's bound.
-const MAP_TOL_PX: f64 = 2e-3;
+const MAP_TOL_PX: f64 = 1e-3;
 
 /// GPU vs f64 weights: the border ramp's slope (1.5 / feather_px per px) times MAP_TOL_PX,
 /// plus f32 rounding of the angular term (slope 4 / θ_max per rad, θ in error ~1e-6).

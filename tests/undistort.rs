@@ -9,14 +9,14 @@ use omniwarp::{ImageBuf, Pinhole, PixelFormat, Projection, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
-/// The GPU mapping is within 2e-3 px of the f64 one (tests/lut.rs), so a sample may move by
-/// that much along an edge as steep as the full range per pixel: one level of rounding plus
-/// 2e-3 of the range (1 level for 8-bit, 132 for 16-bit; f32 values are in 0..1).
+/// The GPU mapping is within 1e-3 px of the f64 one (tests/lut.rs, tests/fidelity.rs), so a
+/// sample may move by that much along an edge as steep as the full range per pixel: one level
+/// of rounding plus 1e-3 of the range (1 level for 8-bit, 66 for 16-bit; f32 values in 0..1).
 fn tolerance(format: PixelFormat) -> f64 {
-    1.0 + 2e-3 * format.max_value().unwrap_or(1.0)
+    1.0 + 1e-3 * format.max_value().unwrap_or(1.0)
 }
 
-/// Nearest-neighbour picks flip where the mapping sits within 2e-3 px of a pixel boundary:
+/// Nearest-neighbour picks flip where the mapping sits within 1e-3 px of a pixel boundary:
 /// at most this fraction of the samples may differ beyond the tolerance.
 const NEAREST_FLIP_FRACTION: f64 = 2e-3;
 
@@ -175,7 +175,7 @@ fn gpu_points_match_the_cpu() -> TestResult {
                 Projection::Exact => *p,
             };
             let b = b.ok_or(format!("{p}: no pixel"))?;
-            assert!(b.distance(want) < 2e-3, "{projection:?} {p}: {b} vs {want}");
+            assert!(b.distance(want) < 1e-3, "{projection:?} {p}: {b} vs {want}");
         }
     }
     let odd = [

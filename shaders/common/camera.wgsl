@@ -11,10 +11,10 @@ struct OcamParams {
     n_invpol: u32,
     rho_scale: f32,      // ss is stored in t = rho / rho_scale; also the lens domain radius
     max_off_axis: f32,   // the largest off-axis angle the lens sees (radians)
-    _pad0: f32,
-    _pad1: f32,
+    invpol_scale: f32,   // 2 / phi_max: x = phi * invpol_scale - 1, phi the off-axis angle
+    _pad: f32,
     ss: array<vec4<f32>, 16>,      // ss[k] rho_scale^k
-    invpol: array<vec4<f32>, 16>,  // invpol[k] (pi/2)^k, in t = theta / (pi/2)
+    invpol: array<vec4<f32>, 16>,  // invpol as Chebyshev coefficients c_k of T_k(x)
 }
 
 const HALF_PI: f32 = 1.5707963267948966;
@@ -102,15 +102,22 @@ fn ocam_affine(uv: vec2<f32>) -> vec2<f32> {
     return vec2(uv.x * cam.c + uv.y * cam.d + cam.centre.x, uv.x * cam.e + uv.y + cam.centre.y);
 }
 
-// The toolbox's world2cam (invpol) for a ray p (any scale): theta = atan2(z, n), not
-// atan(z / n), and Horner in theta / (pi/2). Returns the sensor radius rho.
+// The toolbox's world2cam (invpol) for a ray p (any scale): rho(theta) with theta =
+// atan(z / n), evaluated as its Chebyshev series in the off-axis angle phi = atan2(n, -z)
+// (= theta + pi/2, accurate near the axis) by Clenshaw's recurrence, which stays well
+// conditioned in f32 however large and alternating the toolbox's coefficients are (the
+// series is computed once in f64: src/camera/chebyshev.rs). Returns the sensor radius rho.
 fn ocam_invpol_rho(n: f32, z: f32) -> f32 {
-    let t = atan2_accurate(z, n) / HALF_PI;
-    var rho = 0.0;
-    for (var k = cam.n_invpol; k > 0u; k--) {
-        rho = rho * t + ocam_invpol_coeff(k - 1u);
+    let x = atan2_accurate(n, -z) * cam.invpol_scale - 1.0;
+    let x2 = x + x;
+    var b1 = 0.0;
+    var b2 = 0.0;
+    for (var k = cam.n_invpol - 1u; k > 0u; k--) {
+        let b = x2 * b1 - b2 + ocam_invpol_coeff(k);
+        b2 = b1;
+        b1 = b;
     }
-    return rho;
+    return x * b1 - b2 + ocam_invpol_coeff(0u);
 }
 
 // Ray -> pixel (row, col) by invpol; the z axis maps to the centre.

@@ -1,8 +1,10 @@
 //! Camera models as plain structs with f64 CPU reference methods.
 
+pub mod chebyshev;
 mod lsq;
 pub mod ocam;
 pub mod pinhole;
 
+pub use chebyshev::InvpolChebyshev;
 pub use ocam::{FieldOfView, InvpolFit, InvpolFitOptions, OcamModel, RoundTripError};
 pub use pinhole::Pinhole;

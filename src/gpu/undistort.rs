@@ -11,7 +11,7 @@ use crate::image::{ImageBuf, SampleOptions};
 use crate::view::{Projection, View};
 
 /// Source rows beyond the f64 mapping of a band's outline that the band may read: bicubic
-/// reaches 2 rows past the sample, and f32 vs f64 mappings differ by < 2e-3 px.
+/// reaches 2 rows past the sample, and f32 vs f64 mappings differ by < 1e-3 px.
 const WINDOW_MARGIN_ROWS: f64 = 3.0;
 
 /// The source rows `(s0, n)` that output rows `row0 .. row0 + rows` of `view` read: the f64

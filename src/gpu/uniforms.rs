@@ -4,14 +4,15 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::camera::ocam::{OcamModel, MAX_COEFFS};
+use crate::camera::InvpolChebyshev;
 use crate::lie::SO3;
 use crate::view::{Projection, View, ViewKind};
 
 /// `OcamParams` in `shaders/common/camera.wgsl`: the OCamCalib model in f32.
 ///
-/// Both polynomials are stored in scaled variables so that every Horner step stays near 1 in
-/// f32: `ss` in t = rho / rho_scale (coefficient k times rho_scale^k), `invpol` in
-/// t = theta / (pi/2) (coefficient k times (pi/2)^k).
+/// `ss` is stored in a scaled variable so that every Horner step stays near 1 in f32: t = rho /
+/// rho_scale (coefficient k times rho_scale^k). `invpol` is stored as its Chebyshev series in
+/// the off-axis angle ([`InvpolChebyshev`]), well conditioned over the lens' angle range.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct OcamParams {
@@ -33,11 +34,14 @@ pub struct OcamParams {
     pub rho_scale: f32,
     /// The largest off-axis angle the lens sees (radians): rays beyond have no source.
     pub max_off_axis: f32,
+    /// [`InvpolChebyshev::scale`]: x = phi * invpol_scale - 1 is the Chebyshev variable.
+    pub invpol_scale: f32,
     /// Padding to the 16-byte alignment of the arrays.
-    pub _pad: [f32; 2],
+    pub _pad: f32,
     /// `ss[k] * rho_scale^k`, packed four to a vec4.
     pub ss: [[f32; 4]; MAX_COEFFS / 4],
-    /// `invpol[k] * (pi/2)^k`, packed four to a vec4.
+    /// The Chebyshev coefficients c_k of invpol ([`InvpolChebyshev::coeffs`]), packed four to a
+    /// vec4.
     pub invpol: [[f32; 4]; MAX_COEFFS / 4],
 }
 
@@ -53,7 +57,7 @@ impl OcamParams {
     /// The f32 parameters of a (validated) model.
     pub fn new(m: &OcamModel) -> Self {
         let rho_scale = m.max_radius().max(1.0);
-        let half_pi = std::f64::consts::FRAC_PI_2;
+        let cheb = InvpolChebyshev::new(m);
         OcamParams {
             centre: [m.xc as f32, m.yc as f32],
             inv_det: (1.0 / (m.c - m.d * m.e)) as f32,
@@ -61,12 +65,13 @@ impl OcamParams {
             d: m.d as f32,
             e: m.e as f32,
             n_ss: m.ss.len() as u32,
-            n_invpol: m.invpol.len() as u32,
+            n_invpol: cheb.coeffs.len() as u32,
             rho_scale: rho_scale as f32,
             max_off_axis: m.field_of_view().max_off_axis_deg.to_radians() as f32,
-            _pad: [0.0; 2],
+            invpol_scale: cheb.scale as f32,
+            _pad: 0.0,
             ss: pack(m.ss.iter().zip(0..).map(|(a, k)| a * rho_scale.powi(k))),
-            invpol: pack(m.invpol.iter().zip(0..).map(|(a, k)| a * half_pi.powi(k))),
+            invpol: pack(cheb.coeffs.iter().copied()),
         }
     }
 }

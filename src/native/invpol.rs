@@ -3,21 +3,26 @@
 //! in f32), and `world2cam` runs in f32 as array passes over the row, each a branch-free loop
 //! that the compiler vectorises (8 lanes where the CPU has AVX2, found at run time; the same
 //! IEEE operations, so the same bits, either way). The arithmetic is the GPU kernel's
-//! (`shaders/common/camera.wgsl`): a portable atan2 and Horner in theta / (pi/2), so the
-//! accuracy contract is the GPU's (LUT within 2e-3 px of the f64 twin; measured in
-//! tests/native.rs).
+//! (`shaders/common/camera.wgsl`): a portable atan2 of the off-axis angle and the Clenshaw sum
+//! of invpol's Chebyshev series (src/camera/chebyshev.rs), so the accuracy contract is the
+//! GPU's (LUT within 1e-3 px of the f64 twin; measured in tests/native.rs and tests/fidelity.rs).
 
 use crate::camera::OcamModel;
 use crate::view::{View, ViewKind};
 
 const HALF_PI: f32 = std::f32::consts::FRAC_PI_2;
+const PI: f32 = std::f32::consts::PI;
 const QUARTER_PI: f32 = std::f32::consts::FRAC_PI_4;
 const TAN_PI_8: f32 = 0.414_213_57;
 
 /// The model in the units of the f32 passes.
 pub(crate) struct InvpolRows {
-    /// invpol[k] (pi/2)^k, in t = theta / (pi/2), highest power first (Horner order).
+    /// invpol's Chebyshev coefficients c_n .. c_1 (Clenshaw order; c_0 is `c0`).
     coeffs: Vec<f32>,
+    /// c_0.
+    c0: f32,
+    /// x = phi * scale - 1 is the Chebyshev variable.
+    scale: f32,
     c: f32,
     d: f32,
     e: f32,
@@ -55,15 +60,11 @@ impl InvpolRows {
         // OpenCV axes -> OCamCalib axes (x = cv y, y = cv x, z = -cv z), then the rotation.
         let r = view.rotation.matrix();
         let to_fisheye = |v: V| r * V::new(v.y, v.x, -v.z);
-        let half_pi = std::f64::consts::FRAC_PI_2;
+        let cheb = model.invpol_chebyshev();
         Some(InvpolRows {
-            coeffs: model
-                .invpol
-                .iter()
-                .enumerate()
-                .rev()
-                .map(|(k, &c)| (c * half_pi.powi(k as i32)) as f32)
-                .collect(),
+            coeffs: cheb.coeffs[1..].iter().rev().map(|&c| c as f32).collect(),
+            c0: cheb.coeffs[0] as f32,
+            scale: cheb.scale as f32,
             c: model.c as f32,
             d: model.d as f32,
             e: model.e as f32,
@@ -98,7 +99,8 @@ impl InvpolRows {
         let mut y = vec![0f32; width];
         let mut z = vec![0f32; width];
         let mut t = vec![0f32; width];
-        let mut rho = vec![0f32; width];
+        let mut b1 = vec![0f32; width];
+        let mut b2 = vec![0f32; width];
         for (k, row) in out.chunks_exact_mut(width).enumerate() {
             let p0 = self.a + (row0 + k) as f64 * self.b;
             let (px, py, pz) = (p0.x as f32, p0.y as f32, p0.z as f32);
@@ -109,17 +111,25 @@ impl InvpolRows {
                 *y = py + j * sy;
                 *z = pz + j * sz;
             }
-            // theta / (pi/2) = atan2(z, n) / (pi/2), n = |(x, y)|.
+            // The Chebyshev variable of the off-axis angle atan2(n, -z), n = |(x, y)|.
             for (((t, x), y), z) in t.iter_mut().zip(&x).zip(&y).zip(&z) {
-                *t = atan2_nonneg_x(*z, (x * x + y * y).sqrt()) / HALF_PI;
+                *t = atan2_nonneg_y((x * x + y * y).sqrt(), -z) * self.scale - 1.0;
             }
-            rho.fill(0.0);
+            // Clenshaw: b_k = c_k + 2 x b_{k+1} - b_{k+2}, rho = c_0 + x b_1 - b_2.
+            b1.fill(0.0);
+            b2.fill(0.0);
             for &c in &self.coeffs {
-                for (r, t) in rho.iter_mut().zip(&t) {
-                    *r = *r * t + c;
+                for ((b1, b2), t) in b1.iter_mut().zip(b2.iter_mut()).zip(&t) {
+                    let b = (t + t) * *b1 - *b2 + c;
+                    *b2 = *b1;
+                    *b1 = b;
                 }
             }
-            for (((o, x), y), r) in row.iter_mut().zip(&x).zip(&y).zip(&rho) {
+            let rho = &mut b1;
+            for ((r, b2), t) in rho.iter_mut().zip(&b2).zip(&t) {
+                *r = t * *r - b2 + self.c0;
+            }
+            for (((o, x), y), r) in row.iter_mut().zip(&x).zip(&y).zip(rho.iter()) {
                 let n = (x * x + y * y).sqrt();
                 // The z axis maps to the centre.
                 let s = if n > 0.0 { r / n } else { 0.0 };
@@ -147,19 +157,19 @@ fn atan_small(u: f32) -> f32 {
     u + u * u2 * p
 }
 
-/// atan2(y, x) for x >= 0 (the GPU's `atan2_accurate`), branch-free so that it vectorises.
+/// atan2(y, x) for y >= 0 (the GPU's `atan2_accurate`), branch-free so that it vectorises.
 #[inline(always)]
-fn atan2_nonneg_x(y: f32, x: f32) -> f32 {
-    let ay = y.abs();
-    let hi = x.max(ay);
-    let lo = x.min(ay);
+fn atan2_nonneg_y(y: f32, x: f32) -> f32 {
+    let ax = x.abs();
+    let hi = ax.max(y);
+    let lo = ax.min(y);
     let t = if hi > 0.0 { lo / hi } else { 0.0 };
     let big = t > TAN_PI_8;
     let u = if big { (t - 1.0) / (t + 1.0) } else { t };
     let r = atan_small(u) + if big { QUARTER_PI } else { 0.0 };
-    let r = if ay > x { HALF_PI - r } else { r };
-    if y < 0.0 {
-        -r
+    let r = if y > ax { HALF_PI - r } else { r };
+    if x < 0.0 {
+        PI - r
     } else {
         r
     }

@@ -2,7 +2,7 @@
 //! remap and undistortion entry points, for machines whose only GPU is a software one (Mesa's
 //! lavapipe) or none at all.
 //!
-//! The accuracy contract is the GPU kernels': LUT entries within 2e-3 px of the f64 twin
+//! The accuracy contract is the GPU kernels': LUT entries within 1e-3 px of the f64 twin
 //! ([`crate::cpu::lut`]), 8- and 16-bit samples within 1 level of [`crate::cpu::remap`]
 //! (the same neighbours, border rules and round-half-up), gray f32 within a small relative
 //! bound. Input is validated exactly as by the twins.
