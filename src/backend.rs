@@ -31,6 +31,7 @@ impl Backend<'_> {
 
     /// The remap LUT of `view`: for every output pixel, the fisheye (col, row) it shows.
     pub fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+        view.validate()?;
         match self {
             Backend::Gpu(ctx) => crate::gpu::lut::lut(ctx, model, view, projection),
             Backend::Cpu => crate::cpu::lut(model, view, projection),
@@ -46,6 +47,7 @@ impl Backend<'_> {
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf> {
+        opts.validate(src.format)?;
         match self {
             Backend::Gpu(ctx) => crate::gpu::remap::remap(ctx, src, lut, opts, dst),
             Backend::Cpu => crate::cpu::remap(src, lut, opts, dst),
@@ -64,6 +66,8 @@ impl Backend<'_> {
         src: &ImageBuf,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
+        opts.validate(src.format)?;
+        view.validate()?;
         match self {
             Backend::Gpu(ctx) => {
                 crate::gpu::undistort::undistort(ctx, model, view, projection, src, opts, None)

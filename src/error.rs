@@ -48,6 +48,9 @@ pub enum Error {
     /// No GPU adapter was found or the device could not be created.
     #[error("{0}")]
     Gpu(String),
+    /// A command's outputs would overwrite one of its inputs or each other.
+    #[error("{0}")]
+    OutputClash(String),
     /// A file could not be read or written.
     #[error("{}: {error}", path.display())]
     Io {
@@ -69,4 +72,43 @@ impl Error {
             msg: msg.into(),
         }
     }
+}
+
+/// The longest run of non-blank characters an error message echoes from its input.
+pub const MAX_ECHOED_CHARS: usize = 80;
+
+/// `text` with every run of non-blank characters longer than [`MAX_ECHOED_CHARS`] cut to that
+/// length plus `...(N chars)`, so that an error about a huge token stays one short line.
+///
+/// ```
+/// let long = "x".repeat(1000);
+/// let msg = omniwarp::error::clip(&format!("--yaw {long} is not a number"));
+/// assert!(msg.len() < 120 && msg.ends_with("...(1000 chars) is not a number"));
+/// ```
+pub fn clip(text: &str) -> String {
+    let mut out = String::with_capacity(text.len().min(4 * MAX_ECHOED_CHARS));
+    let mut run = 0usize;
+    let mut cut = 0usize;
+    let flush = |out: &mut String, cut: &mut usize, run: usize| {
+        if *cut > 0 {
+            out.push_str(&format!("...({run} chars)"));
+            *cut = 0;
+        }
+    };
+    for c in text.chars() {
+        if c.is_whitespace() {
+            flush(&mut out, &mut cut, run);
+            run = 0;
+            out.push(c);
+            continue;
+        }
+        run += 1;
+        if run <= MAX_ECHOED_CHARS {
+            out.push(c);
+        } else {
+            cut += 1;
+        }
+    }
+    flush(&mut out, &mut cut, run);
+    out
 }

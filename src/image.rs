@@ -213,6 +213,31 @@ pub struct SampleOptions {
     pub fill: [f64; 4],
 }
 
+impl SampleOptions {
+    /// Checks the fill against the pixel format it will be written in: finite, and for 8- and
+    /// 16-bit formats a whole number in 0..=255 or 0..=65535 (no silent clamping or rounding).
+    pub fn validate(&self, format: PixelFormat) -> crate::error::Result<()> {
+        for &v in &self.fill {
+            let ok = v.is_finite()
+                && match format.max_value() {
+                    Some(max) => v >= 0.0 && v <= max && v.fract() == 0.0,
+                    None => true,
+                };
+            if !ok {
+                let want = match format.max_value() {
+                    Some(max) => format!("a whole number from 0 to {max}"),
+                    None => "a finite number".into(),
+                };
+                return Err(crate::error::Error::param(
+                    "fill",
+                    format!("{v} for {format:?} pixels: needs {want}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Default for SampleOptions {
     fn default() -> Self {
         SampleOptions {

@@ -22,7 +22,7 @@ pub mod assets;
 pub mod backend;
 pub mod camera;
 pub mod cpu;
-mod error;
+pub mod error;
 pub mod fit;
 pub mod gpu;
 pub mod image;

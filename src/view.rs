@@ -144,7 +144,7 @@ impl View {
 
     /// A virtual pinhole view.
     pub fn pinhole(k: Pinhole, width: u32, height: u32) -> Result<Self> {
-        Self::new(ViewKind::Pinhole(k), width, height)
+        Self::new(ViewKind::Pinhole(k.validated()?), width, height)
     }
 
     /// A cylindrical view with the given horizontal field of view (radians, up to 2 pi) and a
@@ -220,6 +220,57 @@ impl View {
             width,
             height,
         )
+    }
+
+    /// Checks what the constructors check, for a view built or changed by hand: the size, the
+    /// kind's parameters (finite, focal lengths and sf > 0, pinhole fields of view < 180°,
+    /// equirect and panoramic windows) and a finite rotation. Every engine calls it before any
+    /// work, so a NaN or zero parameter is an error, never a black or mirrored image.
+    pub fn validate(&self) -> Result<()> {
+        check_size("output size", self.width, self.height)?;
+        let m = self.rotation.matrix();
+        let finite = m.to_cols_array().iter().all(|v| v.is_finite());
+        let orthonormal = (m * m.transpose() - glam::DMat3::IDENTITY)
+            .to_cols_array()
+            .iter()
+            .all(|v| v.abs() < 1e-6);
+        if !(finite && orthonormal) {
+            return Err(Error::param(
+                "view rotation",
+                "not a finite rotation (NaN or infinite angles?)",
+            ));
+        }
+        match self.kind {
+            ViewKind::PerspectiveSf { sf } => positive("sf", sf).map(|_| ()),
+            ViewKind::Pinhole(k) => k.validated().map(|_| ()),
+            ViewKind::Cylindrical { fx, fy, cx, cy } => {
+                positive("cylindrical fx", fx)?;
+                positive("cylindrical fy", fy)?;
+                if cx.is_finite() && cy.is_finite() {
+                    Ok(())
+                } else {
+                    Err(Error::param(
+                        "cylindrical centre",
+                        format!("({cx}, {cy}) is not finite"),
+                    ))
+                }
+            }
+            ViewKind::Equirect {
+                lon_min,
+                lon_max,
+                lat_min,
+                lat_max,
+            } => Self::equirect(
+                (lon_min, lon_max),
+                (lat_min, lat_max),
+                self.width,
+                self.height,
+            )
+            .map(|_| ()),
+            ViewKind::Panoramic { rmin, rmax } => {
+                Self::panoramic(rmin, rmax, self.width, self.height).map(|_| ())
+            }
+        }
     }
 
     /// The whole sphere, -180..180° of longitude by -90..90° of latitude.

@@ -1,58 +1,14 @@
 //! The CLI contract: spellings, formats, exit codes (0 ok, 1 bad data, 2 bad usage), one
 //! `error:` line, no driver noise, never a panic.
 
-use std::io::Write;
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output, Stdio};
+use std::process::Command;
+
+use common::cli::*;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
-
-const BIN: &str = env!("CARGO_BIN_EXE_omniwarp");
-
-fn calib() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/matsuren_0/calib_results.txt")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("omniwarp-cli-{}-{name}", std::process::id()));
-    std::fs::create_dir_all(&d).expect("temp dir");
-    d
-}
-
-/// Runs the binary with `stdin`, without XDG_RUNTIME_DIR (as on a bare server).
-fn run(args: &[&str], stdin: &str) -> std::io::Result<Output> {
-    let mut child = Command::new(BIN)
-        .args(args)
-        .env_remove("XDG_RUNTIME_DIR")
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()?;
-    let mut input = child.stdin.take().expect("piped stdin");
-    let data = stdin.as_bytes().to_vec();
-    let writer = std::thread::spawn(move || {
-        let _ = input.write_all(&data);
-    });
-    let out = child.wait_with_output()?;
-    let _ = writer.join();
-    Ok(out)
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-/// Exit 1 with exactly one line on stderr, starting `error: `.
-fn assert_data_error(out: &Output, must_contain: &str) {
-    let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "stderr: {err}");
-    assert_eq!(err.lines().count(), 1, "one line expected: {err:?}");
-    assert!(err.starts_with("error: "), "{err:?}");
-    assert!(
-        err.contains(must_contain),
-        "{err:?} should name {must_contain:?}"
-    );
-}
 
 #[test]
 fn info_prints_text_and_json() -> TestResult {

@@ -11,6 +11,10 @@ use crate::error::{Error, Result};
 /// Largest number of coefficients accepted in `ss` or `invpol` (real files have at most ~35).
 pub const MAX_COEFFS: usize = 64;
 
+/// The largest sum of |coefficient| x |variable|^k a polynomial may reach over its domain (ss
+/// up to the image's largest radius, invpol up to |theta| = pi/2); real lenses reach 1e3-1e5.
+pub const MAX_POLY_TERMS: f64 = 1e30;
+
 /// Largest image side accepted, in pixels (far beyond any sensor; guards against absurd files).
 pub const MAX_IMAGE_SIDE: u32 = 1 << 17;
 
@@ -189,6 +193,33 @@ impl OcamModel {
                 return Err(Error::param(
                     name,
                     format!("{v} pixels (expected 1 to {MAX_IMAGE_SIDE})"),
+                ));
+            }
+        }
+        // The centre lies within the image or at most one image size beyond its edges.
+        let (h, w) = (self.height as f64, self.width as f64);
+        if !((-h..=2.0 * h).contains(&self.xc) && (-w..=2.0 * w).contains(&self.yc)) {
+            return Err(Error::param(
+                "centre",
+                format!(
+                    "row {}, col {} is more than one image size ({}x{}) outside the image",
+                    self.xc, self.yc, self.width, self.height
+                ),
+            ));
+        }
+        // Each polynomial's terms stay far inside f64 and f32 range over its domain (real
+        // lenses: ~1e3-1e5), so no field of view or kernel value becomes inf or NaN.
+        let r = self.max_radius();
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        for (name, p, x) in [("ss", &self.ss, r), ("invpol", &self.invpol, half_pi)] {
+            let size: f64 = p.iter().zip(0..).map(|(a, k)| a.abs() * x.powi(k)).sum();
+            if !(size <= MAX_POLY_TERMS) {
+                return Err(Error::param(
+                    name,
+                    format!(
+                        "its terms reach {size:e} over the lens (radius up to {r:.1} px): \
+                         coefficients far too large for a camera (limit {MAX_POLY_TERMS:e})"
+                    ),
                 ));
             }
         }

@@ -119,7 +119,7 @@ impl Pinhole {
         .validated()
     }
 
-    fn validated(self) -> Result<Self> {
+    pub(crate) fn validated(self) -> Result<Self> {
         let all = [self.fx, self.fy, self.cx, self.cy, self.skew];
         if all.iter().any(|v| !v.is_finite()) || self.fx <= 0.0 || self.fy <= 0.0 {
             return Err(Error::param(

@@ -15,6 +15,7 @@ pub fn lut_f64(
     projection: Projection,
 ) -> Result<Vec<Option<DVec2>>> {
     model.validate()?;
+    view.validate()?;
     let exact = model.exact_inverse();
     let mut out = Vec::with_capacity(view.width as usize * view.height as usize);
     for i in 0..view.height {

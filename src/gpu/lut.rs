@@ -19,7 +19,7 @@ pub fn lut(
     projection: Projection,
 ) -> Result<RemapLut> {
     model.validate()?;
-    crate::image::check_size("output size", view.width, view.height)?;
+    view.validate()?;
     let pipeline = ctx.pipeline(shaders::LUT.name, &shaders::LUT.source(), &[])?;
     let cam = ctx.uniform("ocam", &OcamParams::new(model));
     let params = |row0, rows| ctx.uniform("view", &ViewParams::new(view, projection, row0, rows));

@@ -58,6 +58,7 @@ pub fn undistort(
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
     model.validate()?;
+    view.validate()?;
     let cam = OcamParams::new(model);
     let extra = |row0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'_>>> {
         Ok(vec![

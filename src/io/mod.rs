@@ -3,6 +3,7 @@
 pub mod image;
 pub mod npy;
 pub mod ocamcalib;
+pub mod outputs;
 
 use std::path::Path;
 

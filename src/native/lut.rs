@@ -151,7 +151,7 @@ impl<'a> Mapper<'a> {
 /// The remap LUT of `view`, as [`crate::cpu::lut`] (same errors), on every core.
 pub fn lut(model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
     model.validate()?;
-    crate::image::check_size("output size", view.width, view.height)?;
+    view.validate()?;
     let mut map = Vec::new();
     lut_into(model, view, projection, &mut map);
     RemapLut::new(view.width, view.height, map)

@@ -20,7 +20,7 @@ pub fn undistort(
     opts: &SampleOptions,
 ) -> Result<ImageBuf> {
     check_image("source image", src)?;
-    crate::image::check_size("output size", view.width, view.height)?;
+    view.validate()?;
     model.validate()?;
     let mut out = ImageBuf::new(view.width, view.height, src.format)?;
     undistort_into(model, view, projection, src, opts, &mut out);

@@ -208,7 +208,8 @@ impl<'a> FrameLoop<'a> {
     /// pipelines and creates every buffer and bind group the frames use.
     pub fn new(backend: Backend<'a>, config: &FrameLoopConfig) -> Result<Self> {
         config.model.validate()?;
-        crate::image::check_size("output size", config.view.width, config.view.height)?;
+        config.view.validate()?;
+        config.sample.validate(config.format)?;
         crate::image::check_size("frame size", config.input_width, config.input_height)?;
         if !(1..=MAX_DEPTH).contains(&config.depth) {
             return Err(Error::param(

@@ -173,6 +173,8 @@ impl PosePath {
 
     /// Parses a keyframes CSV; `path` names the source in errors (`file:line: ...`).
     pub fn parse_csv(text: &str, path: impl AsRef<Path>) -> Result<Self> {
+        // A UTF-8 byte order mark (spreadsheets write one) is not part of the header.
+        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
         let path: PathBuf = path.as_ref().to_path_buf();
         let err = |line: Option<usize>, msg: String| Error::PosePath {
             path: path.clone(),

@@ -40,7 +40,7 @@
 use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DMat4, DQuat, DVec3, DVec4};
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
 
 use crate::error::{Error, Result};
 use crate::lie::{ocam_from_opencv, CameraPose, SE3, SO3};
@@ -77,16 +77,69 @@ enum Axes {
     Flu,
 }
 
+/// An array of exactly N values (TOML's fixed-size arrays would silently drop extra ones).
+fn exact_1d<'de, D, T, const N: usize>(d: D) -> std::result::Result<Option<[T; N]>, D::Error>
+where
+    D: Deserializer<'de>,
+    T: Deserialize<'de>,
+{
+    use serde::de::Error as _;
+    let Some(v) = Option::<Vec<T>>::deserialize(d)? else {
+        return Ok(None);
+    };
+    let n = v.len();
+    <[T; N]>::try_from(v)
+        .map(Some)
+        .map_err(|_| D::Error::custom(format!("expected {N} values, found {n}")))
+}
+
+/// An R x C matrix (rows of exactly C numbers), refusing any other shape.
+fn exact_2d<'de, D, const R: usize, const C: usize>(
+    d: D,
+) -> std::result::Result<Option<[[f64; C]; R]>, D::Error>
+where
+    D: Deserializer<'de>,
+{
+    use serde::de::Error as _;
+    let Some(rows) = Option::<Vec<Vec<f64>>>::deserialize(d)? else {
+        return Ok(None);
+    };
+    let shape = || {
+        format!(
+            "expected a {R}x{C} matrix, found {} rows of {}",
+            rows.len(),
+            rows.iter()
+                .map(|r| r.len().to_string())
+                .collect::<Vec<_>>()
+                .join("/")
+        )
+    };
+    if rows.len() != R || rows.iter().any(|r| r.len() != C) {
+        return Err(D::Error::custom(shape()));
+    }
+    let mut m = [[0.0; C]; R];
+    for (dst, src) in m.iter_mut().zip(&rows) {
+        dst.copy_from_slice(src);
+    }
+    Ok(Some(m))
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PoseToml {
     #[serde(default)]
     axes: Axes,
+    #[serde(default, deserialize_with = "exact_1d")]
     translation: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_1d")]
     rotvec: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_1d")]
     ypr_deg: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact_1d")]
     quat_xyzw: Option<[f64; 4]>,
+    #[serde(default, deserialize_with = "exact_2d")]
     rotation: Option<[[f64; 3]; 3]>,
+    #[serde(default, deserialize_with = "exact_2d")]
     matrix: Option<[[f64; 4]; 4]>,
 }
 
@@ -94,9 +147,12 @@ struct PoseToml {
 #[serde(deny_unknown_fields)]
 struct BirdseyeToml {
     z: Option<f64>,
+    #[serde(default, deserialize_with = "exact_1d")]
     x: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "exact_1d")]
     y: Option<[f64; 2]>,
     pixels_per_metre: Option<f64>,
+    #[serde(default, deserialize_with = "exact_1d")]
     size: Option<[u32; 2]>,
 }
 
@@ -111,11 +167,15 @@ enum ProjectionToml {
 #[serde(deny_unknown_fields)]
 struct SurroundToml {
     projection: Option<ProjectionToml>,
+    #[serde(default, deserialize_with = "exact_1d")]
     centre: Option<[f64; 3]>,
     radius: Option<f64>,
+    #[serde(default, deserialize_with = "exact_1d")]
     lon_deg: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "exact_1d")]
     lat_deg: Option<[f64; 2]>,
     pixels_per_degree: Option<f64>,
+    #[serde(default, deserialize_with = "exact_1d")]
     size: Option<[u32; 2]>,
 }
 
@@ -145,6 +205,8 @@ fn line_of(text: &str, offset: usize) -> usize {
 /// Parses rig-file text (`source` names it in errors); calibration paths are relative to
 /// `base`.
 pub fn parse_str(text: &str, source: impl AsRef<Path>, base: impl AsRef<Path>) -> Result<Rig> {
+    // A UTF-8 byte order mark is not TOML.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let source = source.as_ref();
     let bad = |msg: String| Error::BadFile {
         path: source.to_path_buf(),

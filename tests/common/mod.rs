@@ -2,6 +2,7 @@
 //! the Lie group and sampling tests.
 #![allow(dead_code)]
 
+pub mod cli;
 pub mod lie;
 pub mod sampling;
 

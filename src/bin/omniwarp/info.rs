@@ -30,6 +30,22 @@ pub struct Report {
     pub exact: RoundTripError,
     /// (strategy, fitted forward perspective view at the calibration's size).
     pub fits: Vec<(&'static str, Option<omniwarp::View>)>,
+    /// The round trips visit every `stride`-th row and column (1: every pixel).
+    pub stride: u32,
+}
+
+/// Above this many pixels the round-trip statistics are sampled on a regular grid of about
+/// this many pixels (every `stride`-th row and column), and the output says so.
+pub const ROUND_TRIP_PIXEL_BUDGET: u64 = 1 << 24;
+
+/// The grid step that keeps a `width` x `height` round trip within the budget.
+pub fn round_trip_stride(width: u32, height: u32) -> u32 {
+    let pixels = u64::from(width) * u64::from(height);
+    let mut stride = 1u64;
+    while pixels.div_ceil(stride * stride) > ROUND_TRIP_PIXEL_BUDGET {
+        stride += 1;
+    }
+    stride.min(u64::from(u32::MAX)) as u32
 }
 
 impl Report {
@@ -54,11 +70,13 @@ impl Report {
             (name, v.ok())
         })
         .collect();
+        let stride = round_trip_stride(model.width, model.height);
         Report {
             fits,
             fov: model.field_of_view(),
-            invpol: model.invpol_error(),
-            exact: model.round_trip_error(1, |r| exact_inv.world2cam(r)),
+            invpol: model.round_trip_error(stride, |r| Some(model.world2cam(r))),
+            exact: model.round_trip_error(stride, |r| exact_inv.world2cam(r)),
+            stride,
             model,
         }
     }
@@ -87,6 +105,7 @@ impl Report {
                 "diagonal": self.fov.diagonal_deg,
             },
             "max_radius_px": m.max_radius(),
+            "round_trip_stride": self.stride,
             "invpol_round_trip": Self::rt_json(&self.invpol),
             "exact_round_trip": Self::rt_json(&self.exact),
             "new_camera_matrix": {
@@ -145,6 +164,14 @@ impl Report {
         )?;
         writeln!(out, "invpol round trip {}", rt(&self.invpol))?;
         writeln!(out, "exact round trip  {}", rt(&self.exact))?;
+        if self.stride > 1 {
+            writeln!(
+                out,
+                "                 (sampled: every {}th row and column, {} pixels, as the image has \
+                 more than {ROUND_TRIP_PIXEL_BUDGET})",
+                self.stride, self.invpol.count
+            )?;
+        }
         for (name, v) in &self.fits {
             match v.and_then(|v| v.pinhole_intrinsics()) {
                 Some(k) => writeln!(
@@ -165,6 +192,9 @@ impl Report {
 }
 
 pub fn run(a: InfoArgs) -> anyhow::Result<()> {
+    if let Some(path) = &a.plot {
+        omniwarp::io::outputs::check_outputs(&[(path, "--plot")], &[(&a.calib, "calibration")])?;
+    }
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
     let report = Report::new(model);
     let file = a.calib.display().to_string();

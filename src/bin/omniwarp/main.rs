@@ -233,8 +233,13 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        // Usage errors exit 2, --help and --version 0, as clap decides.
-        Err(e) => e.exit(),
+        // Usage errors exit 2, --help and --version 0, as clap decides; a usage error echoes
+        // at most ~80 characters of any bad token.
+        Err(e) if !e.use_stderr() => e.exit(),
+        Err(e) => {
+            eprint!("{}", omniwarp::error::clip(&e.to_string()));
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
     };
     // A panic is a bug; report it in the same one-line form instead of exit 101.
     std::panic::set_hook(Box::new(|info| {
@@ -255,12 +260,12 @@ fn main() -> ExitCode {
         Ok(Err(e)) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Ok(Err(e)) if e.is::<Reported>() => ExitCode::from(1),
         Ok(Err(e)) if e.is::<UsageError>() => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", omniwarp::error::clip(&e.to_string()));
             ExitCode::from(2)
         }
         Ok(Err(e)) => {
             let msg = format!("{e:#}").replace('\n', " ");
-            eprintln!("error: {msg}");
+            eprintln!("error: {}", omniwarp::error::clip(&msg));
             ExitCode::from(1)
         }
         Err(_) => ExitCode::from(1),

@@ -110,7 +110,8 @@ fn read_points<const N: usize>(columns: &str) -> anyhow::Result<Vec<[f64; N]>> {
     for (i, line) in stdin.lines().enumerate() {
         let line_no = i + 1;
         let line = line.with_context(|| format!("<stdin>:{line_no}: cannot read"))?;
-        let text = line.trim();
+        // A UTF-8 byte order mark may open the first line.
+        let text = line.trim_start_matches('\u{feff}').trim();
         match fields::<N>(text) {
             Some(Ok(v)) => points.push(v),
             Some(Err(msg)) => bail!("<stdin>:{line_no}: {msg} ({columns})"),

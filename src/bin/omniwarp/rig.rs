@@ -213,14 +213,14 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         OutputKind::Surround => OutputSurface::Surround(a.surround(&rig)?),
     };
     let fill = a.fill()?;
-    for img in &a.images {
-        if std::fs::canonicalize(img).ok() == std::fs::canonicalize(&a.output).ok() && img.exists()
-        {
-            anyhow::bail!(
-                "{}: the output would overwrite an input",
-                a.output.display()
-            );
+    {
+        let mut outs: Vec<(&std::path::Path, &str)> = vec![(&a.output, "output")];
+        if let Some(m) = &a.mask_out {
+            outs.push((m, "--mask-out"));
         }
+        let mut ins: Vec<(&std::path::Path, &str)> = vec![(&a.rig, "rig file")];
+        ins.extend(a.images.iter().map(|i| (i.as_path(), "input image")));
+        omniwarp::io::outputs::check_outputs(&outs, &ins)?;
     }
     let images = a
         .images
@@ -242,7 +242,11 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
     let opened = open_backend(a.backend)?;
     let out = omniwarp::rig::render(&opened.backend(), &rig, &surface, &images, &opts)
         .with_context(|| format!("rendering {}", a.rig.display()))?;
-    omniwarp::io::image::write(&out.image, &a.output)?;
+    let mut staged = omniwarp::io::outputs::Staged::new();
+    let encode = |img: &omniwarp::ImageBuf, path: &std::path::Path| {
+        omniwarp::io::image::encode(img, omniwarp::io::image::format_for(path)?, path)
+    };
+    staged.add(&a.output, &encode(&out.image, &a.output)?)?;
     if let Some(path) = &a.mask_out {
         let (w, h) = surface.size();
         let mask: Vec<u8> = out
@@ -251,7 +255,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
             .map(|&s| if s > 0.0 { 255 } else { 0 })
             .collect();
         let img = omniwarp::ImageBuf::from_bytes(w, h, omniwarp::PixelFormat::Gray8, mask)?;
-        omniwarp::io::image::write(&img, path)?;
+        staged.add(path, &encode(&img, path)?)?;
     }
-    Ok(())
+    Ok(staged.commit()?)
 }

@@ -3,7 +3,6 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use clap::{Args, ValueEnum};
 use glam::DVec3;
 use omniwarp::fit::{fit_view, Fit, FitKind};
@@ -46,16 +45,16 @@ pub struct ViewArgs {
     kind: ViewName,
     /// Perspective: OCamCalib-compatible view with this zoom factor (focal length W/sf,
     /// principal point (H/2, W/2)); the toolbox's programs use 4, the default perspective.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = positive_f64)]
     sf: Option<f64>,
     /// Perspective / cylindrical: horizontal field of view in degrees.
-    #[arg(long, value_name = "DEG")]
+    #[arg(long, value_name = "DEG", value_parser = positive_f64)]
     hfov: Option<f64>,
     /// Perspective / cylindrical: vertical field of view in degrees.
-    #[arg(long, value_name = "DEG")]
+    #[arg(long, value_name = "DEG", value_parser = positive_f64)]
     vfov: Option<f64>,
     /// Perspective / cylindrical: focal length in pixels (square pixels, centred).
-    #[arg(long, value_name = "PX")]
+    #[arg(long, value_name = "PX", value_parser = positive_f64)]
     focal: Option<f64>,
     /// Perspective: a full K as fx,fy,cx,cy[,skew] (cx = column, cy = row).
     #[arg(long, value_name = "FX,FY,CX,CY[,S]")]
@@ -65,7 +64,7 @@ pub struct ViewArgs {
     #[arg(long, value_enum)]
     fit: Option<FitArg>,
     /// Perspective / cylindrical: 0 (= --fit valid) .. 1 (= --fit all), as OpenCV's balance.
-    #[arg(long, value_name = "B")]
+    #[arg(long, value_name = "B", value_parser = unit_f64)]
     balance: Option<f64>,
     /// Virtual camera yaw in degrees (> 0 turns left), R = Rz(yaw) Ry(pitch) Rx(roll) in
     /// forward-left-up axes.
@@ -73,7 +72,8 @@ pub struct ViewArgs {
         long,
         value_name = "DEG",
         allow_hyphen_values = true,
-        default_value_t = 0.0
+        default_value_t = 0.0,
+        value_parser = finite_f64
     )]
     yaw: f64,
     /// Virtual camera pitch in degrees (> 0 looks down).
@@ -81,7 +81,8 @@ pub struct ViewArgs {
         long,
         value_name = "DEG",
         allow_hyphen_values = true,
-        default_value_t = 0.0
+        default_value_t = 0.0,
+        value_parser = finite_f64
     )]
     pitch: f64,
     /// Virtual camera roll in degrees (> 0 rolls right).
@@ -89,7 +90,8 @@ pub struct ViewArgs {
         long,
         value_name = "DEG",
         allow_hyphen_values = true,
-        default_value_t = 0.0
+        default_value_t = 0.0,
+        value_parser = finite_f64
     )]
     roll: f64,
     /// Virtual camera rotation vector x,y,z (radians, forward-left-up axes) instead of yaw,
@@ -103,10 +105,10 @@ pub struct ViewArgs {
     #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
     lat: Option<String>,
     /// Panoramic: inner radius in pixels.
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_name = "R", value_parser = nonnegative_f64)]
     rmin: Option<f64>,
     /// Panoramic: outer radius in pixels.
-    #[arg(long, value_name = "R")]
+    #[arg(long, value_name = "R", value_parser = positive_f64)]
     rmax: Option<f64>,
     /// Several perspective views at once, each to its own file (NAME appended to the output
     /// name): a comma list of front,left,right,back,up,down, or `cube` for all six faces.
@@ -127,6 +129,45 @@ pub struct ViewArgs {
     /// used as a camera downstream.
     #[arg(long, value_name = "FILE.json")]
     view_json: Option<PathBuf>,
+}
+
+/// A finite number (clap value parser: NaN and infinities are usage errors).
+pub fn finite_f64(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err("must be a finite number".into()),
+        Err(_) => Err("not a number".into()),
+    }
+}
+
+/// A finite number > 0.
+pub fn positive_f64(s: &str) -> Result<f64, String> {
+    let v = finite_f64(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err("must be > 0".into())
+    }
+}
+
+/// A finite number >= 0.
+pub fn nonnegative_f64(s: &str) -> Result<f64, String> {
+    let v = finite_f64(s)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err("must be >= 0".into())
+    }
+}
+
+/// A number in 0..=1.
+pub fn unit_f64(s: &str) -> Result<f64, String> {
+    let v = finite_f64(s)?;
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err("must be in 0..1".into())
+    }
 }
 
 fn numbers(flag: &str, s: &str, n: &[usize]) -> anyhow::Result<Vec<f64>> {
@@ -220,6 +261,28 @@ impl ViewArgs {
         if self.fit.is_some() && self.balance.is_some() {
             return Err(Self::usage("give --fit or --balance, not both"));
         }
+        let (hfov_max, what) = match self.kind {
+            Cylindrical => (360.0, "a cylinder takes up to 360"),
+            _ => (180.0, "a perspective view takes less than 180"),
+        };
+        if let Some(h) = self
+            .hfov
+            .filter(|&h| h > hfov_max || (h == 180.0 && hfov_max == 180.0))
+        {
+            return Err(Self::usage(format!("--hfov {h}: {what} degrees")));
+        }
+        if let Some(v) = self.vfov.filter(|&v| v >= 180.0) {
+            return Err(Self::usage(format!(
+                "--vfov {v}: must be less than 180 degrees"
+            )));
+        }
+        if let (Some(a), Some(b)) = (self.rmin, self.rmax) {
+            if a >= b {
+                return Err(Self::usage(format!(
+                    "--rmin {a} --rmax {b}: needs rmin < rmax"
+                )));
+            }
+        }
         Ok(())
     }
 
@@ -308,8 +371,24 @@ impl ViewArgs {
         }
     }
 
-    /// The views to render, each with its name (`None` for a single view).
+    /// The views to render, each with its name (`None` for a single view). A view parameter
+    /// the library refuses (an equirect window, a field of view, a size) is a usage error.
     pub fn views(&self, model: &OcamModel) -> anyhow::Result<Vec<(Option<String>, View)>> {
+        let views =
+            self.views_unchecked(model)
+                .map_err(|e| match e.downcast_ref::<omniwarp::Error>() {
+                    Some(lib @ omniwarp::Error::InvalidParameter { .. }) => {
+                        Self::usage(lib.to_string())
+                    }
+                    _ => e,
+                })?;
+        for (_, v) in &views {
+            v.validate().map_err(|e| Self::usage(e.to_string()))?;
+        }
+        Ok(views)
+    }
+
+    fn views_unchecked(&self, model: &OcamModel) -> anyhow::Result<Vec<(Option<String>, View)>> {
         self.check_flags()?;
         let rotation = self.rotation()?;
         let calib = Size {
@@ -428,16 +507,35 @@ impl ViewArgs {
         self.method.into()
     }
 
-    /// Writes `--mask-out` and `--view-json` for `views` (with their LUTs), names suffixed.
-    pub fn write_side_outputs(
+    /// The paths `--mask-out` and `--view-json` will write for views named `names`, each
+    /// with its flag (for [`omniwarp::io::outputs::check_outputs`]).
+    pub fn side_output_paths(&self, names: &[Option<String>]) -> Vec<(PathBuf, &'static str)> {
+        let mut out = vec![];
+        if let Some(path) = &self.mask_out {
+            for name in names {
+                out.push((suffixed(path, name.as_deref()), "--mask-out"));
+            }
+        }
+        if let Some(path) = &self.view_json {
+            out.push((path.clone(), "--view-json"));
+        }
+        out
+    }
+
+    /// Stages `--mask-out` and `--view-json` for `views` (with their LUTs), names suffixed, in
+    /// `staged` (written when the command commits).
+    pub fn stage_side_outputs(
         &self,
         model: &OcamModel,
         views: &[(Option<String>, View, &RemapLut)],
+        staged: &mut omniwarp::io::outputs::Staged,
     ) -> anyhow::Result<()> {
         if let Some(path) = &self.mask_out {
             for (name, _, lut) in views {
                 let out = suffixed(path, name.as_deref());
-                omniwarp::io::image::write(&mask(model, lut)?, &out)?;
+                let format = omniwarp::io::image::format_for(&out)?;
+                let bytes = omniwarp::io::image::encode(&mask(model, lut)?, format, &out)?;
+                staged.add(&out, &bytes)?;
             }
         }
         if let Some(path) = &self.view_json {
@@ -450,9 +548,8 @@ impl ViewArgs {
             } else {
                 json!({ "views": list })
             };
-            let text = serde_json::to_string_pretty(&value)?;
-            std::fs::write(path, text + "\n")
-                .with_context(|| format!("writing {}", path.display()))?;
+            let text = serde_json::to_string_pretty(&value)? + "\n";
+            staged.add(path, text.as_bytes())?;
         }
         Ok(())
     }

@@ -2,9 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use clap::{Args, ValueEnum};
-use omniwarp::image::{Border, Interp, SampleOptions};
+use omniwarp::image::{Border, ImageBuf, Interp, SampleOptions};
 use omniwarp::{Backend, Projection};
 
 use crate::batch::{self, FormatArg};
@@ -34,10 +34,18 @@ pub fn parse_size(s: &str) -> Result<Size, String> {
                 )
             })
     };
-    Ok(Size {
+    let size = Size {
         width: side(w)?,
         height: side(h)?,
-    })
+    };
+    let pixels = u64::from(size.width) * u64::from(size.height);
+    if pixels > omniwarp::image::MAX_PIXELS {
+        return Err(format!(
+            "{s:?} is {pixels} pixels, more than the limit of {}",
+            omniwarp::image::MAX_PIXELS
+        ));
+    }
+    Ok(size)
 }
 
 /// `world2cam` method on the command line.
@@ -105,17 +113,27 @@ impl SampleArgs {
             .split(',')
             .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
             .collect::<Option<_>>()
-            .with_context(|| {
-                format!(
-                    "--fill {:?}: expected numbers separated by commas",
+            .ok_or_else(|| {
+                usage(format!(
+                    "--fill {:?}: expected finite numbers separated by commas",
                     self.fill
-                )
+                ))
             })?;
+        if let Some(v) = vals.iter().find(|v| !(0.0..=65535.0).contains(*v)) {
+            return Err(usage(format!(
+                "--fill {v}: must be in 0..255 (8-bit) or 0..65535 (16-bit)"
+            )));
+        }
         let fill = match vals[..] {
             [v] => [v; 4],
             [a, b, c] => [a, b, c, 255.0],
             [a, b, c, d] => [a, b, c, d],
-            _ => bail!("--fill {:?}: give 1, 3 or 4 values", self.fill),
+            _ => {
+                return Err(usage(format!(
+                    "--fill {:?}: give 1, 3 or 4 values",
+                    self.fill
+                )))
+            }
         };
         Ok(SampleOptions {
             interp: match self.interp {
@@ -214,28 +232,48 @@ fn with_backend<T>(
     f(opened.backend())
 }
 
-/// Refuses to write over an input file.
-fn check_output(output: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
-    let out = std::fs::canonicalize(output).ok();
-    for input in inputs {
-        if out.is_some() && out == std::fs::canonicalize(input).ok() {
-            bail!("{}: the output would overwrite the input", output.display());
-        }
-    }
-    Ok(())
+/// Refuses outputs (each with its role) that would overwrite an input or each other, before
+/// any work.
+fn check_outputs(
+    outputs: &[(PathBuf, &'static str)],
+    inputs: &[(&Path, &str)],
+) -> anyhow::Result<()> {
+    let outs: Vec<(&Path, &str)> = outputs.iter().map(|(p, r)| (p.as_path(), *r)).collect();
+    Ok(omniwarp::io::outputs::check_outputs(&outs, inputs)?)
+}
+
+/// The main outputs of `views` (suffixed by their names), then the side outputs.
+fn planned_outputs(
+    main: &Path,
+    role: &'static str,
+    names: &[Option<String>],
+    view: &ViewArgs,
+) -> Vec<(PathBuf, &'static str)> {
+    let mut out: Vec<_> = names
+        .iter()
+        .map(|n| (suffixed(main, n.as_deref()), role))
+        .collect();
+    out.extend(view.side_output_paths(names));
+    out
 }
 
 pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
     let views = a.view.views(&model)?;
-    for (name, _) in &views {
-        check_output(&suffixed(&a.out, name.as_deref()), &[&a.calib])?;
-    }
+    let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
+    check_outputs(
+        &planned_outputs(&a.out, "--out", &names, &a.view),
+        &[(&a.calib, "calibration")],
+    )?;
     with_backend(a.backend, |b| {
         let mut luts = vec![];
+        let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
             let lut = b.lut(&model, view, a.view.projection())?;
-            omniwarp::io::npy::write_lut(&lut, suffixed(&a.out, name.as_deref()))?;
+            staged.add(
+                suffixed(&a.out, name.as_deref()),
+                &omniwarp::io::npy::encode_lut(&lut)?,
+            )?;
             luts.push(lut);
         }
         let side: Vec<_> = views
@@ -243,8 +281,15 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
             .zip(&luts)
             .map(|((n, v), l)| (n.clone(), *v, l))
             .collect();
-        a.view.write_side_outputs(&model, &side)
+        a.view.stage_side_outputs(&model, &side, &mut staged)?;
+        Ok(staged.commit()?)
     })
+}
+
+/// `--fill` against the image's format (a whole number within its range): a usage error.
+pub fn check_fill(opts: &SampleOptions, src: &ImageBuf) -> anyhow::Result<()> {
+    opts.validate(src.format)
+        .map_err(|e| usage(format!("--fill: {e}")))
 }
 
 fn usage(msg: impl Into<String>) -> anyhow::Error {
@@ -282,7 +327,18 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
         }
     };
     let (inputs, mut failures) = batch::expand_inputs(&a.inputs);
-    let (jobs, refused) = batch::plan(inputs, &out_dir, a.format.unwrap_or_default(), &[&a.calib])?;
+    // The side outputs (one mask / view description for the batch) may overwrite no input.
+    let side_paths = a.view.side_output_paths(&[None]);
+    {
+        let mut ins: Vec<(&Path, &str)> = vec![(&a.calib, "calibration")];
+        ins.extend(inputs.iter().map(|i| (i.as_path(), "input image")));
+        check_outputs(&side_paths, &ins)?;
+    }
+    let side_refs: Vec<&Path> = side_paths.iter().map(|(p, _)| p.as_path()).collect();
+    let mut not_outputs = vec![a.calib.as_path()];
+    not_outputs.extend(side_refs);
+    let (jobs, refused) =
+        batch::plan(inputs, &out_dir, a.format.unwrap_or_default(), &not_outputs)?;
     failures.extend(refused);
     let projection = a.view.projection();
     let warp = batch::Warp {
@@ -301,7 +357,10 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
             if a.view.wants_side_outputs() {
                 // The same view for every image: one mask / view description for the batch.
                 let lut = b.lut(&model, &view, projection)?;
-                a.view.write_side_outputs(&model, &[(None, view, &lut)])?;
+                let mut staged = omniwarp::io::outputs::Staged::new();
+                a.view
+                    .stage_side_outputs(&model, &[(None, view, &lut)], &mut staged)?;
+                staged.commit()?;
             }
             batch::run(b, &warp, &jobs)
         })?
@@ -344,17 +403,24 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
             input.with_file_name(format!("{stem}.undistorted.{}", format.extension()))
         }
     };
-    for (name, _) in &views {
-        check_output(&suffixed(&output, name.as_deref()), &[input, &a.calib])?;
-    }
+    let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
+    check_outputs(
+        &planned_outputs(&output, "output", &names, &a.view),
+        &[(input, "input image"), (&a.calib, "calibration")],
+    )?;
     let src = batch::read_for(input, &model, &a.calib)?;
+    check_fill(&opts, &src)?;
     let projection: Projection = a.view.projection();
     let side_outputs = a.view.wants_side_outputs();
     with_backend(a.backend, |b| {
         let mut luts = vec![];
+        let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
             let out = b.undistort(&model, view, projection, &src, &opts)?;
-            omniwarp::io::image::write(&out, suffixed(&output, name.as_deref()))?;
+            let path = suffixed(&output, name.as_deref());
+            let bytes =
+                omniwarp::io::image::encode(&out, omniwarp::io::image::format_for(&path)?, &path)?;
+            staged.add(&path, &bytes)?;
             if side_outputs {
                 luts.push(b.lut(&model, view, projection)?);
             }
@@ -365,18 +431,22 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
                 .zip(&luts)
                 .map(|((n, v), l)| (n.clone(), *v, l))
                 .collect();
-            a.view.write_side_outputs(&model, &side)?;
+            a.view.stage_side_outputs(&model, &side, &mut staged)?;
         }
-        Ok(())
+        Ok(staged.commit()?)
     })
 }
 
 pub fn remap(a: RemapArgs) -> anyhow::Result<()> {
     let opts = a.sample.options()?;
     omniwarp::io::image::format_for(&a.output)?;
-    check_output(&a.output, &[&a.input, &a.lut])?;
+    check_outputs(
+        &[(a.output.clone(), "output")],
+        &[(&a.input, "input image"), (&a.lut, "LUT")],
+    )?;
     let lut = omniwarp::io::npy::read_lut(&a.lut)?;
     let src = omniwarp::io::image::read(&a.input)?;
+    check_fill(&opts, &src)?;
     let out = with_backend(a.backend, |b| Ok(b.remap(&src, &lut, &opts, None)?))?;
     omniwarp::io::image::write(&out, &a.output)?;
     Ok(())

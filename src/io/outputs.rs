@@ -1,0 +1,194 @@
+//! The files a command writes, checked before any work and written together.
+//!
+//! Rule: every output path of a command (main outputs, masks, view descriptions, plots, faces)
+//! is checked against every input and against each other **by identity** (the same file by
+//! device and inode where it exists, else the same canonical folder and name), not by spelling,
+//! before anything is computed. Then every output is staged as a temporary file beside its
+//! destination and only when all of them were written are they renamed into place, so a failed
+//! side output leaves no main output behind, and an existing file is never half-overwritten.
+
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+/// What identifies a file: (device, inode) where it exists, else its canonical path.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum Identity {
+    #[cfg(unix)]
+    Inode(u64, u64),
+    Path(PathBuf),
+}
+
+fn identity(path: &Path) -> Option<Identity> {
+    #[cfg(unix)]
+    if let Ok(meta) = std::fs::metadata(path) {
+        use std::os::unix::fs::MetadataExt;
+        return Some(Identity::Inode(meta.dev(), meta.ino()));
+    }
+    if let Ok(p) = std::fs::canonicalize(path) {
+        return Some(Identity::Path(p));
+    }
+    // Not there yet: its folder's canonical path and its name.
+    let name = path.file_name()?;
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let parent = std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_path_buf());
+    Some(Identity::Path(parent.join(name)))
+}
+
+/// Whether `a` and `b` name the same file (hard links and symbolic links included; two paths
+/// to a file not yet there are the same when their folders and names are).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (identity(a), identity(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
+}
+
+/// Refuses a set of outputs that would overwrite one of `inputs` or each other. Each entry is a
+/// path and what it is (`"output"`, `"--mask-out"`, `"calibration"`...), named in the error.
+pub fn check_outputs(outputs: &[(&Path, &str)], inputs: &[(&Path, &str)]) -> Result<()> {
+    let ids: Vec<Option<Identity>> = outputs.iter().map(|(p, _)| identity(p)).collect();
+    for (k, ((path, role), id)) in outputs.iter().zip(&ids).enumerate() {
+        for (input, what) in inputs {
+            let same = match (id, identity(input)) {
+                (Some(x), Some(y)) => *x == y,
+                _ => path == input,
+            };
+            if same {
+                return Err(clash(path, role, input, what));
+            }
+        }
+        for ((other, other_role), other_id) in outputs[..k].iter().zip(&ids) {
+            let same = match (id, other_id) {
+                (Some(x), Some(y)) => x == y,
+                _ => path == other,
+            };
+            if same {
+                return Err(Error::OutputClash(format!(
+                    "{}: the {role} and the {other_role} ({}) are the same file",
+                    path.display(),
+                    other.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn clash(path: &Path, role: &str, input: &Path, what: &str) -> Error {
+    Error::OutputClash(format!(
+        "{}: the {role} would overwrite the {what} {}",
+        path.display(),
+        input.display()
+    ))
+}
+
+/// Files written together: each [`add`](Self::add) writes a temporary file beside its
+/// destination; [`commit`](Self::commit) renames them all into place. Dropped uncommitted
+/// (an error on the way), the temporaries are removed and no destination has changed.
+#[derive(Debug, Default)]
+pub struct Staged {
+    files: Vec<(PathBuf, PathBuf)>,
+}
+
+impl Staged {
+    /// Nothing staged yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Writes `bytes` to a temporary file beside `path` (synced to disk).
+    pub fn add(&mut self, path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
+        use std::io::Write;
+        let path = path.as_ref();
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = path.with_file_name(format!(
+            ".{name}.tmp{}-{}",
+            std::process::id(),
+            self.files.len()
+        ));
+        let result = std::fs::File::create(&tmp).and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        });
+        if let Err(error) = result {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(Error::Io {
+                path: path.to_path_buf(),
+                error,
+            });
+        }
+        self.files.push((tmp, path.to_path_buf()));
+        Ok(())
+    }
+
+    /// Renames every staged file into place, in the order added.
+    pub fn commit(mut self) -> Result<()> {
+        let files = std::mem::take(&mut self.files);
+        let mut rest = files.into_iter();
+        while let Some((tmp, path)) = rest.next() {
+            if let Err(error) = std::fs::rename(&tmp, &path) {
+                let _ = std::fs::remove_file(&tmp);
+                for (t, _) in rest {
+                    let _ = std::fs::remove_file(t);
+                }
+                return Err(Error::Io { path, error });
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        for (tmp, _) in &self.files {
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spellings_links_and_pending_files() {
+        let dir = std::env::temp_dir().join(format!("omniwarp-outputs-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        let input = dir.join("in.png");
+        std::fs::write(&input, b"x").unwrap();
+        let odd = dir.join("sub").join("..").join("in.png");
+        assert!(same_file(&input, &odd));
+        std::fs::hard_link(&input, dir.join("hard.png")).unwrap();
+        assert!(same_file(&input, &dir.join("hard.png")));
+        assert!(same_file(&dir.join("new.png"), &dir.join("sub/../new.png")));
+        assert!(!same_file(&dir.join("new.png"), &input));
+        let err = check_outputs(&[(&odd, "--mask-out")], &[(&input, "input image")]);
+        let msg = err.unwrap_err().to_string();
+        assert!(
+            msg.contains("the --mask-out would overwrite the input image"),
+            "{msg}"
+        );
+        let a = dir.join("m.png");
+        let err = check_outputs(&[(&a, "output"), (&dir.join("./m.png"), "--mask-out")], &[]);
+        assert!(err.unwrap_err().to_string().contains("are the same file"));
+        // Staged files appear only on commit, and vanish when dropped.
+        let mut s = Staged::new();
+        s.add(dir.join("a.txt"), b"a").unwrap();
+        assert!(!dir.join("a.txt").exists());
+        drop(s);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
+        let mut s = Staged::new();
+        s.add(dir.join("a.txt"), b"a").unwrap();
+        s.add(dir.join("b.txt"), b"b").unwrap();
+        s.commit().unwrap();
+        assert_eq!(std::fs::read(dir.join("b.txt")).unwrap(), b"b");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
