@@ -1,0 +1,173 @@
+//! Bounded fuzzing of every text/binary parser on stable Rust (proptest): the calibration file,
+//! the `.npy` header, the pose-path CSV and the rig TOML. Each target mutates a valid input
+//! (byte edits, insertions, deletions, truncation, repetition of a slice) or makes random bytes,
+//! and asserts that the parser returns (Ok or one error that names the source) without a panic,
+//! within a time bound. `FUZZ_CASES` cases per target (the service's query string is fuzzed
+//! in the binary's unit tests). More: `OMNIWARP_FUZZ_CASES=1000000 cargo test --release --test fuzz`.
+
+use std::time::{Duration, Instant};
+
+use proptest::prelude::*;
+
+/// Cases per target in CI (`OMNIWARP_FUZZ_CASES` overrides).
+const FUZZ_CASES: u32 = 10_000;
+
+fn cases() -> u32 {
+    std::env::var("OMNIWARP_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(FUZZ_CASES)
+}
+
+/// No single parse may take longer than this (linear parsers take microseconds).
+const PARSE_TIME_LIMIT: Duration = Duration::from_secs(2);
+
+/// One mutation of a valid input.
+#[derive(Debug, Clone)]
+enum Edit {
+    Set(usize, u8),
+    Insert(usize, Vec<u8>),
+    Delete(usize, usize),
+    Truncate(usize),
+    Repeat(usize, usize, usize),
+}
+
+fn edit() -> impl Strategy<Value = Edit> {
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Set(i, b)),
+        (
+            any::<usize>(),
+            prop::collection::vec(
+                prop_oneof![
+                    Just(b'{'),
+                    Just(b'('),
+                    Just(b'['),
+                    Just(b','),
+                    Just(b'\n'),
+                    Just(b'"'),
+                    Just(b'-'),
+                    Just(b'e'),
+                    any::<u8>()
+                ],
+                1..16
+            )
+        )
+            .prop_map(|(i, v)| Edit::Insert(i, v)),
+        (any::<usize>(), 1usize..32).prop_map(|(i, n)| Edit::Delete(i, n)),
+        any::<usize>().prop_map(Edit::Truncate),
+        (any::<usize>(), 1usize..64, 1usize..200).prop_map(|(i, n, k)| Edit::Repeat(i, n, k)),
+    ]
+}
+
+fn apply(mut v: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
+    for e in edits {
+        let len = v.len().max(1);
+        match e {
+            Edit::Set(i, b) if !v.is_empty() => {
+                let i = i % v.len();
+                v[i] = *b;
+            }
+            Edit::Set(..) => {}
+            Edit::Insert(i, bytes) => {
+                let i = i % (v.len() + 1);
+                v.splice(i..i, bytes.iter().copied());
+            }
+            Edit::Delete(i, n) => {
+                let i = i % len;
+                let end = (i + n).min(v.len());
+                if i < end {
+                    v.drain(i..end);
+                }
+            }
+            Edit::Truncate(i) => v.truncate(i % len),
+            Edit::Repeat(i, n, k) => {
+                let i = i % len;
+                let end = (i + n).min(v.len());
+                if i < end {
+                    let piece = v[i..end].to_vec();
+                    let at = end;
+                    for _ in 0..*k {
+                        v.splice(at..at, piece.iter().copied());
+                    }
+                }
+            }
+        }
+    }
+    v
+}
+
+fn input(valid: &'static [u8]) -> impl Strategy<Value = Vec<u8>> {
+    prop_oneof![
+        4 => prop::collection::vec(edit(), 1..6).prop_map(move |e| apply(valid.to_vec(), &e)),
+        1 => prop::collection::vec(any::<u8>(), 0..512),
+    ]
+}
+
+fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let r = f();
+    assert!(
+        t.elapsed() < PARSE_TIME_LIMIT,
+        "{what} took {:?}",
+        t.elapsed()
+    );
+    r
+}
+
+const CALIB: &[u8] = include_bytes!("../assets/matsuren_0/calib_results.txt");
+const RIG: &[u8] = include_bytes!("../assets/synthetic_rig/rig.toml");
+const POSES: &[u8] = b"t,yaw,pitch,roll\n0,0,0,0\n1.5,30,-10,2\n3,90,0,0\n";
+const POSES_SE3: &[u8] = b"t,rx,ry,rz,tx,ty,tz\n0,0,0,0,0,0,0\n2,0.1,0.2,0.3,1,2,3\n";
+
+fn npy_valid() -> &'static [u8] {
+    static NPY: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+    NPY.get_or_init(|| {
+        let lut = omniwarp::RemapLut::new(4, 3, vec![[1.0, 2.0]; 12]).expect("lut");
+        omniwarp::io::npy::encode_lut(&lut).expect("npy")
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+
+    #[test]
+    fn calibration_files(bytes in input(CALIB)) {
+        let text = String::from_utf8_lossy(&bytes);
+        let r = timed("calibration", || omniwarp::io::ocamcalib::parse_str(&text, "fuzz.txt"));
+        if let Err(e) = r {
+            let msg = e.to_string();
+            prop_assert!(msg.contains("fuzz.txt") && !msg.contains('\n'), "{}", msg);
+        }
+    }
+
+    #[test]
+    fn npy_headers_and_files(bytes in input(npy_valid())) {
+        let dir = std::env::temp_dir().join(format!("omniwarp-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let _ = timed("npy header", || omniwarp::io::npy::parse_header(&bytes, "fuzz.npy".as_ref()));
+        let path = dir.join(format!("{:?}.npy", std::thread::current().id()).replace(['(', ')'], ""));
+        std::fs::write(&path, &bytes).expect("write");
+        if let Err(e) = timed("npy file", || omniwarp::io::npy::read_lut(&path)) {
+            prop_assert!(e.to_string().contains(".npy"), "{}", e);
+        }
+    }
+
+    #[test]
+    fn pose_csvs(bytes in prop_oneof![input(POSES), input(POSES_SE3)]) {
+        let text = String::from_utf8_lossy(&bytes);
+        if let Ok(path) = timed("pose csv", || omniwarp::realtime::PosePath::parse_csv(&text, "fuzz.csv")) {
+            // A path that parsed can be sampled anywhere.
+            let r = path.rotation_at(0.7).matrix();
+            prop_assert!(r.to_cols_array().iter().all(|v| v.is_finite()));
+        }
+    }
+
+    #[test]
+    fn rig_files(bytes in input(RIG)) {
+        let text = String::from_utf8_lossy(&bytes);
+        let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/synthetic_rig");
+        if let Err(e) = timed("rig toml", || omniwarp::rig::file::parse_str(&text, "fuzz.toml", &base)) {
+            prop_assert!(e.to_string().contains("fuzz.toml") || e.to_string().contains(".txt"), "{}", e);
+        }
+    }
+}
