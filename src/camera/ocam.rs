@@ -213,7 +213,7 @@ impl OcamModel {
         let half_pi = std::f64::consts::FRAC_PI_2;
         for (name, p, x) in [("ss", &self.ss, r), ("invpol", &self.invpol, half_pi)] {
             let size: f64 = p.iter().zip(0..).map(|(a, k)| a.abs() * x.powi(k)).sum();
-            if !(size <= MAX_POLY_TERMS) {
+            if size.is_nan() || size > MAX_POLY_TERMS {
                 return Err(Error::param(
                     name,
                     format!(

@@ -92,22 +92,22 @@ pub fn parse_header(bytes: &[u8], what: &Path) -> Result<NpyHeader> {
         i: 0,
     };
     let (mut descr, mut fortran, mut shape) = (None, None, None);
-    p.expect(b'{').map_err(|e| bad(e))?;
+    p.expect(b'{').map_err(bad)?;
     loop {
         p.ws();
         if p.eat(b'}') {
             break;
         }
-        let key = p.string().map_err(|e| bad(e))?;
+        let key = p.string().map_err(bad)?;
         p.ws();
-        p.expect(b':').map_err(|e| bad(e))?;
+        p.expect(b':').map_err(bad)?;
         p.ws();
         match key.as_str() {
-            "descr" if descr.is_none() => descr = Some(p.string().map_err(|e| bad(e))?),
+            "descr" if descr.is_none() => descr = Some(p.string().map_err(bad)?),
             "fortran_order" if fortran.is_none() => {
-                fortran = Some(p.boolean().map_err(|e| bad(e))?)
+                fortran = Some(p.boolean().map_err(bad)?)
             }
-            "shape" if shape.is_none() => shape = Some(p.tuple().map_err(|e| bad(e))?),
+            "shape" if shape.is_none() => shape = Some(p.tuple().map_err(bad)?),
             k => {
                 return Err(bad(format!(
                     "unexpected or repeated header key {:?}",
@@ -118,7 +118,7 @@ pub fn parse_header(bytes: &[u8], what: &Path) -> Result<NpyHeader> {
         p.ws();
         if !p.eat(b',') {
             p.ws();
-            p.expect(b'}').map_err(|e| bad(e))?;
+            p.expect(b'}').map_err(bad)?;
             break;
         }
     }
