@@ -1,6 +1,7 @@
 //! File formats: calibration files, images, `.npy` LUTs.
 
 pub mod image;
+mod jpeg;
 pub mod npy;
 pub mod ocamcalib;
 
