@@ -355,3 +355,50 @@ fn the_input_folder_as_out_dir_never_overwrites_an_input() -> TestResult {
     std::fs::remove_dir_all(&d)?;
     Ok(())
 }
+
+/// A batch with JPEGs cut at a third, in half and at the last byte: each listed among the
+/// failures naming the file (exit 1), the clean one written; with `--allow-truncated` all are
+/// written, exit 0, one `warning:` line per damaged file.
+#[test]
+fn truncated_jpegs_are_batch_failures_unless_allowed() -> TestResult {
+    let d = tmp("truncated")?;
+    let calib = small_calib(&d)?;
+    let input = d.join("in");
+    std::fs::create_dir(&input)?;
+    let good = input.join("good.jpg");
+    photo().save(&good)?;
+    let bytes = std::fs::read(&good)?;
+    let n = bytes.len();
+    let cuts = [("third", n / 3), ("half", n / 2), ("lastbyte", n - 1)];
+    for (name, len) in cuts {
+        std::fs::write(input.join(format!("{name}.jpg")), &bytes[..len])?;
+    }
+    let out_dir = d.join("out");
+    let r = undistort(&calib, &[s(&input), "--out-dir", s(&out_dir)], "native")?;
+    assert_eq!(r.status.code(), Some(1), "stderr: {}", text(&r.stderr));
+    let errs = errors(&r);
+    assert_eq!(errs.len(), 3, "three failures expected: {errs:?}");
+    for (name, _) in cuts {
+        assert!(
+            errs.iter()
+                .any(|e| e.contains(&format!("{name}.jpg"))
+                    && e.contains("truncated or corrupt JPEG")),
+            "{name}.jpg not listed: {errs:?}"
+        );
+    }
+    assert_eq!(names(&out_dir)?, vec!["good.png".to_string()]);
+
+    let out_dir = d.join("out2");
+    let r = undistort(
+        &calib,
+        &[s(&input), "--out-dir", s(&out_dir), "--allow-truncated"],
+        "native",
+    )?;
+    let err = text(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    let warnings: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert_eq!(warnings.len(), 3, "one warning per damaged file: {err}");
+    assert_eq!(names(&out_dir)?.len(), 4);
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}

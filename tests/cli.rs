@@ -716,3 +716,136 @@ fn bench_names_the_backend_and_auto_skips_software_adapters() -> TestResult {
     );
     Ok(())
 }
+
+/// A JPEG cut at a third, in half, at its last byte, or with entropy-coded bytes overwritten:
+/// `undistort` and `remap` exit 1 naming the file; with `--allow-truncated` they write the
+/// output with one `warning:` line.
+#[test]
+fn damaged_jpegs_exit_1_unless_allow_truncated() -> TestResult {
+    let d = tmp("damaged");
+    let c = calib();
+    let good = std::fs::read(sample_image())?;
+    let n = good.len();
+    let mut overwritten = good.clone();
+    overwritten[n / 2..n / 2 + 48].fill(0x21);
+    let lut = d.join("lut.npy");
+    let r = run(
+        &[
+            "lut",
+            "--calib",
+            s(&c),
+            "--size",
+            "160x120",
+            "--out",
+            s(&lut),
+            "--backend",
+            "native",
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    for (what, bytes) in [
+        ("third", &good[..n / 3]),
+        ("half", &good[..n / 2]),
+        ("lastbyte", &good[..n - 1]),
+        ("overwritten", &overwritten[..]),
+    ] {
+        let input = d.join(format!("{what}.jpg"));
+        std::fs::write(&input, bytes)?;
+        let out = d.join(format!("{what}.png"));
+        let und = [
+            "undistort",
+            "--calib",
+            s(&c),
+            s(&input),
+            "-o",
+            s(&out),
+            "--size",
+            "160x120",
+            "--backend",
+            "native",
+        ];
+        let rem = [
+            "remap",
+            "--lut",
+            s(&lut),
+            s(&input),
+            "-o",
+            s(&out),
+            "--backend",
+            "native",
+        ];
+        for cmd in [&und[..], &rem[..]] {
+            let r = run(cmd, "")?;
+            assert_data_error(&r, &format!("{what}.jpg: truncated or corrupt JPEG"));
+            assert!(!out.exists(), "{what}: {cmd:?} wrote an output");
+            let mut allowed = cmd.to_vec();
+            allowed.push("--allow-truncated");
+            let r = run(&allowed, "")?;
+            let err = text(&r.stderr);
+            assert!(r.status.success(), "{what}: {cmd:?}: {err}");
+            assert_eq!(err.lines().count(), 1, "{what}: one line expected: {err:?}");
+            assert!(
+                err.starts_with("warning: ") && err.contains(&format!("{what}.jpg")),
+                "{err:?}"
+            );
+            assert!(image::open(&out)?.width() == 160, "{what}: output");
+            std::fs::remove_file(&out)?;
+        }
+    }
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}
+
+/// 16-bit RGB, 8- and 16-bit grey + alpha PNGs come out of `undistort` in the same colour type
+/// and depth; with `--border transparent` the alpha of a grey + alpha output is the fill's
+/// where nothing was sampled (the full-sphere view's back, which a 185° lens cannot see) and
+/// the source's inside.
+#[test]
+fn undistort_keeps_rgb16_and_grey_alpha_pngs() -> TestResult {
+    let d = tmp("layouts");
+    let c = calib();
+    let photo = image::open(sample_image())?;
+    let rgb16 = image::DynamicImage::ImageRgb16(photo.to_rgb16());
+    let la8 = image::DynamicImage::ImageLumaA8(photo.to_luma_alpha8());
+    let la16 = image::DynamicImage::ImageLumaA16(photo.to_luma_alpha16());
+    for (name, img) in [("rgb16", rgb16), ("la8", la8), ("la16", la16)] {
+        let input = d.join(format!("{name}.png"));
+        img.save(&input)?;
+        let out = d.join(format!("{name}.out.png"));
+        let r = run(
+            &[
+                "undistort",
+                "--calib",
+                s(&c),
+                s(&input),
+                "-o",
+                s(&out),
+                "--size",
+                "200x150",
+                "--view",
+                "equirect",
+                "--method",
+                "exact",
+                "--border",
+                "transparent",
+                "--backend",
+                "native",
+            ],
+            "",
+        )?;
+        assert!(r.status.success(), "{name}: {}", text(&r.stderr));
+        let back = image::open(&out)?;
+        assert_eq!(back.color(), img.color(), "{name}: colour type and depth");
+        if name == "la8" {
+            // The source is opaque: alpha 255 where the view sees the fisheye image (forward,
+            // the centre), the fill's (0) where it cannot (the left edge's middle: straight back).
+            let la = back.to_luma_alpha8();
+            let corner = la.get_pixel(0, 75).0[1];
+            let centre = la.get_pixel(100, 75).0[1];
+            assert_eq!((corner, centre), (0, 255), "{name}: alpha corner/centre");
+        }
+    }
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}

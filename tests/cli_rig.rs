@@ -145,3 +145,43 @@ fn rig_usage_and_data_errors_exit_2_and_1() -> TestResult {
     );
     Ok(())
 }
+
+#[test]
+fn a_truncated_jpeg_fails_the_rig_unless_allowed() -> TestResult {
+    let mut imgs = images();
+    let front = image::open(&imgs[0])?.to_rgb8();
+    let jpg = tmp("front_cut.jpg");
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    front.write_to(&mut bytes, image::ImageFormat::Jpeg)?;
+    let bytes = bytes.into_inner();
+    std::fs::write(&jpg, &bytes[..bytes.len() / 2])?;
+    imgs[0] = jpg.display().to_string();
+    let out = tmp("cut_birdseye.png").display().to_string();
+    let mut args = vec!["--rig".to_string(), bundled("rig.toml")];
+    args.extend(imgs);
+    args.extend([
+        "-o".to_string(),
+        out.clone(),
+        "--backend".into(),
+        "native".into(),
+    ]);
+    let a: Vec<&str> = args.iter().map(String::as_str).collect();
+    let r = run(&a)?;
+    assert_eq!(r.status.code(), Some(1), "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains("front_cut.jpg: truncated or corrupt JPEG"),
+        "{}",
+        stderr(&r)
+    );
+    let mut a = a.clone();
+    a.push("--allow-truncated");
+    let r = run(&a)?;
+    assert!(r.status.success(), "{}", stderr(&r));
+    let warnings = stderr(&r)
+        .lines()
+        .filter(|l| l.starts_with("warning: "))
+        .count();
+    assert_eq!(warnings, 1, "{}", stderr(&r));
+    assert!(Path::new(&out).exists());
+    Ok(())
+}

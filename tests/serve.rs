@@ -1064,3 +1064,71 @@ fn startup_errors_exit_1_with_one_error_line() -> TestResult {
     }
     Ok(())
 }
+
+#[test]
+fn damaged_jpegs_are_400_unless_allow_truncated() -> TestResult {
+    let dir = tmp_dir("damaged");
+    let mut s = Server::start(&dir, &[])?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    let good = omniwarp::io::image::encode(&test_image()?, image::ImageFormat::Jpeg, "t.jpg")?;
+    let n = good.len();
+    let mut overwritten = good.clone();
+    overwritten[n * 6 / 10..n * 6 / 10 + 32].fill(0x3C);
+    for (what, body) in [
+        ("third", good[..n / 3].to_vec()),
+        ("half", good[..n / 2].to_vec()),
+        ("overwritten", overwritten),
+    ] {
+        expect(
+            s.undistort("cam", "", "image/jpeg", body.clone())?,
+            StatusCode::BAD_REQUEST,
+            "truncated or corrupt JPEG",
+        )
+        .map_err(|e| format!("{what}: {e}"))?;
+        let r = s.undistort("cam", "allow_truncated=true", "image/jpeg", body)?;
+        let warning = r
+            .headers()
+            .get("x-omniwarp-warning")
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_string)
+            .ok_or(format!("{what}: no x-omniwarp-warning header"))?;
+        let img = decode(&expect(r, StatusCode::OK, "")?)?;
+        if !warning.contains("JPEG") || (img.width, img.height) != (SIDE, SIDE) {
+            return Err(
+                format!("{what}: warning {warning:?}, {}x{}", img.width, img.height).into(),
+            );
+        }
+    }
+    // A clean file: no warning; a bad value: 400.
+    let r = s.undistort("cam", "allow_truncated=true", "image/jpeg", good.clone())?;
+    if r.headers().contains_key("x-omniwarp-warning") {
+        return Err("a clean JPEG got a warning header".into());
+    }
+    expect(r, StatusCode::OK, "")?;
+    expect(
+        s.undistort("cam", "allow_truncated=maybe", "image/jpeg", good)?,
+        StatusCode::BAD_REQUEST,
+        "invalid value",
+    )?;
+    // A grey + alpha PNG comes back grey + alpha.
+    let la: Vec<u8> = (0..SIDE * SIDE)
+        .flat_map(|i| [(i % 251) as u8, (i % 13 * 19) as u8])
+        .collect();
+    let mut la_png = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageLumaA8(image::GrayAlphaImage::from_raw(SIDE, SIDE, la).ok_or("la")?)
+        .write_to(&mut la_png, image::ImageFormat::Png)?;
+    let back = expect(
+        s.undistort("cam", "", "image/png", la_png.into_inner())?,
+        StatusCode::OK,
+        "",
+    )?;
+    let color = image::load_from_memory(&back)?.color();
+    if color != image::ColorType::La8 {
+        return Err(format!("grey + alpha PNG came back as {color:?}").into());
+    }
+    s.alive()
+}

@@ -103,7 +103,7 @@ pub fn decode_bytes_with(
                 return Err(bad(
                     path,
                     format!(
-                        "truncated or corrupt JPEG: {} (--allow-truncated decodes it anyway)",
+                        "truncated or corrupt JPEG: {} (allow_truncated decodes it anyway)",
                         d.warnings.join("; ")
                     ),
                 ))

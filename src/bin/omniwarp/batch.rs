@@ -14,6 +14,7 @@ use anyhow::{bail, Context};
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use omniwarp::image::{ImageBuf, SampleOptions};
+use omniwarp::io::image::{Decoded, FileLayout, ReadOptions};
 use omniwarp::{Backend, OcamModel, Projection, View};
 
 /// Output file format of names that omniwarp chooses (`--out-dir`, or the default name).
@@ -254,14 +255,19 @@ pub fn plan(
 }
 
 /// Reads an image and checks that it is one of `model`'s camera.
-pub fn read_for(input: &Path, model: &OcamModel, calib: &Path) -> anyhow::Result<ImageBuf> {
-    let src = omniwarp::io::image::read(input)?;
-    if (src.width, src.height) != (model.width, model.height) {
+pub fn read_for(
+    input: &Path,
+    model: &OcamModel,
+    calib: &Path,
+    read: &ReadOptions,
+) -> anyhow::Result<Decoded> {
+    let src = crate::warp::read_image(input, read)?;
+    if (src.image.width, src.image.height) != (model.width, model.height) {
         bail!(
             "{}: the image is {}x{} but the calibration {} is for {}x{} images",
             input.display(),
-            src.width,
-            src.height,
+            src.image.width,
+            src.image.height,
             calib.display(),
             model.width,
             model.height
@@ -355,6 +361,8 @@ pub struct Warp<'a> {
     pub projection: Projection,
     /// Sampling.
     pub opts: &'a SampleOptions,
+    /// How damaged input files are treated.
+    pub read: ReadOptions,
 }
 
 /// Undistorts every job, decoding and encoding on worker threads while `backend` works on
@@ -383,18 +391,18 @@ pub fn run(backend: Backend<'_>, warp: &Warp<'_>, jobs: &[Job]) -> anyhow::Resul
         .clamp(1, MAX_CODEC_THREADS);
     let progress = Progress::new(jobs.len());
     let next = AtomicUsize::new(0);
-    let (warped_tx, warped_rx) = sync_channel::<(usize, ImageBuf)>(QUEUE_DEPTH);
+    let (warped_tx, warped_rx) = sync_channel::<(usize, ImageBuf, FileLayout)>(QUEUE_DEPTH);
     let warped_rx = Mutex::new(warped_rx);
     std::thread::scope(|s| {
         let (decoded_tx, decoded_rx) =
-            sync_channel::<(usize, anyhow::Result<ImageBuf>)>(QUEUE_DEPTH);
+            sync_channel::<(usize, anyhow::Result<Decoded>)>(QUEUE_DEPTH);
         for _ in 0..threads.min(jobs.len()) {
             let (tx, next) = (decoded_tx.clone(), &next);
             s.spawn(move || loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 let Some(job) = jobs.get(i) else { break };
                 if tx
-                    .send((i, read_for(&job.input, warp.model, warp.calib)))
+                    .send((i, read_for(&job.input, warp.model, warp.calib, &warp.read)))
                     .is_err()
                 {
                     break;
@@ -406,16 +414,17 @@ pub fn run(backend: Backend<'_>, warp: &Warp<'_>, jobs: &[Job]) -> anyhow::Resul
             let (rx, progress) = (&warped_rx, &progress);
             s.spawn(move || loop {
                 let msg = rx.lock().unwrap_or_else(|p| p.into_inner()).recv();
-                let Ok((i, img)) = msg else { break };
+                let Ok((i, img, layout)) = msg else { break };
                 let job = &jobs[i];
-                let written = omniwarp::io::image::write(&img, &job.output).map_err(Into::into);
+                let written =
+                    omniwarp::io::image::write_as(&img, &job.output, layout).map_err(Into::into);
                 progress.finish(i, job, written);
             });
         }
         for (i, src) in decoded_rx {
-            match src.and_then(|src| Ok(undistort(&src)?)) {
-                Ok(img) => {
-                    if warped_tx.send((i, img)).is_err() {
+            match src.and_then(|src| Ok((undistort(&src.image)?, src.layout))) {
+                Ok((img, layout)) => {
+                    if warped_tx.send((i, img, layout)).is_err() {
                         break;
                     }
                 }

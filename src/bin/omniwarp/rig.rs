@@ -84,6 +84,10 @@ pub struct RigArgs {
     /// Also write a mask: 255 where some camera sees the output pixel.
     #[arg(long, value_name = "FILE.png")]
     mask_out: Option<PathBuf>,
+    /// Decode a truncated or corrupt JPEG anyway (libjpeg fills the missing part with grey),
+    /// with one `warning:` line, instead of failing on it.
+    #[arg(long)]
+    allow_truncated: bool,
     /// Where the work runs.
     #[arg(long, value_enum, default_value_t)]
     backend: BackendArg,
@@ -225,7 +229,10 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
     let images = a
         .images
         .iter()
-        .map(omniwarp::io::image::read)
+        .map(|p| {
+            crate::warp::read_image(p, &crate::warp::read_options(a.allow_truncated))
+                .map(|d| d.image)
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let opts = RigOptions {
         projection: a.method.into(),

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Border, Interp, SampleOptions};
+use omniwarp::io::image::{Decoded, ReadOptions};
 use omniwarp::{Backend, Projection};
 
 use crate::batch::{self, FormatArg};
@@ -93,7 +94,7 @@ pub struct SampleArgs {
     #[arg(long, value_enum, default_value_t)]
     border: BorderArg,
     /// The constant border value in the image's units (0..255 for 8-bit): one value, or one per
-    /// channel separated by commas.
+    /// channel separated by commas (grey + alpha images take the RGBA form G,G,G,A).
     #[arg(long, value_name = "V", default_value = "0")]
     fill: String,
 }
@@ -183,6 +184,10 @@ pub struct UndistortArgs {
     view: ViewArgs,
     #[command(flatten)]
     sample: SampleArgs,
+    /// Decode a truncated or corrupt JPEG anyway (libjpeg fills the missing part with grey),
+    /// with one `warning:` line, instead of failing on it.
+    #[arg(long)]
+    allow_truncated: bool,
     /// Where the work runs.
     #[arg(long, value_enum, default_value_t)]
     backend: BackendArg,
@@ -201,6 +206,10 @@ pub struct RemapArgs {
     output: PathBuf,
     #[command(flatten)]
     sample: SampleArgs,
+    /// Decode a truncated or corrupt JPEG anyway (libjpeg fills the missing part with grey),
+    /// with one `warning:` line, instead of failing on it.
+    #[arg(long)]
+    allow_truncated: bool,
     /// Where the work runs.
     #[arg(long, value_enum, default_value_t)]
     backend: BackendArg,
@@ -291,6 +300,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
         view: &view,
         projection,
         opts: &opts,
+        read: read_options(a.allow_truncated),
     };
     let failed = if jobs.is_empty() {
         Vec::new()
@@ -347,14 +357,14 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
     for (name, _) in &views {
         check_output(&suffixed(&output, name.as_deref()), &[input, &a.calib])?;
     }
-    let src = batch::read_for(input, &model, &a.calib)?;
+    let src = batch::read_for(input, &model, &a.calib, &read_options(a.allow_truncated))?;
     let projection: Projection = a.view.projection();
     let side_outputs = a.view.wants_side_outputs();
     with_backend(a.backend, |b| {
         let mut luts = vec![];
         for (name, view) in &views {
-            let out = b.undistort(&model, view, projection, &src, &opts)?;
-            omniwarp::io::image::write(&out, suffixed(&output, name.as_deref()))?;
+            let out = b.undistort(&model, view, projection, &src.image, &opts)?;
+            omniwarp::io::image::write_as(&out, suffixed(&output, name.as_deref()), src.layout)?;
             if side_outputs {
                 luts.push(b.lut(&model, view, projection)?);
             }
@@ -376,8 +386,23 @@ pub fn remap(a: RemapArgs) -> anyhow::Result<()> {
     omniwarp::io::image::format_for(&a.output)?;
     check_output(&a.output, &[&a.input, &a.lut])?;
     let lut = omniwarp::io::npy::read_lut(&a.lut)?;
-    let src = omniwarp::io::image::read(&a.input)?;
-    let out = with_backend(a.backend, |b| Ok(b.remap(&src, &lut, &opts, None)?))?;
-    omniwarp::io::image::write(&out, &a.output)?;
+    let src = read_image(&a.input, &read_options(a.allow_truncated))?;
+    let out = with_backend(a.backend, |b| Ok(b.remap(&src.image, &lut, &opts, None)?))?;
+    omniwarp::io::image::write_as(&out, &a.output, src.layout)?;
     Ok(())
+}
+
+/// `--allow-truncated` as the library's read options.
+pub fn read_options(allow_truncated: bool) -> ReadOptions {
+    ReadOptions { allow_truncated }
+}
+
+/// Reads an image, printing the one `warning:` line of a damaged file read with
+/// `--allow-truncated`.
+pub fn read_image(path: &Path, opts: &ReadOptions) -> anyhow::Result<Decoded> {
+    let d = omniwarp::io::image::read_with(path, opts)?;
+    if let Some(w) = &d.warning {
+        eprintln!("warning: {}", w.replace('\n', " "));
+    }
+    Ok(d)
 }

@@ -15,7 +15,7 @@ pub const VIEW_KEYS: [&str; 18] = [
 ];
 
 /// Query keys that only `/undistort` takes.
-pub const SAMPLE_KEYS: [&str; 4] = ["interp", "border", "fill", "format"];
+pub const SAMPLE_KEYS: [&str; 5] = ["interp", "border", "fill", "format", "allow_truncated"];
 
 /// CLI options that the service refuses: they name files on the server or several outputs.
 const REFUSED: [(&str, &str); 3] = [
@@ -36,6 +36,9 @@ struct UndistortQuery {
     sample: SampleArgs,
     #[arg(long, value_enum, default_value_t)]
     format: FormatArg,
+    /// `allow_truncated=true`: decode a truncated or corrupt JPEG anyway, with a warning header.
+    #[arg(long, value_name = "BOOL", default_value_t = false, action = clap::ArgAction::Set)]
+    allow_truncated: bool,
 }
 
 #[derive(Debug, Parser)]
@@ -54,6 +57,8 @@ pub struct Undistort {
     pub sample: SampleArgs,
     /// The response's image format.
     pub format: FormatArg,
+    /// Decode a damaged JPEG anyway (`allow_truncated=true`).
+    pub allow_truncated: bool,
 }
 
 /// Turns `key=value` pairs into `--key=value` arguments, refusing unknown and repeated keys
@@ -128,6 +133,7 @@ pub fn undistort(pairs: &[(String, String)]) -> Result<Undistort, String> {
         view: q.view,
         sample: q.sample,
         format: q.format,
+        allow_truncated: q.allow_truncated,
     })
 }
 

@@ -783,6 +783,10 @@ pub struct SampleParams {
     fill: Option<String>,
     /// The response's format: png (default), jpeg or tiff.
     format: Option<String>,
+    /// true: decode a truncated or corrupt JPEG anyway (libjpeg fills the missing part with
+    /// grey) and say what was wrong in the `x-omniwarp-warning` response header; default false:
+    /// such an upload is a 400.
+    allow_truncated: Option<bool>,
 }
 
 /// Undistorts an image of the camera into the view of the query.
@@ -821,21 +825,25 @@ async fn undistort(
         .options()
         .map_err(|e| ApiError::bad(format!("{e:#}")))?;
     let (out_format, projection) = (q.format, q.view.projection());
-    let (bytes, hit) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool)> {
+    let read = omniwarp::io::image::ReadOptions {
+        allow_truncated: q.allow_truncated,
+    };
+    let (bytes, hit, warning) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool, _)> {
         let (lut, hit) = lut_for(s, &id, &camera, &view, projection)?;
-        let src = omniwarp::io::image::decode_bytes(&body, "upload")
+        let src = omniwarp::io::image::decode_bytes_with(&body, "upload", &read)
             .map_err(|e| ApiError::bad(format!("corrupt image: {e}")))?;
         let start = Instant::now();
         let out = s
             .backend
             .backend()
-            .remap(&src, &lut, &opts, None)
+            .remap(&src.image, &lut, &opts, None)
             .map_err(|e| ApiError::internal(format!("undistorting: {e}")))?;
         s.metrics
             .record_backend("remap", start.elapsed().as_secs_f64());
-        let bytes = omniwarp::io::image::encode(&out, out_format.image_format(), "response")
-            .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string()))?;
-        Ok((bytes, hit))
+        let bytes =
+            omniwarp::io::image::encode_as(&out, out_format.image_format(), "response", src.layout)
+                .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string()))?;
+        Ok((bytes, hit, src.warning))
     })
     .await??;
     let mime = match out_format.image_format() {
@@ -843,7 +851,26 @@ async fn undistort(
         ImageFormat::Tiff => "image/tiff",
         _ => "image/png",
     };
-    Ok(([(header::CONTENT_TYPE, mime), cache_header(hit)], bytes).into_response())
+    let mut response = ([(header::CONTENT_TYPE, mime), cache_header(hit)], bytes).into_response();
+    if let Some(w) = warning {
+        response.headers_mut().insert(
+            header::HeaderName::from_static("x-omniwarp-warning"),
+            warning_value(&w),
+        );
+    }
+    Ok(response)
+}
+
+/// A warning as a header value: printable ASCII only (anything else becomes `?`), at most
+/// 512 bytes.
+fn warning_value(w: &str) -> header::HeaderValue {
+    let clean: String = w
+        .chars()
+        .map(|c| if (' '..='~').contains(&c) { c } else { '?' })
+        .take(512)
+        .collect();
+    header::HeaderValue::from_str(&clean)
+        .unwrap_or_else(|_| header::HeaderValue::from_static("damaged image decoded anyway"))
 }
 
 /// The remap LUT of the view, as NumPy `.npy` float32 (H, W, 2): mapx, mapy.
