@@ -109,8 +109,11 @@ fn the_bundled_photo_is_in_the_manifest() -> TestResult {
     Ok(())
 }
 
+/// Named variants of a file.
+type Variants = Vec<(&'static str, Vec<u8>)>;
+
 /// The damaged variants of the bundled photo used below.
-fn damaged() -> Result<Vec<(&'static str, Vec<u8>)>, Box<dyn Error>> {
+fn damaged() -> Result<Variants, Box<dyn Error>> {
     let good = std::fs::read(root(PHOTO))?;
     let n = good.len();
     let mut overwritten = good.clone();
@@ -320,6 +323,67 @@ fn grey_alpha_and_rgb16_pngs_round_trip_in_their_layout() -> TestResult {
             )
             .into());
         }
+    }
+    Ok(())
+}
+
+/// Mutated JPEGs (bytes flipped, runs overwritten, cuts, markers inserted) never panic: every
+/// one is an `Ok` or an `Err`, strict or with allow_truncated.
+#[test]
+fn mutated_jpegs_never_panic() -> TestResult {
+    let base = std::fs::read(root("tests/fixtures/jpeg/rgb_prog_q95_420_61x43.jpg"))?;
+    let cmyk = std::fs::read(root("tests/fixtures/jpeg/cmyk_base_q90_61x43.jpg"))?;
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move |n: usize| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % n as u64) as usize
+    };
+    let (mut ok, mut refused) = (0, 0);
+    for i in 0..600 {
+        let mut b = if i % 2 == 0 {
+            base.clone()
+        } else {
+            cmyk.clone()
+        };
+        match i % 4 {
+            0 => {
+                for _ in 0..1 + next(8) {
+                    let at = next(b.len());
+                    b[at] = next(256) as u8;
+                }
+            }
+            1 => {
+                let at = next(b.len());
+                b.truncate(at.max(1));
+            }
+            2 => {
+                let at = next(b.len() - 2);
+                b.insert(at, 0xFF);
+                b.insert(at + 1, [0xC0, 0xC4, 0xDA, 0xDB, 0xDD, 0xD9, 0xD0][next(7)]);
+            }
+            _ => {
+                let at = next(b.len());
+                let len = next(64).min(b.len() - at);
+                b[at..at + len].fill(next(256) as u8);
+            }
+        }
+        for opts in [
+            ReadOptions::default(),
+            ReadOptions {
+                allow_truncated: true,
+            },
+        ] {
+            match image::decode_bytes_with(&b, "m.jpg", &opts) {
+                Ok(_) => ok += 1,
+                Err(_) => refused += 1,
+            }
+        }
+    }
+    // Both outcomes occur: the mutations do reach the decoder's error and warning paths.
+    if ok == 0 || refused == 0 {
+        return Err(format!("{ok} decoded, {refused} refused: expected some of each").into());
     }
     Ok(())
 }
