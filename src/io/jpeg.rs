@@ -9,7 +9,7 @@
 //! end of JPEG file", "Corrupt JPEG data: ...") are collected and returned with the pixels; the
 //! caller decides whether they are errors.
 
-use std::ffi::{c_int, c_ulong, c_void};
+use std::ffi::{c_int, c_long, c_ulong, c_void};
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 
 use mozjpeg_sys::{
@@ -109,7 +109,7 @@ unsafe fn run(bytes: &[u8], state: &mut State) -> Result<ImageBuf, String> {
     // Coefficient buffers (progressive files) beyond what the largest accepted image needs are
     // an error ("Insufficient memory"), not an allocation.
     (*cinfo.common.mem).max_memory_to_use =
-        (MAX_PIXELS * 8 + (64 << 20)).min(i64::MAX as u64) as std::ffi::c_long;
+        (MAX_PIXELS * 8 + (64 << 20)).min(c_long::MAX as u64) as c_long;
     jpeg_mem_src(cinfo, bytes.as_ptr(), bytes.len() as c_ulong);
     jpeg_read_header(cinfo, true as boolean);
     // The size from the header, before any pixel is decoded (decompression bombs).
