@@ -4,6 +4,7 @@ pub mod image;
 mod jpeg;
 pub mod npy;
 pub mod ocamcalib;
+pub mod outputs;
 
 use std::path::Path;
 
