@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Border, ImageBuf, Interp, SampleOptions};
+use omniwarp::io::image::{Decoded, ReadOptions};
 use omniwarp::{Backend, Projection};
 
 use crate::batch::{self, FormatArg};
@@ -101,7 +102,7 @@ pub struct SampleArgs {
     #[arg(long, value_enum, default_value_t)]
     border: BorderArg,
     /// The constant border value in the image's units (0..255 for 8-bit): one value, or one per
-    /// channel separated by commas.
+    /// channel separated by commas (grey + alpha images take the RGBA form G,G,G,A).
     #[arg(long, value_name = "V", default_value = "0")]
     fill: String,
 }
@@ -201,6 +202,10 @@ pub struct UndistortArgs {
     view: ViewArgs,
     #[command(flatten)]
     sample: SampleArgs,
+    /// Decode a truncated or corrupt JPEG anyway (libjpeg fills the missing part with grey),
+    /// with one `warning:` line, instead of failing on it.
+    #[arg(long)]
+    allow_truncated: bool,
     /// Where the work runs.
     #[arg(long, value_enum, default_value_t)]
     backend: BackendArg,
@@ -219,6 +224,10 @@ pub struct RemapArgs {
     output: PathBuf,
     #[command(flatten)]
     sample: SampleArgs,
+    /// Decode a truncated or corrupt JPEG anyway (libjpeg fills the missing part with grey),
+    /// with one `warning:` line, instead of failing on it.
+    #[arg(long)]
+    allow_truncated: bool,
     /// Where the work runs.
     #[arg(long, value_enum, default_value_t)]
     backend: BackendArg,
@@ -347,6 +356,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
         view: &view,
         projection,
         opts: &opts,
+        read: read_options(a.allow_truncated),
     };
     let failed = if jobs.is_empty() {
         Vec::new()
@@ -408,18 +418,22 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
         &planned_outputs(&output, "output", &names, &a.view),
         &[(input, "input image"), (&a.calib, "calibration")],
     )?;
-    let src = batch::read_for(input, &model, &a.calib)?;
-    check_fill(&opts, &src)?;
+    let src = batch::read_for(input, &model, &a.calib, &read_options(a.allow_truncated))?;
+    check_fill(&opts, &src.image)?;
     let projection: Projection = a.view.projection();
     let side_outputs = a.view.wants_side_outputs();
     with_backend(a.backend, |b| {
         let mut luts = vec![];
         let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
-            let out = b.undistort(&model, view, projection, &src, &opts)?;
+            let out = b.undistort(&model, view, projection, &src.image, &opts)?;
             let path = suffixed(&output, name.as_deref());
-            let bytes =
-                omniwarp::io::image::encode(&out, omniwarp::io::image::format_for(&path)?, &path)?;
+            let bytes = omniwarp::io::image::encode_as(
+                &out,
+                omniwarp::io::image::format_for(&path)?,
+                &path,
+                src.layout,
+            )?;
             staged.add(&path, &bytes)?;
             if side_outputs {
                 luts.push(b.lut(&model, view, projection)?);
@@ -445,9 +459,24 @@ pub fn remap(a: RemapArgs) -> anyhow::Result<()> {
         &[(&a.input, "input image"), (&a.lut, "LUT")],
     )?;
     let lut = omniwarp::io::npy::read_lut(&a.lut)?;
-    let src = omniwarp::io::image::read(&a.input)?;
-    check_fill(&opts, &src)?;
-    let out = with_backend(a.backend, |b| Ok(b.remap(&src, &lut, &opts, None)?))?;
-    omniwarp::io::image::write(&out, &a.output)?;
+    let src = read_image(&a.input, &read_options(a.allow_truncated))?;
+    check_fill(&opts, &src.image)?;
+    let out = with_backend(a.backend, |b| Ok(b.remap(&src.image, &lut, &opts, None)?))?;
+    omniwarp::io::image::write_as(&out, &a.output, src.layout)?;
     Ok(())
+}
+
+/// `--allow-truncated` as the library's read options.
+pub fn read_options(allow_truncated: bool) -> ReadOptions {
+    ReadOptions { allow_truncated }
+}
+
+/// Reads an image, printing the one `warning:` line of a damaged file read with
+/// `--allow-truncated`.
+pub fn read_image(path: &Path, opts: &ReadOptions) -> anyhow::Result<Decoded> {
+    let d = omniwarp::io::image::read_with(path, opts)?;
+    if let Some(w) = &d.warning {
+        eprintln!("warning: {}", w.replace('\n', " "));
+    }
+    Ok(d)
 }
