@@ -42,8 +42,9 @@ impl Histogram {
 
 #[derive(Debug, Default)]
 struct Http {
-    /// (route, method, status) -> count.
-    requests: BTreeMap<(String, String, u16), u64>,
+    /// (route, method, status) -> count; routes are the route table's and methods come from
+    /// [`method_label`], so the map is bounded.
+    requests: BTreeMap<(String, &'static str, u16), u64>,
     /// route -> latency.
     latency: BTreeMap<String, Histogram>,
 }
@@ -83,6 +84,37 @@ pub struct Gauges {
     pub cache_bytes: u64,
     /// Capacity in bytes.
     pub cache_capacity: u64,
+    /// Requests holding a queue slot (reading their body, waiting or running).
+    pub queue_admitted: u64,
+    /// The most requests holding a slot at once (workers + queue).
+    pub queue_slots: u64,
+    /// Jobs skipped or stopped early because their request went away.
+    pub jobs_cancelled: u64,
+    /// Open connections.
+    pub connections_open: u64,
+    /// The connection limit.
+    pub connections_max: u64,
+    /// Idle connections closed to make room for new ones.
+    pub connections_reaped: u64,
+    /// Connections refused (every one busy at the limit).
+    pub connections_refused: u64,
+}
+
+/// The `method` label of a request: one of the methods of RFC 9110 and PATCH, or "other" for
+/// any other token, so that a client inventing methods cannot grow `/metrics`.
+pub fn method_label(method: &str) -> &'static str {
+    match method {
+        "GET" => "GET",
+        "HEAD" => "HEAD",
+        "POST" => "POST",
+        "PUT" => "PUT",
+        "DELETE" => "DELETE",
+        "OPTIONS" => "OPTIONS",
+        "PATCH" => "PATCH",
+        "TRACE" => "TRACE",
+        "CONNECT" => "CONNECT",
+        _ => "other",
+    }
 }
 
 /// Escapes a label value.
@@ -101,7 +133,7 @@ impl Metrics {
     pub fn record_request(&self, route: &str, method: &str, status: u16, seconds: f64) {
         let mut h = self.lock_http();
         *h.requests
-            .entry((route.to_string(), method.to_string(), status))
+            .entry((route.to_string(), method_label(method), status))
             .or_default() += 1;
         h.latency
             .entry(route.to_string())
@@ -196,7 +228,7 @@ impl Metrics {
                 &format!("op=\"{op}\""),
             );
         }
-        let gauges: [(&str, &str, &str, u64); 11] = [
+        let gauges: [(&str, &str, &str, u64); 18] = [
             (
                 "omniwarp_queue_depth",
                 "gauge",
@@ -262,6 +294,48 @@ impl Metrics {
                 "gauge",
                 "The cache's bound in bytes.",
                 g.cache_capacity,
+            ),
+            (
+                "omniwarp_queue_admitted",
+                "gauge",
+                "Requests holding a queue slot: reading their body, waiting or running.",
+                g.queue_admitted,
+            ),
+            (
+                "omniwarp_queue_slots",
+                "gauge",
+                "Most requests holding a slot at once (workers + queue; beyond it: 503).",
+                g.queue_slots,
+            ),
+            (
+                "omniwarp_jobs_cancelled_total",
+                "counter",
+                "Jobs skipped or stopped between stages because their request timed out or its client went away.",
+                g.jobs_cancelled,
+            ),
+            (
+                "omniwarp_connections_open",
+                "gauge",
+                "Open client connections.",
+                g.connections_open,
+            ),
+            (
+                "omniwarp_connections_max",
+                "gauge",
+                "The connection limit (--max-connections).",
+                g.connections_max,
+            ),
+            (
+                "omniwarp_connections_reaped_total",
+                "counter",
+                "Idle connections closed to make room for new ones.",
+                g.connections_reaped,
+            ),
+            (
+                "omniwarp_connections_refused_total",
+                "counter",
+                "Connections refused with 503 because every open one was busy at the limit.",
+                g.connections_refused,
             ),
         ];
         for (name, kind, help, v) in gauges {

@@ -6,6 +6,7 @@
 //! cached (LRU, bounded in bytes).
 
 mod cache;
+mod conn;
 mod metrics;
 mod openapi;
 mod query;
@@ -32,7 +33,9 @@ Routes: GET /healthz, /readyz, /metrics, /openapi.json, /v1/cameras; GET|PUT|DEL
 /v1/cameras/{id}; POST /v1/cameras/{id}/undistort and /v1/cameras/{id}/lut, with the view \
 and sampling options of `omniwarp undistort` as query parameters (?view=cylindrical&hfov=150). \
 Errors are JSON {\"error\": \"...\"}. The first line on stdout is `listening on http://ADDR`. \
-SIGTERM or Ctrl-C: stop accepting, finish the requests in flight, exit 0.")]
+SIGTERM or Ctrl-C: /readyz answers 503 while the listener still accepts for --drain-ms, then \
+it closes, idle connections close, the requests in flight are answered, exit 0 (a second \
+signal ends the drain at once).")]
 pub struct ServeArgs {
     /// The address to listen on (port 0: any free port; the bound one is printed).
     #[arg(long, default_value = "127.0.0.1:8080")]
@@ -56,6 +59,26 @@ pub struct ServeArgs {
     /// Largest input image in pixels, read from the header before decoding (413 beyond).
     #[arg(long, default_value_t = 40_000_000)]
     max_pixels: u64,
+    /// Largest output (width x height of the view, /undistort and /lut), checked before any
+    /// work or upload (400 beyond).
+    #[arg(long, default_value_t = 40_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    max_output_pixels: u64,
+    /// A request's head must arrive within this many milliseconds of the connection opening
+    /// or of the previous answer; else the connection is closed.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
+    header_timeout_ms: u64,
+    /// A keep-alive connection with no request for this many milliseconds after an answer is
+    /// closed.
+    #[arg(long, default_value_t = 5_000, value_parser = clap::value_parser!(u64).range(1..))]
+    keep_alive_ms: u64,
+    /// Open connections at most; a new one over the limit closes the longest-idle one, or
+    /// gets 503 when every one is busy.
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    max_connections: u64,
+    /// After SIGTERM, how long the listener keeps accepting (with /readyz at 503) before it
+    /// closes, in milliseconds.
+    #[arg(long, default_value_t = 1_000)]
+    drain_ms: u64,
     /// Time limit of a whole request, body upload included, in milliseconds (504 beyond).
     #[arg(long, default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
     timeout_ms: u64,
@@ -78,6 +101,8 @@ pub struct Limits {
     pub max_body_bytes: usize,
     /// Largest input image.
     pub max_pixels: u64,
+    /// Largest output image or LUT, in pixels.
+    pub max_output_pixels: u64,
     /// Whole-request time limit.
     pub timeout: Duration,
 }
@@ -93,6 +118,7 @@ pub struct AppState {
     limits: Limits,
     workers: usize,
     draining: AtomicBool,
+    conns: Arc<conn::Registry>,
 }
 
 impl std::fmt::Debug for AppState {
@@ -114,6 +140,13 @@ pub fn run(a: ServeArgs) -> anyhow::Result<()> {
         .with_ansi(false)
         .init();
     let store = store::Store::open(&a.calib_dir)?;
+    let stale = store.remove_stale_tmp(store::STALE_TMP);
+    if stale > 0 {
+        tracing::info!(
+            "{}: removed {stale} stale temporary file(s) left by a crash",
+            a.calib_dir.display()
+        );
+    }
     let ids = store.ids().map_err(|e| anyhow::anyhow!("{e:?}"))?;
     let mut valid = 0;
     for id in &ids {
@@ -143,10 +176,20 @@ pub fn run(a: ServeArgs) -> anyhow::Result<()> {
         limits: Limits {
             max_body_bytes: a.max_body_bytes,
             max_pixels: a.max_pixels,
+            max_output_pixels: a.max_output_pixels,
             timeout: Duration::from_millis(a.timeout_ms),
         },
         workers,
         draining: AtomicBool::new(false),
+        conns: Arc::new(conn::Registry::new(conn::ConnConfig {
+            header_timeout: Duration::from_millis(a.header_timeout_ms),
+            keep_alive: Duration::from_millis(a.keep_alive_ms),
+            max_connections: a.max_connections as usize,
+            drain: Duration::from_millis(a.drain_ms),
+            // A request in flight ends within its time limit; its answer then has a header
+            // timeout's worth of time to be written.
+            finish: Duration::from_millis(a.timeout_ms.saturating_add(a.header_timeout_ms)),
+        })),
     });
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -171,36 +214,56 @@ async fn serve(addr: SocketAddr, state: Arc<AppState>) -> anyhow::Result<()> {
     }
     tracing::info!("listening on http://{bound}");
     let app = routes::router(state.clone());
-    axum::serve(listener, app)
-        .with_graceful_shutdown(shutdown_signal(state))
-        .await
-        .context("serving")?;
+    let (signals_tx, signals) = tokio::sync::watch::channel(0u32);
+    tokio::spawn(count_signals(signals_tx));
+    let first = {
+        let state = state.clone();
+        let mut rx = signals.clone();
+        async move {
+            let _ = rx.wait_for(|&n| n >= 1).await;
+            state
+                .draining
+                .store(true, std::sync::atomic::Ordering::SeqCst);
+            tracing::info!("shutting down: finishing the requests in flight");
+        }
+    };
+    let second = {
+        let mut rx = signals;
+        async move {
+            let _ = rx.wait_for(|&n| n >= 2).await;
+        }
+    };
+    conn::serve(listener, app, state.conns.clone(), first, second).await;
     tracing::info!("stopped: every request in flight was answered");
     Ok(())
 }
 
-/// Resolves on SIGTERM or Ctrl-C; from then /readyz says 503 and no new connection is taken.
-async fn shutdown_signal(state: Arc<AppState>) {
-    let ctrl_c = async {
-        let _ = tokio::signal::ctrl_c().await;
-    };
+/// Counts SIGTERM and Ctrl-C: the first starts the shutdown (from then /readyz says 503), a
+/// second ends the drain at once.
+async fn count_signals(tx: tokio::sync::watch::Sender<u32>) {
     #[cfg(unix)]
-    let term = async {
-        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
-            Ok(mut s) => {
-                s.recv().await;
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+    loop {
+        let ctrl_c = async {
+            if tokio::signal::ctrl_c().await.is_err() {
+                std::future::pending::<()>().await;
             }
-            Err(_) => std::future::pending::<()>().await,
+        };
+        #[cfg(unix)]
+        let term_recv = async {
+            match term.as_mut() {
+                Some(s) => {
+                    s.recv().await;
+                }
+                None => std::future::pending::<()>().await,
+            }
+        };
+        #[cfg(not(unix))]
+        let term_recv = std::future::pending::<()>();
+        tokio::select! {
+            () = ctrl_c => {},
+            () = term_recv => {},
         }
-    };
-    #[cfg(not(unix))]
-    let term = std::future::pending::<()>();
-    tokio::select! {
-        () = ctrl_c => {},
-        () = term => {},
+        tx.send_modify(|n| *n += 1);
     }
-    state
-        .draining
-        .store(true, std::sync::atomic::Ordering::SeqCst);
-    tracing::info!("shutting down: finishing the requests in flight");
 }

@@ -19,8 +19,9 @@ use serde_json::json;
 use utoipa::ToSchema;
 
 use super::cache::Key;
+use super::conn::{drain, DRAIN_BYTES};
 use super::metrics::Gauges;
-use super::queue::Refused;
+use super::queue::{Cancel, Refused, Slot};
 use super::store::{valid_id, Camera, StoreError, MAX_ID_LEN};
 use super::{query, AppState};
 use crate::viewargs::ViewArgs;
@@ -108,6 +109,10 @@ pub fn router(state: Arc<AppState>) -> Router {
             time_limit,
         ))
         .layer(axum::middleware::map_response(json_errors))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            connection,
+        ))
         .layer(tower_http::catch_panic::CatchPanicLayer::custom(panicked))
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
@@ -131,9 +136,9 @@ async fn not_found() -> ApiError {
     ApiError::new(StatusCode::NOT_FOUND, "no such route")
 }
 
-/// The whole request, body upload included, within `--timeout-ms`: else 504. Work a worker has
-/// begun runs to its end (CPU and GPU work cannot be interrupted) but its answer is dropped; a
-/// job still queued is skipped.
+/// The whole request, body upload included, within `--timeout-ms`: else 504. A job still
+/// queued is then skipped, and one a worker runs stops at its next stage (LUT, decode, remap,
+/// encode; a stage itself is not interrupted, and `--max-output-pixels` bounds it).
 async fn time_limit(State(s): State<Arc<AppState>>, req: Request, next: Next) -> Response {
     match tokio::time::timeout(s.limits.timeout, next.run(req)).await {
         Ok(r) => r,
@@ -146,6 +151,66 @@ async fn time_limit(State(s): State<Arc<AppState>>, req: Request, next: Next) ->
         )
         .into_response(),
     }
+}
+
+/// A request body the handler may leave unread: the rest is taken back after the answer.
+struct SharedBody(Arc<std::sync::Mutex<Option<Body>>>);
+
+impl hyper::body::Body for SharedBody {
+    type Data = axum::body::Bytes;
+    type Error = axum::Error;
+
+    fn poll_frame(
+        self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<Option<Result<hyper::body::Frame<Self::Data>, Self::Error>>> {
+        let mut slot = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        let Some(body) = slot.as_mut() else {
+            return std::task::Poll::Ready(None);
+        };
+        let r = std::pin::Pin::new(body).poll_frame(cx);
+        if matches!(r, std::task::Poll::Ready(None | Some(Err(_)))) {
+            // Read to its end (or broken): nothing is left to drain.
+            *slot = None;
+        }
+        r
+    }
+}
+
+fn declared_length(headers: &HeaderMap) -> Option<u64> {
+    headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.parse::<u64>().ok())
+}
+
+/// Connection hygiene around every route:
+/// - a body the handler did not read to its end (an early error, a 503, or a route that
+///   takes none, like `/lut`) is read and discarded after the answer, up to 8 MiB and 5 s,
+///   so that the client reads the answer and the connection is kept instead of reset; a body
+///   declared larger gets `Connection: close` (the close lingers, see `conn`);
+/// - while the service drains, answers say `Connection: close`, so that clients reconnect
+///   (to another replica).
+async fn connection(State(s): State<Arc<AppState>>, req: Request, next: Next) -> Response {
+    let declared = declared_length(req.headers());
+    let (parts, body) = req.into_parts();
+    let slot = Arc::new(std::sync::Mutex::new(Some(body)));
+    let req = Request::from_parts(parts, Body::new(SharedBody(slot.clone())));
+    let mut r = next.run(req).await;
+    let rest = slot.lock().unwrap_or_else(|p| p.into_inner()).take();
+    if let Some(rest) = rest {
+        if declared.is_some_and(|n| n > DRAIN_BYTES) {
+            r.headers_mut()
+                .insert(header::CONNECTION, HeaderValue::from_static("close"));
+        } else {
+            tokio::spawn(drain(rest, DRAIN_BYTES));
+        }
+    }
+    if s.draining.load(Ordering::SeqCst) {
+        r.headers_mut()
+            .insert(header::CONNECTION, HeaderValue::from_static("close"));
+    }
+    r
 }
 
 /// Request counts and latency per route.
@@ -226,24 +291,18 @@ async fn load_camera(s: &Arc<AppState>, id: &str) -> ApiResult<Camera> {
     Ok(blocking(move || s2.store.get(&id2)).await??)
 }
 
-/// Bytes of an oversized body read and thrown away before the 413 is sent, so that an
-/// ordinary client, still sending, reads the answer instead of a connection reset. A larger
-/// body gets the 413 at once and the connection closed.
-const DRAIN_BYTES: u64 = 8 << 20;
+fn body_too_large(limit: usize) -> ApiError {
+    ApiError::new(
+        StatusCode::PAYLOAD_TOO_LARGE,
+        format!("the body is larger than the limit ({limit} bytes)"),
+    )
+}
 
 /// Reads the body, refusing more than `limit` bytes with 413 (and `Connection: close`).
 async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> ApiResult<axum::body::Bytes> {
     use http_body_util::BodyExt;
-    let too_large = || {
-        ApiError::new(
-            StatusCode::PAYLOAD_TOO_LARGE,
-            format!("the body is larger than the limit ({limit} bytes)"),
-        )
-    };
-    let declared = headers
-        .get(header::CONTENT_LENGTH)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.parse::<u64>().ok());
+    let too_large = || body_too_large(limit);
+    let declared = declared_length(headers);
     let limit64 = limit as u64;
     if declared.is_some_and(|n| n > limit64.saturating_add(DRAIN_BYTES)) {
         return Err(too_large());
@@ -426,24 +485,79 @@ fn lut_for(
     Ok((lut, false))
 }
 
-/// Queues `job` and waits for it: 503 when the queue is full or the service stops.
-async fn run_job<T: Send + 'static>(
-    s: &Arc<AppState>,
-    job: impl FnOnce(&AppState) -> T + Send + 'static,
-) -> ApiResult<T> {
-    let s2 = s.clone();
-    let rx = s.queue.submit(move || job(&s2)).map_err(|e| match e {
+/// A queue slot for a request, taken before its body is read: 503 when every slot is taken
+/// or the service stops.
+fn admit(s: &AppState) -> ApiResult<Slot> {
+    s.queue.admit().map_err(|e| refused(s, e))
+}
+
+fn refused(s: &AppState, e: Refused) -> ApiError {
+    match e {
         Refused::Full => ApiError::new(
             StatusCode::SERVICE_UNAVAILABLE,
             format!(
-                "busy: {} jobs are waiting (the queue's limit); retry after {RETRY_AFTER_S} s",
+                "busy: {} requests are running or waiting (--workers + --queue, the queue's \
+                 limit of {} waiting included); retry after {RETRY_AFTER_S} s",
+                s.queue.slots(),
                 s.queue.capacity()
             ),
         ),
         Refused::Closed => ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "shutting down"),
-    })?;
+    }
+}
+
+/// Queues `job` under `slot` and waits for it: 503 when the service stops. When this future
+/// is dropped (504, client gone) the job is skipped or stops at its next stage.
+async fn run_job<T: Send + 'static>(
+    s: &Arc<AppState>,
+    slot: Slot,
+    job: impl FnOnce(&AppState, &Cancel<'_>) -> T + Send + 'static,
+) -> ApiResult<T> {
+    let s2 = s.clone();
+    let rx = s
+        .queue
+        .submit(slot, move |c| job(&s2, c))
+        .map_err(|e| refused(s, e))?;
     rx.await
         .map_err(|_| ApiError::internal("the worker dropped the job"))
+}
+
+/// Stops a job whose request went away (the answer is never sent).
+fn stage(c: &Cancel<'_>) -> ApiResult<()> {
+    if c.is_cancelled() {
+        Err(ApiError::new(
+            StatusCode::GATEWAY_TIMEOUT,
+            "the request went away",
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// Refuses, before any work or upload, an output of more than `--max-output-pixels`: 400, a
+/// query value out of the accepted range like any other (413 is about the request's own
+/// content, which this is not).
+fn check_output(width: u32, height: u32, max: u64) -> ApiResult<()> {
+    let n = u64::from(width) * u64::from(height);
+    if n > max {
+        return Err(ApiError::bad(format!(
+            "the output would be {width}x{height} = {n} pixels, more than the limit of {max} \
+             (--max-output-pixels)"
+        )));
+    }
+    Ok(())
+}
+
+/// The output size a query names (`size=WxH`), checked before the camera is even read.
+fn check_query_size(pairs: &[(String, String)], max: u64) -> ApiResult<()> {
+    for (k, v) in pairs {
+        if k == "size" {
+            if let Ok(size) = crate::warp::parse_size(v) {
+                check_output(size.width, size.height, max)?;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `x-omniwarp-lut-cache: hit|miss`: whether the LUT came from the cache.
@@ -503,6 +617,13 @@ async fn metrics(State(s): State<Arc<AppState>>) -> impl IntoResponse {
         cache_entries: entries as u64,
         cache_bytes: bytes as u64,
         cache_capacity: s.cache.capacity() as u64,
+        queue_admitted: q.admitted.load(Ordering::SeqCst) as u64,
+        queue_slots: s.queue.slots() as u64,
+        jobs_cancelled: q.cancelled.load(Ordering::Relaxed) as u64,
+        connections_open: s.conns.open() as u64,
+        connections_max: s.conns.config.max_connections as u64,
+        connections_reaped: s.conns.reaped.load(Ordering::Relaxed),
+        connections_refused: s.conns.refused.load(Ordering::Relaxed),
     };
     (
         [(
@@ -809,10 +930,21 @@ async fn undistort(
     body: Body,
 ) -> ApiResult<Response> {
     let id = camera_id(path)?;
-    let q = query::undistort(&query_pairs(q)?).map_err(ApiError::bad)?;
+    let pairs = query_pairs(q)?;
+    check_query_size(&pairs, s.limits.max_output_pixels)?;
+    let q = query::undistort(&pairs).map_err(ApiError::bad)?;
     let camera = load_camera(&s, &id).await?;
     let (view, q) = resolve_view(q, &camera).await?;
+    check_output(view.width, view.height, s.limits.max_output_pixels)?;
     let declared = declared_format(&headers)?;
+    if declared_length(&headers)
+        .is_some_and(|n| n > (s.limits.max_body_bytes as u64).saturating_add(DRAIN_BYTES))
+    {
+        // Refused before a slot is taken or a byte read.
+        return Err(body_too_large(s.limits.max_body_bytes));
+    }
+    // The slot before the body: a refused upload is answered at once, unread.
+    let slot = admit(&s)?;
     let body = read_body(&headers, body, s.limits.max_body_bytes).await?;
     let format = upload_format(declared, &body)?;
     check_dimensions(&body, format, &camera.model, s.limits.max_pixels)?;
@@ -821,10 +953,14 @@ async fn undistort(
         .options()
         .map_err(|e| ApiError::bad(format!("{e:#}")))?;
     let (out_format, projection) = (q.format, q.view.projection());
-    let (bytes, hit) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool)> {
+    let (bytes, hit) = run_job(&s, slot, move |s, c| -> ApiResult<(Vec<u8>, bool)> {
+        stage(c)?;
         let (lut, hit) = lut_for(s, &id, &camera, &view, projection)?;
+        stage(c)?;
         let src = omniwarp::io::image::decode_bytes(&body, "upload")
             .map_err(|e| ApiError::bad(format!("corrupt image: {e}")))?;
+        drop(body);
+        stage(c)?;
         let start = Instant::now();
         let out = s
             .backend
@@ -833,6 +969,8 @@ async fn undistort(
             .map_err(|e| ApiError::internal(format!("undistorting: {e}")))?;
         s.metrics
             .record_backend("remap", start.elapsed().as_secs_f64());
+        drop((src, lut));
+        stage(c)?;
         let bytes = omniwarp::io::image::encode(&out, out_format.image_format(), "response")
             .map_err(|e| ApiError::new(StatusCode::UNPROCESSABLE_ENTITY, e.to_string()))?;
         Ok((bytes, hit))
@@ -862,13 +1000,19 @@ async fn lut(
     q: Result<Query<Vec<(String, String)>>, QueryRejection>,
 ) -> ApiResult<Response> {
     let id = camera_id(path)?;
-    let view_args = query::lut(&query_pairs(q)?).map_err(ApiError::bad)?;
+    let pairs = query_pairs(q)?;
+    check_query_size(&pairs, s.limits.max_output_pixels)?;
+    let view_args = query::lut(&pairs).map_err(ApiError::bad)?;
     let camera = load_camera(&s, &id).await?;
     let (view, view_args) = resolve_view(view_args, &camera).await?;
+    check_output(view.width, view.height, s.limits.max_output_pixels)?;
     let projection = view_args.projection();
     let id2 = id.clone();
-    let (bytes, hit) = run_job(&s, move |s| -> ApiResult<(Vec<u8>, bool)> {
+    let slot = admit(&s)?;
+    let (bytes, hit) = run_job(&s, slot, move |s, c| -> ApiResult<(Vec<u8>, bool)> {
+        stage(c)?;
         let (lut, hit) = lut_for(s, &id2, &camera, &view, projection)?;
+        stage(c)?;
         let bytes =
             omniwarp::io::npy::encode_lut(&lut).map_err(|e| ApiError::internal(e.to_string()))?;
         Ok((bytes, hit))

@@ -21,6 +21,17 @@ const MAX_PARSED: usize = 1024;
 /// Extension of the calibration files in the directory.
 const EXT: &str = "txt";
 
+/// A temporary file of a PUT (`.ID.txt.tmp-...`) older than this is left over from a crash
+/// (a PUT holds its file for one write of a few KiB and an fsync, milliseconds): removed at
+/// start and by later PUTs (at most once per this period). Younger ones may belong to another
+/// replica's PUT in flight and are left alone; no temporary is ever listed as a camera.
+pub const STALE_TMP: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Whether `name` is one of the temporary files a PUT writes.
+fn is_tmp_name(name: &str) -> bool {
+    name.starts_with('.') && name.contains(&format!(".{EXT}.tmp-"))
+}
+
 /// Whether `id` is a camera id: `[A-Za-z0-9_-]{1,64}` (so it can never name another path).
 pub fn valid_id(id: &str) -> bool {
     (1..=MAX_ID_LEN).contains(&id.len())
@@ -57,6 +68,8 @@ pub struct Store {
     dir: PathBuf,
     parsed: Mutex<HashMap<u64, Arc<OcamModel>>>,
     tmp_counter: AtomicU64,
+    /// When temporaries were last swept.
+    last_sweep: Mutex<Option<std::time::Instant>>,
 }
 
 fn content_hash(text: &str) -> u64 {
@@ -81,7 +94,56 @@ impl Store {
             dir: dir.to_path_buf(),
             parsed: Mutex::new(HashMap::new()),
             tmp_counter: AtomicU64::new(0),
+            last_sweep: Mutex::new(None),
         })
+    }
+
+    /// Removes the temporary files older than `older_than` (see [`STALE_TMP`]); returns how
+    /// many.
+    pub fn remove_stale_tmp(&self, older_than: std::time::Duration) -> usize {
+        *self.last_sweep.lock().unwrap_or_else(|p| p.into_inner()) =
+            Some(std::time::Instant::now());
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return 0;
+        };
+        let now = std::time::SystemTime::now();
+        let mut removed = 0;
+        for e in entries.filter_map(|e| e.ok()) {
+            let Ok(name) = e.file_name().into_string() else {
+                continue;
+            };
+            if !is_tmp_name(&name) {
+                continue;
+            }
+            let Ok(meta) = e.metadata() else { continue };
+            let age = meta
+                .modified()
+                .ok()
+                .and_then(|m| now.duration_since(m).ok())
+                .unwrap_or_default();
+            if meta.is_file() && age >= older_than && std::fs::remove_file(e.path()).is_ok() {
+                removed += 1;
+            }
+        }
+        if removed > 0 {
+            self.sync_dir();
+        }
+        removed
+    }
+
+    /// Sweeps the stale temporaries when the last sweep is older than [`STALE_TMP`].
+    fn sweep_now_and_then(&self) {
+        let due = self
+            .last_sweep
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .is_none_or(|t| t.elapsed() >= STALE_TMP);
+        if due {
+            let n = self.remove_stale_tmp(STALE_TMP);
+            if n > 0 {
+                tracing::info!("removed {n} stale temporary file(s) left by a crash");
+            }
+        }
     }
 
     /// The directory.
@@ -154,6 +216,7 @@ impl Store {
     /// one, never a part. Returns the model and whether the camera is new.
     pub fn put(&self, id: &str, text: &str) -> Result<(Arc<OcamModel>, bool), StoreError> {
         let (model, _) = self.parse(id, text)?;
+        self.sweep_now_and_then();
         let path = self.path(id);
         let io = |e: std::io::Error| StoreError::Io(format!("{}: {e}", path.display()));
         let (tmp, mut file) = self.create_tmp(id).map_err(io)?;
