@@ -1064,3 +1064,679 @@ fn startup_errors_exit_1_with_one_error_line() -> TestResult {
     }
     Ok(())
 }
+
+// ----- hardening (issue 11: items 2-5, 13-16), raw TCP where the protocol is the point -----
+
+/// The server's address, `127.0.0.1:PORT`.
+fn addr(s: &Server) -> Res<String> {
+    Ok(s.base.strip_prefix("http://").ok_or("base")?.to_string())
+}
+
+/// A new loopback connection with read/write timeouts.
+fn connect(s: &Server) -> Res<std::net::TcpStream> {
+    let stream = std::net::TcpStream::connect(addr(s)?)?;
+    stream.set_read_timeout(Some(WAIT))?;
+    stream.set_write_timeout(Some(WAIT))?;
+    Ok(stream)
+}
+
+/// One response read off `stream`: status, lower-cased head, body (by Content-Length).
+fn read_response(stream: &mut std::net::TcpStream) -> Res<(u16, String, Vec<u8>)> {
+    use std::io::Read;
+    let mut buf = Vec::new();
+    let mut byte = [0u8; 1];
+    while !buf.ends_with(b"\r\n\r\n") {
+        if stream.read(&mut byte)? == 0 {
+            return Err(format!("closed after {:?}", String::from_utf8_lossy(&buf)).into());
+        }
+        buf.push(byte[0]);
+    }
+    let head = String::from_utf8_lossy(&buf).to_ascii_lowercase();
+    let status = head
+        .split(' ')
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .ok_or(format!("head {head:?}"))?;
+    let len: usize = head
+        .lines()
+        .find_map(|l| l.strip_prefix("content-length: "))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(0);
+    let mut body = vec![0u8; len];
+    stream.read_exact(&mut body)?;
+    Ok((status, head, body))
+}
+
+/// The `error` of a JSON error body.
+fn json_error(head: &str, body: &[u8]) -> Res<String> {
+    if !head.contains("content-type: application/json") {
+        return Err(format!("not JSON: {head:?} {:?}", String::from_utf8_lossy(body)).into());
+    }
+    let v: serde_json::Value = serde_json::from_slice(body)?;
+    Ok(v["error"]
+        .as_str()
+        .ok_or(format!("no error in {v}"))?
+        .to_string())
+}
+
+/// Waits until the server closes `stream` (EOF or reset); how long it took.
+fn wait_closed(stream: &mut std::net::TcpStream, within: Duration) -> Res<Duration> {
+    use std::io::Read;
+    let start = Instant::now();
+    stream.set_read_timeout(Some(within))?;
+    let mut buf = [0u8; 4096];
+    loop {
+        match stream.read(&mut buf) {
+            Ok(0) => return Ok(start.elapsed()),
+            Ok(_) => {}
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                return Err(format!("still open after {:?}", start.elapsed()).into())
+            }
+            Err(_) => return Ok(start.elapsed()),
+        }
+        if start.elapsed() > within {
+            return Err(format!("still open after {:?}", start.elapsed()).into());
+        }
+    }
+}
+
+#[test]
+fn lut_with_a_body_is_answered_not_reset() -> TestResult {
+    // Item 13: the route takes no body; one sent anyway is read and discarded after the
+    // answer, so the client reads the answer (no "connection reset") and the connection stays.
+    let dir = tmp_dir("lutbody");
+    let s = Server::start(&dir, &[])?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    let body = vec![7u8; 1 << 20];
+    for i in 0..20 {
+        let r = s
+            .client
+            .post(s.url("/v1/cameras/cam/lut?size=16x16"))
+            .header("content-type", "application/octet-stream")
+            .body(body.clone())
+            .send()
+            .map_err(|e| format!("request {i}: {e}"))?;
+        expect(r, StatusCode::OK, "")?;
+        // An early error with a body is not reset either.
+        let r = s
+            .client
+            .post(s.url("/v1/cameras/nosuch/lut"))
+            .body(body.clone())
+            .send()
+            .map_err(|e| format!("request {i} (404): {e}"))?;
+        expect(r, StatusCode::NOT_FOUND, "no such camera")?;
+    }
+    // Over raw TCP: the answer, then the connection still serves a second request.
+    let mut c = connect(&s)?;
+    use std::io::Write;
+    let req = format!(
+        "POST /v1/cameras/cam/lut?size=8x8 HTTP/1.1\r\nHost: x\r\nContent-Length: {}\r\n\r\n",
+        body.len()
+    );
+    c.write_all(req.as_bytes())?;
+    c.write_all(&body)?;
+    let (status, _, _) = read_response(&mut c)?;
+    c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")?;
+    let (status2, _, _) = read_response(&mut c)?;
+    if (status, status2) != (200, 200) {
+        return Err(format!("statuses {status} {status2}").into());
+    }
+    Ok(())
+}
+
+#[test]
+fn protocol_errors_have_json_bodies() -> TestResult {
+    // Item 14: the errors hyper answers itself (malformed framing, 414, 431) are JSON too.
+    let dir = tmp_dir("protoerr");
+    let s = Server::start(&dir, &[])?;
+    let long_uri = format!("GET /{} HTTP/1.1\r\nHost: x\r\n\r\n", "a".repeat(70_000));
+    let big_head = format!(
+        "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Big: {}\r\n\r\n",
+        "a".repeat(300_000)
+    );
+    let many = format!(
+        "GET /healthz HTTP/1.1\r\nHost: x\r\n{}\r\n",
+        "X-A: b\r\n".repeat(200)
+    );
+    let cases: [(&str, &str, u16, &str); 6] = [
+        (
+            "two Content-Length",
+            "POST /v1/cameras/a/lut HTTP/1.1\r\nHost: x\r\nContent-Length: 5\r\nContent-Length: 6\r\n\r\nhello!",
+            400,
+            "malformed",
+        ),
+        (
+            "negative Content-Length",
+            "POST /v1/cameras/a/lut HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\n",
+            400,
+            "malformed",
+        ),
+        ("garbage", "NOT HTTP AT ALL\r\n\r\n", 400, "malformed"),
+        ("long URI", &long_uri, 414, "URI"),
+        ("big head", &big_head, 431, "too large"),
+        ("many headers", &many, 431, "too large"),
+    ];
+    for (what, req, want, needle) in cases {
+        use std::io::Write;
+        let mut c = connect(&s)?;
+        c.write_all(req.as_bytes())?;
+        let (status, head, body) = read_response(&mut c).map_err(|e| format!("{what}: {e}"))?;
+        let msg = json_error(&head, &body).map_err(|e| format!("{what}: {e}"))?;
+        if status != want || !msg.contains(needle) {
+            return Err(
+                format!("{what}: {status} {msg:?}, expected {want} with {needle:?}").into(),
+            );
+        }
+    }
+    s.get("/healthz")?;
+    Ok(())
+}
+
+#[test]
+fn invented_methods_do_not_grow_metrics() -> TestResult {
+    // Item 15: 1000 made-up methods are one label value, "other".
+    let dir = tmp_dir("methods");
+    let s = Server::start(&dir, &[])?;
+    let invent = |i: usize| -> TestResult {
+        use std::io::Write;
+        let mut c = connect(&s)?;
+        c.write_all(
+            format!("M{i}X /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n").as_bytes(),
+        )?;
+        let (status, _, _) = read_response(&mut c)?;
+        if status != 405 {
+            return Err(format!("method {i}: {status}").into());
+        }
+        Ok(())
+    };
+    invent(0)?;
+    s.get("/metrics")?;
+    let size_before = s.get("/metrics")?.text()?.len();
+    for i in 1..1000 {
+        invent(i)?;
+    }
+    let text = s.get("/metrics")?.text()?;
+    let other =
+        "omniwarp_http_requests_total{route=\"/healthz\",method=\"other\",status=\"405\"} 1000";
+    if !text.contains(other) || text.contains("M1X") {
+        return Err(format!("/metrics:\n{text}").into());
+    }
+    // The same lines, only the counts grew (a few digits each).
+    if text.len() > size_before + 256 {
+        return Err(format!("/metrics grew from {size_before} to {} bytes", text.len()).into());
+    }
+    Ok(())
+}
+
+#[test]
+fn stale_temporaries_are_removed_at_start() -> TestResult {
+    // Item 16: kill -9 during PUTs, then restart: no temporary left behind is a camera, and
+    // those older than the stale age are removed at start (the age stands for the time a
+    // restart takes; a younger one may be another replica's PUT in flight).
+    let dir = tmp_dir("staletmp");
+    let acknowledged = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+    {
+        let mut s = Server::start(&dir, &[])?;
+        let writers: Vec<_> = (0..4)
+            .map(|w| {
+                let client = s.client.clone();
+                let base = s.base.clone();
+                let acked = acknowledged.clone();
+                let calib = small_calib(w as f64)?;
+                Ok(std::thread::spawn(move || {
+                    for i in 0..10_000 {
+                        let id = format!("w{w}-{}", i % 8);
+                        match client
+                            .put(format!("{base}/v1/cameras/{id}"))
+                            .body(calib.clone())
+                            .send()
+                        {
+                            Ok(r) if r.status().is_success() => {
+                                acked.lock().map(|mut a| a.push(id)).ok();
+                            }
+                            _ => return,
+                        }
+                    }
+                }))
+            })
+            .collect::<Res<Vec<_>>>()?;
+        std::thread::sleep(Duration::from_millis(400));
+        s.child.kill()?;
+        s.child.wait()?;
+        for w in writers {
+            let _ = w.join();
+        }
+    }
+    let old = std::time::SystemTime::now() - Duration::from_secs(3600);
+    let mut leftovers = 0;
+    for e in std::fs::read_dir(&dir)? {
+        let e = e?;
+        if e.file_name().to_string_lossy().contains(".tmp-") {
+            std::fs::File::options()
+                .write(true)
+                .open(e.path())?
+                .set_modified(old)?;
+            leftovers += 1;
+        }
+    }
+    // Planted: an old one (a crash an hour ago) and a fresh one (a PUT in flight elsewhere).
+    let planted_old = dir.join(".x.txt.tmp-1-2-3");
+    std::fs::write(&planted_old, "")?;
+    std::fs::File::options()
+        .write(true)
+        .open(&planted_old)?
+        .set_modified(old)?;
+    let fresh = dir.join(".y.txt.tmp-4-5-6");
+    std::fs::write(&fresh, "partial")?;
+    eprintln!("{leftovers} temporaries left by kill -9");
+    let s = Server::start(&dir, &[])?;
+    let names: Vec<String> = std::fs::read_dir(&dir)?
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-"))
+        .collect();
+    if names != [".y.txt.tmp-4-5-6".to_string()] {
+        return Err(format!("temporaries after restart: {names:?}").into());
+    }
+    let list: serde_json::Value =
+        serde_json::from_slice(&expect(s.get("/v1/cameras")?, StatusCode::OK, "")?)?;
+    let listed: Vec<String> = list["cameras"]
+        .as_array()
+        .ok_or("cameras")?
+        .iter()
+        .map(|c| {
+            if c.get("error").is_some() {
+                Err(format!("an unusable camera is listed: {c}"))
+            } else {
+                Ok(c["id"].as_str().unwrap_or_default().to_string())
+            }
+        })
+        .collect::<Result<_, _>>()?;
+    let acked = acknowledged.lock().map_err(|_| "poisoned")?.clone();
+    if acked.is_empty() {
+        return Err("no PUT was acknowledged before the kill".into());
+    }
+    for id in &acked {
+        if !listed.contains(id) {
+            return Err(format!("acknowledged camera {id} lost").into());
+        }
+    }
+    if listed
+        .iter()
+        .any(|id| id.contains("tmp") || id.starts_with('.'))
+    {
+        return Err(format!("a temporary is listed: {listed:?}").into());
+    }
+    Ok(())
+}
+
+#[test]
+fn output_size_is_bounded_before_any_work() -> TestResult {
+    // Item 2: --max-output-pixels, a 400 (an out-of-range query value), before the body.
+    let dir = tmp_dir("outsize");
+    let s = Server::start(&dir, &["--max-output-pixels", "10000"])?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    expect(
+        s.client
+            .post(s.url("/v1/cameras/cam/lut?size=100x100"))
+            .send()?,
+        StatusCode::OK,
+        "",
+    )?;
+    for q in ["size=101x100", "size=65535x65535", "view=equirect"] {
+        expect(
+            s.client
+                .post(s.url(&format!("/v1/cameras/cam/lut?{q}")))
+                .send()?,
+            StatusCode::BAD_REQUEST,
+            "max-output-pixels",
+        )?;
+    }
+    // /undistort: refused from the head alone, while the 30 MiB body is never sent.
+    use std::io::Write;
+    let mut c = connect(&s)?;
+    c.write_all(
+        b"POST /v1/cameras/cam/undistort?size=32768x32768 HTTP/1.1\r\nHost: x\r\n\
+          Content-Type: image/png\r\nContent-Length: 31457280\r\n\r\n",
+    )?;
+    let t = Instant::now();
+    let (status, head, body) = read_response(&mut c)?;
+    let msg = json_error(&head, &body)?;
+    if status != 400 || !msg.contains("max-output-pixels") || t.elapsed() > Duration::from_secs(5) {
+        return Err(format!("{status} {msg:?} after {:?}", t.elapsed()).into());
+    }
+    // A parse error of the view options is a 400 JSON error too.
+    expect(
+        s.undistort("cam", "yaw=abc", "image/png", png(&test_image()?)?)?,
+        StatusCode::BAD_REQUEST,
+        "yaw",
+    )?;
+    Ok(())
+}
+
+#[test]
+fn a_timed_out_or_abandoned_job_frees_its_worker() -> TestResult {
+    // Item 2: a job whose request got its 504, or whose client went away, stops at its next
+    // stage (here the test hook's 5 s delay, which is such a stage) instead of holding the
+    // only worker for 5 s.
+    let dir = tmp_dir("cancel");
+    let s = Server::start(
+        &dir,
+        &[
+            "--workers",
+            "1",
+            "--timeout-ms",
+            "400",
+            "--test-job-delay-ms",
+            "5000",
+        ],
+    )?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    expect(
+        s.undistort("cam", "size=16x16", "image/png", png(&test_image()?)?)?,
+        StatusCode::GATEWAY_TIMEOUT,
+        "time limit",
+    )?;
+    let t = Instant::now();
+    s.wait_metric("omniwarp_queue_running", 0.0)?;
+    s.wait_metric("omniwarp_queue_admitted", 0.0)?;
+    let freed = t.elapsed();
+    if freed > Duration::from_millis(1500) {
+        return Err(format!("the worker was busy {freed:?} after the 504").into());
+    }
+    if s.metric("omniwarp_jobs_cancelled_total")? != 1.0 {
+        return Err("one cancelled job should be counted".into());
+    }
+    eprintln!("worker free {freed:?} after the 504");
+    Ok(())
+}
+
+#[test]
+fn abandoned_job_frees_its_worker() -> TestResult {
+    // Item 2: a client that goes away (here: its own 300 ms time-out) cancels its job too.
+    let dir = tmp_dir("gone");
+    let s = Server::start(&dir, &["--workers", "1", "--test-job-delay-ms", "5000"])?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    let impatient = Client::builder()
+        .timeout(Duration::from_millis(300))
+        .build()?;
+    let r = impatient
+        .post(s.url("/v1/cameras/cam/undistort?size=16x16"))
+        .header("content-type", "image/png")
+        .body(png(&test_image()?)?)
+        .send();
+    if r.is_ok() {
+        return Err("the impatient request should have timed out".into());
+    }
+    let t = Instant::now();
+    s.wait_metric("omniwarp_queue_running", 0.0)?;
+    let freed = t.elapsed();
+    if freed > Duration::from_millis(1500) {
+        return Err(format!("the worker was busy {freed:?} after the client left").into());
+    }
+    s.wait_metric("omniwarp_jobs_cancelled_total", 1.0)?;
+    eprintln!("worker free {freed:?} after the client left");
+    Ok(())
+}
+
+#[test]
+fn refused_uploads_get_503_before_their_body() -> TestResult {
+    // Item 3: the queue slot is taken before the body is read. Two slots (1 worker + 1 queued)
+    // are held by uploads that stall after 1 KiB of a declared 30 MiB; the next 8 uploads get
+    // their 503 at once from their head alone: their bodies are never sent.
+    let dir = tmp_dir("admission");
+    let s = Server::start(&dir, &["--workers", "1", "--queue", "1"])?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    use std::io::Write;
+    let head = b"POST /v1/cameras/cam/undistort?size=16x16 HTTP/1.1\r\nHost: x\r\n\
+                 Content-Type: image/png\r\nContent-Length: 31457280\r\n\r\n";
+    let mut held = Vec::new();
+    for _ in 0..2 {
+        let mut c = connect(&s)?;
+        c.write_all(head)?;
+        c.write_all(&[0u8; 1024])?;
+        held.push(c);
+    }
+    s.wait_metric("omniwarp_queue_admitted", 2.0)?;
+    let refused: Vec<_> = (0..8)
+        .map(|_| -> Res<_> {
+            let mut c = connect(&s)?;
+            c.write_all(head)?;
+            Ok(c)
+        })
+        .collect::<Res<_>>()?;
+    let t = Instant::now();
+    for mut c in refused {
+        let (status, head, body) = read_response(&mut c)?;
+        let msg = json_error(&head, &body)?;
+        if status != 503 || !msg.contains("busy") || !head.contains("retry-after: 1") {
+            return Err(format!("{status} {msg:?}").into());
+        }
+    }
+    if t.elapsed() > Duration::from_secs(5) {
+        return Err(format!("the 503s took {:?}", t.elapsed()).into());
+    }
+    if s.metric("omniwarp_queue_rejected_total")? != 8.0 {
+        return Err("8 rejections should be counted".into());
+    }
+    // The stalled uploads give their slots back when their clients go.
+    drop(held);
+    s.wait_metric("omniwarp_queue_admitted", 0.0)?;
+    expect(
+        s.undistort("cam", "size=16x16", "image/png", png(&test_image()?)?)?,
+        StatusCode::OK,
+        "",
+    )?;
+    Ok(())
+}
+
+#[test]
+fn slow_and_idle_connections_are_closed() -> TestResult {
+    // Item 4: half-sent heads (silent, or one byte every 100 ms) are closed after
+    // --header-timeout-ms; a keep-alive connection after --keep-alive-ms.
+    let dir = tmp_dir("slowloris");
+    let s = Server::start(
+        &dir,
+        &["--header-timeout-ms", "600", "--keep-alive-ms", "400"],
+    )?;
+    use std::io::Write;
+    let mut silent = Vec::new();
+    for _ in 0..50 {
+        let mut c = connect(&s)?;
+        c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")?;
+        silent.push(c);
+    }
+    let mut trickle = connect(&s)?;
+    let mut writer = trickle.try_clone()?;
+    let start = Instant::now();
+    let trickler = std::thread::spawn(move || {
+        // 60 bytes at one every 100 ms: 6 s, ten times the header timeout.
+        for b in format!(
+            "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: {}",
+            "a".repeat(28)
+        )
+        .bytes()
+        {
+            if writer.write_all(&[b]).is_err() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    });
+    let trickle_closed = wait_closed(&mut trickle, Duration::from_secs(3))
+        .map_err(|e| format!("trickling head: {e}"))?;
+    let _ = trickler.join();
+    if trickle_closed > Duration::from_millis(2000) {
+        return Err(format!("the trickling head was closed after {trickle_closed:?}").into());
+    }
+    if start.elapsed() > Duration::from_secs(10) {
+        return Err("slow".into());
+    }
+    for (i, c) in silent.iter_mut().enumerate() {
+        wait_closed(c, Duration::from_secs(3)).map_err(|e| format!("silent {i}: {e}"))?;
+    }
+    // Keep-alive: one request answered, then closed when idle.
+    let mut ka = connect(&s)?;
+    ka.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")?;
+    let (status, _, _) = read_response(&mut ka)?;
+    let idle = wait_closed(&mut ka, Duration::from_secs(3))?;
+    if status != 200 || idle < Duration::from_millis(300) {
+        return Err(format!("keep-alive: {status}, closed after {idle:?}").into());
+    }
+    eprintln!("trickling head closed after {trickle_closed:?}, idle keep-alive after {idle:?}");
+    s.get("/healthz")?;
+    Ok(())
+}
+
+#[test]
+fn healthz_answers_while_idle_connections_are_held() -> TestResult {
+    // Item 4: at --max-connections, a new connection closes the longest-idle one; when every
+    // open one is busy it gets a JSON 503.
+    let dir = tmp_dir("maxconn");
+    let s = Server::start(&dir, &["--max-connections", "20"])?;
+    use std::io::Write;
+    let mut idle = Vec::new();
+    for i in 0..100 {
+        let mut c = connect(&s)?;
+        if i % 2 == 0 {
+            c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")?;
+        }
+        idle.push(c);
+    }
+    for _ in 0..5 {
+        let t = Instant::now();
+        let mut c = connect(&s)?;
+        c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")?;
+        let (status, _, _) = read_response(&mut c)?;
+        if status != 200 || t.elapsed() > Duration::from_secs(2) {
+            return Err(format!("healthz {status} after {:?}", t.elapsed()).into());
+        }
+    }
+    let open = s.metric("omniwarp_connections_open ")?;
+    let reaped = s.metric("omniwarp_connections_reaped_total")?;
+    if open > 20.0 || reaped < 80.0 {
+        return Err(format!("{open} open, {reaped} reaped").into());
+    }
+    drop(idle);
+
+    // Every connection busy: a JSON 503.
+    let dir = tmp_dir("maxconn-busy");
+    let s = Server::start(
+        &dir,
+        &[
+            "--max-connections",
+            "2",
+            "--workers",
+            "2",
+            "--test-job-delay-ms",
+            "3000",
+        ],
+    )?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    let a = spawn_undistort(&s, "size=16x16")?;
+    s.wait_metric("omniwarp_queue_running", 1.0)?;
+    let b = {
+        let url = s.url("/v1/cameras/cam/undistort?size=16x16");
+        let body = png(&test_image()?)?;
+        std::thread::spawn(move || -> Res<StatusCode> {
+            // Its own client: a new connection, which closes the idle metrics one.
+            Ok(Client::new()
+                .post(url)
+                .header("content-type", "image/png")
+                .body(body)
+                .send()?
+                .status())
+        })
+    };
+    std::thread::sleep(Duration::from_millis(800));
+    let mut c = connect(&s)?;
+    c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")?;
+    let (status, head, body) = read_response(&mut c)?;
+    let msg = json_error(&head, &body)?;
+    if status != 503 || !msg.contains("too many connections") {
+        return Err(format!("{status} {msg:?}").into());
+    }
+    let (sa, _) = join(a)?;
+    let sb = join(b)?;
+    if sa != StatusCode::OK || sb != StatusCode::OK {
+        return Err(format!("busy requests got {sa} {sb}").into());
+    }
+    Ok(())
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_drains_then_exits_despite_a_half_sent_head() -> TestResult {
+    // Item 5: during --drain-ms the listener still accepts and /readyz says 503; then the
+    // process exits, well before the 10 s header timeout a half-sent head would otherwise
+    // take.
+    let dir = tmp_dir("drain");
+    let mut s = Server::start(
+        &dir,
+        &["--drain-ms", "1500", "--header-timeout-ms", "10000"],
+    )?;
+    use std::io::Write;
+    let mut half = connect(&s)?;
+    half.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")?;
+    let kill = Command::new("kill")
+        .args(["-TERM", &s.child.id().to_string()])
+        .status()?;
+    if !kill.success() {
+        return Err("kill -TERM failed".into());
+    }
+    let t = Instant::now();
+    std::thread::sleep(Duration::from_millis(200));
+    let mut c = connect(&s)?;
+    c.write_all(b"GET /readyz HTTP/1.1\r\nHost: x\r\n\r\n")?;
+    let (status, head, body) = read_response(&mut c)?;
+    let msg = json_error(&head, &body)?;
+    if status != 503 || !msg.contains("shutting down") || !head.contains("connection: close") {
+        return Err(format!("readyz during the drain: {status} {msg:?} {head:?}").into());
+    }
+    expect(s.get("/healthz")?, StatusCode::OK, "")?;
+    let code = loop {
+        if let Some(st) = s.child.try_wait()? {
+            break st.code();
+        }
+        if t.elapsed() > WAIT {
+            return Err("the server did not exit after SIGTERM".into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let took = t.elapsed();
+    if code != Some(0) || took > Duration::from_millis(4000) || took < Duration::from_millis(1400) {
+        return Err(format!("exit {code:?} after {took:?}").into());
+    }
+    wait_closed(&mut half, Duration::from_secs(1))?;
+    eprintln!("exited {took:?} after SIGTERM (drain 1.5 s, header timeout 10 s)");
+    Ok(())
+}
