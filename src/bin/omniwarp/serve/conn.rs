@@ -564,6 +564,37 @@ impl AsyncWrite for ConnIo {
         self.stream()?.poll_write(cx, buf)
     }
 
+    /// Vectored, so that hyper queues a response body's buffers instead of copying them into
+    /// its own (the memory bound counts each output once).
+    fn poll_write_vectored(
+        mut self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+        bufs: &[io::IoSlice<'_>],
+    ) -> Poll<io::Result<usize>> {
+        if self.replacement.is_none() && self.st.busy.load(Ordering::SeqCst) == 0 {
+            if let Some(bytes) = bufs
+                .iter()
+                .find(|b| !b.is_empty())
+                .and_then(|b| replace_hyper_error(b))
+            {
+                self.replacement = Some((bytes, 0));
+            }
+        }
+        if self.replacement.is_some() {
+            let total = bufs.iter().map(|b| b.len()).sum();
+            return match self.poll_replacement(cx) {
+                Poll::Ready(Ok(())) => Poll::Ready(Ok(total)),
+                Poll::Ready(Err(e)) => Poll::Ready(Err(e)),
+                Poll::Pending => Poll::Pending,
+            };
+        }
+        self.stream()?.poll_write_vectored(cx, bufs)
+    }
+
+    fn is_write_vectored(&self) -> bool {
+        true
+    }
+
     fn poll_flush(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
         match self.poll_replacement(cx) {
             Poll::Ready(Ok(())) => {}
