@@ -76,13 +76,28 @@ struct Server {
 
 impl Server {
     fn start(dir: &Path, extra: &[&str]) -> Res<Server> {
+        Self::start_limited(dir, extra, None)
+    }
+
+    /// `start`, with the file descriptor limit (`ulimit -n`) set to `nofile` when given.
+    fn start_limited(dir: &Path, extra: &[&str], nofile: Option<u32>) -> Res<Server> {
         // The native backend unless the test names one (no GPU start-up in most tests).
         let backend: &[&str] = if extra.contains(&"--backend") {
             &[]
         } else {
             &["--backend", "native"]
         };
-        let mut child = Command::new(BIN)
+        let mut cmd = match nofile {
+            Some(n) => {
+                let mut c = Command::new("sh");
+                c.arg("-c")
+                    .arg(format!("ulimit -n {n} && exec \"$0\" \"$@\""))
+                    .arg(BIN);
+                c
+            }
+            None => Command::new(BIN),
+        };
+        let mut child = cmd
             .args(["serve", "--addr", "127.0.0.1:0"])
             .args(backend)
             .arg("--calib-dir")
@@ -1643,6 +1658,28 @@ fn healthz_answers_while_idle_connections_are_held() -> TestResult {
         return Err(format!("{open} open, {reaped} reaped").into());
     }
     drop(idle);
+
+    // The case: `ulimit -n 256` and 300 idle connections, with the default (larger)
+    // --max-connections: descriptors run out first, and idle connections are closed then.
+    #[cfg(unix)]
+    {
+        let dir = tmp_dir("maxconn-fds");
+        let s = Server::start_limited(&dir, &[], Some(256))?;
+        let mut idle = Vec::new();
+        for _ in 0..300 {
+            idle.push(connect(&s)?);
+        }
+        for _ in 0..5 {
+            let t = Instant::now();
+            let mut c = connect(&s)?;
+            c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")?;
+            let (status, _, _) = read_response(&mut c)?;
+            if status != 200 || t.elapsed() > Duration::from_secs(2) {
+                return Err(format!("ulimit 256: healthz {status} after {:?}", t.elapsed()).into());
+            }
+        }
+        drop(idle);
+    }
 
     // Every connection busy: a JSON 503.
     let dir = tmp_dir("maxconn-busy");

@@ -111,6 +111,8 @@ pub struct Registry {
     /// Connections refused with 503 at the limit.
     pub refused: AtomicU64,
     refusing: AtomicUsize,
+    /// Idle connections closed because the process ran out of file descriptors.
+    reaped_for_files: AtomicU64,
     /// Wakes the shutdown when a connection ends.
     closed: Notify,
 }
@@ -126,6 +128,7 @@ impl Registry {
             reaped: AtomicU64::new(0),
             refused: AtomicU64::new(0),
             refusing: AtomicUsize::new(0),
+            reaped_for_files: AtomicU64::new(0),
             closed: Notify::new(),
         }
     }
@@ -238,7 +241,14 @@ pub async fn serve(
                 Ok((stream, _)) => admit(stream, &app, &reg),
                 Err(e) => {
                     if is_out_of_files(&e) && reg.reap_one() {
-                        tracing::warn!("out of file descriptors: closed an idle connection");
+                        let n = reg.reaped_for_files.fetch_add(1, Ordering::Relaxed);
+                        if n % 1000 == 0 {
+                            tracing::warn!(
+                                "out of file descriptors: closing idle connections to accept new \
+                                 ones ({} so far); raise `ulimit -n` or lower --max-connections",
+                                n + 1
+                            );
+                        }
                     } else {
                         tracing::debug!("accept: {e}");
                     }
