@@ -29,8 +29,9 @@ spec:
         prometheus.io/port: "8080"
         prometheus.io/path: /metrics
     spec:
-      # Longer than --timeout-ms plus the preStop pause: requests in flight finish on SIGTERM.
-      terminationGracePeriodSeconds: 45
+      # Longer than the preStop pause + --drain-ms + --timeout-ms + --header-timeout-ms:
+      # requests in flight finish on SIGTERM.
+      terminationGracePeriodSeconds: 50
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001
@@ -47,6 +48,11 @@ spec:
             - --timeout-ms=30000
             - --max-body-bytes=33554432
             - --cache-bytes=536870912
+            - --max-pixels=8000000
+            - --max-output-pixels=8000000
+            - --header-timeout-ms=10000
+            - --max-connections=1024
+            - --drain-ms=1000
           ports:
             - { name: http, containerPort: 8080 }
           readinessProbe:               # the backend is up and the pod is not draining
@@ -62,7 +68,9 @@ spec:
             preStop:                    # let the Service drop the endpoint before SIGTERM
               exec: { command: ["sleep", "5"] }
           resources:
-            # LUT cache (--cache-bytes) + (workers + queue) x body + workers x decoded images.
+            # README's bound: cache-bytes + (workers + queue) x max-body-bytes
+            #   + workers x (8 x max-pixels + 24 x max-output-pixels) + max-connections x 96 KiB
+            # = 512 MiB + 18 x 32 MiB + 2 x (64 MB + 192 MB) + 96 MiB, about 1.75 GB.
             requests: { cpu: "2", memory: 1Gi }
             limits: { memory: 2Gi }
           volumeMounts:
