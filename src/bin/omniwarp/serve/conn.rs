@@ -68,11 +68,17 @@ pub struct ConnConfig {
 struct ConnState {
     /// Requests whose handler runs or whose response body is being written.
     busy: AtomicUsize,
+    /// Bytes were written and not yet flushed: hyper calls flush only once its own buffer is
+    /// empty, so this is false once the last answer is entirely with the kernel.
+    unflushed: AtomicBool,
     /// Responses finished.
     served: AtomicU64,
     /// When it last had nothing in flight (ms since the registry's epoch).
     idle_since_ms: AtomicU64,
-    /// Closed by the server (reaped, or shutdown): no lingering.
+    /// The server asked it to close (reaped, or shutdown).
+    stop: AtomicBool,
+    /// Dropped by the server with nothing in flight (reaped, idle at shutdown, idle
+    /// keep-alive): no lingering.
     killed: AtomicBool,
     /// Close even when busy (the shutdown's hard end).
     force: AtomicBool,
@@ -84,16 +90,23 @@ impl ConnState {
     fn new(now_ms: u64) -> Self {
         ConnState {
             busy: AtomicUsize::new(0),
+            unflushed: AtomicBool::new(false),
             served: AtomicU64::new(0),
             idle_since_ms: AtomicU64::new(now_ms),
+            stop: AtomicBool::new(false),
             killed: AtomicBool::new(false),
             force: AtomicBool::new(false),
             wake: Notify::new(),
         }
     }
 
+    /// Nothing in flight: no handler, no answer still being written.
+    fn is_idle(&self) -> bool {
+        self.busy.load(Ordering::SeqCst) == 0 && !self.unflushed.load(Ordering::SeqCst)
+    }
+
     fn kill(&self) {
-        self.killed.store(true, Ordering::SeqCst);
+        self.stop.store(true, Ordering::SeqCst);
         self.wake.notify_one();
     }
 }
@@ -151,7 +164,7 @@ impl Registry {
         let mut conns = self.lock();
         let victim = conns
             .iter()
-            .filter(|(_, c)| c.busy.load(Ordering::SeqCst) == 0)
+            .filter(|(_, c)| c.is_idle())
             .min_by_key(|(_, c)| c.idle_since_ms.load(Ordering::SeqCst))
             .map(|(id, _)| *id);
         match victim.and_then(|id| conns.remove(&id)) {
@@ -415,21 +428,20 @@ async fn run_conn(stream: TcpStream, st: Arc<ConnState>, app: Router, reg: Arc<R
     let conn = builder.serve_connection(io, svc);
     let mut conn = std::pin::pin!(conn);
     let mut closing = false;
+    // When a connection asked to close has nothing in flight, it is dropped a moment later
+    // (the last answer's bytes may still be leaving hyper's buffer; a half-sent head is not
+    // waited for).
+    let mut drop_at: Option<tokio::time::Instant> = None;
     loop {
-        let idle_deadline =
-            if st.busy.load(Ordering::SeqCst) == 0 && st.served.load(Ordering::SeqCst) > 0 {
-                let since = st.idle_since_ms.load(Ordering::SeqCst);
-                let at = reg.epoch + Duration::from_millis(since) + cfg.keep_alive;
-                Some(tokio::time::Instant::from_std(at))
-            } else {
-                None
-            };
-        let idle = async move {
-            match idle_deadline {
-                Some(t) => tokio::time::sleep_until(t).await,
-                None => std::future::pending().await,
-            }
+        let idle_deadline = if !closing && st.is_idle() && st.served.load(Ordering::SeqCst) > 0 {
+            let since = st.idle_since_ms.load(Ordering::SeqCst);
+            let at = reg.epoch + Duration::from_millis(since) + cfg.keep_alive;
+            Some(tokio::time::Instant::from_std(at))
+        } else {
+            None
         };
+        let idle = sleep_until_opt(idle_deadline);
+        let dropping = sleep_until_opt(drop_at);
         tokio::select! {
             r = conn.as_mut() => {
                 if let Err(e) = r {
@@ -438,23 +450,44 @@ async fn run_conn(stream: TcpStream, st: Arc<ConnState>, app: Router, reg: Arc<R
                 return;
             }
             () = st.wake.notified() => {
-                if st.killed.load(Ordering::SeqCst) {
-                    if st.busy.load(Ordering::SeqCst) == 0 || st.force.load(Ordering::SeqCst) {
-                        return;
-                    }
-                    if !closing {
-                        conn.as_mut().graceful_shutdown();
-                        closing = true;
-                    }
+                if st.force.load(Ordering::SeqCst) {
+                    st.killed.store(true, Ordering::SeqCst);
+                    return;
+                }
+                if st.stop.load(Ordering::SeqCst) && !closing {
+                    // Hyper closes an idle keep-alive connection at once, and a busy one
+                    // after its answer.
+                    conn.as_mut().graceful_shutdown();
+                    closing = true;
+                }
+                if closing && drop_at.is_none() && st.is_idle() {
+                    drop_at = Some(tokio::time::Instant::now() + CLOSE_GRACE);
                 }
             }
-            () = idle, if !closing => {
-                if st.busy.load(Ordering::SeqCst) == 0 {
+            () = idle => {
+                if st.is_idle() {
                     st.killed.store(true, Ordering::SeqCst);
                     return;
                 }
             }
+            () = dropping => {
+                if st.is_idle() {
+                    st.killed.store(true, Ordering::SeqCst);
+                    return;
+                }
+                drop_at = None;
+            }
         }
+    }
+}
+
+/// How long a connection asked to close, with nothing in flight, is given to flush.
+const CLOSE_GRACE: Duration = Duration::from_millis(50);
+
+async fn sleep_until_opt(t: Option<tokio::time::Instant>) {
+    match t {
+        Some(t) => tokio::time::sleep_until(t).await,
+        None => std::future::pending().await,
     }
 }
 
@@ -571,7 +604,11 @@ impl AsyncWrite for ConnIo {
                 Poll::Pending => Poll::Pending,
             };
         }
-        self.stream()?.poll_write(cx, buf)
+        let r = self.stream()?.poll_write(cx, buf);
+        if matches!(r, Poll::Ready(Ok(n)) if n > 0) {
+            self.st.unflushed.store(true, Ordering::SeqCst);
+        }
+        r
     }
 
     /// Vectored, so that hyper queues a response body's buffers instead of copying them into
@@ -598,7 +635,11 @@ impl AsyncWrite for ConnIo {
                 Poll::Pending => Poll::Pending,
             };
         }
-        self.stream()?.poll_write_vectored(cx, bufs)
+        let r = self.stream()?.poll_write_vectored(cx, bufs);
+        if matches!(r, Poll::Ready(Ok(n)) if n > 0) {
+            self.st.unflushed.store(true, Ordering::SeqCst);
+        }
+        r
     }
 
     fn is_write_vectored(&self) -> bool {
@@ -610,7 +651,11 @@ impl AsyncWrite for ConnIo {
             Poll::Ready(Ok(())) => {}
             other => return other,
         }
-        self.stream()?.poll_flush(cx)
+        let r = self.stream()?.poll_flush(cx);
+        if matches!(r, Poll::Ready(Ok(()))) && self.st.unflushed.swap(false, Ordering::SeqCst) {
+            self.st.wake.notify_one();
+        }
+        r
     }
 
     fn poll_shutdown(mut self: Pin<&mut Self>, cx: &mut Context<'_>) -> Poll<io::Result<()>> {
