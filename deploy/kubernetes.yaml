@@ -70,7 +70,8 @@ spec:
           resources:
             # README's bound: cache-bytes + (workers + queue) x max-body-bytes
             #   + workers x (8 x max-pixels + 24 x max-output-pixels) + max-connections x 96 KiB
-            # = 512 MiB + 18 x 32 MiB + 2 x (64 MB + 192 MB) + 96 MiB, about 1.75 GB.
+            #   + 16 MiB (PUT bodies)
+            # = 512 MiB + 18 x 32 MiB + 2 x (64 MB + 192 MB) + 112 MiB, about 1.8 GB.
             requests: { cpu: "2", memory: 1Gi }
             limits: { memory: 2Gi }
           volumeMounts:

@@ -119,7 +119,12 @@ pub struct AppState {
     workers: usize,
     draining: AtomicBool,
     conns: Arc<conn::Registry>,
+    /// PUT bodies being read or stored at once (the others wait, within the time limit).
+    puts: tokio::sync::Semaphore,
 }
+
+/// PUT bodies (at most 1 MiB each) held at once.
+pub const MAX_PUTS: usize = 16;
 
 impl std::fmt::Debug for AppState {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -181,6 +186,7 @@ pub fn run(a: ServeArgs) -> anyhow::Result<()> {
         },
         workers,
         draining: AtomicBool::new(false),
+        puts: tokio::sync::Semaphore::new(MAX_PUTS),
         conns: Arc::new(conn::Registry::new(conn::ConnConfig {
             header_timeout: Duration::from_millis(a.header_timeout_ms),
             keep_alive: Duration::from_millis(a.keep_alive_ms),
@@ -207,6 +213,7 @@ async fn serve(addr: SocketAddr, state: Arc<AppState>) -> anyhow::Result<()> {
         .await
         .with_context(|| format!("cannot listen on {addr}"))?;
     let bound = listener.local_addr()?;
+    let signals = Signals::install();
     {
         let mut out = std::io::stdout().lock();
         writeln!(out, "listening on http://{bound}")?;
@@ -214,11 +221,11 @@ async fn serve(addr: SocketAddr, state: Arc<AppState>) -> anyhow::Result<()> {
     }
     tracing::info!("listening on http://{bound}");
     let app = routes::router(state.clone());
-    let (signals_tx, signals) = tokio::sync::watch::channel(0u32);
-    tokio::spawn(count_signals(signals_tx));
+    let (count_tx, count_rx) = tokio::sync::watch::channel(0u32);
+    tokio::spawn(count_signals(signals, count_tx));
     let first = {
         let state = state.clone();
-        let mut rx = signals.clone();
+        let mut rx = count_rx.clone();
         async move {
             let _ = rx.wait_for(|&n| n >= 1).await;
             state
@@ -228,7 +235,7 @@ async fn serve(addr: SocketAddr, state: Arc<AppState>) -> anyhow::Result<()> {
         }
     };
     let second = {
-        let mut rx = signals;
+        let mut rx = count_rx;
         async move {
             let _ = rx.wait_for(|&n| n >= 2).await;
         }
@@ -238,31 +245,56 @@ async fn serve(addr: SocketAddr, state: Arc<AppState>) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The signals that stop the service: SIGTERM and SIGINT (Ctrl-C). Made before the
+/// `listening` line is printed, so that a signal sent as soon as it is read is handled (not
+/// the default action, which would kill the process mid-drain).
+struct Signals {
+    #[cfg(unix)]
+    term: Option<tokio::signal::unix::Signal>,
+    #[cfg(unix)]
+    int: Option<tokio::signal::unix::Signal>,
+}
+
+impl Signals {
+    fn install() -> Self {
+        #[cfg(unix)]
+        {
+            use tokio::signal::unix::{signal, SignalKind};
+            Signals {
+                term: signal(SignalKind::terminate()).ok(),
+                int: signal(SignalKind::interrupt()).ok(),
+            }
+        }
+        #[cfg(not(unix))]
+        Signals {}
+    }
+}
+
+#[cfg(unix)]
+async fn recv_opt(s: &mut Option<tokio::signal::unix::Signal>) {
+    match s.as_mut() {
+        Some(s) => {
+            s.recv().await;
+        }
+        None => std::future::pending::<()>().await,
+    }
+}
+
 /// Counts SIGTERM and Ctrl-C: the first starts the shutdown (from then /readyz says 503), a
 /// second ends the drain at once.
-async fn count_signals(tx: tokio::sync::watch::Sender<u32>) {
-    #[cfg(unix)]
-    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+async fn count_signals(mut signals: Signals, tx: tokio::sync::watch::Sender<u32>) {
     loop {
-        let ctrl_c = async {
+        #[cfg(unix)]
+        tokio::select! {
+            () = recv_opt(&mut signals.term) => {},
+            () = recv_opt(&mut signals.int) => {},
+        }
+        #[cfg(not(unix))]
+        {
+            let _ = &mut signals;
             if tokio::signal::ctrl_c().await.is_err() {
                 std::future::pending::<()>().await;
             }
-        };
-        #[cfg(unix)]
-        let term_recv = async {
-            match term.as_mut() {
-                Some(s) => {
-                    s.recv().await;
-                }
-                None => std::future::pending::<()>().await,
-            }
-        };
-        #[cfg(not(unix))]
-        let term_recv = std::future::pending::<()>();
-        tokio::select! {
-            () = ctrl_c => {},
-            () = term_recv => {},
         }
         tx.send_modify(|n| *n += 1);
     }

@@ -198,7 +198,7 @@ async fn connection(State(s): State<Arc<AppState>>, req: Request, next: Next) ->
     let req = Request::from_parts(parts, Body::new(SharedBody(slot.clone())));
     let mut r = next.run(req).await;
     let rest = slot.lock().unwrap_or_else(|p| p.into_inner()).take();
-    if let Some(rest) = rest {
+    if let Some(rest) = rest.filter(|b| !hyper::body::Body::is_end_stream(b)) {
         if declared.is_some_and(|n| n > DRAIN_BYTES) {
             r.headers_mut()
                 .insert(header::CONNECTION, HeaderValue::from_static("close"));
@@ -298,7 +298,10 @@ fn body_too_large(limit: usize) -> ApiError {
     )
 }
 
-/// Reads the body, refusing more than `limit` bytes with 413 (and `Connection: close`).
+/// Reads the body, refusing more than `limit` bytes with 413 (and `Connection: close`). An
+/// oversized body is read and thrown away up to 8 MiB past the limit before the 413 is sent,
+/// so that an ordinary client, still sending, reads the answer instead of a connection reset;
+/// one declared larger gets the 413 at once.
 async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> ApiResult<axum::body::Bytes> {
     use http_body_util::BodyExt;
     let too_large = || body_too_large(limit);
@@ -794,6 +797,12 @@ async fn put_camera(
         }
     }
     let limit = (omniwarp::io::ocamcalib::MAX_FILE_BYTES as usize).min(s.limits.max_body_bytes);
+    // At most MAX_PUTS bodies in memory; the others wait their turn (within the time limit).
+    let _permit = s
+        .puts
+        .acquire()
+        .await
+        .map_err(|_| ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "shutting down"))?;
     let bytes = read_body(&headers, body, limit).await?;
     let text = String::from_utf8(bytes.to_vec()).map_err(|e| {
         ApiError::bad(format!(
