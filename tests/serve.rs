@@ -1777,3 +1777,39 @@ fn sigterm_drains_then_exits_despite_a_half_sent_head() -> TestResult {
     eprintln!("exited {took:?} after SIGTERM (drain 1.5 s, header timeout 10 s)");
     Ok(())
 }
+
+#[test]
+fn reaping_never_cuts_an_answer_short() -> TestResult {
+    // Item 4: a connection whose answer is still being written (here a 16 MB LUT its client
+    // does not read yet) is not idle: at the limit, a new connection is refused rather than
+    // the answer cut short.
+    let dir = tmp_dir("noreap");
+    let s = Server::start(&dir, &["--max-connections", "1"])?;
+    expect(
+        s.put_camera("cam", &small_calib(0.0)?)?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    // The PUT's keep-alive connection is idle: the raw one below closes it.
+    use std::io::{Read, Write};
+    let mut a = connect(&s)?;
+    a.write_all(b"POST /v1/cameras/cam/lut?size=2000x1000 HTTP/1.1\r\nHost: x\r\n\r\n")?;
+    // Let the answer fill the socket buffers.
+    std::thread::sleep(Duration::from_millis(1500));
+    let mut b = connect(&s)?;
+    b.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")?;
+    let (status, head, body) = read_response(&mut b)?;
+    let msg = json_error(&head, &body)?;
+    if status != 503 || !msg.contains("too many connections") {
+        return Err(format!("the second connection got {status} {msg:?}").into());
+    }
+    let (status, _, lut) = read_response(&mut a)?;
+    // 2000 x 1000 x 2 float32 and the .npy header.
+    if status != 200 || lut.len() < 16_000_000 {
+        return Err(format!("the LUT: {status}, {} bytes", lut.len()).into());
+    }
+    let mut rest = Vec::new();
+    a.set_read_timeout(Some(Duration::from_millis(200)))?;
+    let _ = a.read_to_end(&mut rest);
+    Ok(())
+}

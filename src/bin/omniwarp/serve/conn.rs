@@ -428,10 +428,6 @@ async fn run_conn(stream: TcpStream, st: Arc<ConnState>, app: Router, reg: Arc<R
     let conn = builder.serve_connection(io, svc);
     let mut conn = std::pin::pin!(conn);
     let mut closing = false;
-    // When a connection asked to close has nothing in flight, it is dropped a moment later
-    // (the last answer's bytes may still be leaving hyper's buffer; a half-sent head is not
-    // waited for).
-    let mut drop_at: Option<tokio::time::Instant> = None;
     loop {
         let idle_deadline = if !closing && st.is_idle() && st.served.load(Ordering::SeqCst) > 0 {
             let since = st.idle_since_ms.load(Ordering::SeqCst);
@@ -440,8 +436,12 @@ async fn run_conn(stream: TcpStream, st: Arc<ConnState>, app: Router, reg: Arc<R
         } else {
             None
         };
-        let idle = sleep_until_opt(idle_deadline);
-        let dropping = sleep_until_opt(drop_at);
+        let idle = async move {
+            match idle_deadline {
+                Some(t) => tokio::time::sleep_until(t).await,
+                None => std::future::pending().await,
+            }
+        };
         tokio::select! {
             r = conn.as_mut() => {
                 if let Err(e) = r {
@@ -450,18 +450,17 @@ async fn run_conn(stream: TcpStream, st: Arc<ConnState>, app: Router, reg: Arc<R
                 return;
             }
             () = st.wake.notified() => {
-                if st.force.load(Ordering::SeqCst) {
+                let stop = st.stop.load(Ordering::SeqCst);
+                // Idle means nothing is in flight and the last answer has left: a connection
+                // between requests, or one still sending its head, is dropped at once.
+                if st.force.load(Ordering::SeqCst) || (stop && st.is_idle()) {
                     st.killed.store(true, Ordering::SeqCst);
                     return;
                 }
-                if st.stop.load(Ordering::SeqCst) && !closing {
-                    // Hyper closes an idle keep-alive connection at once, and a busy one
-                    // after its answer.
+                if stop && !closing {
+                    // Busy: hyper closes it after the answer.
                     conn.as_mut().graceful_shutdown();
                     closing = true;
-                }
-                if closing && drop_at.is_none() && st.is_idle() {
-                    drop_at = Some(tokio::time::Instant::now() + CLOSE_GRACE);
                 }
             }
             () = idle => {
@@ -470,24 +469,7 @@ async fn run_conn(stream: TcpStream, st: Arc<ConnState>, app: Router, reg: Arc<R
                     return;
                 }
             }
-            () = dropping => {
-                if st.is_idle() {
-                    st.killed.store(true, Ordering::SeqCst);
-                    return;
-                }
-                drop_at = None;
-            }
         }
-    }
-}
-
-/// How long a connection asked to close, with nothing in flight, is given to flush.
-const CLOSE_GRACE: Duration = Duration::from_millis(50);
-
-async fn sleep_until_opt(t: Option<tokio::time::Instant>) {
-    match t {
-        Some(t) => tokio::time::sleep_until(t).await,
-        None => std::future::pending().await,
     }
 }
 
