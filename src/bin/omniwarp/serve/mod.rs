@@ -50,7 +50,8 @@ pub struct ServeArgs {
     /// Worker threads running backend jobs (decode, LUT, remap, encode).
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..=256))]
     workers: u16,
-    /// Jobs that may wait for a worker; beyond that a request gets 503 with Retry-After.
+    /// Requests that may wait for a worker (uploading or queued) beside the running ones;
+    /// beyond that a request gets 503 with Retry-After, before its body is read.
     #[arg(long, default_value_t = 16)]
     queue: usize,
     /// Largest request body in bytes (413 beyond).
