@@ -5,8 +5,8 @@
 //!   the previous response (hyper's header read timeout): a slow or silent client is closed.
 //! - A keep-alive connection idle longer than `--keep-alive-ms` after a response is closed.
 //! - At most `--max-connections` are open. A new one over the limit first closes the longest
-//!   idle connection (no request in flight: between requests or still sending its head); when
-//!   every one is busy it gets a JSON 503 and is closed. When the process runs out of file
+//!   idle connection (no request in flight and its last answer flushed: between requests, or
+//!   still sending its head); when every one is busy it gets a JSON 503 and is closed. When the process runs out of file
 //!   descriptors, idle connections are closed the same way before accepting again.
 //! - Errors hyper answers itself (400 malformed request or framing, 414, 431) get a JSON body
 //!   like every other error (see [`ConnIo`]).
