@@ -104,9 +104,7 @@ pub fn parse_header(bytes: &[u8], what: &Path) -> Result<NpyHeader> {
         p.ws();
         match key.as_str() {
             "descr" if descr.is_none() => descr = Some(p.string().map_err(bad)?),
-            "fortran_order" if fortran.is_none() => {
-                fortran = Some(p.boolean().map_err(bad)?)
-            }
+            "fortran_order" if fortran.is_none() => fortran = Some(p.boolean().map_err(bad)?),
             "shape" if shape.is_none() => shape = Some(p.tuple().map_err(bad)?),
             k => {
                 return Err(bad(format!(

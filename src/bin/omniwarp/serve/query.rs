@@ -190,4 +190,63 @@ mod tests {
         }
         Ok(())
     }
+
+    /// Cases of the query-string fuzz in CI (`OMNIWARP_FUZZ_CASES` overrides).
+    const FUZZ_CASES: u32 = 10_000;
+
+    fn value() -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::prelude::*;
+        prop_oneof![
+            Just("nan".to_string()),
+            Just("inf".to_string()),
+            Just("-inf".to_string()),
+            Just("0".to_string()),
+            Just("-5".to_string()),
+            Just("1e308".to_string()),
+            Just("64x48".to_string()),
+            Just("65536x65536".to_string()),
+            Just("cylindrical".to_string()),
+            Just("equirect".to_string()),
+            Just("panoramic".to_string()),
+            "-?[0-9]{0,4}(\\.[0-9]{0,3})?",
+            "[-0-9.,xeE]{0,12}",
+            any::<String>().prop_map(|s| s.chars().take(40).collect()),
+        ]
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::test_runner::Config {
+            cases: std::env::var("OMNIWARP_FUZZ_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(FUZZ_CASES),
+            ..Default::default()
+        })]
+
+        /// Random queries: parsed or refused with a message, never a panic; a query that
+        /// parses gives views the library accepts, or a usage error.
+        #[test]
+        fn random_queries_never_panic(
+            q in proptest::collection::vec(
+                (proptest::sample::select(
+                    VIEW_KEYS.iter().chain(&SAMPLE_KEYS).copied()
+                        .chain(["allow_truncated", "bogus", "mask_out"]).collect::<Vec<_>>()
+                ), value()),
+                0..6,
+            )
+        ) {
+            let pairs: Vec<(String, String)> =
+                q.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+            let model = omniwarp::assets::sample_model();
+            match undistort(&pairs) {
+                Ok(u) => {
+                    let _ = u.sample.options();
+                    if let Ok(views) = u.view.views(&model) {
+                        for (_, v) in views {
+                            proptest::prop_assert!(v.validate().is_ok());
+                        }
+                    }
+                }
+                Err(e) => proptest::prop_assert!(!e.is_empty()),
+            }
+            let _ = lut(&pairs);
+        }
+    }
 }
