@@ -219,28 +219,43 @@ fn finite() -> impl Strategy<Value = f64> {
     prop_oneof![
         -1e6..1e6f64,
         (-1e-3..1e-3f64),
-        any::<f64>().prop_filter("finite", |v| v.is_finite()),
+        // Any bit pattern of a magnitude a lens coefficient can have (subnormals included).
+        any::<f64>().prop_filter("finite, < 1e20", |v| v.abs() < 1e20),
     ]
 }
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(1000))]
 
-    /// Full precision: every f64 survives the text form bit for bit.
+    /// Full precision: every f64 of a valid model survives the text form bit for bit; a model
+    /// the library finds implausible (centre far outside, terms beyond 1e30) is refused by the
+    /// parser with one line naming the source, never accepted.
     #[test]
     fn write_then_parse_is_the_identity(
         a0 in -1e4..-1e-3f64,
         ss_rest in prop::collection::vec(finite(), 0..8),
         invpol in prop::collection::vec(finite(), 1..40),
-        xc in finite(), yc in finite(),
+        row_frac in -1.0..2.0f64, col_frac in -1.0..2.0f64,
         c in 0.5..2.0f64, d in -0.1..0.1f64, e in -0.1..0.1f64,
         height in 1u32..20000, width in 1u32..20000,
     ) {
         let mut ss = vec![a0];
-        ss.extend(ss_rest);
+        // Coefficient k of ss in units of the image's size, so that most models are lenses.
+        let size = f64::from(height.max(width));
+        ss.extend(ss_rest.iter().zip(1..).map(|(v, k)| v / size.powi(k)));
+        let (xc, yc) = (row_frac * f64::from(height), col_frac * f64::from(width));
         let m = OcamModel { ss, invpol, xc, yc, c, d, e, height, width };
-        let back = parse_str(&to_string(&m), "roundtrip").map_err(|e| TestCaseError::fail(e.to_string()))?;
-        prop_assert_eq!(back, m);
+        let text = to_string(&m);
+        match m.validate() {
+            Ok(()) => {
+                let back = parse_str(&text, "roundtrip").map_err(|e| TestCaseError::fail(e.to_string()))?;
+                prop_assert_eq!(back, m);
+            }
+            Err(_) => {
+                let err = parse_str(&text, "roundtrip").expect_err("an invalid model").to_string();
+                prop_assert!(err.starts_with("roundtrip") && !err.contains('\n'), "{}", err);
+            }
+        }
     }
 }
 
