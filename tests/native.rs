@@ -348,7 +348,12 @@ fn native_undistort_matches_the_twin() -> TestResult {
             (Interp::Bicubic, Border::Reflect),
             (Interp::Nearest, Border::Transparent),
         ] {
-            let o = opts(src.format, interp, border);
+            // The library's entry points take only fills the format can hold (the engines'
+            // own clamping of odd fills is tested through remap above).
+            let o = SampleOptions {
+                fill: [37.0, 128.0, 255.0, 0.0],
+                ..opts(src.format, interp, border)
+            };
             let what = format!("undistort {name} {interp:?} {border:?}");
             let nat = Backend::Native.undistort(&m, &view, Projection::Invpol, &src, &o)?;
             let cpu = Backend::Cpu.undistort(&m, &view, Projection::Invpol, &src, &o)?;
