@@ -31,7 +31,6 @@ impl Backend<'_> {
 
     /// The remap LUT of `view`: for every output pixel, the fisheye (col, row) it shows.
     pub fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
-        view.validate()?;
         match self {
             Backend::Gpu(ctx) => crate::gpu::lut::lut(ctx, model, view, projection),
             Backend::Cpu => crate::cpu::lut(model, view, projection),
@@ -67,7 +66,6 @@ impl Backend<'_> {
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
         opts.validate(src.format)?;
-        view.validate()?;
         match self {
             Backend::Gpu(ctx) => {
                 crate::gpu::undistort::undistort(ctx, model, view, projection, src, opts, None)

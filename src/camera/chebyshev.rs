@@ -33,13 +33,20 @@ pub struct InvpolChebyshev {
 impl InvpolChebyshev {
     /// The series of `model.invpol` over `[0, min(pi, largest off-axis angle + margin)]`.
     pub fn new(model: &OcamModel) -> Self {
-        let lens = model.field_of_view().max_off_axis_deg.to_radians();
+        Self::for_lens(
+            &model.invpol,
+            model.field_of_view().max_off_axis_deg.to_radians(),
+        )
+    }
+
+    /// As [`new`](Self::new) for a lens whose largest off-axis angle (radians) is known.
+    pub fn for_lens(invpol: &[f64], lens: f64) -> Self {
         let phi_max = if lens.is_finite() && lens > 0.0 {
             (lens + DOMAIN_MARGIN_RAD).min(std::f64::consts::PI)
         } else {
             std::f64::consts::PI
         };
-        Self::over(&model.invpol, phi_max)
+        Self::over(invpol, phi_max)
     }
 
     /// The series of the polynomial `invpol` (ascending powers of theta) over `[0, phi_max]`.

@@ -57,7 +57,8 @@ impl OcamParams {
     /// The f32 parameters of a (validated) model.
     pub fn new(m: &OcamModel) -> Self {
         let rho_scale = m.max_radius().max(1.0);
-        let cheb = InvpolChebyshev::new(m);
+        let max_off_axis = m.field_of_view().max_off_axis_deg.to_radians();
+        let cheb = InvpolChebyshev::for_lens(&m.invpol, max_off_axis);
         OcamParams {
             centre: [m.xc as f32, m.yc as f32],
             inv_det: (1.0 / (m.c - m.d * m.e)) as f32,
@@ -67,7 +68,7 @@ impl OcamParams {
             n_ss: m.ss.len() as u32,
             n_invpol: cheb.coeffs.len() as u32,
             rho_scale: rho_scale as f32,
-            max_off_axis: m.field_of_view().max_off_axis_deg.to_radians() as f32,
+            max_off_axis: max_off_axis as f32,
             invpol_scale: cheb.scale as f32,
             _pad: 0.0,
             ss: pack(m.ss.iter().zip(0..).map(|(a, k)| a * rho_scale.powi(k))),

@@ -296,10 +296,15 @@ pub fn write(img: &ImageBuf, path: impl AsRef<Path>) -> Result<()> {
     write_as(img, path, FileLayout::AsIs)
 }
 
+/// The bytes [`write_as`] would write to `path`: the format of its extension, in `layout`.
+pub fn encode_for_path(img: &ImageBuf, path: &Path, layout: FileLayout) -> Result<Vec<u8>> {
+    encode_as(img, format_for(path)?, path, layout)
+}
+
 /// [`write`] in a file layout (see [`encode_as`]).
 pub fn write_as(img: &ImageBuf, path: impl AsRef<Path>, layout: FileLayout) -> Result<()> {
     let path = path.as_ref();
-    let bytes = encode_as(img, format_for(path)?, path, layout)?;
+    let bytes = encode_for_path(img, path, layout)?;
     crate::io::atomic_write(path, |mut f| {
         use std::io::Write;
         f.write_all(&bytes)

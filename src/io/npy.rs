@@ -109,7 +109,7 @@ pub fn parse_header(bytes: &[u8], what: &Path) -> Result<NpyHeader> {
             k => {
                 return Err(bad(format!(
                     "unexpected or repeated header key {:?}",
-                    clip(k)
+                    crate::error::clip(k)
                 )))
             }
         }
@@ -135,10 +135,6 @@ pub fn parse_header(bytes: &[u8], what: &Path) -> Result<NpyHeader> {
             "header lacks one of 'descr', 'fortran_order', 'shape'".into()
         )),
     }
-}
-
-fn clip(s: &str) -> String {
-    crate::error::clip(s)
 }
 
 /// A one-pass reader of the few Python literals a `.npy` header holds.
@@ -267,7 +263,10 @@ pub fn read_lut(path: impl AsRef<Path>) -> Result<RemapLut> {
         other => {
             return Err(npy_err(
                 path,
-                format!("dtype {}, expected float32 (<f4) or float64", clip(other)),
+                format!(
+                    "dtype {}, expected float32 (<f4) or float64",
+                    crate::error::clip(other)
+                ),
             ))
         }
     };

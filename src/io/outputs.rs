@@ -100,10 +100,18 @@ impl Staged {
         Self::default()
     }
 
-    /// Writes `bytes` to a temporary file beside `path` (synced to disk).
+    /// Writes `bytes` to a temporary file beside `path`.
     pub fn add(&mut self, path: impl AsRef<Path>, bytes: &[u8]) -> Result<()> {
         use std::io::Write;
-        let path = path.as_ref();
+        self.add_with(path.as_ref(), |mut f| f.write_all(bytes))
+    }
+
+    /// Lets `write` fill a temporary file beside `path`.
+    pub fn add_with(
+        &mut self,
+        path: &Path,
+        write: impl FnOnce(std::fs::File) -> std::io::Result<()>,
+    ) -> Result<()> {
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -113,11 +121,7 @@ impl Staged {
             std::process::id(),
             self.files.len()
         ));
-        let result = std::fs::File::create(&tmp).and_then(|mut f| {
-            f.write_all(bytes)?;
-            f.sync_all()
-        });
-        if let Err(error) = result {
+        if let Err(error) = std::fs::File::create(&tmp).and_then(write) {
             let _ = std::fs::remove_file(&tmp);
             return Err(Error::Io {
                 path: path.to_path_buf(),

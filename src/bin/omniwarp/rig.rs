@@ -251,7 +251,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         .with_context(|| format!("rendering {}", a.rig.display()))?;
     let mut staged = omniwarp::io::outputs::Staged::new();
     let encode = |img: &omniwarp::ImageBuf, path: &std::path::Path| {
-        omniwarp::io::image::encode(img, omniwarp::io::image::format_for(path)?, path)
+        omniwarp::io::image::encode_for_path(img, path, omniwarp::io::image::FileLayout::AsIs)
     };
     staged.add(&a.output, &encode(&out.image, &a.output)?)?;
     if let Some(path) = &a.mask_out {

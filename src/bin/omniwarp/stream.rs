@@ -184,10 +184,7 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     let mut config = FrameLoopConfig::new(&model, &view, format);
     config.projection = a.view.projection();
     config.sample = a.sample.options()?;
-    config
-        .sample
-        .validate(format)
-        .map_err(|e| crate::UsageError(format!("--fill: {e}")))?;
+    crate::warp::check_fill(&config.sample, format)?;
     config.depth = a.depth;
     config.mode = match a.mode {
         ModeArg::Fused => LoopMode::Fused,

@@ -533,8 +533,11 @@ impl ViewArgs {
         if let Some(path) = &self.mask_out {
             for (name, _, lut) in views {
                 let out = suffixed(path, name.as_deref());
-                let format = omniwarp::io::image::format_for(&out)?;
-                let bytes = omniwarp::io::image::encode(&mask(model, lut)?, format, &out)?;
+                let bytes = omniwarp::io::image::encode_for_path(
+                    &mask(model, lut)?,
+                    &out,
+                    omniwarp::io::image::FileLayout::AsIs,
+                )?;
                 staged.add(&out, &bytes)?;
             }
         }

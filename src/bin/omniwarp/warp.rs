@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use omniwarp::image::{Border, ImageBuf, Interp, SampleOptions};
+use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::{Decoded, ReadOptions};
 use omniwarp::{Backend, Projection};
 
@@ -295,9 +295,10 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     })
 }
 
-/// `--fill` against the image's format (a whole number within its range): a usage error.
-pub fn check_fill(opts: &SampleOptions, src: &ImageBuf) -> anyhow::Result<()> {
-    opts.validate(src.format)
+/// `--fill` against the pixel format it will be written in (a whole number within its range):
+/// a usage error.
+pub fn check_fill(opts: &SampleOptions, format: PixelFormat) -> anyhow::Result<()> {
+    opts.validate(format)
         .map_err(|e| usage(format!("--fill: {e}")))
 }
 
@@ -419,7 +420,7 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
         &[(input, "input image"), (&a.calib, "calibration")],
     )?;
     let src = batch::read_for(input, &model, &a.calib, &read_options(a.allow_truncated))?;
-    check_fill(&opts, &src.image)?;
+    check_fill(&opts, src.image.format)?;
     let projection: Projection = a.view.projection();
     let side_outputs = a.view.wants_side_outputs();
     with_backend(a.backend, |b| {
@@ -428,12 +429,7 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
         for (name, view) in &views {
             let out = b.undistort(&model, view, projection, &src.image, &opts)?;
             let path = suffixed(&output, name.as_deref());
-            let bytes = omniwarp::io::image::encode_as(
-                &out,
-                omniwarp::io::image::format_for(&path)?,
-                &path,
-                src.layout,
-            )?;
+            let bytes = omniwarp::io::image::encode_for_path(&out, &path, src.layout)?;
             staged.add(&path, &bytes)?;
             if side_outputs {
                 luts.push(b.lut(&model, view, projection)?);
@@ -460,7 +456,7 @@ pub fn remap(a: RemapArgs) -> anyhow::Result<()> {
     )?;
     let lut = omniwarp::io::npy::read_lut(&a.lut)?;
     let src = read_image(&a.input, &read_options(a.allow_truncated))?;
-    check_fill(&opts, &src.image)?;
+    check_fill(&opts, src.image.format)?;
     let out = with_backend(a.backend, |b| Ok(b.remap(&src.image, &lut, &opts, None)?))?;
     omniwarp::io::image::write_as(&out, &a.output, src.layout)?;
     Ok(())
