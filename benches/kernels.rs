@@ -12,7 +12,7 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use omniwarp::gpu::{GpuContext, GpuOptions};
 use omniwarp::image::{Interp, SampleOptions};
-use omniwarp::{Backend, ImageBuf, OcamModel, PixelFormat, Projection, View, SO3};
+use omniwarp::{Engine, ImageBuf, OcamModel, PixelFormat, Projection, View, SO3};
 
 fn model(w: u32, h: u32) -> OcamModel {
     let s = omniwarp::assets::sample_model();
@@ -41,10 +41,12 @@ fn noise(w: u32, h: u32, format: PixelFormat) -> ImageBuf {
 type Workload<'a> = (String, Box<dyn Fn() + 'a>);
 
 fn bench(c: &mut Criterion) {
-    let ctx = GpuContext::new(&GpuOptions::default()).ok();
-    let mut backends = vec![("native", Backend::Native)];
+    let ctx = GpuContext::new(&GpuOptions::default())
+        .ok()
+        .map(std::sync::Arc::new);
+    let mut backends = vec![("native", Engine::Native)];
     if let Some(ctx) = &ctx {
-        backends.push(("gpu", Backend::Gpu(ctx)));
+        backends.push(("gpu", Engine::Gpu(ctx.clone())));
     }
     for (w, h) in [(1920u32, 1080u32), (3840, 2160)] {
         let m = model(w, h);
@@ -85,7 +87,7 @@ fn bench(c: &mut Criterion) {
                     drop(out.expect("undistort"))
                 }),
             ));
-            if let Backend::Gpu(ctx) = b {
+            if let Engine::Gpu(ctx) = b {
                 work.push((
                     "unproject".into(),
                     Box::new(move || {
@@ -96,7 +98,7 @@ fn bench(c: &mut Criterion) {
             }
             for (workload, f) in &work {
                 g.bench_function(BenchmarkId::new(workload, name), |bn| bn.iter(f));
-                if let Backend::Gpu(ctx) = b {
+                if let Engine::Gpu(ctx) = b {
                     let id = BenchmarkId::new(format!("{workload} [gpu time]"), name);
                     g.bench_function(id, |bn| bn.iter_custom(|iters| gpu_time(ctx, iters, f)));
                 }

@@ -15,7 +15,7 @@ use omniwarp::gpu::{GpuContext, GpuOptions};
 use omniwarp::image::{ImageBuf, PixelFormat};
 use omniwarp::realtime::{FrameLoop, FrameLoopConfig, LoopMode};
 use omniwarp::view::rotation_from_ypr;
-use omniwarp::{Backend, OcamModel, Pinhole, View};
+use omniwarp::{Engine, OcamModel, Pinhole, View};
 
 /// Frames not timed at the start of each run.
 const WARMUP: usize = 2;
@@ -56,7 +56,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sizes = arg("--sizes").unwrap_or_else(|| "1920x1080,3840x2160".into());
     let backends = arg("--backends").unwrap_or_else(|| "gpu,native".into());
     let gpu = if backends.contains("gpu") {
-        Some(GpuContext::new(&GpuOptions::default())?)
+        Some(std::sync::Arc::new(
+            GpuContext::new(&GpuOptions::default())?,
+        ))
     } else {
         None
     };
@@ -73,12 +75,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let src = noise(w, h)?;
         let view = View::pinhole(Pinhole::from_hfov(w, h, 90f64.to_radians())?, w, h)?;
-        let mut list: Vec<Backend<'_>> = vec![];
+        let mut list: Vec<Engine> = vec![];
         if let Some(ctx) = &gpu {
-            list.push(Backend::Gpu(ctx));
+            list.push(Engine::Gpu(ctx.clone()));
         }
         if backends.contains("native") {
-            list.push(Backend::Native);
+            list.push(Engine::Native);
         }
         for backend in list {
             for mode in [LoopMode::Fused, LoopMode::Lut] {
@@ -87,7 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 config.depth = depth;
                 let pose = |k: usize| rotation_from_ypr((k as f64 * 0.5).to_radians(), 0.1, 0.0);
                 // The frame loop, frames overlapping up to `depth`.
-                let mut fl = FrameLoop::new(backend, &config)?;
+                let mut fl = FrameLoop::new(&backend, &config)?;
                 let mut t0 = Instant::now();
                 for k in 0..WARMUP + frames {
                     if k == WARMUP {
@@ -126,8 +128,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     };
                 }
                 let once = frames as f64 / t1.elapsed().as_secs_f64();
-                let name = match backend {
-                    Backend::Gpu(ctx) => ctx.adapter().name.clone(),
+                let name = match &backend {
+                    Engine::Gpu(ctx) => ctx.adapter().name.clone(),
                     other => other.name(),
                 };
                 println!("| {w}x{h} | {name} | {mode:?} | {looped:.2} | {once:.2} |");

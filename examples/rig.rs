@@ -8,9 +8,8 @@
 use std::path::Path;
 use std::time::Instant;
 
-use omniwarp::gpu::GpuContext;
 use omniwarp::rig::{OutputSurface, RigOptions};
-use omniwarp::Backend;
+use omniwarp::Engine;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/synthetic_rig");
@@ -21,10 +20,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .map(|c| omniwarp::io::image::read(dir.join(format!("{}.png", c.name))))
         .collect::<Result<Vec<_>, _>>()?;
-    let gpu = GpuContext::new(&Default::default())
-        .map_err(|e| println!("no GPU ({e}); using the native CPU backend"))
-        .ok();
-    let backend = gpu.as_ref().map_or(Backend::Native, Backend::Gpu);
+    let backend = Engine::gpu().unwrap_or_else(|e| {
+        println!("no GPU ({e}); using the native CPU backend");
+        Engine::Native
+    });
     println!("backend: {}", backend.name());
     for c in &rig.cameras {
         let p = c.pose.camera_centre_in_vehicle();

@@ -5,8 +5,7 @@
 
 use std::time::Instant;
 
-use omniwarp::gpu::GpuContext;
-use omniwarp::{Backend, Pinhole, Projection, SampleOptions, View};
+use omniwarp::{Engine, Pinhole, Projection, SampleOptions, View};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = omniwarp::assets::sample_model();
@@ -18,10 +17,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         model.field_of_view().horizontal_deg
     );
 
-    let gpu = GpuContext::new(&Default::default())
-        .map_err(|e| println!("no GPU ({e}); using the native CPU backend"))
-        .ok();
-    let backend = gpu.as_ref().map_or(Backend::Native, Backend::Gpu);
+    let backend = Engine::gpu().unwrap_or_else(|e| {
+        println!("no GPU ({e}); using the native CPU backend");
+        Engine::Native
+    });
     println!("backend: {}", backend.name());
 
     // A forward-looking virtual pinhole camera, 100° across, square pixels, centred.

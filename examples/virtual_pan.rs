@@ -9,9 +9,8 @@
 
 use std::time::Instant;
 
-use omniwarp::gpu::GpuContext;
 use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, PosePath};
-use omniwarp::{Backend, Pinhole, Projection, View};
+use omniwarp::{Engine, Pinhole, Projection, View};
 
 /// Frames rendered, at FPS frames per second of path time.
 const FRAMES: u64 = 24;
@@ -28,10 +27,10 @@ t,yaw,pitch,roll
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = omniwarp::assets::sample_model();
     let photo = omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "sample")?;
-    let gpu = GpuContext::new(&Default::default())
-        .map_err(|e| println!("no GPU ({e}); using the native CPU backend"))
-        .ok();
-    let backend = gpu.as_ref().map_or(Backend::Native, Backend::Gpu);
+    let backend = Engine::gpu().unwrap_or_else(|e| {
+        println!("no GPU ({e}); using the native CPU backend");
+        Engine::Native
+    });
     println!("backend: {}", backend.name());
 
     let (width, height) = (320, 240);
@@ -43,7 +42,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let path = PosePath::parse_csv(PATH_CSV, "<virtual_pan path>")?;
     let mut config = FrameLoopConfig::new(&model, &view, photo.format);
     config.projection = Projection::Exact;
-    let mut frames = FrameLoop::new(backend, &config)?;
+    let mut frames = FrameLoop::new(&backend, &config)?;
     let dir = std::path::Path::new("omniwarp-examples").join("pan");
     std::fs::create_dir_all(&dir)?;
 

@@ -9,7 +9,7 @@ use crate::view::{Projection, View};
 
 /// Where per-pixel work runs.
 #[derive(Debug, Clone, Copy)]
-pub enum Backend<'a> {
+pub(crate) enum Backend<'a> {
     /// The WGSL kernels on a wgpu device.
     Gpu(&'a GpuContext),
     /// The f64 CPU twin (the test oracle; no GPU needed).

@@ -19,9 +19,10 @@
 #![deny(missing_docs)]
 
 pub mod assets;
-pub mod backend;
+pub(crate) mod backend;
 pub mod camera;
 pub mod cpu;
+pub mod engine;
 pub mod error;
 pub mod fit;
 pub mod gpu;
@@ -33,8 +34,8 @@ pub mod realtime;
 pub mod rig;
 pub mod view;
 
-pub use backend::Backend;
 pub use camera::{OcamModel, Pinhole};
+pub use engine::{Engine, EngineChoice};
 pub use error::{Error, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 pub use lie::{Sim3, SE3, SO3};

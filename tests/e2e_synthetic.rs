@@ -5,7 +5,7 @@
 mod common;
 
 use omniwarp::image::{SampleOptions, NO_SOURCE};
-use omniwarp::{Backend, Pinhole, Projection, View, SO3};
+use omniwarp::{Engine, Pinhole, Projection, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -41,9 +41,9 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
         ("full sphere", View::full_sphere(1024, 512)?),
         ("cylindrical", View::cylindrical(3.2, Some(1.6), 800, 400)?),
     ];
-    let mut backends = vec![Backend::Cpu, Backend::Native];
-    if let Some(ctx) = common::gpu() {
-        backends.push(Backend::Gpu(ctx));
+    let mut backends = vec![Engine::Reference, Engine::Native];
+    if let Some(e) = common::gpu_engine() {
+        backends.push(e);
     }
     for (name, view) in views {
         let truth = common::render(view.width, view.height, |r, c| view.ray(r, c));
@@ -60,7 +60,7 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
         };
         // The comparison can fail: the scene rendered half a pixel off scores far lower.
         let shifted = common::render(view.width, view.height, |r, c| view.ray(r + 0.5, c));
-        let cpu = Backend::Cpu.undistort(
+        let cpu = Engine::Reference.undistort(
             &model,
             &view,
             Projection::Exact,

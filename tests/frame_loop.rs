@@ -10,7 +10,7 @@ use omniwarp::image::{Border, ImageBuf, Interp, PixelFormat, SampleOptions};
 use omniwarp::lie::CameraPose;
 use omniwarp::realtime::{Extrinsics, FrameLoop, FrameLoopConfig, LoopMode, MAX_DEPTH};
 use omniwarp::view::rotation_from_ypr;
-use omniwarp::{Backend, OcamModel, Pinhole, Projection, View, SE3, SO3};
+use omniwarp::{Engine, OcamModel, Pinhole, Projection, View, SE3, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -56,7 +56,7 @@ fn pose(k: usize) -> SO3 {
 
 /// The one-shot result of `view` on `backend` in `mode`.
 fn one_shot(
-    backend: Backend<'_>,
+    backend: &Engine,
     config: &FrameLoopConfig,
     view: &View,
     src: &ImageBuf,
@@ -139,14 +139,14 @@ fn configs(model: &OcamModel) -> omniwarp::Result<Vec<FrameLoopConfig>> {
 
 /// Runs FRAMES frames through a loop of each depth and checks every output against the
 /// one-shot of its pose, in order.
-fn check_backend(backend: Backend<'_>) -> TestResult {
+fn check_backend(backend: &Engine) -> TestResult {
     let model = model()?;
     for config in configs(&model)? {
         let frames: Vec<ImageBuf> = (0..FRAMES)
             .map(|k| frame(&model, k, config.format))
             .collect::<omniwarp::Result<_>>()?;
         let expected: Vec<ImageBuf> = (0..FRAMES)
-            .map(|k| one_shot(backend, &config, &config.view.rotated(pose(k)), &frames[k]))
+            .map(|k| one_shot(&backend, &config, &config.view.rotated(pose(k)), &frames[k]))
             .collect::<omniwarp::Result<_>>()?;
         // Consecutive frames differ (else order would not be tested).
         assert!(
@@ -196,25 +196,30 @@ fn check_backend(backend: Backend<'_>) -> TestResult {
 
 #[test]
 fn gpu_frames_equal_the_one_shot_in_order() -> TestResult {
-    let Some(ctx) = common::gpu() else {
+    let Some(_) = common::gpu() else {
         return Ok(());
     };
-    check_backend(Backend::Gpu(ctx))
+    check_backend(&common::gpu_engine().expect("gpu"))
 }
 
 #[test]
 fn native_frames_equal_the_one_shot_in_order() -> TestResult {
-    check_backend(Backend::Native)
+    check_backend(&Engine::Native)
 }
 
 #[test]
 fn cpu_frames_equal_the_one_shot() -> TestResult {
     let model = model()?;
     let config = &configs(&model)?[0];
-    let mut fl = FrameLoop::new(Backend::Cpu, config)?;
+    let mut fl = FrameLoop::new(&Engine::Reference, config)?;
     for k in 0..3 {
         let f = frame(&model, k, config.format)?;
-        let want = one_shot(Backend::Cpu, config, &config.view.rotated(pose(k)), &f)?;
+        let want = one_shot(
+            &Engine::Reference,
+            config,
+            &config.view.rotated(pose(k)),
+            &f,
+        )?;
         assert!(fl.process(&f, pose(k))? == want, "frame {k}");
     }
     Ok(())
@@ -226,14 +231,14 @@ fn no_gpu_object_is_created_after_the_first_frame() -> TestResult {
         return Ok(());
     }
     // A context of its own: other tests of this binary share `common::gpu()` concurrently.
-    let ctx = GpuContext::new(&GpuOptions::default())?;
+    let engine = Engine::from(GpuContext::new(&GpuOptions::default())?);
     let model = model()?;
     for config in configs(&model)? {
-        let mut fl = FrameLoop::new(Backend::Gpu(&ctx), &config)?;
+        let mut fl = FrameLoop::new(&engine, &config)?;
         let f = frame(&model, 0, config.format)?;
         let first = fl.process(&f, pose(0))?;
         fl.recycle(first);
-        let after_first = ctx.stats();
+        let after_first = engine.gpu_context().expect("gpu").stats();
         assert!(after_first.buffers_created > 0 && after_first.pipelines_compiled > 0);
         for k in 1..FRAMES {
             if let Some(out) = fl.submit(&f, pose(k))? {
@@ -244,7 +249,7 @@ fn no_gpu_object_is_created_after_the_first_frame() -> TestResult {
             fl.recycle(out.image);
         }
         assert_eq!(
-            ctx.stats(),
+            engine.gpu_context().expect("gpu").stats(),
             after_first,
             "{:?}: pipelines, buffers or bind groups were created after the first frame",
             config.mode
@@ -278,7 +283,7 @@ fn vehicle_extrinsics_compose_with_the_camera_pose() -> TestResult {
     assert!(r.angle_to(&want) < 1e-12, "got {r:?}, want {want:?}");
     // And the loop renders it as the camera-frame rotation.
     let f = frame(&model, 0, PixelFormat::Gray8)?;
-    let mut fl = FrameLoop::new(Backend::Native, &config)?;
+    let mut fl = FrameLoop::new(&Engine::Native, &config)?;
     let a = fl.process(&f, Extrinsics::Vehicle(virt))?;
     let b = fl.process(&f, Extrinsics::Camera(r))?;
     assert!(
@@ -294,12 +299,12 @@ fn bad_input_is_a_clear_error() -> TestResult {
     let view = View::perspective_sf(4.0, 32, 24)?;
     let mut config = FrameLoopConfig::new(&model, &view, PixelFormat::Rgb8);
     config.depth = 0;
-    let e = FrameLoop::new(Backend::Native, &config)
+    let e = FrameLoop::new(&Engine::Native, &config)
         .unwrap_err()
         .to_string();
     assert!(e.contains("depth"), "{e}");
     config.depth = 2;
-    let mut fl = FrameLoop::new(Backend::Native, &config)?;
+    let mut fl = FrameLoop::new(&Engine::Native, &config)?;
     let wrong = ImageBuf::new(100, 100, PixelFormat::Rgb8)?;
     let e = fl.submit(&wrong, SO3::identity()).unwrap_err().to_string();
     assert!(
@@ -312,7 +317,7 @@ fn bad_input_is_a_clear_error() -> TestResult {
             max_binding_bytes: Some(16 * 1024),
             ..Default::default()
         })?;
-        let e = FrameLoop::new(Backend::Gpu(&small), &config)
+        let e = FrameLoop::new(&Engine::from(small), &config)
             .unwrap_err()
             .to_string();
         assert!(
@@ -329,15 +334,15 @@ fn odd_frame_sizes_pad_the_upload() -> TestResult {
     let model = omniwarp::assets::sample_model().scaled(157.0 / 1600.0, 157, 157)?;
     let view = View::perspective_sf(3.0, 61, 37)?;
     let config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
-    let mut backends = vec![Backend::Native];
-    if let Some(ctx) = common::gpu() {
-        backends.push(Backend::Gpu(ctx));
+    let mut backends = vec![Engine::Native];
+    if let Some(e) = common::gpu_engine() {
+        backends.push(e);
     }
     for backend in backends {
-        let mut fl = FrameLoop::new(backend, &config)?;
+        let mut fl = FrameLoop::new(&backend, &config)?;
         for k in 0..4 {
             let f = frame(&model, k, PixelFormat::Gray8)?;
-            let want = one_shot(backend, &config, &view.rotated(pose(k)), &f)?;
+            let want = one_shot(&backend, &config, &view.rotated(pose(k)), &f)?;
             let got = fl.process(&f, pose(k))?;
             assert!(
                 got == want,

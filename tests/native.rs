@@ -7,7 +7,7 @@ mod common;
 
 use glam::DVec2;
 use omniwarp::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions, NO_SOURCE};
-use omniwarp::{Backend, Error, OcamModel, Pinhole, Projection, View, SO3};
+use omniwarp::{Engine, Error, OcamModel, Pinhole, Projection, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -355,8 +355,8 @@ fn native_undistort_matches_the_twin() -> TestResult {
                 ..opts(src.format, interp, border)
             };
             let what = format!("undistort {name} {interp:?} {border:?}");
-            let nat = Backend::Native.undistort(&m, &view, Projection::Invpol, &src, &o)?;
-            let cpu = Backend::Cpu.undistort(&m, &view, Projection::Invpol, &src, &o)?;
+            let nat = Engine::Native.undistort(&m, &view, Projection::Invpol, &src, &o)?;
+            let cpu = Engine::Reference.undistort(&m, &view, Projection::Invpol, &src, &o)?;
             if interp == Interp::Nearest {
                 let flips = nearest_flips(&what, &nat, &cpu, &m, &view, &src)?;
                 println!("{what}: {flips} pixels pick the neighbour across a boundary");

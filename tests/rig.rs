@@ -13,7 +13,7 @@ use glam::{DVec2, DVec3};
 use omniwarp::rig::{
     Birdseye, OutputSurface, Rig, RigOptions, RigRender, Surround, SurroundProjection,
 };
-use omniwarp::{Backend, ImageBuf, Projection, RigCamera};
+use omniwarp::{Engine, ImageBuf, Projection, RigCamera};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -43,10 +43,10 @@ const VISIBILITY_MISMATCH_FRACTION: f64 = 1e-3;
 /// out of PSNR (a camera's last pixels before its coverage ends; none where another overlaps).
 const MIN_WEIGHT_SUM: f32 = 1e-6;
 
-fn backends() -> Vec<Backend<'static>> {
-    let mut b = vec![Backend::Cpu, Backend::Native];
-    if let Some(ctx) = common::gpu() {
-        b.push(Backend::Gpu(ctx));
+fn backends() -> Vec<Engine> {
+    let mut b = vec![Engine::Reference, Engine::Native];
+    if let Some(e) = common::gpu_engine() {
+        b.push(e);
     }
     b
 }
@@ -156,7 +156,7 @@ fn birdseye_reproduces_the_ground_texture() -> TestResult {
         ("front camera pitched 3° more", wrong(0, turned)),
     ] {
         let out = omniwarp::rig::render(
-            &Backend::Native,
+            &Engine::Native,
             &rig,
             &surface,
             &images,
@@ -268,7 +268,7 @@ fn surround_reproduces_a_scene_on_the_projection_sphere() -> TestResult {
         radius: 3.0 * s.radius,
         ..*s
     });
-    let out = omniwarp::rig::render(&Backend::Native, &rig, &far, images, &Default::default())?;
+    let out = omniwarp::rig::render(&Engine::Native, &rig, &far, images, &Default::default())?;
     let (db, _) = covered_psnr(&out, truth);
     println!("surround {name} on a sphere 3x too large: PSNR {db:.2} dB");
     assert!(
@@ -370,13 +370,19 @@ fn render_rejects_bad_inputs() -> TestResult {
     let surface = OutputSurface::Birdseye(birdseye()?);
     let img = ImageBuf::new(model.width, model.height, omniwarp::PixelFormat::Rgb8)?;
     let three = vec![img.clone(); 3];
-    let e = omniwarp::rig::render(&Backend::Cpu, &rig, &surface, &three, &Default::default())
-        .unwrap_err();
+    let e = omniwarp::rig::render(
+        &Engine::Reference,
+        &rig,
+        &surface,
+        &three,
+        &Default::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("3 images for 4 cameras"), "{e}");
     let mut wrong_size = vec![img.clone(); 4];
     wrong_size[2] = ImageBuf::new(10, 10, omniwarp::PixelFormat::Rgb8)?;
     let e = omniwarp::rig::render(
-        &Backend::Cpu,
+        &Engine::Reference,
         &rig,
         &surface,
         &wrong_size,
@@ -386,8 +392,14 @@ fn render_rejects_bad_inputs() -> TestResult {
     assert!(e.to_string().contains("camera `rear` is 10x10"), "{e}");
     let mut mixed = vec![img; 4];
     mixed[1] = ImageBuf::new(model.width, model.height, omniwarp::PixelFormat::Gray8)?;
-    let e = omniwarp::rig::render(&Backend::Cpu, &rig, &surface, &mixed, &Default::default())
-        .unwrap_err();
+    let e = omniwarp::rig::render(
+        &Engine::Reference,
+        &rig,
+        &surface,
+        &mixed,
+        &Default::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("camera `left` is Gray8"), "{e}");
     Ok(())
 }
@@ -433,7 +445,7 @@ fn the_bundled_rig_has_the_synthetic_poses_and_reproduces_its_ground() -> TestRe
     let truth = rig_scene::render_ground_truth(b.x, b.y, b.width, b.height);
     let surface = OutputSurface::Birdseye(b);
     let out = omniwarp::rig::render(
-        &Backend::Native,
+        &Engine::Native,
         &rig,
         &surface,
         &images,

@@ -386,3 +386,38 @@ impl GpuContext {
             .map_err(|e| Error::Gpu(format!("waiting for the device: {e}")))
     }
 }
+
+/// Points Mesa's drivers at a private runtime directory when `XDG_RUNTIME_DIR` is unset or
+/// unusable, so that they do not print `error: XDG_RUNTIME_DIR is invalid or not set` at every
+/// instance creation. Sets an environment variable: call it before any other thread starts
+/// (the CLI calls it first thing in the commands that open the GPU).
+pub fn use_private_runtime_dir() {
+    let usable = std::env::var_os("XDG_RUNTIME_DIR")
+        .map(std::path::PathBuf::from)
+        .is_some_and(|p| p.is_absolute() && p.is_dir());
+    if usable {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("omniwarp-runtime-{}", user_id()));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        }
+        // Edition 2021: safe to call; the caller guarantees no other thread reads the
+        // environment concurrently.
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
+
+fn user_id() -> String {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let Ok(m) = std::fs::metadata("/proc/self") {
+            return m.uid().to_string();
+        }
+    }
+    "user".into()
+}

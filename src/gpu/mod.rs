@@ -13,6 +13,7 @@ pub mod undistort;
 pub mod uniforms;
 
 pub use context::{
-    list_adapters, AdapterSummary, GpuContext, GpuOptions, GpuStats, ADAPTER_ENV, NO_ADAPTER_HINT,
+    list_adapters, use_private_runtime_dir, AdapterSummary, GpuContext, GpuOptions, GpuStats,
+    ADAPTER_ENV, NO_ADAPTER_HINT,
 };
 pub use timer::{GpuTime, GpuTimeSource};

@@ -10,7 +10,7 @@
 //! [`GpuContext::stats`](crate::gpu::GpuContext::stats) shows that no pipeline, buffer or bind
 //! group is created after `new`. The frame loop does not tile: the frame, the output and the LUT
 //! must each fit one storage binding ([`GpuContext::binding_limit`](crate::gpu::GpuContext::binding_limit)),
-//! else `new` returns an error (the one-shot [`Backend::undistort`] tiles).
+//! else `new` returns an error (the one-shot [`crate::Engine::undistort`] tiles).
 //!
 //! On the native backend a frame is computed when submitted, into a reused output (hand
 //! outputs back with [`FrameLoop::recycle`]) and, in LUT mode, a reused table; on the f64 CPU
@@ -18,11 +18,11 @@
 //!
 //! ```
 //! use omniwarp::realtime::{Extrinsics, FrameLoop, FrameLoopConfig};
-//! use omniwarp::{Backend, ImageBuf, PixelFormat, View, SO3};
+//! use omniwarp::{Engine, ImageBuf, PixelFormat, View, SO3};
 //! let model = omniwarp::assets::sample_model().scaled(0.1, 160, 160)?; // 160 x 160 frames
 //! let view = View::perspective_sf(4.0, 64, 48)?;
 //! let config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
-//! let mut frames = FrameLoop::new(Backend::Native, &config)?;
+//! let mut frames = FrameLoop::new(&Engine::Native, &config)?;
 //! let frame = ImageBuf::new(160, 160, PixelFormat::Gray8)?;
 //! for k in 0..3 {
 //!     let pose = Extrinsics::Camera(SO3::exp(glam::DVec3::new(0.0, 0.0, 0.1 * k as f64)));
@@ -177,7 +177,7 @@ pub struct FrameOutput {
 /// The per-frame work of a frame loop (see the module docs).
 pub struct FrameLoop<'a> {
     config: FrameLoopConfig,
-    engine: Engine<'a>,
+    engine: LoopEngine<'a>,
     /// Outputs handed back for reuse.
     free: Vec<ImageBuf>,
     /// Index of the next frame submitted.
@@ -193,7 +193,7 @@ impl std::fmt::Debug for FrameLoop<'_> {
     }
 }
 
-enum Engine<'a> {
+enum LoopEngine<'a> {
     Gpu(Box<GpuEngine<'a>>),
     /// Native or f64 CPU: frames computed at submit, waiting here to be taken.
     Cpu {
@@ -206,7 +206,8 @@ enum Engine<'a> {
 impl<'a> FrameLoop<'a> {
     /// Builds the loop on `backend`: checks the configuration and, on the GPU, compiles the
     /// pipelines and creates every buffer and bind group the frames use.
-    pub fn new(backend: Backend<'a>, config: &FrameLoopConfig) -> Result<Self> {
+    pub fn new(engine: &'a crate::Engine, config: &FrameLoopConfig) -> Result<Self> {
+        let backend = engine.backend();
         config.model.validate()?;
         config.view.validate()?;
         config.sample.validate(config.format)?;
@@ -218,8 +219,8 @@ impl<'a> FrameLoop<'a> {
             ));
         }
         let engine = match backend {
-            Backend::Gpu(ctx) => Engine::Gpu(Box::new(GpuEngine::new(ctx, config)?)),
-            Backend::Native | Backend::Cpu => Engine::Cpu {
+            Backend::Gpu(ctx) => LoopEngine::Gpu(Box::new(GpuEngine::new(ctx, config)?)),
+            Backend::Native | Backend::Cpu => LoopEngine::Cpu {
                 native: matches!(backend, Backend::Native),
                 done: VecDeque::new(),
                 table: Vec::new(),
@@ -241,8 +242,8 @@ impl<'a> FrameLoop<'a> {
     /// Frames submitted and not yet returned.
     pub fn in_flight(&self) -> usize {
         match &self.engine {
-            Engine::Gpu(g) => g.order.len(),
-            Engine::Cpu { done, .. } => done.len(),
+            LoopEngine::Gpu(g) => g.order.len(),
+            LoopEngine::Cpu { done, .. } => done.len(),
         }
     }
 
@@ -306,11 +307,11 @@ impl<'a> FrameLoop<'a> {
             None
         };
         match &mut self.engine {
-            Engine::Gpu(g) => g.submit(frame, &view, index)?,
-            Engine::Cpu { native, .. } => {
+            LoopEngine::Gpu(g) => g.submit(frame, &view, index)?,
+            LoopEngine::Cpu { native, .. } => {
                 let native = *native;
                 let image = self.compute_cpu(native, frame, &view)?;
-                if let Engine::Cpu { done, .. } = &mut self.engine {
+                if let LoopEngine::Cpu { done, .. } = &mut self.engine {
                     done.push_back(FrameOutput { index, image });
                 }
             }
@@ -335,7 +336,7 @@ impl<'a> FrameLoop<'a> {
                 crate::native::undistort_into(&model, view, projection, frame, &sample, &mut out)
             }
             LoopMode::Lut => {
-                if let Engine::Cpu { table, .. } = &mut self.engine {
+                if let LoopEngine::Cpu { table, .. } = &mut self.engine {
                     crate::native::lut_into(&model, view, projection, table);
                     crate::native::remap_into(frame, table, &sample, &mut out);
                 }
@@ -346,7 +347,7 @@ impl<'a> FrameLoop<'a> {
 
     /// Waits for the oldest frame in flight and returns it; `None` when none is in flight.
     pub fn next_output(&mut self) -> Result<Option<FrameOutput>> {
-        if let Engine::Cpu { done, .. } = &mut self.engine {
+        if let LoopEngine::Cpu { done, .. } = &mut self.engine {
             return Ok(done.pop_front());
         }
         if self.in_flight() == 0 {
@@ -354,8 +355,8 @@ impl<'a> FrameLoop<'a> {
         }
         let mut image = self.output_image()?;
         let index = match &mut self.engine {
-            Engine::Gpu(g) => g.finish_oldest(&mut image)?,
-            Engine::Cpu { .. } => None,
+            LoopEngine::Gpu(g) => g.finish_oldest(&mut image)?,
+            LoopEngine::Cpu { .. } => None,
         };
         Ok(index.map(|index| FrameOutput { index, image }))
     }

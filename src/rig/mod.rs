@@ -28,9 +28,9 @@ pub mod file;
 
 use glam::{DVec2, DVec3};
 
-use crate::backend::Backend;
 use crate::camera::ocam::ExactInverse;
 use crate::camera::OcamModel;
+use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::image::{check_size, quantize, ImageBuf, RemapLut, SampleOptions, NO_SOURCE};
 use crate::lie::CameraPose;
@@ -452,20 +452,16 @@ impl RigRender {
     }
 }
 
-/// The map of `camera` onto `surface` on `backend` (GPU: `shaders/rig_map.wgsl`; CPU: its
+/// The map of `camera` onto `surface` on `engine` (GPU: `shaders/rig_map.wgsl`; CPU: its
 /// f64 twin [`crate::cpu::rig_map`]; native: the f64 twin on every core).
 pub fn camera_map(
-    backend: &Backend<'_>,
+    engine: &Engine,
     camera: &RigCamera,
     surface: &OutputSurface,
     blend: &BlendOptions,
     projection: Projection,
 ) -> Result<CameraMap> {
-    match backend {
-        Backend::Gpu(ctx) => crate::gpu::rig::rig_map(ctx, camera, surface, blend, projection),
-        Backend::Cpu => crate::cpu::rig_map(camera, surface, blend, projection),
-        Backend::Native => crate::native::rig_map(camera, surface, blend, projection),
-    }
+    engine.rig_map(camera, surface, blend, projection)
 }
 
 /// Blends the cameras' images warped onto the surface (`warped[i]` sampled through `maps[i]`)
@@ -522,9 +518,9 @@ pub fn blend(warped: &[ImageBuf], maps: &[CameraMap], fill: [f64; 4]) -> Result<
 
 /// Renders `surface` from the rig's cameras: `images[i]` is camera i's image (its
 /// calibration's size; all in one pixel format). Per camera its map ([`camera_map`]) and the
-/// image sampled through it on `backend`, then the weighted [`blend`].
+/// image sampled through it on `engine`, then the weighted [`blend`].
 pub fn render(
-    backend: &Backend<'_>,
+    engine: &Engine,
     rig: &Rig,
     surface: &OutputSurface,
     images: &[ImageBuf],
@@ -570,8 +566,8 @@ pub fn render(
     let mut maps = Vec::with_capacity(images.len());
     let mut warped = Vec::with_capacity(images.len());
     for (cam, img) in rig.cameras.iter().zip(images) {
-        let map = camera_map(backend, cam, surface, &rig.blend, opts.projection)?;
-        warped.push(backend.remap(img, &map.lut, &sample, None)?);
+        let map = camera_map(engine, cam, surface, &rig.blend, opts.projection)?;
+        warped.push(engine.remap(img, &map.lut, &sample, None)?);
         maps.push(map);
     }
     blend(&warped, &maps, opts.sample.fill)

@@ -2,11 +2,10 @@
 //! the Lie group and sampling tests.
 #![allow(dead_code)]
 
-pub mod cli;
 pub mod lie;
 pub mod sampling;
 
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 use omniwarp::gpu::{GpuContext, GpuOptions};
 
@@ -15,12 +14,13 @@ pub const REQUIRE_GPU_ENV: &str = "OMNIWARP_REQUIRE_GPU";
 
 /// The shared GPU context, or `None` (with a note on stderr) when there is no adapter and
 /// `OMNIWARP_REQUIRE_GPU` is not set. Panics (fails the test) when it is set.
+static CTX: OnceLock<Option<Arc<GpuContext>>> = OnceLock::new();
+
 pub fn gpu() -> Option<&'static GpuContext> {
-    static CTX: OnceLock<Option<GpuContext>> = OnceLock::new();
     CTX.get_or_init(|| match GpuContext::new(&GpuOptions::default()) {
         Ok(ctx) => {
             eprintln!("GPU tests on {}", ctx.adapter());
-            Some(ctx)
+            Some(Arc::new(ctx))
         }
         Err(e) => {
             if std::env::var(REQUIRE_GPU_ENV).is_ok_and(|v| v == "1") {
@@ -30,7 +30,13 @@ pub fn gpu() -> Option<&'static GpuContext> {
             None
         }
     })
-    .as_ref()
+    .as_deref()
+}
+
+/// The shared GPU context as an engine (see [`gpu`]).
+pub fn gpu_engine() -> Option<omniwarp::Engine> {
+    gpu()?;
+    CTX.get().cloned().flatten().map(omniwarp::Engine::Gpu)
 }
 
 /// A procedural scene on the sphere of directions (values 0..255): sums of plane waves of a

@@ -21,7 +21,6 @@ mod plot;
 mod sheet;
 
 use std::io::Write;
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
@@ -79,36 +78,6 @@ pub enum BackendArg {
     Native,
 }
 
-/// The backend a command opened: the GPU context it owns, or a CPU path.
-#[derive(Debug)]
-pub enum Opened {
-    /// A GPU (boxed: the context is large).
-    Gpu(Box<omniwarp::gpu::GpuContext>),
-    /// The native CPU fast path.
-    Native,
-    /// The f64 CPU reference.
-    Cpu,
-}
-
-impl Opened {
-    /// The library backend over what was opened.
-    pub fn backend(&self) -> omniwarp::Backend<'_> {
-        match self {
-            Opened::Gpu(ctx) => omniwarp::Backend::Gpu(ctx),
-            Opened::Native => omniwarp::Backend::Native,
-            Opened::Cpu => omniwarp::Backend::Cpu,
-        }
-    }
-
-    /// The GPU context, if a GPU was opened.
-    pub fn gpu(&self) -> Option<&omniwarp::gpu::GpuContext> {
-        match self {
-            Opened::Gpu(ctx) => Some(ctx),
-            _ => None,
-        }
-    }
-}
-
 /// The errors were already printed (a batch lists its failures): exit 1 with nothing more.
 #[derive(Debug)]
 pub struct Reported;
@@ -121,61 +90,30 @@ impl std::fmt::Display for Reported {
 
 impl std::error::Error for Reported {}
 
-/// Points Mesa's drivers at a private runtime directory when `XDG_RUNTIME_DIR` is unset or
-/// unusable, so that they do not print `error: XDG_RUNTIME_DIR is invalid or not set`.
-/// Called before any thread starts and only by commands that open the GPU.
+/// Points Mesa at a private runtime directory when `XDG_RUNTIME_DIR` is unusable (see
+/// [`omniwarp::gpu::use_private_runtime_dir`]); called before any thread starts.
 pub fn quiet_gpu_env() {
-    let usable = std::env::var_os("XDG_RUNTIME_DIR")
-        .map(PathBuf::from)
-        .is_some_and(|p| p.is_absolute() && p.is_dir());
-    if usable {
-        return;
-    }
-    let dir = std::env::temp_dir().join(format!("omniwarp-runtime-{}", whoami_uid()));
-    if std::fs::create_dir_all(&dir).is_ok() {
-        #[cfg(unix)]
-        {
-            use std::os::unix::fs::PermissionsExt;
-            let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
-        }
-        // SAFETY-free in edition 2021; no other thread exists yet when this runs.
-        std::env::set_var("XDG_RUNTIME_DIR", &dir);
-    }
+    omniwarp::gpu::use_private_runtime_dir();
 }
 
-fn whoami_uid() -> String {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        if let Ok(m) = std::fs::metadata("/proc/self") {
-            return m.uid().to_string();
-        }
-    }
-    "user".into()
-}
-
-/// Opens `backend`. `auto` takes a hardware GPU, else the native CPU path: quietly when the
-/// only adapter is a software one (lavapipe is slower than the native path), with one warning
-/// line when there is no adapter.
-pub fn open_backend(backend: BackendArg) -> anyhow::Result<Opened> {
-    use omniwarp::gpu::{GpuContext, GpuOptions};
+/// Opens `backend` ([`omniwarp::Engine::open`]); `auto` prints one warning line when no
+/// adapter could be opened at all.
+pub fn open_backend(backend: BackendArg) -> anyhow::Result<omniwarp::Engine> {
+    use omniwarp::Engine;
     if matches!(backend, BackendArg::Gpu | BackendArg::Auto) {
         quiet_gpu_env();
     }
     match backend {
-        BackendArg::Cpu => Ok(Opened::Cpu),
-        BackendArg::Native => Ok(Opened::Native),
-        BackendArg::Gpu => Ok(Opened::Gpu(Box::new(GpuContext::new(
-            &GpuOptions::default(),
-        )?))),
-        BackendArg::Auto => match GpuContext::new(&GpuOptions::default()) {
-            Ok(ctx) if ctx.adapter().is_software() => Ok(Opened::Native),
-            Ok(ctx) => Ok(Opened::Gpu(Box::new(ctx))),
-            Err(e) => {
+        BackendArg::Cpu => Ok(Engine::Reference),
+        BackendArg::Native => Ok(Engine::Native),
+        BackendArg::Gpu => Ok(Engine::gpu()?),
+        BackendArg::Auto => {
+            let auto = Engine::auto_with_reason();
+            if let Some(e) = auto.no_gpu {
                 eprintln!("warning: {e}; using the native CPU backend");
-                Ok(Opened::Native)
             }
-        },
+            Ok(auto.engine)
+        }
     }
 }
 

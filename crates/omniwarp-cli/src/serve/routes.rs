@@ -480,7 +480,6 @@ fn lut_for(
     let start = Instant::now();
     let lut = s
         .backend
-        .backend()
         .lut(&camera.model, view, projection)
         .map_err(|e| ApiError::internal(format!("computing the LUT: {e}")))?;
     s.metrics
@@ -598,7 +597,7 @@ async fn readyz(State(s): State<Arc<AppState>>) -> ApiResult<Json<serde_json::Va
     Ok(Json(json!({
         "status": "ready",
         "backend": s.backend_name,
-        "gpu": s.backend.gpu().is_some(),
+        "gpu": s.backend.gpu_context().is_some(),
         "workers": s.workers,
     })))
 }
@@ -984,7 +983,6 @@ async fn undistort(
         let start = Instant::now();
         let out = s
             .backend
-            .backend()
             .remap(&src.image, &lut, &opts, None)
             .map_err(|e| ApiError::internal(format!("undistorting: {e}")))?;
         s.metrics

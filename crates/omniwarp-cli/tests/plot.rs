@@ -14,7 +14,7 @@ const SIZE: (u32, u32) = (1200, 1000);
 fn calib() -> String {
     format!(
         "{}/assets/matsuren_0/calib_results.txt",
-        env!("CARGO_MANIFEST_DIR")
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../..")
     )
 }
 

@@ -8,7 +8,7 @@ type TestResult = Result<(), Box<dyn std::error::Error>>;
 const BIN: &str = env!("CARGO_BIN_EXE_omniwarp");
 
 fn bundled(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
         .join("assets/synthetic_rig")
         .join(name)
         .display()
@@ -66,7 +66,7 @@ fn rig_writes_the_libraries_birdseye_and_surround() -> TestResult {
         .collect::<Result<Vec<_>, _>>()?;
     let surface = omniwarp::OutputSurface::Birdseye(rig.birdseye.ok_or("no [birdseye]")?);
     let want = omniwarp::rig::render(
-        &omniwarp::Backend::Cpu,
+        &omniwarp::Engine::Reference,
         &rig,
         &surface,
         &srcs,

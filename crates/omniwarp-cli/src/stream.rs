@@ -190,9 +190,8 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
         ModeArg::Fused => LoopMode::Fused,
         ModeArg::Lut => LoopMode::Lut,
     };
-    let opened = open_backend(a.backend)?;
-    let backend = opened.backend();
-    let mut frames = FrameLoop::new(backend, &config)?;
+    let backend = open_backend(a.backend)?;
+    let mut frames = FrameLoop::new(&backend, &config)?;
 
     let (fw, fh) = (model.width, model.height);
     let want = fw as usize * fh as usize * format.pixel_bytes() as usize;

@@ -10,7 +10,7 @@ use std::process::{Command, Output, Stdio};
 
 use omniwarp::image::{ImageBuf, SampleOptions};
 use omniwarp::realtime::{frame_time, PosePath};
-use omniwarp::{Backend, OcamModel, Pinhole, Projection, View, SO3};
+use omniwarp::{Engine, OcamModel, Pinhole, Projection, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -30,7 +30,8 @@ const PAN_RATE: &str = "15";
 const FPS: &str = "10";
 
 fn calib() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/matsuren_0/calib_results.txt")
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .join("assets/matsuren_0/calib_results.txt")
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -76,7 +77,7 @@ fn stream_args<'a>(calib: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
 
 /// The one-shot output of frame `k` on `backend`, with the pose the stream gives it.
 fn expected(
-    backend: Backend<'_>,
+    backend: &Engine,
     model: &OcamModel,
     src: &ImageBuf,
     k: usize,
@@ -133,7 +134,7 @@ fn run_with_input(args: &[&str], input: Vec<u8>) -> std::io::Result<Output> {
 }
 
 fn check_frames(
-    backend: Backend<'_>,
+    backend: &Engine,
     model: &OcamModel,
     inputs: &[ImageBuf],
     stdout: &[u8],
@@ -215,9 +216,9 @@ fn an_ffmpeg_video_goes_through_frame_by_frame() -> TestResult {
         "stderr without --verbose: {}",
         String::from_utf8_lossy(&out.stderr)
     );
-    check_frames(Backend::Native, &model, &frames, &out.stdout)?;
+    check_frames(&Engine::Native, &model, &frames, &out.stdout)?;
     // The same stream on the GPU (lavapipe in CI), fed from memory, both modes.
-    if let Some(ctx) = common::gpu() {
+    if common::gpu().is_some() {
         for mode in ["fused", "lut"] {
             let out = run_with_input(
                 &stream_args(calib, &["--backend", "gpu", "--mode", mode, "--verbose"]),
@@ -229,7 +230,12 @@ fn an_ffmpeg_video_goes_through_frame_by_frame() -> TestResult {
                 err.contains(&format!("stream: {FRAMES} frames")),
                 "summary: {err}"
             );
-            check_frames(Backend::Gpu(ctx), &model, &frames, &out.stdout)?;
+            check_frames(
+                &common::gpu_engine().expect("gpu"),
+                &model,
+                &frames,
+                &out.stdout,
+            )?;
         }
     }
     Ok(())
@@ -254,7 +260,7 @@ fn a_short_last_frame_is_an_error_naming_it() -> TestResult {
         "{err}"
     );
     // The whole frames before it were written.
-    check_frames(Backend::Native, &model, &frames, &out.stdout)
+    check_frames(&Engine::Native, &model, &frames, &out.stdout)
 }
 
 #[test]
@@ -416,7 +422,7 @@ fn a_keyframe_path_turns_the_view_frame_by_frame() -> TestResult {
     let mut previous: Option<&[u8]> = None;
     for (k, got) in out.stdout.chunks_exact(n).enumerate() {
         let v = view.rotated(path.rotation_at(frame_time(k as u64, 10.0)));
-        let want = Backend::Native.undistort(&model, &v, Projection::Invpol, &frames[k], &opts)?;
+        let want = Engine::Native.undistort(&model, &v, Projection::Invpol, &frames[k], &opts)?;
         assert!(
             want.data == got,
             "frame {k} differs from the one-shot of its keyframe pose"

@@ -15,7 +15,7 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use omniwarp::image::{ImageBuf, SampleOptions};
 use omniwarp::io::image::{Decoded, FileLayout, ReadOptions};
-use omniwarp::{Backend, OcamModel, Projection, View};
+use omniwarp::{Engine, OcamModel, Projection, View};
 
 /// Output file format of names that omniwarp chooses (`--out-dir`, or the default name).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -373,14 +373,14 @@ pub struct Warp<'a> {
 /// mapping costs less than uploading an 8-byte-per-pixel LUT would). On the CPU the LUT is
 /// computed once and every image only resampled, which is what `Backend::undistort` does per
 /// image, so the result is identical.
-pub fn run(backend: Backend<'_>, warp: &Warp<'_>, jobs: &[Job]) -> anyhow::Result<Vec<Failure>> {
+pub fn run(backend: &Engine, warp: &Warp<'_>, jobs: &[Job]) -> anyhow::Result<Vec<Failure>> {
     let lut = match backend {
-        Backend::Cpu | Backend::Native => Some(
+        Engine::Reference | Engine::Native => Some(
             backend
                 .lut(warp.model, warp.view, warp.projection)
                 .context("computing the view's LUT")?,
         ),
-        Backend::Gpu(_) => None,
+        Engine::Gpu(_) => None,
     };
     let undistort = |src: &ImageBuf| match &lut {
         Some(lut) => backend.remap(src, lut, warp.opts, None),

@@ -23,15 +23,11 @@ pub enum PointsBackend {
 impl PointsBackend {
     /// The GPU context to use, `None` for the f64 CPU (auto also takes the CPU where the only
     /// GPU is a software one).
-    fn open(self) -> anyhow::Result<Option<omniwarp::gpu::GpuContext>> {
-        let opened = crate::open_backend(match self {
+    fn open(self) -> anyhow::Result<omniwarp::Engine> {
+        crate::open_backend(match self {
             PointsBackend::Cpu => crate::BackendArg::Cpu,
             PointsBackend::Gpu => crate::BackendArg::Gpu,
             PointsBackend::Auto => crate::BackendArg::Auto,
-        })?;
-        Ok(match opened {
-            crate::Opened::Gpu(ctx) => Some(*ctx),
-            _ => None,
         })
     }
 }
@@ -134,13 +130,8 @@ fn write_lines(lines: impl Iterator<Item = String>) -> anyhow::Result<()> {
 pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::ocamcalib::read(&a.calib)?;
     let points = read_points::<2>("row,col")?;
-    let rays: Vec<DVec3> = match a.backend.open()? {
-        Some(ctx) => {
-            let px: Vec<DVec2> = points.iter().map(|&[r, c]| DVec2::new(r, c)).collect();
-            omniwarp::gpu::points::cam2world(&ctx, &model, &px)?
-        }
-        None => points.iter().map(|&[r, c]| model.cam2world(r, c)).collect(),
-    };
+    let px: Vec<DVec2> = points.iter().map(|&[r, c]| DVec2::new(r, c)).collect();
+    let rays: Vec<DVec3> = a.backend.open()?.cam2world(&model, &px)?;
     write_lines(
         rays.iter()
             .map(|r| format!("{},{},{}", num(r.x), num(r.y), num(r.z))),
@@ -157,18 +148,7 @@ pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
         Method::Invpol => Projection::Invpol,
         Method::Exact => Projection::Exact,
     };
-    let pixels: Vec<Option<DVec2>> = match a.backend.open()? {
-        Some(ctx) => omniwarp::gpu::points::world2cam(&ctx, &model, &rays, projection)?,
-        None => {
-            let exact = model.exact_inverse();
-            rays.iter()
-                .map(|&p| match projection {
-                    Projection::Invpol => Some(model.world2cam(p)),
-                    Projection::Exact => exact.world2cam(p),
-                })
-                .collect()
-        }
-    };
+    let pixels: Vec<Option<DVec2>> = a.backend.open()?.world2cam(&model, &rays, projection)?;
     write_lines(pixels.iter().map(|px| match px {
         Some(px) => format!("{},{}", num(px.x), num(px.y)),
         None => "nan,nan".into(),

@@ -47,8 +47,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out_dir)
         .with_context(|| format!("creating {}", a.out_dir.display()))?;
     let t = Instant::now();
-    let opened = open_backend(a.backend)?;
-    let backend = opened.backend();
+    let backend = open_backend(a.backend)?;
     println!("backend          {} ({})", backend.name(), ms(t));
 
     // The unprojection map: the unit ray of every pixel, drawn as a normal map
@@ -56,7 +55,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     let t = Instant::now();
     let cpu = omniwarp::cpu::unproject_map(&model, &SO3::identity())?;
     let cpu_ms = ms(t);
-    let rays: Vec<[f32; 3]> = match opened.gpu() {
+    let rays: Vec<[f32; 3]> = match backend.gpu_context() {
         Some(ctx) => {
             let t = Instant::now();
             let gpu = omniwarp::gpu::kernels::unproject_map(ctx, &model, &SO3::identity())?;

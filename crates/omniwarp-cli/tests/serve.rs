@@ -8,7 +8,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use omniwarp::image::{ImageBuf, PixelFormat};
-use omniwarp::{Backend, OcamModel, Projection, SampleOptions, View};
+use omniwarp::{Engine, OcamModel, Projection, SampleOptions, View};
 use reqwest::blocking::{Client, Response};
 use reqwest::StatusCode;
 
@@ -243,8 +243,8 @@ fn expect(r: Response, status: StatusCode, needle: &str) -> Res<Vec<u8>> {
 /// What the library itself gives for the default view of `model` at `size`.
 fn reference(model: &OcamModel, src: &ImageBuf, w: u32, h: u32) -> Res<ImageBuf> {
     let view = View::perspective_sf(4.0, w, h)?;
-    let lut = Backend::Native.lut(model, &view, Projection::Invpol)?;
-    Ok(Backend::Native.remap(src, &lut, &SampleOptions::default(), None)?)
+    let lut = Engine::Native.lut(model, &view, Projection::Invpol)?;
+    Ok(Engine::Native.remap(src, &lut, &SampleOptions::default(), None)?)
 }
 
 fn decode(bytes: &[u8]) -> Res<ImageBuf> {
@@ -574,7 +574,7 @@ fn undistort_and_lut_match_the_library() -> TestResult {
     std::fs::write(&path, &npy)?;
     let got = omniwarp::io::npy::read_lut(&path)?;
     std::fs::remove_file(&path)?;
-    let want = Backend::Native.lut(
+    let want = Engine::Native.lut(
         &model,
         &View::perspective_sf(4.0, 40, 30)?,
         Projection::Exact,

@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 use omniwarp::image::{Border, Interp, SampleOptions};
-use omniwarp::{Backend, ImageBuf, OcamModel, PixelFormat, Projection, View, SO3};
+use omniwarp::{ImageBuf, OcamModel, PixelFormat, Projection, View, SO3};
 use serde_json::json;
 
 use crate::warp::{parse_size, Size};
@@ -120,9 +120,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         sizes.truncate(1);
     }
     let runs = a.runs.unwrap_or(if a.quick { 3 } else { 7 }).max(1);
-    let opened = open_backend(a.backend)?;
-    let backend = opened.backend();
-    let gpu = opened.gpu();
+    let backend = open_backend(a.backend)?;
+    let gpu = backend.gpu_context();
     let mut results = vec![];
     let mut out = std::io::stdout().lock();
     if !a.json {
@@ -160,18 +159,13 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             border: Border::Constant,
             ..Default::default()
         };
-        let unproject = |b: &Backend<'_>| match b {
-            Backend::Gpu(ctx) => {
-                omniwarp::gpu::kernels::unproject_map(ctx, &model, &SO3::identity()).map(drop)
-            }
-            Backend::Cpu => omniwarp::cpu::unproject_map(&model, &SO3::identity()).map(drop),
-            Backend::Native => omniwarp::native::unproject_map(&model, &SO3::identity()).map(drop),
-        };
         let workloads: Vec<(&str, &str, Stat)> = vec![
             (
                 "unproject",
                 "rays",
-                time(runs, gpu, || unproject(&backend))?,
+                time(runs, gpu, || {
+                    backend.unproject(&model, &SO3::identity()).map(drop)
+                })?,
             ),
             (
                 "lut",
@@ -252,7 +246,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     if a.json {
         let v = json!({
             "backend": backend.name(),
-            "adapter": opened.gpu().map(|c| c.adapter().to_string()),
+            "adapter": backend.gpu_context().map(|c| c.adapter().to_string()),
             "runs": runs,
             "timing": "end to end per call: upload, compute, readback",
             "gpu_timing": gpu.map(gpu_time_source),

@@ -285,9 +285,11 @@ fn echoed_tokens_are_cut() -> TestResult {
 #[test]
 fn rig_matrices_of_the_wrong_shape_are_refused() -> TestResult {
     let rig = std::fs::read_to_string(
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/synthetic_rig/rig.toml"),
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+            .join("assets/synthetic_rig/rig.toml"),
     )?;
-    let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/synthetic_rig");
+    let base =
+        PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("assets/synthetic_rig");
     assert!(omniwarp::rig::file::parse_str(&rig, "rig.toml", &base).is_ok());
     let five = rig.replace(
         "  [0.0, 0.0, 0.0, 1.0],\n]",

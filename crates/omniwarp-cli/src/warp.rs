@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::{Decoded, ReadOptions};
-use omniwarp::{Backend, Projection};
+use omniwarp::{Engine, Projection};
 
 use crate::batch::{self, FormatArg};
 use crate::viewargs::{suffixed, ViewArgs};
@@ -235,10 +235,9 @@ pub struct RemapArgs {
 
 fn with_backend<T>(
     arg: BackendArg,
-    f: impl FnOnce(Backend<'_>) -> anyhow::Result<T>,
+    f: impl FnOnce(&Engine) -> anyhow::Result<T>,
 ) -> anyhow::Result<T> {
-    let opened = open_backend(arg)?;
-    f(opened.backend())
+    f(&open_backend(arg)?)
 }
 
 /// Refuses outputs (each with its role) that would overwrite an input or each other, before

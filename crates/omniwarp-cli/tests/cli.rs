@@ -218,7 +218,7 @@ fn gpu_commands_print_no_driver_noise() -> TestResult {
 }
 
 fn sample_image() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/matsuren_0/image.jpg")
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("assets/matsuren_0/image.jpg")
 }
 
 fn s(p: &std::path::Path) -> &str {

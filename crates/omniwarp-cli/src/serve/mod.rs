@@ -24,7 +24,7 @@ use std::time::Duration;
 use anyhow::Context;
 use clap::Args;
 
-use crate::{open_backend, BackendArg, Opened};
+use crate::{open_backend, BackendArg};
 
 /// Arguments of `omniwarp serve`.
 #[derive(Debug, Args)]
@@ -114,7 +114,7 @@ pub struct AppState {
     cache: cache::LutCache,
     queue: queue::WorkQueue,
     metrics: metrics::Metrics,
-    backend: Arc<Opened>,
+    backend: Arc<omniwarp::Engine>,
     backend_name: String,
     limits: Limits,
     workers: usize,
@@ -167,7 +167,7 @@ pub fn run(a: ServeArgs) -> anyhow::Result<()> {
         ids.len() - valid
     );
     let opened = open_backend(a.backend)?;
-    let backend_name = opened.backend().name();
+    let backend_name = opened.name();
     tracing::info!("backend: {backend_name}");
     let workers = usize::from(a.workers);
     let queue = queue::WorkQueue::new(workers, a.queue, Duration::from_millis(a.test_job_delay_ms))

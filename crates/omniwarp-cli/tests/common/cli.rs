@@ -7,7 +7,8 @@ use std::process::{Command, Output, Stdio};
 pub const BIN: &str = env!("CARGO_BIN_EXE_omniwarp");
 
 pub fn calib() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/matsuren_0/calib_results.txt")
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .join("assets/matsuren_0/calib_results.txt")
 }
 
 pub fn tmp(name: &str) -> PathBuf {

@@ -1,0 +1,266 @@
+//! The engine: where per-pixel work runs, as one owning handle.
+//!
+//! [`Engine`] is the library's single entry point for every per-pixel operation: remap LUTs,
+//! sampling, fused undistortion, ray maps, point batches and rig maps. It owns what it needs
+//! (the GPU context behind an [`Arc`], so clones are cheap and can cross threads), checks the
+//! inputs once, and dispatches to one of three implementations:
+//!
+//! - [`Engine::Gpu`]: the WGSL kernels on a wgpu device;
+//! - [`Engine::Native`]: the native CPU fast path (f32, SIMD, every core), within the GPU
+//!   kernels' accuracy contract;
+//! - [`Engine::Reference`]: the f64 twin of every kernel, the test oracle (slow, exact).
+//!
+//! ```
+//! use omniwarp::{Engine, Projection, View};
+//! let model = omniwarp::assets::sample_model().scaled(0.05, 80, 80)?;
+//! let view = View::perspective_hfov(&model, 32, 24, 90.0)?;
+//! let lut = Engine::Native.lut(&model, &view, Projection::Exact)?;
+//! assert_eq!((lut.width, lut.height), (32, 24));
+//! # Ok::<(), omniwarp::Error>(())
+//! ```
+
+use std::sync::Arc;
+
+use glam::{DVec2, DVec3, Vec3};
+
+use crate::backend::Backend;
+use crate::camera::OcamModel;
+use crate::error::Result;
+use crate::gpu::{GpuContext, GpuOptions};
+use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::lie::SO3;
+use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
+use crate::view::{Projection, View};
+
+/// Where per-pixel work runs (see the [module docs](self)).
+#[derive(Debug, Clone)]
+pub enum Engine {
+    /// The WGSL kernels on a wgpu device.
+    Gpu(Arc<GpuContext>),
+    /// The native CPU fast path ([`crate::native`]): f32 on every core, within the GPU
+    /// kernels' accuracy contract; the choice when the only GPU is a software one.
+    Native,
+    /// The f64 twin of every kernel ([`crate::cpu`]): the test oracle, exact but slow.
+    Reference,
+}
+
+/// Which engine to open: the spellings of the CLI's `--backend` (`auto`, `gpu`, `native`,
+/// and `cpu` for the f64 reference).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EngineChoice {
+    /// A hardware GPU when there is one, else the native CPU path ([`Engine::auto`]).
+    #[default]
+    Auto,
+    /// A GPU, software adapters (Mesa's lavapipe) included; an error when there is none.
+    Gpu,
+    /// The native CPU fast path.
+    Native,
+    /// The f64 reference (`cpu` on the command line).
+    Reference,
+}
+
+impl std::str::FromStr for EngineChoice {
+    type Err = crate::Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "auto" => Ok(Self::Auto),
+            "gpu" => Ok(Self::Gpu),
+            "native" => Ok(Self::Native),
+            "cpu" | "reference" => Ok(Self::Reference),
+            _ => Err(crate::Error::param(
+                "engine",
+                format!(
+                    "unknown engine '{}' (auto, gpu, native, cpu)",
+                    crate::error::clip(s)
+                ),
+            )),
+        }
+    }
+}
+
+/// What [`Engine::auto_with_reason`] chose, and why it did not take a GPU.
+#[derive(Debug)]
+pub struct AutoChoice {
+    /// The engine chosen.
+    pub engine: Engine,
+    /// Why no GPU was taken when none could be opened at all (no adapter, driver error);
+    /// `None` when a hardware GPU was taken or when the only adapter was a software one
+    /// (skipped on purpose: the native path is faster than lavapipe).
+    pub no_gpu: Option<crate::Error>,
+}
+
+impl Engine {
+    /// Today's automatic policy: a hardware GPU when there is one, else [`Engine::Native`]
+    /// (a software adapter such as Mesa's lavapipe is skipped: the native path is faster).
+    pub fn auto() -> Engine {
+        Self::auto_with_reason().engine
+    }
+
+    /// [`Engine::auto`], with the reason when no adapter could be opened at all (the CLI
+    /// prints it as one warning line).
+    pub fn auto_with_reason() -> AutoChoice {
+        match GpuContext::new(&GpuOptions::default()) {
+            Ok(ctx) if ctx.adapter().is_software() => AutoChoice {
+                engine: Engine::Native,
+                no_gpu: None,
+            },
+            Ok(ctx) => AutoChoice {
+                engine: Engine::Gpu(Arc::new(ctx)),
+                no_gpu: None,
+            },
+            Err(e) => AutoChoice {
+                engine: Engine::Native,
+                no_gpu: Some(e),
+            },
+        }
+    }
+
+    /// A GPU engine on the default adapter (software adapters included).
+    pub fn gpu() -> Result<Engine> {
+        Self::gpu_with(&GpuOptions::default())
+    }
+
+    /// A GPU engine with explicit options (adapter choice, limits).
+    pub fn gpu_with(opts: &GpuOptions) -> Result<Engine> {
+        Ok(Engine::Gpu(Arc::new(GpuContext::new(opts)?)))
+    }
+
+    /// Opens the engine `choice` names.
+    pub fn open(choice: EngineChoice) -> Result<Engine> {
+        match choice {
+            EngineChoice::Auto => Ok(Self::auto()),
+            EngineChoice::Gpu => Self::gpu(),
+            EngineChoice::Native => Ok(Engine::Native),
+            EngineChoice::Reference => Ok(Engine::Reference),
+        }
+    }
+
+    /// A short name for messages: the adapter, or which CPU path.
+    pub fn name(&self) -> String {
+        self.backend().name()
+    }
+
+    /// The GPU context, for a GPU engine.
+    pub fn gpu_context(&self) -> Option<&GpuContext> {
+        match self {
+            Engine::Gpu(ctx) => Some(ctx),
+            _ => None,
+        }
+    }
+
+    /// The borrowed backend the internal modules dispatch on.
+    pub(crate) fn backend(&self) -> Backend<'_> {
+        match self {
+            Engine::Gpu(ctx) => Backend::Gpu(ctx),
+            Engine::Native => Backend::Native,
+            Engine::Reference => Backend::Cpu,
+        }
+    }
+
+    /// The remap LUT of `view`: for every output pixel, the fisheye (col, row) it shows.
+    pub fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+        self.backend().lut(model, view, projection)
+    }
+
+    /// Samples `src` through `lut` (`dst` is the starting destination for transparent borders).
+    pub fn remap(
+        &self,
+        src: &ImageBuf,
+        lut: &RemapLut,
+        opts: &SampleOptions,
+        dst: Option<&ImageBuf>,
+    ) -> Result<ImageBuf> {
+        self.backend().remap(src, lut, opts, dst)
+    }
+
+    /// Undistorts `src` into `view`: on the GPU the fused kernel (mapping computed per pixel,
+    /// no LUT in memory), natively the mapping per band of rows then its sampling (in cache),
+    /// on the f64 reference the LUT then the remap.
+    pub fn undistort(
+        &self,
+        model: &OcamModel,
+        view: &View,
+        projection: Projection,
+        src: &ImageBuf,
+        opts: &SampleOptions,
+    ) -> Result<ImageBuf> {
+        self.backend().undistort(model, view, projection, src, opts)
+    }
+
+    /// The unit ray of every fisheye pixel, rotated by `rotation` (row-major, width x height).
+    pub fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
+        match self {
+            Engine::Gpu(ctx) => crate::gpu::kernels::unproject_map(ctx, model, rotation),
+            Engine::Native => crate::native::unproject_map(model, rotation),
+            Engine::Reference => Ok(crate::cpu::unproject_map(model, rotation)?
+                .into_iter()
+                .map(|r| r.as_vec3())
+                .collect()),
+        }
+    }
+
+    /// cam2world for a batch of pixels (row, col): unit rays. The GPU computes in f32; the
+    /// CPU engines in f64, bit for bit the toolbox.
+    pub fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+        model.validate()?;
+        match self {
+            Engine::Gpu(ctx) => crate::gpu::points::cam2world(ctx, model, pixels),
+            Engine::Native | Engine::Reference => {
+                Ok(pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect())
+            }
+        }
+    }
+
+    /// world2cam for a batch of rays (any scale): pixels (row, col), `None` where the exact
+    /// projection finds that the lens cannot see the ray. The GPU computes in f32; the CPU
+    /// engines in f64 (the invpol projection bit for bit the toolbox).
+    pub fn world2cam(
+        &self,
+        model: &OcamModel,
+        rays: &[DVec3],
+        projection: Projection,
+    ) -> Result<Vec<Option<DVec2>>> {
+        model.validate()?;
+        match self {
+            Engine::Gpu(ctx) => crate::gpu::points::world2cam(ctx, model, rays, projection),
+            Engine::Native | Engine::Reference => {
+                let exact = model.exact_inverse();
+                Ok(rays
+                    .iter()
+                    .map(|&r| match projection {
+                        Projection::Invpol => Some(model.world2cam(r)),
+                        Projection::Exact => exact.world2cam(r),
+                    })
+                    .collect())
+            }
+        }
+    }
+
+    /// The map of a rig `camera` onto `surface`: per output pixel the camera's (col, row) and
+    /// its blend weight.
+    pub fn rig_map(
+        &self,
+        camera: &RigCamera,
+        surface: &OutputSurface,
+        blend: &BlendOptions,
+        projection: Projection,
+    ) -> Result<CameraMap> {
+        match self {
+            Engine::Gpu(ctx) => crate::gpu::rig::rig_map(ctx, camera, surface, blend, projection),
+            Engine::Native => crate::native::rig_map(camera, surface, blend, projection),
+            Engine::Reference => crate::cpu::rig_map(camera, surface, blend, projection),
+        }
+    }
+}
+
+impl From<GpuContext> for Engine {
+    fn from(ctx: GpuContext) -> Self {
+        Engine::Gpu(Arc::new(ctx))
+    }
+}
+
+impl From<Arc<GpuContext>> for Engine {
+    fn from(ctx: Arc<GpuContext>) -> Self {
+        Engine::Gpu(ctx)
+    }
+}
