@@ -45,9 +45,17 @@ pub enum Error {
     /// A Lie-group constructor was given something that is not a group element.
     #[error(transparent)]
     Lie(#[from] crate::lie::LieError),
-    /// No GPU adapter was found or the device could not be created.
-    #[error("{0}")]
-    Gpu(String),
+    /// A GPU operation failed: no adapter, no device, a binding limit, a validation error,
+    /// a lost device or a failed readback ([`GpuErrorKind`]).
+    #[error("{detail}")]
+    Gpu {
+        /// What kind of failure.
+        kind: GpuErrorKind,
+        /// The operation that failed (`"lut"`, `"remap"`, `"readback"`, `"frame loop"`, ...).
+        op: &'static str,
+        /// The message, naming the operation and what went wrong.
+        detail: String,
+    },
     /// A command's outputs would overwrite one of its inputs or each other.
     #[error("{0}")]
     OutputClash(String),
@@ -56,15 +64,47 @@ pub enum Error {
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error (in the message, not chained, so it is said once).
+        /// The underlying error (also in the message, so a one-line report says it).
+        #[source]
         error: std::io::Error,
     },
+}
+
+/// What kind of GPU failure an [`Error::Gpu`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum GpuErrorKind {
+    /// No GPU adapter could be found (or the library was built without the `gpu` feature).
+    NoAdapter,
+    /// An adapter was found but no device could be created on it.
+    Device,
+    /// The work does not fit the device's storage binding limit.
+    BindingLimit,
+    /// The driver reported a validation error.
+    Validation,
+    /// The driver ran out of memory.
+    OutOfMemory,
+    /// Waiting for the device failed (a lost device, a timeout).
+    Wait,
+    /// Mapping a buffer for readback or upload failed.
+    Map,
+    /// An internal invariant failed (a poisoned lock, a lost frame): a bug.
+    Internal,
 }
 
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// An [`Error::Gpu`] whose message is `detail`.
+    pub(crate) fn gpu(kind: GpuErrorKind, op: &'static str, detail: impl Into<String>) -> Self {
+        Error::Gpu {
+            kind,
+            op,
+            detail: detail.into(),
+        }
+    }
+
     /// An [`Error::InvalidParameter`].
     pub(crate) fn param(what: &'static str, msg: impl Into<String>) -> Self {
         Error::InvalidParameter {

@@ -1,8 +1,8 @@
 //! # omniwarp
 //!
 //! Undistortion of fisheye and omnidirectional images (the Scaramuzza / OCamCalib model) on the
-//! GPU through WebGPU (wgpu + WGSL), with an f64 CPU twin of every kernel as test oracle and
-//! no-GPU backend, and camera extrinsics as Lie groups (SO3, SE3, Sim3).
+//! GPU through WebGPU (wgpu + WGSL, the default `gpu` feature), a native SIMD CPU engine, an f64
+//! twin of every kernel as test oracle ([`Engine`] runs all three), and camera extrinsics as Lie groups (SO3, SE3, Sim3).
 //!
 //! ```
 //! let model = omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "sample")?;
@@ -19,24 +19,26 @@
 #![deny(missing_docs)]
 
 pub mod assets;
-pub(crate) mod backend;
 pub mod camera;
-pub mod cpu;
 pub mod engine;
 pub mod error;
 pub mod fit;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod image;
 pub mod io;
+pub(crate) mod kernels;
 pub mod lie;
-pub mod native;
+pub(crate) mod native;
 pub mod realtime;
+pub mod reference;
 pub mod rig;
+pub(crate) mod sampling;
 pub mod view;
 
 pub use camera::{OcamModel, Pinhole};
 pub use engine::{Engine, EngineChoice};
-pub use error::{Error, Result};
+pub use error::{Error, GpuErrorKind, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 pub use lie::{Sim3, SE3, SO3};
 pub use rig::{OutputSurface, Rig, RigCamera};

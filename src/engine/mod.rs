@@ -3,7 +3,8 @@
 //! [`Engine`] is the library's single entry point for every per-pixel operation: remap LUTs,
 //! sampling, fused undistortion, ray maps, point batches and rig maps. It owns what it needs
 //! (the GPU context behind an [`Arc`], so clones are cheap and can cross threads), checks the
-//! inputs once, and dispatches to one of three implementations:
+//! inputs once (`contract`), and dispatches in one place ([`Engine`]'s one `match`) to one of
+//! three implementations of the crate's internal `Kernels` trait:
 //!
 //! - [`Engine::Gpu`]: the WGSL kernels on a wgpu device;
 //! - [`Engine::Native`]: the native CPU fast path (f32, SIMD, every core), within the GPU
@@ -19,15 +20,20 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
+pub(crate) mod contract;
+mod rig;
+
+#[cfg(feature = "gpu")]
 use std::sync::Arc;
 
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::backend::Backend;
 use crate::camera::OcamModel;
 use crate::error::Result;
+#[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuOptions};
 use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
 use crate::view::{Projection, View};
@@ -35,12 +41,13 @@ use crate::view::{Projection, View};
 /// Where per-pixel work runs (see the [module docs](self)).
 #[derive(Debug, Clone)]
 pub enum Engine {
-    /// The WGSL kernels on a wgpu device.
+    /// The WGSL kernels on a wgpu device (with the `gpu` feature).
+    #[cfg(feature = "gpu")]
     Gpu(Arc<GpuContext>),
-    /// The native CPU fast path ([`crate::native`]): f32 on every core, within the GPU
-    /// kernels' accuracy contract; the choice when the only GPU is a software one.
+    /// The native CPU fast path: f32 on every core, within the GPU kernels' accuracy
+    /// contract; the choice when the only GPU is a software one.
     Native,
-    /// The f64 twin of every kernel ([`crate::cpu`]): the test oracle, exact but slow.
+    /// The f64 twin of every kernel ([`crate::reference`]): the test oracle, exact but slow.
     Reference,
 }
 
@@ -98,6 +105,7 @@ impl Engine {
 
     /// [`Engine::auto`], with the reason when no adapter could be opened at all (the CLI
     /// prints it as one warning line).
+    #[cfg(feature = "gpu")]
     pub fn auto_with_reason() -> AutoChoice {
         match GpuContext::new(&GpuOptions::default()) {
             Ok(ctx) if ctx.adapter().is_software() => AutoChoice {
@@ -115,12 +123,28 @@ impl Engine {
         }
     }
 
-    /// A GPU engine on the default adapter (software adapters included).
+    /// [`Engine::auto`], with the reason when no adapter could be opened at all: without the
+    /// `gpu` feature, always [`Engine::Native`] and the reason that there is no GPU support.
+    #[cfg(not(feature = "gpu"))]
+    pub fn auto_with_reason() -> AutoChoice {
+        AutoChoice {
+            engine: Engine::Native,
+            no_gpu: Some(no_gpu_support()),
+        }
+    }
+
+    /// A GPU engine on the default adapter (software adapters included); without the `gpu`
+    /// feature an [`Error::Gpu`](crate::Error::Gpu) of kind
+    /// [`NoAdapter`](crate::error::GpuErrorKind::NoAdapter).
     pub fn gpu() -> Result<Engine> {
-        Self::gpu_with(&GpuOptions::default())
+        #[cfg(feature = "gpu")]
+        return Self::gpu_with(&GpuOptions::default());
+        #[cfg(not(feature = "gpu"))]
+        Err(no_gpu_support())
     }
 
     /// A GPU engine with explicit options (adapter choice, limits).
+    #[cfg(feature = "gpu")]
     pub fn gpu_with(opts: &GpuOptions) -> Result<Engine> {
         Ok(Engine::Gpu(Arc::new(GpuContext::new(opts)?)))
     }
@@ -137,10 +161,11 @@ impl Engine {
 
     /// A short name for messages: the adapter, or which CPU path.
     pub fn name(&self) -> String {
-        self.backend().name()
+        self.kernels().name()
     }
 
     /// The GPU context, for a GPU engine.
+    #[cfg(feature = "gpu")]
     pub fn gpu_context(&self) -> Option<&GpuContext> {
         match self {
             Engine::Gpu(ctx) => Some(ctx),
@@ -148,21 +173,32 @@ impl Engine {
         }
     }
 
-    /// The borrowed backend the internal modules dispatch on.
-    pub(crate) fn backend(&self) -> Backend<'_> {
+    /// The implementation behind this engine: the one dispatch site of every op.
+    fn kernels(&self) -> &dyn Kernels {
         match self {
-            Engine::Gpu(ctx) => Backend::Gpu(ctx),
-            Engine::Native => Backend::Native,
-            Engine::Reference => Backend::Cpu,
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(ctx) => &**ctx,
+            Engine::Native => &crate::native::Native,
+            Engine::Reference => &crate::reference::Reference,
         }
     }
 
     /// The remap LUT of `view`: for every output pixel, the fisheye (col, row) it shows.
     pub fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
-        self.backend().lut(model, view, projection)
+        contract::lut(model, view)?;
+        self.kernels().lut(model, view, projection)
     }
 
     /// Samples `src` through `lut` (`dst` is the starting destination for transparent borders).
+    ///
+    /// ```
+    /// use omniwarp::image::{ImageBuf, PixelFormat, RemapLut, SampleOptions};
+    /// let src = ImageBuf::from_bytes(2, 1, PixelFormat::Gray8, vec![10, 20])?;
+    /// let lut = RemapLut::new(1, 1, vec![[0.25, 0.0]])?;
+    /// let out = omniwarp::Engine::Reference.remap(&src, &lut, &SampleOptions::default(), None)?;
+    /// assert_eq!(out.data, vec![13]); // 10 + 0.25 * 10 = 12.5, rounded half up
+    /// # Ok::<(), omniwarp::Error>(())
+    /// ```
     pub fn remap(
         &self,
         src: &ImageBuf,
@@ -170,7 +206,8 @@ impl Engine {
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf> {
-        self.backend().remap(src, lut, opts, dst)
+        contract::remap(src, lut, opts, dst)?;
+        self.kernels().remap(src, lut, opts, dst)
     }
 
     /// Undistorts `src` into `view`: on the GPU the fused kernel (mapping computed per pixel,
@@ -184,31 +221,21 @@ impl Engine {
         src: &ImageBuf,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
-        self.backend().undistort(model, view, projection, src, opts)
+        contract::undistort(model, view, src, opts)?;
+        self.kernels().undistort(model, view, projection, src, opts)
     }
 
     /// The unit ray of every fisheye pixel, rotated by `rotation` (row-major, width x height).
     pub fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
-        match self {
-            Engine::Gpu(ctx) => crate::gpu::kernels::unproject_map(ctx, model, rotation),
-            Engine::Native => crate::native::unproject_map(model, rotation),
-            Engine::Reference => Ok(crate::cpu::unproject_map(model, rotation)?
-                .into_iter()
-                .map(|r| r.as_vec3())
-                .collect()),
-        }
+        contract::camera(model)?;
+        self.kernels().unproject(model, rotation)
     }
 
     /// cam2world for a batch of pixels (row, col): unit rays. The GPU computes in f32; the
     /// CPU engines in f64, bit for bit the toolbox.
     pub fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
-        model.validate()?;
-        match self {
-            Engine::Gpu(ctx) => crate::gpu::points::cam2world(ctx, model, pixels),
-            Engine::Native | Engine::Reference => {
-                Ok(pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect())
-            }
-        }
+        contract::camera(model)?;
+        self.kernels().cam2world(model, pixels)
     }
 
     /// world2cam for a batch of rays (any scale): pixels (row, col), `None` where the exact
@@ -220,20 +247,8 @@ impl Engine {
         rays: &[DVec3],
         projection: Projection,
     ) -> Result<Vec<Option<DVec2>>> {
-        model.validate()?;
-        match self {
-            Engine::Gpu(ctx) => crate::gpu::points::world2cam(ctx, model, rays, projection),
-            Engine::Native | Engine::Reference => {
-                let exact = model.exact_inverse();
-                Ok(rays
-                    .iter()
-                    .map(|&r| match projection {
-                        Projection::Invpol => Some(model.world2cam(r)),
-                        Projection::Exact => exact.world2cam(r),
-                    })
-                    .collect())
-            }
-        }
+        contract::camera(model)?;
+        self.kernels().world2cam(model, rays, projection)
     }
 
     /// The map of a rig `camera` onto `surface`: per output pixel the camera's (col, row) and
@@ -245,20 +260,46 @@ impl Engine {
         blend: &BlendOptions,
         projection: Projection,
     ) -> Result<CameraMap> {
+        contract::rig_map(camera, surface, blend)?;
+        self.kernels().rig_map(camera, surface, blend, projection)
+    }
+
+    /// The number of output tiles (row bands) [`Engine::remap`] runs these inputs in on a
+    /// GPU engine (it tiles to fit the storage binding limit), for diagnostics and tests;
+    /// `None` on the CPU engines.
+    pub fn remap_tile_count(
+        &self,
+        src: &ImageBuf,
+        lut: &RemapLut,
+        opts: &SampleOptions,
+    ) -> Result<Option<usize>> {
+        contract::remap(src, lut, opts, None)?;
         match self {
-            Engine::Gpu(ctx) => crate::gpu::rig::rig_map(ctx, camera, surface, blend, projection),
-            Engine::Native => crate::native::rig_map(camera, surface, blend, projection),
-            Engine::Reference => crate::cpu::rig_map(camera, surface, blend, projection),
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(ctx) => crate::gpu::remap_tile_count(ctx, src, lut, opts).map(Some),
+            Engine::Native | Engine::Reference => Ok(None),
         }
     }
 }
 
+/// The error of asking for a GPU in a build without the `gpu` feature.
+#[cfg(not(feature = "gpu"))]
+fn no_gpu_support() -> crate::Error {
+    crate::Error::gpu(
+        crate::error::GpuErrorKind::NoAdapter,
+        "adapter",
+        "this build of omniwarp has no GPU support (the `gpu` feature is off)",
+    )
+}
+
+#[cfg(feature = "gpu")]
 impl From<GpuContext> for Engine {
     fn from(ctx: GpuContext) -> Self {
         Engine::Gpu(Arc::new(ctx))
     }
 }
 
+#[cfg(feature = "gpu")]
 impl From<Arc<GpuContext>> for Engine {
     fn from(ctx: Arc<GpuContext>) -> Self {
         Engine::Gpu(ctx)

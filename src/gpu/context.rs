@@ -4,7 +4,7 @@ use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, GpuErrorKind, Result};
 use crate::gpu::timer::GpuTimer;
 
 /// Environment variable that picks an adapter by (case-insensitive) name substring.
@@ -162,7 +162,7 @@ impl GpuContext {
                 all.into_iter()
                     .find(|a| a.get_info().name.to_lowercase().contains(&needle))
                     .ok_or_else(|| {
-                        Error::Gpu(if names.is_empty() {
+                        Error::gpu(GpuErrorKind::NoAdapter, "adapter", if names.is_empty() {
                             format!("no adapter named {name:?}: {NO_ADAPTER_HINT}")
                         } else {
                             format!("no adapter named {name:?}; there are: {}", names.join(", "))
@@ -173,7 +173,9 @@ impl GpuContext {
                 power_preference: wgpu::PowerPreference::HighPerformance,
                 ..Default::default()
             }))
-            .map_err(|e| Error::Gpu(format!("{NO_ADAPTER_HINT} ({e})")))?,
+            .map_err(|e| {
+                Error::gpu(GpuErrorKind::NoAdapter, "adapter", format!("{NO_ADAPTER_HINT} ({e})"))
+            })?,
         };
         let summary = AdapterSummary::from_info(&adapter.get_info());
         // Ask for the adapter's own buffer limits (often far above WebGPU's defaults); the rest
@@ -198,7 +200,13 @@ impl GpuContext {
             required_limits: limits.clone(),
             ..Default::default()
         }))
-        .map_err(|e| Error::Gpu(format!("cannot create a device on {summary}: {e}")))?;
+        .map_err(|e| {
+            Error::gpu(
+                GpuErrorKind::Device,
+                "device",
+                format!("cannot create a device on {summary}: {e}"),
+            )
+        })?;
         let errors: Arc<Mutex<Vec<String>>> = Arc::default();
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
@@ -335,7 +343,7 @@ impl GpuContext {
         let mut cache = self
             .pipelines
             .lock()
-            .map_err(|_| Error::Gpu("pipeline cache poisoned".into()))?;
+            .map_err(|_| Error::gpu(GpuErrorKind::Internal, "pipeline", "pipeline cache poisoned"))?;
         if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
         }
@@ -365,17 +373,22 @@ impl GpuContext {
     }
 
     /// Turns errors the device reported since the last check into an `Err`.
-    pub(crate) fn check(&self, what: &str) -> Result<()> {
+    pub(crate) fn check(&self, what: &'static str) -> Result<()> {
         let mut errs = self
             .errors
             .lock()
-            .map_err(|_| Error::Gpu("error log poisoned".into()))?;
+            .map_err(|_| Error::gpu(GpuErrorKind::Internal, what, "error log poisoned"))?;
         if errs.is_empty() {
             return Ok(());
         }
         let msg = errs.join("; ");
         errs.clear();
-        Err(Error::Gpu(format!("{what}: {msg}")))
+        let kind = if msg.to_lowercase().contains("out of memory") {
+            GpuErrorKind::OutOfMemory
+        } else {
+            GpuErrorKind::Validation
+        };
+        Err(Error::gpu(kind, what, format!("{what}: {msg}")))
     }
 
     /// Blocks until all submitted work is done.
@@ -383,7 +396,7 @@ impl GpuContext {
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map(|_| ())
-            .map_err(|e| Error::Gpu(format!("waiting for the device: {e}")))
+            .map_err(|e| Error::gpu(GpuErrorKind::Wait, "wait", format!("waiting for the device: {e}")))
     }
 }
 

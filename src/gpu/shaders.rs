@@ -66,6 +66,7 @@ pub const WORLD2CAM_POINTS: KernelSource = KernelSource {
 };
 
 /// Every kernel, for validation and pipeline warm-up.
+#[cfg(test)]
 pub const ALL: &[KernelSource] = &[
     UNPROJECT,
     LUT,

@@ -8,7 +8,7 @@
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, GpuErrorKind, Result};
 use crate::gpu::GpuContext;
 
 /// Timestamp slots: two per compute pass (beginning, end). A measurement holding more passes
@@ -152,7 +152,7 @@ impl GpuContext {
                 .timer
                 .state
                 .lock()
-                .map_err(|_| Error::Gpu("GPU timer poisoned".into()))?,
+                .map_err(|_| Error::gpu(GpuErrorKind::Internal, "GPU timer", "GPU timer poisoned"))?,
         );
         if !s.enabled || s.overflow {
             return Ok(None);
@@ -185,13 +185,15 @@ impl GpuContext {
             });
         self.wait()?;
         rx.recv()
-            .map_err(|_| Error::Gpu("GPU timer: the map callback never ran".into()))?
-            .map_err(|e| Error::Gpu(format!("GPU timer: {e}")))?;
+            .map_err(|_| {
+                Error::gpu(GpuErrorKind::Map, "GPU timer", "GPU timer: the map callback never ran")
+            })?
+            .map_err(|e| Error::gpu(GpuErrorKind::Map, "GPU timer", format!("GPU timer: {e}")))?;
         let ticks: Vec<u64> = {
             let view = q
                 .readback
                 .get_mapped_range(..bytes)
-                .map_err(|e| Error::Gpu(format!("GPU timer: {e}")))?;
+                .map_err(|e| Error::gpu(GpuErrorKind::Map, "GPU timer", format!("GPU timer: {e}")))?;
             bytemuck::cast_slice(&view).to_vec()
         };
         q.readback.unmap();

@@ -5,6 +5,7 @@ use bytemuck::{Pod, Zeroable};
 
 use crate::camera::ocam::{OcamModel, MAX_COEFFS};
 use crate::camera::InvpolChebyshev;
+use crate::image::{Border, Interp, PixelFormat};
 use crate::lie::SO3;
 use crate::view::{Projection, View, ViewKind};
 
@@ -288,77 +289,87 @@ pub struct RigParams {
     pub blend: [f32; 4],
 }
 
+/// One rig camera over one output surface in plain numbers: what [`RigParams::new`] packs
+/// (built from the rig's types by the rig-map driver).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigSetup {
+    /// Vehicle -> camera rotation.
+    pub rotation: SO3,
+    /// Vehicle -> camera translation (metres).
+    pub translation: glam::DVec3,
+    /// The camera's image size.
+    pub src_size: (u32, u32),
+    /// One of [`surface_kind`].
+    pub kind: u32,
+    /// The surface's parameters (see [`surface_kind`]).
+    pub k: [f64; 4],
+    /// More of the surface's parameters.
+    pub k2: [f64; 4],
+    /// The output width.
+    pub width: u32,
+    /// (feather_px, angle_power, max_off_axis).
+    pub blend: [f64; 3],
+    /// How rays become fisheye pixels.
+    pub projection: Projection,
+}
+
 impl RigParams {
-    /// The f32 parameters of `camera` seeing `surface`, for output rows `row0 .. row0 + rows`.
-    pub fn new(
-        camera: &crate::rig::RigCamera,
-        surface: &crate::rig::OutputSurface,
-        blend: &crate::rig::BlendOptions,
-        projection: Projection,
-        row0: u32,
-        rows: u32,
-    ) -> Self {
-        use crate::rig::{OutputSurface, SurroundProjection};
-        let (w, h) = surface.size();
-        let (kind, k, k2) = match surface {
-            OutputSurface::Birdseye(b) => (
-                surface_kind::BIRDSEYE,
-                [
-                    b.x[1],
-                    (b.x[1] - b.x[0]) / f64::from(h),
-                    b.y[1],
-                    (b.y[1] - b.y[0]) / f64::from(w),
-                ],
-                [b.z, 0.0, 0.0, 0.0],
-            ),
-            OutputSurface::Surround(s) => {
-                let dlon = (s.lon[1] - s.lon[0]) / f64::from(w);
-                let centre = [s.centre.x, s.centre.y, s.centre.z, s.radius];
-                match s.projection {
-                    SurroundProjection::Equirect => (
-                        surface_kind::EQUIRECT,
-                        [
-                            s.lon[0],
-                            dlon,
-                            s.lat[1],
-                            (s.lat[1] - s.lat[0]) / f64::from(h),
-                        ],
-                        centre,
-                    ),
-                    SurroundProjection::Cylindrical => {
-                        let (h0, h1) = (s.lat[0].tan(), s.lat[1].tan());
-                        (
-                            surface_kind::CYLINDRICAL,
-                            [s.lon[0], dlon, h1, (h1 - h0) / f64::from(h)],
-                            centre,
-                        )
-                    }
-                }
-            }
-        };
-        let t = camera.pose.vehicle_to_camera().translation;
+    /// The f32 parameters of `setup`, for output rows `row0 .. row0 + rows`.
+    pub fn new(setup: &RigSetup, row0: u32, rows: u32) -> Self {
+        let t = setup.translation;
         RigParams {
-            rotation: mat3(&camera.pose.vehicle_to_camera().rotation),
+            rotation: mat3(&setup.rotation),
             translation: [t.x as f32, t.y as f32, t.z as f32, 0.0],
-            kind,
-            width: w,
+            kind: setup.kind,
+            width: setup.width,
             rows,
             row0,
-            method: match projection {
+            method: match setup.projection {
                 Projection::Invpol => 0,
                 Projection::Exact => 1,
             },
             newton_steps: EXACT_NEWTON_STEPS,
-            src_width: camera.model.width,
-            src_height: camera.model.height,
-            k: k.map(|v| v as f32),
-            k2: k2.map(|v| v as f32),
+            src_width: setup.src_size.0,
+            src_height: setup.src_size.1,
+            k: setup.k.map(|v| v as f32),
+            k2: setup.k2.map(|v| v as f32),
             blend: [
-                blend.feather_px as f32,
-                blend.angle_power as f32,
-                camera.max_off_axis as f32,
+                setup.blend[0] as f32,
+                setup.blend[1] as f32,
+                setup.blend[2] as f32,
                 0.0,
             ],
         }
+    }
+}
+
+/// `FMT_*` in sample.wgsl.
+pub(crate) const fn format_code(f: PixelFormat) -> u32 {
+    match f {
+        PixelFormat::Gray8 => 0,
+        PixelFormat::Rgb8 => 1,
+        PixelFormat::Rgba8 => 2,
+        PixelFormat::Gray16 => 3,
+        PixelFormat::Rgba16 => 4,
+        PixelFormat::GrayF32 => 5,
+    }
+}
+
+/// `INTERP_*` in sample.wgsl.
+pub(crate) const fn interp_code(i: Interp) -> u32 {
+    match i {
+        Interp::Nearest => 0,
+        Interp::Bilinear => 1,
+        Interp::Bicubic => 2,
+    }
+}
+
+/// `BORDER_*` in sample.wgsl.
+pub(crate) const fn border_code(b: Border) -> u32 {
+    match b {
+        Border::Constant => 0,
+        Border::Replicate => 1,
+        Border::Reflect => 2,
+        Border::Transparent => 3,
     }
 }

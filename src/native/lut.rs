@@ -4,8 +4,7 @@ use rayon::prelude::*;
 
 use crate::camera::ocam::ExactInverse;
 use crate::camera::OcamModel;
-use crate::error::Result;
-use crate::image::{RemapLut, NO_SOURCE};
+use crate::image::NO_SOURCE;
 use crate::view::{Projection, View};
 
 use super::band::BAND_ROWS;
@@ -148,17 +147,8 @@ impl<'a> Mapper<'a> {
     }
 }
 
-/// The remap LUT of `view`, as [`crate::cpu::lut`] (same errors), on every core.
-pub fn lut(model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
-    model.validate()?;
-    view.validate()?;
-    let mut map = Vec::new();
-    lut_into(model, view, projection, &mut map);
-    RemapLut::new(view.width, view.height, map)
-}
-
 /// The LUT entries of `view` (a validated model, a checked size) into `map`, resized to the
-/// view's pixel count: [`lut`] for callers that reuse the table, e.g. the frame loop.
+/// view's pixel count: the native LUT (also for callers that reuse the table, e.g. the frame loop).
 pub(crate) fn lut_into(
     model: &OcamModel,
     view: &View,

@@ -3,20 +3,19 @@
 //! lavapipe) or none at all.
 //!
 //! The accuracy contract is the GPU kernels': LUT entries within 1e-3 px of the f64 twin
-//! ([`crate::cpu::lut`]), 8- and 16-bit samples within 1 level of [`crate::cpu::remap`]
+//! (the f64 reference, [`crate::reference`]), 8- and 16-bit samples within 1 level of its remap
 //! (the same neighbours, border rules and round-half-up), gray f32 within a small relative
-//! bound. Input is validated exactly as by the twins.
+//! bound. Inputs arrive checked by the engine (`crate::engine::contract`).
 //!
-//! Design: [`band`] cuts the output into bands of rows, one rayon task each; the mapping is
+//! Design: `band` cuts the output into bands of rows, one rayon task each; the mapping is
 //! computed in f64 per pixel ([`crate::view::View::source`], the exact projection through an
-//! elevation table and Newton steps) and stored in f32; [`sample`] is the twin's sampler in f32,
+//! elevation table and Newton steps) and stored in f32; `sample` is the twin's sampler in f32,
 //! monomorphised per format and interpolation, with in-image fast paths (8-bit bilinear in fixed
 //! point, RGBA8 bilinear and gray8 bicubic in SSE2) and the twin's border rules elsewhere.
 
 mod band;
 mod invpol;
 mod lut;
-mod remap;
 mod rig;
 mod sample;
 #[cfg(target_arch = "x86_64")]
@@ -25,17 +24,98 @@ mod simd4;
 mod simd8;
 mod texel;
 mod undistort;
-mod unproject;
 
-pub use lut::lut;
+use glam::{DVec2, DVec3, Vec3};
+use rayon::prelude::*;
+
+use crate::camera::OcamModel;
+use crate::error::Result;
+use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::kernels::Kernels;
+use crate::lie::SO3;
+use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
+use crate::view::{Projection, View};
+
 pub(crate) use lut::lut_into;
-pub use remap::remap;
-pub use rig::rig_map;
-pub use undistort::undistort;
 pub(crate) use undistort::{remap_into, undistort_into};
-pub use unproject::unproject_map;
 
-/// The number of worker threads the native backend uses (rayon's global pool).
-pub fn threads() -> usize {
+/// The number of worker threads the native engine uses (rayon's global pool).
+pub(crate) fn threads() -> usize {
     rayon::current_num_threads()
+}
+
+/// The native CPU path as an engine implementation.
+pub(crate) struct Native;
+
+impl Kernels for Native {
+    fn name(&self) -> String {
+        format!("native CPU (f32, {} threads)", threads())
+    }
+
+    fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+        let mut map = Vec::new();
+        lut_into(model, view, projection, &mut map);
+        RemapLut::new(view.width, view.height, map)
+    }
+
+    fn remap(
+        &self,
+        src: &ImageBuf,
+        lut: &RemapLut,
+        opts: &SampleOptions,
+        dst: Option<&ImageBuf>,
+    ) -> Result<ImageBuf> {
+        let mut out = crate::kernels::initial_output(src, lut.width, lut.height, opts, dst)?;
+        remap_into(src, &lut.map, opts, &mut out);
+        Ok(out)
+    }
+
+    fn undistort(
+        &self,
+        model: &OcamModel,
+        view: &View,
+        projection: Projection,
+        src: &ImageBuf,
+        opts: &SampleOptions,
+    ) -> Result<ImageBuf> {
+        let mut out = ImageBuf::new(view.width, view.height, src.format)?;
+        undistort_into(model, view, projection, src, opts, &mut out);
+        Ok(out)
+    }
+
+    /// The f64 rays stored in f32 like the GPU kernel's, rows in parallel.
+    fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
+        let r = rotation.matrix();
+        let w = model.width as usize;
+        let mut out = vec![Vec3::ZERO; w * model.height as usize];
+        out.par_chunks_mut(w).enumerate().for_each(|(row, line)| {
+            for (col, o) in line.iter_mut().enumerate() {
+                *o = (r * model.cam2world(row as f64, col as f64)).as_vec3();
+            }
+        });
+        Ok(out)
+    }
+
+    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+        Ok(pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect())
+    }
+
+    fn world2cam(
+        &self,
+        model: &OcamModel,
+        rays: &[DVec3],
+        projection: Projection,
+    ) -> Result<Vec<Option<DVec2>>> {
+        Ok(crate::kernels::world2cam_f64(model, rays, projection))
+    }
+
+    fn rig_map(
+        &self,
+        camera: &RigCamera,
+        surface: &OutputSurface,
+        blend: &BlendOptions,
+        projection: Projection,
+    ) -> Result<CameraMap> {
+        rig::rig_map(camera, surface, blend, projection)
+    }
 }

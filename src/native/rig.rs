@@ -7,16 +7,14 @@ use crate::image::RemapLut;
 use crate::rig::{map_row, BlendOptions, CameraMap, OutputSurface, RigCamera};
 use crate::view::Projection;
 
-/// [`crate::cpu::rig_map`] on every core (the same f64 mapping per pixel, stored in f32).
-pub fn rig_map(
+/// The rig camera map of the f64 reference on every core (the same f64 mapping per pixel,
+/// stored in f32), on checked inputs.
+pub(super) fn rig_map(
     camera: &RigCamera,
     surface: &OutputSurface,
     blend: &BlendOptions,
     projection: Projection,
 ) -> Result<CameraMap> {
-    camera.model.validate()?;
-    surface.validate()?;
-    blend.validate()?;
     let exact = camera.model.exact_inverse();
     let (w, h) = surface.size();
     let mut entries = vec![([0f32; 2], 0f32); w as usize * h as usize];

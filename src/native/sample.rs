@@ -1,9 +1,9 @@
-//! The f32 sampler: the contract of [`crate::cpu::sample`] (no-source points, coordinate
+//! The f32 sampler: the contract of [`crate::sampling`] (no-source points, coordinate
 //! clamp, footprints, borders, exact fill outside) with a fast path for footprints wholly
 //! inside the image, which needs no border mapping. Monomorphised per sample type, channel
 //! count and interpolation, so the per-channel loops unroll and vectorise.
 
-use crate::cpu::sample::COORD_LIMIT;
+use crate::sampling::{cubic_weights, reflect_index, COORD_LIMIT};
 use crate::image::{Border, Interp, SampleOptions, NO_SOURCE};
 
 use super::texel::Texel;
@@ -28,18 +28,7 @@ pub(crate) fn interp_code(interp: Interp) -> u8 {
 pub(crate) const FRAC_BITS: u32 = 11;
 
 /// OpenCV's bicubic parameter in f32.
-pub(crate) const CUBIC_A_F32: f32 = crate::cpu::sample::CUBIC_A as f32;
-const A: f32 = CUBIC_A_F32;
-
-/// Bicubic weights of floor - 1 ..= floor + 2 for the fraction `t` in [0, 1).
-#[inline(always)]
-fn cubic_weights(t: f32) -> [f32; 4] {
-    // w(1 + t), w(t), w(1 - t), w(2 - t) of the a = -0.75 kernel.
-    let near = |s: f32| ((A + 2.0) * s - (A + 3.0)) * s * s + 1.0;
-    let far = |s: f32| ((A * s - 5.0 * A) * s + 8.0 * A) * s - 4.0 * A;
-    [far(1.0 + t), near(t), near(1.0 - t), far(2.0 - t)]
-}
-
+pub(crate) const CUBIC_A_F32: f32 = crate::sampling::CUBIC_A as f32;
 /// floor(c) of |c| <= 2^24 as an integer, without a libm call on baseline x86-64.
 #[inline(always)]
 fn floor(c: f32) -> i32 {
@@ -63,15 +52,7 @@ pub(crate) const fn weight_q14(wx: u32, wy: u32) -> u32 {
 /// OpenCV BORDER_REFLECT of `i` into 0..n, repeated for any distance.
 #[inline]
 fn reflect(i: i32, n: i32) -> i32 {
-    if n <= 1 {
-        return 0;
-    }
-    let m = i.rem_euclid(2 * n);
-    if m >= n {
-        2 * n - 1 - m
-    } else {
-        m
-    }
+    reflect_index(i64::from(i), i64::from(n)) as i32
 }
 
 /// A checked source image and sampling options, in the sampler's units.

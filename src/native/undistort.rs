@@ -2,32 +2,13 @@
 //! buffer and samples them at once, so the LUT never exists whole and stays in cache.
 
 use crate::camera::OcamModel;
-use crate::cpu::sample::check_image;
-use crate::error::Result;
 use crate::image::{ImageBuf, SampleOptions};
 use crate::view::{Projection, View};
 
 use super::band::{self, Map};
 use super::lut::Mapper;
 
-/// Undistorts `src` into `view`: the same result as [`super::lut`] then [`super::remap`] (and
-/// within the contract of [`crate::cpu::lut`] then [`crate::cpu::remap`]).
-pub fn undistort(
-    model: &OcamModel,
-    view: &View,
-    projection: Projection,
-    src: &ImageBuf,
-    opts: &SampleOptions,
-) -> Result<ImageBuf> {
-    check_image("source image", src)?;
-    view.validate()?;
-    model.validate()?;
-    let mut out = ImageBuf::new(view.width, view.height, src.format)?;
-    undistort_into(model, view, projection, src, opts, &mut out);
-    Ok(out)
-}
-
-/// [`undistort`] into `out` (already checked: `view`'s size, `src`'s format, holding what a
+/// Undistorts `src` into `view`, into `out` (already checked: `view`'s size, `src`'s format, holding what a
 /// Transparent border keeps) for callers that reuse their output, e.g. the frame loop.
 pub(crate) fn undistort_into(
     model: &OcamModel,
@@ -42,8 +23,8 @@ pub(crate) fn undistort_into(
     band::run(src, &Map::View(&mapper), view.width as usize, opts, out);
 }
 
-/// Samples `src` through the LUT entries `map` (`out`'s size, row-major) into `out`, as
-/// [`super::remap`] after its checks (the frame loop's LUT mode with a reused output).
+/// Samples `src` through the LUT entries `map` (`out`'s size, row-major) into `out`, the native remap
+/// (also the frame loop's LUT mode with a reused output).
 pub(crate) fn remap_into(
     src: &ImageBuf,
     map: &[[f32; 2]],

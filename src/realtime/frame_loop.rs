@@ -12,9 +12,9 @@
 //! must each fit one storage binding ([`GpuContext::binding_limit`](crate::gpu::GpuContext::binding_limit)),
 //! else `new` returns an error (the one-shot [`crate::Engine::undistort`] tiles).
 //!
-//! On the native backend a frame is computed when submitted, into a reused output (hand
-//! outputs back with [`FrameLoop::recycle`]) and, in LUT mode, a reused table; on the f64 CPU
-//! twin it is the one-shot LUT then remap.
+//! On the native engine a frame is computed when submitted, into a reused output (hand
+//! outputs back with [`FrameLoop::recycle`]) and, in LUT mode, a reused table; on the f64 reference
+//! it is the one-shot LUT then remap. The GPU half lives in `crate::gpu::frame`.
 //!
 //! ```
 //! use omniwarp::realtime::{Extrinsics, FrameLoop, FrameLoopConfig};
@@ -37,17 +37,13 @@
 //! ```
 
 use std::collections::VecDeque;
-use std::sync::mpsc::{channel, Receiver};
 
-use crate::backend::Backend;
 use crate::camera::OcamModel;
-use crate::cpu::sample::check_image;
-use crate::error::{Error, Result};
-use crate::gpu::remap::{
-    align4, border_code, format_code, group_shape, interp_code, MAX_SAMPLER_BINDING, WORKGROUP,
-};
-use crate::gpu::uniforms::{OcamParams, SampleParams, ViewParams};
-use crate::gpu::{shaders, GpuContext};
+use crate::engine::contract::check_image;
+use crate::engine::Engine;
+use crate::error::{Error, GpuErrorKind, Result};
+#[cfg(feature = "gpu")]
+use crate::gpu::frame::{FrameSetup, GpuFrames};
 use crate::image::{Border, ImageBuf, PixelFormat, SampleOptions};
 use crate::lie::CameraPose;
 use crate::lie::{SE3, SO3};
@@ -174,17 +170,18 @@ pub struct FrameOutput {
     pub image: ImageBuf,
 }
 
-/// The per-frame work of a frame loop (see the module docs).
-pub struct FrameLoop<'a> {
+/// The per-frame work of a frame loop (see the module docs). It owns a clone of its
+/// [`Engine`] (cheap: the GPU context is shared).
+pub struct FrameLoop {
     config: FrameLoopConfig,
-    engine: LoopEngine<'a>,
+    engine: LoopEngine,
     /// Outputs handed back for reuse.
     free: Vec<ImageBuf>,
     /// Index of the next frame submitted.
     next_index: u64,
 }
 
-impl std::fmt::Debug for FrameLoop<'_> {
+impl std::fmt::Debug for FrameLoop {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("FrameLoop")
             .field("config", &self.config)
@@ -193,21 +190,22 @@ impl std::fmt::Debug for FrameLoop<'_> {
     }
 }
 
-enum LoopEngine<'a> {
-    Gpu(Box<GpuEngine<'a>>),
+enum LoopEngine {
+    #[cfg(feature = "gpu")]
+    Gpu(Box<GpuFrames>),
     /// Native or f64 CPU: frames computed at submit, waiting here to be taken.
     Cpu {
-        native: bool,
+        /// The engine (native or reference).
+        engine: Engine,
         done: VecDeque<FrameOutput>,
         table: Vec<[f32; 2]>,
     },
 }
 
-impl<'a> FrameLoop<'a> {
-    /// Builds the loop on `backend`: checks the configuration and, on the GPU, compiles the
-    /// pipelines and creates every buffer and bind group the frames use.
-    pub fn new(engine: &'a crate::Engine, config: &FrameLoopConfig) -> Result<Self> {
-        let backend = engine.backend();
+impl FrameLoop {
+    /// Builds the loop on (a clone of) `engine`: checks the configuration and, on the GPU,
+    /// compiles the pipelines and creates every buffer and bind group the frames use.
+    pub fn new(engine: &Engine, config: &FrameLoopConfig) -> Result<Self> {
         config.model.validate()?;
         config.view.validate()?;
         config.sample.validate(config.format)?;
@@ -218,10 +216,24 @@ impl<'a> FrameLoop<'a> {
                 format!("{} (must be 1 to {MAX_DEPTH})", config.depth),
             ));
         }
-        let engine = match backend {
-            Backend::Gpu(ctx) => LoopEngine::Gpu(Box::new(GpuEngine::new(ctx, config)?)),
-            Backend::Native | Backend::Cpu => LoopEngine::Cpu {
-                native: matches!(backend, Backend::Native),
+        let engine = match engine {
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(ctx) => {
+                let setup = FrameSetup {
+                    model: &config.model,
+                    view: &config.view,
+                    projection: config.projection,
+                    sample: config.sample,
+                    input_width: config.input_width,
+                    input_height: config.input_height,
+                    format: config.format,
+                    lut_mode: config.mode == LoopMode::Lut,
+                    depth: config.depth,
+                };
+                LoopEngine::Gpu(Box::new(GpuFrames::new(ctx.clone(), &setup)?))
+            }
+            Engine::Native | Engine::Reference => LoopEngine::Cpu {
+                engine: engine.clone(),
                 done: VecDeque::new(),
                 table: Vec::new(),
             },
@@ -242,6 +254,7 @@ impl<'a> FrameLoop<'a> {
     /// Frames submitted and not yet returned.
     pub fn in_flight(&self) -> usize {
         match &self.engine {
+            #[cfg(feature = "gpu")]
             LoopEngine::Gpu(g) => g.order.len(),
             LoopEngine::Cpu { done, .. } => done.len(),
         }
@@ -307,9 +320,10 @@ impl<'a> FrameLoop<'a> {
             None
         };
         match &mut self.engine {
+            #[cfg(feature = "gpu")]
             LoopEngine::Gpu(g) => g.submit(frame, &view, index)?,
-            LoopEngine::Cpu { native, .. } => {
-                let native = *native;
+            LoopEngine::Cpu { engine, .. } => {
+                let native = matches!(engine, Engine::Native);
                 let image = self.compute_cpu(native, frame, &view)?;
                 if let LoopEngine::Cpu { done, .. } = &mut self.engine {
                     done.push_back(FrameOutput { index, image });
@@ -323,8 +337,7 @@ impl<'a> FrameLoop<'a> {
     fn compute_cpu(&mut self, native: bool, frame: &ImageBuf, view: &View) -> Result<ImageBuf> {
         let c = &self.config;
         if !native {
-            let lut = crate::cpu::lut(&c.model, view, c.projection)?;
-            return crate::cpu::remap(frame, &lut, &c.sample, None);
+            return Engine::Reference.undistort(&c.model, view, c.projection, frame, &c.sample);
         }
         let (model, projection, sample, mode) = (c.model.clone(), c.projection, c.sample, c.mode);
         let mut out = self.output_image()?;
@@ -355,6 +368,7 @@ impl<'a> FrameLoop<'a> {
         }
         let mut image = self.output_image()?;
         let index = match &mut self.engine {
+            #[cfg(feature = "gpu")]
             LoopEngine::Gpu(g) => g.finish_oldest(&mut image)?,
             LoopEngine::Cpu { .. } => None,
         };
@@ -370,336 +384,15 @@ impl<'a> FrameLoop<'a> {
             match self.next_output()? {
                 Some(out) if out.index == index => return Ok(out.image),
                 Some(out) => self.recycle(out.image),
-                None => return Err(Error::Gpu(format!("frame {index} was lost"))),
-            }
-        }
-    }
-}
-
-/// The GPU buffers and bind groups of one in-flight frame.
-struct Slot {
-    /// MAP_WRITE | COPY_SRC: the frame (padded to whole words), then the view uniform at
-    /// `view_offset`. Mapped while the slot is free.
-    upload: wgpu::Buffer,
-    src: wgpu::Buffer,
-    view: wgpu::Buffer,
-    dst: wgpu::Buffer,
-    staging: wgpu::Buffer,
-    /// The LUT pass's bind group (LUT mode).
-    lut_bind: Option<wgpu::BindGroup>,
-    sample_bind: wgpu::BindGroup,
-    /// Set when `upload` was asked to map: the callback's result arrives here.
-    upload_mapping: Option<MapResult>,
-    /// The frame in flight: its index, submission and staging mapping.
-    pending: Option<Pending>,
-}
-
-struct Pending {
-    index: u64,
-    submission: wgpu::SubmissionIndex,
-    mapped: MapResult,
-}
-
-struct GpuEngine<'a> {
-    ctx: &'a GpuContext,
-    projection: Projection,
-    slots: Vec<Slot>,
-    /// Slots in flight, oldest first.
-    order: VecDeque<usize>,
-    next_slot: usize,
-    lut_pipeline: Option<std::sync::Arc<wgpu::ComputePipeline>>,
-    sample_pipeline: std::sync::Arc<wgpu::ComputePipeline>,
-    src_len: usize,
-    src_bytes: u64,
-    view_offset: u64,
-    dst_row_bytes: usize,
-    out_stride: usize,
-    tile_bytes: u64,
-    groups_per_row: u32,
-    out_size: (u32, u32),
-    transparent: bool,
-}
-
-/// Offset alignment of the view uniform inside the upload buffer.
-const UPLOAD_ALIGN: u64 = 256;
-
-fn map_error(what: &str, e: impl std::fmt::Display) -> Error {
-    Error::Gpu(format!("frame loop: {what}: {e}"))
-}
-
-impl<'a> GpuEngine<'a> {
-    fn new(ctx: &'a GpuContext, c: &FrameLoopConfig) -> Result<Self> {
-        use wgpu::BufferUsages as U;
-        let (w, h) = (c.view.width, c.view.height);
-        let format = c.format;
-        let (group_px, group_words) = group_shape(format);
-        let groups_per_row = w.div_ceil(group_px);
-        let dst_row_bytes = u64::from(groups_per_row * group_words) * 4;
-        let tile_bytes = dst_row_bytes * u64::from(h);
-        let src_stride = u64::from(c.input_width) * u64::from(format.pixel_bytes());
-        let src_len = (src_stride * u64::from(c.input_height)) as usize;
-        let src_bytes = align4(src_len as u64).max(4);
-        let lut_bytes = u64::from(w) * u64::from(h) * 8;
-        let limit = ctx.binding_limit().min(MAX_SAMPLER_BINDING);
-        let fits = |what: &str, bytes: u64| {
-            if bytes > limit {
-                Err(Error::Gpu(format!(
-                    "frame loop: the {what} ({bytes} bytes) exceeds the storage binding limit of \
-                     {limit} bytes; the frame loop does not tile (the one-shot undistortion does, \
-                     or use the native backend)"
-                )))
-            } else {
-                Ok(())
-            }
-        };
-        fits("input frame", src_bytes)?;
-        fits("output frame", tile_bytes)?;
-        if c.mode == LoopMode::Lut {
-            fits("LUT", lut_bytes)?;
-        }
-        let kernel = match c.mode {
-            LoopMode::Fused => &shaders::UNDISTORT,
-            LoopMode::Lut => &shaders::REMAP,
-        };
-        let constants = [
-            ("FORMAT", f64::from(format_code(format))),
-            ("INTERP", f64::from(interp_code(c.sample.interp))),
-            ("BORDER", f64::from(border_code(c.sample.border))),
-        ];
-        let sample_pipeline = ctx.pipeline(kernel.name, &kernel.source(), &constants)?;
-        let lut_pipeline = match c.mode {
-            LoopMode::Lut => Some(ctx.pipeline(shaders::LUT.name, &shaders::LUT.source(), &[])?),
-            LoopMode::Fused => None,
-        };
-        let params = SampleParams {
-            fill: c.sample.fill.map(|v| v as f32),
-            src_width: c.input_width,
-            src_height: c.input_height,
-            src_row0: 0,
-            src_rows: c.input_height,
-            src_stride: src_stride as u32,
-            dst_width: w,
-            dst_rows: h,
-            dst_row0: 0,
-            dst_row_words: groups_per_row * group_words,
-            format: format_code(format),
-            interp: interp_code(c.sample.interp),
-            border: border_code(c.sample.border),
-        };
-        let sp = ctx.uniform("frame loop sample params", &params);
-        let cam = ctx.uniform("frame loop ocam", &OcamParams::new(&c.model));
-        let view_offset = src_bytes.div_ceil(UPLOAD_ALIGN) * UPLOAD_ALIGN;
-        let view_size = std::mem::size_of::<ViewParams>() as u64;
-        let mut slots = Vec::with_capacity(c.depth);
-        for _ in 0..c.depth {
-            let upload = ctx.create_buffer(
-                "frame loop upload",
-                view_offset + view_size,
-                U::MAP_WRITE | U::COPY_SRC,
-            );
-            let src = ctx.create_buffer("frame loop source", src_bytes, U::STORAGE | U::COPY_DST);
-            let view = ctx.create_buffer("frame loop view", view_size, U::UNIFORM | U::COPY_DST);
-            let dst = ctx.create_buffer(
-                "frame loop output",
-                tile_bytes,
-                U::STORAGE | U::COPY_SRC | U::COPY_DST,
-            );
-            let staging =
-                ctx.create_buffer("frame loop readback", tile_bytes, U::MAP_READ | U::COPY_DST);
-            let (lut_bind, sample_bind) = match &lut_pipeline {
-                Some(lp) => {
-                    let lut = ctx.create_buffer("frame loop lut", lut_bytes, U::STORAGE);
-                    let lb = ctx.bind_group(lp, &[&cam, &view, &lut]);
-                    let sb = ctx.bind_group(&sample_pipeline, &[&sp, &src, &dst, &lut]);
-                    (Some(lb), sb)
-                }
-                None => (
-                    None,
-                    ctx.bind_group(&sample_pipeline, &[&sp, &src, &dst, &cam, &view]),
-                ),
-            };
-            let mut slot = Slot {
-                upload,
-                src,
-                view,
-                dst,
-                staging,
-                lut_bind,
-                sample_bind,
-                upload_mapping: None,
-                pending: None,
-            };
-            slot.upload_mapping = Some(request_map(&slot.upload, wgpu::MapMode::Write));
-            slots.push(slot);
-        }
-        ctx.check("frame loop setup")?;
-        Ok(GpuEngine {
-            ctx,
-            projection: c.projection,
-            slots,
-            order: VecDeque::new(),
-            next_slot: 0,
-            lut_pipeline,
-            sample_pipeline,
-            src_len,
-            src_bytes,
-            view_offset,
-            dst_row_bytes: dst_row_bytes as usize,
-            out_stride: w as usize * format.pixel_bytes() as usize,
-            tile_bytes,
-            groups_per_row,
-            out_size: (w, h),
-            transparent: c.sample.border == Border::Transparent,
-        })
-    }
-
-    /// Uploads and submits one frame into the next free slot (the caller made room).
-    fn submit(&mut self, frame: &ImageBuf, view: &View, index: u64) -> Result<()> {
-        let k = self.next_slot;
-        let ctx = self.ctx;
-        let slot = &mut self.slots[k];
-        if slot.pending.is_some() {
-            return Err(Error::Gpu("frame loop: no free slot (a bug)".into()));
-        }
-        // The upload buffer was asked to map when the slot was last read back (or created).
-        if let Some(rx) = slot.upload_mapping.take() {
-            wait_mapping(ctx, &rx, "mapping the upload buffer")?;
-        }
-        let params = ViewParams::new(view, self.projection, 0, self.out_size.1);
-        {
-            let mut range = slot
-                .upload
-                .get_mapped_range_mut(..)
-                .map_err(|e| map_error("upload", e))?;
-            range.slice(..self.src_len).copy_from_slice(&frame.data);
-            let pad = self.src_bytes as usize - self.src_len;
-            range
-                .slice(self.src_len..self.src_len + pad)
-                .copy_from_slice(&[0u8; 4][..pad]);
-            let vo = self.view_offset as usize;
-            range
-                .slice(vo..vo + std::mem::size_of::<ViewParams>())
-                .copy_from_slice(bytemuck::bytes_of(&params));
-        }
-        slot.upload.unmap();
-        let mut enc = ctx.encoder();
-        enc.copy_buffer_to_buffer(&slot.upload, 0, &slot.src, 0, self.src_bytes);
-        enc.copy_buffer_to_buffer(
-            &slot.upload,
-            self.view_offset,
-            &slot.view,
-            0,
-            std::mem::size_of::<ViewParams>() as u64,
-        );
-        if self.transparent {
-            enc.clear_buffer(&slot.dst, 0, None);
-        }
-        let (w, h) = self.out_size;
-        if let (Some(lp), Some(lb)) = (&self.lut_pipeline, &slot.lut_bind) {
-            ctx.dispatch(
-                &mut enc,
-                lp,
-                lb,
-                (w.div_ceil(WORKGROUP), h.div_ceil(WORKGROUP)),
-            );
-        }
-        let groups = (
-            self.groups_per_row.div_ceil(WORKGROUP),
-            h.div_ceil(WORKGROUP),
-        );
-        ctx.dispatch(&mut enc, &self.sample_pipeline, &slot.sample_bind, groups);
-        enc.copy_buffer_to_buffer(&slot.dst, 0, &slot.staging, 0, self.tile_bytes);
-        let submission = ctx.queue.submit([enc.finish()]);
-        slot.pending = Some(Pending {
-            index,
-            submission,
-            mapped: request_map(&slot.staging, wgpu::MapMode::Read),
-        });
-        self.order.push_back(k);
-        self.next_slot = (k + 1) % self.slots.len();
-        Ok(())
-    }
-
-    /// Waits for the oldest frame in flight and copies it into `out`; its index, or `None`.
-    fn finish_oldest(&mut self, out: &mut ImageBuf) -> Result<Option<u64>> {
-        let Some(k) = self.order.pop_front() else {
-            return Ok(None);
-        };
-        let ctx = self.ctx;
-        let slot = &mut self.slots[k];
-        let Some(p) = slot.pending.take() else {
-            return Err(Error::Gpu(
-                "frame loop: a slot in flight has no frame (a bug)".into(),
-            ));
-        };
-        ctx.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: Some(p.submission),
-                timeout: None,
-            })
-            .map_err(|e| map_error("waiting for the device", e))?;
-        wait_mapping(ctx, &p.mapped, "reading the output back")?;
-        {
-            let range = slot
-                .staging
-                .get_mapped_range(..)
-                .map_err(|e| map_error("readback", e))?;
-            if self.dst_row_bytes == self.out_stride {
-                let n = out.data.len();
-                out.data.copy_from_slice(&range[..n]);
-            } else {
-                for (o, row) in out
-                    .data
-                    .chunks_exact_mut(self.out_stride)
-                    .zip(range.chunks_exact(self.dst_row_bytes))
-                {
-                    o.copy_from_slice(&row[..self.out_stride]);
+                None => {
+                    return Err(Error::gpu(
+                        GpuErrorKind::Internal,
+                        "frame loop",
+                        format!("frame {index} was lost"),
+                    ))
                 }
             }
         }
-        slot.staging.unmap();
-        slot.upload_mapping = Some(request_map(&slot.upload, wgpu::MapMode::Write));
-        ctx.check("frame loop")?;
-        Ok(Some(p.index))
     }
 }
 
-/// The result of a map request, delivered by its callback.
-type MapResult = Receiver<std::result::Result<(), wgpu::BufferAsyncError>>;
-
-/// Asks `buffer` to map; the callback's result arrives on the returned receiver.
-fn request_map(buffer: &wgpu::Buffer, mode: wgpu::MapMode) -> MapResult {
-    let (tx, rx) = channel();
-    buffer.map_async(mode, .., move |res| {
-        let _ = tx.send(res);
-    });
-    rx
-}
-
-/// Non-blocking polls before [`wait_mapping`] falls back to waiting for all submitted work.
-const MAP_SPINS: u32 = 1000;
-
-/// Polls the device until the mapping behind `rx` is done (its buffer's work is complete, so
-/// this does not wait for later submissions).
-fn wait_mapping(ctx: &GpuContext, rx: &MapResult, what: &str) -> Result<()> {
-    for spin in 0..=MAP_SPINS {
-        match rx.try_recv() {
-            Ok(r) => return r.map_err(|e| map_error(what, e)),
-            Err(std::sync::mpsc::TryRecvError::Disconnected) => {
-                return Err(map_error(what, "the map callback was dropped"))
-            }
-            Err(std::sync::mpsc::TryRecvError::Empty) => {
-                let poll = if spin < MAP_SPINS {
-                    wgpu::PollType::Poll
-                } else {
-                    wgpu::PollType::wait_indefinitely()
-                };
-                ctx.device.poll(poll).map_err(|e| map_error(what, e))?;
-            }
-        }
-    }
-    match rx.try_recv() {
-        Ok(r) => r.map_err(|e| map_error(what, e)),
-        Err(_) => Err(map_error(what, "the buffer never mapped")),
-    }
-}

@@ -30,7 +30,6 @@ use glam::{DVec2, DVec3};
 
 use crate::camera::ocam::ExactInverse;
 use crate::camera::OcamModel;
-use crate::engine::Engine;
 use crate::error::{Error, Result};
 use crate::image::{check_size, quantize, ImageBuf, RemapLut, SampleOptions, NO_SOURCE};
 use crate::lie::CameraPose;
@@ -452,18 +451,6 @@ impl RigRender {
     }
 }
 
-/// The map of `camera` onto `surface` on `engine` (GPU: `shaders/rig_map.wgsl`; CPU: its
-/// f64 twin [`crate::cpu::rig_map`]; native: the f64 twin on every core).
-pub fn camera_map(
-    engine: &Engine,
-    camera: &RigCamera,
-    surface: &OutputSurface,
-    blend: &BlendOptions,
-    projection: Projection,
-) -> Result<CameraMap> {
-    engine.rig_map(camera, surface, blend, projection)
-}
-
 /// Blends the cameras' images warped onto the surface (`warped[i]` sampled through `maps[i]`)
 /// with their weights: Σ wᵢ sᵢ / Σ wᵢ where Σ wᵢ > 0, else `fill`; integer formats rounded
 /// half up.
@@ -516,64 +503,7 @@ pub fn blend(warped: &[ImageBuf], maps: &[CameraMap], fill: [f64; 4]) -> Result<
     Ok(RigRender { image, weight_sum })
 }
 
-/// Renders `surface` from the rig's cameras: `images[i]` is camera i's image (its
-/// calibration's size; all in one pixel format). Per camera its map ([`camera_map`]) and the
-/// image sampled through it on `engine`, then the weighted [`blend`].
-pub fn render(
-    engine: &Engine,
-    rig: &Rig,
-    surface: &OutputSurface,
-    images: &[ImageBuf],
-    opts: &RigOptions,
-) -> Result<RigRender> {
-    surface.validate()?;
-    rig.blend.validate()?;
-    if images.len() != rig.cameras.len() {
-        return Err(Error::param(
-            "rig images",
-            format!(
-                "{} images for {} cameras (one per camera, in the rig's order)",
-                images.len(),
-                rig.cameras.len()
-            ),
-        ));
-    }
-    let format = images.first().map(|i| i.format);
-    for (cam, img) in rig.cameras.iter().zip(images) {
-        if (img.width, img.height) != (cam.model.width, cam.model.height) {
-            return Err(Error::param(
-                "rig images",
-                format!(
-                    "the image of camera `{}` is {}x{}, its calibration {}x{}",
-                    cam.name, img.width, img.height, cam.model.width, cam.model.height
-                ),
-            ));
-        }
-        if Some(img.format) != format {
-            return Err(Error::param(
-                "rig images",
-                format!(
-                    "the image of camera `{}` is {:?}, the first camera's {:?}: give all in one format",
-                    cam.name, img.format, format
-                ),
-            ));
-        }
-    }
-    let sample = SampleOptions {
-        border: crate::image::Border::Constant,
-        ..opts.sample
-    };
-    let mut maps = Vec::with_capacity(images.len());
-    let mut warped = Vec::with_capacity(images.len());
-    for (cam, img) in rig.cameras.iter().zip(images) {
-        let map = camera_map(engine, cam, surface, &rig.blend, opts.projection)?;
-        warped.push(engine.remap(img, &map.lut, &sample, None)?);
-        maps.push(map);
-    }
-    blend(&warped, &maps, opts.sample.fill)
-}
-
-/// The f64 map of one camera onto a surface (the CPU twin's core): per output pixel the
+/// The f64 map of one camera onto a surface (the CPU engines' core): per output pixel the
 /// source (col, row) and weight, or `None`.
 pub(crate) fn map_row(
     camera: &RigCamera,

@@ -1,67 +1,24 @@
 //! f64 twin of `shaders/remap.wgsl`.
 
-use crate::cpu::sample::{check_image, Sampler};
-use crate::error::{Error, Result};
-use crate::image::{quantize, ImageBuf, RemapLut};
-use crate::image::{Border, SampleOptions};
+use crate::error::Result;
+use crate::image::{quantize, ImageBuf, RemapLut, SampleOptions};
 
-/// Checks a LUT's entry count against its size.
-pub(crate) fn check_lut(lut: &RemapLut) -> Result<()> {
-    crate::image::check_size("LUT size", lut.width, lut.height)?;
-    if lut.map.len() != lut.width as usize * lut.height as usize {
-        return Err(Error::param(
-            "LUT",
-            format!("{} entries for {}x{}", lut.map.len(), lut.width, lut.height),
-        ));
-    }
-    Ok(())
-}
+use super::sample::Sampler;
 
-/// Checks that `dst` (if any) has the output's size and the source's format.
-pub(crate) fn check_dst(
-    src: &ImageBuf,
-    width: u32,
-    height: u32,
-    dst: Option<&ImageBuf>,
-) -> Result<()> {
-    if let Some(d) = dst {
-        check_image("destination image", d)?;
-        if (d.width, d.height, d.format) != (width, height, src.format) {
-            return Err(Error::param(
-                "destination image",
-                format!(
-                    "{}x{} {:?}, expected {width}x{height} {:?} (the LUT's size, the source's format)",
-                    d.width, d.height, d.format, src.format
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Remaps `src` through `lut`: output pixel (col x, row y) samples the source at `lut.at(x, y)`
-/// = (col, row), pixel centres at integers (OpenCV `remap`), per `opts` (see
-/// [`crate::image::SampleOptions`]; NaN or [`crate::image::NO_SOURCE`] entries read the fill
-/// value, or keep the destination pixel under [`Border::Transparent`]). Integer formats are
-/// rounded half up and clamped ([`quantize`]). The output has the LUT's size and the source's
-/// format and starts as `dst` (or zeros); only [`Border::Transparent`] leaves pixels of it.
-/// This is the f64 twin of [`crate::gpu::remap::remap`].
-///
-/// ```
-/// use omniwarp::image::{ImageBuf, PixelFormat, RemapLut, SampleOptions};
-/// let src = ImageBuf::from_bytes(2, 1, PixelFormat::Gray8, vec![10, 20])?;
-/// let lut = RemapLut::new(1, 1, vec![[0.25, 0.0]])?;
-/// let out = omniwarp::cpu::remap(&src, &lut, &SampleOptions::default(), None)?;
-/// assert_eq!(out.data, vec![13]); // 10 + 0.25 * 10 = 12.5, rounded half up
-/// # Ok::<(), omniwarp::Error>(())
-/// ```
-pub fn remap(
+/// Remaps a checked `src` through a checked `lut`: output pixel (col x, row y) samples the
+/// source at `lut.at(x, y)` = (col, row), pixel centres at integers (OpenCV `remap`), per
+/// `opts` (see [`crate::image::SampleOptions`]; NaN or [`crate::image::NO_SOURCE`] entries
+/// read the fill value, or keep the destination pixel under
+/// [`Border::Transparent`](crate::image::Border::Transparent)). Integer formats are rounded
+/// half up and clamped ([`quantize`]). The output has the LUT's size and the source's format
+/// and starts as `dst` (or zeros); only a Transparent border leaves pixels of it.
+pub(super) fn remap(
     src: &ImageBuf,
     lut: &RemapLut,
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
-    let mut out = checked_output(src, lut, opts, dst)?;
+    let mut out = crate::kernels::initial_output(src, lut.width, lut.height, opts, dst)?;
     let sampler = Sampler::new(src, opts);
     let channels = src.format.channels();
     let mut px = [0.0; 4];
@@ -78,27 +35,10 @@ pub fn remap(
     Ok(out)
 }
 
-/// Validates a remap's inputs and returns its starting output: `dst` under Transparent, else a
-/// zeroed image of the LUT's size in the source's format. Shared by every CPU remap.
-pub(crate) fn checked_output(
-    src: &ImageBuf,
-    lut: &RemapLut,
-    opts: &SampleOptions,
-    dst: Option<&ImageBuf>,
-) -> Result<ImageBuf> {
-    check_image("source image", src)?;
-    check_lut(lut)?;
-    check_dst(src, lut.width, lut.height, dst)?;
-    match dst {
-        Some(d) if opts.border == Border::Transparent => Ok(d.clone()),
-        _ => ImageBuf::new(lut.width, lut.height, src.format),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::image::{Interp, PixelFormat, NO_SOURCE};
+    use crate::image::{Border, Interp, PixelFormat, NO_SOURCE};
 
     /// A 4 x 3 gray f32 image with value 10 * row + col (a plane: every interpolation of a
     /// plane inside the image is exact).
@@ -262,19 +202,21 @@ mod tests {
 
     #[test]
     fn bad_shapes_are_errors() -> Result<()> {
+        use crate::engine::contract;
         let src = plane();
         let lut = RemapLut::new(2, 2, vec![[0.0, 0.0]; 4])?;
         let opts = SampleOptions::default();
         let wrong_size = ImageBuf::new(3, 2, PixelFormat::GrayF32)?;
         let wrong_format = ImageBuf::new(2, 2, PixelFormat::Gray8)?;
-        assert!(remap(&src, &lut, &opts, Some(&wrong_size)).is_err());
-        assert!(remap(&src, &lut, &opts, Some(&wrong_format)).is_err());
+        assert!(contract::remap(&src, &lut, &opts, Some(&wrong_size)).is_err());
+        assert!(contract::remap(&src, &lut, &opts, Some(&wrong_format)).is_err());
         let mut short = src.clone();
         short.data.pop();
-        assert!(remap(&short, &lut, &opts, None).is_err());
+        assert!(contract::remap(&short, &lut, &opts, None).is_err());
         let mut bad_lut = lut.clone();
         bad_lut.map.pop();
-        assert!(remap(&src, &bad_lut, &opts, None).is_err());
+        assert!(contract::remap(&src, &bad_lut, &opts, None).is_err());
+        assert!(contract::remap(&src, &lut, &opts, None).is_ok());
         Ok(())
     }
 }

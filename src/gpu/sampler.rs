@@ -1,21 +1,19 @@
-//! The remap kernel, and the banded driver shared by every kernel built on
-//! `shaders/common/sample.wgsl` (remap, fused undistortion).
+//! The banded driver shared by every kernel built on `shaders/common/sample.wgsl` (remap,
+//! fused undistortion).
 //!
 //! The driver tiles the output in bands of rows so that every storage binding fits
-//! [`GpuContext::binding_limit`] (and 2 GiB): the output tile (rows padded to whole u32 words), the source
-//! row window the band reads, and the kernel's own per-row data (bindings 3 and up).
+//! [`GpuContext::binding_limit`] (and 2 GiB): the output tile (rows padded to whole u32 words),
+//! the source row window the band reads, and the kernel's own per-row data (bindings 3 and up).
 
 use std::ops::Deref;
 
-use crate::cpu::sample::{border_range, check_image, footprint, is_no_source, COORD_LIMIT};
-use crate::cpu::{check_dst, check_lut};
-use crate::error::{Error, Result};
+use crate::error::{Error, GpuErrorKind, Result};
 use crate::gpu::context::PooledBuffer;
 use crate::gpu::readback::read_buffer;
-use crate::gpu::shaders::{self, KernelSource};
-use crate::gpu::uniforms::SampleParams;
+use crate::gpu::shaders::KernelSource;
+use crate::gpu::uniforms::{border_code, format_code, interp_code, SampleParams};
 use crate::gpu::GpuContext;
-use crate::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
+use crate::image::{Border, ImageBuf, PixelFormat, SampleOptions};
 
 /// Workgroup edge of sampling kernels: their `main` is `@workgroup_size(16, 16)`.
 pub(crate) const WORKGROUP: u32 = 16;
@@ -37,37 +35,6 @@ pub(crate) const fn group_shape(f: PixelFormat) -> (u32, u32) {
         PixelFormat::Gray16 => (2, 1),
         PixelFormat::Rgba16 => (1, 2),
         PixelFormat::Rgba8 | PixelFormat::GrayF32 => (1, 1),
-    }
-}
-
-/// `FMT_*` in sample.wgsl.
-pub(crate) const fn format_code(f: PixelFormat) -> u32 {
-    match f {
-        PixelFormat::Gray8 => 0,
-        PixelFormat::Rgb8 => 1,
-        PixelFormat::Rgba8 => 2,
-        PixelFormat::Gray16 => 3,
-        PixelFormat::Rgba16 => 4,
-        PixelFormat::GrayF32 => 5,
-    }
-}
-
-/// `INTERP_*` in sample.wgsl.
-pub(crate) const fn interp_code(i: Interp) -> u32 {
-    match i {
-        Interp::Nearest => 0,
-        Interp::Bilinear => 1,
-        Interp::Bicubic => 2,
-    }
-}
-
-/// `BORDER_*` in sample.wgsl.
-pub(crate) const fn border_code(b: Border) -> u32 {
-    match b {
-        Border::Constant => 0,
-        Border::Replicate => 1,
-        Border::Reflect => 2,
-        Border::Transparent => 3,
     }
 }
 
@@ -133,7 +100,7 @@ pub(crate) fn plan_bands(
     let per_row = dst_row_bytes.max(extra_bytes_per_row);
     let max_rows = (limit / per_row.max(1)).min(u64::from(out_height)) as u32;
     if max_rows == 0 {
-        return Err(Error::Gpu(format!(
+        return Err(Error::gpu(GpuErrorKind::BindingLimit, "sampler", format!(
             "one output row needs {per_row} bytes in one binding, more than the binding limit \
              of {limit} bytes"
         )));
@@ -157,7 +124,7 @@ pub(crate) fn plan_bands(
             }
             if rows == 1 {
                 let (s0, n) = src.unwrap_or_default();
-                return Err(Error::Gpu(format!(
+                return Err(Error::gpu(GpuErrorKind::BindingLimit, "sampler", format!(
                     "output row {row0} reads source rows {s0}..{} ({bytes} bytes), more than \
                      the binding limit of {limit} bytes: the source window does not fit even \
                      for a one-row tile",
@@ -221,9 +188,6 @@ impl SamplerJob<'_, '_> {
 /// the tile back, stripping the padding. Returns the output image (source format).
 pub(crate) fn run_sampler<'c>(ctx: &'c GpuContext, job: &SamplerJob<'_, 'c>) -> Result<ImageBuf> {
     let src = job.src;
-    check_image("source image", src)?;
-    crate::image::check_size("output size", job.out_width, job.out_height)?;
-    check_dst(src, job.out_width, job.out_height, job.dst)?;
     let format = src.format;
     let (group_px, group_words) = group_shape(format);
     let groups_per_row = job.out_width.div_ceil(group_px);
@@ -325,123 +289,6 @@ pub(crate) fn write_padded(ctx: &GpuContext, buf: &wgpu::Buffer, bytes: &[u8]) {
     }
 }
 
-/// The source rows that LUT rows `[y0, y0 + rows)` read under `opts` for a `src_height`-row
-/// source (border-mapped, plus [`WINDOW_MARGIN`]); entries with no source, and Transparent
-/// entries outside the source, read none.
-pub(crate) fn lut_source_rows(
-    lut: &RemapLut,
-    src_width: u32,
-    src_height: u32,
-    opts: &SampleOptions,
-    y0: u32,
-    rows: u32,
-) -> Option<(u32, u32)> {
-    let w = lut.width as usize;
-    let entries = lut
-        .map
-        .get(y0 as usize * w..(y0 + rows) as usize * w)
-        .unwrap_or_default();
-    let (max_col, max_row) = (f64::from(src_width - 1), f64::from(src_height - 1));
-    let h = i64::from(src_height);
-    let (mut lo, mut hi) = (i64::MAX, i64::MIN);
-    for &[c, r] in entries {
-        let (c, r) = (f64::from(c), f64::from(r));
-        if is_no_source(c, r) {
-            continue;
-        }
-        let (c, r) = (
-            c.clamp(-COORD_LIMIT, COORD_LIMIT),
-            r.clamp(-COORD_LIMIT, COORD_LIMIT),
-        );
-        if opts.border == Border::Transparent
-            && !((0.0..=max_col).contains(&c) && (0.0..=max_row).contains(&r))
-        {
-            continue;
-        }
-        let (a, b) = footprint(r, opts.interp);
-        if let Some((a, b)) = border_range(a - WINDOW_MARGIN, b + WINDOW_MARGIN, h, opts.border) {
-            lo = lo.min(a);
-            hi = hi.max(b);
-        }
-    }
-    (lo <= hi).then(|| (lo as u32, (hi - lo + 1) as u32))
-}
-
-/// Remaps `src` through `lut` on the GPU: output pixel (col x, row y) samples the source at
-/// `lut.at(x, y)` = (col, row), pixel centres at integers, with `opts`' interpolation and
-/// border; the output has the LUT's size and the source's format, starting from `dst` (or
-/// zeros) where [`Border::Transparent`] samples nothing. Same contract as the f64 twin
-/// [`crate::cpu::remap`] (to within f32 rounding: 1 level for integer formats). Large images
-/// are tiled to fit [`GpuContext::binding_limit`]; `Err` when one output row's source rows
-/// alone do not fit.
-///
-/// ```no_run
-/// # use omniwarp::{gpu::{GpuContext, GpuOptions}, image::*};
-/// let ctx = GpuContext::new(&GpuOptions::default())?;
-/// let src = ImageBuf::from_bytes(2, 1, PixelFormat::Gray8, vec![10, 20])?;
-/// let lut = RemapLut::new(1, 1, vec![[0.25, 0.0]])?;
-/// let out = omniwarp::gpu::remap::remap(&ctx, &src, &lut, &SampleOptions::default(), None)?;
-/// assert_eq!(out.data, vec![13]);
-/// # Ok::<(), omniwarp::Error>(())
-/// ```
-pub fn remap(
-    ctx: &GpuContext,
-    src: &ImageBuf,
-    lut: &RemapLut,
-    opts: &SampleOptions,
-    dst: Option<&ImageBuf>,
-) -> Result<ImageBuf> {
-    with_remap_job(ctx, src, lut, opts, dst, |job| run_sampler(ctx, job))
-}
-
-/// The number of output tiles (row bands) [`remap`] uses for these inputs on `ctx`, for
-/// diagnostics and tests.
-pub fn remap_tile_count(
-    ctx: &GpuContext,
-    src: &ImageBuf,
-    lut: &RemapLut,
-    opts: &SampleOptions,
-) -> Result<usize> {
-    with_remap_job(ctx, src, lut, opts, None, |job| Ok(job.bands(ctx)?.len()))
-}
-
-/// Builds the remap's [`SamplerJob`] and hands it to `f`.
-fn with_remap_job<'c, R>(
-    ctx: &'c GpuContext,
-    src: &ImageBuf,
-    lut: &RemapLut,
-    opts: &SampleOptions,
-    dst: Option<&ImageBuf>,
-    f: impl FnOnce(&SamplerJob<'_, 'c>) -> Result<R>,
-) -> Result<R> {
-    check_image("source image", src)?;
-    check_lut(lut)?;
-    let w = lut.width as usize;
-    let entry_bytes = std::mem::size_of::<[f32; 2]>();
-    let source_rows = |y0, rows| lut_source_rows(lut, src.width, src.height, opts, y0, rows);
-    let extra = |y0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'c>>> {
-        let part = &lut.map[y0 as usize * w..(y0 + rows) as usize * w];
-        let buf = ctx.buffer(
-            "remap lut",
-            std::mem::size_of_val(part) as u64,
-            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
-        );
-        ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(part));
-        Ok(vec![buf.into()])
-    };
-    f(&SamplerJob {
-        kernel: &shaders::REMAP,
-        src,
-        out_width: lut.width,
-        out_height: lut.height,
-        opts,
-        dst,
-        source_rows: &source_rows,
-        extra_bytes_per_row: (w * entry_bytes) as u64,
-        extra: &extra,
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -481,41 +328,5 @@ mod tests {
         assert!(e.to_string().contains("source window"), "{e}");
         let wide = plan_bands(100, 20_000, 0, 1000, 120, 10_000, &|_, _| None).unwrap_err();
         assert!(wide.to_string().contains("one output row"), "{wide}");
-    }
-
-    #[test]
-    fn lut_rows_follow_the_border() -> Result<()> {
-        let opts = |interp, border| SampleOptions {
-            interp,
-            border,
-            fill: [0.0; 4],
-        };
-        let lut = RemapLut::new(
-            3,
-            1,
-            vec![[1.0, -10.5], [crate::image::NO_SOURCE; 2], [1.0, 2.0]],
-        )?;
-        let rows = |o: &SampleOptions| lut_source_rows(&lut, 10, 20, o, 0, 1);
-        // Constant: -10.5 reads nothing; 2.0 bilinear reads rows 2, 3 (+-1 margin: 1..=4).
-        assert_eq!(
-            rows(&opts(Interp::Bilinear, Border::Constant)),
-            Some((1, 4))
-        );
-        // Replicate: row 0 too.
-        assert_eq!(
-            rows(&opts(Interp::Bilinear, Border::Replicate)),
-            Some((0, 5))
-        );
-        // Reflect: -11..=-10 (with margin -12..=-9) -> rows 8..=11.
-        assert_eq!(
-            rows(&opts(Interp::Bilinear, Border::Reflect)),
-            Some((1, 11))
-        );
-        // Transparent: -10.5 is outside, so only the last entry.
-        assert_eq!(
-            rows(&opts(Interp::Bicubic, Border::Transparent)),
-            Some((0, 6))
-        );
-        Ok(())
     }
 }

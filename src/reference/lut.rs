@@ -7,15 +7,8 @@ use crate::error::Result;
 use crate::image::{RemapLut, NO_SOURCE};
 use crate::view::{Projection, View};
 
-/// For every output pixel of `view`, the fisheye pixel (col, row) it shows, in f64; `None`
-/// where the lens does not see the ray (only with [`Projection::Exact`]).
-pub fn lut_f64(
-    model: &OcamModel,
-    view: &View,
-    projection: Projection,
-) -> Result<Vec<Option<DVec2>>> {
-    model.validate()?;
-    view.validate()?;
+/// For every output pixel of a checked `view`, the fisheye pixel (col, row) it shows, in f64.
+pub(super) fn map(model: &OcamModel, view: &View, projection: Projection) -> Vec<Option<DVec2>> {
     let exact = model.exact_inverse();
     let mut out = Vec::with_capacity(view.width as usize * view.height as usize);
     for i in 0..view.height {
@@ -23,14 +16,14 @@ pub fn lut_f64(
             out.push(view.source(model, &exact, projection, i as f64, j as f64));
         }
     }
-    Ok(out)
+    out
 }
 
 /// The same LUT as f32 (mapx, mapy) with [`NO_SOURCE`] where there is no source: with
 /// [`ViewKind::PerspectiveSf`](crate::view::ViewKind::PerspectiveSf) and the default size this
 /// is the toolbox's `create_perspecive_undistortion_LUT`.
-pub fn lut(model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
-    let map = lut_f64(model, view, projection)?
+pub(super) fn lut(model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+    let map = map(model, view, projection)
         .into_iter()
         .map(|p| p.map_or([NO_SOURCE; 2], |p| [p.x as f32, p.y as f32]))
         .collect();

@@ -8,17 +8,13 @@ use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
 use crate::view::Projection;
 
 /// For every output pixel of `surface`, the fisheye (col, row) of `camera` that shows its
-/// point and the blend weight, in f64; `None` where the camera does not see it
-/// ([`RigCamera::source`]).
-pub fn rig_map_f64(
+/// point and the blend weight, in f64, on checked inputs.
+pub(super) fn map(
     camera: &RigCamera,
     surface: &OutputSurface,
     blend: &BlendOptions,
     projection: Projection,
-) -> Result<Vec<Option<(DVec2, f64)>>> {
-    camera.model.validate()?;
-    surface.validate()?;
-    blend.validate()?;
+) -> Vec<Option<(DVec2, f64)>> {
     let exact = camera.model.exact_inverse();
     let (w, h) = surface.size();
     let mut out = Vec::with_capacity(w as usize * h as usize);
@@ -28,18 +24,18 @@ pub fn rig_map_f64(
             out.push(camera.source(&exact, p, projection, blend));
         }
     }
-    Ok(out)
+    out
 }
 
 /// The same map as f32: [`NO_SOURCE`] and weight 0 where the camera does not see the point.
-pub fn rig_map(
+pub(super) fn rig_map(
     camera: &RigCamera,
     surface: &OutputSurface,
     blend: &BlendOptions,
     projection: Projection,
 ) -> Result<CameraMap> {
     let (w, h) = surface.size();
-    let (map, weight) = rig_map_f64(camera, surface, blend, projection)?
+    let (map, weight) = map(camera, surface, blend, projection)
         .into_iter()
         .map(|s| match s {
             Some((p, wt)) => ([p.x as f32, p.y as f32], wt as f32),

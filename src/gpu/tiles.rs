@@ -1,19 +1,13 @@
-//! Kernel drivers: upload parameters, dispatch, read back. Nothing geometric lives here.
+//! The row-tile driver of the 2-D kernels whose output is one item per pixel (LUT, rig map,
+//! unprojection): upload parameters, dispatch, read back, a tile of rows at a time. Nothing
+//! geometric lives here.
 
-use glam::Vec3;
-
-use crate::camera::OcamModel;
-use crate::error::{Error, Result};
+use crate::error::{Error, GpuErrorKind, Result};
 use crate::gpu::readback::read_buffer;
-use crate::gpu::uniforms::{mat3, OcamParams, UnprojectParams};
-use crate::gpu::{shaders, GpuContext};
-use crate::lie::SO3;
+use crate::gpu::GpuContext;
 
 /// Workgroup edge of the 2-D kernels (16 x 16 = 256 invocations, the WebGPU default limit).
 const WORKGROUP: u32 = 16;
-
-/// Bytes per ray in the unprojection output (vec4<f32>).
-const RAY_BYTES: u64 = 16;
 
 /// Runs a 2-D kernel with bindings (cam, per-tile params, output) over `width` x `height`
 /// items of `item_bytes` each, in row tiles whose output fits the binding limit, and returns
@@ -21,7 +15,7 @@ const RAY_BYTES: u64 = 16;
 pub(crate) fn run_row_tiles<T: bytemuck::Pod>(
     ctx: &GpuContext,
     pipeline: &wgpu::ComputePipeline,
-    what: &str,
+    what: &'static str,
     (width, height): (u32, u32),
     item_bytes: u64,
     cam: &wgpu::Buffer,
@@ -30,10 +24,14 @@ pub(crate) fn run_row_tiles<T: bytemuck::Pod>(
     let row_bytes = u64::from(width) * item_bytes;
     let tile_rows = (ctx.binding_limit() / row_bytes).min(u64::from(height)) as u32;
     if tile_rows == 0 {
-        return Err(Error::Gpu(format!(
+        return Err(Error::gpu(
+            GpuErrorKind::BindingLimit,
+            what,
+            format!(
             "{what}: one row ({row_bytes} bytes) exceeds the binding limit of {} bytes",
             ctx.binding_limit()
-        )));
+        ),
+        ));
     }
     let mut out = Vec::with_capacity(width as usize * height as usize);
     let mut row0 = 0;
@@ -58,25 +56,3 @@ pub(crate) fn run_row_tiles<T: bytemuck::Pod>(
     Ok(out)
 }
 
-/// The unprojection map on the GPU: the unit ray of every pixel of the model's image, rotated
-/// by `rotation` (camera frame -> target frame), row-major. The twin is
-/// [`crate::cpu::unproject_map`].
-pub fn unproject_map(ctx: &GpuContext, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
-    model.validate()?;
-    let (w, h) = (model.width, model.height);
-    let pipeline = ctx.pipeline(shaders::UNPROJECT.name, &shaders::UNPROJECT.source(), &[])?;
-    let cam = ctx.uniform("ocam", &OcamParams::new(model));
-    let params = |row0, rows| {
-        let p = UnprojectParams {
-            rotation: mat3(rotation),
-            width: w,
-            rows,
-            row0,
-            _pad: 0,
-        };
-        ctx.uniform("unproject params", &p)
-    };
-    let rays: Vec<[f32; 4]> =
-        run_row_tiles(ctx, &pipeline, "unproject", (w, h), RAY_BYTES, &cam, params)?;
-    Ok(rays.iter().map(|r| Vec3::new(r[0], r[1], r[2])).collect())
-}

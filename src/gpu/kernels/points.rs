@@ -24,7 +24,6 @@ fn run<const IN: usize>(
     method: u32,
     input: &[[f32; IN]],
 ) -> Result<Vec<[f32; 4]>> {
-    model.validate()?;
     let pipeline = ctx.pipeline(kernel.name, &kernel.source(), &[])?;
     let cam = ctx.uniform("ocam", &OcamParams::new(model));
     let chunk = (ctx.binding_limit() / 16).min(u64::from(u32::MAX / 2)) as usize;
@@ -64,7 +63,7 @@ fn run<const IN: usize>(
 }
 
 /// cam2world on the GPU for pixels (row, col): unit rays (f32 precision).
-pub fn cam2world(ctx: &GpuContext, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+pub(crate) fn cam2world(ctx: &GpuContext, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
     if pixels.is_empty() {
         return Ok(vec![]);
     }
@@ -78,7 +77,7 @@ pub fn cam2world(ctx: &GpuContext, model: &OcamModel, pixels: &[DVec2]) -> Resul
 
 /// world2cam on the GPU for rays (any scale): pixels (row, col), `None` where the exact method
 /// finds that the lens cannot see the ray.
-pub fn world2cam(
+pub(crate) fn world2cam(
     ctx: &GpuContext,
     model: &OcamModel,
     rays: &[DVec3],

@@ -3,12 +3,10 @@
 use glam::DVec3;
 
 use crate::camera::OcamModel;
-use crate::error::Result;
 use crate::lie::SO3;
 
-/// The unit ray of every pixel of the model's image, rotated by `rotation`, row-major.
-pub fn unproject_map(model: &OcamModel, rotation: &SO3) -> Result<Vec<DVec3>> {
-    model.validate()?;
+/// The unit ray of every pixel of a checked model's image, rotated by `rotation`, row-major.
+pub(super) fn map(model: &OcamModel, rotation: &SO3) -> Vec<DVec3> {
     let r = rotation.matrix();
     let mut out = Vec::with_capacity(model.width as usize * model.height as usize);
     for row in 0..model.height {
@@ -16,5 +14,5 @@ pub fn unproject_map(model: &OcamModel, rotation: &SO3) -> Result<Vec<DVec3>> {
             out.push(r * model.cam2world(row as f64, col as f64));
         }
     }
-    Ok(out)
+    out
 }

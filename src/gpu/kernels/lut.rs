@@ -1,8 +1,8 @@
-//! Driver of `shaders/lut.wgsl`. The twin is [`crate::cpu::lut`].
+//! Driver of `shaders/lut.wgsl`. The twin is [`crate::reference::lut_f64`].
 
 use crate::camera::OcamModel;
 use crate::error::Result;
-use crate::gpu::kernels::run_row_tiles;
+use crate::gpu::tiles::run_row_tiles;
 use crate::gpu::uniforms::{OcamParams, ViewParams};
 use crate::gpu::{shaders, GpuContext};
 use crate::image::RemapLut;
@@ -12,14 +12,12 @@ use crate::view::{Projection, View};
 const ENTRY_BYTES: u64 = 8;
 
 /// The remap LUT of `view` on the GPU, in row tiles that fit the binding limit.
-pub fn lut(
+pub(crate) fn lut(
     ctx: &GpuContext,
     model: &OcamModel,
     view: &View,
     projection: Projection,
 ) -> Result<RemapLut> {
-    model.validate()?;
-    view.validate()?;
     let pipeline = ctx.pipeline(shaders::LUT.name, &shaders::LUT.source(), &[])?;
     let cam = ctx.uniform("ocam", &OcamParams::new(model));
     let params = |row0, rows| ctx.uniform("view", &ViewParams::new(view, projection, row0, rows));

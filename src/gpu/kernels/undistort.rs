@@ -1,10 +1,10 @@
 //! Driver of `shaders/undistort.wgsl`: the view's mapping computed per output pixel and sampled
-//! in the same pass, with no LUT in memory. The twin is [`crate::cpu::lut`] then
-//! [`crate::cpu::remap`].
+//! in the same pass, with no LUT in memory. The twin is the f64
+//! reference's LUT then remap.
 
 use crate::camera::OcamModel;
 use crate::error::Result;
-use crate::gpu::remap::{run_sampler, ExtraBuffer, SamplerJob};
+use crate::gpu::sampler::{run_sampler, ExtraBuffer, SamplerJob};
 use crate::gpu::uniforms::{OcamParams, ViewParams};
 use crate::gpu::{shaders, GpuContext};
 use crate::image::{ImageBuf, SampleOptions};
@@ -48,7 +48,7 @@ fn band_source_rows(
 
 /// Undistorts `src` (an image of `model`'s camera) into `view` in one pass per tile.
 /// `dst` is the starting output for [`Border::Transparent`](crate::image::Border::Transparent).
-pub fn undistort(
+pub(crate) fn undistort(
     ctx: &GpuContext,
     model: &OcamModel,
     view: &View,
@@ -57,8 +57,6 @@ pub fn undistort(
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
-    model.validate()?;
-    view.validate()?;
     let cam = OcamParams::new(model);
     let extra = |row0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'_>>> {
         Ok(vec![

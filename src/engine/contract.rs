@@ -1,0 +1,114 @@
+//! The engines' input contract, checked once: [`Engine`](crate::Engine) runs the check of an
+//! op here, then hands the inputs to one implementation
+//! ([`Kernels`](crate::kernels::Kernels)), which assumes them valid and does not check again.
+//!
+//! Every check returns an [`Error`] naming the parameter; none panics.
+
+use crate::camera::OcamModel;
+use crate::error::{Error, Result};
+use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::rig::{BlendOptions, OutputSurface, RigCamera};
+use crate::view::View;
+
+/// Checks that an image's size is in range and its data length matches its size and format.
+pub(crate) fn check_image(what: &'static str, img: &ImageBuf) -> Result<()> {
+    crate::image::check_size(what, img.width, img.height)?;
+    let want = img.stride() * img.height as usize;
+    if img.data.len() != want {
+        return Err(Error::param(
+            what,
+            format!(
+                "{} bytes for a {}x{} {:?} image (expected {want})",
+                img.data.len(),
+                img.width,
+                img.height,
+                img.format
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a LUT's size and its entry count against it.
+pub(crate) fn check_lut(lut: &RemapLut) -> Result<()> {
+    crate::image::check_size("LUT size", lut.width, lut.height)?;
+    if lut.map.len() != lut.width as usize * lut.height as usize {
+        return Err(Error::param(
+            "LUT",
+            format!("{} entries for {}x{}", lut.map.len(), lut.width, lut.height),
+        ));
+    }
+    Ok(())
+}
+
+/// Checks that `dst` (if any) is a whole image of the output's size and the source's format.
+pub(crate) fn check_dst(
+    src: &ImageBuf,
+    width: u32,
+    height: u32,
+    dst: Option<&ImageBuf>,
+) -> Result<()> {
+    if let Some(d) = dst {
+        check_image("destination image", d)?;
+        if (d.width, d.height, d.format) != (width, height, src.format) {
+            return Err(Error::param(
+                "destination image",
+                format!(
+                    "{}x{} {:?}, expected {width}x{height} {:?} (the LUT's size, the source's format)",
+                    d.width, d.height, d.format, src.format
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The inputs of a LUT: a valid model and view.
+pub(crate) fn lut(model: &OcamModel, view: &View) -> Result<()> {
+    model.validate()?;
+    view.validate()
+}
+
+/// The inputs of a remap: options valid for the source's format, a whole source image, a
+/// whole LUT and a destination (if any) of the LUT's size and the source's format.
+pub(crate) fn remap(
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+) -> Result<()> {
+    opts.validate(src.format)?;
+    check_image("source image", src)?;
+    check_lut(lut)?;
+    check_dst(src, lut.width, lut.height, dst)
+}
+
+/// The inputs of a fused undistortion: options valid for the source's format, a whole source
+/// image, a valid model and view.
+pub(crate) fn undistort(
+    model: &OcamModel,
+    view: &View,
+    src: &ImageBuf,
+    opts: &SampleOptions,
+) -> Result<()> {
+    opts.validate(src.format)?;
+    check_image("source image", src)?;
+    model.validate()?;
+    view.validate()
+}
+
+/// The inputs of the per-pixel and per-point camera ops: a valid model.
+pub(crate) fn camera(model: &OcamModel) -> Result<()> {
+    model.validate()
+}
+
+/// The inputs of a rig camera map: a valid camera model, surface and blend.
+pub(crate) fn rig_map(
+    camera: &RigCamera,
+    surface: &OutputSurface,
+    blend: &BlendOptions,
+) -> Result<()> {
+    camera.model.validate()?;
+    surface.validate()?;
+    blend.validate()
+}

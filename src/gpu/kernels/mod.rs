@@ -1,0 +1,80 @@
+//! One driver per WGSL kernel, and [`GpuContext`] as an engine implementation.
+
+mod lut;
+mod points;
+mod remap;
+mod rig_map;
+mod undistort;
+mod unproject;
+
+use glam::{DVec2, DVec3, Vec3};
+
+use crate::camera::OcamModel;
+use crate::error::Result;
+use crate::gpu::GpuContext;
+use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::kernels::Kernels;
+use crate::lie::SO3;
+use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
+use crate::view::{Projection, View};
+
+pub(crate) use remap::remap_tile_count;
+
+impl Kernels for GpuContext {
+    fn name(&self) -> String {
+        self.adapter().to_string()
+    }
+
+    fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+        lut::lut(self, model, view, projection)
+    }
+
+    fn remap(
+        &self,
+        src: &ImageBuf,
+        lut: &RemapLut,
+        opts: &SampleOptions,
+        dst: Option<&ImageBuf>,
+    ) -> Result<ImageBuf> {
+        remap::remap(self, src, lut, opts, dst)
+    }
+
+    /// The fused kernel: the mapping computed per output pixel, no LUT in memory.
+    fn undistort(
+        &self,
+        model: &OcamModel,
+        view: &View,
+        projection: Projection,
+        src: &ImageBuf,
+        opts: &SampleOptions,
+    ) -> Result<ImageBuf> {
+        undistort::undistort(self, model, view, projection, src, opts, None)
+    }
+
+    fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
+        unproject::unproject_map(self, model, rotation)
+    }
+
+    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+        points::cam2world(self, model, pixels)
+    }
+
+    fn world2cam(
+        &self,
+        model: &OcamModel,
+        rays: &[DVec3],
+        projection: Projection,
+    ) -> Result<Vec<Option<DVec2>>> {
+        points::world2cam(self, model, rays, projection)
+    }
+
+    fn rig_map(
+        &self,
+        camera: &RigCamera,
+        surface: &OutputSurface,
+        blend: &BlendOptions,
+        projection: Projection,
+    ) -> Result<CameraMap> {
+        rig_map::rig_map(self, camera, surface, blend, projection)
+    }
+}

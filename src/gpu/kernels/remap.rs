@@ -1,0 +1,155 @@
+//! Driver of `shaders/remap.wgsl`: a LUT sampled through the banded driver
+//! ([`crate::gpu::sampler`]). The twin is the f64 reference's remap.
+
+use crate::error::Result;
+use crate::gpu::sampler::{run_sampler, ExtraBuffer, SamplerJob, WINDOW_MARGIN};
+use crate::gpu::shaders;
+use crate::gpu::GpuContext;
+use crate::image::{Border, ImageBuf, RemapLut, SampleOptions};
+use crate::sampling::{border_range, footprint, is_no_source, COORD_LIMIT};
+
+/// The source rows that LUT rows `[y0, y0 + rows)` read under `opts` for a `src_height`-row
+/// source (border-mapped, plus [`WINDOW_MARGIN`]); entries with no source, and Transparent
+/// entries outside the source, read none.
+pub(crate) fn lut_source_rows(
+    lut: &RemapLut,
+    src_width: u32,
+    src_height: u32,
+    opts: &SampleOptions,
+    y0: u32,
+    rows: u32,
+) -> Option<(u32, u32)> {
+    let w = lut.width as usize;
+    let entries = lut
+        .map
+        .get(y0 as usize * w..(y0 + rows) as usize * w)
+        .unwrap_or_default();
+    let (max_col, max_row) = (f64::from(src_width - 1), f64::from(src_height - 1));
+    let h = i64::from(src_height);
+    let (mut lo, mut hi) = (i64::MAX, i64::MIN);
+    for &[c, r] in entries {
+        let (c, r) = (f64::from(c), f64::from(r));
+        if is_no_source(c, r) {
+            continue;
+        }
+        let (c, r) = (
+            c.clamp(-COORD_LIMIT, COORD_LIMIT),
+            r.clamp(-COORD_LIMIT, COORD_LIMIT),
+        );
+        if opts.border == Border::Transparent
+            && !((0.0..=max_col).contains(&c) && (0.0..=max_row).contains(&r))
+        {
+            continue;
+        }
+        let (a, b) = footprint(r, opts.interp);
+        if let Some((a, b)) = border_range(a - WINDOW_MARGIN, b + WINDOW_MARGIN, h, opts.border) {
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+    }
+    (lo <= hi).then(|| (lo as u32, (hi - lo + 1) as u32))
+}
+
+/// Remaps checked `src` through a checked `lut` on the GPU: output pixel (col x, row y)
+/// samples the source at `lut.at(x, y)` = (col, row), pixel centres at integers, with `opts`'
+/// interpolation and border; the output has the LUT's size and the source's format, starting
+/// from `dst` (or zeros) where [`Border::Transparent`] samples nothing. Same contract as the
+/// f64 reference (to within f32 rounding: 1 level for integer formats). Large images are
+/// tiled to fit [`GpuContext::binding_limit`]; `Err` when one output row's source rows alone
+/// do not fit.
+pub(crate) fn remap(
+    ctx: &GpuContext,
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+) -> Result<ImageBuf> {
+    with_remap_job(ctx, src, lut, opts, dst, |job| run_sampler(ctx, job))
+}
+
+/// The number of output tiles (row bands) [`remap`] uses for these inputs on `ctx`.
+pub(crate) fn remap_tile_count(
+    ctx: &GpuContext,
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+) -> Result<usize> {
+    with_remap_job(ctx, src, lut, opts, None, |job| Ok(job.bands(ctx)?.len()))
+}
+
+/// Builds the remap's [`SamplerJob`] and hands it to `f`.
+fn with_remap_job<'c, R>(
+    ctx: &'c GpuContext,
+    src: &ImageBuf,
+    lut: &RemapLut,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+    f: impl FnOnce(&SamplerJob<'_, 'c>) -> Result<R>,
+) -> Result<R> {
+    let w = lut.width as usize;
+    let entry_bytes = std::mem::size_of::<[f32; 2]>();
+    let source_rows = |y0, rows| lut_source_rows(lut, src.width, src.height, opts, y0, rows);
+    let extra = |y0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'c>>> {
+        let part = &lut.map[y0 as usize * w..(y0 + rows) as usize * w];
+        let buf = ctx.buffer(
+            "remap lut",
+            std::mem::size_of_val(part) as u64,
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        );
+        ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(part));
+        Ok(vec![buf.into()])
+    };
+    f(&SamplerJob {
+        kernel: &shaders::REMAP,
+        src,
+        out_width: lut.width,
+        out_height: lut.height,
+        opts,
+        dst,
+        source_rows: &source_rows,
+        extra_bytes_per_row: (w * entry_bytes) as u64,
+        extra: &extra,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::Interp;
+
+    #[test]
+    fn lut_rows_follow_the_border() -> Result<()> {
+        let opts = |interp, border| SampleOptions {
+            interp,
+            border,
+            fill: [0.0; 4],
+        };
+        let lut = RemapLut::new(
+            3,
+            1,
+            vec![[1.0, -10.5], [crate::image::NO_SOURCE; 2], [1.0, 2.0]],
+        )?;
+        let rows = |o: &SampleOptions| lut_source_rows(&lut, 10, 20, o, 0, 1);
+        // Constant: -10.5 reads nothing; 2.0 bilinear reads rows 2, 3 (+-1 margin: 1..=4).
+        assert_eq!(
+            rows(&opts(Interp::Bilinear, Border::Constant)),
+            Some((1, 4))
+        );
+        // Replicate: row 0 too.
+        assert_eq!(
+            rows(&opts(Interp::Bilinear, Border::Replicate)),
+            Some((0, 5))
+        );
+        // Reflect: -11..=-10 (with margin -12..=-9) -> rows 8..=11.
+        assert_eq!(
+            rows(&opts(Interp::Bilinear, Border::Reflect)),
+            Some((1, 11))
+        );
+        // Transparent: -10.5 is outside, so only the last entry.
+        assert_eq!(
+            rows(&opts(Interp::Bicubic, Border::Transparent)),
+            Some((0, 6))
+        );
+        Ok(())
+    }
+}

@@ -1,0 +1,97 @@
+//! The one interface the engine's implementations share: [`Kernels`], implemented by the f64
+//! reference ([`crate::reference`]), the native CPU path ([`crate::native`]) and the GPU
+//! (`crate::gpu`). [`Engine`](crate::Engine) checks an op's inputs once
+//! (`crate::engine::contract`) and then calls one implementation through this trait, so
+//! implementations assume valid inputs and do not check them again.
+
+use glam::{DVec2, DVec3, Vec3};
+
+use crate::camera::OcamModel;
+use crate::error::Result;
+use crate::image::{Border, ImageBuf, RemapLut, SampleOptions};
+use crate::lie::SO3;
+use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
+use crate::view::{Projection, View};
+
+/// Every per-pixel op of an engine, on inputs the engine has checked (see the module docs).
+/// The ops are those of [`Engine`](crate::Engine) of the same name.
+pub(crate) trait Kernels {
+    /// A short name for messages.
+    fn name(&self) -> String;
+
+    /// The remap LUT of `view`.
+    fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut>;
+
+    /// Samples `src` through `lut`, starting from `dst` under a Transparent border.
+    fn remap(
+        &self,
+        src: &ImageBuf,
+        lut: &RemapLut,
+        opts: &SampleOptions,
+        dst: Option<&ImageBuf>,
+    ) -> Result<ImageBuf>;
+
+    /// Undistorts `src` into `view`.
+    fn undistort(
+        &self,
+        model: &OcamModel,
+        view: &View,
+        projection: Projection,
+        src: &ImageBuf,
+        opts: &SampleOptions,
+    ) -> Result<ImageBuf>;
+
+    /// The rotated unit ray of every fisheye pixel.
+    fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>>;
+
+    /// cam2world for a batch of pixels (row, col).
+    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>>;
+
+    /// world2cam for a batch of rays.
+    fn world2cam(
+        &self,
+        model: &OcamModel,
+        rays: &[DVec3],
+        projection: Projection,
+    ) -> Result<Vec<Option<DVec2>>>;
+
+    /// The map of a rig camera onto a surface.
+    fn rig_map(
+        &self,
+        camera: &RigCamera,
+        surface: &OutputSurface,
+        blend: &BlendOptions,
+        projection: Projection,
+    ) -> Result<CameraMap>;
+}
+
+/// The starting output of a sampling op over checked inputs: `dst` under
+/// [`Border::Transparent`], else a zeroed image of `width` x `height` in the source's format.
+pub(crate) fn initial_output(
+    src: &ImageBuf,
+    width: u32,
+    height: u32,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+) -> Result<ImageBuf> {
+    match dst {
+        Some(d) if opts.border == Border::Transparent => Ok(d.clone()),
+        _ => ImageBuf::new(width, height, src.format),
+    }
+}
+
+/// world2cam of every ray in f64 (the toolbox's invpol projection, or the exact inverse): the
+/// CPU engines' point op.
+pub(crate) fn world2cam_f64(
+    model: &OcamModel,
+    rays: &[DVec3],
+    projection: Projection,
+) -> Vec<Option<DVec2>> {
+    let exact = model.exact_inverse();
+    rays.iter()
+        .map(|&r| match projection {
+            Projection::Invpol => Some(model.world2cam(r)),
+            Projection::Exact => exact.world2cam(r),
+        })
+        .collect()
+}
