@@ -87,11 +87,11 @@ fn bench(c: &mut Criterion) {
                     drop(out.expect("undistort"))
                 }),
             ));
-            if let Engine::Gpu(ctx) = b {
+            if let Engine::Gpu(_) = b {
                 work.push((
                     "unproject".into(),
                     Box::new(move || {
-                        let rays = omniwarp::gpu::kernels::unproject_map(ctx, m, &SO3::identity());
+                        let rays = b.unproject(m, &SO3::identity());
                         drop(rays.expect("rays"))
                     }),
                 ));

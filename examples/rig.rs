@@ -46,7 +46,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
     for (name, surface) in outputs {
         let t = Instant::now();
-        let out = omniwarp::rig::render(&backend, &rig, &surface, &images, &RigOptions::default())?;
+        let out = backend.render_rig(&rig, &surface, &images, &RigOptions::default())?;
         let covered = out.weight_sum.iter().filter(|&&w| w > 0.0).count();
         let path = out_dir.join(format!("{name}.png"));
         omniwarp::io::image::write(&out.image, &path)?;

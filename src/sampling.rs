@@ -144,7 +144,12 @@ mod tests {
         for k in 0..=1000 {
             let f = f64::from(k) / 1000.0 * 0.999_999;
             let w = cubic_weights(f);
-            let k = [cubic_kernel(1.0 + f), cubic_kernel(f), cubic_kernel(1.0 - f), cubic_kernel(2.0 - f)];
+            let k = [
+                cubic_kernel(1.0 + f),
+                cubic_kernel(f),
+                cubic_kernel(1.0 - f),
+                cubic_kernel(2.0 - f),
+            ];
             assert_eq!(w, k, "f {f}");
             let w32 = cubic_weights(f as f32);
             for (a, b) in w32.iter().zip(w) {

@@ -48,7 +48,7 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
     for (name, view) in views {
         let truth = common::render(view.width, view.height, |r, c| view.ray(r, c));
         // The valid region: pixels whose exact source lies inside the fisheye image.
-        let lut = omniwarp::cpu::lut(&model, &view, Projection::Exact)?;
+        let lut = omniwarp::Engine::Reference.lut(&model, &view, Projection::Exact)?;
         let (w, h) = (model.width as f32, model.height as f32);
         let valid = |x: u32, y: u32| {
             let [c, r] = lut.at(x, y);

@@ -164,16 +164,15 @@ fn worst(model: &OcamModel, view: &View, f32_map: &[[f32; 2]], f64_map: &[Option
 /// Compares the native engine and (where there is an adapter) the GPU with the f64 twin;
 /// returns the worst error of the two.
 fn check(name: &str, model: &OcamModel, view: &View, projection: Projection) -> f64 {
-    let twin = omniwarp::cpu::lut_f64(model, view, projection).expect("twin");
+    let twin = omniwarp::reference::lut_f64(model, view, projection).expect("twin");
     let mut engines = vec![(
         "native",
-        omniwarp::native::lut(model, view, projection).expect("native"),
+        omniwarp::Engine::Native
+            .lut(model, view, projection)
+            .expect("native"),
     )];
-    if let Some(ctx) = common::gpu() {
-        engines.push((
-            "gpu",
-            omniwarp::gpu::lut::lut(ctx, model, view, projection).expect("gpu"),
-        ));
+    if let Some(ctx) = common::gpu_engine() {
+        engines.push(("gpu", ctx.lut(model, view, projection).expect("gpu")));
     }
     let mut all = 0.0f64;
     for (engine, lut) in &engines {

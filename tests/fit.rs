@@ -12,7 +12,7 @@ type TestResult = Result<(), Box<dyn std::error::Error>>;
 const TIGHTNESS: f64 = 1.01;
 
 fn empty_pixels(model: &OcamModel, view: &View) -> Result<u64, omniwarp::Error> {
-    let lut = omniwarp::cpu::lut_f64(model, view, Projection::Exact)?;
+    let lut = omniwarp::reference::lut_f64(model, view, Projection::Exact)?;
     let (w, h) = (model.width as f64 - 1.0, model.height as f64 - 1.0);
     Ok(lut
         .iter()

@@ -5,6 +5,7 @@
 mod common;
 
 use glam::DVec3;
+#[cfg(feature = "gpu")]
 use omniwarp::gpu::{GpuContext, GpuOptions};
 use omniwarp::image::{Border, ImageBuf, Interp, PixelFormat, SampleOptions};
 use omniwarp::lie::CameraPose;
@@ -196,10 +197,10 @@ fn check_backend(backend: &Engine) -> TestResult {
 
 #[test]
 fn gpu_frames_equal_the_one_shot_in_order() -> TestResult {
-    let Some(_) = common::gpu() else {
+    let Some(gpu) = common::gpu_engine() else {
         return Ok(());
     };
-    check_backend(&common::gpu_engine().expect("gpu"))
+    check_backend(&gpu)
 }
 
 #[test]
@@ -225,9 +226,10 @@ fn cpu_frames_equal_the_one_shot() -> TestResult {
     Ok(())
 }
 
+#[cfg(feature = "gpu")]
 #[test]
 fn no_gpu_object_is_created_after_the_first_frame() -> TestResult {
-    if common::gpu().is_none() {
+    if common::gpu_engine().is_none() {
         return Ok(());
     }
     // A context of its own: other tests of this binary share `common::gpu()` concurrently.
@@ -311,7 +313,8 @@ fn bad_input_is_a_clear_error() -> TestResult {
         e.contains("frame 0") && e.contains("100x100") && e.contains("160x160"),
         "{e}"
     );
-    if common::gpu().is_some() {
+    #[cfg(feature = "gpu")]
+    if common::gpu_engine().is_some() {
         // The loop does not tile: a frame larger than one binding is refused up front.
         let small = GpuContext::new(&GpuOptions {
             max_binding_bytes: Some(16 * 1024),

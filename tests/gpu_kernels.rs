@@ -42,14 +42,16 @@ fn unprojection_gpu_matches_the_cpu_twin_over_the_whole_image() -> TestResult {
 
 #[test]
 fn gpu_timing_counts_every_compute_pass_and_stops_when_taken() -> TestResult {
-    if common::gpu().is_none() {
+    if common::gpu_engine().is_none() {
         return Ok(());
     }
     // Its own device: the shared one runs other tests' passes in parallel.
-    let ctx = std::sync::Arc::new(omniwarp::gpu::GpuContext::new(&omniwarp::gpu::GpuOptions {
-        max_binding_bytes: Some(640 * 8 * 200),
-        ..Default::default()
-    })?);
+    let ctx = std::sync::Arc::new(omniwarp::gpu::GpuContext::new(
+        &omniwarp::gpu::GpuOptions {
+            max_binding_bytes: Some(640 * 8 * 200),
+            ..Default::default()
+        },
+    )?);
     println!(
         "{}: timestamp queries {}",
         ctx.adapter(),

@@ -27,11 +27,11 @@ struct Worst {
 }
 
 fn compare(name: &str, model: &OcamModel, view: &View, projection: Projection) -> TestResult {
-    let Some(ctx) = common::gpu() else {
+    let Some(ctx) = common::gpu_engine() else {
         return Ok(());
     };
-    let gpu = omniwarp::gpu::lut::lut(ctx, model, view, projection)?;
-    let cpu = omniwarp::cpu::lut_f64(model, view, projection)?;
+    let gpu = ctx.lut(model, view, projection)?;
+    let cpu = omniwarp::reference::lut_f64(model, view, projection)?;
     let max_off_axis = model.field_of_view().max_off_axis_deg.to_radians();
     let mut worst = Worst {
         err: 0.0,
@@ -143,7 +143,7 @@ fn the_sf_view_is_the_toolbox_lut() -> TestResult {
     // Output pixel (H/2, W/2) looks along the axis: it maps to exactly the centre.
     let m = omniwarp::assets::sample_model();
     let view = View::perspective_sf(4.0, 640, 480)?;
-    let lut = omniwarp::cpu::lut(&m, &view, Projection::Invpol)?;
+    let lut = omniwarp::Engine::Reference.lut(&m, &view, Projection::Invpol)?;
     assert_eq!(lut.at(320, 240), [m.yc as f32, m.xc as f32]);
     // Any other pixel: world2cam of M = (i - H/2, j - W/2, -W/sf), as (col, row).
     let p = m.world2cam(glam::DVec3::new(100.0 - 240.0, 7.0 - 320.0, -640.0 / 4.0));
@@ -200,9 +200,9 @@ fn panoramic_matches_the_toolbox_formula() -> TestResult {
     let m = omniwarp::assets::sample_model();
     let (w, h, rmin, rmax) = (1200u32, 300u32, 150.0, 790.0);
     let view = View::panoramic(rmin, rmax, w, h)?;
-    let cpu = omniwarp::cpu::lut(&m, &view, Projection::Invpol)?;
-    let gpu = match common::gpu() {
-        Some(ctx) => Some(omniwarp::gpu::lut::lut(ctx, &m, &view, Projection::Invpol)?),
+    let cpu = omniwarp::Engine::Reference.lut(&m, &view, Projection::Invpol)?;
+    let gpu = match common::gpu_engine() {
+        Some(ctx) => Some(ctx.lut(&m, &view, Projection::Invpol)?),
         None => None,
     };
     let mut worst = (0.0f64, 0.0f64);

@@ -107,7 +107,7 @@ fn birdseye_reproduces_the_ground_texture() -> TestResult {
                 projection,
                 ..Default::default()
             };
-            let out = omniwarp::rig::render(&backend, &rig, &surface, &images, &opts)?;
+            let out = backend.render_rig(&rig, &surface, &images, &opts)?;
             let (db, n) = covered_psnr(&out, &truth);
             let total = u64::from(b.width * b.height);
             println!(
@@ -155,13 +155,7 @@ fn birdseye_reproduces_the_ground_texture() -> TestResult {
         ("left camera 0.3 m forward", wrong(1, moved)),
         ("front camera pitched 3° more", wrong(0, turned)),
     ] {
-        let out = omniwarp::rig::render(
-            &Engine::Native,
-            &rig,
-            &surface,
-            &images,
-            &Default::default(),
-        )?;
+        let out = Engine::Native.render_rig(&rig, &surface, &images, &Default::default())?;
         let (db, _) = covered_psnr(&out, &truth);
         println!("wrong pose ({what}): PSNR {db:.2} dB");
         assert!(db < WRONG_POSE_MAX_DB, "{what}: still {db:.2} dB");
@@ -250,7 +244,7 @@ fn surround_reproduces_a_scene_on_the_projection_sphere() -> TestResult {
         let surface = OutputSurface::Surround(*s);
         let total = u64::from(s.width * s.height);
         for backend in backends() {
-            let out = omniwarp::rig::render(&backend, &rig, &surface, images, &Default::default())?;
+            let out = backend.render_rig(&rig, &surface, images, &Default::default())?;
             let (db, n) = covered_psnr(&out, truth);
             println!(
                 "surround {name} {}x{} ({}): PSNR {db:.2} dB over {n} of {total} covered pixels",
@@ -268,7 +262,7 @@ fn surround_reproduces_a_scene_on_the_projection_sphere() -> TestResult {
         radius: 3.0 * s.radius,
         ..*s
     });
-    let out = omniwarp::rig::render(&Engine::Native, &rig, &far, images, &Default::default())?;
+    let out = Engine::Native.render_rig(&rig, &far, images, &Default::default())?;
     let (db, _) = covered_psnr(&out, truth);
     println!("surround {name} on a sphere 3x too large: PSNR {db:.2} dB");
     assert!(
@@ -280,7 +274,7 @@ fn surround_reproduces_a_scene_on_the_projection_sphere() -> TestResult {
 
 #[test]
 fn gpu_rig_map_matches_the_f64_twin() -> TestResult {
-    let Some(ctx) = common::gpu() else {
+    let Some(ctx) = common::gpu_engine() else {
         return Ok(());
     };
     let model = rig_scene::lens();
@@ -314,8 +308,8 @@ fn gpu_rig_map_matches_the_f64_twin() -> TestResult {
                 (0.0f64, 0.0f64, 0u64, 0u64);
             let mut worst_at = String::new();
             for cam in &rig.cameras {
-                let gpu = omniwarp::gpu::rig::rig_map(ctx, cam, surface, &rig.blend, projection)?;
-                let cpu = omniwarp::cpu::rig_map_f64(cam, surface, &rig.blend, projection)?;
+                let gpu = ctx.rig_map(cam, surface, &rig.blend, projection)?;
+                let cpu = omniwarp::reference::rig_map_f64(cam, surface, &rig.blend, projection)?;
                 for (i, c) in cpu.iter().enumerate() {
                     let g = gpu.lut.map[i];
                     let gw = f64::from(gpu.weight[i]);
@@ -370,36 +364,21 @@ fn render_rejects_bad_inputs() -> TestResult {
     let surface = OutputSurface::Birdseye(birdseye()?);
     let img = ImageBuf::new(model.width, model.height, omniwarp::PixelFormat::Rgb8)?;
     let three = vec![img.clone(); 3];
-    let e = omniwarp::rig::render(
-        &Engine::Reference,
-        &rig,
-        &surface,
-        &three,
-        &Default::default(),
-    )
-    .unwrap_err();
+    let e = Engine::Reference
+        .render_rig(&rig, &surface, &three, &Default::default())
+        .unwrap_err();
     assert!(e.to_string().contains("3 images for 4 cameras"), "{e}");
     let mut wrong_size = vec![img.clone(); 4];
     wrong_size[2] = ImageBuf::new(10, 10, omniwarp::PixelFormat::Rgb8)?;
-    let e = omniwarp::rig::render(
-        &Engine::Reference,
-        &rig,
-        &surface,
-        &wrong_size,
-        &Default::default(),
-    )
-    .unwrap_err();
+    let e = Engine::Reference
+        .render_rig(&rig, &surface, &wrong_size, &Default::default())
+        .unwrap_err();
     assert!(e.to_string().contains("camera `rear` is 10x10"), "{e}");
     let mut mixed = vec![img; 4];
     mixed[1] = ImageBuf::new(model.width, model.height, omniwarp::PixelFormat::Gray8)?;
-    let e = omniwarp::rig::render(
-        &Engine::Reference,
-        &rig,
-        &surface,
-        &mixed,
-        &Default::default(),
-    )
-    .unwrap_err();
+    let e = Engine::Reference
+        .render_rig(&rig, &surface, &mixed, &Default::default())
+        .unwrap_err();
     assert!(e.to_string().contains("camera `left` is Gray8"), "{e}");
     Ok(())
 }
@@ -444,13 +423,7 @@ fn the_bundled_rig_has_the_synthetic_poses_and_reproduces_its_ground() -> TestRe
     let b = rig.birdseye.ok_or("the bundled rig has a [birdseye]")?;
     let truth = rig_scene::render_ground_truth(b.x, b.y, b.width, b.height);
     let surface = OutputSurface::Birdseye(b);
-    let out = omniwarp::rig::render(
-        &Engine::Native,
-        &rig,
-        &surface,
-        &images,
-        &Default::default(),
-    )?;
+    let out = Engine::Native.render_rig(&rig, &surface, &images, &Default::default())?;
     let (db, n) = covered_psnr(&out, &truth);
     println!(
         "bundled rig bird's-eye {}x{}: PSNR {db:.2} dB over {n} covered pixels",

@@ -1,5 +1,6 @@
 //! The fused undistortion kernel (mapping + sampling in one pass) against its twin, the f64
 //! LUT then the f64 remap, over whole images of every format and border; and tiling.
+#![cfg(feature = "gpu")]
 
 mod common;
 
@@ -45,7 +46,7 @@ fn photo(
 
 #[test]
 fn fused_kernel_matches_lut_then_remap_for_every_format_and_border() -> TestResult {
-    let Some(ctx) = common::gpu() else {
+    let Some(ctx) = common::gpu_engine() else {
         return Ok(());
     };
     let k = Pinhole::from_hfov(300, 200, 110f64.to_radians())?;
@@ -65,17 +66,9 @@ fn fused_kernel_matches_lut_then_remap_for_every_format_and_border() -> TestResu
                     border,
                     fill: [40.0, 80.0, 120.0, 200.0],
                 };
-                let gpu = omniwarp::gpu::undistort::undistort(
-                    ctx,
-                    &model,
-                    &view,
-                    Projection::Exact,
-                    &src,
-                    &opts,
-                    None,
-                )?;
-                let lut = omniwarp::cpu::lut(&model, &view, Projection::Exact)?;
-                let cpu = omniwarp::cpu::remap(&src, &lut, &opts, None)?;
+                let gpu = ctx.undistort(&model, &view, Projection::Exact, &src, &opts)?;
+                let lut = omniwarp::Engine::Reference.lut(&model, &view, Projection::Exact)?;
+                let cpu = omniwarp::Engine::Reference.remap(&src, &lut, &opts, None)?;
                 let (mut worst, mut at, mut over, mut n) = (0.0f64, (0, 0, 0), 0u64, 0u64);
                 for y in 0..view.height {
                     for x in 0..view.width {
@@ -116,32 +109,29 @@ fn fused_kernel_matches_lut_then_remap_for_every_format_and_border() -> TestResu
 
 #[test]
 fn tiled_runs_give_the_same_bytes() -> TestResult {
-    let Some(ctx) = common::gpu() else {
+    let Some(ctx) = common::gpu_engine() else {
         return Ok(());
     };
     // Small enough that the LUT (8 bytes per pixel), the output and the source need many tiles.
-    let small = GpuContext::new(&GpuOptions {
+    let small = omniwarp::Engine::from(GpuContext::new(&GpuOptions {
         max_binding_bytes: Some(64 << 10),
         ..Default::default()
-    })?;
+    })?);
     let (model, src) = photo(PixelFormat::Rgb8)?;
     let view = View::perspective_sf(4.0, 500, 400)?;
     for projection in [Projection::Invpol, Projection::Exact] {
-        let a = omniwarp::gpu::lut::lut(ctx, &model, &view, projection)?;
-        let b = omniwarp::gpu::lut::lut(&small, &model, &view, projection)?;
+        let a = ctx.lut(&model, &view, projection)?;
+        let b = small.lut(&model, &view, projection)?;
         assert!(a == b, "{projection:?}: the tiled LUT differs");
         let opts = SampleOptions {
             interp: Interp::Bicubic,
             ..Default::default()
         };
-        let a =
-            omniwarp::gpu::undistort::undistort(ctx, &model, &view, projection, &src, &opts, None)?;
-        let b = omniwarp::gpu::undistort::undistort(
-            &small, &model, &view, projection, &src, &opts, None,
-        )?;
+        let a = ctx.undistort(&model, &view, projection, &src, &opts)?;
+        let b = small.undistort(&model, &view, projection, &src, &opts)?;
         assert!(a == b, "{projection:?}: the tiled undistortion differs");
-        let rays_a = omniwarp::gpu::kernels::unproject_map(ctx, &model, &SO3::identity())?;
-        let rays_b = omniwarp::gpu::kernels::unproject_map(&small, &model, &SO3::identity())?;
+        let rays_a = ctx.unproject(&model, &SO3::identity())?;
+        let rays_b = small.unproject(&model, &SO3::identity())?;
         assert!(rays_a == rays_b, "the tiled unprojection map differs");
     }
     Ok(())
@@ -149,7 +139,7 @@ fn tiled_runs_give_the_same_bytes() -> TestResult {
 
 #[test]
 fn gpu_points_match_the_cpu() -> TestResult {
-    let Some(ctx) = common::gpu() else {
+    let Some(ctx) = common::gpu_engine() else {
         return Ok(());
     };
     let model = omniwarp::assets::sample_model();
@@ -161,14 +151,14 @@ fn gpu_points_match_the_cpu() -> TestResult {
                 .map(move |c| glam::DVec2::new(r as f64, c as f64))
         })
         .collect();
-    let rays = omniwarp::gpu::points::cam2world(ctx, &model, &pixels)?;
+    let rays = ctx.cam2world(&model, &pixels)?;
     for (p, r) in pixels.iter().zip(&rays) {
         let want = model.cam2world(p.x, p.y);
         assert!((*r - want).length() < 4e-6, "{p}: {r} vs {want}");
     }
     let cpu_rays: Vec<glam::DVec3> = pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect();
     for projection in [Projection::Invpol, Projection::Exact] {
-        let back = omniwarp::gpu::points::world2cam(ctx, &model, &cpu_rays, projection)?;
+        let back = ctx.world2cam(&model, &cpu_rays, projection)?;
         for ((p, b), ray) in pixels.iter().zip(&back).zip(&cpu_rays) {
             let want = match projection {
                 Projection::Invpol => model.world2cam(*ray),
@@ -183,12 +173,12 @@ fn gpu_points_match_the_cpu() -> TestResult {
         glam::DVec3::new(0.0, 0.0, 1.0),
         glam::DVec3::new(0.0, 0.0, -3.0),
     ];
-    let exact = omniwarp::gpu::points::world2cam(ctx, &model, &odd, Projection::Exact)?;
+    let exact = ctx.world2cam(&model, &odd, Projection::Exact)?;
     assert_eq!(exact[0], None);
     assert_eq!(exact[1], None);
     let centre = exact[2].ok_or("axis")?;
     assert!(centre.distance(glam::DVec2::new(model.xc, model.yc)) < 1e-3);
-    let invpol = omniwarp::gpu::points::world2cam(ctx, &model, &odd, Projection::Invpol)?;
+    let invpol = ctx.world2cam(&model, &odd, Projection::Invpol)?;
     assert!(invpol
         .iter()
         .all(|p| p.is_some_and(|p| p.distance(glam::DVec2::new(model.xc, model.yc)) < 1e-3)));

@@ -112,3 +112,28 @@ pub(crate) fn rig_map(
     surface.validate()?;
     blend.validate()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::PixelFormat;
+
+    #[test]
+    fn bad_shapes_are_errors() -> Result<()> {
+        let src = ImageBuf::new(4, 3, PixelFormat::GrayF32)?;
+        let lut = RemapLut::new(2, 2, vec![[0.0, 0.0]; 4])?;
+        let opts = SampleOptions::default();
+        let wrong_size = ImageBuf::new(3, 2, PixelFormat::GrayF32)?;
+        let wrong_format = ImageBuf::new(2, 2, PixelFormat::Gray8)?;
+        assert!(remap(&src, &lut, &opts, Some(&wrong_size)).is_err());
+        assert!(remap(&src, &lut, &opts, Some(&wrong_format)).is_err());
+        let mut short = src.clone();
+        short.data.pop();
+        assert!(remap(&short, &lut, &opts, None).is_err());
+        let mut bad_lut = lut.clone();
+        bad_lut.map.pop();
+        assert!(remap(&src, &bad_lut, &opts, None).is_err());
+        assert!(remap(&src, &lut, &opts, None).is_ok());
+        Ok(())
+    }
+}

@@ -11,7 +11,7 @@ impl Engine {
     /// calibration's size; all in one pixel format). Per camera its map
     /// ([`Engine::rig_map`]) and the image sampled through it ([`Engine::remap`]), then the
     /// weighted [`blend`].
-        pub fn render_rig(
+    pub fn render_rig(
         &self,
         rig: &Rig,
         surface: &OutputSurface,

@@ -162,11 +162,18 @@ impl GpuContext {
                 all.into_iter()
                     .find(|a| a.get_info().name.to_lowercase().contains(&needle))
                     .ok_or_else(|| {
-                        Error::gpu(GpuErrorKind::NoAdapter, "adapter", if names.is_empty() {
-                            format!("no adapter named {name:?}: {NO_ADAPTER_HINT}")
-                        } else {
-                            format!("no adapter named {name:?}; there are: {}", names.join(", "))
-                        })
+                        Error::gpu(
+                            GpuErrorKind::NoAdapter,
+                            "adapter",
+                            if names.is_empty() {
+                                format!("no adapter named {name:?}: {NO_ADAPTER_HINT}")
+                            } else {
+                                format!(
+                                    "no adapter named {name:?}; there are: {}",
+                                    names.join(", ")
+                                )
+                            },
+                        )
                     })?
             }
             None => pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
@@ -174,7 +181,11 @@ impl GpuContext {
                 ..Default::default()
             }))
             .map_err(|e| {
-                Error::gpu(GpuErrorKind::NoAdapter, "adapter", format!("{NO_ADAPTER_HINT} ({e})"))
+                Error::gpu(
+                    GpuErrorKind::NoAdapter,
+                    "adapter",
+                    format!("{NO_ADAPTER_HINT} ({e})"),
+                )
             })?,
         };
         let summary = AdapterSummary::from_info(&adapter.get_info());
@@ -340,10 +351,13 @@ impl GpuContext {
             name,
             constants.iter().map(|&(n, v)| (n, v.to_bits())).collect(),
         );
-        let mut cache = self
-            .pipelines
-            .lock()
-            .map_err(|_| Error::gpu(GpuErrorKind::Internal, "pipeline", "pipeline cache poisoned"))?;
+        let mut cache = self.pipelines.lock().map_err(|_| {
+            Error::gpu(
+                GpuErrorKind::Internal,
+                "pipeline",
+                "pipeline cache poisoned",
+            )
+        })?;
         if let Some(p) = cache.get(&key) {
             return Ok(p.clone());
         }
@@ -396,7 +410,13 @@ impl GpuContext {
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map(|_| ())
-            .map_err(|e| Error::gpu(GpuErrorKind::Wait, "wait", format!("waiting for the device: {e}")))
+            .map_err(|e| {
+                Error::gpu(
+                    GpuErrorKind::Wait,
+                    "wait",
+                    format!("waiting for the device: {e}"),
+                )
+            })
     }
 }
 

@@ -114,11 +114,15 @@ impl GpuFrames {
         let limit = ctx.binding_limit().min(MAX_SAMPLER_BINDING);
         let fits = |what: &str, bytes: u64| {
             if bytes > limit {
-                Err(Error::gpu(GpuErrorKind::BindingLimit, OP, format!(
+                Err(Error::gpu(
+                    GpuErrorKind::BindingLimit,
+                    OP,
+                    format!(
                     "frame loop: the {what} ({bytes} bytes) exceeds the storage binding limit of \
                      {limit} bytes; the frame loop does not tile (the one-shot undistortion does, \
                      or use the native backend)"
-                )))
+                ),
+                ))
             } else {
                 Ok(())
             }
@@ -347,4 +351,3 @@ impl GpuFrames {
         Ok(Some(p.index))
     }
 }
-

@@ -30,7 +30,8 @@ pub(crate) fn wait_mapping(
     op: &'static str,
     what: &str,
 ) -> Result<()> {
-    let fail = |e: &dyn std::fmt::Display| Error::gpu(GpuErrorKind::Map, op, format!("{op}: {what}: {e}"));
+    let fail =
+        |e: &dyn std::fmt::Display| Error::gpu(GpuErrorKind::Map, op, format!("{op}: {what}: {e}"));
     for spin in 0..=MAP_SPINS {
         match rx.try_recv() {
             Ok(r) => return r.map_err(|e| fail(&e)),

@@ -100,10 +100,14 @@ pub(crate) fn plan_bands(
     let per_row = dst_row_bytes.max(extra_bytes_per_row);
     let max_rows = (limit / per_row.max(1)).min(u64::from(out_height)) as u32;
     if max_rows == 0 {
-        return Err(Error::gpu(GpuErrorKind::BindingLimit, "sampler", format!(
-            "one output row needs {per_row} bytes in one binding, more than the binding limit \
+        return Err(Error::gpu(
+            GpuErrorKind::BindingLimit,
+            "sampler",
+            format!(
+                "one output row needs {per_row} bytes in one binding, more than the binding limit \
              of {limit} bytes"
-        )));
+            ),
+        ));
     }
     let window = |row0, rows| {
         source_rows(row0, rows).and_then(|(s0, n)| {
@@ -124,12 +128,16 @@ pub(crate) fn plan_bands(
             }
             if rows == 1 {
                 let (s0, n) = src.unwrap_or_default();
-                return Err(Error::gpu(GpuErrorKind::BindingLimit, "sampler", format!(
-                    "output row {row0} reads source rows {s0}..{} ({bytes} bytes), more than \
+                return Err(Error::gpu(
+                    GpuErrorKind::BindingLimit,
+                    "sampler",
+                    format!(
+                        "output row {row0} reads source rows {s0}..{} ({bytes} bytes), more than \
                      the binding limit of {limit} bytes: the source window does not fit even \
                      for a one-row tile",
-                    s0 + n
-                )));
+                        s0 + n
+                    ),
+                ));
             }
             rows /= 2;
         }

@@ -28,9 +28,9 @@ pub(crate) fn run_row_tiles<T: bytemuck::Pod>(
             GpuErrorKind::BindingLimit,
             what,
             format!(
-            "{what}: one row ({row_bytes} bytes) exceeds the binding limit of {} bytes",
-            ctx.binding_limit()
-        ),
+                "{what}: one row ({row_bytes} bytes) exceeds the binding limit of {} bytes",
+                ctx.binding_limit()
+            ),
         ));
     }
     let mut out = Vec::with_capacity(width as usize * height as usize);
@@ -55,4 +55,3 @@ pub(crate) fn run_row_tiles<T: bytemuck::Pod>(
     ctx.check(what)?;
     Ok(out)
 }
-

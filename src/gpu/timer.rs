@@ -147,13 +147,10 @@ impl GpuContext {
     /// The GPU time since [`start_gpu_timing`](Self::start_gpu_timing), and stops timing.
     /// `None` when timing was not started or more passes ran than the timer holds.
     pub fn take_gpu_time(&self) -> Result<Option<GpuTime>> {
-        let s = std::mem::take(
-            &mut *self
-                .timer
-                .state
-                .lock()
-                .map_err(|_| Error::gpu(GpuErrorKind::Internal, "GPU timer", "GPU timer poisoned"))?,
-        );
+        let s =
+            std::mem::take(&mut *self.timer.state.lock().map_err(|_| {
+                Error::gpu(GpuErrorKind::Internal, "GPU timer", "GPU timer poisoned")
+            })?);
         if !s.enabled || s.overflow {
             return Ok(None);
         }
@@ -186,14 +183,17 @@ impl GpuContext {
         self.wait()?;
         rx.recv()
             .map_err(|_| {
-                Error::gpu(GpuErrorKind::Map, "GPU timer", "GPU timer: the map callback never ran")
+                Error::gpu(
+                    GpuErrorKind::Map,
+                    "GPU timer",
+                    "GPU timer: the map callback never ran",
+                )
             })?
             .map_err(|e| Error::gpu(GpuErrorKind::Map, "GPU timer", format!("GPU timer: {e}")))?;
         let ticks: Vec<u64> = {
-            let view = q
-                .readback
-                .get_mapped_range(..bytes)
-                .map_err(|e| Error::gpu(GpuErrorKind::Map, "GPU timer", format!("GPU timer: {e}")))?;
+            let view = q.readback.get_mapped_range(..bytes).map_err(|e| {
+                Error::gpu(GpuErrorKind::Map, "GPU timer", format!("GPU timer: {e}"))
+            })?;
             bytemuck::cast_slice(&view).to_vec()
         };
         q.readback.unmap();

@@ -217,4 +217,3 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
     }
     Ok(())
 }
-

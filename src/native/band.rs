@@ -6,7 +6,6 @@ use rayon::prelude::*;
 
 use crate::image::{ImageBuf, PixelFormat, SampleOptions};
 
-use super::lut::Mapper;
 use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
 use super::texel::{Texel, F32, U16, U8};
 
@@ -14,12 +13,18 @@ use super::texel::{Texel, F32, U16, U8};
 /// per thread for balance.
 pub(crate) const BAND_ROWS: usize = 8;
 
+/// Source coordinates computed a band at a time.
+pub(crate) trait Rows: Sync {
+    /// The (col, row) of output rows `row0..` into `out` (whole rows).
+    fn rows(&self, row0: usize, out: &mut [[f32; 2]]);
+}
+
 /// Where a band's source coordinates come from.
 pub(crate) enum Map<'a> {
     /// A whole LUT, row-major, `width` entries per row.
     Table(&'a [[f32; 2]]),
-    /// Computed per band from a view.
-    View(&'a Mapper<'a>),
+    /// Computed per band (from a view: the native LUT's mapper).
+    View(&'a dyn Rows),
 }
 
 /// Samples `src` at every output pixel into `out` (the output image, already holding the

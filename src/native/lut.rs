@@ -7,7 +7,7 @@ use crate::camera::OcamModel;
 use crate::image::NO_SOURCE;
 use crate::view::{Projection, View};
 
-use super::band::BAND_ROWS;
+use super::band::{Rows, BAND_ROWS};
 use super::invpol::InvpolRows;
 
 /// Cells of the exact projection's table of the sensor radius over the ray elevation
@@ -128,9 +128,11 @@ impl<'a> Mapper<'a> {
         self.view
             .source(self.model, self.exact, self.projection, row, col)
     }
+}
 
+impl Rows for Mapper<'_> {
     /// The (col, row) of output rows `row0..` into `out` (whole rows of the view's width).
-    pub(crate) fn rows(&self, row0: usize, out: &mut [[f32; 2]]) {
+    fn rows(&self, row0: usize, out: &mut [[f32; 2]]) {
         let w = self.view.width as usize;
         if let Some(fast) = &self.fast {
             fast.rows(row0, w, out);

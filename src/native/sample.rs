@@ -3,8 +3,8 @@
 //! inside the image, which needs no border mapping. Monomorphised per sample type, channel
 //! count and interpolation, so the per-channel loops unroll and vectorise.
 
-use crate::sampling::{cubic_weights, reflect_index, COORD_LIMIT};
 use crate::image::{Border, Interp, SampleOptions, NO_SOURCE};
+use crate::sampling::{cubic_weights, reflect_index, COORD_LIMIT};
 
 use super::texel::Texel;
 

@@ -199,24 +199,4 @@ mod tests {
         }
         Ok(())
     }
-
-    #[test]
-    fn bad_shapes_are_errors() -> Result<()> {
-        use crate::engine::contract;
-        let src = plane();
-        let lut = RemapLut::new(2, 2, vec![[0.0, 0.0]; 4])?;
-        let opts = SampleOptions::default();
-        let wrong_size = ImageBuf::new(3, 2, PixelFormat::GrayF32)?;
-        let wrong_format = ImageBuf::new(2, 2, PixelFormat::Gray8)?;
-        assert!(contract::remap(&src, &lut, &opts, Some(&wrong_size)).is_err());
-        assert!(contract::remap(&src, &lut, &opts, Some(&wrong_format)).is_err());
-        let mut short = src.clone();
-        short.data.pop();
-        assert!(contract::remap(&short, &lut, &opts, None).is_err());
-        let mut bad_lut = lut.clone();
-        bad_lut.map.pop();
-        assert!(contract::remap(&src, &bad_lut, &opts, None).is_err());
-        assert!(contract::remap(&src, &lut, &opts, None).is_ok());
-        Ok(())
-    }
 }

@@ -29,8 +29,8 @@ pub(crate) struct Sampler<'a> {
 }
 
 impl<'a> Sampler<'a> {
-    /// A sampler of `src` (its data length must match its size, see
-    /// [`crate::engine::contract::check_image`]).
+    /// A sampler of `src` (its data length must match its size, as the
+    /// engine checks).
     pub(crate) fn new(src: &'a ImageBuf, opts: &SampleOptions) -> Self {
         Sampler {
             src,
@@ -120,4 +120,3 @@ impl<'a> Sampler<'a> {
         true
     }
 }
-

@@ -5,8 +5,10 @@
 pub mod lie;
 pub mod sampling;
 
+#[cfg(feature = "gpu")]
 use std::sync::{Arc, OnceLock};
 
+#[cfg(feature = "gpu")]
 use omniwarp::gpu::{GpuContext, GpuOptions};
 
 /// Set to 1 (CI does) to make a missing adapter a test failure instead of a skip.
@@ -14,8 +16,10 @@ pub const REQUIRE_GPU_ENV: &str = "OMNIWARP_REQUIRE_GPU";
 
 /// The shared GPU context, or `None` (with a note on stderr) when there is no adapter and
 /// `OMNIWARP_REQUIRE_GPU` is not set. Panics (fails the test) when it is set.
+#[cfg(feature = "gpu")]
 static CTX: OnceLock<Option<Arc<GpuContext>>> = OnceLock::new();
 
+#[cfg(feature = "gpu")]
 pub fn gpu() -> Option<&'static GpuContext> {
     CTX.get_or_init(|| match GpuContext::new(&GpuOptions::default()) {
         Ok(ctx) => {
@@ -34,9 +38,17 @@ pub fn gpu() -> Option<&'static GpuContext> {
 }
 
 /// The shared GPU context as an engine (see [`gpu`]).
+#[cfg(feature = "gpu")]
 pub fn gpu_engine() -> Option<omniwarp::Engine> {
     gpu()?;
     CTX.get().cloned().flatten().map(omniwarp::Engine::Gpu)
+}
+
+/// Without the `gpu` feature there is no GPU engine to test (not a failure, even with
+/// `OMNIWARP_REQUIRE_GPU=1`: the build has no GPU support by choice).
+#[cfg(not(feature = "gpu"))]
+pub fn gpu_engine() -> Option<omniwarp::Engine> {
+    None
 }
 
 /// A procedural scene on the sphere of directions (values 0..255): sums of plane waves of a

@@ -60,11 +60,12 @@ pub fn random_image(w: u32, h: u32, format: PixelFormat, seed: u64) -> ImageBuf 
     img
 }
 
-/// The fill used for `format`: values off the integer grid, out of range and negative.
+/// The fill used for `format`: the extremes of the integer formats' range (the engines
+/// reject fills a format cannot hold), a negative value off the grid for f32.
 pub fn fill(format: PixelFormat) -> [f64; 4] {
     match format {
         PixelFormat::GrayF32 => [-37.25, 0.0, 0.0, 0.0],
-        _ => [37.0, 128.5, 300.0, -5.0],
+        _ => [37.0, 128.0, f64::from(u8::MAX), 0.0],
     }
 }
 

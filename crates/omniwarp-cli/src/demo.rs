@@ -53,12 +53,12 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     // The unprojection map: the unit ray of every pixel, drawn as a normal map
     // (x, y, z) -> colour (x + 1, y + 1, z + 1) / 2.
     let t = Instant::now();
-    let cpu = omniwarp::cpu::unproject_map(&model, &SO3::identity())?;
+    let cpu = omniwarp::reference::unproject_map(&model, &SO3::identity())?;
     let cpu_ms = ms(t);
     let rays: Vec<[f32; 3]> = match backend.gpu_context() {
-        Some(ctx) => {
+        Some(_) => {
             let t = Instant::now();
-            let gpu = omniwarp::gpu::kernels::unproject_map(ctx, &model, &SO3::identity())?;
+            let gpu = backend.unproject(&model, &SO3::identity())?;
             let gpu_ms = ms(t);
             let worst = gpu
                 .iter()

@@ -247,7 +247,8 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         },
     };
     let opened = open_backend(a.backend)?;
-    let out = omniwarp::rig::render(&opened, &rig, &surface, &images, &opts)
+    let out = opened
+        .render_rig(&rig, &surface, &images, &opts)
         .with_context(|| format!("rendering {}", a.rig.display()))?;
     let mut staged = omniwarp::io::outputs::Staged::new();
     let encode = |img: &omniwarp::ImageBuf, path: &std::path::Path| {

@@ -65,13 +65,8 @@ fn rig_writes_the_libraries_birdseye_and_surround() -> TestResult {
         .map(omniwarp::io::image::read)
         .collect::<Result<Vec<_>, _>>()?;
     let surface = omniwarp::OutputSurface::Birdseye(rig.birdseye.ok_or("no [birdseye]")?);
-    let want = omniwarp::rig::render(
-        &omniwarp::Engine::Reference,
-        &rig,
-        &surface,
-        &srcs,
-        &Default::default(),
-    )?;
+    let want =
+        omniwarp::Engine::Reference.render_rig(&rig, &surface, &srcs, &Default::default())?;
     let got = omniwarp::io::image::read(&out)?;
     assert_eq!(
         got, want.image,

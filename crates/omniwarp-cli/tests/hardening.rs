@@ -222,8 +222,12 @@ fn bad_view_values_are_usage_errors_everywhere() -> TestResult {
     let m = omniwarp::assets::sample_model();
     let mut v = omniwarp::View::perspective_sf(4.0, 64, 48)?;
     v.rotation = omniwarp::view::rotation_from_ypr(f64::NAN, 0.0, 0.0);
-    assert!(omniwarp::native::lut(&m, &v, omniwarp::Projection::Invpol).is_err());
-    assert!(omniwarp::cpu::lut(&m, &v, omniwarp::Projection::Invpol).is_err());
+    assert!(omniwarp::Engine::Native
+        .lut(&m, &v, omniwarp::Projection::Invpol)
+        .is_err());
+    assert!(omniwarp::Engine::Reference
+        .lut(&m, &v, omniwarp::Projection::Invpol)
+        .is_err());
     let zero = omniwarp::Pinhole {
         fx: 0.0,
         fy: 0.0,

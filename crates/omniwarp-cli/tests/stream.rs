@@ -218,7 +218,7 @@ fn an_ffmpeg_video_goes_through_frame_by_frame() -> TestResult {
     );
     check_frames(&Engine::Native, &model, &frames, &out.stdout)?;
     // The same stream on the GPU (lavapipe in CI), fed from memory, both modes.
-    if common::gpu().is_some() {
+    if common::gpu_engine().is_some() {
         for mode in ["fused", "lut"] {
             let out = run_with_input(
                 &stream_args(calib, &["--backend", "gpu", "--mode", mode, "--verbose"]),

@@ -63,7 +63,11 @@ fn run<const IN: usize>(
 }
 
 /// cam2world on the GPU for pixels (row, col): unit rays (f32 precision).
-pub(crate) fn cam2world(ctx: &GpuContext, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+pub(crate) fn cam2world(
+    ctx: &GpuContext,
+    model: &OcamModel,
+    pixels: &[DVec2],
+) -> Result<Vec<DVec3>> {
     if pixels.is_empty() {
         return Ok(vec![]);
     }

@@ -14,7 +14,11 @@ const RAY_BYTES: u64 = 16;
 
 /// The unprojection map on the GPU: the unit ray of every pixel of the model's image, rotated
 /// by `rotation` (camera frame -> target frame), row-major.
-pub(crate) fn unproject_map(ctx: &GpuContext, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
+pub(crate) fn unproject_map(
+    ctx: &GpuContext,
+    model: &OcamModel,
+    rotation: &SO3,
+) -> Result<Vec<Vec3>> {
     let (w, h) = (model.width, model.height);
     let pipeline = ctx.pipeline(shaders::UNPROJECT.name, &shaders::UNPROJECT.source(), &[])?;
     let cam = ctx.uniform("ocam", &OcamParams::new(model));
