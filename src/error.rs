@@ -59,12 +59,14 @@ pub enum Error {
     /// A command's outputs would overwrite one of its inputs or each other.
     #[error("{0}")]
     OutputClash(String),
-    /// A file could not be read or written.
-    #[error("{}: {error}", path.display())]
+    /// A file could not be read or written: the message names the file, the I/O error is the
+    /// [`source`](std::error::Error::source) (so a report of the chain, such as anyhow's
+    /// `{:#}`, reads `path: error`).
+    #[error("{}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error (also in the message, so a one-line report says it).
+        /// The underlying error.
         #[source]
         error: std::io::Error,
     },

@@ -320,7 +320,7 @@ pub fn write(report: &Report, file: &str, path: &Path) -> anyhow::Result<()> {
     let img = render(report, file)?;
     // The library's message already names the path and the OS error; its source chain would
     // repeat the OS error in the one `error:` line.
-    omniwarp::io::image::write(&img, path).map_err(|e| anyhow::anyhow!("{e}"))
+    omniwarp::io::image::write(&img, path).map_err(anyhow::Error::from)
 }
 
 #[cfg(test)]
