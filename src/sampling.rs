@@ -151,9 +151,11 @@ mod tests {
                 cubic_kernel(2.0 - f),
             ];
             assert_eq!(w, k, "f {f}");
+            // f32: the far weights cancel terms of size ~3, so a few f32 ulps of 3 (measured
+            // 1.1e-6 at most).
             let w32 = cubic_weights(f as f32);
             for (a, b) in w32.iter().zip(w) {
-                assert!((f64::from(*a) - b).abs() < 1e-6, "f {f}: {w32:?} vs {w:?}");
+                assert!((f64::from(*a) - b).abs() < 4e-6, "f {f}: {w32:?} vs {w:?}");
             }
             let sum: f64 = w.iter().sum();
             assert!((sum - 1.0).abs() < 1e-14, "f {f}: weights {w:?} sum {sum}");

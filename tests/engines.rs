@@ -29,6 +29,10 @@ use common::sampling::*;
 /// path keeps the same contract).
 const LUT_TOL_PX: f64 = 1e-3;
 
+/// Pixels whose ray is within this angle (rad) of the lens's field-of-view edge may be judged
+/// visible by the GPU (f32) and not by the reference (f64), or the other way (tests/lut.rs).
+const FOV_EDGE_TOL_RAD: f64 = 1e-5;
+
 /// The engines under test besides the reference: native, and the GPU when there is one.
 fn engines() -> Vec<(&'static str, Engine)> {
     let mut all = vec![("native", Engine::Native)];
@@ -265,7 +269,19 @@ fn views(m: &OcamModel) -> Result<Vec<(&'static str, View)>, Error> {
 #[test]
 fn lut_matches_the_reference_for_every_view_kind() -> TestResult {
     let m = omniwarp::assets::sample_model();
+    let inside = |p: DVec2| {
+        p.x >= -1.0 && p.y >= -1.0 && p.x <= f64::from(m.width) && p.y <= f64::from(m.height)
+    };
+    let max_off_axis = m.field_of_view().max_off_axis_deg.to_radians();
+    let at_fov_edge = |view: &View, x: u32, y: u32| {
+        view.ray(f64::from(y), f64::from(x)).is_some_and(|r| {
+            let r = r.normalize();
+            (r.x.hypot(r.y).atan2(-r.z) - max_off_axis).abs() < FOV_EDGE_TOL_RAD
+        })
+    };
     for (engine_name, engine) in engines() {
+        // The native LUT is held to every pixel; the GPU to its own contract (tests/lut.rs).
+        let gpu = engine_name == "gpu";
         for (name, view) in views(&m)? {
             for projection in [Projection::Invpol, Projection::Exact] {
                 let got = engine.lut(&m, &view, projection)?;
@@ -275,6 +291,9 @@ fn lut_matches_the_reference_for_every_view_kind() -> TestResult {
                     for x in 0..view.width {
                         let g = got.at(x, y);
                         match cpu[(y * view.width + x) as usize] {
+                            // The GPU's contract (tests/lut.rs): points that land inside the
+                            // image (points far outside sample the border either way).
+                            Some(c) if gpu && !inside(c) => {}
                             Some(c) if g[0] != NO_SOURCE => {
                                 compared += 1;
                                 let e = DVec2::new(g[0] as f64, g[1] as f64).distance(c);
@@ -283,6 +302,8 @@ fn lut_matches_the_reference_for_every_view_kind() -> TestResult {
                                 }
                             }
                             None if g == [NO_SOURCE; 2] => {}
+                            // f32 and f64 may judge a ray at the field-of-view edge differently.
+                            _ if gpu && at_fov_edge(&view, x, y) => {}
                             c => {
                                 return Err(format!(
                                     "{engine_name} {name} {projection:?}: pixel (x {x}, y {y}): \
