@@ -147,7 +147,7 @@ fn check_backend(backend: &Engine) -> TestResult {
             .map(|k| frame(&model, k, config.format))
             .collect::<omniwarp::Result<_>>()?;
         let expected: Vec<ImageBuf> = (0..FRAMES)
-            .map(|k| one_shot(&backend, &config, &config.view.rotated(pose(k)), &frames[k]))
+            .map(|k| one_shot(backend, &config, &config.view.rotated(pose(k)), &frames[k]))
             .collect::<omniwarp::Result<_>>()?;
         // Consecutive frames differ (else order would not be tested).
         assert!(
