@@ -113,6 +113,7 @@ pub(crate) fn footprint(c: f64, interp: Interp) -> (i64, i64) {
 
 /// The smallest range of image indices (0..n) that raw indices `lo..=hi` read under `border`,
 /// `None` when they read only the fill value.
+#[cfg(any(feature = "gpu", test))]
 pub(crate) fn border_range(lo: i64, hi: i64, n: i64, border: Border) -> Option<(i64, i64)> {
     match border {
         Border::Constant => {

@@ -36,6 +36,9 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
+// Without the `gpu` feature the loop has only its CPU engine: its matches are irrefutable.
+#![cfg_attr(not(feature = "gpu"), allow(irrefutable_let_patterns, unused_mut))]
+
 use std::collections::VecDeque;
 
 use crate::camera::OcamModel;
