@@ -1,7 +1,7 @@
 //! Frames per second of the frame loop: RGB8 frames of the bundled 185° lens (scaled so its
-//! image circle fills the frame's height, as `omniwarp bench`'s workloads), undistorted into a
-//! 90° perspective view of the same size whose pan changes every frame, against the one-shot
-//! calls a loop without the frame loop would make.
+//! image circle fills the frame's height, as in `omniwarp bench`: [`omniwarp::workloads`]),
+//! undistorted into a 90° perspective view of the same size whose pan changes every frame,
+//! against the one-shot calls a loop without the frame loop would make.
 //!
 //! `cargo run --release --example frame_loop_bench [-- --frames N --sizes 1920x1080,3840x2160
 //! --backends gpu,native --depth 2]`: for each size, backend and mode (fused, lut) it times
@@ -11,37 +11,13 @@
 
 use std::time::Instant;
 
-use omniwarp::gpu::{GpuContext, GpuOptions};
-use omniwarp::image::{ImageBuf, PixelFormat};
+use omniwarp::image::PixelFormat;
 use omniwarp::realtime::{FrameLoop, FrameLoopConfig, LoopMode};
 use omniwarp::view::rotation_from_ypr;
-use omniwarp::{Engine, OcamModel, Pinhole, View};
+use omniwarp::{workloads, Engine};
 
 /// Frames not timed at the start of each run.
 const WARMUP: usize = 2;
-
-fn model(w: u32, h: u32) -> omniwarp::Result<OcamModel> {
-    let sample = omniwarp::assets::sample_model();
-    let m = sample.scaled(f64::from(h) / f64::from(sample.height), w, h)?;
-    let m = OcamModel {
-        yc: m.yc + (f64::from(w) - f64::from(h)) / 2.0,
-        ..m
-    };
-    m.validate()?;
-    Ok(m)
-}
-
-fn noise(w: u32, h: u32) -> omniwarp::Result<ImageBuf> {
-    let mut img = ImageBuf::new(w, h, PixelFormat::Rgb8)?;
-    let mut x = 0x9e37_79b9_7f4a_7c15u64;
-    for b in img.data.iter_mut() {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        *b = (x >> 24) as u8;
-    }
-    Ok(img)
-}
 
 fn arg(name: &str) -> Option<String> {
     let args: Vec<String> = std::env::args().collect();
@@ -56,9 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sizes = arg("--sizes").unwrap_or_else(|| "1920x1080,3840x2160".into());
     let backends = arg("--backends").unwrap_or_else(|| "gpu,native".into());
     let gpu = if backends.contains("gpu") {
-        Some(std::sync::Arc::new(
-            GpuContext::new(&GpuOptions::default())?,
-        ))
+        Some(Engine::gpu()?)
     } else {
         None
     };
@@ -67,17 +41,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for size in sizes.split(',') {
         let (w, h) = size.split_once('x').ok_or("--sizes: WxH,...")?;
         let (w, h): (u32, u32) = (w.parse()?, h.parse()?);
-        let model = model(w, h)?;
+        let model = workloads::model(w, h)?;
         if let Some(dir) = arg("--write-calib") {
             let d = std::path::Path::new(&dir).join(format!("{w}x{h}"));
             std::fs::create_dir_all(&d)?;
             omniwarp::io::ocamcalib::write(&model, d.join("calib_results.txt"))?;
         }
-        let src = noise(w, h)?;
-        let view = View::pinhole(Pinhole::from_hfov(w, h, 90f64.to_radians())?, w, h)?;
+        let src = workloads::image(w, h, PixelFormat::Rgb8)?;
+        let view = workloads::frame_loop_view(w, h)?;
         let mut list: Vec<Engine> = vec![];
-        if let Some(ctx) = &gpu {
-            list.push(Engine::Gpu(ctx.clone()));
+        if let Some(gpu) = &gpu {
+            list.push(gpu.clone());
         }
         if backends.contains("native") {
             list.push(Engine::Native);
@@ -128,9 +102,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     };
                 }
                 let once = frames as f64 / t1.elapsed().as_secs_f64();
-                let name = match &backend {
-                    Engine::Gpu(ctx) => ctx.adapter().name.clone(),
-                    other => other.name(),
+                let name = match backend.gpu_context() {
+                    Some(ctx) => ctx.adapter().name.clone(),
+                    None => backend.name(),
                 };
                 println!("| {w}x{h} | {name} | {mode:?} | {looped:.2} | {once:.2} |");
             }

@@ -35,7 +35,8 @@ pub mod rig;
 pub mod view;
 
 pub use camera::{OcamModel, Pinhole};
-pub use engine::{Engine, EngineChoice};
+pub use engine::{batch, workloads};
+pub use engine::{Engine, EngineChoice, Strategy, Undistorter};
 pub use error::{Error, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 pub use lie::{Sim3, SE3, SO3};

@@ -19,6 +19,12 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
+pub mod batch;
+mod plan;
+pub mod workloads;
+
+pub use plan::{Strategy, Undistorter};
+
 use std::sync::Arc;
 
 use glam::{DVec2, DVec3, Vec3};

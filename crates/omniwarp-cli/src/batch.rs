@@ -1,21 +1,18 @@
 //! `undistort` over many images: inputs (files, directories, glob patterns) to a plan of
-//! outputs, then a three-stage pipeline (decode threads, the backend on this thread, encode
-//! threads) that keeps going past bad files and lists them at the end.
+//! outputs, then the library's three-stage pipeline ([`omniwarp::batch`]) with progress on
+//! stderr, the failures listed at the end.
 
 use std::collections::{HashMap, HashSet};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::mpsc::sync_channel;
-use std::sync::Mutex;
 use std::time::Instant;
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
-use omniwarp::image::{ImageBuf, SampleOptions};
-use omniwarp::io::image::{Decoded, FileLayout, ReadOptions};
-use omniwarp::{Engine, OcamModel, Projection, View};
+use omniwarp::batch::{BatchJob, BatchOptions, Event};
+use omniwarp::io::image::{Decoded, ReadOptions};
+use omniwarp::{OcamModel, Undistorter};
 
 /// Output file format of names that omniwarp chooses (`--out-dir`, or the default name).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -183,13 +180,6 @@ fn collision_key(path: PathBuf) -> PathBuf {
     }
 }
 
-/// One image to undistort.
-#[derive(Debug)]
-pub struct Job {
-    input: PathBuf,
-    output: PathBuf,
-}
-
 /// The outputs of `inputs` in `out_dir` (`NAME.EXT`). An output that would replace an input
 /// (or `protected`) is a failure of that input; two inputs with the same output are an error
 /// before any work starts.
@@ -198,7 +188,7 @@ pub fn plan(
     out_dir: &Path,
     format: FormatArg,
     protected: &[&Path],
-) -> anyhow::Result<(Vec<Job>, Vec<Failure>)> {
+) -> anyhow::Result<(Vec<BatchJob>, Vec<Failure>)> {
     let keep: HashSet<PathBuf> = inputs
         .iter()
         .map(PathBuf::as_path)
@@ -237,10 +227,7 @@ pub fn plan(
             )),
             None => {
                 by_output.insert(collision_key(dir_key.join(&name)), input);
-                jobs.push(Job {
-                    input: input.clone(),
-                    output,
-                });
+                jobs.push(BatchJob::new(input.clone(), output));
             }
         }
     }
@@ -254,7 +241,8 @@ pub fn plan(
     Ok((jobs, failures))
 }
 
-/// Reads an image and checks that it is one of `model`'s camera.
+/// Reads an image (printing the warning of a damaged file read anyway) and checks that it is
+/// one of `model`'s camera.
 pub fn read_for(
     input: &Path,
     model: &OcamModel,
@@ -262,178 +250,65 @@ pub fn read_for(
     read: &ReadOptions,
 ) -> anyhow::Result<Decoded> {
     let src = crate::warp::read_image(input, read)?;
-    if (src.image.width, src.image.height) != (model.width, model.height) {
-        bail!(
-            "{}: the image is {}x{} but the calibration {} is for {}x{} images",
-            input.display(),
-            src.image.width,
-            src.image.height,
-            calib.display(),
-            model.width,
-            model.height
-        );
-    }
+    omniwarp::batch::check_input(model, input, &src.image, Some(calib))?;
     Ok(src)
 }
 
-/// Decoded or undistorted images waiting between two stages, per queue.
-const QUEUE_DEPTH: usize = 2;
-
-/// Most decode (and, separately, encode) threads: enough to keep one GPU busy with
-/// camera-sized images, few enough to bound memory (each thread holds one image).
-const MAX_CODEC_THREADS: usize = 4;
-
-/// What each finished image prints: a bar on a terminal, else one line.
-struct Progress {
-    total: usize,
-    done: AtomicUsize,
-    bar: Option<ProgressBar>,
-    failures: Mutex<Vec<(usize, Failure)>>,
+/// A library error as the CLI prints it: its chain on one line.
+fn one_line(e: omniwarp::Error) -> String {
+    format!("{:#}", anyhow::Error::from(e)).replace('\n', " ")
 }
 
-impl Progress {
-    fn new(total: usize) -> Self {
-        let bar = std::io::stderr().is_terminal().then(|| {
-            let style = ProgressStyle::with_template(
-                "{bar:30} {pos}/{len} [{elapsed} elapsed, {eta} left] {wide_msg}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar());
-            ProgressBar::new(total as u64).with_style(style)
-        });
-        Progress {
-            total,
-            done: AtomicUsize::new(0),
-            bar,
-            failures: Mutex::new(Vec::new()),
-        }
-    }
-
-    fn finish(&self, index: usize, job: &Job, result: anyhow::Result<()>) {
-        let k = self.done.fetch_add(1, Ordering::Relaxed) + 1;
-        let line = match &result {
-            Ok(()) => format!(
-                "[{k}/{}] {} -> {}",
-                self.total,
+/// Undistorts every job through `plan` (the library's decode / warp / encode pipeline),
+/// printing progress: a bar on a terminal, else one line per finished image, and each
+/// decode warning as one `warning:` line. Returns the failures in input order.
+///
+/// On the GPU each image goes through the fused kernel (no LUT in memory or in transfer); on
+/// the CPU the plan computed the LUT once and every image is only resampled, which is what
+/// `Engine::undistort` does per image, so the result is identical.
+pub fn run(plan: &Undistorter, jobs: &[BatchJob], calib: &Path, read: ReadOptions) -> Vec<Failure> {
+    let total = jobs.len();
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let style = ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} [{elapsed} elapsed, {eta} left] {wide_msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar());
+        ProgressBar::new(total as u64).with_style(style)
+    });
+    let opts = BatchOptions {
+        read,
+        calib: Some(calib.to_path_buf()),
+        codec_threads: None,
+    };
+    let failures = omniwarp::batch::run(plan, jobs, &opts, |p| {
+        let (k, job) = (p.done, p.job);
+        let line = match p.event {
+            Event::Warning(w) => {
+                eprintln!("warning: {}", w.replace('\n', " "));
+                return;
+            }
+            Event::Written => format!(
+                "[{k}/{total}] {} -> {}",
                 job.input.display(),
                 job.output.display()
             ),
-            Err(_) => format!("[{k}/{}] {}: failed", self.total, job.input.display()),
+            Event::Failed(_) => format!("[{k}/{total}] {}: failed", job.input.display()),
         };
-        match &self.bar {
+        match &bar {
             Some(bar) => {
                 bar.set_message(job.input.display().to_string());
                 bar.inc(1);
             }
             None => eprintln!("{line}"),
         }
-        if let Err(e) = result {
-            let failure = Failure::new(&job.input, format!("{e:#}").replace('\n', " "));
-            self.failures
-                .lock()
-                .unwrap_or_else(|p| p.into_inner())
-                .push((index, failure));
-        }
-    }
-
-    /// The failures in input order.
-    fn into_failures(self) -> Vec<Failure> {
-        if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
-        }
-        let mut f = self
-            .failures
-            .into_inner()
-            .unwrap_or_else(|p| p.into_inner());
-        f.sort_by_key(|(i, _)| *i);
-        f.into_iter().map(|(_, f)| f).collect()
-    }
-}
-
-/// The camera, view and sampling every image of a batch goes through.
-pub struct Warp<'a> {
-    /// The calibration.
-    pub model: &'a OcamModel,
-    /// Its file, for messages.
-    pub calib: &'a Path,
-    /// The output view.
-    pub view: &'a View,
-    /// How rays become fisheye pixels.
-    pub projection: Projection,
-    /// Sampling.
-    pub opts: &'a SampleOptions,
-    /// How damaged input files are treated.
-    pub read: ReadOptions,
-}
-
-/// Undistorts every job, decoding and encoding on worker threads while `backend` works on
-/// this one: image N+1 is decoded while N is undistorted and N-1 encoded. Returns the
-/// failures in input order.
-///
-/// On the GPU each image goes through the fused kernel (no LUT in memory or in transfer; the
-/// mapping costs less than uploading an 8-byte-per-pixel LUT would). On the CPU the LUT is
-/// computed once and every image only resampled, which is what `Backend::undistort` does per
-/// image, so the result is identical.
-pub fn run(backend: &Engine, warp: &Warp<'_>, jobs: &[Job]) -> anyhow::Result<Vec<Failure>> {
-    let lut = match backend {
-        Engine::Reference | Engine::Native => Some(
-            backend
-                .lut(warp.model, warp.view, warp.projection)
-                .context("computing the view's LUT")?,
-        ),
-        Engine::Gpu(_) => None,
-    };
-    let undistort = |src: &ImageBuf| match &lut {
-        Some(lut) => backend.remap(src, lut, warp.opts, None),
-        None => backend.undistort(warp.model, warp.view, warp.projection, src, warp.opts),
-    };
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get() / 2)
-        .clamp(1, MAX_CODEC_THREADS);
-    let progress = Progress::new(jobs.len());
-    let next = AtomicUsize::new(0);
-    let (warped_tx, warped_rx) = sync_channel::<(usize, ImageBuf, FileLayout)>(QUEUE_DEPTH);
-    let warped_rx = Mutex::new(warped_rx);
-    std::thread::scope(|s| {
-        let (decoded_tx, decoded_rx) =
-            sync_channel::<(usize, anyhow::Result<Decoded>)>(QUEUE_DEPTH);
-        for _ in 0..threads.min(jobs.len()) {
-            let (tx, next) = (decoded_tx.clone(), &next);
-            s.spawn(move || loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(job) = jobs.get(i) else { break };
-                if tx
-                    .send((i, read_for(&job.input, warp.model, warp.calib, &warp.read)))
-                    .is_err()
-                {
-                    break;
-                }
-            });
-        }
-        drop(decoded_tx);
-        for _ in 0..threads.min(jobs.len()) {
-            let (rx, progress) = (&warped_rx, &progress);
-            s.spawn(move || loop {
-                let msg = rx.lock().unwrap_or_else(|p| p.into_inner()).recv();
-                let Ok((i, img, layout)) = msg else { break };
-                let job = &jobs[i];
-                let written =
-                    omniwarp::io::image::write_as(&img, &job.output, layout).map_err(Into::into);
-                progress.finish(i, job, written);
-            });
-        }
-        for (i, src) in decoded_rx {
-            match src.and_then(|src| Ok((undistort(&src.image)?, src.layout))) {
-                Ok((img, layout)) => {
-                    if warped_tx.send((i, img, layout)).is_err() {
-                        break;
-                    }
-                }
-                Err(e) => progress.finish(i, &jobs[i], Err(e)),
-            }
-        }
-        drop(warped_tx);
     });
-    Ok(progress.into_failures())
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    failures
+        .into_iter()
+        .map(|f| Failure::new(&f.input, one_line(f.error)))
+        .collect()
 }
 
 /// Prints the summary and the failures (`error: PATH: reason`, one a line) on stderr.

@@ -9,8 +9,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use omniwarp::image::{Border, Interp, SampleOptions};
-use omniwarp::{ImageBuf, OcamModel, PixelFormat, Projection, View, SO3};
+use omniwarp::workloads::Workloads;
 use serde_json::json;
 
 use crate::warp::{parse_size, Size};
@@ -40,32 +39,6 @@ pub struct BenchArgs {
     write_workload: Option<PathBuf>,
 }
 
-/// The bundled 185° lens scaled so that its image circle fills a `w` x `h` frame's height,
-/// centred: the calibration of each standard workload.
-pub fn workload_model(w: u32, h: u32) -> anyhow::Result<OcamModel> {
-    let sample = omniwarp::assets::sample_model();
-    let m = sample.scaled(h as f64 / sample.height as f64, w, h)?;
-    let m = OcamModel {
-        yc: m.yc + (w as f64 - h as f64) / 2.0,
-        ..m
-    };
-    m.validate()?;
-    Ok(m)
-}
-
-/// A deterministic noise image (incompressible, so nothing is faster than it should be).
-pub fn workload_image(w: u32, h: u32, format: PixelFormat) -> anyhow::Result<ImageBuf> {
-    let mut img = ImageBuf::new(w, h, format)?;
-    let mut x = 0x9e37_79b9_7f4a_7c15u64;
-    for b in img.data.iter_mut() {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        *b = (x >> 24) as u8;
-    }
-    Ok(img)
-}
-
 struct Stat {
     median: f64,
     min: f64,
@@ -84,7 +57,7 @@ fn median(t: &mut [f64]) -> f64 {
 fn time(
     runs: usize,
     gpu: Option<&omniwarp::gpu::GpuContext>,
-    mut f: impl FnMut() -> omniwarp::Result<()>,
+    f: impl Fn() -> omniwarp::Result<()>,
 ) -> anyhow::Result<Stat> {
     f()?;
     let mut t = Vec::with_capacity(runs);
@@ -140,85 +113,21 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     for size in sizes {
         let (w, h) = (size.width, size.height);
-        let model = workload_model(w, h)?;
-        let view = View::perspective_sf(4.0, w, h)?;
-        let rgba = workload_image(w, h, PixelFormat::Rgba8)?;
-        let gray = workload_image(w, h, PixelFormat::Gray8)?;
-        let lut = backend.lut(&model, &view, Projection::Invpol)?;
+        // The standard workloads (omniwarp::workloads), shared with the criterion benches.
+        let data = Workloads::new(&backend, w, h)?;
         if let Some(dir) = &a.write_workload {
             let d = dir.join(format!("{w}x{h}"));
             std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
-            omniwarp::io::ocamcalib::write(&model, d.join("calib_results.txt"))?;
-            omniwarp::io::image::write(&rgba, d.join("source_rgba.png"))?;
-            omniwarp::io::image::write(&gray, d.join("source_gray.png"))?;
-            omniwarp::io::npy::write_lut(&lut, d.join("lut.npy"))?;
+            omniwarp::io::ocamcalib::write(&data.model, d.join("calib_results.txt"))?;
+            omniwarp::io::image::write(&data.rgba, d.join("source_rgba.png"))?;
+            omniwarp::io::image::write(&data.gray, d.join("source_gray.png"))?;
+            omniwarp::io::npy::write_lut(&data.lut, d.join("lut.npy"))?;
         }
-        let bilinear = SampleOptions::default();
-        let bicubic = SampleOptions {
-            interp: Interp::Bicubic,
-            border: Border::Constant,
-            ..Default::default()
-        };
-        let workloads: Vec<(&str, &str, Stat)> = vec![
-            (
-                "unproject",
-                "rays",
-                time(runs, gpu, || {
-                    backend.unproject(&model, &SO3::identity()).map(drop)
-                })?,
-            ),
-            (
-                "lut",
-                "invpol",
-                time(runs, gpu, || {
-                    backend.lut(&model, &view, Projection::Invpol).map(drop)
-                })?,
-            ),
-            (
-                "lut",
-                "exact",
-                time(runs, gpu, || {
-                    backend.lut(&model, &view, Projection::Exact).map(drop)
-                })?,
-            ),
-            (
-                "remap",
-                "rgba8 bilinear",
-                time(runs, gpu, || {
-                    backend.remap(&rgba, &lut, &bilinear, None).map(drop)
-                })?,
-            ),
-            (
-                "remap",
-                "gray8 bilinear",
-                time(runs, gpu, || {
-                    backend.remap(&gray, &lut, &bilinear, None).map(drop)
-                })?,
-            ),
-            (
-                "remap",
-                "rgba8 bicubic",
-                time(runs, gpu, || {
-                    backend.remap(&rgba, &lut, &bicubic, None).map(drop)
-                })?,
-            ),
-            (
-                "remap",
-                "gray8 bicubic",
-                time(runs, gpu, || {
-                    backend.remap(&gray, &lut, &bicubic, None).map(drop)
-                })?,
-            ),
-            (
-                "undistort",
-                "fused rgba8 bilinear",
-                time(runs, gpu, || {
-                    backend
-                        .undistort(&model, &view, Projection::Invpol, &rgba, &bilinear)
-                        .map(drop)
-                })?,
-            ),
-        ];
+        let workloads: Vec<(&str, &str, Stat)> = data
+            .list(&backend)
+            .into_iter()
+            .map(|w| Ok((w.name, w.variant, time(runs, gpu, &w.run)?)))
+            .collect::<anyhow::Result<_>>()?;
         if !a.json {
             writeln!(out, "{w}x{h}:")?;
         }

@@ -6,7 +6,7 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::{Decoded, ReadOptions};
-use omniwarp::{Engine, Projection};
+use omniwarp::{Engine, Projection, Undistorter};
 
 use crate::batch::{self, FormatArg};
 use crate::viewargs::{suffixed, ViewArgs};
@@ -350,29 +350,24 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
         batch::plan(inputs, &out_dir, a.format.unwrap_or_default(), &not_outputs)?;
     failures.extend(refused);
     let projection = a.view.projection();
-    let warp = batch::Warp {
-        model: &model,
-        calib: &a.calib,
-        view: &view,
-        projection,
-        opts: &opts,
-        read: read_options(a.allow_truncated),
-    };
     let failed = if jobs.is_empty() {
         Vec::new()
     } else {
         std::fs::create_dir_all(&out_dir)
             .with_context(|| format!("{}: cannot create the output folder", out_dir.display()))?;
         with_backend(a.backend, |b| {
+            // One plan for every image (on the CPU engines it computes the LUT once).
+            let plan = Undistorter::new(b.clone(), model.clone(), view, projection, opts)
+                .context("computing the view's LUT")?;
             if a.view.wants_side_outputs() {
                 // The same view for every image: one mask / view description for the batch.
-                let lut = b.lut(&model, &view, projection)?;
                 let mut staged = omniwarp::io::outputs::Staged::new();
                 a.view
-                    .stage_side_outputs(&model, &[(None, view, &lut)], &mut staged)?;
+                    .stage_side_outputs(&model, &[(None, view, plan.lut()?)], &mut staged)?;
                 staged.commit()?;
             }
-            batch::run(b, &warp, &jobs)
+            let read = read_options(a.allow_truncated);
+            Ok(batch::run(&plan, &jobs, &a.calib, read))
         })?
     };
     let written = jobs.len() - failed.len();
@@ -426,12 +421,13 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
         let mut luts = vec![];
         let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
-            let out = b.undistort(&model, view, projection, &src.image, &opts)?;
+            let plan = Undistorter::new(b.clone(), model.clone(), *view, projection, opts)?;
+            let out = plan.run(&src.image)?;
             let path = suffixed(&output, name.as_deref());
             let bytes = omniwarp::io::image::encode_for_path(&out, &path, src.layout)?;
             staged.add(&path, &bytes)?;
             if side_outputs {
-                luts.push(b.lut(&model, view, projection)?);
+                luts.push(plan.lut()?.clone());
             }
         }
         if side_outputs {

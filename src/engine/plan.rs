@@ -1,0 +1,202 @@
+//! One view, many images: [`Undistorter`], the plan that checks a camera, a view and the
+//! sampling once and then undistorts every image of that camera.
+
+use std::sync::{Arc, OnceLock};
+
+use crate::camera::OcamModel;
+use crate::error::{Error, Result};
+use crate::image::{ImageBuf, PixelFormat, RemapLut, SampleOptions};
+use crate::view::{Projection, View};
+
+use super::Engine;
+
+/// How an [`Undistorter`] turns an image into its view.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Strategy {
+    /// The fused kernel: the mapping computed per pixel with every image, no LUT in memory
+    /// (on a GPU this costs less than uploading an 8-byte-per-pixel LUT would).
+    Fused,
+    /// The view's LUT computed once, then every image only resampled through it (on the CPU
+    /// engines the mapping costs more than the sampling, so this is the faster one).
+    CachedLut,
+}
+
+impl Strategy {
+    /// The faster strategy for many images on `engine`: [`Strategy::Fused`] on a GPU,
+    /// [`Strategy::CachedLut`] on the CPU engines.
+    pub fn for_engine(engine: &Engine) -> Strategy {
+        if engine.gpu_context().is_some() {
+            Strategy::Fused
+        } else {
+            Strategy::CachedLut
+        }
+    }
+}
+
+/// One camera, one view and one set of sampling options on one [`Engine`], for many images.
+///
+/// [`Undistorter::new`] checks the model, the view and the options once; [`Undistorter::run`]
+/// then only checks that each image is one of the camera's (its size and, for the fill, its
+/// format). The output of `run` is bit for bit what the one-shot calls give on the same
+/// engine: [`Engine::undistort`] for [`Strategy::Fused`], [`Engine::lut`] then
+/// [`Engine::remap`] for [`Strategy::CachedLut`] (on the CPU engines the two are the same).
+///
+/// Clones share the plan (and its LUT) through an [`Arc`], and `run` takes `&self`, so one
+/// plan can serve a batch's threads or a service's requests.
+///
+/// ```
+/// use omniwarp::{Engine, ImageBuf, PixelFormat, Projection, SampleOptions, Undistorter, View};
+/// let model = omniwarp::assets::sample_model().scaled(0.05, 80, 80)?;
+/// let view = View::perspective_sf(4.0, 32, 24)?;
+/// let plan = Undistorter::new(
+///     Engine::Native,
+///     model,
+///     view,
+///     Projection::Exact,
+///     SampleOptions::default(),
+/// )?;
+/// for _ in 0..3 {
+///     let frame = ImageBuf::new(80, 80, PixelFormat::Rgb8)?;
+///     let out = plan.run(&frame)?;
+///     assert_eq!((out.width, out.height), (32, 24));
+/// }
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct Undistorter {
+    inner: Arc<Inner>,
+}
+
+#[derive(Debug)]
+struct Inner {
+    engine: Engine,
+    model: OcamModel,
+    view: View,
+    projection: Projection,
+    opts: SampleOptions,
+    strategy: Strategy,
+    /// The view's LUT: computed by `new` for [`Strategy::CachedLut`], on the first
+    /// [`Undistorter::lut`] call for [`Strategy::Fused`].
+    lut: OnceLock<RemapLut>,
+}
+
+impl Undistorter {
+    /// A plan with the engine's faster strategy ([`Strategy::for_engine`]). Checks the model,
+    /// the view and the options (a finite fill; its range is checked against each image's
+    /// format by [`run`](Self::run)); with [`Strategy::CachedLut`] it also computes the LUT.
+    pub fn new(
+        engine: Engine,
+        model: OcamModel,
+        view: View,
+        projection: Projection,
+        opts: SampleOptions,
+    ) -> Result<Self> {
+        let strategy = Strategy::for_engine(&engine);
+        Self::with_strategy(engine, model, view, projection, opts, strategy)
+    }
+
+    /// [`Undistorter::new`] with an explicit strategy.
+    pub fn with_strategy(
+        engine: Engine,
+        model: OcamModel,
+        view: View,
+        projection: Projection,
+        opts: SampleOptions,
+        strategy: Strategy,
+    ) -> Result<Self> {
+        model.validate()?;
+        view.validate()?;
+        // The f32 format takes any finite fill: the check that holds for every format.
+        opts.validate(PixelFormat::GrayF32)?;
+        let lut = OnceLock::new();
+        if strategy == Strategy::CachedLut {
+            let _ = lut.set(engine.lut(&model, &view, projection)?);
+        }
+        Ok(Undistorter {
+            inner: Arc::new(Inner {
+                engine,
+                model,
+                view,
+                projection,
+                opts,
+                strategy,
+                lut,
+            }),
+        })
+    }
+
+    /// Undistorts `src`, an image of the camera (the calibration's size), into the view.
+    pub fn run(&self, src: &ImageBuf) -> Result<ImageBuf> {
+        self.check_source(src)?;
+        let i = &*self.inner;
+        match (i.strategy, i.lut.get()) {
+            (Strategy::CachedLut, Some(lut)) => i.engine.remap(src, lut, &i.opts, None),
+            _ => i
+                .engine
+                .undistort(&i.model, &i.view, i.projection, src, &i.opts),
+        }
+    }
+
+    /// Checks that `src` is an image of the camera: the calibration's size, and a format that
+    /// the fill value fits (what [`run`](Self::run) checks before any work).
+    pub fn check_source(&self, src: &ImageBuf) -> Result<()> {
+        let m = &self.inner.model;
+        if (src.width, src.height) != (m.width, m.height) {
+            return Err(Error::param(
+                "source image",
+                format!(
+                    "the image is {}x{} but the calibration is for {}x{} images",
+                    src.width, src.height, m.width, m.height
+                ),
+            ));
+        }
+        self.check_format(src.format)
+    }
+
+    /// Checks the fill value against images of `format` (a whole number in the format's range
+    /// for 8- and 16-bit formats).
+    pub fn check_format(&self, format: PixelFormat) -> Result<()> {
+        self.inner.opts.validate(format)
+    }
+
+    /// The view's remap LUT: the cached one with [`Strategy::CachedLut`]; with
+    /// [`Strategy::Fused`] computed on the first call and kept.
+    pub fn lut(&self) -> Result<&RemapLut> {
+        let i = &*self.inner;
+        if let Some(lut) = i.lut.get() {
+            return Ok(lut);
+        }
+        let lut = i.engine.lut(&i.model, &i.view, i.projection)?;
+        Ok(i.lut.get_or_init(|| lut))
+    }
+
+    /// How this plan undistorts.
+    pub fn strategy(&self) -> Strategy {
+        self.inner.strategy
+    }
+
+    /// The engine the plan runs on.
+    pub fn engine(&self) -> &Engine {
+        &self.inner.engine
+    }
+
+    /// The camera.
+    pub fn model(&self) -> &OcamModel {
+        &self.inner.model
+    }
+
+    /// The output view.
+    pub fn view(&self) -> &View {
+        &self.inner.view
+    }
+
+    /// How rays become fisheye pixels.
+    pub fn projection(&self) -> Projection {
+        self.inner.projection
+    }
+
+    /// The sampling options.
+    pub fn options(&self) -> &SampleOptions {
+        &self.inner.opts
+    }
+}
