@@ -20,8 +20,13 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
+pub mod batch;
 pub(crate) mod contract;
+mod plan;
 mod rig;
+pub mod workloads;
+
+pub use plan::{Strategy, Undistorter};
 
 #[cfg(feature = "gpu")]
 use std::sync::Arc;
@@ -162,6 +167,15 @@ impl Engine {
     /// A short name for messages: the adapter, or which CPU path.
     pub fn name(&self) -> String {
         self.kernels().name()
+    }
+
+    /// Whether this is a GPU engine (false in a build without the `gpu` feature).
+    pub fn is_gpu(&self) -> bool {
+        match self {
+            #[cfg(feature = "gpu")]
+            Engine::Gpu(_) => true,
+            _ => false,
+        }
     }
 
     /// The GPU context, for a GPU engine.
