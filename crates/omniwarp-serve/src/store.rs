@@ -80,15 +80,18 @@ fn content_hash(text: &str) -> u64 {
 
 impl Store {
     /// Opens (creating it if missing) the directory.
-    pub fn open(dir: &Path) -> anyhow::Result<Self> {
+    pub fn open(dir: &Path) -> Result<Self, crate::Error> {
         if dir.exists() && !dir.is_dir() {
-            anyhow::bail!("{}: not a directory", dir.display());
+            return Err(crate::Error::CalibDir(format!(
+                "{}: not a directory",
+                dir.display()
+            )));
         }
         std::fs::create_dir_all(dir).map_err(|e| {
-            anyhow::anyhow!(
+            crate::Error::CalibDir(format!(
                 "{}: cannot create the calibration directory: {e}",
                 dir.display()
-            )
+            ))
         })?;
         Ok(Store {
             dir: dir.to_path_buf(),

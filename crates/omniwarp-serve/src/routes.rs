@@ -18,13 +18,13 @@ use serde::Serialize;
 use serde_json::json;
 use utoipa::ToSchema;
 
-use super::cache::Key;
-use super::conn::{drain, DRAIN_BYTES};
-use super::metrics::Gauges;
-use super::queue::{Cancel, Refused, Slot};
-use super::store::{valid_id, Camera, StoreError, MAX_ID_LEN};
-use super::{query, AppState};
-use crate::viewargs::ViewArgs;
+use crate::cache::Key;
+use crate::conn::{drain, DRAIN_BYTES};
+use crate::metrics::Gauges;
+use crate::options::ViewArgs;
+use crate::queue::{Cancel, Refused, Slot};
+use crate::store::{valid_id, Camera, StoreError, MAX_ID_LEN};
+use crate::{query, AppState};
 
 /// Seconds a client is told to wait after a 503.
 const RETRY_AFTER_S: u32 = 1;
@@ -556,7 +556,7 @@ fn check_output(width: u32, height: u32, max: u64) -> ApiResult<()> {
 fn check_query_size(pairs: &[(String, String)], max: u64) -> ApiResult<()> {
     for (k, v) in pairs {
         if k == "size" {
-            if let Ok(size) = crate::warp::parse_size(v) {
+            if let Ok(size) = crate::options::parse_size(v) {
                 check_output(size.width, size.height, max)?;
             }
         }

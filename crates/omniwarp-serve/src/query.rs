@@ -1,12 +1,11 @@
 //! The query string of `/undistort` and `/lut`: the CLI's view and sampling options under the
 //! same names without the leading `--` (`?view=cylindrical&hfov=150&size=1280x480`), parsed by
-//! the very clap definitions the CLI uses, so both accept and refuse the same things.
+//! a copy of the clap definitions the CLI uses ([`crate::options`]), so both accept and refuse
+//! the same things.
 
 use clap::Parser;
 
-use crate::batch::FormatArg;
-use crate::viewargs::ViewArgs;
-use crate::warp::SampleArgs;
+use crate::options::{FormatArg, SampleArgs, ViewArgs};
 
 /// Query keys that choose the view (both routes).
 pub const VIEW_KEYS: [&str; 18] = [

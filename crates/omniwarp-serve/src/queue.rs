@@ -10,7 +10,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
 
 type Job = Box<dyn FnOnce() + Send + 'static>;
 
@@ -68,19 +67,6 @@ impl Cancel<'_> {
         }
         gone
     }
-
-    /// Sleeps `d` in short steps, returning early when cancelled (the test hook's delay).
-    fn sleep(&self, d: Duration) {
-        let step = Duration::from_millis(5);
-        let end = std::time::Instant::now() + d;
-        while !self.is_cancelled() {
-            let now = std::time::Instant::now();
-            if now >= end {
-                return;
-            }
-            std::thread::sleep(step.min(end - now));
-        }
-    }
 }
 
 /// A bounded queue and its workers.
@@ -89,7 +75,6 @@ pub struct WorkQueue {
     workers: Mutex<Vec<JoinHandle<()>>>,
     capacity: usize,
     slots: usize,
-    delay: Duration,
     /// Waiting, running and rejected counts.
     pub stats: Arc<QueueStats>,
 }
@@ -105,10 +90,8 @@ impl std::fmt::Debug for WorkQueue {
 }
 
 impl WorkQueue {
-    /// `workers` threads taking jobs from a queue of `capacity` waiting jobs. `delay` is a test
-    /// hook: each job sleeps this long first (makes the overload and shutdown tests
-    /// deterministic; the sleep ends early when the job is cancelled); zero in service.
-    pub fn new(workers: usize, capacity: usize, delay: Duration) -> std::io::Result<Self> {
+    /// `workers` threads (at least 1) taking jobs from a queue of `capacity` waiting jobs.
+    pub fn new(workers: usize, capacity: usize) -> std::io::Result<Self> {
         let workers = workers.max(1);
         let slots = workers + capacity;
         // Room for every slot: a request holding one is never refused by the channel.
@@ -129,7 +112,6 @@ impl WorkQueue {
             workers: Mutex::new(handles),
             capacity,
             slots,
-            delay,
             stats,
         })
     }
@@ -177,7 +159,6 @@ impl WorkQueue {
     ) -> Result<tokio::sync::oneshot::Receiver<T>, Refused> {
         let (result_tx, result_rx) = tokio::sync::oneshot::channel();
         let stats = self.stats.clone();
-        let delay = self.delay;
         let job: Job = Box::new(move || {
             let _slot = slot;
             let gone = || result_tx.is_closed();
@@ -185,9 +166,6 @@ impl WorkQueue {
                 gone: &gone,
                 stopped: AtomicBool::new(false),
             };
-            if !delay.is_zero() {
-                cancel.sleep(delay);
-            }
             let out = (!cancel.is_cancelled()).then(|| f(&cancel));
             if cancel.stopped.load(Ordering::Relaxed) {
                 stats.cancelled.fetch_add(1, Ordering::Relaxed);
@@ -245,11 +223,12 @@ fn worker(rx: &Mutex<Receiver<Job>>, stats: &QueueStats) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::Duration;
 
     #[test]
     fn full_queue_refuses() -> Result<(), String> {
         // One worker held by a job, one job waiting: the third is refused, not queued.
-        let q = WorkQueue::new(1, 1, Duration::ZERO).map_err(|e| e.to_string())?;
+        let q = WorkQueue::new(1, 1).map_err(|e| e.to_string())?;
         let (release_tx, release_rx) = std::sync::mpsc::channel::<()>();
         let slot = q.admit().map_err(|e| format!("first slot: {e:?}"))?;
         let first = q
@@ -286,7 +265,7 @@ mod tests {
     fn a_running_job_sees_its_request_go() -> Result<(), String> {
         // The job polls its Cancel; dropping the receiver (a 504, a client gone) stops it and
         // frees the worker, which then runs the next job.
-        let q = WorkQueue::new(1, 1, Duration::ZERO).map_err(|e| e.to_string())?;
+        let q = WorkQueue::new(1, 1).map_err(|e| e.to_string())?;
         let (seen_tx, seen_rx) = std::sync::mpsc::channel::<bool>();
         let slot = q.admit().map_err(|e| format!("{e:?}"))?;
         let rx = q
