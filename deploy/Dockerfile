@@ -11,7 +11,7 @@
 FROM rust:1-bookworm AS build
 WORKDIR /src
 COPY . .
-RUN cargo build --release --locked --bin omniwarp \
+RUN cargo build --release --locked -p omniwarp-cli --bin omniwarp \
  && install -Dm755 target/release/omniwarp /out/omniwarp
 
 FROM debian:bookworm-slim
