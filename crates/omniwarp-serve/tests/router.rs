@@ -986,13 +986,14 @@ async fn a_timed_out_job_frees_its_worker() -> TestResult {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_running_job_stops_at_its_next_stage() -> TestResult {
     // Item 2: a job a worker runs when its request times out stops at the next stage: here
-    // the LUT of a large view on the f64 reference engine outlasts the time limit, and the
+    // the LUT of a large view (9 Mpx) on the f64 reference engine (one thread) outlasts the
+    // time limit, and the
     // decode, remap and encode that follow it never run.
     let dir = tmp_dir("stage");
     let s = App::new(Config {
         workers: 1,
         engine: Engine::Reference,
-        timeout: Duration::from_millis(200),
+        timeout: Duration::from_millis(100),
         ..config(&dir)
     })?;
     expect(
@@ -1002,7 +1003,7 @@ async fn a_running_job_stops_at_its_next_stage() -> TestResult {
     )?;
     let t = Instant::now();
     expect(
-        &s.undistort("cam", "size=2000x2000", "image/png", png(&test_image()?)?)
+        &s.undistort("cam", "size=3000x3000", "image/png", png(&test_image()?)?)
             .await?,
         StatusCode::GATEWAY_TIMEOUT,
         "time limit",
