@@ -340,3 +340,47 @@ fn the_drain_accepts_then_ends_despite_a_half_sent_head() -> TestResult {
     eprintln!("returned {took:?} after the stop (drain 1.5 s, header timeout 10 s)");
     Ok(())
 }
+
+#[test]
+fn serve_runs_until_its_shutdown_future() -> TestResult {
+    // `omniwarp_serve::serve`: the whole life in one call (start, serve, drain, stop the
+    // workers), ended by the future it is given.
+    let dir = tmp_dir("serve-fn");
+    let listener = std::net::TcpListener::bind("127.0.0.1:0")?;
+    listener.set_nonblocking(true)?;
+    let addr = listener.local_addr()?;
+    let (stop, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    let config = Config {
+        drain: Duration::ZERO,
+        ..config(&dir)
+    };
+    let server = std::thread::spawn(move || {
+        rt.block_on(async move {
+            let listener = tokio::net::TcpListener::from_std(listener)?;
+            omniwarp_serve::serve(listener, config, async {
+                let _ = stop_rx.await;
+            })
+            .await?;
+            Res::Ok(())
+        })
+    });
+    let r = reqwest::blocking::get(format!("http://{addr}/healthz"))?;
+    expect_http(r, StatusCode::OK, "")?;
+    let _ = stop.send(());
+    let t = Instant::now();
+    while !server.is_finished() {
+        if t.elapsed() > WAIT {
+            return Err("serve did not return after its shutdown future".into());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    server.join().map_err(|_| "the server thread panicked")??;
+    if reqwest::blocking::get(format!("http://{addr}/healthz")).is_ok() {
+        return Err("still answering after serve returned".into());
+    }
+    Ok(())
+}
