@@ -42,6 +42,12 @@ pub enum Error {
         /// Why it is invalid.
         msg: String,
     },
+    /// A request (a [`ViewSpec`](crate::view::ViewSpec), a fill value) that contradicts
+    /// itself, names something unknown or is out of range: the caller's mistake (the CLI's
+    /// exit status 2, the service's 400). The message names options as the CLI's flags
+    /// (`--sf`), which are the serde field names with `-` for `_`.
+    #[error("{0}")]
+    Spec(String),
     /// A Lie-group constructor was given something that is not a group element.
     #[error(transparent)]
     Lie(#[from] crate::lie::LieError),
@@ -71,6 +77,13 @@ impl Error {
             what,
             msg: msg.into(),
         }
+    }
+}
+
+impl Error {
+    /// An [`Error::Spec`].
+    pub(crate) fn spec(msg: impl Into<String>) -> Self {
+        Error::Spec(msg.into())
     }
 }
 

@@ -1,6 +1,6 @@
 //! Image containers and sampling options, separate from the algorithms that use them.
 
-use crate::error::{Error, Result};
+use crate::error::{clip, Error, Result};
 
 /// Largest image side accepted anywhere (far beyond any sensor; guards against absurd sizes).
 pub const MAX_SIDE: u32 = 1 << 16;
@@ -57,17 +57,16 @@ impl PixelFormat {
             _ => None,
         }
     }
-
-    /// Every format, for tests and listings.
-    pub const ALL: [PixelFormat; 6] = [
-        PixelFormat::Gray8,
-        PixelFormat::Rgb8,
-        PixelFormat::Rgba8,
-        PixelFormat::Gray16,
-        PixelFormat::Rgba16,
-        PixelFormat::GrayF32,
-    ];
 }
+
+crate::names::spelled_enum!(PixelFormat, "pixel format", {
+    Gray8 => "gray8",
+    Rgb8 => "rgb8",
+    Rgba8 => "rgba8",
+    Gray16 => "gray16",
+    Rgba16 => "rgba16",
+    GrayF32 => "grayf32",
+});
 
 /// An image: size, format and tightly packed little-endian samples, row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -186,6 +185,12 @@ pub enum Interp {
     Bicubic,
 }
 
+crate::names::spelled_enum!(Interp, "interpolation", {
+    Nearest => "nearest",
+    Bilinear => "bilinear",
+    Bicubic => "bicubic",
+});
+
 /// What a sample outside the source image reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Border {
@@ -202,15 +207,168 @@ pub enum Border {
     Transparent,
 }
 
+crate::names::spelled_enum!(Border, "border", {
+    Constant => "constant",
+    Replicate => "replicate",
+    Reflect => "reflect",
+    Transparent => "transparent",
+});
+
 /// How the remap and undistortion kernels sample the source.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// With serde (field names as the CLI's `--interp`, `--border`, `--fill`; missing fields take
+/// their defaults, unknown ones are refused), `fill` is one number, 3 or 4 numbers (as an
+/// array or a comma-separated string: `"0,0,0"`), as [`parse_fill`] reads it.
+///
+/// ```
+/// use omniwarp::{Border, Interp, SampleOptions};
+/// let o: SampleOptions = serde_json::from_str(r#"{"interp": "bicubic", "fill": "10,20,30"}"#)?;
+/// assert_eq!(o.interp, Interp::Bicubic);
+/// assert_eq!(o.border, Border::Constant);
+/// assert_eq!(o.fill, [10.0, 20.0, 30.0, 255.0]);
+/// # Ok::<(), serde_json::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct SampleOptions {
     /// Interpolation.
     pub interp: Interp,
     /// Border handling.
     pub border: Border,
     /// The constant border value per channel, in the format's units (0..255 for 8-bit).
+    #[serde(deserialize_with = "de_fill")]
     pub fill: [f64; 4],
+}
+
+/// A fill value as the CLI's `--fill` takes it: one value (every channel), three (RGB, alpha
+/// 255) or four, separated by commas, each finite and within 0..=65535. The errors are
+/// [`Error::Spec`], naming `--fill`.
+///
+/// ```
+/// assert_eq!(omniwarp::image::parse_fill("7")?, [7.0; 4]);
+/// assert!(omniwarp::image::parse_fill("1,2").is_err());
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+pub fn parse_fill(text: &str) -> Result<[f64; 4]> {
+    let vals: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or_else(|| {
+            Error::spec(format!(
+                "--fill {text:?}: expected finite numbers separated by commas"
+            ))
+        })?;
+    fill_from(&vals, text)
+}
+
+fn fill_from(vals: &[f64], text: &str) -> Result<[f64; 4]> {
+    if let Some(v) = vals.iter().find(|v| !(0.0..=65535.0).contains(*v)) {
+        return Err(Error::spec(format!(
+            "--fill {v}: must be in 0..255 (8-bit) or 0..65535 (16-bit)"
+        )));
+    }
+    match vals[..] {
+        [v] => Ok([v; 4]),
+        [a, b, c] => Ok([a, b, c, 255.0]),
+        [a, b, c, d] => Ok([a, b, c, d]),
+        _ => Err(Error::spec(format!(
+            "--fill {text:?}: give 1, 3 or 4 values"
+        ))),
+    }
+}
+
+fn de_fill<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f64; 4], D::Error> {
+    use serde::de::Error as _;
+    let vals = crate::view::spec::de::numbers(d)?;
+    match vals {
+        crate::view::spec::de::Numbers::Text(t) => parse_fill(&t).map_err(D::Error::custom),
+        crate::view::spec::de::Numbers::List(v) => {
+            let text = v
+                .iter()
+                .map(|x| x.to_string())
+                .collect::<Vec<_>>()
+                .join(",");
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(D::Error::custom(format!(
+                    "--fill {text:?}: expected finite numbers separated by commas"
+                )));
+            }
+            fill_from(&v, &text).map_err(D::Error::custom)
+        }
+    }
+}
+
+/// An image size, `WxH` (width first, as ffmpeg and ImageMagick) in text and serde.
+///
+/// ```
+/// let s: omniwarp::image::Size = "640x480".parse()?;
+/// assert_eq!((s.width, s.height), (640, 480));
+/// assert_eq!(s.to_string(), "640x480");
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Size {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+}
+
+impl Size {
+    /// `WxH` parsed: each side 1..=[`MAX_SIDE`], at most [`MAX_PIXELS`]; the error message
+    /// (the CLI's, quoting the text) without the [`Error`] wrapper.
+    pub fn parse_message(s: &str) -> std::result::Result<Self, String> {
+        let (w, h) = s
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("{s:?} is not WxH (e.g. 640x480: 640 wide, 480 high)"))?;
+        let side = |v: &str| {
+            v.trim()
+                .parse::<u32>()
+                .ok()
+                .filter(|&n| n > 0 && n <= MAX_SIDE)
+                .ok_or_else(|| format!("{v:?} in {s:?} is not a size from 1 to {MAX_SIDE}"))
+        };
+        let size = Size {
+            width: side(w)?,
+            height: side(h)?,
+        };
+        let pixels = u64::from(size.width) * u64::from(size.height);
+        if pixels > MAX_PIXELS {
+            return Err(format!(
+                "{s:?} is {pixels} pixels, more than the limit of {MAX_PIXELS}"
+            ));
+        }
+        Ok(size)
+    }
+}
+
+impl std::fmt::Display for Size {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}x{}", self.width, self.height)
+    }
+}
+
+impl std::str::FromStr for Size {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Size::parse_message(s).map_err(|m| Error::spec(format!("--size: {}", clip(&m))))
+    }
+}
+
+impl serde::Serialize for Size {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Size {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        Size::parse_message(&s)
+            .map_err(|m| serde::de::Error::custom(format!("--size: {}", clip(&m))))
+    }
 }
 
 impl SampleOptions {
@@ -275,6 +433,26 @@ impl RemapLut {
             ));
         }
         Ok(RemapLut { width, height, map })
+    }
+
+    /// The coverage mask of the LUT over a `source_width` x `source_height` source: 255 where
+    /// the output pixel's source lies inside the source image's pixel centres
+    /// (0..=W-1, 0..=H-1), 0 elsewhere (and where there is no source), as `Gray8`.
+    pub fn mask(&self, source_width: u32, source_height: u32) -> Result<ImageBuf> {
+        let (w, h) = (source_width as f32 - 1.0, source_height as f32 - 1.0);
+        let data = self
+            .map
+            .iter()
+            .map(|&[c, r]| {
+                let inside = c != NO_SOURCE && c >= 0.0 && r >= 0.0 && c <= w && r <= h;
+                if inside {
+                    255
+                } else {
+                    0
+                }
+            })
+            .collect();
+        ImageBuf::from_bytes(self.width, self.height, PixelFormat::Gray8, data)
     }
 
     /// The entry of output pixel (col `x`, row `y`).

@@ -43,16 +43,6 @@ pub struct Cam2worldArgs {
     backend: PointsBackend,
 }
 
-/// How `world2cam` maps rays to pixels.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum Method {
-    /// The toolbox's inverse polynomial (bit for bit its `world2cam`).
-    #[default]
-    Invpol,
-    /// The exact inverse of cam2world (root of ss(rho) = tan(theta) rho).
-    Exact,
-}
-
 /// Arguments of `omniwarp world2cam`.
 #[derive(Debug, Args)]
 pub struct World2camArgs {
@@ -60,8 +50,8 @@ pub struct World2camArgs {
     #[arg(long, value_name = "FILE")]
     calib: PathBuf,
     /// invpol: the toolbox's formula; exact: the exact inverse (`nan,nan` where the lens cannot see).
-    #[arg(long, value_enum, default_value_t)]
-    method: Method,
+    #[arg(long, value_parser = crate::warp::choice(&Projection::ALL, Projection::name), default_value_t)]
+    method: Projection,
     /// cpu: f64, the toolbox's formula; gpu: the f32 kernel.
     #[arg(long, value_enum, default_value_t)]
     backend: PointsBackend,
@@ -144,10 +134,7 @@ pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
         .into_iter()
         .map(DVec3::from_array)
         .collect();
-    let projection = match a.method {
-        Method::Invpol => Projection::Invpol,
-        Method::Exact => Projection::Exact,
-    };
+    let projection = a.method;
     let pixels: Vec<Option<DVec2>> = a.backend.open()?.world2cam(&model, &rays, projection)?;
     write_lines(pixels.iter().map(|px| match px {
         Some(px) => format!("{},{}", num(px.x), num(px.y)),

@@ -6,8 +6,9 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Interp, SampleOptions};
 use omniwarp::rig::{Birdseye, OutputSurface, Rig, RigOptions, Surround, SurroundProjection};
+use omniwarp::Projection;
 
-use crate::warp::{parse_size, InterpArg, MethodArg, Size};
+use crate::warp::{choice, parse_size, Size};
 use crate::{open_backend, BackendArg, UsageError};
 
 /// Which output of the rig to render.
@@ -73,11 +74,11 @@ pub struct RigArgs {
     #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
     lat: Option<String>,
     /// world2cam method.
-    #[arg(long, value_enum, default_value_t)]
-    method: MethodArg,
+    #[arg(long, value_parser = choice(&Projection::ALL, Projection::name), default_value_t)]
+    method: Projection,
     /// Interpolation.
-    #[arg(long, value_enum, default_value_t)]
-    interp: InterpArg,
+    #[arg(long, value_parser = choice(&Interp::ALL, Interp::name), default_value_t)]
+    interp: Interp,
     /// Value of output pixels no camera sees, in the images' units (one value or one per channel).
     #[arg(long, value_name = "V", default_value = "0")]
     fill: String,
@@ -235,13 +236,9 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         })
         .collect::<Result<Vec<_>, _>>()?;
     let opts = RigOptions {
-        projection: a.method.into(),
+        projection: a.method,
         sample: SampleOptions {
-            interp: match a.interp {
-                InterpArg::Nearest => Interp::Nearest,
-                InterpArg::Bilinear => Interp::Bilinear,
-                InterpArg::Bicubic => Interp::Bicubic,
-            },
+            interp: a.interp,
             fill,
             ..Default::default()
         },

@@ -1,47 +1,23 @@
-//! The output view on the command line: `--view` and its parameters, rotations, fit
-//! strategies, named multi-views, and the side outputs (`--mask-out`, `--view-json`).
+//! The output view on the command line: `--view` and its parameters as clap flags, turned
+//! into the library's [`ViewSpec`] (which resolves, checks and describes the views), and the
+//! side outputs (`--mask-out`, `--view-json`).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use clap::{Args, ValueEnum};
-use glam::DVec3;
-use omniwarp::fit::{fit_view, Fit, FitKind};
-use omniwarp::image::{ImageBuf, PixelFormat, RemapLut, NO_SOURCE};
-use omniwarp::view::{rotation_from_rotvec, rotation_from_ypr};
-use omniwarp::{OcamModel, Pinhole, Projection, View, ViewKind, SO3};
-use serde_json::json;
+use clap::Args;
+use omniwarp::image::RemapLut;
+use omniwarp::io::outputs::suffixed;
+use omniwarp::view::{FitMode, NamedView, ViewName, ViewSpec};
+use omniwarp::{OcamModel, Projection, View};
 
-use crate::warp::{parse_size, MethodArg, Size};
+use crate::warp::{choice, parse_size, Size};
 use crate::UsageError;
-
-/// The kinds of output view.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum ViewName {
-    /// A virtual pinhole camera (default; `--sf` is the OCamCalib-compatible one).
-    #[default]
-    Perspective,
-    /// A cylinder around the virtual camera's vertical axis.
-    Cylindrical,
-    /// Longitude / latitude (the full 360 x 180 sphere by default).
-    Equirect,
-    /// The toolbox's polar unwrap around the centre (catadioptric cameras).
-    Panoramic,
-}
-
-/// A fit strategy on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FitArg {
-    /// Crop to the widest view with no empty pixel.
-    Valid,
-    /// Keep every pixel the lens sees (within 85° of the view's axis).
-    All,
-}
 
 /// The output view.
 #[derive(Debug, Args)]
 pub struct ViewArgs {
     /// The kind of output view.
-    #[arg(long = "view", value_enum, default_value_t)]
+    #[arg(long = "view", value_parser = choice(&ViewName::ALL, ViewName::name), default_value_t)]
     kind: ViewName,
     /// Perspective: OCamCalib-compatible view with this zoom factor (focal length W/sf,
     /// principal point (H/2, W/2)); the toolbox's programs use 4, the default perspective.
@@ -61,8 +37,8 @@ pub struct ViewArgs {
     k: Option<String>,
     /// Perspective / cylindrical: choose the focal length: `valid` = no empty pixel, `all` =
     /// keep every pixel the lens sees (within 85° of the axis).
-    #[arg(long, value_enum)]
-    fit: Option<FitArg>,
+    #[arg(long, value_parser = choice(&FitMode::ALL, FitMode::name))]
+    fit: Option<FitMode>,
     /// Perspective / cylindrical: 0 (= --fit valid) .. 1 (= --fit all), as OpenCV's balance.
     #[arg(long, value_name = "B", value_parser = unit_f64)]
     balance: Option<f64>,
@@ -120,8 +96,8 @@ pub struct ViewArgs {
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     size: Option<Size>,
     /// How rays become fisheye pixels: the toolbox's invpol, or the exact inverse.
-    #[arg(long, value_enum, default_value_t)]
-    pub method: MethodArg,
+    #[arg(long, value_parser = choice(&Projection::ALL, Projection::name), default_value_t)]
+    pub method: Projection,
     /// Also write which output pixels have a source (PNG, 255 = has one, 0 = none).
     #[arg(long, value_name = "FILE.png")]
     mask_out: Option<PathBuf>,
@@ -170,7 +146,9 @@ pub fn unit_f64(s: &str) -> Result<f64, String> {
     }
 }
 
-fn numbers(flag: &str, s: &str, n: &[usize]) -> anyhow::Result<Vec<f64>> {
+/// `s` as `n` comma-separated finite numbers (one of the counts in `n`), or a usage error
+/// naming `flag` and quoting `s`.
+fn numbers(flag: &str, s: &str, n: &[usize]) -> Result<Vec<f64>, UsageError> {
     let v: Option<Vec<f64>> = s
         .split(',')
         .map(|t| t.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
@@ -183,313 +161,74 @@ fn numbers(flag: &str, s: &str, n: &[usize]) -> anyhow::Result<Vec<f64>> {
                 .map(|k| k.to_string())
                 .collect::<Vec<_>>()
                 .join(" or ")
-        ))
-        .into()),
+        ))),
     }
 }
 
-/// The six cube faces as (name, yaw, pitch) in degrees, forward-left-up.
-const FACES: [(&str, f64, f64); 6] = [
-    ("front", 0.0, 0.0),
-    ("left", 90.0, 0.0),
-    ("right", -90.0, 0.0),
-    ("back", 180.0, 0.0),
-    ("up", 0.0, -90.0),
-    ("down", 0.0, 90.0),
-];
+/// A library error as the CLI reports it: a [`omniwarp::Error::Spec`] (the caller's
+/// mistake) is a usage error (exit status 2), anything else exits 1.
+pub fn usage_if_spec(e: omniwarp::Error) -> anyhow::Error {
+    match e {
+        omniwarp::Error::Spec(msg) => UsageError(msg).into(),
+        other => other.into(),
+    }
+}
 
 impl ViewArgs {
-    fn usage(msg: impl Into<String>) -> anyhow::Error {
-        UsageError(msg.into()).into()
-    }
-
-    /// Flags given that do not belong to `kind`.
-    fn check_flags(&self) -> anyhow::Result<()> {
-        let given = |set: bool, flag: &str, kinds: &[ViewName]| {
-            if set && !kinds.contains(&self.kind) {
-                Err(Self::usage(format!(
-                    "{flag} does not apply to --view {}",
-                    self.kind
-                        .to_possible_value()
-                        .map(|v| v.get_name().to_string())
-                        .unwrap_or_default()
-                )))
-            } else {
-                Ok(())
-            }
+    /// The flags as the library's [`ViewSpec`]. A list flag that does not parse is a usage
+    /// error, reported after the spec's own checks (so `--lon` with `--view perspective`
+    /// says it does not apply, whatever its value).
+    pub fn spec(&self) -> anyhow::Result<ViewSpec> {
+        let mut bad: Option<UsageError> = None;
+        let mut list = |flag: &str, s: &Option<String>, n: &[usize], stand_in: &[f64]| {
+            s.as_deref().map(|s| match numbers(flag, s, n) {
+                Ok(v) => v,
+                Err(e) => {
+                    bad.get_or_insert(e);
+                    stand_in.to_vec()
+                }
+            })
         };
-        use ViewName::*;
-        given(self.sf.is_some(), "--sf", &[Perspective])?;
-        given(self.k.is_some(), "--k", &[Perspective])?;
-        given(self.faces.is_some(), "--faces", &[Perspective])?;
-        given(self.hfov.is_some(), "--hfov", &[Perspective, Cylindrical])?;
-        given(self.vfov.is_some(), "--vfov", &[Perspective, Cylindrical])?;
-        given(self.focal.is_some(), "--focal", &[Perspective, Cylindrical])?;
-        given(self.fit.is_some(), "--fit", &[Perspective, Cylindrical])?;
-        given(
-            self.balance.is_some(),
-            "--balance",
-            &[Perspective, Cylindrical],
-        )?;
-        given(self.lon.is_some(), "--lon", &[Equirect])?;
-        given(self.lat.is_some(), "--lat", &[Equirect])?;
-        given(
-            self.rmin.is_some() || self.rmax.is_some(),
-            "--rmin/--rmax",
-            &[Panoramic],
-        )?;
-        let rotated =
-            self.yaw != 0.0 || self.pitch != 0.0 || self.roll != 0.0 || self.rotvec.is_some();
-        given(rotated, "a rotation", &[Perspective, Cylindrical, Equirect])?;
-        if self.rotvec.is_some() && (self.yaw != 0.0 || self.pitch != 0.0 || self.roll != 0.0) {
-            return Err(Self::usage(
-                "give --rotvec or --yaw/--pitch/--roll, not both",
-            ));
-        }
-        let intrinsics = [
-            self.sf.is_some(),
-            self.hfov.is_some() || self.vfov.is_some(),
-            self.focal.is_some(),
-            self.k.is_some(),
-            self.fit.is_some() || self.balance.is_some(),
-        ];
-        if intrinsics.iter().filter(|&&b| b).count() > 1 {
-            return Err(Self::usage(
-                "choose one of --sf, --hfov/--vfov, --focal, --k, --fit/--balance",
-            ));
-        }
-        if self.fit.is_some() && self.balance.is_some() {
-            return Err(Self::usage("give --fit or --balance, not both"));
-        }
-        let (hfov_max, what) = match self.kind {
-            Cylindrical => (360.0, "a cylinder takes up to 360"),
-            _ => (180.0, "a perspective view takes less than 180"),
+        let rotvec = list("--rotvec", &self.rotvec, &[3], &[0.0; 3]);
+        let k = list("--k", &self.k, &[4, 5], &[1.0, 1.0, 0.0, 0.0]);
+        let lon = list("--lon", &self.lon, &[2], &[-180.0, 180.0]);
+        let lat = list("--lat", &self.lat, &[2], &[-90.0, 90.0]);
+        let spec = ViewSpec {
+            view: self.kind,
+            sf: self.sf,
+            hfov: self.hfov,
+            vfov: self.vfov,
+            focal: self.focal,
+            k,
+            fit: self.fit,
+            balance: self.balance,
+            yaw: self.yaw,
+            pitch: self.pitch,
+            roll: self.roll,
+            rotvec: rotvec.map(|v| [v[0], v[1], v[2]]),
+            lon: lon.map(|v| [v[0], v[1]]),
+            lat: lat.map(|v| [v[0], v[1]]),
+            rmin: self.rmin,
+            rmax: self.rmax,
+            faces: self
+                .faces
+                .as_ref()
+                .map(|f| f.split(',').map(str::to_string).collect()),
+            size: self.size,
+            method: self.method,
         };
-        if let Some(h) = self
-            .hfov
-            .filter(|&h| h > hfov_max || (h == 180.0 && hfov_max == 180.0))
-        {
-            return Err(Self::usage(format!("--hfov {h}: {what} degrees")));
-        }
-        if let Some(v) = self.vfov.filter(|&v| v >= 180.0) {
-            return Err(Self::usage(format!(
-                "--vfov {v}: must be less than 180 degrees"
-            )));
-        }
-        if let (Some(a), Some(b)) = (self.rmin, self.rmax) {
-            if a >= b {
-                return Err(Self::usage(format!(
-                    "--rmin {a} --rmax {b}: needs rmin < rmax"
-                )));
-            }
-        }
-        Ok(())
-    }
-
-    fn rotation(&self) -> anyhow::Result<SO3> {
-        match &self.rotvec {
-            Some(s) => {
-                let v = numbers("--rotvec", s, &[3])?;
-                Ok(rotation_from_rotvec(DVec3::new(v[0], v[1], v[2])))
-            }
-            None => Ok(rotation_from_ypr(
-                self.yaw.to_radians(),
-                self.pitch.to_radians(),
-                self.roll.to_radians(),
-            )),
+        spec.validate().map_err(usage_if_spec)?;
+        match bad {
+            Some(e) => Err(e.into()),
+            None => Ok(spec),
         }
     }
 
-    fn fit(&self) -> anyhow::Result<Option<Fit>> {
-        Ok(match (self.fit, self.balance) {
-            (Some(FitArg::Valid), _) => Some(Fit::Valid),
-            (Some(FitArg::All), _) => Some(Fit::All),
-            (None, Some(b)) if (0.0..=1.0).contains(&b) => Some(Fit::Balance(b)),
-            (None, Some(b)) => return Err(Self::usage(format!("--balance {b}: must be in 0..1"))),
-            (None, None) => None,
-        })
-    }
-
-    fn degrees(&self, flag: &str, v: Option<f64>) -> anyhow::Result<Option<f64>> {
-        match v {
-            Some(d) if d > 0.0 && d.is_finite() => Ok(Some(d.to_radians())),
-            Some(d) => Err(Self::usage(format!("{flag} {d}: must be > 0 degrees"))),
-            None => Ok(None),
-        }
-    }
-
-    fn perspective(&self, model: &OcamModel, size: Size, rotation: SO3) -> anyhow::Result<View> {
-        let (w, h) = (size.width, size.height);
-        if let Some(fit) = self.fit()? {
-            return Ok(fit_view(model, FitKind::Perspective, fit, w, h, rotation)?);
-        }
-        let view = if let Some(sf) = self.sf {
-            View::perspective_sf(sf, w, h)?
-        } else if let Some(hfov) = self.degrees("--hfov", self.hfov)? {
-            View::pinhole(Pinhole::from_hfov(w, h, hfov)?, w, h)?
-        } else if let Some(vfov) = self.degrees("--vfov", self.vfov)? {
-            View::pinhole(Pinhole::from_vfov(w, h, vfov)?, w, h)?
-        } else if let Some(f) = self.focal {
-            let centre = Pinhole::from_hfov(w, h, 1.0)?;
-            View::pinhole(
-                Pinhole {
-                    fx: f,
-                    fy: f,
-                    ..centre
-                },
-                w,
-                h,
-            )?
-        } else if let Some(k) = &self.k {
-            let v = numbers("--k", k, &[4, 5])?;
-            let k = Pinhole {
-                fx: v[0],
-                fy: v[1],
-                cx: v[2],
-                cy: v[3],
-                skew: v.get(4).copied().unwrap_or(0.0),
-            };
-            View::pinhole(Pinhole::from_k(k.k())?, w, h)?
-        } else {
-            View::perspective_sf(crate::warp::DEFAULT_SF, w, h)?
-        };
-        Ok(view.rotated(rotation))
-    }
-
-    fn window(
-        &self,
-        flag: &str,
-        s: &Option<String>,
-        default: (f64, f64),
-    ) -> anyhow::Result<(f64, f64)> {
-        match s {
-            Some(s) => {
-                let v = numbers(flag, s, &[2])?;
-                Ok((v[0].to_radians(), v[1].to_radians()))
-            }
-            None => Ok((default.0.to_radians(), default.1.to_radians())),
-        }
-    }
-
-    /// The views to render, each with its name (`None` for a single view). A view parameter
-    /// the library refuses (an equirect window, a field of view, a size) is a usage error.
+    /// The views to render, each with its name (`None` for a single view), as the library
+    /// resolves them; anything the user got wrong is a usage error.
     pub fn views(&self, model: &OcamModel) -> anyhow::Result<Vec<(Option<String>, View)>> {
-        let views =
-            self.views_unchecked(model)
-                .map_err(|e| match e.downcast_ref::<omniwarp::Error>() {
-                    Some(lib @ omniwarp::Error::InvalidParameter { .. }) => {
-                        Self::usage(lib.to_string())
-                    }
-                    _ => e,
-                })?;
-        for (_, v) in &views {
-            v.validate().map_err(|e| Self::usage(e.to_string()))?;
-        }
-        Ok(views)
-    }
-
-    fn views_unchecked(&self, model: &OcamModel) -> anyhow::Result<Vec<(Option<String>, View)>> {
-        self.check_flags()?;
-        let rotation = self.rotation()?;
-        let calib = Size {
-            width: model.width,
-            height: model.height,
-        };
-        let view = match self.kind {
-            ViewName::Perspective if self.faces.is_some() => {
-                let list = self.faces.as_deref().unwrap_or_default();
-                let names: Vec<&str> = if list == "cube" {
-                    FACES.iter().map(|f| f.0).collect()
-                } else {
-                    list.split(',').map(str::trim).collect()
-                };
-                let side = (model.height / 2).max(1);
-                let size = self.size.unwrap_or(Size {
-                    width: side,
-                    height: side,
-                });
-                let mut out = vec![];
-                for name in names {
-                    let (_, yaw, pitch) = FACES.iter().find(|f| f.0 == name).ok_or_else(|| {
-                        Self::usage(format!(
-                            "--faces: unknown face {name:?} (use front, left, right, back, up, down or cube)"
-                        ))
-                    })?;
-                    let face =
-                        rotation * rotation_from_ypr(yaw.to_radians(), pitch.to_radians(), 0.0);
-                    let v = if self.sf.is_none()
-                        && self.hfov.is_none()
-                        && self.vfov.is_none()
-                        && self.focal.is_none()
-                        && self.k.is_none()
-                        && self.fit()?.is_none()
-                    {
-                        View::pinhole(
-                            Pinhole::from_hfov(size.width, size.height, 90f64.to_radians())?,
-                            size.width,
-                            size.height,
-                        )?
-                        .rotated(face)
-                    } else {
-                        self.perspective(model, size, face)?
-                    };
-                    out.push((Some(name.to_string()), v));
-                }
-                return Ok(out);
-            }
-            ViewName::Perspective => {
-                self.perspective(model, self.size.unwrap_or(calib), rotation)?
-            }
-            ViewName::Cylindrical => {
-                let size = self.size.unwrap_or(calib);
-                let (w, h) = (size.width, size.height);
-                if let Some(hfov) = self.degrees("--hfov", self.hfov)? {
-                    View::cylindrical(hfov, self.degrees("--vfov", self.vfov)?, w, h)?
-                        .rotated(rotation)
-                } else if let Some(f) = self.focal {
-                    View::cylindrical(w as f64 / f, None, w, h)?.rotated(rotation)
-                } else if self.vfov.is_some() {
-                    return Err(Self::usage(
-                        "--vfov with --view cylindrical needs --hfov too",
-                    ));
-                } else {
-                    fit_view(
-                        model,
-                        FitKind::Cylindrical,
-                        self.fit()?.unwrap_or(Fit::Valid),
-                        w,
-                        h,
-                        rotation,
-                    )?
-                }
-            }
-            ViewName::Equirect => {
-                let lon = self.window("--lon", &self.lon, (-180.0, 180.0))?;
-                let lat = self.window("--lat", &self.lat, (-90.0, 90.0))?;
-                let size = self.size.unwrap_or_else(|| {
-                    let w = model.width.max(2);
-                    let h = (w as f64 * (lat.1 - lat.0) / (lon.1 - lon.0))
-                        .round()
-                        .max(1.0) as u32;
-                    Size {
-                        width: w,
-                        height: h,
-                    }
-                });
-                View::equirect(lon, lat, size.width, size.height)?.rotated(rotation)
-            }
-            ViewName::Panoramic => {
-                let (Some(rmin), Some(rmax)) = (self.rmin, self.rmax) else {
-                    return Err(Self::usage("--view panoramic needs --rmin and --rmax"));
-                };
-                let size = self.size.unwrap_or_else(|| Size {
-                    width: (std::f64::consts::TAU * rmax).round().clamp(1.0, 65536.0) as u32,
-                    height: (rmax - rmin).round().clamp(1.0, 65536.0) as u32,
-                });
-                View::panoramic(rmin, rmax, size.width, size.height)?
-            }
-        };
-        Ok(vec![(None, view)])
+        let views = self.spec()?.resolve(model).map_err(usage_if_spec)?;
+        Ok(views.into_iter().map(|v| (v.name, v.view)).collect())
     }
 
     /// Sets the output size used when `--size` was not given (`stream`: the frame size).
@@ -504,7 +243,7 @@ impl ViewArgs {
 
     /// The projection method.
     pub fn projection(&self) -> Projection {
-        self.method.into()
+        self.method
     }
 
     /// The paths `--mask-out` and `--view-json` will write for views named `names`, each
@@ -534,7 +273,7 @@ impl ViewArgs {
             for (name, _, lut) in views {
                 let out = suffixed(path, name.as_deref());
                 let bytes = omniwarp::io::image::encode_for_path(
-                    &mask(model, lut)?,
+                    &lut.mask(model.width, model.height)?,
                     &out,
                     omniwarp::io::image::FileLayout::AsIs,
                 )?;
@@ -542,121 +281,16 @@ impl ViewArgs {
             }
         }
         if let Some(path) = &self.view_json {
-            let list: Vec<serde_json::Value> = views
+            let named: Vec<NamedView> = views
                 .iter()
-                .map(|(name, view, _)| view_json(name.as_deref(), view, self.projection()))
+                .map(|(name, view, _)| NamedView {
+                    name: name.clone(),
+                    view: *view,
+                })
                 .collect();
-            let value = if list.len() == 1 && views[0].0.is_none() {
-                list.into_iter().next().unwrap_or_default()
-            } else {
-                json!({ "views": list })
-            };
-            let text = serde_json::to_string_pretty(&value)? + "\n";
+            let text = omniwarp::view::view_json(&named, self.projection())?;
             staged.add(path, text.as_bytes())?;
         }
         Ok(())
     }
-}
-
-/// `out.png` + `left` -> `out_left.png`; unchanged without a name.
-pub fn suffixed(path: &Path, name: Option<&str>) -> PathBuf {
-    match name {
-        None => path.to_path_buf(),
-        Some(n) => {
-            let stem = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let ext = path
-                .extension()
-                .map(|e| format!(".{}", e.to_string_lossy()))
-                .unwrap_or_default();
-            path.with_file_name(format!("{stem}_{n}{ext}"))
-        }
-    }
-}
-
-/// 255 where the output pixel's source lies inside the fisheye image, 0 elsewhere.
-pub fn mask(model: &OcamModel, lut: &RemapLut) -> anyhow::Result<ImageBuf> {
-    let (w, h) = (model.width as f32 - 1.0, model.height as f32 - 1.0);
-    let data = lut
-        .map
-        .iter()
-        .map(|&[c, r]| {
-            let inside = c != NO_SOURCE && c >= 0.0 && r >= 0.0 && c <= w && r <= h;
-            if inside {
-                255
-            } else {
-                0
-            }
-        })
-        .collect();
-    Ok(ImageBuf::from_bytes(
-        lut.width,
-        lut.height,
-        PixelFormat::Gray8,
-        data,
-    )?)
-}
-
-/// The parameters of a view as JSON: enough to use the output as a camera downstream.
-pub fn view_json(name: Option<&str>, view: &View, projection: Projection) -> serde_json::Value {
-    let r = view.rotation.matrix();
-    let rows = |m: glam::DMat3| {
-        [
-            m.row(0).to_array(),
-            m.row(1).to_array(),
-            m.row(2).to_array(),
-        ]
-    };
-    let q = view.rotation.to_quat();
-    let mut v = json!({
-        "width": view.width,
-        "height": view.height,
-        "projection": format!("{projection:?}").to_lowercase(),
-        "rotation_virtual_to_fisheye": {
-            "matrix_rows": rows(r),
-            "quaternion_xyzw": [q.x, q.y, q.z, q.w],
-            "frames": "both OCamCalib camera axes: x down (rows), y right (columns), -z forward",
-        },
-    });
-    let kind = match view.kind {
-        ViewKind::PerspectiveSf { .. } | ViewKind::Pinhole(_) => {
-            let k = view.pinhole_intrinsics().unwrap_or_default();
-            json!({
-                "kind": "perspective",
-                "K": rows(k.k()),
-                "fx": k.fx, "fy": k.fy, "cx": k.cx, "cy": k.cy, "skew": k.skew,
-                "axes": "OpenCV: x right, y down, z forward; pixel centres at integers",
-                "sf": match view.kind { ViewKind::PerspectiveSf { sf } => json!(sf), _ => json!(null) },
-            })
-        }
-        ViewKind::Cylindrical { fx, fy, cx, cy } => json!({
-            "kind": "cylindrical",
-            "fx_px_per_rad": fx, "fy_px_per_unit_height": fy, "cx": cx, "cy": cy,
-            "model": "azimuth = (col - cx) / fx, height = (row - cy) / fy on a unit cylinder about the camera's y (down) axis",
-        }),
-        ViewKind::Equirect {
-            lon_min,
-            lon_max,
-            lat_min,
-            lat_max,
-        } => json!({
-            "kind": "equirect",
-            "lon_deg": [lon_min.to_degrees(), lon_max.to_degrees()],
-            "lat_deg": [lat_min.to_degrees(), lat_max.to_degrees()],
-            "model": "lon = lon_min + (col + 0.5) dlon, lat = lat_max - (row + 0.5) dlat; lon 0, lat 0 = forward",
-        }),
-        ViewKind::Panoramic { rmin, rmax } => json!({
-            "kind": "panoramic", "rmin": rmin, "rmax": rmax,
-            "model": "theta = -col / W 2 pi, rho = rmax - (rmax - rmin) / H row (OCamCalib)",
-        }),
-    };
-    if let (Some(obj), Some(k)) = (v.as_object_mut(), kind.as_object()) {
-        obj.extend(k.clone());
-        if let Some(n) = name {
-            obj.insert("name".into(), json!(n));
-        }
-    }
-    v
 }

@@ -3,104 +3,53 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::{Decoded, ReadOptions};
 use omniwarp::{Engine, Projection};
 
 use crate::batch::{self, FormatArg};
-use crate::viewargs::{suffixed, ViewArgs};
+use crate::viewargs::{usage_if_spec, ViewArgs};
 use crate::{open_backend, BackendArg, Reported, UsageError};
+use omniwarp::io::outputs::suffixed;
 
-/// `WxH`, width first, as in ffmpeg and ImageMagick.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Size {
-    pub width: u32,
-    pub height: u32,
-}
+/// `WxH`, width first, as in ffmpeg and ImageMagick (the library's [`omniwarp::image::Size`]).
+pub use omniwarp::image::Size;
 
+/// `--size WxH` (clap value parser).
 pub fn parse_size(s: &str) -> Result<Size, String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("{s:?} is not WxH (e.g. 640x480: 640 wide, 480 high)"))?;
-    let side = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .ok()
-            .filter(|&n| n > 0 && n <= omniwarp::image::MAX_SIDE)
-            .ok_or_else(|| {
-                format!(
-                    "{v:?} in {s:?} is not a size from 1 to {}",
-                    omniwarp::image::MAX_SIDE
-                )
-            })
-    };
-    let size = Size {
-        width: side(w)?,
-        height: side(h)?,
-    };
-    let pixels = u64::from(size.width) * u64::from(size.height);
-    if pixels > omniwarp::image::MAX_PIXELS {
-        return Err(format!(
-            "{s:?} is {pixels} pixels, more than the limit of {}",
-            omniwarp::image::MAX_PIXELS
-        ));
-    }
-    Ok(size)
+    Size::parse_message(s)
 }
 
-/// `world2cam` method on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum MethodArg {
-    /// The toolbox's inverse polynomial.
-    #[default]
-    Invpol,
-    /// The exact inverse of cam2world.
-    Exact,
-}
-
-impl From<MethodArg> for Projection {
-    fn from(m: MethodArg) -> Self {
-        match m {
-            MethodArg::Invpol => Projection::Invpol,
-            MethodArg::Exact => Projection::Exact,
-        }
-    }
-}
-
-/// The toolbox's default zoom factor.
-pub const DEFAULT_SF: f64 = 4.0;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum InterpArg {
-    Nearest,
-    #[default]
-    Bilinear,
-    Bicubic,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum BorderArg {
-    /// The --fill value.
-    #[default]
-    Constant,
-    /// The nearest edge pixel.
-    Replicate,
-    /// Mirrored, edge repeated (OpenCV BORDER_REFLECT).
-    Reflect,
-    /// Leave the output pixel (the fill value on a new output).
-    Transparent,
+/// A clap value parser for a library enum: exactly its spellings (`ALL`, `name`), listed in
+/// `--help` and in clap's "possible values", parsed by its `FromStr`.
+pub fn choice<T>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T>
+where
+    T: Copy + std::str::FromStr + Send + Sync + 'static,
+    T::Err: std::error::Error + Send + Sync + 'static,
+{
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(
+        all.iter()
+            .map(|&v| clap::builder::PossibleValue::new(name(v))),
+    )
+    .try_map(|s| s.parse::<T>())
 }
 
 /// How the source is sampled.
 #[derive(Debug, Args)]
 pub struct SampleArgs {
     /// Interpolation.
-    #[arg(long, value_enum, default_value_t)]
-    interp: InterpArg,
-    /// What samples outside the source read.
-    #[arg(long, value_enum, default_value_t)]
-    border: BorderArg,
+    #[arg(long, value_parser = choice(&Interp::ALL, Interp::name), default_value_t)]
+    interp: Interp,
+    /// What samples outside the source read: the --fill value, the nearest edge pixel, the
+    /// mirror image with the edge repeated (OpenCV BORDER_REFLECT), or the output pixel left
+    /// as it was (the fill value on a new output).
+    #[arg(long, value_parser = choice(&Border::ALL, Border::name), default_value_t)]
+    border: Border,
     /// The constant border value in the image's units (0..255 for 8-bit): one value, or one per
     /// channel separated by commas (grey + alpha images take the RGBA form G,G,G,A).
     #[arg(long, value_name = "V", default_value = "0")]
@@ -109,46 +58,10 @@ pub struct SampleArgs {
 
 impl SampleArgs {
     pub fn options(&self) -> anyhow::Result<SampleOptions> {
-        let vals: Vec<f64> = self
-            .fill
-            .split(',')
-            .map(|v| v.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
-            .collect::<Option<_>>()
-            .ok_or_else(|| {
-                usage(format!(
-                    "--fill {:?}: expected finite numbers separated by commas",
-                    self.fill
-                ))
-            })?;
-        if let Some(v) = vals.iter().find(|v| !(0.0..=65535.0).contains(*v)) {
-            return Err(usage(format!(
-                "--fill {v}: must be in 0..255 (8-bit) or 0..65535 (16-bit)"
-            )));
-        }
-        let fill = match vals[..] {
-            [v] => [v; 4],
-            [a, b, c] => [a, b, c, 255.0],
-            [a, b, c, d] => [a, b, c, d],
-            _ => {
-                return Err(usage(format!(
-                    "--fill {:?}: give 1, 3 or 4 values",
-                    self.fill
-                )))
-            }
-        };
         Ok(SampleOptions {
-            interp: match self.interp {
-                InterpArg::Nearest => Interp::Nearest,
-                InterpArg::Bilinear => Interp::Bilinear,
-                InterpArg::Bicubic => Interp::Bicubic,
-            },
-            border: match self.border {
-                BorderArg::Constant => Border::Constant,
-                BorderArg::Replicate => Border::Replicate,
-                BorderArg::Reflect => Border::Reflect,
-                BorderArg::Transparent => Border::Transparent,
-            },
-            fill,
+            interp: self.interp,
+            border: self.border,
+            fill: omniwarp::image::parse_fill(&self.fill).map_err(usage_if_spec)?,
         })
     }
 }

@@ -6,12 +6,16 @@
 //! ((x, y, z)_ocam = (y, x, -z)_cv) and rotate it by [`View::rotation`] into the fisheye frame.
 //! The panoramic view is the toolbox's polar unwrap around the distortion centre (no ray).
 
+pub mod spec;
+
 use glam::{DMat3, DVec2, DVec3};
 
 use crate::camera::{OcamModel, Pinhole};
 use crate::error::{Error, Result};
 use crate::image::check_size;
 use crate::lie::SO3;
+
+pub use spec::{view_json, FitMode, NamedView, ViewName, ViewSpec, CUBE_FACES};
 
 /// How a ray becomes a fisheye pixel.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -22,6 +26,11 @@ pub enum Projection {
     /// The exact inverse of `cam2world` (on the GPU: Newton steps from the invpol guess).
     Exact,
 }
+
+crate::names::spelled_enum!(Projection, "projection method", {
+    Invpol => "invpol",
+    Exact => "exact",
+});
 
 /// The kind of output view and its parameters (angles in radians).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -293,6 +302,16 @@ impl View {
     /// The same view with the virtual camera rotated (virtual frame -> fisheye frame).
     pub fn rotated(self, rotation: SO3) -> Self {
         View { rotation, ..self }
+    }
+
+    /// The name of the view's kind (perspective for both perspective kinds).
+    pub fn name(&self) -> ViewName {
+        match self.kind {
+            ViewKind::PerspectiveSf { .. } | ViewKind::Pinhole(_) => ViewName::Perspective,
+            ViewKind::Cylindrical { .. } => ViewName::Cylindrical,
+            ViewKind::Equirect { .. } => ViewName::Equirect,
+            ViewKind::Panoramic { .. } => ViewName::Panoramic,
+        }
     }
 
     /// The pinhole intrinsics of a perspective view (OpenCV axes), `None` for other kinds.
