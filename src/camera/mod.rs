@@ -4,7 +4,9 @@ pub mod chebyshev;
 mod lsq;
 pub mod ocam;
 pub mod pinhole;
+pub mod profile;
 
 pub use chebyshev::InvpolChebyshev;
 pub use ocam::{FieldOfView, InvpolFit, InvpolFitOptions, OcamModel, RoundTripError};
 pub use pinhole::Pinhole;
+pub use profile::{LensProfile, ProfileOptions};

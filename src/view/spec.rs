@@ -165,7 +165,7 @@ pub struct ViewSpec {
     )]
     pub k: Option<Vec<f64>>,
     /// Perspective / cylindrical: choose the focal length by a fit.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "de::some")]
     pub fit: Option<FitMode>,
     /// Perspective / cylindrical: 0 (= fit valid) .. 1 (= fit all), as OpenCV's balance.
     #[serde(
@@ -224,7 +224,7 @@ pub struct ViewSpec {
     pub faces: Option<Vec<String>>,
     /// Output size; default the calibration's image size (equirect: width x width/2 for the
     /// full sphere; panoramic: 2 pi rmax x (rmax - rmin); faces: H/2 x H/2).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "de::some")]
     pub size: Option<Size>,
     /// How rays become fisheye pixels.
     pub method: Projection,
@@ -756,6 +756,14 @@ pub(crate) mod de {
         }
     }
 
+    /// A present optional field (flat string maps have no "option" to offer, so a field's
+    /// presence is its `Some`; its absence is the default `None`).
+    pub(crate) fn some<'de, D: Deserializer<'de>, T: serde::Deserialize<'de>>(
+        d: D,
+    ) -> Result<Option<T>, D::Error> {
+        T::deserialize(d).map(Some)
+    }
+
     /// A number, or a string holding one.
     pub(crate) fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
         d.deserialize_any(NumberVisitor)
@@ -856,5 +864,262 @@ pub(crate) mod de {
         d: D,
     ) -> Result<Option<Vec<String>>, D::Error> {
         d.deserialize_any(NamesVisitor).map(Some)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde::de::value::{Error as ValueError, MapDeserializer};
+
+    fn sample() -> OcamModel {
+        crate::assets::sample_model()
+    }
+
+    fn full() -> ViewSpec {
+        ViewSpec {
+            view: ViewName::Perspective,
+            k: Some(vec![400.0, 410.0, 300.0, 200.0]),
+            yaw: -10.0,
+            faces: Some(vec!["front".into(), "up".into()]),
+            size: Some(Size {
+                width: 64,
+                height: 48,
+            }),
+            method: Projection::Exact,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn from_a_url_query() -> std::result::Result<(), serde_urlencoded::de::Error> {
+        let q: ViewSpec = serde_urlencoded::from_str(
+            "k=400,410,300,200&yaw=-10&faces=front,up&size=64x48&method=exact",
+        )?;
+        assert_eq!(q, full());
+        let q: ViewSpec =
+            serde_urlencoded::from_str("view=equirect&lon=-90,90&lat=-45.5,45&rotvec=0,0.1,0")?;
+        assert_eq!(q.view, ViewName::Equirect);
+        assert_eq!(q.lon, Some([-90.0, 90.0]));
+        assert_eq!(q.lat, Some([-45.5, 45.0]));
+        assert_eq!(q.rotvec, Some([0.0, 0.1, 0.0]));
+        let q: ViewSpec = serde_urlencoded::from_str("view=panoramic&rmin=10&rmax=200.5")?;
+        assert_eq!((q.rmin, q.rmax), (Some(10.0), Some(200.5)));
+        let q: ViewSpec = serde_urlencoded::from_str("fit=all&balance=0.25&sf=3&hfov=90")?;
+        assert_eq!(q.fit, Some(FitMode::All));
+        assert_eq!(
+            (q.balance, q.sf, q.hfov),
+            (Some(0.25), Some(3.0), Some(90.0))
+        );
+        Ok(())
+    }
+
+    /// A flat string map, as axum's `Query<HashMap<String, String>>` holds it.
+    #[test]
+    fn from_a_flat_string_map() -> std::result::Result<(), ValueError> {
+        let map: Vec<(String, String)> = [
+            ("k", "400,410,300,200"),
+            ("yaw", "-10"),
+            ("faces", "front,up"),
+            ("size", "64x48"),
+            ("method", "exact"),
+        ]
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
+        let spec = ViewSpec::deserialize(MapDeserializer::new(map.into_iter()))?;
+        assert_eq!(spec, full());
+        Ok(())
+    }
+
+    /// Flattened into a larger query type (serde buffers the values as strings).
+    #[test]
+    fn flattened_into_a_query() -> std::result::Result<(), serde_urlencoded::de::Error> {
+        #[derive(Deserialize)]
+        struct Query {
+            #[serde(flatten)]
+            view: ViewSpec,
+            interp: crate::Interp,
+        }
+        let q: Query = serde_urlencoded::from_str("interp=bicubic&hfov=120&yaw=5&lon=1,2")?;
+        assert_eq!(q.interp, crate::Interp::Bicubic);
+        assert_eq!((q.view.hfov, q.view.yaw), (Some(120.0), 5.0));
+        assert_eq!(q.view.lon, Some([1.0, 2.0]));
+        Ok(())
+    }
+
+    #[test]
+    fn refuses_unknown_fields_and_bad_values() {
+        for (query, want) in [
+            ("bogus=1", "unknown field `bogus`"),
+            (
+                "view=sphere",
+                "invalid view: \"sphere\" (use perspective, cylindrical, equirect or panoramic)",
+            ),
+            ("sf=abc", "\"abc\" is not a number"),
+            ("lon=1,2,3", "expected 2 comma-separated numbers, got 3"),
+            (
+                "size=0x10",
+                "--size: \"0\" in \"0x10\" is not a size from 1 to 65536",
+            ),
+            ("method=fast", "invalid projection method"),
+        ] {
+            match serde_urlencoded::from_str::<ViewSpec>(query) {
+                Err(e) => assert!(e.to_string().contains(want), "{query}: {e}"),
+                Ok(s) => panic!("{query}: accepted as {s:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn json_round_trip() -> std::result::Result<(), serde_json::Error> {
+        let spec = full();
+        let text = serde_json::to_string(&spec)?;
+        assert_eq!(serde_json::from_str::<ViewSpec>(&text)?, spec);
+        assert_eq!(
+            serde_json::to_string(&ViewSpec::default())?,
+            r#"{"view":"perspective","method":"invpol"}"#
+        );
+        Ok(())
+    }
+
+    fn spec_message(spec: &ViewSpec) -> String {
+        match spec.resolve(&sample()) {
+            Err(Error::Spec(m)) => m,
+            other => panic!("{spec:?}: expected a spec error, got {other:?}"),
+        }
+    }
+
+    /// The CLI's messages (its tests check them through the binary too).
+    #[test]
+    fn contradictions_are_spec_errors() {
+        let d = ViewSpec::default;
+        for (spec, want) in [
+            (
+                ViewSpec {
+                    sf: Some(3.0),
+                    hfov: Some(90.0),
+                    ..d()
+                },
+                "choose one of --sf, --hfov/--vfov, --focal, --k, --fit/--balance",
+            ),
+            (
+                ViewSpec {
+                    view: ViewName::Cylindrical,
+                    sf: Some(3.0),
+                    ..d()
+                },
+                "--sf does not apply to --view cylindrical",
+            ),
+            (
+                ViewSpec {
+                    view: ViewName::Panoramic,
+                    ..d()
+                },
+                "--view panoramic needs --rmin and --rmax",
+            ),
+            (
+                ViewSpec {
+                    hfov: Some(180.0),
+                    ..d()
+                },
+                "--hfov 180: a perspective view takes less than 180 degrees",
+            ),
+            (
+                ViewSpec {
+                    sf: Some(-1.0),
+                    ..d()
+                },
+                "--sf -1: must be > 0",
+            ),
+            (
+                ViewSpec {
+                    yaw: f64::NAN,
+                    ..d()
+                },
+                "--yaw NaN: must be a finite number",
+            ),
+            (
+                ViewSpec {
+                    k: Some(vec![1.0, 2.0, 3.0]),
+                    ..d()
+                },
+                "--k \"1,2,3\": expected 4 or 5 comma-separated numbers",
+            ),
+            (
+                ViewSpec {
+                    faces: Some(vec!["bogus".into()]),
+                    ..d()
+                },
+                "--faces: unknown face \"bogus\" (use front, left, right, back, up, down or cube)",
+            ),
+            (
+                ViewSpec {
+                    view: ViewName::Equirect,
+                    lon: Some([10.0, 5.0]),
+                    ..d()
+                },
+                "invalid equirect window: longitude 10.000..5.000°",
+            ),
+        ] {
+            let m = spec_message(&spec);
+            assert!(m.starts_with(want), "{spec:?}: {m:?}, expected {want:?}");
+        }
+    }
+
+    #[test]
+    fn defaults_and_faces() -> Result<()> {
+        let m = sample();
+        let one = ViewSpec::default().resolve(&m)?;
+        assert_eq!(one.len(), 1);
+        assert_eq!(one[0].name, None);
+        assert_eq!(
+            one[0].view,
+            View::perspective_sf(DEFAULT_SF, m.width, m.height)?
+        );
+        let cube = ViewSpec {
+            faces: Some(vec!["cube".into()]),
+            ..Default::default()
+        }
+        .resolve(&m)?;
+        let names: Vec<_> = cube
+            .iter()
+            .map(|v| v.name.as_deref().unwrap_or(""))
+            .collect();
+        assert_eq!(names, ["front", "left", "right", "back", "up", "down"]);
+        let side = m.height / 2;
+        assert!(cube
+            .iter()
+            .all(|v| (v.view.width, v.view.height) == (side, side)));
+        let text = view_json(&cube, Projection::Invpol)?;
+        let value: Value =
+            serde_json::from_str(&text).map_err(|e| Error::param("json", e.to_string()))?;
+        assert_eq!(value["views"][1]["name"], "left");
+        assert!(text.ends_with("}\n"));
+        Ok(())
+    }
+
+    #[test]
+    fn enum_spellings_round_trip() -> Result<()> {
+        for v in ViewName::ALL {
+            assert_eq!(v.to_string().parse::<ViewName>()?, v);
+        }
+        for v in FitMode::ALL {
+            assert_eq!(v.to_string().parse::<FitMode>()?, v);
+        }
+        for v in Projection::ALL {
+            assert_eq!(v.to_string().parse::<Projection>()?, v);
+        }
+        for v in crate::Interp::ALL {
+            assert_eq!(v.to_string().parse::<crate::Interp>()?, v);
+        }
+        for v in crate::Border::ALL {
+            assert_eq!(v.to_string().parse::<crate::Border>()?, v);
+        }
+        for v in crate::PixelFormat::ALL {
+            assert_eq!(v.to_string().parse::<crate::PixelFormat>()?, v);
+        }
+        assert!("Bilinear".parse::<crate::Interp>().is_err());
+        Ok(())
     }
 }

@@ -1,10 +1,9 @@
 //! `omniwarp info --plot`: the lens curve and the invpol error against the exact inverse, drawn
 //! into one PNG (two panels sharing the radius axis).
 
-use std::f64::consts::TAU;
 use std::path::Path;
 
-use glam::DVec2;
+use omniwarp::camera::LensProfile;
 use omniwarp::{ImageBuf, OcamModel, PixelFormat};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -17,97 +16,9 @@ pub const WIDTH: u32 = 1200;
 /// Picture height in pixels.
 pub const HEIGHT: u32 = 1000;
 
-/// Points along the lens curve (smooth at this picture width).
-const CURVE_SAMPLES: usize = 1200;
-/// Radii at which the invpol error is measured (one per ~3 px of the plot's radius axis).
-const ERROR_RADII: usize = 400;
-/// Azimuths per radius (every 2°), plus the four corners' own azimuths.
-const ERROR_AZIMUTHS: usize = 180;
 /// The error axis spans at most this many decades below its top (the error near the optical
 /// axis falls to ~1e-12 px and would squeeze the interesting range).
 const MAX_DECADES: f64 = 8.0;
-
-/// What the plot shows, computed from the model.
-#[derive(Debug, Clone)]
-pub struct PlotData {
-    /// (rho px, off-axis angle in degrees) over `[0, corner]`.
-    pub curve: Vec<(f64, f64)>,
-    /// (rho px, largest |invpol world2cam - exact inverse| px over the azimuths whose pixel lies
-    /// in the image), for radii where at least one does.
-    pub error: Vec<(f64, f64)>,
-    /// Radius of the largest circle about the centre inside the image (0 if the centre is out).
-    pub inscribed: f64,
-    /// Radius of the farthest corner (`max_radius()`), the end of the lens domain.
-    pub corner: f64,
-}
-
-/// The pixel area of the image: rows -0.5 .. H-0.5, columns -0.5 .. W-0.5.
-fn inside(m: &OcamModel, p: DVec2) -> bool {
-    let (h, w) = (m.height as f64 - 0.5, m.width as f64 - 0.5);
-    (-0.5..=h).contains(&p.x) && (-0.5..=w).contains(&p.y)
-}
-
-/// The sensor radius of the nearest point of the image border (exact: rho is the norm of an
-/// affine function along each edge, so its minimum there is a clamped projection).
-fn inscribed_radius(m: &OcamModel) -> f64 {
-    if !inside(m, DVec2::new(m.xc, m.yc)) {
-        return 0.0;
-    }
-    let (h, w) = (m.height as f64 - 0.5, m.width as f64 - 0.5);
-    let c = [(-0.5, -0.5), (-0.5, w), (h, w), (h, -0.5)].map(|(r, c)| m.inverse_affine(r, c));
-    (0..4)
-        .map(|i| {
-            let (q0, q1) = (c[i], c[(i + 1) % 4] - c[i]);
-            let t = (-q0.dot(q1) / q1.length_squared()).clamp(0.0, 1.0);
-            (q0 + t * q1).length()
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
-impl PlotData {
-    /// Samples the lens curve and the invpol error of `m`.
-    pub fn new(m: &OcamModel) -> Self {
-        let corner = m.max_radius();
-        let curve = (0..=CURVE_SAMPLES)
-            .map(|k| {
-                let rho = corner * k as f64 / CURVE_SAMPLES as f64;
-                (rho, m.off_axis_angle(rho).to_degrees())
-            })
-            .collect();
-        let exact = m.exact_inverse();
-        let (h, w) = (m.height as f64 - 0.5, m.width as f64 - 0.5);
-        let corner_azimuths = [(-0.5, -0.5), (-0.5, w), (h, w), (h, -0.5)].map(|(r, c)| {
-            let q = m.inverse_affine(r, c);
-            q.y.atan2(q.x)
-        });
-        let azimuths: Vec<f64> = (0..ERROR_AZIMUTHS)
-            .map(|k| TAU * k as f64 / ERROR_AZIMUTHS as f64)
-            .chain(corner_azimuths)
-            .collect();
-        let error = (1..=ERROR_RADII)
-            .filter_map(|i| {
-                let rho = corner * i as f64 / ERROR_RADII as f64;
-                azimuths
-                    .iter()
-                    .map(|phi| m.affine(rho * phi.cos(), rho * phi.sin()))
-                    .filter(|&p| inside(m, p))
-                    .filter_map(|p| {
-                        let ray = m.cam2world(p.x, p.y);
-                        let e = exact.world2cam(ray)?.distance(m.world2cam(ray));
-                        e.is_finite().then_some(e)
-                    })
-                    .reduce(f64::max)
-                    .map(|e| (rho, e))
-            })
-            .collect();
-        PlotData {
-            curve,
-            error,
-            inscribed: inscribed_radius(m),
-            corner,
-        }
-    }
-}
 
 /// The off-axis angle of the lens at `rho`, in degrees.
 fn angle_at(m: &OcamModel, rho: f64) -> f64 {
@@ -136,7 +47,7 @@ fn elide_left(s: &str, max_chars: usize) -> String {
 /// Draws the plot of `report` (calibration `file`) into an RGB8 buffer of WIDTH x HEIGHT.
 pub fn render(report: &Report, file: &str) -> anyhow::Result<ImageBuf> {
     let m = &report.model;
-    let data = PlotData::new(m);
+    let data = LensProfile::new(m);
     let mut rgb = vec![0u8; WIDTH as usize * HEIGHT as usize * 3];
     {
         let root = font::Canvas::new(&mut rgb, (WIDTH, HEIGHT)).into_drawing_area();
@@ -326,26 +237,6 @@ pub fn write(report: &Report, file: &str, path: &Path) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn inscribed_and_corner_radii_of_the_sample() {
-        let m = omniwarp::assets::sample_model();
-        let d = PlotData::new(&m);
-        // The sample's centre is near the middle of a 1600 x 1600 image with a near-identity
-        // affine: the nearest edge is ~800 px away, the farthest corner ~1130 px.
-        assert!((750.0..850.0).contains(&d.inscribed), "{}", d.inscribed);
-        assert!((1080.0..1180.0).contains(&d.corner), "{}", d.corner);
-        assert!(d.error.len() == ERROR_RADII, "{} radii", d.error.len());
-        let worst = d.error.iter().map(|p| p.1).fold(0.0, f64::max);
-        // The same error as the round trip over every pixel centre, up to the sampling; the
-        // plot also reaches the pixel area's corners, half a pixel beyond the outermost
-        // centres, where the invpol error still grows (by ~5% on the sample).
-        let reported = m.invpol_error().max_px;
-        assert!(
-            worst <= reported * 1.1 && worst >= reported * 0.5,
-            "sampled worst {worst:e} px, every-pixel worst {reported:e} px"
-        );
-    }
 
     #[test]
     fn elides_long_paths_from_the_left() {
