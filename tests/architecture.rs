@@ -180,10 +180,7 @@ fn no_cycle_between_the_library_modules() {
                     continue;
                 };
                 if to != from {
-                    let at = format!(
-                        "{}:{line_no}",
-                        f.strip_prefix(root).unwrap_or(f).display()
-                    );
+                    let at = format!("{}:{line_no}", f.strip_prefix(root).unwrap_or(f).display());
                     edges.entry((from.clone(), to)).or_default().push(at);
                 }
             }
