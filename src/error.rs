@@ -26,6 +26,16 @@ pub enum Error {
         /// What was expected and what was found.
         msg: String,
     },
+    /// A rig file (TOML) could not be read or is malformed.
+    #[error("{}: {}{msg}", path.display(), line.map(|l| format!("line {l}: ")).unwrap_or_default())]
+    RigFile {
+        /// The file (or the name given for text parsed from a string).
+        path: PathBuf,
+        /// The 1-based line, when the problem is on one line.
+        line: Option<usize>,
+        /// What was expected and what was found.
+        msg: String,
+    },
     /// A data file (image, LUT) could not be read or is malformed.
     #[error("{}: {msg}", path.display())]
     BadFile {

@@ -1,10 +1,13 @@
-//! File formats: calibration files, images, `.npy` LUTs.
+//! File formats: calibration files, images, `.npy` LUTs, rig files (TOML), pose paths (CSV).
+//! The text formats are read through one [`read_text`] (a size limit, UTF-8 checked).
 
 pub mod image;
 mod jpeg;
 pub mod npy;
 pub mod ocamcalib;
 pub mod outputs;
+pub mod pose_csv;
+pub mod rig_toml;
 
 use std::path::Path;
 
@@ -20,4 +23,139 @@ pub(crate) fn atomic_write(
     let mut staged = outputs::Staged::new();
     staged.add_with(path, write)?;
     staged.commit()
+}
+
+/// Why [`read_text`] gave no text.
+#[derive(Debug)]
+pub(crate) enum TextFileError {
+    /// The file could not be opened or read.
+    Io(std::io::Error),
+    /// Not a regular file (a folder, a device).
+    NotAFile,
+    /// Larger than the limit.
+    TooLarge {
+        /// The file's size.
+        bytes: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// Not UTF-8: the offset of the first invalid byte.
+    NotUtf8(usize),
+}
+
+impl TextFileError {
+    /// The message, naming the format as `what` ("calibration file").
+    pub(crate) fn message(&self, what: &str) -> String {
+        match self {
+            TextFileError::Io(e) => format!("cannot read: {e}"),
+            TextFileError::NotAFile => "not a regular file".into(),
+            TextFileError::TooLarge { bytes, limit } => {
+                format!("{bytes} bytes is too large for a {what} (limit {limit})")
+            }
+            TextFileError::NotUtf8(at) => format!("not a text file (invalid UTF-8 at byte {at})"),
+        }
+    }
+}
+
+/// The text of the regular file `path`: at most `limit` bytes (checked before reading, and
+/// while reading, for a file that grows), UTF-8 (a byte order mark is left to the parser).
+pub(crate) fn read_text(path: &Path, limit: u64) -> std::result::Result<String, TextFileError> {
+    use std::io::Read as _;
+    let meta = std::fs::metadata(path).map_err(TextFileError::Io)?;
+    if !meta.is_file() {
+        return Err(TextFileError::NotAFile);
+    }
+    if meta.len() > limit {
+        return Err(TextFileError::TooLarge {
+            bytes: meta.len(),
+            limit,
+        });
+    }
+    let file = std::fs::File::open(path).map_err(TextFileError::Io)?;
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(limit.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(TextFileError::Io)?;
+    if bytes.len() as u64 > limit {
+        return Err(TextFileError::TooLarge {
+            bytes: bytes.len() as u64,
+            limit,
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| TextFileError::NotUtf8(e.utf8_error().valid_up_to()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::Error;
+
+    fn scratch(name: &str, bytes: &[u8]) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("omniwarp-io-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&dir);
+        let path = dir.join(name);
+        let _ = std::fs::write(&path, bytes);
+        path
+    }
+
+    #[test]
+    fn read_text_checks_size_kind_and_utf8() {
+        let path = scratch("limit.txt", b"0123456789");
+        assert!(matches!(read_text(&path, 10), Ok(t) if t == "0123456789"));
+        assert!(matches!(
+            read_text(&path, 9),
+            Err(TextFileError::TooLarge {
+                bytes: 10,
+                limit: 9
+            })
+        ));
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        assert!(matches!(read_text(&dir, 10), Err(TextFileError::NotAFile)));
+        let bad = scratch("bad.txt", b"ok\xff");
+        assert!(matches!(
+            read_text(&bad, 10),
+            Err(TextFileError::NotUtf8(2))
+        ));
+        let missing = dir.join("missing.txt");
+        assert!(matches!(read_text(&missing, 10), Err(TextFileError::Io(_))));
+    }
+
+    /// The pose CSV and rig readers go through `read_text` and keep file and line as fields.
+    #[test]
+    fn pose_and_rig_errors_name_file_and_line() {
+        let bad = scratch("path.csv", b"t,yaw,pitch,roll\n0,\xff,0,0\n");
+        match pose_csv::read(&bad) {
+            Err(Error::PosePath {
+                path,
+                line: None,
+                msg,
+            }) => {
+                assert_eq!(path, bad);
+                assert!(msg.contains("invalid UTF-8 at byte 19"), "{msg}");
+            }
+            other => panic!("{other:?}"),
+        }
+        match pose_csv::parse_str("t,yaw,pitch,roll\n0,0,0\n", "p.csv") {
+            Err(e @ Error::PosePath { line: Some(2), .. }) => {
+                assert_eq!(
+                    e.to_string(),
+                    "p.csv:2: 3 fields, expected 4 (t,yaw,pitch,roll)"
+                )
+            }
+            other => panic!("{other:?}"),
+        }
+        let rig = scratch("rig.toml", b"[[camera]]\nname = \"a\"\ncolour = 1\n\xfe");
+        match rig_toml::read(&rig) {
+            Err(Error::RigFile {
+                line: None, msg, ..
+            }) => assert!(msg.contains("UTF-8"), "{msg}"),
+            other => panic!("{other:?}"),
+        }
+        match rig_toml::parse_str("[[camera]]\nname = \"a\"\ncolour = 1\n", "rig.toml", ".") {
+            Err(e @ Error::RigFile { line: Some(3), .. }) => {
+                assert!(e.to_string().starts_with("rig.toml: line 3: "), "{e}")
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 }

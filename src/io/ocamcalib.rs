@@ -23,23 +23,8 @@ pub fn read(path: impl AsRef<Path>) -> Result<OcamModel> {
         line: None,
         msg,
     };
-    let meta = std::fs::metadata(path).map_err(|e| calib_err(format!("cannot read: {e}")))?;
-    if !meta.is_file() {
-        return Err(calib_err("not a regular file".into()));
-    }
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(calib_err(format!(
-            "{} bytes is too large for a calibration file (limit {MAX_FILE_BYTES})",
-            meta.len()
-        )));
-    }
-    let bytes = std::fs::read(path).map_err(|e| calib_err(format!("cannot read: {e}")))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        calib_err(format!(
-            "not a text file (invalid UTF-8 at byte {})",
-            e.utf8_error().valid_up_to()
-        ))
-    })?;
+    let text = super::read_text(path, MAX_FILE_BYTES)
+        .map_err(|e| calib_err(e.message("calibration file")))?;
     parse_str(&text, path)
 }
 

@@ -30,13 +30,13 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::lie::{SE3, SO3};
-use crate::view::{ocam_from_flu, rotation_from_rotvec, rotation_from_ypr};
+use crate::view::rotation_from_ypr;
 
 /// One keyframe: a time (seconds) and the value there.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -63,13 +63,6 @@ enum Kind {
 pub struct PosePath {
     kind: Kind,
 }
-
-/// The CSV column sets, as their header lines.
-const HEADER_YPR: &str = "t,yaw,pitch,roll";
-/// Rotation vector keyframes.
-const HEADER_ROTVEC: &str = "t,rx,ry,rz";
-/// SE3 keyframes.
-const HEADER_SE3: &str = "t,rx,ry,rz,tx,ty,tz";
 
 fn check_times<T>(keys: &[Keyframe<T>]) -> std::result::Result<(), String> {
     if keys.is_empty() {
@@ -161,122 +154,15 @@ impl PosePath {
         }
     }
 
-    /// Reads a keyframes CSV (format in the module docs).
+    /// Reads a keyframes CSV (format in the module docs; [`crate::io::pose_csv::read`]).
     pub fn read_csv(path: impl AsRef<Path>) -> Result<Self> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|error| Error::Io {
-            path: path.to_path_buf(),
-            error,
-        })?;
-        Self::parse_csv(&text, path)
+        crate::io::pose_csv::read(path)
     }
 
-    /// Parses a keyframes CSV; `path` names the source in errors (`file:line: ...`).
+    /// Parses a keyframes CSV; `path` names the source in errors (`file:line: ...`)
+    /// ([`crate::io::pose_csv::parse_str`]).
     pub fn parse_csv(text: &str, path: impl AsRef<Path>) -> Result<Self> {
-        // A UTF-8 byte order mark (spreadsheets write one) is not part of the header.
-        let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-        let path: PathBuf = path.as_ref().to_path_buf();
-        let err = |line: Option<usize>, msg: String| Error::PosePath {
-            path: path.clone(),
-            line,
-            msg,
-        };
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let (hline, header) = lines
-            .next()
-            .ok_or_else(|| err(None, "empty: expected a header line and keyframes".into()))?;
-        let header: String = header
-            .split(',')
-            .map(str::trim)
-            .collect::<Vec<_>>()
-            .join(",");
-        let columns = match header.to_ascii_lowercase().as_str() {
-            HEADER_YPR | HEADER_ROTVEC => 4,
-            HEADER_SE3 => 7,
-            _ => {
-                return Err(err(
-                    Some(hline),
-                    format!(
-                        "header {header:?}: expected {HEADER_YPR:?} (degrees), {HEADER_ROTVEC:?} \
-                         (rotation vector, radians) or {HEADER_SE3:?} (SE3 pose)"
-                    ),
-                ))
-            }
-        };
-        let ypr = header.eq_ignore_ascii_case(HEADER_YPR);
-        let mut rows: Vec<(usize, Vec<f64>)> = Vec::new();
-        for (n, line) in lines {
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            if fields.len() != columns {
-                return Err(err(
-                    Some(n),
-                    format!("{} fields, expected {columns} ({header})", fields.len()),
-                ));
-            }
-            let mut vals = Vec::with_capacity(columns);
-            for (f, name) in fields.iter().zip(header.split(',')) {
-                match f.parse::<f64>() {
-                    Ok(v) if v.is_finite() => vals.push(v),
-                    _ => {
-                        return Err(err(
-                            Some(n),
-                            format!("{name} = {f:?} is not a finite number"),
-                        ))
-                    }
-                }
-            }
-            if let Some(&(pn, ref prev)) = rows.last() {
-                if vals[0] <= prev[0] {
-                    return Err(err(
-                        Some(n),
-                        format!(
-                            "time {} s is not after line {pn}'s {} s (times must strictly \
-                             increase)",
-                            vals[0], prev[0]
-                        ),
-                    ));
-                }
-            }
-            rows.push((n, vals));
-        }
-        if rows.is_empty() {
-            return Err(err(Some(hline), "a header but no keyframes".into()));
-        }
-        let flu = ocam_from_flu();
-        let kind = match columns {
-            4 => Kind::Rotations(
-                rows.iter()
-                    .map(|(_, v)| Keyframe {
-                        t: v[0],
-                        value: if ypr {
-                            rotation_from_ypr(
-                                v[1].to_radians(),
-                                v[2].to_radians(),
-                                v[3].to_radians(),
-                            )
-                        } else {
-                            rotation_from_rotvec(DVec3::new(v[1], v[2], v[3]))
-                        },
-                    })
-                    .collect(),
-            ),
-            _ => Kind::Poses(
-                rows.iter()
-                    .map(|(_, v)| Keyframe {
-                        t: v[0],
-                        value: SE3::new(
-                            rotation_from_rotvec(DVec3::new(v[1], v[2], v[3])),
-                            flu.act(DVec3::new(v[4], v[5], v[6])),
-                        ),
-                    })
-                    .collect(),
-            ),
-        };
-        Ok(PosePath { kind })
+        crate::io::pose_csv::parse_str(text, path)
     }
 
     /// The pose at `t` seconds (virtual -> fisheye motion; zero translation for orientation

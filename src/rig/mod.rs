@@ -24,7 +24,8 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-pub mod file;
+/// The rig file format (moved to [`crate::io::rig_toml`]).
+pub use crate::io::rig_toml as file;
 
 use glam::{DVec2, DVec3};
 

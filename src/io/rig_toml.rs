@@ -186,12 +186,23 @@ struct BlendToml {
     angle_power: Option<f64>,
 }
 
-/// Reads a rig file; calibration paths are relative to its folder.
+/// Largest rig file read, in bytes (a rig of dozens of cameras is a few KiB).
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
+
+/// Reads a rig file (at most [`MAX_FILE_BYTES`], UTF-8); calibration paths are relative to its folder.
 pub fn read(path: impl AsRef<Path>) -> Result<Rig> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|error| Error::Io {
-        path: path.to_path_buf(),
-        error,
+    let text = super::read_text(path, MAX_FILE_BYTES).map_err(|e| match e {
+        // As before: the OS error names the file once.
+        super::TextFileError::Io(error) => Error::Io {
+            path: path.to_path_buf(),
+            error,
+        },
+        other => Error::RigFile {
+            path: path.to_path_buf(),
+            line: None,
+            msg: other.message("rig file"),
+        },
     })?;
     let base = path.parent().unwrap_or(Path::new("."));
     parse_str(&text, path, base)
@@ -208,16 +219,15 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>, base: impl AsRef<Path>) -
     // A UTF-8 byte order mark is not TOML.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let source = source.as_ref();
-    let bad = |msg: String| Error::BadFile {
+    let bad = |msg: String| Error::RigFile {
         path: source.to_path_buf(),
+        line: None,
         msg,
     };
-    let doc: RigToml = toml::from_str(text).map_err(|e| {
-        let at = e
-            .span()
-            .map(|s| format!("line {}: ", line_of(text, s.start)))
-            .unwrap_or_default();
-        bad(format!("{at}{}", e.message().trim()))
+    let doc: RigToml = toml::from_str(text).map_err(|e| Error::RigFile {
+        path: source.to_path_buf(),
+        line: e.span().map(|s| line_of(text, s.start)),
+        msg: e.message().trim().to_string(),
     })?;
     if doc.camera.is_empty() {
         return Err(bad("no [[camera]] entries".into()));
