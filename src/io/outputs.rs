@@ -157,6 +157,32 @@ impl Drop for Staged {
     }
 }
 
+/// The file of a named view: `out.png` + `left` -> `out_left.png`; `path` itself without a
+/// name (the naming rule of every multi-view output: faces, masks).
+///
+/// ```
+/// use std::path::Path;
+/// use omniwarp::io::outputs::suffixed;
+/// assert_eq!(suffixed(Path::new("a/out.png"), Some("left")), Path::new("a/out_left.png"));
+/// assert_eq!(suffixed(Path::new("out.png"), None), Path::new("out.png"));
+/// ```
+pub fn suffixed(path: &Path, name: Option<&str>) -> PathBuf {
+    match name {
+        None => path.to_path_buf(),
+        Some(n) => {
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let ext = path
+                .extension()
+                .map(|e| format!(".{}", e.to_string_lossy()))
+                .unwrap_or_default();
+            path.with_file_name(format!("{stem}_{n}{ext}"))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -194,31 +220,5 @@ mod tests {
         s.commit().unwrap();
         assert_eq!(std::fs::read(dir.join("b.txt")).unwrap(), b"b");
         std::fs::remove_dir_all(&dir).unwrap();
-    }
-}
-
-/// The file of a named view: `out.png` + `left` -> `out_left.png`; `path` itself without a
-/// name (the naming rule of every multi-view output: faces, masks).
-///
-/// ```
-/// use std::path::Path;
-/// use omniwarp::io::outputs::suffixed;
-/// assert_eq!(suffixed(Path::new("a/out.png"), Some("left")), Path::new("a/out_left.png"));
-/// assert_eq!(suffixed(Path::new("out.png"), None), Path::new("out.png"));
-/// ```
-pub fn suffixed(path: &Path, name: Option<&str>) -> PathBuf {
-    match name {
-        None => path.to_path_buf(),
-        Some(n) => {
-            let stem = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            let ext = path
-                .extension()
-                .map(|e| format!(".{}", e.to_string_lossy()))
-                .unwrap_or_default();
-            path.with_file_name(format!("{stem}_{n}{ext}"))
-        }
     }
 }

@@ -273,7 +273,8 @@ impl ViewSpec {
         ] {
             check_number(flag, Some(v), |_| true, "")?;
         }
-        let lists: [(&str, Option<&[f64]>, &[usize]); 4] = [
+        type List<'a> = (&'a str, Option<&'a [f64]>, &'a [usize]);
+        let lists: [List; 4] = [
             ("--k", self.k.as_deref(), &[4, 5]),
             ("--rotvec", self.rotvec.as_ref().map(|v| &v[..]), &[3]),
             ("--lon", self.lon.as_ref().map(|v| &v[..]), &[2]),
