@@ -13,7 +13,7 @@ use omniwarp::Engine;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/synthetic_rig");
-    let rig = omniwarp::rig::read(dir.join("rig.toml"))?;
+    let rig = omniwarp::io::rig_toml::read(dir.join("rig.toml"))?;
     // The images in the rig file's camera order.
     let images = rig
         .cameras

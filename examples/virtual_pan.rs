@@ -9,7 +9,7 @@
 
 use std::time::Instant;
 
-use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, PosePath};
+use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig};
 use omniwarp::{Engine, Pinhole, Projection, View};
 
 /// Frames rendered, at FPS frames per second of path time.
@@ -39,7 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         width,
         height,
     )?;
-    let path = PosePath::parse_csv(PATH_CSV, "<virtual_pan path>")?;
+    let path = omniwarp::io::pose_csv::parse_str(PATH_CSV, "<virtual_pan path>")?;
     let mut config = FrameLoopConfig::new(&model, &view, photo.format);
     config.projection = Projection::Exact;
     let mut frames = FrameLoop::new(&backend, &config)?;

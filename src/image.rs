@@ -280,10 +280,10 @@ fn fill_from(vals: &[f64], text: &str) -> Result<[f64; 4]> {
 
 fn de_fill<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<[f64; 4], D::Error> {
     use serde::de::Error as _;
-    let vals = crate::view::spec::de::numbers(d)?;
+    let vals = crate::de::numbers(d)?;
     match vals {
-        crate::view::spec::de::Numbers::Text(t) => parse_fill(&t).map_err(D::Error::custom),
-        crate::view::spec::de::Numbers::List(v) => {
+        crate::de::Numbers::Text(t) => parse_fill(&t).map_err(D::Error::custom),
+        crate::de::Numbers::List(v) => {
             let text = v
                 .iter()
                 .map(|x| x.to_string())

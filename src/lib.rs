@@ -21,8 +21,8 @@
 pub mod assets;
 pub mod camera;
 pub mod engine;
+pub(crate) mod de;
 pub mod error;
-pub mod fit;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod image;
@@ -44,4 +44,5 @@ pub use error::{Error, GpuErrorKind, Result};
 pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions, Size};
 pub use lie::{Sim3, SE3, SO3};
 pub use rig::{OutputSurface, Rig, RigCamera};
+pub use view::fit;
 pub use view::{NamedView, Projection, View, ViewKind, ViewName, ViewSpec};

@@ -155,7 +155,7 @@ proptest! {
     #[test]
     fn pose_csvs(bytes in prop_oneof![input(POSES), input(POSES_SE3)]) {
         let text = String::from_utf8_lossy(&bytes);
-        if let Ok(path) = timed("pose csv", || omniwarp::realtime::PosePath::parse_csv(&text, "fuzz.csv")) {
+        if let Ok(path) = timed("pose csv", || omniwarp::io::pose_csv::parse_str(&text, "fuzz.csv")) {
             // A path that parsed can be sampled anywhere.
             let r = path.rotation_at(0.7).matrix();
             prop_assert!(r.to_cols_array().iter().all(|v| v.is_finite()));
@@ -166,7 +166,7 @@ proptest! {
     fn rig_files(bytes in input(RIG)) {
         let text = String::from_utf8_lossy(&bytes);
         let base = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("assets/synthetic_rig");
-        if let Err(e) = timed("rig toml", || omniwarp::rig::file::parse_str(&text, "fuzz.toml", &base)) {
+        if let Err(e) = timed("rig toml", || omniwarp::io::rig_toml::parse_str(&text, "fuzz.toml", &base)) {
             prop_assert!(e.to_string().contains("fuzz.toml") || e.to_string().contains(".txt"), "{}", e);
         }
     }

@@ -27,7 +27,7 @@ t, yaw, pitch, roll
 
 #[test]
 fn ypr_keyframes_are_returned_exactly() -> TestResult {
-    let path = PosePath::parse_csv(YPR_CSV, "pan.csv")?;
+    let path = omniwarp::io::pose_csv::parse_str(YPR_CSV, "pan.csv")?;
     assert_eq!(path.keyframe_count(), 3);
     assert_eq!(path.time_range(), Some((0.0, 2.0)));
     for (t, y, p, r) in [
@@ -44,7 +44,7 @@ fn ypr_keyframes_are_returned_exactly() -> TestResult {
 
 #[test]
 fn rotvec_and_se3_keyframes_are_returned_exactly() -> TestResult {
-    let rv = PosePath::parse_csv("t,rx,ry,rz\n1,0.1,0.2,-0.3\n3,0,1.5,0\n", "rv.csv")?;
+    let rv = omniwarp::io::pose_csv::parse_str("t,rx,ry,rz\n1,0.1,0.2,-0.3\n3,0,1.5,0\n", "rv.csv")?;
     assert_eq!(
         rv.rotation_at(1.0),
         rotation_from_rotvec(DVec3::new(0.1, 0.2, -0.3))
@@ -53,7 +53,7 @@ fn rotvec_and_se3_keyframes_are_returned_exactly() -> TestResult {
         rv.rotation_at(3.0),
         rotation_from_rotvec(DVec3::new(0.0, 1.5, 0.0))
     );
-    let se3 = PosePath::parse_csv(
+    let se3 = omniwarp::io::pose_csv::parse_str(
         "t,rx,ry,rz,tx,ty,tz\n0,0,0,0.5,1,2,3\n4,0.3,0,0,-1,0,0.5\n",
         "se3.csv",
     )?;
@@ -73,7 +73,7 @@ fn rotvec_and_se3_keyframes_are_returned_exactly() -> TestResult {
 
 #[test]
 fn midpoints_lie_on_the_geodesic() -> TestResult {
-    let path = PosePath::parse_csv(YPR_CSV, "pan.csv")?;
+    let path = omniwarp::io::pose_csv::parse_str(YPR_CSV, "pan.csv")?;
     let (a, b) = (path.rotation_at(0.5), path.rotation_at(2.0));
     let whole = a.angle_to(&b);
     assert!(whole > 0.5, "a real turn: {whole}");
@@ -120,7 +120,7 @@ fn midpoints_lie_on_the_geodesic() -> TestResult {
 
 #[test]
 fn outside_the_keyframes_the_path_holds_the_ends() -> TestResult {
-    let path = PosePath::parse_csv(YPR_CSV, "pan.csv")?;
+    let path = omniwarp::io::pose_csv::parse_str(YPR_CSV, "pan.csv")?;
     assert_eq!(path.rotation_at(-3.0), path.rotation_at(0.0));
     assert_eq!(path.rotation_at(100.0), path.rotation_at(2.0));
     assert_eq!(path.rotation_at(f64::NAN), path.rotation_at(0.0));
@@ -176,7 +176,7 @@ fn bad_csvs_are_rejected_with_file_and_line() -> TestResult {
         ),
     ];
     for (text, want) in cases {
-        match PosePath::parse_csv(text, "bad.csv") {
+        match omniwarp::io::pose_csv::parse_str(text, "bad.csv") {
             Ok(p) => panic!("{text:?} was accepted: {p:?}"),
             Err(e) => assert!(
                 e.to_string().starts_with(want),
@@ -184,7 +184,7 @@ fn bad_csvs_are_rejected_with_file_and_line() -> TestResult {
             ),
         }
     }
-    let e = PosePath::read_csv("/nonexistent/path.csv")
+    let e = omniwarp::io::pose_csv::read("/nonexistent/path.csv")
         .unwrap_err()
         .to_string();
     assert!(e.contains("/nonexistent/path.csv"), "{e}");

@@ -395,7 +395,7 @@ fn bundled_dir() -> std::path::PathBuf {
 #[test]
 fn the_bundled_rig_has_the_synthetic_poses_and_reproduces_its_ground() -> TestResult {
     let dir = bundled_dir();
-    let rig = omniwarp::rig::read(dir.join("rig.toml"))?;
+    let rig = omniwarp::io::rig_toml::read(dir.join("rig.toml"))?;
     assert_eq!(rig.cameras.len(), rig_scene::CAMERAS.len());
     for (cam, spec) in rig.cameras.iter().zip(&rig_scene::CAMERAS) {
         assert_eq!(cam.name, spec.name);
@@ -446,7 +446,7 @@ ypr_deg = [0.0, 35.0, 0.0]
 #[test]
 fn rig_file_errors_name_the_file_and_the_key() -> TestResult {
     let dir = bundled_dir();
-    let parse = |text: &str| omniwarp::rig::parse_str(text, "my_rig.toml", &dir);
+    let parse = |text: &str| omniwarp::io::rig_toml::parse_str(text, "my_rig.toml", &dir);
     let rig = parse(GOOD_CAMERA)?;
     assert_eq!(rig.cameras.len(), 1);
     let cases: [(&str, String, &[&str]); 10] = [
@@ -539,7 +539,7 @@ fn the_readme_rig_file_parses() -> TestResult {
     let text = block
         .replace("front.txt", "fisheye.txt")
         .replace("rear.txt", "fisheye.txt");
-    let rig = omniwarp::rig::parse_str(&text, "README.md", bundled_dir())?;
+    let rig = omniwarp::io::rig_toml::parse_str(&text, "README.md", bundled_dir())?;
     assert_eq!(rig.cameras.len(), 2);
     let rear = rig.cameras[1].pose;
     let centre = rear.camera_centre_in_vehicle();

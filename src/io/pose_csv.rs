@@ -1,5 +1,5 @@
 //! The pose path CSV (keyframes of the virtual camera's orientation or pose); the format is
-//! described in [`crate::realtime::path`]. Every error is an [`Error::PosePath`] naming the
+//! described in [`crate::view::path`]. Every error is an [`Error::PosePath`] naming the
 //! file and, where the problem is on one line, the line.
 
 use std::path::{Path, PathBuf};
@@ -8,7 +8,7 @@ use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::lie::SE3;
-use crate::realtime::path::{Keyframe, PosePath};
+use crate::view::path::{Keyframe, PosePath};
 use crate::view::{ocam_from_flu, rotation_from_rotvec, rotation_from_ypr};
 
 /// Largest pose path file read, in bytes (a keyframe is a line of tens of bytes).

@@ -3,7 +3,8 @@
 //! where the virtual camera looks at each frame time.
 
 pub mod frame_loop;
-pub mod path;
+/// Pose paths (moved to [`crate::view::path`]).
+pub use crate::view::path;
 
 pub use frame_loop::{Extrinsics, FrameLoop, FrameLoopConfig, FrameOutput, LoopMode, MAX_DEPTH};
 pub use path::{frame_time, Keyframe, PosePath};

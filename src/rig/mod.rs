@@ -24,9 +24,6 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-/// The rig file format (moved to [`crate::io::rig_toml`]).
-pub use crate::io::rig_toml as file;
-
 use glam::{DVec2, DVec3};
 
 use crate::camera::ocam::ExactInverse;
@@ -36,7 +33,6 @@ use crate::image::{check_size, quantize, ImageBuf, RemapLut, SampleOptions, NO_S
 use crate::lie::CameraPose;
 use crate::view::Projection;
 
-pub use file::{parse_str, read};
 
 /// One camera of a rig.
 #[derive(Debug, Clone)]

@@ -6,6 +6,8 @@
 //! ((x, y, z)_ocam = (y, x, -z)_cv) and rotate it by [`View::rotation`] into the fisheye frame.
 //! The panoramic view is the toolbox's polar unwrap around the distortion centre (no ray).
 
+pub mod fit;
+pub mod path;
 pub mod spec;
 
 use glam::{DMat3, DVec2, DVec3};

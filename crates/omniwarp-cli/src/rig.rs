@@ -181,7 +181,7 @@ impl RigArgs {
 }
 
 pub fn run(a: RigArgs) -> anyhow::Result<()> {
-    let rig = omniwarp::rig::read(&a.rig)?;
+    let rig = omniwarp::io::rig_toml::read(&a.rig)?;
     if a.images.len() != rig.cameras.len() {
         let names: Vec<_> = rig.cameras.iter().map(|c| c.name.as_str()).collect();
         return Err(usage(format!(

@@ -165,7 +165,7 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
         return Err(UsageError(format!("--depth {}: must be 1 to {MAX_DEPTH}", a.depth)).into());
     }
     let path = match (&a.path, a.pan_rate) {
-        (Some(p), _) => Some(PosePath::read_csv(p)?),
+        (Some(p), _) => Some(omniwarp::io::pose_csv::read(p)?),
         (None, Some(rate)) => {
             Some(PosePath::pan_rate(rate).map_err(|e| UsageError(e.to_string()))?)
         }

@@ -59,7 +59,7 @@ fn rig_writes_the_libraries_birdseye_and_surround() -> TestResult {
     let o = run(&be_args)?;
     assert!(o.status.success(), "{}", stderr(&o));
     // The same as the library with the file's [birdseye].
-    let rig = omniwarp::rig::read(&rig_file)?;
+    let rig = omniwarp::io::rig_toml::read(&rig_file)?;
     let srcs = imgs
         .iter()
         .map(omniwarp::io::image::read)

@@ -294,13 +294,13 @@ fn rig_matrices_of_the_wrong_shape_are_refused() -> TestResult {
     )?;
     let base =
         PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")).join("assets/synthetic_rig");
-    assert!(omniwarp::rig::file::parse_str(&rig, "rig.toml", &base).is_ok());
+    assert!(omniwarp::io::rig_toml::parse_str(&rig, "rig.toml", &base).is_ok());
     let five = rig.replace(
         "  [0.0, 0.0, 0.0, 1.0],\n]",
         "  [0.0, 0.0, 0.0, 1.0],\n  [0.0, 0.0, 0.0, 0.0],\n]",
     );
     assert_ne!(five, rig, "the bundled rig has no 4x4 matrix to extend");
-    let err = omniwarp::rig::file::parse_str(&five, "rig.toml", &base)
+    let err = omniwarp::io::rig_toml::parse_str(&five, "rig.toml", &base)
         .expect_err("a 5x4 matrix")
         .to_string();
     assert!(err.contains("expected a 4x4 matrix, found 5 rows"), "{err}");
@@ -308,7 +308,7 @@ fn rig_matrices_of_the_wrong_shape_are_refused() -> TestResult {
         "  [0.0, 0.0, 0.0, 1.0],\n]",
         "  [0.0, 0.0, 0.0, 1.0, 7.0],\n]",
     );
-    let err = omniwarp::rig::file::parse_str(&wide, "rig.toml", &base)
+    let err = omniwarp::io::rig_toml::parse_str(&wide, "rig.toml", &base)
         .expect_err("a row of 5")
         .to_string();
     assert!(err.contains("4x4"), "{err}");
@@ -317,12 +317,12 @@ fn rig_matrices_of_the_wrong_shape_are_refused() -> TestResult {
         "translation = [2.3, 0.0, 0.9, 1.0]",
         1,
     );
-    let err = omniwarp::rig::file::parse_str(&long, "rig.toml", &base)
+    let err = omniwarp::io::rig_toml::parse_str(&long, "rig.toml", &base)
         .expect_err("4 translation values")
         .to_string();
     assert!(err.contains("expected 3 values, found 4"), "{err}");
     // A byte order mark is accepted.
-    assert!(omniwarp::rig::file::parse_str(&format!("\u{feff}{rig}"), "rig.toml", &base).is_ok());
+    assert!(omniwarp::io::rig_toml::parse_str(&format!("\u{feff}{rig}"), "rig.toml", &base).is_ok());
     Ok(())
 }
 
@@ -450,7 +450,7 @@ fn info_samples_huge_calibrations_and_says_so() -> TestResult {
 #[test]
 fn a_byte_order_mark_opens_every_text_input() -> TestResult {
     let csv = "\u{feff}t,yaw,pitch,roll\n0,0,0,0\n1,10,0,0\n";
-    let path = omniwarp::realtime::PosePath::parse_csv(csv, "bom.csv")?;
+    let path = omniwarp::io::pose_csv::parse_str(csv, "bom.csv")?;
     assert_eq!(path.keyframe_count(), 2);
     let r = run(
         &["cam2world", "--calib", s(&calib())],

@@ -407,7 +407,7 @@ fn a_keyframe_path_turns_the_view_frame_by_frame() -> TestResult {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let path = PosePath::read_csv(&csv)?;
+    let path = omniwarp::io::pose_csv::read(&csv)?;
     let view = View::pinhole(
         Pinhole::from_hfov(OUT.0, OUT.1, HFOV_DEG.to_radians())?,
         OUT.0,

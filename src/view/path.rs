@@ -23,20 +23,19 @@
 //! ```
 //! use omniwarp::realtime::PosePath;
 //! let csv = "t,yaw,pitch,roll\n0,30,0,0\n2,-30,10,0\n";
-//! let path = PosePath::parse_csv(csv, "pan.csv")?;
+//! let path = omniwarp::io::pose_csv::parse_str(csv, "pan.csv")?;
 //! let start = omniwarp::view::rotation_from_ypr(30f64.to_radians(), 0.0, 0.0);
 //! assert!(path.rotation_at(0.0).angle_to(&start) < 1e-12);
 //! assert!(path.rotation_at(-5.0).angle_to(&start) < 1e-12); // clamped
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-use std::path::Path;
 
 use glam::DVec3;
 
 use crate::error::{Error, Result};
 use crate::lie::{SE3, SO3};
-use crate::view::rotation_from_ypr;
+use super::rotation_from_ypr;
 
 /// One keyframe: a time (seconds) and the value there.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,17 +151,6 @@ impl PosePath {
                 value: rotation,
             }]),
         }
-    }
-
-    /// Reads a keyframes CSV (format in the module docs; [`crate::io::pose_csv::read`]).
-    pub fn read_csv(path: impl AsRef<Path>) -> Result<Self> {
-        crate::io::pose_csv::read(path)
-    }
-
-    /// Parses a keyframes CSV; `path` names the source in errors (`file:line: ...`)
-    /// ([`crate::io::pose_csv::parse_str`]).
-    pub fn parse_csv(text: &str, path: impl AsRef<Path>) -> Result<Self> {
-        crate::io::pose_csv::parse_str(text, path)
     }
 
     /// The pose at `t` seconds (virtual -> fisheye motion; zero translation for orientation
