@@ -44,16 +44,29 @@ pub(crate) trait Kernels {
     /// The rotated unit ray of every fisheye pixel.
     fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>>;
 
-    /// cam2world for a batch of pixels (row, col).
-    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>>;
+    /// cam2world for a batch of pixels (row, col); by default the model's f64 arithmetic (the
+    /// CPU engines: bit for bit the toolbox).
+    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+        Ok(pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect())
+    }
 
-    /// world2cam for a batch of rays.
+    /// world2cam for a batch of rays; by default in f64 (the toolbox's invpol projection, or
+    /// the exact inverse).
     fn world2cam(
         &self,
         model: &OcamModel,
         rays: &[DVec3],
         projection: Projection,
-    ) -> Result<Vec<Option<DVec2>>>;
+    ) -> Result<Vec<Option<DVec2>>> {
+        let exact = model.exact_inverse();
+        Ok(rays
+            .iter()
+            .map(|&r| match projection {
+                Projection::Invpol => Some(model.world2cam(r)),
+                Projection::Exact => exact.world2cam(r),
+            })
+            .collect())
+    }
 
     /// The map of a rig camera onto a surface.
     fn rig_map(
@@ -78,20 +91,4 @@ pub(crate) fn initial_output(
         Some(d) if opts.border == Border::Transparent => Ok(d.clone()),
         _ => ImageBuf::new(width, height, src.format),
     }
-}
-
-/// world2cam of every ray in f64 (the toolbox's invpol projection, or the exact inverse): the
-/// CPU engines' point op.
-pub(crate) fn world2cam_f64(
-    model: &OcamModel,
-    rays: &[DVec3],
-    projection: Projection,
-) -> Vec<Option<DVec2>> {
-    let exact = model.exact_inverse();
-    rays.iter()
-        .map(|&r| match projection {
-            Projection::Invpol => Some(model.world2cam(r)),
-            Projection::Exact => exact.world2cam(r),
-        })
-        .collect()
 }

@@ -25,7 +25,7 @@ mod simd8;
 mod texel;
 mod undistort;
 
-use glam::{DVec2, DVec3, Vec3};
+use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::camera::OcamModel;
@@ -94,19 +94,6 @@ impl Kernels for Native {
             }
         });
         Ok(out)
-    }
-
-    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
-        Ok(pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect())
-    }
-
-    fn world2cam(
-        &self,
-        model: &OcamModel,
-        rays: &[DVec3],
-        projection: Projection,
-    ) -> Result<Vec<Option<DVec2>>> {
-        Ok(crate::kernels::world2cam_f64(model, rays, projection))
     }
 
     fn rig_map(

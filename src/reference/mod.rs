@@ -93,19 +93,6 @@ impl Kernels for Reference {
             .collect())
     }
 
-    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
-        Ok(pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect())
-    }
-
-    fn world2cam(
-        &self,
-        model: &OcamModel,
-        rays: &[DVec3],
-        projection: Projection,
-    ) -> Result<Vec<Option<DVec2>>> {
-        Ok(crate::kernels::world2cam_f64(model, rays, projection))
-    }
-
     fn rig_map(
         &self,
         camera: &RigCamera,
