@@ -44,7 +44,6 @@ mod cache;
 mod conn;
 mod metrics;
 mod openapi;
-mod options;
 mod query;
 pub mod queue;
 mod routes;

@@ -1,11 +1,11 @@
 //! The query string of `/undistort` and `/lut`: the CLI's view and sampling options under the
-//! same names without the leading `--` (`?view=cylindrical&hfov=150&size=1280x480`), parsed by
-//! a copy of the clap definitions the CLI uses ([`crate::options`]), so both accept and refuse
-//! the same things.
+//! same names without the leading `--` (`?view=cylindrical&hfov=150&size=1280x480`),
+//! deserialized by serde into the library's own types ([`ViewSpec`], [`SampleOptions`]), which
+//! the CLI's flags also become, so both accept and refuse the same things.
 
-use clap::Parser;
-
-use crate::options::{FormatArg, SampleArgs, ViewArgs};
+use omniwarp::{SampleOptions, ViewSpec};
+use serde::de::DeserializeOwned;
+use serde::Deserialize;
 
 /// Query keys that choose the view (both routes).
 pub const VIEW_KEYS: [&str; 18] = [
@@ -13,8 +13,11 @@ pub const VIEW_KEYS: [&str; 18] = [
     "lon", "lat", "rmin", "rmax", "size", "method",
 ];
 
-/// Query keys that only `/undistort` takes.
-pub const SAMPLE_KEYS: [&str; 5] = ["interp", "border", "fill", "format", "allow_truncated"];
+/// Query keys of the sampling options (`/undistort` only).
+pub const SAMPLE_KEYS: [&str; 3] = ["interp", "border", "fill"];
+
+/// Query keys of the response (`/undistort` only).
+pub const OUTPUT_KEYS: [&str; 2] = ["format", "allow_truncated"];
 
 /// CLI options that the service refuses: they name files on the server or several outputs.
 const REFUSED: [(&str, &str); 3] = [
@@ -26,45 +29,63 @@ const REFUSED: [(&str, &str); 3] = [
     ),
 ];
 
-#[derive(Debug, Parser)]
-#[command(name = "query", no_binary_name = true, disable_help_flag = true)]
-struct UndistortQuery {
-    #[command(flatten)]
-    view: ViewArgs,
-    #[command(flatten)]
-    sample: SampleArgs,
-    #[arg(long, value_enum, default_value_t)]
-    format: FormatArg,
-    /// `allow_truncated=true`: decode a truncated or corrupt JPEG anyway, with a warning header.
-    #[arg(long, value_name = "BOOL", default_value_t = false, action = clap::ArgAction::Set)]
-    allow_truncated: bool,
+/// The response's image format (`format=`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Format {
+    /// Lossless, 8 or 16 bits, gray, RGB or RGBA.
+    #[default]
+    Png,
+    /// 8-bit gray or RGB only.
+    #[serde(alias = "jpg")]
+    Jpeg,
+    /// Lossless, 8 or 16 bits, gray, RGB or RGBA.
+    #[serde(alias = "tif")]
+    Tiff,
 }
 
-#[derive(Debug, Parser)]
-#[command(name = "query", no_binary_name = true, disable_help_flag = true)]
-struct LutQuery {
-    #[command(flatten)]
-    view: ViewArgs,
+impl Format {
+    /// The `image` crate's format.
+    pub fn image_format(self) -> image::ImageFormat {
+        match self {
+            Format::Png => image::ImageFormat::Png,
+            Format::Jpeg => image::ImageFormat::Jpeg,
+            Format::Tiff => image::ImageFormat::Tiff,
+        }
+    }
+}
+
+/// The response's options.
+#[derive(Debug, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct Output {
+    format: Format,
+    /// `allow_truncated=true`: decode a truncated or corrupt JPEG anyway, with a warning header.
+    allow_truncated: bool,
 }
 
 /// The options of an `/undistort` request.
 #[derive(Debug)]
 pub struct Undistort {
     /// The view.
-    pub view: ViewArgs,
+    pub view: ViewSpec,
     /// Sampling.
-    pub sample: SampleArgs,
+    pub sample: SampleOptions,
     /// The response's image format.
-    pub format: FormatArg,
+    pub format: Format,
     /// Decode a damaged JPEG anyway (`allow_truncated=true`).
     pub allow_truncated: bool,
 }
 
-/// Turns `key=value` pairs into `--key=value` arguments, refusing unknown and repeated keys
-/// (clap would take the last of a repeated one; a query that says two things is an error).
-fn to_args(pairs: &[(String, String)], allowed: &[&[&str]]) -> Result<Vec<String>, String> {
+/// The pairs with their keys spelled with `_` (`allow-truncated` is `allow_truncated`), after
+/// refusing unknown and repeated keys (a query that says two things is an error) and the CLI
+/// options that are not served.
+fn checked(
+    pairs: &[(String, String)],
+    allowed: &[&[&str]],
+) -> Result<Vec<(String, String)>, String> {
     let mut seen = std::collections::HashSet::new();
-    let mut args = Vec::with_capacity(pairs.len());
+    let mut out = Vec::with_capacity(pairs.len());
     for (k, v) in pairs {
         let key = k.replace('-', "_");
         if let Some((_, why)) = REFUSED.iter().find(|(r, _)| *r == key) {
@@ -81,30 +102,41 @@ fn to_args(pairs: &[(String, String)], allowed: &[&[&str]]) -> Result<Vec<String
         if !seen.insert(key.clone()) {
             return Err(format!("query parameter {k:?} is given more than once"));
         }
-        args.push(format!("--{}={v}", key.replace('_', "-")));
+        out.push((key, v.clone()));
     }
-    Ok(args)
+    Ok(out)
 }
 
-/// clap's message without its `error: ` prefix, usage and tips, and with the CLI's `--name`
-/// spelled as the query's `name`.
-fn clap_message(e: &clap::Error) -> String {
-    let text = e.to_string();
-    let mut lines = text
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.starts_with("Usage:") && !l.starts_with("For more"))
-        .filter(|l| !l.starts_with("tip:"));
-    let first = lines.next().unwrap_or("invalid query").to_string();
-    let mut msg = first.strip_prefix("error: ").unwrap_or(&first).to_string();
-    for l in lines {
-        msg.push(' ');
-        msg.push_str(l);
-    }
-    query_names(&msg)
+/// The pairs whose keys are in `keys`.
+fn only(pairs: &[(String, String)], keys: &[&str]) -> Vec<(String, String)> {
+    pairs
+        .iter()
+        .filter(|(k, _)| keys.contains(&k.as_str()))
+        .cloned()
+        .collect()
 }
 
-/// `--sf` -> `sf`, `--rmin/--rmax` -> `rmin/rmax` in messages shared with the CLI.
+/// Deserializes `T` from `pairs` (as a query string, by `serde_urlencoded`, as axum's
+/// `Query` does). serde's messages do not say which parameter was wrong: on an error each pair
+/// is tried alone, and the message names the first that fails by itself.
+fn parse<T: DeserializeOwned>(pairs: &[(String, String)]) -> Result<T, String> {
+    let from = |p: &[(String, String)]| -> Result<T, String> {
+        let text = serde_urlencoded::to_string(p).map_err(|e| e.to_string())?;
+        serde_urlencoded::from_str(&text).map_err(|e| e.to_string())
+    };
+    from(pairs).map_err(|all| {
+        pairs
+            .iter()
+            .find_map(|(k, v)| {
+                from(std::slice::from_ref(&(k.clone(), v.clone())))
+                    .err()
+                    .map(|e| format!("invalid value {v:?} for {k}: {e}"))
+            })
+            .unwrap_or(all)
+    })
+}
+
+/// The library's messages name the CLI's flags (`--sf`): in a query they are `sf`.
 pub fn query_names(msg: &str) -> String {
     let mut out = String::with_capacity(msg.len());
     let mut rest = msg;
@@ -120,28 +152,33 @@ pub fn query_names(msg: &str) -> String {
     out
 }
 
+fn view(pairs: &[(String, String)]) -> Result<ViewSpec, String> {
+    let spec: ViewSpec = parse(&only(pairs, &VIEW_KEYS))?;
+    // Checked here (a value out of range, options that do not go together) so that a bad
+    // query is a 400 before the camera is read.
+    spec.validate()
+        .map_err(|e| query_names(&omniwarp::error::clip(&e.to_string())))?;
+    Ok(spec)
+}
+
 /// Parses the query of `/undistort`.
 pub fn undistort(pairs: &[(String, String)]) -> Result<Undistort, String> {
-    let args = to_args(pairs, &[&VIEW_KEYS, &SAMPLE_KEYS])?;
-    let q = UndistortQuery::try_parse_from(args).map_err(|e| clap_message(&e))?;
-    // Checked here so that a bad fill is a 400 before any work is queued.
-    q.sample
-        .options()
-        .map_err(|e| query_names(&format!("{e:#}")))?;
+    let pairs = checked(pairs, &[&VIEW_KEYS, &SAMPLE_KEYS, &OUTPUT_KEYS])?;
+    let view = view(&pairs).map_err(|e| query_names(&e))?;
+    let sample: SampleOptions = parse(&only(&pairs, &SAMPLE_KEYS)).map_err(|e| query_names(&e))?;
+    let out: Output = parse(&only(&pairs, &OUTPUT_KEYS))?;
     Ok(Undistort {
-        view: q.view,
-        sample: q.sample,
-        format: q.format,
-        allow_truncated: q.allow_truncated,
+        view,
+        sample,
+        format: out.format,
+        allow_truncated: out.allow_truncated,
     })
 }
 
 /// Parses the query of `/lut`.
-pub fn lut(pairs: &[(String, String)]) -> Result<ViewArgs, String> {
-    let args = to_args(pairs, &[&VIEW_KEYS])?;
-    Ok(LutQuery::try_parse_from(args)
-        .map_err(|e| clap_message(&e))?
-        .view)
+pub fn lut(pairs: &[(String, String)]) -> Result<ViewSpec, String> {
+    let pairs = checked(pairs, &[&VIEW_KEYS])?;
+    view(&pairs).map_err(|e| query_names(&e))
 }
 
 #[cfg(test)]
@@ -164,7 +201,7 @@ mod tests {
             ("format", "jpeg"),
             ("yaw", "-10"),
         ]))?;
-        if q.format != FormatArg::Jpeg {
+        if q.format != Format::Jpeg {
             return Err(format!("format {:?}", q.format));
         }
         for (bad, want) in [
@@ -225,7 +262,7 @@ mod tests {
         fn random_queries_never_panic(
             q in proptest::collection::vec(
                 (proptest::sample::select(
-                    VIEW_KEYS.iter().chain(&SAMPLE_KEYS).copied()
+                    VIEW_KEYS.iter().chain(&SAMPLE_KEYS).chain(&OUTPUT_KEYS).copied()
                         .chain(["allow_truncated", "bogus", "mask_out"]).collect::<Vec<_>>()
                 ), value()),
                 0..6,
@@ -236,10 +273,9 @@ mod tests {
             let model = omniwarp::assets::sample_model();
             match undistort(&pairs) {
                 Ok(u) => {
-                    let _ = u.sample.options();
-                    if let Ok(views) = u.view.views(&model) {
-                        for (_, v) in views {
-                            proptest::prop_assert!(v.validate().is_ok());
+                    if let Ok(views) = u.view.resolve(&model) {
+                        for v in views {
+                            proptest::prop_assert!(v.view.validate().is_ok());
                         }
                     }
                 }

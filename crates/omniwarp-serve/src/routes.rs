@@ -21,10 +21,10 @@ use utoipa::ToSchema;
 use crate::cache::Key;
 use crate::conn::{drain, DRAIN_BYTES};
 use crate::metrics::Gauges;
-use crate::options::ViewArgs;
 use crate::queue::{Cancel, Refused, Slot};
 use crate::store::{valid_id, Camera, StoreError, MAX_ID_LEN};
 use crate::{query, AppState};
+use omniwarp::ViewSpec;
 
 /// Seconds a client is told to wait after a 503.
 const RETRY_AFTER_S: u32 = 1;
@@ -428,17 +428,17 @@ fn check_dimensions(
 
 /// Something that holds the view options of a query.
 trait HasView: Send + 'static {
-    fn view_args(&self) -> &ViewArgs;
+    fn view_spec(&self) -> &ViewSpec;
 }
 
-impl HasView for ViewArgs {
-    fn view_args(&self) -> &ViewArgs {
+impl HasView for ViewSpec {
+    fn view_spec(&self) -> &ViewSpec {
         self
     }
 }
 
 impl HasView for query::Undistort {
-    fn view_args(&self) -> &ViewArgs {
+    fn view_spec(&self) -> &ViewSpec {
         &self.view
     }
 }
@@ -449,11 +449,11 @@ async fn resolve_view<Q: HasView>(q: Q, camera: &Camera) -> ApiResult<(View, Q)>
     let model = camera.model.clone();
     blocking(move || {
         let views = q
-            .view_args()
-            .views(&model)
-            .map_err(|e| ApiError::bad(query::query_names(&format!("{e:#}"))))?;
+            .view_spec()
+            .resolve(&model)
+            .map_err(|e| ApiError::bad(query::query_names(&e.to_string())))?;
         match &views[..] {
-            [(None, v)] => Ok((*v, q)),
+            [one] if one.name.is_none() => Ok((one.view, q)),
             _ => Err(ApiError::bad("the query gives several views; ask for one")),
         }
     })
@@ -556,7 +556,7 @@ fn check_output(width: u32, height: u32, max: u64) -> ApiResult<()> {
 fn check_query_size(pairs: &[(String, String)], max: u64) -> ApiResult<()> {
     for (k, v) in pairs {
         if k == "size" {
-            if let Ok(size) = crate::options::parse_size(v) {
+            if let Ok(size) = v.parse::<omniwarp::Size>() {
                 check_output(size.width, size.height, max)?;
             }
         }
@@ -962,11 +962,8 @@ async fn undistort(
     let body = read_body(&headers, body, s.limits.max_body_bytes).await?;
     let format = upload_format(declared, &body)?;
     check_dimensions(&body, format, &camera.model, s.limits.max_pixels)?;
-    let opts = q
-        .sample
-        .options()
-        .map_err(|e| ApiError::bad(format!("{e:#}")))?;
-    let (out_format, projection) = (q.format, q.view.projection());
+    let opts = q.sample;
+    let (out_format, projection) = (q.format, q.view.method);
     let read = omniwarp::io::image::ReadOptions {
         allow_truncated: q.allow_truncated,
     };
@@ -1045,7 +1042,7 @@ async fn lut(
     let camera = load_camera(&s, &id).await?;
     let (view, view_args) = resolve_view(view_args, &camera).await?;
     check_output(view.width, view.height, s.limits.max_output_pixels)?;
-    let projection = view_args.projection();
+    let projection = view_args.method;
     let id2 = id.clone();
     let slot = admit(&s)?;
     let (bytes, hit) = run_job(&s, slot, move |s, c| -> ApiResult<(Vec<u8>, bool)> {
