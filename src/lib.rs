@@ -37,7 +37,7 @@ pub mod rig;
 pub(crate) mod sampling;
 pub mod view;
 
-pub use camera::{OcamModel, Pinhole};
+pub use camera::{OcamCoeffs, OcamModel, Pinhole};
 pub use engine::{batch, workloads};
 pub use engine::{Engine, EngineChoice, Strategy, Undistorter};
 pub use error::{Error, GpuErrorKind, Result};

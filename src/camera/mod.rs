@@ -7,6 +7,8 @@ pub mod pinhole;
 pub mod profile;
 
 pub use chebyshev::InvpolChebyshev;
-pub use ocam::{FieldOfView, InvpolFit, InvpolFitOptions, OcamModel, RoundTripError};
+pub use ocam::{
+    FieldOfView, InvpolFit, InvpolFitOptions, OcamCoeffs, OcamModel, RoundTripError,
+};
 pub use pinhole::Pinhole;
 pub use profile::{LensProfile, ProfileOptions};

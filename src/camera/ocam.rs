@@ -33,9 +33,12 @@ const NEWTON_MAX_ITER: usize = 100;
 /// Samples over the lens radius for the field of view and the invpol fit.
 const RADIAL_SAMPLES: usize = 4096;
 
-/// An OCamCalib camera model, as stored in `calib_results.txt`.
+/// The plain coefficients of an OCamCalib camera model, as stored in `calib_results.txt`.
+///
+/// Free to edit; [`OcamModel::new`] checks them ([`OcamCoeffs::validate`]) and gives the
+/// validated model every operation takes.
 #[derive(Debug, Clone, PartialEq)]
-pub struct OcamModel {
+pub struct OcamCoeffs {
     /// Direct polynomial (pixel -> ray) coefficients a0, a1, ... in ascending powers of rho.
     pub ss: Vec<f64>,
     /// Inverse polynomial (ray -> pixel) coefficients in ascending powers of theta.
@@ -54,6 +57,57 @@ pub struct OcamModel {
     pub height: u32,
     /// Image width in pixels (columns).
     pub width: u32,
+}
+
+/// A validated OCamCalib camera model: coefficients that passed [`OcamCoeffs::validate`].
+///
+/// Built only by [`OcamModel::new`] (or the parsers and methods that call it), so every holder
+/// can rely on its invariants without checking again. Reads go through `Deref` to
+/// [`OcamCoeffs`] (`model.xc`, `model.ss`); to change a value, edit a copy
+/// ([`coeffs`](Self::coeffs) or [`into_coeffs`](Self::into_coeffs)) and validate it again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OcamModel {
+    coeffs: OcamCoeffs,
+}
+
+impl OcamModel {
+    /// Validates `coeffs` ([`OcamCoeffs::validate`]), naming the first invariant broken.
+    pub fn new(coeffs: OcamCoeffs) -> Result<Self> {
+        coeffs.validate()?;
+        Ok(OcamModel { coeffs })
+    }
+
+    /// The model's coefficients.
+    pub fn coeffs(&self) -> &OcamCoeffs {
+        &self.coeffs
+    }
+
+    /// The coefficients, to edit and pass to [`OcamModel::new`] again.
+    pub fn into_coeffs(self) -> OcamCoeffs {
+        self.coeffs
+    }
+}
+
+impl std::ops::Deref for OcamModel {
+    type Target = OcamCoeffs;
+
+    fn deref(&self) -> &OcamCoeffs {
+        &self.coeffs
+    }
+}
+
+impl TryFrom<OcamCoeffs> for OcamModel {
+    type Error = Error;
+
+    fn try_from(coeffs: OcamCoeffs) -> Result<Self> {
+        OcamModel::new(coeffs)
+    }
+}
+
+impl From<OcamModel> for OcamCoeffs {
+    fn from(model: OcamModel) -> Self {
+        model.coeffs
+    }
 }
 
 /// The field of view of a calibration, in degrees.
@@ -145,8 +199,10 @@ fn poly_and_derivative(p: &[f64], x: f64) -> (f64, f64) {
     (v, dv)
 }
 
-impl OcamModel {
+impl OcamCoeffs {
     /// Checks every invariant the model's formulas rely on, naming the first one broken.
+    ///
+    /// [`OcamModel::new`] runs it; a built [`OcamModel`] has passed it.
     pub fn validate(&self) -> Result<()> {
         let finite = |name: &'static str, v: f64| {
             if v.is_finite() {
@@ -226,13 +282,35 @@ impl OcamModel {
         Ok(())
     }
 
+    /// The inverse affine map, pixel (row, col) -> sensor-plane (u, v), as in `cam2world`.
+    #[inline]
+    pub fn inverse_affine(&self, row: f64, col: f64) -> DVec2 {
+        let invdet = 1.0 / (self.c - self.d * self.e);
+        DVec2::new(
+            invdet * ((row - self.xc) - self.d * (col - self.yc)),
+            invdet * (-self.e * (row - self.xc) + self.c * (col - self.yc)),
+        )
+    }
+
+    /// The largest sensor radius rho reached inside the image (at a corner of its pixel area,
+    /// which spans -0.5 .. H-0.5 by -0.5 .. W-0.5): the domain of the lens polynomial.
+    pub fn max_radius(&self) -> f64 {
+        let (h, w) = (self.height as f64 - 0.5, self.width as f64 - 0.5);
+        [(-0.5, -0.5), (-0.5, w), (h, -0.5), (h, w)]
+            .iter()
+            .map(|&(r, c)| self.inverse_affine(r, c).length())
+            .fold(0.0, f64::max)
+    }
+}
+
+impl OcamModel {
     /// The same lens for images resampled by `scale` (e.g. 0.5 for half resolution) to
     /// `width` x `height`: pixel centres map by x' = scale (x + 0.5) - 0.5, radii by `scale`.
     pub fn scaled(&self, scale: f64, width: u32, height: u32) -> Result<OcamModel> {
         if !(scale.is_finite() && scale > 0.0) {
             return Err(Error::param("scale", format!("{scale} (must be > 0)")));
         }
-        let m = OcamModel {
+        OcamModel::new(OcamCoeffs {
             // ss'(rho') = scale ss(rho' / scale): a_k' = a_k scale^(1 - k).
             ss: self
                 .ss
@@ -245,10 +323,8 @@ impl OcamModel {
             yc: scale * (self.yc + 0.5) - 0.5,
             width,
             height,
-            ..self.clone()
-        };
-        m.validate()?;
-        Ok(m)
+            ..self.coeffs.clone()
+        })
     }
 
     /// Pixel (row, col) -> unit ray, bit-for-bit the toolbox's `cam2world` in double.
@@ -282,26 +358,6 @@ impl OcamModel {
     #[inline]
     pub fn affine(&self, u: f64, v: f64) -> DVec2 {
         DVec2::new(u * self.c + v * self.d + self.xc, u * self.e + v + self.yc)
-    }
-
-    /// The inverse affine map, pixel (row, col) -> sensor-plane (u, v), as in `cam2world`.
-    #[inline]
-    pub fn inverse_affine(&self, row: f64, col: f64) -> DVec2 {
-        let invdet = 1.0 / (self.c - self.d * self.e);
-        DVec2::new(
-            invdet * ((row - self.xc) - self.d * (col - self.yc)),
-            invdet * (-self.e * (row - self.xc) + self.c * (col - self.yc)),
-        )
-    }
-
-    /// The largest sensor radius rho reached inside the image (at a corner of its pixel area,
-    /// which spans -0.5 .. H-0.5 by -0.5 .. W-0.5): the domain of the lens polynomial.
-    pub fn max_radius(&self) -> f64 {
-        let (h, w) = (self.height as f64 - 0.5, self.width as f64 - 0.5);
-        [(-0.5, -0.5), (-0.5, w), (h, -0.5), (h, w)]
-            .iter()
-            .map(|&(r, c)| self.inverse_affine(r, c).length())
-            .fold(0.0, f64::max)
     }
 
     /// The smallest sensor radius reached inside the image (0 when the centre is inside it).
@@ -416,7 +472,7 @@ impl OcamModel {
     /// image), fits rho(theta) for degrees 1, 2, ... and keeps the lowest degree whose round-trip
     /// error over every pixel of the image is at most `opts.max_error_px`.
     pub fn fit_inverse_polynomial(&self, opts: &InvpolFitOptions) -> Result<InvpolFit> {
-        self.validate()?;
+        // No `validate()` here any more: an `OcamModel` has passed it when it was built.
         if opts.max_error_px.is_nan()
             || opts.max_error_px <= 0.0
             || opts.max_degree == 0
@@ -472,17 +528,17 @@ impl OcamModel {
         }
         let (_, invpol) = best
             .ok_or_else(|| Error::param("invpol fit", "no degree gave a solvable least squares"))?;
-        let trial = OcamModel {
+        let trial = OcamModel::new(OcamCoeffs {
             invpol,
-            ..self.clone()
-        };
+            ..self.coeffs.clone()
+        })?;
         let err = trial.invpol_error();
         Ok(InvpolFit {
             degree: trial.invpol.len() - 1,
             max_error_px: err.max_px,
             rms_error_px: err.rms_px,
             target_met: err.max_px <= opts.max_error_px,
-            invpol: trial.invpol,
+            invpol: trial.into_coeffs().invpol,
         })
     }
 

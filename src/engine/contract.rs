@@ -4,10 +4,9 @@
 //!
 //! Every check returns an [`Error`] naming the parameter; none panics.
 
-use crate::camera::OcamModel;
 use crate::error::{Error, Result};
 use crate::image::{ImageBuf, RemapLut, SampleOptions};
-use crate::rig::{BlendOptions, OutputSurface, RigCamera};
+use crate::rig::{BlendOptions, OutputSurface};
 use crate::view::View;
 
 /// Checks that an image's size is in range and its data length matches its size and format.
@@ -63,9 +62,8 @@ pub(crate) fn check_dst(
     Ok(())
 }
 
-/// The inputs of a LUT: a valid model and view.
-pub(crate) fn lut(model: &OcamModel, view: &View) -> Result<()> {
-    model.validate()?;
+/// The inputs of a LUT: a valid view (an `OcamModel` is valid by construction).
+pub(crate) fn lut(view: &View) -> Result<()> {
     view.validate()
 }
 
@@ -84,31 +82,20 @@ pub(crate) fn remap(
 }
 
 /// The inputs of a fused undistortion: options valid for the source's format, a whole source
-/// image, a valid model and view.
+/// image, a valid view (an `OcamModel` is valid by construction).
 pub(crate) fn undistort(
-    model: &OcamModel,
     view: &View,
     src: &ImageBuf,
     opts: &SampleOptions,
 ) -> Result<()> {
     opts.validate(src.format)?;
     check_image("source image", src)?;
-    model.validate()?;
     view.validate()
 }
 
-/// The inputs of the per-pixel and per-point camera ops: a valid model.
-pub(crate) fn camera(model: &OcamModel) -> Result<()> {
-    model.validate()
-}
-
-/// The inputs of a rig camera map: a valid camera model, surface and blend.
-pub(crate) fn rig_map(
-    camera: &RigCamera,
-    surface: &OutputSurface,
-    blend: &BlendOptions,
-) -> Result<()> {
-    camera.model.validate()?;
+/// The inputs of a rig camera map: a valid surface and blend (the camera's `OcamModel` is
+/// valid by construction).
+pub(crate) fn rig_map(surface: &OutputSurface, blend: &BlendOptions) -> Result<()> {
     surface.validate()?;
     blend.validate()
 }

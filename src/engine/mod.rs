@@ -199,7 +199,7 @@ impl Engine {
 
     /// The remap LUT of `view`: for every output pixel, the fisheye (col, row) it shows.
     pub fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
-        contract::lut(model, view)?;
+        contract::lut(view)?;
         self.kernels().lut(model, view, projection)
     }
 
@@ -235,20 +235,20 @@ impl Engine {
         src: &ImageBuf,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
-        contract::undistort(model, view, src, opts)?;
+        contract::undistort(view, src, opts)?;
         self.kernels().undistort(model, view, projection, src, opts)
     }
 
     /// The unit ray of every fisheye pixel, rotated by `rotation` (row-major, width x height).
     pub fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
-        contract::camera(model)?;
+        // No input check: an `OcamModel` has passed `validate()` when it was built.
         self.kernels().unproject(model, rotation)
     }
 
     /// cam2world for a batch of pixels (row, col): unit rays. The GPU computes in f32; the
     /// CPU engines in f64, bit for bit the toolbox.
     pub fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
-        contract::camera(model)?;
+        // No input check: an `OcamModel` has passed `validate()` when it was built.
         self.kernels().cam2world(model, pixels)
     }
 
@@ -261,7 +261,7 @@ impl Engine {
         rays: &[DVec3],
         projection: Projection,
     ) -> Result<Vec<Option<DVec2>>> {
-        contract::camera(model)?;
+        // No input check: an `OcamModel` has passed `validate()` when it was built.
         self.kernels().world2cam(model, rays, projection)
     }
 
@@ -274,7 +274,7 @@ impl Engine {
         blend: &BlendOptions,
         projection: Projection,
     ) -> Result<CameraMap> {
-        contract::rig_map(camera, surface, blend)?;
+        contract::rig_map(surface, blend)?;
         self.kernels().rig_map(camera, surface, blend, projection)
     }
 

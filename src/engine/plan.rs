@@ -104,7 +104,7 @@ impl Undistorter {
         opts: SampleOptions,
         strategy: Strategy,
     ) -> Result<Self> {
-        model.validate()?;
+        // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
         view.validate()?;
         // The f32 format takes any finite fill: the check that holds for every format.
         opts.validate(PixelFormat::GrayF32)?;

@@ -18,7 +18,7 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-use crate::camera::{OcamModel, Pinhole};
+use crate::camera::{OcamCoeffs, OcamModel, Pinhole};
 use crate::error::Result;
 use crate::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 use crate::lie::SO3;
@@ -31,12 +31,11 @@ use super::Engine;
 pub fn model(w: u32, h: u32) -> Result<OcamModel> {
     let sample = crate::assets::sample_model();
     let m = sample.scaled(f64::from(h) / f64::from(sample.height), w, h)?;
-    let m = OcamModel {
-        yc: m.yc + (f64::from(w) - f64::from(h)) / 2.0,
-        ..m
-    };
-    m.validate()?;
-    Ok(m)
+    let yc = m.yc + (f64::from(w) - f64::from(h)) / 2.0;
+    OcamModel::new(OcamCoeffs {
+        yc,
+        ..m.into_coeffs()
+    })
 }
 
 /// A deterministic noise image (xorshift bytes; incompressible, so nothing is faster than it

@@ -9,7 +9,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use crate::camera::ocam::{OcamModel, MAX_COEFFS, MAX_IMAGE_SIDE};
+use crate::camera::ocam::{OcamCoeffs, OcamModel, MAX_COEFFS, MAX_IMAGE_SIDE};
 use crate::error::{Error, Result};
 
 /// Largest calibration file read, in bytes (real ones are under 2 KiB).
@@ -64,7 +64,7 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>) -> Result<OcamModel> {
     let size_line = next("image size (height width)")?;
     let [height, width] = p.fixed_int::<2>(size_line, "image size (height width)")?;
 
-    let model = OcamModel {
+    let coeffs = OcamCoeffs {
         ss,
         invpol,
         xc,
@@ -76,7 +76,7 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>) -> Result<OcamModel> {
         width,
     };
     // Map validation failures back to the line that holds the offending value.
-    model.validate().map_err(|err| {
+    OcamModel::new(coeffs).map_err(|err| {
         let msg = match &err {
             Error::InvalidParameter { what, msg } => format!("{what}: {msg}"),
             other => other.to_string(),
@@ -99,8 +99,7 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>) -> Result<OcamModel> {
             line: Some(line),
             msg,
         }
-    })?;
-    Ok(model)
+    })
 }
 
 struct LineParser<'a> {
@@ -234,7 +233,7 @@ pub fn to_string(model: &OcamModel) -> String {
 /// so that an existing file is never left half-written.
 pub fn write(model: &OcamModel, path: impl AsRef<Path>) -> Result<()> {
     let path = path.as_ref();
-    model.validate()?;
+    // No `validate()` here any more: an `OcamModel` has passed it when it was built.
     crate::io::atomic_write(path, |mut f| {
         use std::io::Write;
         f.write_all(to_string(model).as_bytes())

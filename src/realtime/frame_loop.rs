@@ -209,7 +209,7 @@ impl FrameLoop {
     /// Builds the loop on (a clone of) `engine`: checks the configuration and, on the GPU,
     /// compiles the pipelines and creates every buffer and bind group the frames use.
     pub fn new(engine: &Engine, config: &FrameLoopConfig) -> Result<Self> {
-        config.model.validate()?;
+        // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
         config.view.validate()?;
         config.sample.validate(config.format)?;
         crate::image::check_size("frame size", config.input_width, config.input_height)?;

@@ -26,7 +26,7 @@ pub fn lut_f64(
     view: &View,
     projection: Projection,
 ) -> Result<Vec<Option<DVec2>>> {
-    model.validate()?;
+    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
     view.validate()?;
     Ok(lut::map(model, view, projection))
 }
@@ -40,7 +40,7 @@ pub fn rig_map_f64(
     blend: &BlendOptions,
     projection: Projection,
 ) -> Result<Vec<Option<(DVec2, f64)>>> {
-    camera.model.validate()?;
+    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
     surface.validate()?;
     blend.validate()?;
     Ok(rig::map(camera, surface, blend, projection))
@@ -48,7 +48,7 @@ pub fn rig_map_f64(
 
 /// The unit ray of every pixel of the model's image, rotated by `rotation`, row-major, in f64.
 pub fn unproject_map(model: &OcamModel, rotation: &SO3) -> Result<Vec<DVec3>> {
-    model.validate()?;
+    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
     Ok(unproject::map(model, rotation))
 }
 

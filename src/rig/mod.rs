@@ -51,7 +51,7 @@ pub struct RigCamera {
 impl RigCamera {
     /// A camera that contributes its calibration's whole field of view.
     pub fn new(name: impl Into<String>, model: OcamModel, pose: CameraPose) -> Result<RigCamera> {
-        model.validate()?;
+        // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
         let max_off_axis = model.field_of_view().max_off_axis_deg.to_radians();
         Ok(RigCamera {
             name: name.into(),

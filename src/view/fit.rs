@@ -221,7 +221,7 @@ pub fn fit_view(
     height: u32,
     rotation: SO3,
 ) -> Result<View> {
-    model.validate()?;
+    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
     crate::image::check_size("output size", width, height)?;
     let f = match fit {
         Fit::Valid => focal_valid(model, kind, width, height, rotation)?,
