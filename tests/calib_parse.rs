@@ -2,7 +2,7 @@
 //! and thousands of mutated files thrown at the parser.
 
 use omniwarp::io::ocamcalib::{parse_str, read, to_string, write};
-use omniwarp::{Error, OcamModel};
+use omniwarp::{Error, OcamCoeffs, OcamModel};
 use proptest::prelude::*;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -200,11 +200,11 @@ fn written_files_read_back_identically_and_atomically() -> TestResult {
     let m = sample();
     write(&m, &path)?;
     assert_eq!(read(&path)?, m);
-    // An invalid model is refused and the existing file is untouched.
+    // An invalid model cannot be built, so none can be written; the existing file is untouched.
     let before = std::fs::read(&path)?;
-    let mut bad = m.clone();
+    let mut bad = m.clone().into_coeffs();
     bad.width = 0;
-    assert!(write(&bad, &path).is_err());
+    assert!(OcamModel::new(bad).is_err());
     assert_eq!(std::fs::read(&path)?, before);
     assert_eq!(
         std::fs::read_dir(&dir)?.count(),
@@ -244,10 +244,10 @@ proptest! {
         let size = f64::from(height.max(width));
         ss.extend(ss_rest.iter().zip(1..).map(|(v, k)| v / size.powi(k)));
         let (xc, yc) = (row_frac * f64::from(height), col_frac * f64::from(width));
-        let m = OcamModel { ss, invpol, xc, yc, c, d, e, height, width };
-        let text = to_string(&m);
-        match m.validate() {
-            Ok(()) => {
+        let coeffs = OcamCoeffs { ss, invpol, xc, yc, c, d, e, height, width };
+        let text = to_string(&coeffs);
+        match OcamModel::new(coeffs) {
+            Ok(m) => {
                 let back = parse_str(&text, "roundtrip").map_err(|e| TestCaseError::fail(e.to_string()))?;
                 prop_assert_eq!(back, m);
             }

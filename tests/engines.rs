@@ -163,8 +163,14 @@ fn bad_input_is_a_parameter_error_on_every_engine() -> TestResult {
         fill: [128.5; 4],
         ..opts
     };
-    let mut bad = omniwarp::assets::sample_model();
+    // A model without ss cannot reach an engine: `OcamModel::new` refuses it, with the same
+    // parameter error every engine used to give.
+    let mut bad = omniwarp::assets::sample_model().into_coeffs();
     bad.ss.clear();
+    match OcamModel::new(bad) {
+        Err(Error::InvalidParameter { what: "ss", .. }) => {}
+        other => return Err(format!("a model without ss: got {other:?}").into()),
+    }
     let view = View::perspective_sf(4.0, 64, 48)?;
     let mut all = engines();
     all.push(("reference", Engine::Reference));
@@ -183,10 +189,6 @@ fn bad_input_is_a_parameter_error_on_every_engine() -> TestResult {
             (
                 "a fill the format cannot hold",
                 engine.remap(&gray8, &lut, &odd_fill, None),
-            ),
-            (
-                "a model without ss (undistort)",
-                engine.undistort(&bad, &view, Projection::Invpol, &src, &opts),
             ),
             (
                 "a short source (undistort)",
@@ -208,18 +210,6 @@ fn bad_input_is_a_parameter_error_on_every_engine() -> TestResult {
                     )
                     .into())
                 }
-            }
-        }
-        for (what, bad_result) in [
-            ("LUT", engine.lut(&bad, &view, Projection::Invpol).is_ok()),
-            (
-                "unproject",
-                engine.unproject(&bad, &SO3::identity()).is_ok(),
-            ),
-            ("cam2world", engine.cam2world(&bad, &[DVec2::ZERO]).is_ok()),
-        ] {
-            if bad_result {
-                return Err(format!("{name}: a model without ss gave a {what}").into());
             }
         }
         // A Transparent destination of the wrong shape (the GPU's old own check).

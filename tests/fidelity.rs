@@ -11,7 +11,7 @@ mod common;
 use glam::DVec2;
 use omniwarp::camera::InvpolFitOptions;
 use omniwarp::image::NO_SOURCE;
-use omniwarp::{OcamModel, Pinhole, Projection, View, SO3};
+use omniwarp::{OcamCoeffs, OcamModel, Pinhole, Projection, View, SO3};
 
 /// The README's bound for f32 vs f64 LUTs over every pixel with a source inside the image.
 const LUT_TOL_PX: f64 = 1e-3;
@@ -28,10 +28,11 @@ fn refit(model: &OcamModel, degree: usize) -> OcamModel {
             max_degree: degree,
         })
         .expect("refit");
-    OcamModel {
+    OcamModel::new(OcamCoeffs {
         invpol: fit.invpol,
-        ..model.clone()
-    }
+        ..model.coeffs().clone()
+    })
+    .expect("refitted model")
 }
 
 /// 1920x1208 lenses whose invpol was fitted the toolbox's way (`findinvpoly`: polyfit of
@@ -40,16 +41,19 @@ fn refit(model: &OcamModel, degree: usize) -> OcamModel {
 /// ~1e3-1e4, signs alternating, fitted over a narrow theta range. These are the real-lens
 /// cases Horner in theta cannot sum in f32 near the optical axis.
 fn toolbox_fitted_lenses() -> Vec<(&'static str, OcamModel)> {
-    let lens = |ss: Vec<f64>, invpol: Vec<f64>| OcamModel {
-        ss,
-        invpol,
-        xc: 601.3,
-        yc: 963.8,
-        c: 1.0002,
-        d: 0.0003,
-        e: -0.0004,
-        height: 1208,
-        width: 1920,
+    let lens = |ss: Vec<f64>, invpol: Vec<f64>| {
+        OcamModel::new(OcamCoeffs {
+            ss,
+            invpol,
+            xc: 601.3,
+            yc: 963.8,
+            c: 1.0002,
+            d: 0.0003,
+            e: -0.0004,
+            height: 1208,
+            width: 1920,
+        })
+        .expect("toolbox-fitted lens")
     };
     vec![
         (
@@ -99,14 +103,15 @@ fn toolbox_fitted_lenses() -> Vec<(&'static str, OcamModel)> {
 
 /// The bundled lens with a strong affine term and an odd size.
 fn affine_lens() -> OcamModel {
-    let m = OcamModel {
+    let m = OcamModel::new(OcamCoeffs {
         c: 1.06,
         d: 0.05,
         e: -0.04,
         height: 1201,
         width: 1599,
-        ..omniwarp::assets::sample_model()
-    };
+        ..omniwarp::assets::sample_model().into_coeffs()
+    })
+    .expect("affine lens");
     refit(&m, 14)
 }
 

@@ -5,7 +5,7 @@ mod common;
 
 use common::wide_lens;
 use glam::DVec3;
-use omniwarp::camera::{InvpolFitOptions, OcamModel};
+use omniwarp::camera::{InvpolFitOptions, OcamCoeffs, OcamModel};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -196,10 +196,10 @@ fn refit_invpol_meets_the_requested_error_over_the_whole_image() -> TestResult {
         assert!(fit.max_error_px <= target, "{fit:?}");
         assert_eq!(fit.invpol.len(), fit.degree + 1);
         // The reported figures are those of the returned polynomial.
-        let check = OcamModel {
+        let check = OcamModel::new(OcamCoeffs {
             invpol: fit.invpol.clone(),
-            ..m.clone()
-        }
+            ..m.coeffs().clone()
+        })?
         .invpol_error();
         assert_eq!(check.max_px, fit.max_error_px);
     }
@@ -220,18 +220,26 @@ fn refit_invpol_meets_the_requested_error_over_the_whole_image() -> TestResult {
 
 #[test]
 fn validation_names_the_broken_invariant() {
-    let mut m = sample();
+    // An invalid model cannot be built: `OcamModel::new` names what is broken.
+    let mut m = sample().into_coeffs();
     m.c = 0.5;
     m.d = 1.0;
     m.e = 0.5;
-    let err = m.validate().unwrap_err().to_string();
+    let err = OcamModel::new(m).unwrap_err().to_string();
     assert!(err.contains("singular"), "{err}");
-    let mut m = sample();
+    let mut m = sample().into_coeffs();
     m.ss[0] = 10.0;
     assert!(m.validate().unwrap_err().to_string().contains("negative"));
-    let mut m = sample();
+    assert!(OcamModel::new(m)
+        .unwrap_err()
+        .to_string()
+        .contains("negative"));
+    let mut m = sample().into_coeffs();
     m.width = 0;
-    assert!(m.validate().unwrap_err().to_string().contains("width"));
+    assert!(OcamModel::new(m).unwrap_err().to_string().contains("width"));
+    // The valid coefficients round-trip through the wrapper unchanged.
+    let m = sample();
+    assert_eq!(OcamModel::new(m.coeffs().clone()).expect("valid"), m);
 }
 
 #[test]

@@ -7,8 +7,6 @@ pub mod pinhole;
 pub mod profile;
 
 pub use chebyshev::InvpolChebyshev;
-pub use ocam::{
-    FieldOfView, InvpolFit, InvpolFitOptions, OcamCoeffs, OcamModel, RoundTripError,
-};
+pub use ocam::{FieldOfView, InvpolFit, InvpolFitOptions, OcamCoeffs, OcamModel, RoundTripError};
 pub use pinhole::Pinhole;
 pub use profile::{LensProfile, ProfileOptions};

@@ -83,11 +83,7 @@ pub(crate) fn remap(
 
 /// The inputs of a fused undistortion: options valid for the source's format, a whole source
 /// image, a valid view (an `OcamModel` is valid by construction).
-pub(crate) fn undistort(
-    view: &View,
-    src: &ImageBuf,
-    opts: &SampleOptions,
-) -> Result<()> {
+pub(crate) fn undistort(view: &View, src: &ImageBuf, opts: &SampleOptions) -> Result<()> {
     opts.validate(src.format)?;
     check_image("source image", src)?;
     view.validate()

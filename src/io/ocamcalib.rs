@@ -202,8 +202,9 @@ impl LineParser<'_> {
 }
 
 /// Formats a model as `calib_results.txt` text with full precision (shortest round-trip form),
-/// so that [`parse_str`] of the result gives back exactly the same model.
-pub fn to_string(model: &OcamModel) -> String {
+/// so that [`parse_str`] of the result gives back exactly the same model. Takes the plain
+/// coefficients (an [`OcamModel`] derefs to them), valid or not: parsing validates.
+pub fn to_string(model: &OcamCoeffs) -> String {
     let mut s = String::new();
     let list = |s: &mut String, p: &[f64], sci: bool| {
         let _ = write!(s, "{}", p.len());

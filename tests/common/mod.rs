@@ -113,7 +113,7 @@ pub fn psnr(
 /// A synthetic 1400 x 1400 lens with a 224° horizontal field of view: ss = -300 + 1.2e-3 rho²
 /// crosses the image plane (90° off axis) at rho = 500 and reaches 112° at the edge midpoints.
 pub fn wide_lens() -> omniwarp::OcamModel {
-    let mut m = omniwarp::OcamModel {
+    let m = omniwarp::OcamModel::new(omniwarp::OcamCoeffs {
         ss: vec![-300.0, 0.0, 1.2e-3],
         invpol: vec![0.0],
         xc: 699.5,
@@ -123,10 +123,14 @@ pub fn wide_lens() -> omniwarp::OcamModel {
         e: 0.0,
         height: 1400,
         width: 1400,
-    };
+    })
+    .expect("the synthetic lens is valid");
     let fit = m
         .fit_inverse_polynomial(&omniwarp::camera::InvpolFitOptions::default())
         .expect("the synthetic lens can be fitted");
-    m.invpol = fit.invpol;
-    m
+    omniwarp::OcamModel::new(omniwarp::OcamCoeffs {
+        invpol: fit.invpol,
+        ..m.into_coeffs()
+    })
+    .expect("the fitted lens is valid")
 }

@@ -322,29 +322,34 @@ fn rig_matrices_of_the_wrong_shape_are_refused() -> TestResult {
         .to_string();
     assert!(err.contains("expected 3 values, found 4"), "{err}");
     // A byte order mark is accepted.
-    assert!(omniwarp::io::rig_toml::parse_str(&format!("\u{feff}{rig}"), "rig.toml", &base).is_ok());
+    assert!(
+        omniwarp::io::rig_toml::parse_str(&format!("\u{feff}{rig}"), "rig.toml", &base).is_ok()
+    );
     Ok(())
 }
 
 #[test]
 fn absurd_calibrations_are_refused() {
-    let base = omniwarp::assets::sample_model();
-    let huge = omniwarp::OcamModel {
+    use omniwarp::{OcamCoeffs, OcamModel};
+    let base = omniwarp::assets::sample_model().into_coeffs();
+    let huge = OcamCoeffs {
         ss: vec![-471.4, 0.0, 1e300],
         ..base.clone()
     };
-    let err = huge.validate().expect_err("1e300").to_string();
+    let err = OcamModel::new(huge).expect_err("1e300").to_string();
     assert!(err.contains("coefficients far too large"), "{err}");
-    let huge_inv = omniwarp::OcamModel {
+    let huge_inv = OcamCoeffs {
         invpol: vec![772.0, 1e308, 1e308],
         ..base.clone()
     };
-    assert!(huge_inv.validate().is_err());
-    let far = omniwarp::OcamModel {
+    assert!(OcamModel::new(huge_inv).is_err());
+    let far = OcamCoeffs {
         xc: 1e7,
         ..base.clone()
     };
-    let err = far.validate().expect_err("far centre").to_string();
+    let err = OcamModel::new(far.clone())
+        .expect_err("far centre")
+        .to_string();
     assert!(err.contains("outside the image"), "{err}");
     // The text form is refused at parse time, naming the file.
     let text = omniwarp::io::ocamcalib::to_string(&far);
@@ -353,8 +358,8 @@ fn absurd_calibrations_are_refused() {
         .to_string();
     assert!(err.contains("far.txt") && err.contains("centre"), "{err}");
     // A real centre just outside the image (a crop) is fine.
-    let crop = omniwarp::OcamModel { xc: -100.0, ..base };
-    assert!(crop.validate().is_ok());
+    let crop = OcamCoeffs { xc: -100.0, ..base };
+    assert!(OcamModel::new(crop).is_ok());
 }
 
 #[test]
@@ -413,13 +418,13 @@ fn a_crafted_npy_header_is_refused_in_linear_time() -> TestResult {
 #[test]
 fn info_samples_huge_calibrations_and_says_so() -> TestResult {
     let dir = tmp("info");
-    let m = omniwarp::OcamModel {
+    let m = omniwarp::OcamModel::new(omniwarp::OcamCoeffs {
         height: 60_000,
         width: 60_000,
         xc: 30_000.0,
         yc: 30_000.0,
-        ..omniwarp::assets::sample_model()
-    };
+        ..omniwarp::assets::sample_model().into_coeffs()
+    })?;
     let calib = dir.join("big.txt");
     omniwarp::io::ocamcalib::write(&m, &calib)?;
     let t = Instant::now();

@@ -43,14 +43,17 @@ pub fn config(dir: &std::path::Path) -> Config {
 /// The sample calibration scaled to SIDE x SIDE, with its centre moved by `shift` pixels.
 pub fn small_model(shift: f64) -> Res<OcamModel> {
     let full = omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "sample")?;
-    let mut m = full.scaled(f64::from(SIDE) / f64::from(full.width), SIDE, SIDE)?;
+    let mut m = full
+        .scaled(f64::from(SIDE) / f64::from(full.width), SIDE, SIDE)?
+        .into_coeffs();
     m.xc += shift;
     m.yc += shift;
-    Ok(m)
+    Ok(OcamModel::new(m)?)
 }
 
 pub fn small_calib(shift: f64) -> Res<String> {
-    Ok(omniwarp::io::ocamcalib::to_string(&small_model(shift)?))
+    let m = small_model(shift)?;
+    Ok(omniwarp::io::ocamcalib::to_string(&m))
 }
 
 /// A SIDE x SIDE RGB test pattern.
