@@ -528,10 +528,15 @@ impl OcamModel {
         }
         let (_, invpol) = best
             .ok_or_else(|| Error::param("invpol fit", "no degree gave a solvable least squares"))?;
-        let trial = OcamModel::new(OcamCoeffs {
-            invpol,
-            ..self.coeffs.clone()
-        })?;
+        // Built without `new` on purpose, as before: the fit is reported whatever its
+        // coefficients (a caller puts them in a model through `OcamModel::new`, which checks
+        // them); `invpol_error` only evaluates the non-empty polynomials, which cannot fail.
+        let trial = OcamModel {
+            coeffs: OcamCoeffs {
+                invpol,
+                ..self.coeffs.clone()
+            },
+        };
         let err = trial.invpol_error();
         Ok(InvpolFit {
             degree: trial.invpol.len() - 1,

@@ -41,7 +41,8 @@ pub struct LensProfile {
     pub error: Vec<(f64, f64)>,
     /// Radius of the largest circle about the centre inside the image (0 if the centre is out).
     pub inscribed: f64,
-    /// Radius of the farthest corner ([`OcamModel::max_radius`]), the end of the lens domain.
+    /// Radius of the farthest corner ([`max_radius`](crate::camera::OcamCoeffs::max_radius)),
+    /// the end of the lens domain.
     pub corner: f64,
 }
 
