@@ -200,12 +200,15 @@ fn written_files_read_back_identically_and_atomically() -> TestResult {
     let m = sample();
     write(&m, &path)?;
     assert_eq!(read(&path)?, m);
-    // An invalid model cannot be built, so none can be written; the existing file is untouched.
-    let before = std::fs::read(&path)?;
+    // An invalid model cannot be built (so none can be written).
     let mut bad = m.clone().into_coeffs();
     bad.width = 0;
     assert!(OcamModel::new(bad).is_err());
-    assert_eq!(std::fs::read(&path)?, before);
+    // A second write replaces the file whole (a temporary renamed over it), none left behind.
+    let other = m.scaled(0.5, m.width / 2, m.height / 2)?;
+    assert_ne!(other, m);
+    write(&other, &path)?;
+    assert_eq!(read(&path)?, other);
     assert_eq!(
         std::fs::read_dir(&dir)?.count(),
         1,
