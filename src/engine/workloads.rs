@@ -3,7 +3,7 @@
 //! the very same work.
 //!
 //! Each size uses the bundled 185° lens scaled so that its image circle fills the frame's
-//! height ([`model`]), a deterministic noise image ([`image`]: incompressible, so nothing is
+//! height ([`model`]), a deterministic noise image ([`image()`]: incompressible, so nothing is
 //! faster than it should be) and the toolbox's sf = 4 perspective view of the same size.
 //!
 //! ```

@@ -301,7 +301,7 @@ pub fn encode_for_path(img: &ImageBuf, path: &Path, layout: FileLayout) -> Resul
     encode_as(img, format_for(path)?, path, layout)
 }
 
-/// [`write`] in a file layout (see [`encode_as`]).
+/// [`write()`] in a file layout (see [`encode_as`]).
 pub fn write_as(img: &ImageBuf, path: impl AsRef<Path>, layout: FileLayout) -> Result<()> {
     let path = path.as_ref();
     let bytes = encode_for_path(img, path, layout)?;

@@ -421,7 +421,7 @@ pub struct CameraMap {
     pub weight: Vec<f32>,
 }
 
-/// How [`render`] maps and samples.
+/// How [`Engine::render_rig`](crate::Engine::render_rig) maps and samples.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RigOptions {
     /// world2cam: the toolbox's invpol or the exact inverse.

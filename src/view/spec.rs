@@ -96,7 +96,7 @@ pub struct NamedView {
 /// | `sf` | `--sf` | perspective: OCamCalib zoom factor (focal W/sf) |
 /// | `hfov`, `vfov` | `--hfov`, `--vfov` | perspective / cylindrical field of view |
 /// | `focal` | `--focal` | perspective / cylindrical focal length, pixels |
-/// | `k` | `--k` | perspective: fx,fy,cx,cy[,skew] |
+/// | `k` | `--k` | perspective: fx,fy,cx,cy\[,skew\] |
 /// | `fit` | `--fit` | `valid` or `all` |
 /// | `balance` | `--balance` | 0 (= valid) .. 1 (= all) |
 /// | `yaw`, `pitch`, `roll` | same | the virtual camera's turn, forward-left-up |
