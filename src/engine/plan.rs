@@ -127,19 +127,34 @@ impl Undistorter {
 
     /// Undistorts `src`, an image of the camera (the calibration's size), into the view.
     pub fn run(&self, src: &ImageBuf) -> Result<ImageBuf> {
-        self.check_source(src)?;
+        self.run_with(src, &self.inner.opts)
+    }
+
+    /// [`run`](Self::run) with other sampling options than the plan's: the mapping (and the
+    /// LUT) depends only on the camera, the view and the projection, so one plan serves every
+    /// interpolation, border and fill (a service caches one plan per view, not one per
+    /// sampling). `opts` is checked against `src`'s format like the plan's own in `run`.
+    pub fn run_with(&self, src: &ImageBuf, opts: &SampleOptions) -> Result<ImageBuf> {
+        self.check_size(src)?;
+        opts.validate(src.format)?;
         let i = &*self.inner;
         match (i.strategy, i.lut.get()) {
-            (Strategy::CachedLut, Some(lut)) => i.engine.remap(src, lut, &i.opts, None),
+            (Strategy::CachedLut, Some(lut)) => i.engine.remap(src, lut, opts, None),
             _ => i
                 .engine
-                .undistort(&i.model, &i.view, i.projection, src, &i.opts),
+                .undistort(&i.model, &i.view, i.projection, src, opts),
         }
     }
 
     /// Checks that `src` is an image of the camera: the calibration's size, and a format that
     /// the fill value fits (what [`run`](Self::run) checks before any work).
     pub fn check_source(&self, src: &ImageBuf) -> Result<()> {
+        self.check_size(src)?;
+        self.check_format(src.format)
+    }
+
+    /// Checks that `src` has the calibration's size.
+    fn check_size(&self, src: &ImageBuf) -> Result<()> {
         let m = &self.inner.model;
         if (src.width, src.height) != (m.width, m.height) {
             return Err(Error::param(
@@ -150,7 +165,7 @@ impl Undistorter {
                 ),
             ));
         }
-        self.check_format(src.format)
+        Ok(())
     }
 
     /// Checks the fill value against images of `format` (a whole number in the format's range

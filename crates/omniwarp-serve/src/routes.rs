@@ -13,7 +13,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use image::ImageFormat;
-use omniwarp::{OcamModel, RemapLut, View};
+use omniwarp::{OcamModel, SampleOptions, Strategy, Undistorter, View};
 use serde::Serialize;
 use serde_json::json;
 use utoipa::ToSchema;
@@ -460,33 +460,36 @@ async fn resolve_view<Q: HasView>(q: Q, camera: &Camera) -> ApiResult<(View, Q)>
     .await?
 }
 
-/// The LUT of `view` for `camera`, from the cache or computed (and then cached); also whether
-/// it was a hit.
-fn lut_for(
+/// The plan of `view` for `camera`, from the cache or made (its LUT computed, then cached);
+/// also whether it was a hit. Always [`Strategy::CachedLut`]: `/lut` answers with the LUT, and
+/// `/undistort` gives the bytes of [`Engine::lut`](omniwarp::Engine::lut) then
+/// [`Engine::remap`](omniwarp::Engine::remap) on every engine. The plan's own sampling options
+/// are the defaults: each request runs it with its own ([`Undistorter::run_with`]).
+fn plan_for(
     s: &AppState,
     id: &str,
     camera: &Camera,
     view: &View,
     projection: omniwarp::Projection,
-) -> ApiResult<(Arc<RemapLut>, bool)> {
-    let key = Key {
-        camera: id.to_string(),
-        version: camera.version,
-        view: format!("{view:?} {projection:?}"),
-    };
-    if let Some(lut) = s.cache.get(&key) {
-        return Ok((lut, true));
+) -> ApiResult<(Undistorter, bool)> {
+    let key = Key::new(id, camera.version, view, projection);
+    if let Some(plan) = s.cache.get(&key) {
+        return Ok((plan, true));
     }
     let start = Instant::now();
-    let lut = s
-        .backend
-        .lut(&camera.model, view, projection)
-        .map_err(|e| ApiError::internal(format!("computing the LUT: {e}")))?;
+    let plan = Undistorter::with_strategy(
+        (*s.backend).clone(),
+        (*camera.model).clone(),
+        *view,
+        projection,
+        SampleOptions::default(),
+        Strategy::CachedLut,
+    )
+    .map_err(|e| ApiError::internal(format!("computing the LUT: {e}")))?;
     s.metrics
         .record_backend("lut", start.elapsed().as_secs_f64());
-    let lut = Arc::new(lut);
-    s.cache.insert(key, lut.clone());
-    Ok((lut, false))
+    s.cache.insert(key, plan.clone());
+    Ok((plan, false))
 }
 
 /// A queue slot for a request, taken before its body is read: 503 when every slot is taken
@@ -969,7 +972,7 @@ async fn undistort(
     };
     let (bytes, hit, warning) = run_job(&s, slot, move |s, c| -> ApiResult<(Vec<u8>, bool, _)> {
         stage(c)?;
-        let (lut, hit) = lut_for(s, &id, &camera, &view, projection)?;
+        let (plan, hit) = plan_for(s, &id, &camera, &view, projection)?;
         stage(c)?;
         let src = omniwarp::io::image::decode_bytes_with(&body, "upload", &read)
             .map_err(|e| ApiError::bad(format!("corrupt image: {e}")))?;
@@ -978,14 +981,13 @@ async fn undistort(
             .map_err(|e| ApiError::bad(format!("fill: {e}")))?;
         stage(c)?;
         let start = Instant::now();
-        let out = s
-            .backend
-            .remap(&src.image, &lut, &opts, None)
+        let out = plan
+            .run_with(&src.image, &opts)
             .map_err(|e| ApiError::internal(format!("undistorting: {e}")))?;
         s.metrics
             .record_backend("remap", start.elapsed().as_secs_f64());
         let (layout, warning) = (src.layout, src.warning.clone());
-        drop((src, lut));
+        drop((src, plan));
         stage(c)?;
         let bytes =
             omniwarp::io::image::encode_as(&out, out_format.image_format(), "response", layout)
@@ -1047,10 +1049,13 @@ async fn lut(
     let slot = admit(&s)?;
     let (bytes, hit) = run_job(&s, slot, move |s, c| -> ApiResult<(Vec<u8>, bool)> {
         stage(c)?;
-        let (lut, hit) = lut_for(s, &id2, &camera, &view, projection)?;
+        let (plan, hit) = plan_for(s, &id2, &camera, &view, projection)?;
         stage(c)?;
+        let lut = plan
+            .lut()
+            .map_err(|e| ApiError::internal(format!("computing the LUT: {e}")))?;
         let bytes =
-            omniwarp::io::npy::encode_lut(&lut).map_err(|e| ApiError::internal(e.to_string()))?;
+            omniwarp::io::npy::encode_lut(lut).map_err(|e| ApiError::internal(e.to_string()))?;
         Ok((bytes, hit))
     })
     .await??;
