@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use axum::body::{Body, Bytes};
 use axum::http::{Method, Request, StatusCode};
 use common::*;
-use omniwarp::image::{ImageBuf, PixelFormat};
+use omniwarp::image::{ImageBuf, Interp, PixelFormat, SampleOptions};
 use omniwarp::{Engine, Projection, View};
 use omniwarp_serve::Config;
 
@@ -373,6 +373,104 @@ async fn undistort_and_lut_match_the_library() -> TestResult {
         return Err("the served LUT differs from the library's".into());
     }
     expect(&s.get("/healthz").await?, StatusCode::OK, "")?;
+    Ok(())
+}
+
+/// The cache's hits, misses and entries, from `/metrics`.
+async fn cache_counts(s: &App) -> Res<(f64, f64, f64)> {
+    Ok((
+        s.metric("omniwarp_lut_cache_hits_total").await?,
+        s.metric("omniwarp_lut_cache_misses_total").await?,
+        s.metric("omniwarp_lut_cache_entries").await?,
+    ))
+}
+
+/// One request and what it did to the cache: its answer's bytes, and whether the header and
+/// the metrics agree it was `want` ("hit" or "miss").
+async fn cached(s: &App, path: &str, query: &str, want: &str) -> Res<Vec<u8>> {
+    let (h0, m0, _) = cache_counts(s).await?;
+    let r = if path == "lut" {
+        s.post(&format!("/v1/cameras/cam/lut?{query}")).await?
+    } else {
+        s.undistort("cam", query, "image/png", png(&test_image()?)?)
+            .await?
+    };
+    let body = expect(&r, StatusCode::OK, "")?;
+    let (h1, m1, _) = cache_counts(s).await?;
+    let counted = match (h1 - h0, m1 - m0) {
+        (1.0, 0.0) => "hit",
+        (0.0, 1.0) => "miss",
+        d => return Err(format!("{path}?{query}: hits/misses moved by {d:?}").into()),
+    };
+    if counted != want || r.header("x-omniwarp-lut-cache") != Some(want) {
+        return Err(format!(
+            "{path}?{query}: expected a {want}, the metrics say {counted}, the header {:?}",
+            r.header("x-omniwarp-lut-cache")
+        )
+        .into());
+    }
+    Ok(body)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_cache_holds_one_plan_per_camera_version_view_and_projection() -> TestResult {
+    let dir = tmp_dir("plans");
+    let s = App::new(config(&dir))?;
+    expect(
+        &s.put_camera("cam", &small_calib(0.0)?).await?,
+        StatusCode::CREATED,
+        "",
+    )?;
+    let src = test_image()?;
+    let view = View::perspective_sf(4.0, 48, 36)?;
+    // A miss, then a hit for the identical request.
+    let first = cached(&s, "undistort", "size=48x36", "miss").await?;
+    let again = cached(&s, "undistort", "size=48x36", "hit").await?;
+    if first != again || decode(&first)? != reference(&small_model(0.0)?, &src, 48, 36)? {
+        return Err("the cached plan gave another image than the library".into());
+    }
+    // The sampling options are not in the key: the same plan runs with them, and gives what
+    // the library gives with them.
+    let nearest = decode(&cached(&s, "undistort", "size=48x36&interp=nearest", "hit").await?)?;
+    let opts = SampleOptions {
+        interp: Interp::Nearest,
+        ..SampleOptions::default()
+    };
+    let want = Engine::Native.remap(
+        &src,
+        &Engine::Native.lut(&small_model(0.0)?, &view, Projection::Invpol)?,
+        &opts,
+        None,
+    )?;
+    if nearest != want || nearest == decode(&first)? {
+        return Err("interp=nearest through the cached plan is not the library's".into());
+    }
+    // `/lut` of the same view shares the plan.
+    cached(&s, "lut", "size=48x36", "hit").await?;
+    // Another view, size or projection: another plan.
+    cached(&s, "undistort", "size=48x36&sf=3", "miss").await?;
+    cached(&s, "undistort", "size=48x32", "miss").await?;
+    cached(&s, "undistort", "size=48x36&yaw=10", "miss").await?;
+    cached(&s, "lut", "size=48x36&method=exact", "miss").await?;
+    cached(&s, "lut", "size=48x36&method=exact", "hit").await?;
+    if cache_counts(&s).await?.2 != 5.0 {
+        return Err(format!("entries {:?}, expected 5", cache_counts(&s).await?).into());
+    }
+    // A PUT of a new calibration: its plans are gone, the next request is a miss and answers
+    // with the new calibration.
+    expect(
+        &s.put_camera("cam", &small_calib(3.0)?).await?,
+        StatusCode::OK,
+        "",
+    )?;
+    if cache_counts(&s).await?.2 != 0.0 {
+        return Err("the PUT should drop the camera's plans".into());
+    }
+    let moved = decode(&cached(&s, "undistort", "size=48x36", "miss").await?)?;
+    if moved != reference(&small_model(3.0)?, &src, 48, 36)? || moved == decode(&first)? {
+        return Err("after the PUT the service should use the new calibration".into());
+    }
+    cached(&s, "undistort", "size=48x36", "hit").await?;
     Ok(())
 }
 
