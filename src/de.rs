@@ -114,9 +114,9 @@ pub(crate) fn opt_array<'de, D: Deserializer<'de>, const N: usize>(
 ) -> Result<Option<[f64; N]>, D::Error> {
     let v: Vec<f64> = list(numbers(d)?)?;
     let n = v.len();
-    v.try_into().map(Some).map_err(|_| {
-        de::Error::custom(format!("expected {N} comma-separated numbers, got {n}"))
-    })
+    v.try_into()
+        .map(Some)
+        .map_err(|_| de::Error::custom(format!("expected {N} comma-separated numbers, got {n}")))
 }
 
 struct NamesVisitor;
@@ -143,8 +143,6 @@ impl<'de> Visitor<'de> for NamesVisitor {
 }
 
 /// A list of names or a comma-separated string of them.
-pub(crate) fn opt_names<'de, D: Deserializer<'de>>(
-    d: D,
-) -> Result<Option<Vec<String>>, D::Error> {
+pub(crate) fn opt_names<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<String>>, D::Error> {
     d.deserialize_any(NamesVisitor).map(Some)
 }

@@ -20,8 +20,8 @@
 
 pub mod assets;
 pub mod camera;
-pub mod engine;
 pub(crate) mod de;
+pub mod engine;
 pub mod error;
 #[cfg(feature = "gpu")]
 pub mod gpu;

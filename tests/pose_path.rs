@@ -44,7 +44,8 @@ fn ypr_keyframes_are_returned_exactly() -> TestResult {
 
 #[test]
 fn rotvec_and_se3_keyframes_are_returned_exactly() -> TestResult {
-    let rv = omniwarp::io::pose_csv::parse_str("t,rx,ry,rz\n1,0.1,0.2,-0.3\n3,0,1.5,0\n", "rv.csv")?;
+    let rv =
+        omniwarp::io::pose_csv::parse_str("t,rx,ry,rz\n1,0.1,0.2,-0.3\n3,0,1.5,0\n", "rv.csv")?;
     assert_eq!(
         rv.rotation_at(1.0),
         rotation_from_rotvec(DVec3::new(0.1, 0.2, -0.3))

@@ -32,6 +32,11 @@ use crate::io::image::{Decoded, FileLayout, ReadOptions};
 
 use super::plan::Undistorter;
 
+mod inputs;
+pub use inputs::{
+    expand_inputs, is_image_name, is_pattern, plan_outputs, InputFailure, IMAGE_EXTENSIONS,
+};
+
 /// Decoded or undistorted images waiting between two stages, per queue.
 pub const QUEUE_DEPTH: usize = 2;
 

@@ -33,7 +33,6 @@ use crate::image::{check_size, quantize, ImageBuf, RemapLut, SampleOptions, NO_S
 use crate::lie::CameraPose;
 use crate::view::Projection;
 
-
 /// One camera of a rig.
 #[derive(Debug, Clone)]
 pub struct RigCamera {

@@ -30,12 +30,11 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-
 use glam::DVec3;
 
+use super::rotation_from_ypr;
 use crate::error::{Error, Result};
 use crate::lie::{SE3, SO3};
-use super::rotation_from_ypr;
 
 /// One keyframe: a time (seconds) and the value there.
 #[derive(Debug, Clone, Copy, PartialEq)]

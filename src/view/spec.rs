@@ -11,11 +11,11 @@ use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
 use crate::camera::{OcamModel, Pinhole};
-use crate::error::{Error, Result};
 use crate::de;
-use crate::view::fit::{fit_view, Fit, FitKind};
+use crate::error::{Error, Result};
 use crate::image::Size;
 use crate::lie::SO3;
+use crate::view::fit::{fit_view, Fit, FitKind};
 use crate::view::{rotation_from_rotvec, rotation_from_ypr, Projection, View, ViewKind};
 
 /// The kinds of output view, by name (the CLI's `--view`).

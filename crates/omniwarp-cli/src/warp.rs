@@ -221,7 +221,9 @@ fn usage(msg: impl Into<String>) -> anyhow::Error {
 pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     let batch = a.inputs.len() > 1
         || a.out_dir.is_some()
-        || a.inputs.iter().any(|i| i.is_dir() || batch::is_pattern(i));
+        || a.inputs
+            .iter()
+            .any(|i| i.is_dir() || omniwarp::batch::is_pattern(i));
     if batch && a.output.is_some() {
         return Err(usage(
             "-o names the output of one input file; for several inputs, a directory or a \
@@ -248,7 +250,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
             ))
         }
     };
-    let (inputs, mut failures) = batch::expand_inputs(&a.inputs);
+    let (inputs, mut failures) = omniwarp::batch::expand_inputs(&a.inputs);
     // The side outputs (one mask / view description for the batch) may overwrite no input.
     let side_paths = a.view.side_output_paths(&[None]);
     {

@@ -322,7 +322,9 @@ fn rig_matrices_of_the_wrong_shape_are_refused() -> TestResult {
         .to_string();
     assert!(err.contains("expected 3 values, found 4"), "{err}");
     // A byte order mark is accepted.
-    assert!(omniwarp::io::rig_toml::parse_str(&format!("\u{feff}{rig}"), "rig.toml", &base).is_ok());
+    assert!(
+        omniwarp::io::rig_toml::parse_str(&format!("\u{feff}{rig}"), "rig.toml", &base).is_ok()
+    );
     Ok(())
 }
 
