@@ -33,6 +33,7 @@ mod names;
 pub(crate) mod native;
 pub mod realtime;
 pub mod reference;
+pub mod report;
 pub mod rig;
 pub(crate) mod sampling;
 pub mod view;
