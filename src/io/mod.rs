@@ -7,6 +7,7 @@ pub mod npy;
 pub mod ocamcalib;
 pub mod outputs;
 pub mod pose_csv;
+pub mod rawvideo;
 pub mod rig_toml;
 
 use std::path::Path;

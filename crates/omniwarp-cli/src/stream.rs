@@ -2,7 +2,7 @@
 //! along a pose path frame by frame. A reader thread and a writer thread around the frame loop
 //! let I/O overlap the compute.
 
-use std::io::{ErrorKind, Read, Write};
+use std::io::Write;
 use std::path::PathBuf;
 use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
 use std::time::Instant;
@@ -10,6 +10,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use omniwarp::image::{ImageBuf, PixelFormat};
+use omniwarp::io::rawvideo::{FrameReader, RawFrame};
 use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, LoopMode, PosePath, MAX_DEPTH};
 use omniwarp::OcamModel;
 
@@ -120,20 +121,6 @@ enum Input {
     Failed(std::io::Error),
 }
 
-/// Reads as much of `buf` as the input holds; the number of bytes read.
-fn read_full(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
-    let mut got = 0;
-    while got < buf.len() {
-        match r.read(&mut buf[got..]) {
-            Ok(0) => break,
-            Ok(n) => got += n,
-            Err(e) if e.kind() == ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(got)
-}
-
 /// The calibration for frames of `size`: the calibration's own size, or one of the same
 /// aspect ratio (the calibration scaled to it).
 fn model_for(model: OcamModel, size: Option<Size>) -> anyhow::Result<OcamModel> {
@@ -194,10 +181,9 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     let mut frames = FrameLoop::new(&backend, &config)?;
 
     let (fw, fh) = (model.width, model.height);
-    let want = fw as usize * fh as usize * format.pixel_bytes() as usize;
     let (in_tx, in_rx) = sync_channel::<Input>(a.depth);
     let (back_tx, back_rx) = channel::<Vec<u8>>();
-    std::thread::spawn(move || reader(in_tx, back_rx, fw, fh, format, want));
+    std::thread::spawn(move || reader(in_tx, back_rx, fw, fh, format));
     let (out_tx, out_rx) = sync_channel::<ImageBuf>(a.depth);
     let (done_tx, done_rx) = channel::<ImageBuf>();
     let writer = std::thread::spawn(move || writer(out_rx, done_tx));
@@ -275,19 +261,13 @@ fn reader(
     w: u32,
     h: u32,
     format: PixelFormat,
-    want: usize,
 ) {
-    let mut stdin = std::io::stdin().lock();
-    for index in 0u64.. {
-        let mut buf = back.try_recv().unwrap_or_default();
-        buf.resize(want, 0);
-        let msg = match read_full(&mut stdin, &mut buf) {
-            Ok(0) => return,
-            Ok(got) if got < want => Input::Short { index, got, want },
-            Ok(_) => match ImageBuf::from_bytes(w, h, format, buf) {
-                Ok(img) => Input::Frame(img),
-                Err(e) => Input::Failed(std::io::Error::other(e.to_string())),
-            },
+    let mut frames = FrameReader::new(std::io::stdin().lock(), w, h, format);
+    loop {
+        let msg = match frames.read(back.try_recv().unwrap_or_default()) {
+            Ok(RawFrame::End) => return,
+            Ok(RawFrame::Short { index, got, want }) => Input::Short { index, got, want },
+            Ok(RawFrame::Frame(img)) => Input::Frame(img),
             Err(e) => Input::Failed(e),
         };
         let last = !matches!(msg, Input::Frame(_));
