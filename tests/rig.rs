@@ -564,3 +564,42 @@ fn the_readme_rig_file_parses() -> TestResult {
     assert!(rig.birdseye.is_some() && rig.surround.is_some());
     Ok(())
 }
+
+#[test]
+fn surface_specs_change_only_what_they_name() {
+    let rig = omniwarp::io::rig_toml::read("assets/synthetic_rig/rig.toml").unwrap();
+    let base = rig
+        .birdseye
+        .unwrap_or_else(|| rig.default_birdseye().unwrap());
+    let b = omniwarp::rig::BirdseyeSpec::default()
+        .resolve(&rig)
+        .unwrap();
+    assert_eq!((b.x, b.y, b.z), (base.x, base.y, base.z));
+    let b = omniwarp::rig::BirdseyeSpec {
+        size: Some((200, 100)),
+        z: Some(0.5),
+        ..Default::default()
+    }
+    .resolve(&rig)
+    .unwrap();
+    assert_eq!((b.width, b.height, b.z), (200, 100, 0.5));
+    let both = omniwarp::rig::BirdseyeSpec {
+        size: Some((200, 100)),
+        ppm: Some(10.0),
+        ..Default::default()
+    };
+    assert!(both.resolve(&rig).is_err());
+    let spec: omniwarp::rig::SurroundSpec = serde_json::from_str(
+        r#"{"projection": "cylindrical", "lon_deg": [-90, 90], "size": [64, 32]}"#,
+    )
+    .unwrap();
+    let s = spec.resolve(&rig).unwrap();
+    assert_eq!(s.projection, omniwarp::rig::SurroundProjection::Cylindrical);
+    assert!((s.lon[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+    assert_eq!((s.width, s.height), (64, 32));
+    let bad = omniwarp::rig::SurroundSpec {
+        radius: Some(-1.0),
+        ..Default::default()
+    };
+    assert!(bad.resolve(&rig).is_err());
+}

@@ -33,6 +33,9 @@ use crate::image::{check_size, quantize, ImageBuf, RemapLut, SampleOptions, NO_S
 use crate::lie::CameraPose;
 use crate::view::Projection;
 
+mod spec;
+pub use spec::{BirdseyeSpec, SurroundSpec};
+
 /// One camera of a rig.
 #[derive(Debug, Clone)]
 pub struct RigCamera {
@@ -212,7 +215,8 @@ impl Birdseye {
 }
 
 /// How a surround panorama lays the directions around its centre out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum SurroundProjection {
     /// Azimuth along the columns, elevation along the rows (a sphere of the given radius).
     #[default]

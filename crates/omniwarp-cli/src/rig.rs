@@ -5,7 +5,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Interp, SampleOptions};
-use omniwarp::rig::{Birdseye, OutputSurface, Rig, RigOptions, Surround, SurroundProjection};
+use omniwarp::rig::{
+    Birdseye, BirdseyeSpec, OutputSurface, Rig, RigOptions, Surround, SurroundProjection,
+    SurroundSpec,
+};
 use omniwarp::Projection;
 
 use crate::warp::{choice, parse_size, Size};
@@ -112,54 +115,46 @@ fn numbers<const N: usize>(flag: &str, s: &str) -> anyhow::Result<[f64; N]> {
 
 impl RigArgs {
     fn birdseye(&self, rig: &Rig) -> anyhow::Result<Birdseye> {
-        let base = match rig.birdseye {
-            Some(b) => b,
-            None => rig.default_birdseye()?,
-        };
         let x = self.x.as_deref().map(|s| numbers("--x", s)).transpose()?;
         let y = self.y.as_deref().map(|s| numbers("--y", s)).transpose()?;
-        let (x, y, z) = (
-            x.unwrap_or(base.x),
-            y.unwrap_or(base.y),
-            self.z.unwrap_or(base.z),
-        );
-        Ok(match (self.size, self.ppm) {
-            (Some(_), Some(_)) => return Err(usage("give --size or --ppm, not both")),
-            (Some(s), None) => Birdseye::new(z, x, y, s.width, s.height)?,
-            (None, Some(ppm)) => Birdseye::with_resolution(z, x, y, ppm)?,
-            // Keep the file's pixel size over a new extent.
-            (None, None) => {
-                let ppm = f64::from(base.height) / (base.x[1] - base.x[0]);
-                Birdseye::with_resolution(z, x, y, ppm)?
-            }
-        })
+        if self.size.is_some() && self.ppm.is_some() {
+            return Err(usage("give --size or --ppm, not both"));
+        }
+        let spec = BirdseyeSpec {
+            x,
+            y,
+            z: self.z,
+            size: self.size.map(|s| (s.width, s.height)),
+            ppm: self.ppm,
+        };
+        Ok(spec.resolve(rig)?)
     }
 
     fn surround(&self, rig: &Rig) -> anyhow::Result<Surround> {
-        let mut s = rig.surround.unwrap_or_else(|| rig.default_surround());
-        if let Some(p) = self.projection {
-            s.projection = match p {
+        let spec = SurroundSpec {
+            projection: self.projection.map(|p| match p {
                 ProjectionArg::Equirect => SurroundProjection::Equirect,
                 ProjectionArg::Cylindrical => SurroundProjection::Cylindrical,
-            };
-        }
-        if let Some(r) = self.radius {
-            s.radius = r;
-        }
-        if let Some(c) = &self.centre {
-            s.centre = glam::DVec3::from_array(numbers("--centre", c)?);
-        }
-        if let Some(l) = &self.lon {
-            s.lon = numbers("--lon", l)?.map(f64::to_radians);
-        }
-        if let Some(l) = &self.lat {
-            s.lat = numbers("--lat", l)?.map(f64::to_radians);
-        }
-        if let Some(size) = self.size {
-            (s.width, s.height) = (size.width, size.height);
-        }
-        s.validate()?;
-        Ok(s)
+            }),
+            radius: self.radius,
+            centre: self
+                .centre
+                .as_deref()
+                .map(|c| numbers("--centre", c))
+                .transpose()?,
+            lon_deg: self
+                .lon
+                .as_deref()
+                .map(|l| numbers("--lon", l))
+                .transpose()?,
+            lat_deg: self
+                .lat
+                .as_deref()
+                .map(|l| numbers("--lat", l))
+                .transpose()?,
+            size: self.size.map(|s| (s.width, s.height)),
+        };
+        Ok(spec.resolve(rig)?)
     }
 
     fn fill(&self) -> anyhow::Result<[f64; 4]> {
