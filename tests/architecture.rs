@@ -100,20 +100,19 @@ fn crate_targets(code: &str) -> Vec<String> {
 }
 
 /// For `super::x` in a file of module path `here`, the top-level module `x` resolves to.
-fn super_targets(code: &str, here: &[String], is_mod_file: bool) -> Vec<String> {
+fn super_targets(code: &str, here: &[String]) -> Vec<String> {
     let mut out = Vec::new();
     let mut rest = code;
     while let Some(k) = rest.find("super::") {
         let mut after = &rest[k + "super::".len()..];
-        // The module `super` names: the parent of this file's module.
         let mut depth = 1;
         while let Some(a) = after.strip_prefix("super::") {
             depth += 1;
             after = a;
         }
         rest = after;
+        // A mod.rs file's path is its directory's module, so `super` is one level up either way.
         let mut base: Vec<String> = here.to_vec();
-        let _ = is_mod_file;
         for _ in 0..depth {
             base.pop();
         }
@@ -167,10 +166,9 @@ fn no_cycle_between_the_library_modules() {
             continue; // lib.rs: declarations and re-exports only
         };
         let text = std::fs::read_to_string(f).expect("source file");
-        let is_mod = f.file_name().is_some_and(|n| n == "mod.rs");
         for (line_no, code) in code_lines(&text) {
             let mut targets = crate_targets(&code);
-            targets.extend(super_targets(&code, &path, is_mod));
+            targets.extend(super_targets(&code, &path));
             for t in targets {
                 let to = if modules.contains(&t) {
                     t
