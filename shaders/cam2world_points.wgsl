@@ -1,6 +1,7 @@
-// cam2world for a list of pixels: (row, col) -> unit ray (x, y, z, 1).
+// cam2world for a list of pixels: (row, col) -> unit ray (x, y, z, 1), or (0, 0, 0, 0) where
+// the model has no ray.
 
-@group(0) @binding(0) var<uniform> cam: OcamParams;
+@group(0) @binding(0) var<uniform> cam: CameraParams;
 @group(0) @binding(1) var<uniform> params: PointsParams;
 @group(0) @binding(2) var<storage, read> pixels: array<vec2<f32>>;
 @group(0) @binding(3) var<storage, read_write> rays: array<vec4<f32>>;
@@ -11,5 +12,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
         return;
     }
     let p = pixels[gid.x];
-    rays[gid.x] = vec4(ocam_cam2world(p.x, p.y), 1.0);
+    rays[gid.x] = cam_cam2world(p.x, p.y);
 }

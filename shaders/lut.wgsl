@@ -1,6 +1,6 @@
 // LUT generation: for every output pixel of a view, the fisheye (col, row) it shows.
 
-@group(0) @binding(0) var<uniform> cam: OcamParams;
+@group(0) @binding(0) var<uniform> cam: CameraParams;
 @group(0) @binding(1) var<uniform> view: ViewParams;
 @group(0) @binding(2) var<storage, read_write> lut: array<vec2<f32>>;
 

@@ -2,7 +2,7 @@
 // sphere or cylinder), the vehicle-frame point moved into one camera by P_C = R P_V + t, its
 // fisheye (col, row) and blend weight. f64 twin: src/cpu/rig.rs.
 
-@group(0) @binding(0) var<uniform> cam: OcamParams;
+@group(0) @binding(0) var<uniform> cam: CameraParams;
 @group(0) @binding(1) var<uniform> rig: RigParams;
 @group(0) @binding(2) var<storage, read_write> out_map: array<vec4<f32>>;
 

@@ -4,7 +4,7 @@
 @group(0) @binding(0) var<uniform> sp: SampleParams;
 @group(0) @binding(1) var<storage, read> src: array<u32>;
 @group(0) @binding(2) var<storage, read_write> dst: array<u32>;
-@group(0) @binding(3) var<uniform> cam: OcamParams;
+@group(0) @binding(3) var<uniform> cam: CameraParams;
 @group(0) @binding(4) var<uniform> view: ViewParams;
 
 fn source_coord(x: u32, y: u32) -> vec2<f32> {

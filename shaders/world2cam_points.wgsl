@@ -1,6 +1,6 @@
 // world2cam for a list of rays: (x, y, z) -> (row, col, visible, 0).
 
-@group(0) @binding(0) var<uniform> cam: OcamParams;
+@group(0) @binding(0) var<uniform> cam: CameraParams;
 @group(0) @binding(1) var<uniform> params: PointsParams;
 @group(0) @binding(2) var<storage, read> rays: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> pixels: array<vec4<f32>>;
@@ -10,10 +10,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if gid.x >= params.count {
         return;
     }
-    let ray = rays[gid.x].xyz;
-    if params.method == 1u {
-        pixels[gid.x] = vec4(ocam_world2cam_exact(ray, params.newton_steps), 0.0);
-    } else {
-        pixels[gid.x] = vec4(ocam_world2cam(ray), 1.0, 0.0);
-    }
+    pixels[gid.x] = vec4(cam_world2cam(rays[gid.x].xyz, params.method, params.newton_steps), 0.0);
 }

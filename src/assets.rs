@@ -15,3 +15,8 @@ pub fn sample_model() -> crate::OcamModel {
     crate::io::ocamcalib::parse_str(SAMPLE_CALIB, "<bundled sample>")
         .expect("the bundled calibration is valid (checked by tests)")
 }
+
+/// The bundled calibration as a [`Camera`](crate::Camera).
+pub fn sample_camera() -> crate::Camera {
+    crate::Camera::from(sample_model())
+}

@@ -6,7 +6,7 @@
 
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::Result;
 use crate::image::{Border, ImageBuf, RemapLut, SampleOptions};
 use crate::lie::SO3;
@@ -20,7 +20,7 @@ pub(crate) trait Kernels {
     fn name(&self) -> String;
 
     /// The remap LUT of `view`.
-    fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut>;
+    fn lut(&self, model: &Camera, view: &View, projection: Projection) -> Result<RemapLut>;
 
     /// Samples `src` through `lut`, starting from `dst` under a Transparent border.
     fn remap(
@@ -34,7 +34,7 @@ pub(crate) trait Kernels {
     /// Undistorts `src` into `view`.
     fn undistort(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         view: &View,
         projection: Projection,
         src: &ImageBuf,
@@ -42,30 +42,25 @@ pub(crate) trait Kernels {
     ) -> Result<ImageBuf>;
 
     /// The rotated unit ray of every fisheye pixel.
-    fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>>;
+    fn unproject(&self, model: &Camera, rotation: &SO3) -> Result<Vec<Vec3>>;
 
-    /// cam2world for a batch of pixels (row, col); by default the model's f64 arithmetic (the
-    /// CPU engines: bit for bit the toolbox).
-    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+    /// cam2world for a batch of pixels (row, col), `None` where the model has no ray; by
+    /// default the model's f64 arithmetic (the CPU engines: for OCamCalib bit for bit the
+    /// toolbox).
+    fn cam2world(&self, model: &Camera, pixels: &[DVec2]) -> Result<Vec<Option<DVec3>>> {
         Ok(pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect())
     }
 
-    /// world2cam for a batch of rays; by default in f64 (the toolbox's invpol projection, or
-    /// the exact inverse).
+    /// world2cam for a batch of rays; by default in f64 (for OCamCalib the toolbox's invpol
+    /// projection, or the exact inverse).
     fn world2cam(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         rays: &[DVec3],
         projection: Projection,
     ) -> Result<Vec<Option<DVec2>>> {
-        let exact = model.exact_inverse();
-        Ok(rays
-            .iter()
-            .map(|&r| match projection {
-                Projection::Invpol => Some(model.world2cam(r)),
-                Projection::Exact => exact.world2cam(r),
-            })
-            .collect())
+        let proj = model.projector();
+        Ok(rays.iter().map(|&r| proj.world2cam(r, projection)).collect())
     }
 
     /// The map of a rig camera onto a surface.

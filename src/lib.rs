@@ -38,7 +38,7 @@ pub mod rig;
 pub(crate) mod sampling;
 pub mod view;
 
-pub use camera::{OcamCoeffs, OcamModel, Pinhole};
+pub use camera::{Camera, LensParams, ModelKind, OcamCoeffs, OcamModel, Pinhole, Projection};
 pub use engine::{batch, workloads};
 pub use engine::{Engine, EngineChoice, Strategy, Undistorter};
 pub use error::{Error, GpuErrorKind, Result};
@@ -46,4 +46,4 @@ pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions, 
 pub use lie::{Sim3, SE3, SO3};
 pub use rig::{OutputSurface, Rig, RigCamera};
 pub use view::fit;
-pub use view::{NamedView, Projection, View, ViewKind, ViewName, ViewSpec};
+pub use view::{NamedView, View, ViewKind, ViewName, ViewSpec};

@@ -12,7 +12,7 @@
 
 use serde_json::json;
 
-use crate::camera::{FieldOfView, OcamModel, RoundTripError};
+use crate::camera::{Camera, FieldOfView, Projection, RoundTripError};
 use crate::lie::SO3;
 use crate::view::fit::{fit_view, Fit, FitKind};
 use crate::view::View;
@@ -43,12 +43,13 @@ pub const REPORTED_FITS: [(&str, Fit); 3] = [
 #[derive(Debug, Clone)]
 pub struct CalibrationReport {
     /// The calibration.
-    pub model: OcamModel,
+    pub model: Camera,
     /// Its fields of view.
     pub fov: FieldOfView,
-    /// The round trip pixel -> ray -> pixel through the inverse polynomial.
-    pub invpol: RoundTripError,
-    /// The same round trip through the exact (solved) inverse.
+    /// The round trip pixel -> ray -> pixel through OCamCalib's inverse polynomial (`None`
+    /// for the other models: they have none).
+    pub invpol: Option<RoundTripError>,
+    /// The same round trip through the exact projection (OCamCalib: its solved inverse).
     pub exact: RoundTripError,
     /// (strategy name, fitted forward perspective view at the calibration's size; `None`
     /// when the lens does not see forward), one per [`REPORTED_FITS`].
@@ -59,8 +60,7 @@ pub struct CalibrationReport {
 
 impl CalibrationReport {
     /// Computes the report of `model`.
-    pub fn new(model: OcamModel) -> Self {
-        let exact_inv = model.exact_inverse();
+    pub fn new(model: Camera) -> Self {
         let fits = REPORTED_FITS
             .into_iter()
             .map(|(name, fit)| {
@@ -68,19 +68,21 @@ impl CalibrationReport {
                     &model,
                     FitKind::Perspective,
                     fit,
-                    model.width,
-                    model.height,
+                    model.width(),
+                    model.height(),
                     SO3::identity(),
                 );
                 (name, v.ok())
             })
             .collect();
-        let stride = round_trip_stride(model.width, model.height);
+        let stride = round_trip_stride(model.width(), model.height());
         CalibrationReport {
             fits,
             fov: model.field_of_view(),
-            invpol: model.round_trip_error(stride, |r| Some(model.world2cam(r))),
-            exact: model.round_trip_error(stride, |r| exact_inv.world2cam(r)),
+            invpol: model
+                .ocam()
+                .map(|_| model.round_trip_error(stride, Projection::Invpol)),
+            exact: model.round_trip_error(stride, Projection::Exact),
             stride,
             model,
         }
@@ -95,27 +97,34 @@ impl CalibrationReport {
     }
 
     /// The report as `omniwarp info --json` prints it; `file` names the calibration file.
+    ///
+    /// Every model: `file`, `model`, `params` (name -> value), `width`, `height`, `centre`
+    /// (the optical axis' pixel), `fov_deg`, `exact_round_trip` and the fits; OCamCalib adds
+    /// `affine`, `ss`, `invpol`, their lengths, `max_radius_px` and `invpol_round_trip`.
     pub fn to_json(&self, file: &str) -> serde_json::Value {
         let m = &self.model;
-        json!({
+        let centre = m.centre();
+        let params: serde_json::Map<String, serde_json::Value> = m
+            .named_params()
+            .into_iter()
+            .map(|(k, v)| (k, json!(v)))
+            .collect();
+        let mut out = json!({
             "file": file,
-            "width": m.width, "height": m.height,
-            "centre": {"row": m.xc, "col": m.yc},
-            "affine": {"c": m.c, "d": m.d, "e": m.e},
-            "ss": m.ss, "invpol": m.invpol,
-            "ss_len": m.ss.len(), "invpol_len": m.invpol.len(),
+            "model": m.kind().name(),
+            "params": params,
+            "width": m.width(), "height": m.height(),
+            "centre": {"row": centre.x, "col": centre.y},
             "fov_deg": {
                 "max_off_axis": self.fov.max_off_axis_deg,
                 "horizontal": self.fov.horizontal_deg,
                 "vertical": self.fov.vertical_deg,
                 "diagonal": self.fov.diagonal_deg,
             },
-            "max_radius_px": m.max_radius(),
             "round_trip_stride": self.stride,
-            "invpol_round_trip": Self::rt_json(&self.invpol),
             "exact_round_trip": Self::rt_json(&self.exact),
             "new_camera_matrix": {
-                "view": format!("perspective {}x{}, forward, square pixels, centred", m.width, m.height),
+                "view": format!("perspective {}x{}, forward, square pixels, centred", m.width(), m.height()),
                 "fits": self.fits.iter().map(|(name, v)| {
                     let k = v.and_then(|v| v.pinhole_intrinsics());
                     json!({"fit": name, "K": k.map(|k| {
@@ -124,7 +133,19 @@ impl CalibrationReport {
                     })})
                 }).collect::<Vec<_>>(),
             },
-        })
+        });
+        if let (Some(o), serde_json::Value::Object(map)) = (m.ocam(), &mut out) {
+            map.insert("affine".into(), json!({"c": o.c, "d": o.d, "e": o.e}));
+            map.insert("ss".into(), json!(o.ss));
+            map.insert("invpol".into(), json!(o.invpol));
+            map.insert("ss_len".into(), json!(o.ss.len()));
+            map.insert("invpol_len".into(), json!(o.invpol.len()));
+            map.insert("max_radius_px".into(), json!(o.max_radius()));
+        }
+        if let (Some(rt), serde_json::Value::Object(map)) = (&self.invpol, &mut out) {
+            map.insert("invpol_round_trip".into(), Self::rt_json(rt));
+        }
+        out
     }
 }
 
@@ -153,13 +174,13 @@ mod tests {
         let m = &report.model;
         assert_eq!(
             report.invpol.count,
-            u64::from(m.width) * u64::from(m.height)
+            u64::from(m.width()) * u64::from(m.height())
         );
         assert_eq!(report.exact.count, report.invpol.count);
         assert!(report.invpol.max_px.is_finite() && report.exact.max_px.is_finite());
         let v = report.to_json("calib.txt");
         assert_eq!(v["file"], "calib.txt");
-        assert_eq!(v["width"], m.width);
+        assert_eq!(v["width"], m.width());
         assert_eq!(v["ss_len"], m.ss.len());
         assert_eq!(v["invpol_round_trip"]["max_px"], report.invpol.max_px);
         assert_eq!(v["new_camera_matrix"]["fits"][2]["fit"], "balance 0.5");

@@ -1,7 +1,9 @@
-// Shared WGSL: the OCamCalib model in f32. Kernels that use it declare
-// `var<uniform> cam: OcamParams;`.
+// Shared WGSL: the source camera in f32, tagged by its model (`model`, MODEL_*). OCamCalib's
+// fields come first; the other models read `lens` (src/gpu/uniforms.rs, `CameraParams::new`).
+// Kernels that use it declare `var<uniform> cam: CameraParams;` and call `cam_world2cam` and
+// `cam_cam2world`, which dispatch on the model.
 
-struct OcamParams {
+struct CameraParams {
     centre: vec2<f32>,   // distortion centre (row, col)
     inv_det: f32,        // 1 / (c - d e)
     c: f32,
@@ -12,10 +14,15 @@ struct OcamParams {
     rho_scale: f32,      // ss is stored in t = rho / rho_scale; also the lens domain radius
     max_off_axis: f32,   // the largest off-axis angle the lens sees (radians)
     invpol_scale: f32,   // 2 / phi_max: x = phi * invpol_scale - 1, phi the off-axis angle
-    _pad: f32,
+    model: u32,          // MODEL_*
     ss: array<vec4<f32>, 16>,      // ss[k] rho_scale^k
     invpol: array<vec4<f32>, 16>,  // invpol as Chebyshev coefficients c_k of T_k(x)
+    // Models other than OCamCalib: lens[0] = (fx, fy, cx, cy), lens[1] = (skew,
+    // max_off_axis, max_m_radius, 0), lens[2..8] the model's own parameters.
+    lens: array<vec4<f32>, 8>,
 }
+
+const MODEL_OCAMCALIB: u32 = 0u;
 
 const HALF_PI: f32 = 1.5707963267948966;
 const PI: f32 = 3.141592653589793;
@@ -152,4 +159,27 @@ fn ocam_world2cam_exact(p_in: vec3<f32>, steps: u32) -> vec3<f32> {
         }
     }
     return vec3(ocam_affine(p.xy * (t * cam.rho_scale / n)), 1.0);
+}
+
+// Ray p (library axes, any scale) -> (row, col, 1), or (0, 0, 0) where the camera cannot see
+// it; `method` 1 is OCamCalib's exact inverse with `steps` Newton steps, 0 its invpol.
+fn cam_world2cam(p: vec3<f32>, method: u32, steps: u32) -> vec3<f32> {
+    switch cam.model {
+        default {
+            if method == 1u {
+                return ocam_world2cam_exact(p, steps);
+            }
+            return vec3(ocam_world2cam(p), 1.0);
+        }
+    }
+}
+
+// Pixel (row, col) -> (unit ray in library axes, 1), or (0, 0, 0, 0) where the model has no
+// ray (OCamCalib has one everywhere).
+fn cam_cam2world(row: f32, col: f32) -> vec4<f32> {
+    switch cam.model {
+        default {
+            return vec4(ocam_cam2world(row, col), 1.0);
+        }
+    }
 }

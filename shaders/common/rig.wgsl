@@ -1,5 +1,5 @@
 // Shared WGSL: rig output surfaces and one camera's view of them. Kernels that use it declare
-// `var<uniform> rig: RigParams;` and `var<uniform> cam: OcamParams;`. f64 twin: src/rig/mod.rs
+// `var<uniform> rig: RigParams;` and `var<uniform> cam: CameraParams;`. f64 twin: src/rig/mod.rs
 // (`OutputSurface::point`, `RigCamera::source`, `camera_weight`).
 
 struct RigParams {
@@ -57,16 +57,11 @@ fn rig_source(x: u32, y: u32) -> vec4<f32> {
     if !(off_axis < rig.blend.z) {
         return none;
     }
-    var px: vec2<f32>; // (row, col)
-    if rig.method == 1u {
-        let r = ocam_world2cam_exact(p, rig.newton_steps);
-        if r.z == 0.0 {
-            return none;
-        }
-        px = r.xy;
-    } else {
-        px = ocam_world2cam(p);
+    let r = cam_world2cam(p, rig.method, rig.newton_steps);
+    if r.z == 0.0 {
+        return none;
     }
+    let px = r.xy; // (row, col)
     let edge = min(
         min(px.x, f32(rig.src_height - 1u) - px.x),
         min(px.y, f32(rig.src_width - 1u) - px.y),

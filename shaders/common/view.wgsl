@@ -1,5 +1,5 @@
 // Shared WGSL: output views as data. Kernels that use it declare
-// `var<uniform> view: ViewParams;` and `var<uniform> cam: OcamParams;`; needs common/trig.wgsl.
+// `var<uniform> view: ViewParams;` and `var<uniform> cam: CameraParams;`; needs common/trig.wgsl.
 
 struct ViewParams {
     rotation: mat3x3<f32>,  // virtual camera frame -> fisheye frame (OCamCalib axes)
@@ -64,15 +64,11 @@ fn view_source(x: u32, y: u32) -> vec2<f32> {
             default { sc = vec2(-sc_r.y, sc_r.x); }
         }
         let rho = view.k.y - (view.k.y - view.k.x) / view.k.z * f32(y);
-        return vec2(cam.centre.y - rho * sc.x, cam.centre.x + rho * sc.y);
+        return vec2(cam.centre.y - rho * sc.x, cam.centre.x + rho * sc.y); // (col, row)
     }
-    let ray = view_ray(x, y);
-    if view.method == 1u {
-        let r = ocam_world2cam_exact(ray, view.newton_steps);
-        if r.z == 0.0 {
-            return vec2(NO_SOURCE);
-        }
-        return r.yx;
+    let r = cam_world2cam(view_ray(x, y), view.method, view.newton_steps);
+    if r.z == 0.0 {
+        return vec2(NO_SOURCE);
     }
-    return ocam_world2cam(ray).yx;
+    return r.yx;
 }

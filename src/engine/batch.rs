@@ -25,7 +25,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc::sync_channel;
 use std::sync::Mutex;
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::image::ImageBuf;
 use crate::io::image::{Decoded, FileLayout, ReadOptions};
@@ -117,13 +117,13 @@ pub struct BatchFailure {
 /// the calibration's file `calib` in the message when given: an [`Error::BadFile`] naming
 /// `input`.
 pub fn check_input(
-    model: &OcamModel,
+    model: &Camera,
     input: &Path,
     image: &ImageBuf,
     calib: Option<&Path>,
 ) -> Result<()> {
     let m = model;
-    if (image.width, image.height) == (m.width, m.height) {
+    if (image.width, image.height) == (m.width(), m.height()) {
         return Ok(());
     }
     let calib = calib.map_or(String::new(), |c| format!(" {}", c.display()));
@@ -131,7 +131,7 @@ pub fn check_input(
         path: input.to_path_buf(),
         msg: format!(
             "the image is {}x{} but the calibration{calib} is for {}x{} images",
-            image.width, image.height, m.width, m.height
+            image.width, image.height, m.width(), m.height()
         ),
     })
 }

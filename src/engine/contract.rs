@@ -62,7 +62,7 @@ pub(crate) fn check_dst(
     Ok(())
 }
 
-/// The inputs of a LUT: a valid view (an `OcamModel` is valid by construction).
+/// The inputs of a LUT: a valid view (a `Camera` is valid by construction).
 pub(crate) fn lut(view: &View) -> Result<()> {
     view.validate()
 }
@@ -82,7 +82,7 @@ pub(crate) fn remap(
 }
 
 /// The inputs of a fused undistortion: options valid for the source's format, a whole source
-/// image, a valid view (an `OcamModel` is valid by construction).
+/// image, a valid view (a `Camera` is valid by construction).
 pub(crate) fn undistort(view: &View, src: &ImageBuf, opts: &SampleOptions) -> Result<()> {
     opts.validate(src.format)?;
     check_image("source image", src)?;

@@ -33,7 +33,7 @@ use std::sync::Arc;
 
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::Result;
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuOptions};
@@ -198,7 +198,7 @@ impl Engine {
     }
 
     /// The remap LUT of `view`: for every output pixel, the fisheye (col, row) it shows.
-    pub fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+    pub fn lut(&self, model: &Camera, view: &View, projection: Projection) -> Result<RemapLut> {
         contract::lut(view)?;
         self.kernels().lut(model, view, projection)
     }
@@ -229,7 +229,7 @@ impl Engine {
     /// on the f64 reference the LUT then the remap.
     pub fn undistort(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         view: &View,
         projection: Projection,
         src: &ImageBuf,
@@ -240,15 +240,16 @@ impl Engine {
     }
 
     /// The unit ray of every fisheye pixel, rotated by `rotation` (row-major, width x height).
-    pub fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
-        // No input check: an `OcamModel` has passed `validate()` when it was built.
+    pub fn unproject(&self, model: &Camera, rotation: &SO3) -> Result<Vec<Vec3>> {
+        // No input check: a `Camera` is valid by construction.
         self.kernels().unproject(model, rotation)
     }
 
-    /// cam2world for a batch of pixels (row, col): unit rays. The GPU computes in f32; the
-    /// CPU engines in f64, bit for bit the toolbox.
-    pub fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
-        // No input check: an `OcamModel` has passed `validate()` when it was built.
+    /// cam2world for a batch of pixels (row, col): unit rays, `None` where the model has no
+    /// ray (OCamCalib has one for every pixel). The GPU computes in f32; the CPU engines in
+    /// f64 (OCamCalib bit for bit the toolbox).
+    pub fn cam2world(&self, model: &Camera, pixels: &[DVec2]) -> Result<Vec<Option<DVec3>>> {
+        // No input check: a `Camera` is valid by construction.
         self.kernels().cam2world(model, pixels)
     }
 
@@ -257,11 +258,11 @@ impl Engine {
     /// engines in f64 (the invpol projection bit for bit the toolbox).
     pub fn world2cam(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         rays: &[DVec3],
         projection: Projection,
     ) -> Result<Vec<Option<DVec2>>> {
-        // No input check: an `OcamModel` has passed `validate()` when it was built.
+        // No input check: a `Camera` is valid by construction.
         self.kernels().world2cam(model, rays, projection)
     }
 

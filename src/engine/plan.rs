@@ -3,7 +3,7 @@
 
 use std::sync::{Arc, OnceLock};
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::{Error, Result};
 use crate::image::{ImageBuf, PixelFormat, RemapLut, SampleOptions};
 use crate::view::{Projection, View};
@@ -70,7 +70,7 @@ pub struct Undistorter {
 #[derive(Debug)]
 struct Inner {
     engine: Engine,
-    model: OcamModel,
+    model: Camera,
     view: View,
     projection: Projection,
     opts: SampleOptions,
@@ -86,7 +86,7 @@ impl Undistorter {
     /// format by [`run`](Self::run)); with [`Strategy::CachedLut`] it also computes the LUT.
     pub fn new(
         engine: Engine,
-        model: OcamModel,
+        model: Camera,
         view: View,
         projection: Projection,
         opts: SampleOptions,
@@ -98,13 +98,13 @@ impl Undistorter {
     /// [`Undistorter::new`] with an explicit strategy.
     pub fn with_strategy(
         engine: Engine,
-        model: OcamModel,
+        model: Camera,
         view: View,
         projection: Projection,
         opts: SampleOptions,
         strategy: Strategy,
     ) -> Result<Self> {
-        // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
+        // The camera is not validated again: a `Camera` is valid by construction.
         view.validate()?;
         // The f32 format takes any finite fill: the check that holds for every format.
         opts.validate(PixelFormat::GrayF32)?;
@@ -156,12 +156,12 @@ impl Undistorter {
     /// Checks that `src` has the calibration's size.
     fn check_size(&self, src: &ImageBuf) -> Result<()> {
         let m = &self.inner.model;
-        if (src.width, src.height) != (m.width, m.height) {
+        if (src.width, src.height) != (m.width(), m.height()) {
             return Err(Error::param(
                 "source image",
                 format!(
                     "the image is {}x{} but the calibration is for {}x{} images",
-                    src.width, src.height, m.width, m.height
+                    src.width, src.height, m.width(), m.height()
                 ),
             ));
         }
@@ -196,7 +196,7 @@ impl Undistorter {
     }
 
     /// The camera.
-    pub fn model(&self) -> &OcamModel {
+    pub fn model(&self) -> &Camera {
         &self.inner.model
     }
 

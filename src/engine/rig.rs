@@ -32,12 +32,12 @@ impl Engine {
         }
         let format = images.first().map(|i| i.format);
         for (cam, img) in rig.cameras.iter().zip(images) {
-            if (img.width, img.height) != (cam.model.width, cam.model.height) {
+            if (img.width, img.height) != (cam.model.width(), cam.model.height()) {
                 return Err(Error::param(
                     "rig images",
                     format!(
                         "the image of camera `{}` is {}x{}, its calibration {}x{}",
-                        cam.name, img.width, img.height, cam.model.width, cam.model.height
+                        cam.name, img.width, img.height, cam.model.width(), cam.model.height()
                     ),
                 ));
             }

@@ -18,7 +18,7 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-use crate::camera::{OcamCoeffs, OcamModel, Pinhole};
+use crate::camera::{Camera, OcamCoeffs, OcamModel, Pinhole};
 use crate::error::Result;
 use crate::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 use crate::lie::SO3;
@@ -76,7 +76,7 @@ pub fn bicubic() -> SampleOptions {
 #[derive(Debug, Clone)]
 pub struct Workloads {
     /// The calibration ([`model`]).
-    pub model: OcamModel,
+    pub model: Camera,
     /// The output view ([`view`]).
     pub view: View,
     /// An RGBA8 noise source image.
@@ -106,7 +106,7 @@ impl std::fmt::Debug for Workload<'_> {
 impl Workloads {
     /// The `w` x `h` workloads' data, with the LUT computed on `engine`.
     pub fn new(engine: &Engine, w: u32, h: u32) -> Result<Self> {
-        let model = model(w, h)?;
+        let model = Camera::from(model(w, h)?);
         let view = view(w, h)?;
         let lut = engine.lut(&model, &view, Projection::Invpol)?;
         Ok(Workloads {

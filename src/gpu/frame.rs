@@ -8,12 +8,12 @@
 use std::collections::VecDeque;
 use std::sync::Arc;
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::{Error, GpuErrorKind, Result};
 use crate::gpu::readback::{request_map, wait_mapping, MapResult};
 use crate::gpu::sampler::{align4, group_shape, MAX_SAMPLER_BINDING, WORKGROUP};
 use crate::gpu::uniforms::{
-    border_code, format_code, interp_code, OcamParams, SampleParams, ViewParams,
+    border_code, format_code, interp_code, CameraParams, SampleParams, ViewParams,
 };
 use crate::gpu::{shaders, GpuContext};
 use crate::image::{Border, ImageBuf, PixelFormat, SampleOptions};
@@ -25,7 +25,7 @@ const OP: &str = "frame loop";
 /// What a GPU frame loop is built for (a checked configuration).
 pub(crate) struct FrameSetup<'a> {
     /// The fisheye camera.
-    pub model: &'a OcamModel,
+    pub model: &'a Camera,
     /// The output view template (its size; the rotation comes per frame).
     pub view: &'a View,
     /// How rays become fisheye pixels.
@@ -163,7 +163,7 @@ impl GpuFrames {
             border: border_code(c.sample.border),
         };
         let sp = ctx.uniform("frame loop sample params", &params);
-        let cam = ctx.uniform("frame loop ocam", &OcamParams::new(c.model));
+        let cam = ctx.uniform("frame loop ocam", &CameraParams::new(c.model));
         let view_offset = src_bytes.div_ceil(UPLOAD_ALIGN) * UPLOAD_ALIGN;
         let view_size = std::mem::size_of::<ViewParams>() as u64;
         let mut slots = Vec::with_capacity(c.depth);

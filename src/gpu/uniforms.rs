@@ -3,20 +3,23 @@
 
 use bytemuck::{Pod, Zeroable};
 
-use crate::camera::ocam::{OcamModel, MAX_COEFFS};
+use crate::camera::ocam::MAX_COEFFS;
+use crate::camera::{Camera, ModelKind};
 use crate::camera::InvpolChebyshev;
 use crate::image::{Border, Interp, PixelFormat};
 use crate::lie::SO3;
 use crate::view::{Projection, View, ViewKind};
 
-/// `OcamParams` in `shaders/common/camera.wgsl`: the OCamCalib model in f32.
+/// `CameraParams` in `shaders/common/camera.wgsl`: the source camera in f32, tagged by its
+/// model ([`CameraParams::model`]). OCamCalib fills the fields up to `invpol`; the other models
+/// fill `centre`, `max_off_axis` and `lens`.
 ///
 /// `ss` is stored in a scaled variable so that every Horner step stays near 1 in f32: t = rho /
 /// rho_scale (coefficient k times rho_scale^k). `invpol` is stored as its Chebyshev series in
 /// the off-axis angle ([`InvpolChebyshev`]), well conditioned over the lens' angle range.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
-pub struct OcamParams {
+pub struct CameraParams {
     /// Distortion centre (row, col).
     pub centre: [f32; 2],
     /// 1 / (c - d e).
@@ -37,13 +40,69 @@ pub struct OcamParams {
     pub max_off_axis: f32,
     /// [`InvpolChebyshev::scale`]: x = phi * invpol_scale - 1 is the Chebyshev variable.
     pub invpol_scale: f32,
-    /// Padding to the 16-byte alignment of the arrays.
-    pub _pad: f32,
+    /// The model's tag ([`model_code`]; `MODEL_*` in the WGSL).
+    pub model: u32,
     /// `ss[k] * rho_scale^k`, packed four to a vec4.
     pub ss: [[f32; 4]; MAX_COEFFS / 4],
     /// The Chebyshev coefficients c_k of invpol ([`InvpolChebyshev::coeffs`]), packed four to a
     /// vec4.
     pub invpol: [[f32; 4]; MAX_COEFFS / 4],
+    /// Models other than OCamCalib: `[fx, fy, cx, cy]`, `[skew, max_off_axis, max_m_radius,
+    /// 0]`, then the model's own parameters ([`lens_block`]).
+    pub lens: [[f32; 4]; LENS_VEC4S],
+}
+
+/// vec4s in [`CameraParams::lens`].
+pub const LENS_VEC4S: usize = 8;
+
+/// The WGSL tag of a camera model (`MODEL_*` in `shaders/common/camera.wgsl`).
+pub(crate) const fn model_code(kind: ModelKind) -> u32 {
+    match kind {
+        ModelKind::Ocamcalib => 0,
+        ModelKind::Kb4 => 1,
+        ModelKind::Radtan => 2,
+        ModelKind::Mei => 3,
+        ModelKind::Ucm => 4,
+        ModelKind::Eucm => 5,
+        ModelKind::Ds => 6,
+        ModelKind::Fov => 7,
+    }
+}
+
+/// `lens` of a model other than OCamCalib: the intrinsics, the limits, then the model's
+/// parameters after fx, fy, cx, cy in [`Lens::params`](crate::camera::Lens::params) order.
+fn lens_block(camera: &Camera) -> [[f32; 4]; LENS_VEC4S] {
+    let mut flat = [0f32; 4 * LENS_VEC4S];
+    let params = camera.named_params();
+    let value = |name: &str| {
+        params
+            .iter()
+            .find(|(n, _)| n == name)
+            .map_or(0.0, |(_, v)| *v)
+    };
+    let lim = camera.limits();
+    let head = [
+        value("fx"),
+        value("fy"),
+        value("cx"),
+        value("cy"),
+        value("skew"),
+        lim.max_off_axis,
+        lim.max_m_radius.min(f64::from(f32::MAX)),
+        0.0,
+    ];
+    let rest = params
+        .iter()
+        .filter(|(n, _)| !matches!(n.as_str(), "fx" | "fy" | "cx" | "cy" | "skew"))
+        .map(|(_, v)| *v);
+    for (slot, v) in flat.iter_mut().zip(head.into_iter().chain(rest)) {
+        *slot = v as f32;
+    }
+    let mut out = [[0f32; 4]; LENS_VEC4S];
+    for (k, v) in flat.iter().enumerate() {
+        out[k / 4][k % 4] = *v;
+    }
+    out
 }
 
 fn pack(coeffs: impl Iterator<Item = f64>) -> [[f32; 4]; MAX_COEFFS / 4] {
@@ -54,13 +113,32 @@ fn pack(coeffs: impl Iterator<Item = f64>) -> [[f32; 4]; MAX_COEFFS / 4] {
     out
 }
 
-impl OcamParams {
-    /// The f32 parameters of a (validated) model.
-    pub fn new(m: &OcamModel) -> Self {
+impl CameraParams {
+    /// The f32 parameters of a camera.
+    pub fn new(camera: &Camera) -> Self {
+        let Some(m) = camera.ocam() else {
+            let centre = camera.centre();
+            return CameraParams {
+                centre: [centre.x as f32, centre.y as f32],
+                inv_det: 1.0,
+                c: 1.0,
+                d: 0.0,
+                e: 0.0,
+                n_ss: 0,
+                n_invpol: 0,
+                rho_scale: 1.0,
+                max_off_axis: camera.limits().max_off_axis as f32,
+                invpol_scale: 1.0,
+                model: model_code(camera.kind()),
+                ss: [[0.0; 4]; MAX_COEFFS / 4],
+                invpol: [[0.0; 4]; MAX_COEFFS / 4],
+                lens: lens_block(camera),
+            };
+        };
         let rho_scale = m.max_radius().max(1.0);
         let max_off_axis = m.field_of_view().max_off_axis_deg.to_radians();
         let cheb = InvpolChebyshev::for_lens(&m.invpol, max_off_axis);
-        OcamParams {
+        CameraParams {
             centre: [m.xc as f32, m.yc as f32],
             inv_det: (1.0 / (m.c - m.d * m.e)) as f32,
             c: m.c as f32,
@@ -71,9 +149,10 @@ impl OcamParams {
             rho_scale: rho_scale as f32,
             max_off_axis: max_off_axis as f32,
             invpol_scale: cheb.scale as f32,
-            _pad: 0.0,
+            model: model_code(ModelKind::Ocamcalib),
             ss: pack(m.ss.iter().zip(0..).map(|(a, k)| a * rho_scale.powi(k))),
             invpol: pack(cheb.coeffs.iter().copied()),
+            lens: [[0.0; 4]; LENS_VEC4S],
         }
     }
 }

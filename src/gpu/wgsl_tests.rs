@@ -5,7 +5,7 @@ use std::mem::{offset_of, size_of};
 
 use crate::gpu::shaders;
 use crate::gpu::uniforms::{
-    OcamParams, PointsParams, RigParams, SampleParams, UnprojectParams, ViewParams,
+    CameraParams, PointsParams, RigParams, SampleParams, UnprojectParams, ViewParams,
 };
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -97,8 +97,8 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
     let checks = [
         (
             &unproject,
-            "OcamParams",
-            rust_layout!(OcamParams {
+            "CameraParams",
+            rust_layout!(CameraParams {
                 centre,
                 inv_det,
                 c,
@@ -109,9 +109,10 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 rho_scale,
                 max_off_axis,
                 invpol_scale,
-                _pad,
+                model,
                 ss,
-                invpol
+                invpol,
+                lens
             }),
         ),
         (

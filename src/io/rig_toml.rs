@@ -260,6 +260,7 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>, base: impl AsRef<Path>) -
         })?;
         let calib_path = base.as_ref().join(&c.calib);
         let model = crate::io::ocamcalib::read(&calib_path)
+            .map(crate::camera::Camera::from)
             .map_err(|e| bad(format!("{key}: calib: {e}")))?;
         let mut cam = RigCamera::new(c.name.clone(), model, pose)
             .map_err(|e| bad(format!("{key}: calib {}: {e}", calib_path.display())))?;

@@ -3,7 +3,7 @@
 use rayon::prelude::*;
 
 use crate::camera::ocam::ExactInverse;
-use crate::camera::OcamModel;
+use crate::camera::{Camera, OcamModel, Projector};
 use crate::image::NO_SOURCE;
 use crate::view::{Projection, View};
 
@@ -81,31 +81,31 @@ impl ExactTable {
 
 /// Maps output pixels of one view to fisheye pixels, a band of rows at a time.
 pub(crate) struct Mapper<'a> {
-    model: &'a OcamModel,
-    exact: &'a ExactInverse<'a>,
+    camera: &'a Projector<'a>,
     view: &'a View,
     projection: Projection,
-    table: Option<ExactTable>,
+    /// OCamCalib's exact projection through its table.
+    table: Option<(&'a OcamModel, ExactTable)>,
     /// The f32 row passes, for invpol perspective views.
     fast: Option<InvpolRows>,
 }
 
 impl<'a> Mapper<'a> {
-    /// A mapper of a validated `model`; `exact` must be `model.exact_inverse()`.
-    pub(crate) fn new(
-        model: &'a OcamModel,
-        exact: &'a ExactInverse<'a>,
-        view: &'a View,
-        projection: Projection,
-    ) -> Self {
-        let table = (projection == Projection::Exact).then(|| ExactTable::new(exact));
-        let fast = (projection == Projection::Invpol)
-            .then(|| InvpolRows::new(model, view))
-            .flatten();
+    /// A mapper of `camera` (its projector).
+    pub(crate) fn new(camera: &'a Projector<'a>, view: &'a View, projection: Projection) -> Self {
+        let ocam = camera.camera().ocam();
+        let table = match (ocam, camera.ocam_exact()) {
+            (Some(m), Some(exact)) if projection == Projection::Exact => {
+                Some((m, ExactTable::new(exact)))
+            }
+            _ => None,
+        };
+        let fast = ocam
+            .filter(|_| projection == Projection::Invpol)
+            .and_then(|m| InvpolRows::new(m, view));
         Mapper {
             fast,
-            model,
-            exact,
+            camera,
             view,
             projection,
             table,
@@ -115,18 +115,17 @@ impl<'a> Mapper<'a> {
     /// [`View::source`], with the exact projection through the table.
     #[inline]
     fn source(&self, row: f64, col: f64) -> Option<glam::DVec2> {
-        if let (Some(table), Some(p)) = (&self.table, self.view.ray(row, col)) {
+        if let (Some((model, table)), Some(p)) = (&self.table, self.view.ray(row, col)) {
             let n = (p.x * p.x + p.y * p.y).sqrt();
             if n > 0.0 && p.is_finite() {
-                if let Some(rho) = table.radius(&self.model.ss, n, p.z) {
+                if let Some(rho) = table.radius(&model.ss, n, p.z) {
                     let s = rho / n;
-                    let px = self.model.affine(p.x * s, p.y * s);
+                    let px = model.affine(p.x * s, p.y * s);
                     return Some(glam::DVec2::new(px.y, px.x));
                 }
             }
         }
-        self.view
-            .source(self.model, self.exact, self.projection, row, col)
+        self.view.source(self.camera, self.projection, row, col)
     }
 }
 
@@ -152,13 +151,13 @@ impl Rows for Mapper<'_> {
 /// The LUT entries of `view` (a validated model, a checked size) into `map`, resized to the
 /// view's pixel count: the native LUT (also for callers that reuse the table, e.g. the frame loop).
 pub(crate) fn lut_into(
-    model: &OcamModel,
+    model: &Camera,
     view: &View,
     projection: Projection,
     map: &mut Vec<[f32; 2]>,
 ) {
-    let exact = model.exact_inverse();
-    let mapper = Mapper::new(model, &exact, view, projection);
+    let proj = model.projector();
+    let mapper = Mapper::new(&proj, view, projection);
     let w = view.width as usize;
     map.resize(w * view.height as usize, [0.0f32; 2]);
     map.par_chunks_mut(w * BAND_ROWS)

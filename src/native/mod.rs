@@ -28,7 +28,7 @@ mod undistort;
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::Result;
 use crate::image::{ImageBuf, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
@@ -52,7 +52,7 @@ impl Kernels for Native {
         format!("native CPU (f32, {} threads)", threads())
     }
 
-    fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+    fn lut(&self, model: &Camera, view: &View, projection: Projection) -> Result<RemapLut> {
         let mut map = Vec::new();
         lut_into(model, view, projection, &mut map);
         RemapLut::new(view.width, view.height, map)
@@ -72,7 +72,7 @@ impl Kernels for Native {
 
     fn undistort(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         view: &View,
         projection: Projection,
         src: &ImageBuf,
@@ -84,13 +84,15 @@ impl Kernels for Native {
     }
 
     /// The f64 rays stored in f32 like the GPU kernel's, rows in parallel.
-    fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
+    fn unproject(&self, model: &Camera, rotation: &SO3) -> Result<Vec<Vec3>> {
         let r = rotation.matrix();
-        let w = model.width as usize;
-        let mut out = vec![Vec3::ZERO; w * model.height as usize];
+        let w = model.width() as usize;
+        let mut out = vec![Vec3::ZERO; w * model.height() as usize];
         out.par_chunks_mut(w).enumerate().for_each(|(row, line)| {
             for (col, o) in line.iter_mut().enumerate() {
-                *o = (r * model.cam2world(row as f64, col as f64)).as_vec3();
+                *o = model
+                    .cam2world(row as f64, col as f64)
+                    .map_or(Vec3::NAN, |ray| (r * ray).as_vec3());
             }
         });
         Ok(out)

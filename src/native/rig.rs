@@ -15,14 +15,14 @@ pub(super) fn rig_map(
     blend: &BlendOptions,
     projection: Projection,
 ) -> Result<CameraMap> {
-    let exact = camera.model.exact_inverse();
+    let proj = camera.model.projector();
     let (w, h) = surface.size();
     let mut entries = vec![([0f32; 2], 0f32); w as usize * h as usize];
     entries
         .par_chunks_mut(w as usize)
         .enumerate()
         .for_each(|(row, out)| {
-            map_row(camera, &exact, surface, blend, projection, row as u32, out)
+            map_row(camera, &proj, surface, blend, projection, row as u32, out)
         });
     let (map, weight) = entries.into_iter().unzip();
     Ok(CameraMap {

@@ -1,7 +1,7 @@
 //! The native fused undistortion: each band computes its rows of the LUT into a band-sized
 //! buffer and samples them at once, so the LUT never exists whole and stays in cache.
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::image::{ImageBuf, SampleOptions};
 use crate::view::{Projection, View};
 
@@ -11,15 +11,15 @@ use super::lut::Mapper;
 /// Undistorts `src` into `view`, into `out` (already checked: `view`'s size, `src`'s format, holding what a
 /// Transparent border keeps) for callers that reuse their output, e.g. the frame loop.
 pub(crate) fn undistort_into(
-    model: &OcamModel,
+    model: &Camera,
     view: &View,
     projection: Projection,
     src: &ImageBuf,
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
-    let exact = model.exact_inverse();
-    let mapper = Mapper::new(model, &exact, view, projection);
+    let proj = model.projector();
+    let mapper = Mapper::new(&proj, view, projection);
     band::run(src, &Map::View(&mapper), view.width as usize, opts, out);
 }
 

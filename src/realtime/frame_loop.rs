@@ -41,7 +41,7 @@
 
 use std::collections::VecDeque;
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::engine::contract::check_image;
 use crate::engine::Engine;
 use crate::error::{Error, GpuErrorKind, Result};
@@ -108,7 +108,7 @@ impl From<CameraPose> for Extrinsics {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameLoopConfig {
     /// The fisheye camera.
-    pub model: OcamModel,
+    pub model: Camera,
     /// The output view template: kind, intrinsics, size (its rotation is replaced per frame).
     pub view: View,
     /// How rays become fisheye pixels.
@@ -132,14 +132,14 @@ pub struct FrameLoopConfig {
 impl FrameLoopConfig {
     /// A loop for `view` over frames of `model`'s size in `format`: invpol projection,
     /// default sampling, fused mode, depth 2, the fisheye at the vehicle's origin.
-    pub fn new(model: &OcamModel, view: &View, format: PixelFormat) -> Self {
+    pub fn new(model: &Camera, view: &View, format: PixelFormat) -> Self {
         FrameLoopConfig {
             model: model.clone(),
             view: *view,
             projection: Projection::default(),
             sample: SampleOptions::default(),
-            input_width: model.width,
-            input_height: model.height,
+            input_width: model.width(),
+            input_height: model.height(),
             format,
             mode: LoopMode::default(),
             depth: 2,
@@ -209,7 +209,7 @@ impl FrameLoop {
     /// Builds the loop on (a clone of) `engine`: checks the configuration and, on the GPU,
     /// compiles the pipelines and creates every buffer and bind group the frames use.
     pub fn new(engine: &Engine, config: &FrameLoopConfig) -> Result<Self> {
-        // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
+        // The camera is not validated again: a `Camera` is valid by construction.
         config.view.validate()?;
         config.sample.validate(config.format)?;
         crate::image::check_size("frame size", config.input_width, config.input_height)?;

@@ -11,7 +11,7 @@ mod unproject;
 
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::Result;
 use crate::image::{ImageBuf, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
@@ -22,11 +22,11 @@ use crate::view::{Projection, View};
 /// For every output pixel of `view`, the fisheye pixel (col, row) it shows, in f64; `None`
 /// where the lens does not see the ray (only with [`Projection::Exact`]).
 pub fn lut_f64(
-    model: &OcamModel,
+    model: &Camera,
     view: &View,
     projection: Projection,
 ) -> Result<Vec<Option<DVec2>>> {
-    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
+    // The camera is not validated again: a `Camera` is valid by construction.
     view.validate()?;
     Ok(lut::map(model, view, projection))
 }
@@ -40,15 +40,15 @@ pub fn rig_map_f64(
     blend: &BlendOptions,
     projection: Projection,
 ) -> Result<Vec<Option<(DVec2, f64)>>> {
-    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
+    // The camera is not validated again: a `Camera` is valid by construction.
     surface.validate()?;
     blend.validate()?;
     Ok(rig::map(camera, surface, blend, projection))
 }
 
 /// The unit ray of every pixel of the model's image, rotated by `rotation`, row-major, in f64.
-pub fn unproject_map(model: &OcamModel, rotation: &SO3) -> Result<Vec<DVec3>> {
-    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
+pub fn unproject_map(model: &Camera, rotation: &SO3) -> Result<Vec<DVec3>> {
+    // The camera is not validated again: a `Camera` is valid by construction.
     Ok(unproject::map(model, rotation))
 }
 
@@ -60,7 +60,7 @@ impl Kernels for Reference {
         "CPU (f64 reference)".into()
     }
 
-    fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+    fn lut(&self, model: &Camera, view: &View, projection: Projection) -> Result<RemapLut> {
         lut::lut(model, view, projection)
     }
 
@@ -76,7 +76,7 @@ impl Kernels for Reference {
 
     fn undistort(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         view: &View,
         projection: Projection,
         src: &ImageBuf,
@@ -86,7 +86,7 @@ impl Kernels for Reference {
         remap::remap(src, &lut, opts, None)
     }
 
-    fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
+    fn unproject(&self, model: &Camera, rotation: &SO3) -> Result<Vec<Vec3>> {
         Ok(unproject::map(model, rotation)
             .into_iter()
             .map(|r| r.as_vec3())

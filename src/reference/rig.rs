@@ -15,13 +15,13 @@ pub(super) fn map(
     blend: &BlendOptions,
     projection: Projection,
 ) -> Vec<Option<(DVec2, f64)>> {
-    let exact = camera.model.exact_inverse();
+    let proj = camera.model.projector();
     let (w, h) = surface.size();
     let mut out = Vec::with_capacity(w as usize * h as usize);
     for i in 0..h {
         for j in 0..w {
             let p = surface.point(f64::from(i), f64::from(j));
-            out.push(camera.source(&exact, p, projection, blend));
+            out.push(camera.source(&proj, p, projection, blend));
         }
     }
     out

@@ -26,8 +26,7 @@
 
 use glam::{DVec2, DVec3};
 
-use crate::camera::ocam::ExactInverse;
-use crate::camera::OcamModel;
+use crate::camera::{Camera, Projector};
 use crate::error::{Error, Result};
 use crate::image::{check_size, quantize, ImageBuf, RemapLut, SampleOptions, NO_SOURCE};
 use crate::lie::CameraPose;
@@ -42,7 +41,7 @@ pub struct RigCamera {
     /// Its name (unique in the rig).
     pub name: String,
     /// Its calibration.
-    pub model: OcamModel,
+    pub model: Camera,
     /// Vehicle -> camera (OCamCalib axes): P_C = R P_V + t.
     pub pose: CameraPose,
     /// The largest off-axis angle (radians) it contributes: the image circle of a fisheye
@@ -52,8 +51,8 @@ pub struct RigCamera {
 
 impl RigCamera {
     /// A camera that contributes its calibration's whole field of view.
-    pub fn new(name: impl Into<String>, model: OcamModel, pose: CameraPose) -> Result<RigCamera> {
-        // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
+    pub fn new(name: impl Into<String>, model: Camera, pose: CameraPose) -> Result<RigCamera> {
+        // The camera is not validated again: a `Camera` is valid by construction.
         let max_off_axis = model.field_of_view().max_off_axis_deg.to_radians();
         Ok(RigCamera {
             name: name.into(),
@@ -66,10 +65,10 @@ impl RigCamera {
     /// The fisheye pixel (col, row) that shows the vehicle-frame point `p_vehicle`, and its
     /// blend weight ([`camera_weight`]); `None` where the camera does not see it (off-axis
     /// angle at or beyond [`max_off_axis`](Self::max_off_axis), no exact projection, outside
-    /// the pixel-centre rectangle). `exact` is `self.model.exact_inverse()`, built once.
+    /// the pixel-centre rectangle). `proj` is `self.model.projector()`, built once.
     pub fn source(
         &self,
-        exact: &ExactInverse<'_>,
+        proj: &Projector<'_>,
         p_vehicle: DVec3,
         projection: Projection,
         blend: &BlendOptions,
@@ -80,13 +79,10 @@ impl RigCamera {
         if off_axis.partial_cmp(&self.max_off_axis) != Some(std::cmp::Ordering::Less) {
             return None;
         }
-        let px = match projection {
-            Projection::Invpol => Some(self.model.world2cam(p)),
-            Projection::Exact => exact.world2cam(p),
-        }?;
+        let px = proj.world2cam(p, projection)?;
         let (h, w) = (
-            f64::from(self.model.height) - 1.0,
-            f64::from(self.model.width) - 1.0,
+            f64::from(self.model.height()) - 1.0,
+            f64::from(self.model.width()) - 1.0,
         );
         let edge = px.x.min(h - px.x).min(px.y).min(w - px.y);
         let weight = camera_weight(edge, off_axis, self.max_off_axis, blend);
@@ -507,7 +503,7 @@ pub fn blend(warped: &[ImageBuf], maps: &[CameraMap], fill: [f64; 4]) -> Result<
 /// source (col, row) and weight, or `None`.
 pub(crate) fn map_row(
     camera: &RigCamera,
-    exact: &ExactInverse<'_>,
+    proj: &Projector<'_>,
     surface: &OutputSurface,
     blend: &BlendOptions,
     projection: Projection,
@@ -516,7 +512,7 @@ pub(crate) fn map_row(
 ) {
     for (x, o) in out.iter_mut().enumerate() {
         let p = surface.point(f64::from(row), x as f64);
-        *o = match camera.source(exact, p, projection, blend) {
+        *o = match camera.source(proj, p, projection, blend) {
             Some((px, w)) => ([px.x as f32, px.y as f32], w as f32),
             None => ([NO_SOURCE; 2], 0.0),
         };

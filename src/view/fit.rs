@@ -9,7 +9,7 @@
 
 use glam::{DVec2, DVec3};
 
-use crate::camera::{OcamModel, Pinhole};
+use crate::camera::{Camera, Pinhole};
 use crate::error::{Error, Result};
 use crate::lie::SO3;
 use crate::view::{Projection, View, ViewKind};
@@ -84,15 +84,15 @@ fn build(kind: FitKind, f: f64, width: u32, height: u32, rotation: SO3) -> Resul
 
 /// Whether every pixel on the outline of `view` has a source inside the fisheye image. The
 /// mapping is continuous and one-to-one, so the inside of the outline maps inside too.
-fn outline_valid(model: &OcamModel, view: &View) -> bool {
-    let exact = model.exact_inverse();
+fn outline_valid(model: &Camera, view: &View) -> bool {
+    let proj = model.projector();
     let (w, h) = (view.width, view.height);
-    let (maxc, maxr) = (model.width as f64 - 1.0, model.height as f64 - 1.0);
+    let (maxc, maxr) = (model.width() as f64 - 1.0, model.height() as f64 - 1.0);
     let outline = (0..w)
         .flat_map(|x| [(0, x), (h - 1, x)])
         .chain((0..h).flat_map(|y| [(y, 0), (y, w - 1)]));
     for (y, x) in outline {
-        match view.source(model, &exact, Projection::Exact, y as f64, x as f64) {
+        match view.source(&proj, Projection::Exact, y as f64, x as f64) {
             Some(p) if p.x >= 0.0 && p.y >= 0.0 && p.x <= maxc && p.y <= maxr => {}
             _ => return false,
         }
@@ -102,7 +102,7 @@ fn outline_valid(model: &OcamModel, view: &View) -> bool {
 
 /// The focal length of the widest view of `kind` with no empty pixel.
 fn focal_valid(
-    model: &OcamModel,
+    model: &Camera,
     kind: FitKind,
     width: u32,
     height: u32,
@@ -139,7 +139,7 @@ fn focal_valid(
 
 /// Rays of the fisheye pixels that bound what the lens sees: the image's edges and the rays
 /// on the angle cap that land inside the image (in the virtual camera's OpenCV axes).
-fn visible_outline(model: &OcamModel, kind: FitKind, rotation: SO3) -> Vec<DVec3> {
+fn visible_outline(model: &Camera, kind: FitKind, rotation: SO3) -> Vec<DVec3> {
     let cap = MAX_FIT_ALL_ANGLE_DEG.to_radians();
     let to_cv = |ocam: DVec3| {
         let v = rotation.inverse().act(ocam);
@@ -149,18 +149,21 @@ fn visible_outline(model: &OcamModel, kind: FitKind, rotation: SO3) -> Vec<DVec3
         FitKind::Perspective => cv.z > 0.0 && cv.x.hypot(cv.y).atan2(cv.z) < cap,
         FitKind::Cylindrical => cv.y.atan2(cv.x.hypot(cv.z)).abs() < cap,
     };
-    let (h, w) = (model.height as f64 - 1.0, model.width as f64 - 1.0);
+    let (h, w) = (model.height() as f64 - 1.0, model.width() as f64 - 1.0);
     let mut rays = vec![];
     for k in 0..=EDGE_SAMPLES {
         let t = k as f64 / EDGE_SAMPLES as f64;
         for (r, c) in [(0.0, t * w), (h, t * w), (t * h, 0.0), (t * h, w)] {
-            let cv = to_cv(model.cam2world(r, c));
-            if inside_cap(cv) {
-                rays.push(cv);
+            // A border pixel beyond the model's validity region has no ray: the cap samples
+            // below bound the view there.
+            if let Some(cv) = model.cam2world(r, c).map(to_cv) {
+                if inside_cap(cv) {
+                    rays.push(cv);
+                }
             }
         }
     }
-    let exact = model.exact_inverse();
+    let proj = model.projector();
     for k in 0..CAP_SAMPLES {
         let az = k as f64 / CAP_SAMPLES as f64 * std::f64::consts::TAU;
         let cv = match kind {
@@ -174,8 +177,8 @@ fn visible_outline(model: &OcamModel, kind: FitKind, rotation: SO3) -> Vec<DVec3
             }
         };
         let ocam = rotation.act(DVec3::new(cv.y, cv.x, -cv.z));
-        let inside = exact
-            .world2cam(ocam)
+        let inside = proj
+            .world2cam(ocam, Projection::Exact)
             .is_some_and(|p| p.x >= 0.0 && p.y >= 0.0 && p.x <= h && p.y <= w);
         if inside {
             rays.push(cv);
@@ -186,7 +189,7 @@ fn visible_outline(model: &OcamModel, kind: FitKind, rotation: SO3) -> Vec<DVec3
 
 /// The focal length that keeps every visible fisheye pixel (within the cap) inside the output.
 fn focal_all(
-    model: &OcamModel,
+    model: &Camera,
     kind: FitKind,
     width: u32,
     height: u32,
@@ -214,14 +217,14 @@ fn focal_all(
 /// A perspective or cylindrical view of `width` x `height` looking along `rotation`, with the
 /// focal length chosen by `fit`.
 pub fn fit_view(
-    model: &OcamModel,
+    model: &Camera,
     kind: FitKind,
     fit: Fit,
     width: u32,
     height: u32,
     rotation: SO3,
 ) -> Result<View> {
-    // The model is not validated again: an `OcamModel` has passed `validate()` when it was built.
+    // The camera is not validated again: a `Camera` is valid by construction.
     crate::image::check_size("output size", width, height)?;
     let f = match fit {
         Fit::Valid => focal_valid(model, kind, width, height, rotation)?,

@@ -12,27 +12,14 @@ pub mod spec;
 
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::camera::{OcamModel, Pinhole};
+use crate::camera::{Pinhole, Projector};
 use crate::error::{Error, Result};
 use crate::image::check_size;
 use crate::lie::SO3;
 
 pub use spec::{view_json, FitMode, NamedView, ViewName, ViewSpec, CUBE_FACES};
 
-/// How a ray becomes a fisheye pixel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Projection {
-    /// The toolbox's inverse polynomial `world2cam` (OCamCalib-compatible).
-    #[default]
-    Invpol,
-    /// The exact inverse of `cam2world` (on the GPU: Newton steps from the invpol guess).
-    Exact,
-}
-
-crate::names::spelled_enum!(Projection, "projection method", {
-    Invpol => "invpol",
-    Exact => "exact",
-});
+pub use crate::camera::Projection;
 
 /// The kind of output view and its parameters (angles in radians).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -375,11 +362,10 @@ impl View {
 
     /// The fisheye pixel (col, row) = (mapx, mapy) that output pixel (row, col) shows, in f64;
     /// `None` where the lens cannot see the ray (only with [`Projection::Exact`]).
-    /// `exact` must be `model.exact_inverse()` (built once by callers mapping many pixels).
+    /// `camera` is the camera's [`Projector`] (built once by callers mapping many pixels).
     pub fn source(
         &self,
-        model: &OcamModel,
-        exact: &crate::camera::ocam::ExactInverse<'_>,
+        camera: &Projector<'_>,
         projection: Projection,
         row: f64,
         col: f64,
@@ -387,16 +373,12 @@ impl View {
         if let ViewKind::Panoramic { rmin, rmax } = self.kind {
             let theta = -col / self.width as f64 * 2.0 * std::f64::consts::PI;
             let rho = rmax - (rmax - rmin) / self.height as f64 * row;
-            return Some(DVec2::new(
-                model.yc + rho * theta.sin(),
-                model.xc + rho * theta.cos(),
-            ));
+            let c = camera.camera().centre();
+            return Some(DVec2::new(c.y + rho * theta.sin(), c.x + rho * theta.cos()));
         }
         let ray = self.ray(row, col)?;
-        let px = match projection {
-            Projection::Invpol => Some(model.world2cam(ray)),
-            Projection::Exact => exact.world2cam(ray),
-        };
-        px.map(|p| DVec2::new(p.y, p.x))
+        camera
+            .world2cam(ray, projection)
+            .map(|p| DVec2::new(p.y, p.x))
     }
 }

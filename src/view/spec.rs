@@ -10,7 +10,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use crate::camera::{OcamModel, Pinhole};
+use crate::camera::{Camera, Pinhole};
 use crate::de;
 use crate::error::{Error, Result};
 use crate::image::Size;
@@ -406,7 +406,7 @@ impl ViewSpec {
             || self.fit_strategy().is_some()
     }
 
-    fn perspective(&self, model: &OcamModel, size: Size, rotation: SO3) -> Result<View> {
+    fn perspective(&self, model: &Camera, size: Size, rotation: SO3) -> Result<View> {
         let (w, h) = (size.width, size.height);
         if let Some(fit) = self.fit_strategy() {
             return fit_view(model, FitKind::Perspective, fit, w, h, rotation);
@@ -452,7 +452,7 @@ impl ViewSpec {
     /// single view, the face names with [`faces`](Self::faces)). Everything the caller got
     /// wrong, including a view the library refuses (an equirect window, a field of view, a
     /// size), is an [`Error::Spec`]; other errors (a malformed model) pass through.
-    pub fn resolve(&self, model: &OcamModel) -> Result<Vec<NamedView>> {
+    pub fn resolve(&self, model: &Camera) -> Result<Vec<NamedView>> {
         let views = self.resolve_unchecked(model).map_err(|e| match e {
             lib @ Error::InvalidParameter { .. } => spec_err(lib.to_string()),
             other => other,
@@ -463,12 +463,12 @@ impl ViewSpec {
         Ok(views)
     }
 
-    fn resolve_unchecked(&self, model: &OcamModel) -> Result<Vec<NamedView>> {
+    fn resolve_unchecked(&self, model: &Camera) -> Result<Vec<NamedView>> {
         self.validate()?;
         let rotation = self.rotation();
         let calib = Size {
-            width: model.width,
-            height: model.height,
+            width: model.width(),
+            height: model.height(),
         };
         let view = match self.view {
             ViewName::Perspective if self.faces.is_some() => {
@@ -477,7 +477,7 @@ impl ViewSpec {
                     [one] if one == "cube" => CUBE_FACES.iter().map(|f| f.0).collect(),
                     _ => names.iter().map(|n| n.trim()).collect(),
                 };
-                let side = (model.height / 2).max(1);
+                let side = (model.height() / 2).max(1);
                 let size = self.size.unwrap_or(Size {
                     width: side,
                     height: side,
@@ -540,7 +540,7 @@ impl ViewSpec {
                 let lon = radians(self.lon.unwrap_or([-180.0, 180.0]));
                 let lat = radians(self.lat.unwrap_or([-90.0, 90.0]));
                 let size = self.size.unwrap_or_else(|| {
-                    let w = model.width.max(2);
+                    let w = model.width().max(2);
                     let h = (w as f64 * (lat.1 - lat.0) / (lon.1 - lon.0))
                         .round()
                         .max(1.0) as u32;
@@ -722,8 +722,8 @@ mod tests {
     use super::*;
     use serde::de::value::{Error as ValueError, MapDeserializer};
 
-    fn sample() -> OcamModel {
-        crate::assets::sample_model()
+    fn sample() -> Camera {
+        crate::assets::sample_camera()
     }
 
     fn full() -> ViewSpec {

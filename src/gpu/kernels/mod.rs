@@ -9,7 +9,7 @@ mod unproject;
 
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::Result;
 use crate::gpu::GpuContext;
 use crate::image::{ImageBuf, RemapLut, SampleOptions};
@@ -25,7 +25,7 @@ impl Kernels for GpuContext {
         self.adapter().to_string()
     }
 
-    fn lut(&self, model: &OcamModel, view: &View, projection: Projection) -> Result<RemapLut> {
+    fn lut(&self, model: &Camera, view: &View, projection: Projection) -> Result<RemapLut> {
         lut::lut(self, model, view, projection)
     }
 
@@ -42,7 +42,7 @@ impl Kernels for GpuContext {
     /// The fused kernel: the mapping computed per output pixel, no LUT in memory.
     fn undistort(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         view: &View,
         projection: Projection,
         src: &ImageBuf,
@@ -51,17 +51,17 @@ impl Kernels for GpuContext {
         undistort::undistort(self, model, view, projection, src, opts, None)
     }
 
-    fn unproject(&self, model: &OcamModel, rotation: &SO3) -> Result<Vec<Vec3>> {
+    fn unproject(&self, model: &Camera, rotation: &SO3) -> Result<Vec<Vec3>> {
         unproject::unproject_map(self, model, rotation)
     }
 
-    fn cam2world(&self, model: &OcamModel, pixels: &[DVec2]) -> Result<Vec<DVec3>> {
+    fn cam2world(&self, model: &Camera, pixels: &[DVec2]) -> Result<Vec<Option<DVec3>>> {
         points::cam2world(self, model, pixels)
     }
 
     fn world2cam(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         rays: &[DVec3],
         projection: Projection,
     ) -> Result<Vec<Option<DVec2>>> {

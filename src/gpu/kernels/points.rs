@@ -4,11 +4,11 @@
 
 use glam::{DVec2, DVec3};
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::Result;
 use crate::gpu::readback::read_buffer;
 use crate::gpu::shaders::{self, KernelSource};
-use crate::gpu::uniforms::{OcamParams, PointsParams, EXACT_NEWTON_STEPS};
+use crate::gpu::uniforms::{CameraParams, PointsParams, EXACT_NEWTON_STEPS};
 use crate::gpu::GpuContext;
 use crate::view::Projection;
 
@@ -19,13 +19,13 @@ const WORKGROUP: u32 = 64;
 /// chunks that fit the binding limit.
 fn run<const IN: usize>(
     ctx: &GpuContext,
-    model: &OcamModel,
+    model: &Camera,
     kernel: &KernelSource,
     method: u32,
     input: &[[f32; IN]],
 ) -> Result<Vec<[f32; 4]>> {
     let pipeline = ctx.pipeline(kernel.name, &kernel.source(), &[])?;
-    let cam = ctx.uniform("ocam", &OcamParams::new(model));
+    let cam = ctx.uniform("ocam", &CameraParams::new(model));
     let chunk = (ctx.binding_limit() / 16).min(u64::from(u32::MAX / 2)) as usize;
     let mut out = Vec::with_capacity(input.len());
     for part in input.chunks(chunk.max(1)) {
@@ -62,12 +62,13 @@ fn run<const IN: usize>(
     Ok(out)
 }
 
-/// cam2world on the GPU for pixels (row, col): unit rays (f32 precision).
+/// cam2world on the GPU for pixels (row, col): unit rays (f32 precision), `None` where the
+/// model has no ray.
 pub(crate) fn cam2world(
     ctx: &GpuContext,
-    model: &OcamModel,
+    model: &Camera,
     pixels: &[DVec2],
-) -> Result<Vec<DVec3>> {
+) -> Result<Vec<Option<DVec3>>> {
     if pixels.is_empty() {
         return Ok(vec![]);
     }
@@ -75,7 +76,7 @@ pub(crate) fn cam2world(
     let out = run(ctx, model, &shaders::CAM2WORLD_POINTS, 0, &input)?;
     Ok(out
         .iter()
-        .map(|r| DVec3::new(r[0].into(), r[1].into(), r[2].into()))
+        .map(|r| (r[3] != 0.0).then(|| DVec3::new(r[0].into(), r[1].into(), r[2].into())))
         .collect())
 }
 
@@ -83,7 +84,7 @@ pub(crate) fn cam2world(
 /// finds that the lens cannot see the ray.
 pub(crate) fn world2cam(
     ctx: &GpuContext,
-    model: &OcamModel,
+    model: &Camera,
     rays: &[DVec3],
     projection: Projection,
 ) -> Result<Vec<Option<DVec2>>> {

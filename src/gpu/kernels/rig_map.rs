@@ -2,7 +2,7 @@
 
 use crate::error::Result;
 use crate::gpu::tiles::run_row_tiles;
-use crate::gpu::uniforms::{surface_kind, OcamParams, RigParams, RigSetup};
+use crate::gpu::uniforms::{surface_kind, CameraParams, RigParams, RigSetup};
 use crate::gpu::{shaders, GpuContext};
 use crate::image::RemapLut;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera, SurroundProjection};
@@ -59,7 +59,7 @@ fn setup(
     RigSetup {
         rotation: motion.rotation,
         translation: motion.translation,
-        src_size: (camera.model.width, camera.model.height),
+        src_size: (camera.model.width(), camera.model.height()),
         kind,
         k,
         k2,
@@ -78,7 +78,7 @@ pub(crate) fn rig_map(
     projection: Projection,
 ) -> Result<CameraMap> {
     let pipeline = ctx.pipeline(shaders::RIG_MAP.name, &shaders::RIG_MAP.source(), &[])?;
-    let cam = ctx.uniform("ocam", &OcamParams::new(&camera.model));
+    let cam = ctx.uniform("ocam", &CameraParams::new(&camera.model));
     let setup = setup(camera, surface, blend, projection);
     let params = |row0, rows| ctx.uniform("rig", &RigParams::new(&setup, row0, rows));
     let size = surface.size();

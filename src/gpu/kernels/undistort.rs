@@ -2,10 +2,10 @@
 //! in the same pass, with no LUT in memory. The twin is the f64
 //! reference's LUT then remap.
 
-use crate::camera::OcamModel;
+use crate::camera::Camera;
 use crate::error::Result;
 use crate::gpu::sampler::{run_sampler, ExtraBuffer, SamplerJob};
-use crate::gpu::uniforms::{OcamParams, ViewParams};
+use crate::gpu::uniforms::{CameraParams, ViewParams};
 use crate::gpu::{shaders, GpuContext};
 use crate::image::{ImageBuf, SampleOptions};
 use crate::view::{Projection, View};
@@ -18,20 +18,20 @@ const WINDOW_MARGIN_ROWS: f64 = 3.0;
 /// mapping of the band's outline bounds the mapping of its inside (the map is continuous and
 /// one-to-one where the lens sees); where part of the outline has no source, the whole source.
 fn band_source_rows(
-    model: &OcamModel,
+    model: &Camera,
     view: &View,
     projection: Projection,
     (row0, rows): (u32, u32),
     src_height: u32,
 ) -> Option<(u32, u32)> {
-    let exact = model.exact_inverse();
+    let proj = model.projector();
     let (last_row, last_col) = ((row0 + rows - 1) as f64, (view.width - 1) as f64);
     let outline = (0..view.width)
         .flat_map(|x| [(row0 as f64, x as f64), (last_row, x as f64)])
         .chain((row0..row0 + rows).flat_map(|y| [(y as f64, 0.0), (y as f64, last_col)]));
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (r, c) in outline {
-        match view.source(model, &exact, projection, r, c) {
+        match view.source(&proj, projection, r, c) {
             Some(p) if p.y.is_finite() => {
                 lo = lo.min(p.y);
                 hi = hi.max(p.y);
@@ -50,14 +50,14 @@ fn band_source_rows(
 /// `dst` is the starting output for [`Border::Transparent`](crate::image::Border::Transparent).
 pub(crate) fn undistort(
     ctx: &GpuContext,
-    model: &OcamModel,
+    model: &Camera,
     view: &View,
     projection: Projection,
     src: &ImageBuf,
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
-    let cam = OcamParams::new(model);
+    let cam = CameraParams::new(model);
     let extra = |row0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'_>>> {
         Ok(vec![
             ExtraBuffer::Owned(ctx.uniform("ocam", &cam)),

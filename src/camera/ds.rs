@@ -1,0 +1,49 @@
+//! The double sphere model of Usenko et al. (basalt and Kalibr ds).
+
+/// A double sphere lens: d1 = |P|, k = xi d1 + z, d2 = |(x, y, k)|, m = (x, y) / (alpha d2 + (1 - alpha) k).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DoubleSphere {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Focal length along u (pixels).
+    pub fx: f64,
+    /// Focal length along v (pixels).
+    pub fy: f64,
+    /// Principal point u (column, 0-based, integer = pixel centre).
+    pub cx: f64,
+    /// Principal point v (row, 0-based).
+    pub cy: f64,
+    /// xi in [-1, 1].
+    pub xi: f64,
+    /// alpha in [0, 1].
+    pub alpha: f64,
+}
+
+// PENDING(models): the f64 projection lands with the model work; until then the model is
+// refused when a camera is built, so nothing below is reachable.
+impl crate::camera::Lens for DoubleSphere {
+    const NAME: &'static str = "ds";
+    fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+    fn check(&self) -> crate::error::Result<crate::camera::Limits> {
+        Err(crate::error::Error::param("camera model", "ds is not supported yet"))
+    }
+    fn project(&self, _: &crate::camera::Limits, _: glam::DVec3) -> Option<glam::DVec2> {
+        None
+    }
+    fn unproject(&self, _: &crate::camera::Limits, _: glam::DVec2) -> Option<glam::DVec3> {
+        None
+    }
+    fn params(&self) -> Vec<(&'static str, f64)> {
+        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+    }
+    fn principal_point(&self) -> glam::DVec2 {
+        glam::DVec2::new(self.cx, self.cy)
+    }
+    fn scaled(&self, _: f64, _: u32, _: u32) -> Self {
+        self.clone()
+    }
+}

@@ -1,0 +1,51 @@
+//! The unified omnidirectional model of Mei (OpenCV omnidir, Kalibr omni-radtan): xi, then radial-tangential k1 k2 p1 p2, and skew.
+
+/// A Mei lens: Xs = P / |P|, m = Xs.xy / (Xs.z + xi), then radtan (k1, k2, p1, p2), u = fx xd + skew yd + cx.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mei {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Focal length along u (pixels).
+    pub fx: f64,
+    /// Focal length along v (pixels).
+    pub fy: f64,
+    /// Principal point u (column, 0-based, integer = pixel centre).
+    pub cx: f64,
+    /// Principal point v (row, 0-based).
+    pub cy: f64,
+    /// Skew (OpenCV omnidir's K(0,1)).
+    pub skew: f64,
+    /// The mirror parameter xi (>= 0).
+    pub xi: f64,
+    /// k1, k2, p1, p2.
+    pub dist: [f64; 4],
+}
+
+// PENDING(models): the f64 projection lands with the model work; until then the model is
+// refused when a camera is built, so nothing below is reachable.
+impl crate::camera::Lens for Mei {
+    const NAME: &'static str = "mei";
+    fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+    fn check(&self) -> crate::error::Result<crate::camera::Limits> {
+        Err(crate::error::Error::param("camera model", "mei is not supported yet"))
+    }
+    fn project(&self, _: &crate::camera::Limits, _: glam::DVec3) -> Option<glam::DVec2> {
+        None
+    }
+    fn unproject(&self, _: &crate::camera::Limits, _: glam::DVec2) -> Option<glam::DVec3> {
+        None
+    }
+    fn params(&self) -> Vec<(&'static str, f64)> {
+        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+    }
+    fn principal_point(&self) -> glam::DVec2 {
+        glam::DVec2::new(self.cx, self.cy)
+    }
+    fn scaled(&self, _: f64, _: u32, _: u32) -> Self {
+        self.clone()
+    }
+}
