@@ -9,6 +9,7 @@
 //! size's calibration as `DIR/WxH/calib_results.txt`, for timing `omniwarp stream` on the same
 //! workload (BENCHMARKS.md).
 
+use omniwarp::Camera;
 use std::time::Instant;
 
 use omniwarp::image::PixelFormat;
@@ -41,12 +42,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for size in sizes.split(',') {
         let (w, h) = size.split_once('x').ok_or("--sizes: WxH,...")?;
         let (w, h): (u32, u32) = (w.parse()?, h.parse()?);
-        let model = workloads::model(w, h)?;
+        let ocam = workloads::model(w, h)?;
         if let Some(dir) = arg("--write-calib") {
             let d = std::path::Path::new(&dir).join(format!("{w}x{h}"));
             std::fs::create_dir_all(&d)?;
-            omniwarp::io::ocamcalib::write(&model, d.join("calib_results.txt"))?;
+            omniwarp::io::ocamcalib::write(&ocam, d.join("calib_results.txt"))?;
         }
+        let model = Camera::from(ocam);
         let src = workloads::image(w, h, PixelFormat::Rgb8)?;
         let view = workloads::frame_loop_view(w, h)?;
         let mut list: Vec<Engine> = vec![];

@@ -3,12 +3,13 @@
 //! `cargo run --release --example undistort_image` writes `omniwarp-examples/undistorted_100deg.png`
 //! on the GPU when there is an adapter (lavapipe counts), else on the f64 CPU twin.
 
+use omniwarp::Camera;
 use std::time::Instant;
 
 use omniwarp::{Engine, Pinhole, Projection, SampleOptions, View};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let model = omniwarp::assets::sample_model();
+    let model = Camera::from(omniwarp::assets::sample_model());
     let photo = omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "sample")?;
     println!(
         "fisheye: {}x{} photo, {:.1}° horizontal field of view",

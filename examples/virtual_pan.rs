@@ -7,6 +7,7 @@
 //! when there is an adapter, else on the native CPU path. The same path as a CSV file drives
 //! `omniwarp stream --path` (see the README).
 
+use omniwarp::Camera;
 use std::time::Instant;
 
 use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig};
@@ -25,7 +26,7 @@ t,yaw,pitch,roll
 ";
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let model = omniwarp::assets::sample_model();
+    let model = Camera::from(omniwarp::assets::sample_model());
     let photo = omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "sample")?;
     let backend = Engine::gpu().unwrap_or_else(|e| {
         println!("no GPU ({e}); using the native CPU backend");

@@ -60,7 +60,10 @@ pub(crate) trait Kernels {
         projection: Projection,
     ) -> Result<Vec<Option<DVec2>>> {
         let proj = model.projector();
-        Ok(rays.iter().map(|&r| proj.world2cam(r, projection)).collect())
+        Ok(rays
+            .iter()
+            .map(|&r| proj.world2cam(r, projection))
+            .collect())
     }
 
     /// The map of a rig camera onto a surface.

@@ -5,6 +5,7 @@
 mod common;
 
 use omniwarp::image::{SampleOptions, NO_SOURCE};
+use omniwarp::Camera;
 use omniwarp::{Engine, Pinhole, Projection, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -22,10 +23,8 @@ const EDGE_MARGIN_PX: f32 = 2.0;
 
 #[test]
 fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
-    let model = omniwarp::assets::sample_model();
-    let fisheye = common::render(model.width, model.height, |r, c| {
-        Some(model.cam2world(r, c))
-    });
+    let model = Camera::from(omniwarp::assets::sample_model());
+    let fisheye = common::render(model.width(), model.height(), |r, c| model.cam2world(r, c));
     let k = Pinhole::from_hfov(640, 480, 100f64.to_radians())?;
     let views = [
         ("front", View::pinhole(k, 640, 480)?),
@@ -49,7 +48,7 @@ fn undistorted_views_match_the_directly_rendered_scene() -> TestResult {
         let truth = common::render(view.width, view.height, |r, c| view.ray(r, c));
         // The valid region: pixels whose exact source lies inside the fisheye image.
         let lut = omniwarp::Engine::Reference.lut(&model, &view, Projection::Exact)?;
-        let (w, h) = (model.width as f32, model.height as f32);
+        let (w, h) = (model.width() as f32, model.height() as f32);
         let valid = |x: u32, y: u32| {
             let [c, r] = lut.at(x, y);
             c != NO_SOURCE

@@ -17,6 +17,7 @@ mod rig_scene;
 
 use glam::DVec2;
 use omniwarp::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions, NO_SOURCE};
+use omniwarp::Camera;
 #[cfg(feature = "gpu")]
 use omniwarp::GpuErrorKind;
 use omniwarp::{Engine, Error, OcamModel, Pinhole, Projection, View, SO3};
@@ -193,7 +194,7 @@ fn bad_input_is_a_parameter_error_on_every_engine() -> TestResult {
             (
                 "a short source (undistort)",
                 engine.undistort(
-                    &omniwarp::assets::sample_model(),
+                    &omniwarp::assets::sample_camera(),
                     &view,
                     Projection::Invpol,
                     &short,
@@ -233,7 +234,7 @@ fn opts_transparent() -> SampleOptions {
 }
 
 /// Every view kind of the bundled 185° calibration.
-fn views(m: &OcamModel) -> Result<Vec<(&'static str, View)>, Error> {
+fn views(m: &Camera) -> Result<Vec<(&'static str, View)>, Error> {
     let k = Pinhole::from_hfov(480, 360, 100f64.to_radians())?;
     Ok(vec![
         ("sf=4", View::perspective_sf(4.0, 480, 360)?),
@@ -249,7 +250,7 @@ fn views(m: &OcamModel) -> Result<Vec<(&'static str, View)>, Error> {
         ("full sphere", View::full_sphere(640, 320)?),
         (
             "panoramic",
-            View::panoramic(50.0, m.height as f64 / 2.0, 720, 180)?,
+            View::panoramic(50.0, m.height() as f64 / 2.0, 720, 180)?,
         ),
     ])
 }
@@ -258,9 +259,9 @@ fn views(m: &OcamModel) -> Result<Vec<(&'static str, View)>, Error> {
 /// reference over every pixel with a source, and with the same pixels without one.
 #[test]
 fn lut_matches_the_reference_for_every_view_kind() -> TestResult {
-    let m = omniwarp::assets::sample_model();
+    let m = Camera::from(omniwarp::assets::sample_model());
     let inside = |p: DVec2| {
-        p.x >= -1.0 && p.y >= -1.0 && p.x <= f64::from(m.width) && p.y <= f64::from(m.height)
+        p.x >= -1.0 && p.y >= -1.0 && p.x <= f64::from(m.width()) && p.y <= f64::from(m.height())
     };
     let max_off_axis = m.field_of_view().max_off_axis_deg.to_radians();
     let at_fov_edge = |view: &View, x: u32, y: u32| {
@@ -335,7 +336,7 @@ fn nearest_flips(
     what: &str,
     nat: &ImageBuf,
     cpu: &ImageBuf,
-    m: &OcamModel,
+    m: &Camera,
     view: &View,
     src: &ImageBuf,
 ) -> Result<usize, Box<dyn std::error::Error>> {
@@ -377,8 +378,8 @@ fn nearest_flips(
 /// fused kernel has its own bounds: tests/undistort.rs.)
 #[test]
 fn native_undistort_matches_the_reference() -> TestResult {
-    let m = omniwarp::assets::sample_model();
-    let src = random_image(m.width, m.height, PixelFormat::Rgba8, 5);
+    let m = Camera::from(omniwarp::assets::sample_model());
+    let src = random_image(m.width(), m.height(), PixelFormat::Rgba8, 5);
     for (name, view) in views(&m)?.into_iter().take(3) {
         for (interp, border) in [
             (Interp::Bilinear, Border::Constant),
@@ -412,7 +413,7 @@ fn native_undistort_matches_the_reference() -> TestResult {
 /// ulps, see tests/gpu_kernels.rs).
 #[test]
 fn unprojection_matches_the_reference() -> TestResult {
-    let m = omniwarp::assets::sample_model();
+    let m = Camera::from(omniwarp::assets::sample_model());
     let r = SO3::from_euler_zyx(0.1, 0.2, 0.3);
     let cpu = omniwarp::reference::unproject_map(&m, &r)?;
     for (name, engine) in engines() {
@@ -446,7 +447,7 @@ fn unprojection_matches_the_reference() -> TestResult {
 /// tests/rig.rs.)
 #[test]
 fn native_points_and_rig_maps_equal_the_reference() -> TestResult {
-    let m = omniwarp::assets::sample_model();
+    let m = Camera::from(omniwarp::assets::sample_model());
     let pixels: Vec<DVec2> = (0..200)
         .map(|i| DVec2::new(f64::from(i) * 7.3, f64::from(i) * 9.1 + 3.0))
         .collect();
@@ -454,6 +455,10 @@ fn native_points_and_rig_maps_equal_the_reference() -> TestResult {
     if Engine::Native.cam2world(&m, &pixels)? != rays {
         return Err("cam2world: native differs from the reference".into());
     }
+    let rays: Vec<glam::DVec3> = rays
+        .into_iter()
+        .map(|r| r.ok_or("no ray"))
+        .collect::<Result<_, _>>()?;
     for projection in [Projection::Invpol, Projection::Exact] {
         let a = Engine::Native.world2cam(&m, &rays, projection)?;
         let b = Engine::Reference.world2cam(&m, &rays, projection)?;
@@ -461,7 +466,7 @@ fn native_points_and_rig_maps_equal_the_reference() -> TestResult {
             return Err(format!("world2cam {projection:?}: native differs").into());
         }
     }
-    let small = m.scaled(0.25, m.width / 4, m.height / 4)?;
+    let small = omniwarp::assets::sample_model().scaled(0.25, m.width() / 4, m.height() / 4)?;
     let cameras = rig_scene::rig_cameras(&small);
     let surface = omniwarp::OutputSurface::Birdseye(omniwarp::rig::Birdseye::with_resolution(
         0.0,

@@ -11,6 +11,7 @@ mod common;
 use glam::DVec2;
 use omniwarp::camera::InvpolFitOptions;
 use omniwarp::image::NO_SOURCE;
+use omniwarp::Camera;
 use omniwarp::{OcamCoeffs, OcamModel, Pinhole, Projection, View, SO3};
 
 /// The README's bound for f32 vs f64 LUTs over every pixel with a source inside the image.
@@ -169,15 +170,16 @@ fn worst(model: &OcamModel, view: &View, f32_map: &[[f32; 2]], f64_map: &[Option
 /// Compares the native engine and (where there is an adapter) the GPU with the f64 twin;
 /// returns the worst error of the two.
 fn check(name: &str, model: &OcamModel, view: &View, projection: Projection) -> f64 {
-    let twin = omniwarp::reference::lut_f64(model, view, projection).expect("twin");
+    let camera = Camera::from(model.clone());
+    let twin = omniwarp::reference::lut_f64(&camera, view, projection).expect("twin");
     let mut engines = vec![(
         "native",
         omniwarp::Engine::Native
-            .lut(model, view, projection)
+            .lut(&camera, view, projection)
             .expect("native"),
     )];
     if let Some(ctx) = common::gpu_engine() {
-        engines.push(("gpu", ctx.lut(model, view, projection).expect("gpu")));
+        engines.push(("gpu", ctx.lut(&camera, view, projection).expect("gpu")));
     }
     let mut all = 0.0f64;
     for (engine, lut) in &engines {

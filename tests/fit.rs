@@ -4,16 +4,17 @@
 use glam::DVec2;
 use omniwarp::fit::{fit_view, Fit, FitKind, MAX_FIT_ALL_ANGLE_DEG, MAX_VALID_PERSPECTIVE_FOV_DEG};
 use omniwarp::view::rotation_from_ypr;
-use omniwarp::{OcamModel, Projection, View, ViewKind, SO3};
+use omniwarp::Camera;
+use omniwarp::{Projection, View, ViewKind, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 /// Tightness: 1% more field of view (Valid) or 1% less (All) must break the property.
 const TIGHTNESS: f64 = 1.01;
 
-fn empty_pixels(model: &OcamModel, view: &View) -> Result<u64, omniwarp::Error> {
+fn empty_pixels(model: &Camera, view: &View) -> Result<u64, omniwarp::Error> {
     let lut = omniwarp::reference::lut_f64(model, view, Projection::Exact)?;
-    let (w, h) = (model.width as f64 - 1.0, model.height as f64 - 1.0);
+    let (w, h) = (model.width() as f64 - 1.0, model.height() as f64 - 1.0);
     Ok(lut
         .iter()
         .filter(|p| !p.is_some_and(|p| p.x >= 0.0 && p.y >= 0.0 && p.x <= w && p.y <= h))
@@ -22,13 +23,15 @@ fn empty_pixels(model: &OcamModel, view: &View) -> Result<u64, omniwarp::Error> 
 
 /// Fisheye pixels whose ray is within the cap of the view and that
 /// land outside the output.
-fn lost_pixels(model: &OcamModel, view: &View) -> u64 {
+fn lost_pixels(model: &Camera, view: &View) -> u64 {
     let rinv = view.rotation.inverse();
     let cap = MAX_FIT_ALL_ANGLE_DEG.to_radians();
     let mut lost = 0;
-    for r in 0..model.height {
-        for c in 0..model.width {
-            let o = rinv.act(model.cam2world(r as f64, c as f64));
+    for r in 0..model.height() {
+        for c in 0..model.width() {
+            let Some(o) = model.cam2world(r as f64, c as f64).map(|ray| rinv.act(ray)) else {
+                continue;
+            };
             let cv = glam::DVec3::new(o.y, o.x, -o.z);
             let p = match view.kind {
                 ViewKind::Pinhole(k) => {
@@ -77,7 +80,7 @@ fn scaled(view: &View, s: f64) -> View {
 
 #[test]
 fn valid_has_no_empty_pixel_and_all_loses_none() -> TestResult {
-    let model = omniwarp::assets::sample_model().scaled(0.25, 400, 400)?;
+    let model = Camera::from(omniwarp::assets::sample_model().scaled(0.25, 400, 400)?);
     for kind in [FitKind::Perspective, FitKind::Cylindrical] {
         for rotation in [SO3::identity(), rotation_from_ypr(0.4, -0.3, 0.1)] {
             let valid = fit_view(&model, kind, Fit::Valid, 320, 240, rotation)?;
@@ -133,7 +136,7 @@ fn valid_has_no_empty_pixel_and_all_loses_none() -> TestResult {
 
 #[test]
 fn a_view_looking_where_the_lens_cannot_see_is_an_error() -> TestResult {
-    let model = omniwarp::assets::sample_model().scaled(0.25, 400, 400)?;
+    let model = Camera::from(omniwarp::assets::sample_model().scaled(0.25, 400, 400)?);
     let backwards = rotation_from_ypr(std::f64::consts::PI, 0.0, 0.0);
     let err = fit_view(&model, FitKind::Perspective, Fit::Valid, 64, 48, backwards).unwrap_err();
     assert!(

@@ -11,7 +11,8 @@ use omniwarp::image::{Border, ImageBuf, Interp, PixelFormat, SampleOptions};
 use omniwarp::lie::CameraPose;
 use omniwarp::realtime::{Extrinsics, FrameLoop, FrameLoopConfig, LoopMode, MAX_DEPTH};
 use omniwarp::view::rotation_from_ypr;
-use omniwarp::{Engine, OcamModel, Pinhole, Projection, View, SE3, SO3};
+use omniwarp::Camera;
+use omniwarp::{Engine, Pinhole, Projection, View, SE3, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -19,15 +20,15 @@ type TestResult = Result<(), Box<dyn std::error::Error>>;
 const FRAMES: usize = 7;
 
 /// The sample lens at 1/10 scale (160 x 160): small frames for CI.
-fn model() -> omniwarp::Result<OcamModel> {
-    omniwarp::assets::sample_model().scaled(0.1, 160, 160)
+fn model() -> omniwarp::Result<Camera> {
+    omniwarp::assets::sample_camera().scaled(0.1, 160, 160)
 }
 
 /// Frame `k`: the procedural scene seen by the fisheye, turned by k * 3° so frames differ.
-fn frame(model: &OcamModel, k: usize, format: PixelFormat) -> omniwarp::Result<ImageBuf> {
+fn frame(model: &Camera, k: usize, format: PixelFormat) -> omniwarp::Result<ImageBuf> {
     let turn = SO3::exp(DVec3::new(0.0, 0.0, (3.0 * k as f64).to_radians()));
-    let rgb = common::render(model.width, model.height, |r, c| {
-        Some(turn.act(model.cam2world(r, c)))
+    let rgb = common::render(model.width(), model.height(), |r, c| {
+        model.cam2world(r, c).map(|ray| turn.act(ray))
     });
     let mut img = ImageBuf::new(rgb.width, rgb.height, format)?;
     for y in 0..rgb.height {
@@ -94,7 +95,7 @@ fn first_difference(a: &ImageBuf, b: &ImageBuf) -> String {
 
 /// The configurations every backend is run with: formats with and without row padding
 /// (97 gray pixels are 24.25 words), every interpolation and border, both projections.
-fn configs(model: &OcamModel) -> omniwarp::Result<Vec<FrameLoopConfig>> {
+fn configs(model: &Camera) -> omniwarp::Result<Vec<FrameLoopConfig>> {
     let persp = View::pinhole(Pinhole::from_hfov(96, 64, 100f64.to_radians())?, 96, 64)?;
     let odd = View::perspective_sf(3.0, 97, 61)?;
     let cyl = View::cylindrical(200f64.to_radians(), Some(70f64.to_radians()), 90, 40)?;
@@ -334,7 +335,7 @@ fn bad_input_is_a_clear_error() -> TestResult {
 #[test]
 fn odd_frame_sizes_pad_the_upload() -> TestResult {
     // 157 x 157 gray frames are 24649 bytes, not whole words; the output rows are not either.
-    let model = omniwarp::assets::sample_model().scaled(157.0 / 1600.0, 157, 157)?;
+    let model = Camera::from(omniwarp::assets::sample_model().scaled(157.0 / 1600.0, 157, 157)?);
     let view = View::perspective_sf(3.0, 61, 37)?;
     let config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
     let mut backends = vec![Engine::Native];

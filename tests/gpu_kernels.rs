@@ -4,6 +4,7 @@
 
 mod common;
 
+use omniwarp::Camera;
 use omniwarp::SO3;
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -17,7 +18,7 @@ fn unprojection_gpu_matches_the_cpu_twin_over_the_whole_image() -> TestResult {
     let Some(engine) = common::gpu_engine() else {
         return Ok(());
     };
-    let model = omniwarp::assets::sample_model();
+    let model = Camera::from(omniwarp::assets::sample_model());
     for rotation in [SO3::identity(), SO3::from_euler_zyx(0.3, -0.2, 1.1)] {
         let gpu = engine.unproject(&model, &rotation)?;
         let cpu = omniwarp::reference::unproject_map(&model, &rotation)?;
@@ -28,7 +29,7 @@ fn unprojection_gpu_matches_the_cpu_twin_over_the_whole_image() -> TestResult {
             .enumerate()
             .map(|(i, (g, c))| ((g.as_dvec3() - *c).abs().max_element(), i))
             .fold((0.0, 0), |a, b| if b.0 > a.0 { b } else { a });
-        let (row, col) = (i as u32 / model.width, i as u32 % model.width);
+        let (row, col) = (i as u32 / model.width(), i as u32 % model.width());
         println!("unproject: worst |GPU - CPU| {worst:.3e} at (row {row}, col {col})");
         assert!(
             worst <= UNPROJECT_RAY_TOL,
@@ -57,7 +58,7 @@ fn gpu_timing_counts_every_compute_pass_and_stops_when_taken() -> TestResult {
         ctx.adapter(),
         ctx.has_timestamp_queries()
     );
-    let model = omniwarp::assets::sample_model();
+    let model = Camera::from(omniwarp::assets::sample_model());
     let view = omniwarp::View::perspective_sf(4.0, 640, 480)?;
     let lut = |ctx: &std::sync::Arc<omniwarp::gpu::GpuContext>| {
         omniwarp::Engine::Gpu(ctx.clone()).lut(&model, &view, omniwarp::Projection::Invpol)

@@ -4,6 +4,7 @@
 mod common;
 
 use common::wide_lens;
+use omniwarp::Camera;
 
 use glam::DVec2;
 use omniwarp::camera::OcamModel;
@@ -30,8 +31,9 @@ fn compare(name: &str, model: &OcamModel, view: &View, projection: Projection) -
     let Some(ctx) = common::gpu_engine() else {
         return Ok(());
     };
-    let gpu = ctx.lut(model, view, projection)?;
-    let cpu = omniwarp::reference::lut_f64(model, view, projection)?;
+    let camera = Camera::from(model.clone());
+    let gpu = ctx.lut(&camera, view, projection)?;
+    let cpu = omniwarp::reference::lut_f64(&camera, view, projection)?;
     let max_off_axis = model.field_of_view().max_off_axis_deg.to_radians();
     let mut worst = Worst {
         err: 0.0,
@@ -143,7 +145,7 @@ fn the_sf_view_is_the_toolbox_lut() -> TestResult {
     // Output pixel (H/2, W/2) looks along the axis: it maps to exactly the centre.
     let m = omniwarp::assets::sample_model();
     let view = View::perspective_sf(4.0, 640, 480)?;
-    let lut = omniwarp::Engine::Reference.lut(&m, &view, Projection::Invpol)?;
+    let lut = omniwarp::Engine::Reference.lut(&m.clone().into(), &view, Projection::Invpol)?;
     assert_eq!(lut.at(320, 240), [m.yc as f32, m.xc as f32]);
     // Any other pixel: world2cam of M = (i - H/2, j - W/2, -W/sf), as (col, row).
     let p = m.world2cam(glam::DVec3::new(100.0 - 240.0, 7.0 - 320.0, -640.0 / 4.0));
@@ -197,7 +199,7 @@ fn panoramic_matches_the_toolbox_formula() -> TestResult {
     /// The f32 GPU kernel (angle reduced exactly in integers, portable sin/cos): measured
     /// 2.3e-4 px; the toolbox's own C code, which forms theta in float, is off by up to ~4e-4 px.
     const PANORAMIC_GPU_TOL_PX: f64 = 3e-4;
-    let m = omniwarp::assets::sample_model();
+    let m = Camera::from(omniwarp::assets::sample_model());
     let (w, h, rmin, rmax) = (1200u32, 300u32, 150.0, 790.0);
     let view = View::panoramic(rmin, rmax, w, h)?;
     let cpu = omniwarp::Engine::Reference.lut(&m, &view, Projection::Invpol)?;
@@ -210,7 +212,10 @@ fn panoramic_matches_the_toolbox_formula() -> TestResult {
         for j in 0..w {
             let theta = -(j as f64) / w as f64 * 2.0 * std::f64::consts::PI;
             let rho = rmax - (rmax - rmin) / h as f64 * i as f64;
-            let (mx, my) = (m.yc + rho * theta.sin(), m.xc + rho * theta.cos());
+            let (mx, my) = (
+                m.centre().y + rho * theta.sin(),
+                m.centre().x + rho * theta.cos(),
+            );
             let c = cpu.at(j, i);
             worst.0 = worst.0.max((c[0] as f64 - mx).hypot(c[1] as f64 - my));
             if let Some(g) = &gpu {

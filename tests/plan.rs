@@ -5,19 +5,20 @@
 
 mod common;
 
+use omniwarp::Camera;
 use std::path::{Path, PathBuf};
 
 use omniwarp::batch::{self, BatchJob, BatchOptions, Event};
 use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::ReadOptions;
 use omniwarp::workloads::{self, Workloads};
-use omniwarp::{Engine, ImageBuf, OcamModel, Projection, Strategy, Undistorter, View};
+use omniwarp::{Engine, ImageBuf, Projection, Strategy, Undistorter, View};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
 /// The bundled camera at 1/20 scale on an odd-sized frame (81 x 79).
-fn small_model() -> omniwarp::Result<OcamModel> {
-    omniwarp::assets::sample_model().scaled(0.05, 81, 79)
+fn small_model() -> omniwarp::Result<Camera> {
+    omniwarp::assets::sample_camera().scaled(0.05, 81, 79)
 }
 
 /// A deterministic image of `format` with finite, in-range samples (f32 included).
@@ -93,7 +94,7 @@ fn first_diff(a: &ImageBuf, b: &ImageBuf) -> String {
 fn plan_matches_one_shot(engine: &Engine, formats: &[PixelFormat]) -> TestResult {
     let model = small_model()?;
     for (fi, &format) in formats.iter().enumerate() {
-        let src = noise(model.width, model.height, format, fi as u64)?;
+        let src = noise(model.width(), model.height(), format, fi as u64)?;
         for view in views()? {
             for projection in [Projection::Invpol, Projection::Exact] {
                 let lut = engine.lut(&model, &view, projection)?;
@@ -170,7 +171,7 @@ fn gpu_plan_equals_the_one_shot_calls() -> TestResult {
         ],
     )?;
     // A cached-LUT plan on the GPU gives the LUT-then-remap result.
-    let src = noise(model.width, model.height, PixelFormat::Rgba8, 7)?;
+    let src = noise(model.width(), model.height(), PixelFormat::Rgba8, 7)?;
     for view in views()? {
         let opts = SampleOptions {
             interp: Interp::Bicubic,
@@ -333,7 +334,7 @@ fn batch_reports_progress_and_failures_per_file() -> TestResult {
             3 => std::fs::write(&path, b"\x89PNG not a png")?,
             5 => omniwarp::io::image::write(&noise(40, 40, PixelFormat::Rgb8, 5)?, &path)?,
             _ => omniwarp::io::image::write(
-                &noise(model.width, model.height, PixelFormat::Rgb8, i)?,
+                &noise(model.width(), model.height(), PixelFormat::Rgb8, i)?,
                 &path,
             )?,
         }
@@ -408,7 +409,7 @@ fn batch_reports_decode_warnings_of_damaged_files_read_anyway() -> TestResult {
     )?;
     let good = d.join("good.jpg");
     omniwarp::io::image::write(
-        &noise(model.width, model.height, PixelFormat::Rgb8, 1)?,
+        &noise(model.width(), model.height(), PixelFormat::Rgb8, 1)?,
         &good,
     )?;
     let bytes = std::fs::read(&good)?;
@@ -440,7 +441,7 @@ fn batch_reports_decode_warnings_of_damaged_files_read_anyway() -> TestResult {
 fn the_standard_workloads_run_in_bench_order() -> TestResult {
     let engine = Engine::Native;
     let data = Workloads::new(&engine, 65, 33)?;
-    assert_eq!(data.model, workloads::model(65, 33)?);
+    assert_eq!(data.model, Camera::from(workloads::model(65, 33)?));
     assert_eq!(
         data.lut,
         engine.lut(&data.model, &data.view, Projection::Invpol)?

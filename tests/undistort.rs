@@ -6,6 +6,7 @@ mod common;
 
 use omniwarp::gpu::{GpuContext, GpuOptions};
 use omniwarp::image::{Border, Interp, SampleOptions};
+use omniwarp::Camera;
 use omniwarp::{ImageBuf, Pinhole, PixelFormat, Projection, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -22,10 +23,8 @@ fn tolerance(format: PixelFormat) -> f64 {
 const NEAREST_FLIP_FRACTION: f64 = 2e-3;
 
 /// The bundled photo, shrunk to 400 x 400 with the model scaled to match, in `format`.
-fn photo(
-    format: PixelFormat,
-) -> Result<(omniwarp::OcamModel, ImageBuf), Box<dyn std::error::Error>> {
-    let model = omniwarp::assets::sample_model().scaled(0.25, 400, 400)?;
+fn photo(format: PixelFormat) -> Result<(Camera, ImageBuf), Box<dyn std::error::Error>> {
+    let model = Camera::from(omniwarp::assets::sample_model().scaled(0.25, 400, 400)?);
     let rgba = image::load_from_memory(omniwarp::assets::SAMPLE_IMAGE_JPEG)?
         .resize_exact(400, 400, image::imageops::FilterType::Triangle)
         .to_rgba8();
@@ -142,7 +141,7 @@ fn gpu_points_match_the_cpu() -> TestResult {
     let Some(ctx) = common::gpu_engine() else {
         return Ok(());
     };
-    let model = omniwarp::assets::sample_model();
+    let model = Camera::from(omniwarp::assets::sample_model());
     let pixels: Vec<glam::DVec2> = (0..1600)
         .step_by(53)
         .flat_map(|r| {
@@ -153,15 +152,21 @@ fn gpu_points_match_the_cpu() -> TestResult {
         .collect();
     let rays = ctx.cam2world(&model, &pixels)?;
     for (p, r) in pixels.iter().zip(&rays) {
-        let want = model.cam2world(p.x, p.y);
-        assert!((*r - want).length() < 4e-6, "{p}: {r} vs {want}");
+        let (r, want) = (
+            r.ok_or("no ray")?,
+            model.cam2world(p.x, p.y).ok_or("no ray")?,
+        );
+        assert!((r - want).length() < 4e-6, "{p}: {r} vs {want}");
     }
-    let cpu_rays: Vec<glam::DVec3> = pixels.iter().map(|p| model.cam2world(p.x, p.y)).collect();
+    let cpu_rays: Vec<glam::DVec3> = pixels
+        .iter()
+        .filter_map(|p| model.cam2world(p.x, p.y))
+        .collect();
     for projection in [Projection::Invpol, Projection::Exact] {
         let back = ctx.world2cam(&model, &cpu_rays, projection)?;
         for ((p, b), ray) in pixels.iter().zip(&back).zip(&cpu_rays) {
             let want = match projection {
-                Projection::Invpol => model.world2cam(*ray),
+                Projection::Invpol => model.world2cam(*ray, projection).ok_or("no pixel")?,
                 Projection::Exact => *p,
             };
             let b = b.ok_or(format!("{p}: no pixel"))?;
@@ -177,10 +182,10 @@ fn gpu_points_match_the_cpu() -> TestResult {
     assert_eq!(exact[0], None);
     assert_eq!(exact[1], None);
     let centre = exact[2].ok_or("axis")?;
-    assert!(centre.distance(glam::DVec2::new(model.xc, model.yc)) < 1e-3);
+    assert!(centre.distance(model.centre()) < 1e-3);
     let invpol = ctx.world2cam(&model, &odd, Projection::Invpol)?;
     assert!(invpol
         .iter()
-        .all(|p| p.is_some_and(|p| p.distance(glam::DVec2::new(model.xc, model.yc)) < 1e-3)));
+        .all(|p| p.is_some_and(|p| p.distance(model.centre()) < 1e-3)));
     Ok(())
 }

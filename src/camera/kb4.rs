@@ -27,7 +27,10 @@ impl crate::camera::Lens for Kb4 {
         (self.width, self.height)
     }
     fn check(&self) -> crate::error::Result<crate::camera::Limits> {
-        Err(crate::error::Error::param("camera model", "kb4 is not supported yet"))
+        Err(crate::error::Error::param(
+            "camera model",
+            "kb4 is not supported yet",
+        ))
     }
     fn project(&self, _: &crate::camera::Limits, _: glam::DVec3) -> Option<glam::DVec2> {
         None
@@ -36,7 +39,12 @@ impl crate::camera::Lens for Kb4 {
         None
     }
     fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+        vec![
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("cx", self.cx),
+            ("cy", self.cy),
+        ]
     }
     fn principal_point(&self) -> glam::DVec2 {
         glam::DVec2::new(self.cx, self.cy)

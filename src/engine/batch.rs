@@ -131,7 +131,10 @@ pub fn check_input(
         path: input.to_path_buf(),
         msg: format!(
             "the image is {}x{} but the calibration{calib} is for {}x{} images",
-            image.width, image.height, m.width(), m.height()
+            image.width,
+            image.height,
+            m.width(),
+            m.height()
         ),
     })
 }

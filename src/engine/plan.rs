@@ -161,7 +161,10 @@ impl Undistorter {
                 "source image",
                 format!(
                     "the image is {}x{} but the calibration is for {}x{} images",
-                    src.width, src.height, m.width(), m.height()
+                    src.width,
+                    src.height,
+                    m.width(),
+                    m.height()
                 ),
             ));
         }

@@ -37,7 +37,11 @@ impl Engine {
                     "rig images",
                     format!(
                         "the image of camera `{}` is {}x{}, its calibration {}x{}",
-                        cam.name, img.width, img.height, cam.model.width(), cam.model.height()
+                        cam.name,
+                        img.width,
+                        img.height,
+                        cam.model.width(),
+                        cam.model.height()
                     ),
                 ));
             }

@@ -4,8 +4,8 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::camera::ocam::MAX_COEFFS;
-use crate::camera::{Camera, ModelKind};
 use crate::camera::InvpolChebyshev;
+use crate::camera::{Camera, ModelKind};
 use crate::image::{Border, Interp, PixelFormat};
 use crate::lie::SO3;
 use crate::view::{Projection, View, ViewKind};

@@ -86,6 +86,18 @@ pub(crate) fn read_text(path: &Path, limit: u64) -> std::result::Result<String, 
     String::from_utf8(bytes).map_err(|e| TextFileError::NotUtf8(e.utf8_error().valid_up_to()))
 }
 
+/// Reads a calibration file of any supported format into a validated [`Camera`].
+///
+/// [`Camera`]: crate::Camera
+pub fn read_camera(path: impl AsRef<Path>) -> Result<crate::Camera> {
+    ocamcalib::read(path).map(crate::Camera::from)
+}
+
+/// Parses calibration text of any supported format; `source` names it in errors.
+pub fn parse_camera(text: &str, source: impl AsRef<Path>) -> Result<crate::Camera> {
+    ocamcalib::parse_str(text, source).map(crate::Camera::from)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,9 +21,7 @@ pub(super) fn rig_map(
     entries
         .par_chunks_mut(w as usize)
         .enumerate()
-        .for_each(|(row, out)| {
-            map_row(camera, &proj, surface, blend, projection, row as u32, out)
-        });
+        .for_each(|(row, out)| map_row(camera, &proj, surface, blend, projection, row as u32, out));
     let (map, weight) = entries.into_iter().unzip();
     Ok(CameraMap {
         lut: RemapLut::new(w, h, map)?,

@@ -21,11 +21,7 @@ use crate::view::{Projection, View};
 
 /// For every output pixel of `view`, the fisheye pixel (col, row) it shows, in f64; `None`
 /// where the lens does not see the ray (only with [`Projection::Exact`]).
-pub fn lut_f64(
-    model: &Camera,
-    view: &View,
-    projection: Projection,
-) -> Result<Vec<Option<DVec2>>> {
+pub fn lut_f64(model: &Camera, view: &View, projection: Projection) -> Result<Vec<Option<DVec2>>> {
     // The camera is not validated again: a `Camera` is valid by construction.
     view.validate()?;
     Ok(lut::map(model, view, projection))

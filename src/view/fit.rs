@@ -188,13 +188,7 @@ fn visible_outline(model: &Camera, kind: FitKind, rotation: SO3) -> Vec<DVec3> {
 }
 
 /// The focal length that keeps every visible fisheye pixel (within the cap) inside the output.
-fn focal_all(
-    model: &Camera,
-    kind: FitKind,
-    width: u32,
-    height: u32,
-    rotation: SO3,
-) -> Result<f64> {
+fn focal_all(model: &Camera, kind: FitKind, width: u32, height: u32, rotation: SO3) -> Result<f64> {
     let rays = visible_outline(model, kind, rotation);
     // Normalised coordinates of the outline: tangent plane (perspective) or (azimuth, height).
     let extent = rays.iter().fold(DVec2::ZERO, |acc, cv| {

@@ -9,6 +9,7 @@
 use glam::{DMat3, DVec3};
 use omniwarp::image::quantize;
 use omniwarp::lie::CameraPose;
+use omniwarp::Camera;
 use omniwarp::{ImageBuf, OcamModel, PixelFormat, RigCamera, SE3, SO3};
 
 /// The bundled 185° lens scaled to this fraction (1600 px -> 400 px).
@@ -98,7 +99,8 @@ pub fn rig_cameras(model: &OcamModel) -> Vec<RigCamera> {
     CAMERAS
         .iter()
         .map(|c| {
-            let mut cam = RigCamera::new(c.name, model.clone(), c.pose()).expect("valid lens");
+            let mut cam =
+                RigCamera::new(c.name, Camera::from(model.clone()), c.pose()).expect("valid lens");
             cam.max_off_axis = MAX_OFF_AXIS_DEG.to_radians();
             cam
         })
@@ -204,17 +206,20 @@ fn put(img: &mut ImageBuf, x: u32, y: u32, v: [f64; 3]) {
 /// through the exact model: the mean of [`SUPERSAMPLE`]² cam2world rays per pixel.
 pub fn render_camera(camera: &RigCamera, scene: &dyn Fn(DVec3, DVec3) -> [f64; 3]) -> ImageBuf {
     let m = &camera.model;
-    let mut img = ImageBuf::new(m.width, m.height, PixelFormat::Rgb8).expect("valid size");
+    let mut img = ImageBuf::new(m.width(), m.height(), PixelFormat::Rgb8).expect("valid size");
     let origin = camera.pose.camera_centre_in_vehicle();
     let n = SUPERSAMPLE;
-    for row in 0..m.height {
-        for col in 0..m.width {
+    for row in 0..m.height() {
+        for col in 0..m.width() {
             let mut acc = [0.0; 3];
             for sy in 0..n {
                 for sx in 0..n {
                     let r = f64::from(row) - 0.5 + (f64::from(sy) + 0.5) / f64::from(n);
                     let c = f64::from(col) - 0.5 + (f64::from(sx) + 0.5) / f64::from(n);
-                    let dir = camera.pose.camera_direction_to_vehicle(m.cam2world(r, c));
+                    let dir = camera.pose.camera_direction_to_vehicle(
+                        m.cam2world(r, c)
+                            .expect("an OCamCalib lens has a ray for every pixel"),
+                    );
                     for (a, v) in acc.iter_mut().zip(scene(origin, dir)) {
                         *a += v;
                     }

@@ -10,7 +10,7 @@ use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use omniwarp::batch::{BatchJob, BatchOptions, Event};
 use omniwarp::io::image::{Decoded, ReadOptions};
-use omniwarp::{OcamModel, Undistorter};
+use omniwarp::{Camera, Undistorter};
 
 /// Output file format of names that omniwarp chooses (`--out-dir`, or the default name).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -69,7 +69,7 @@ pub fn plan(
 /// one of `model`'s camera.
 pub fn read_for(
     input: &Path,
-    model: &OcamModel,
+    model: &Camera,
     calib: &Path,
     read: &ReadOptions,
 ) -> anyhow::Result<Decoded> {

@@ -118,7 +118,9 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         if let Some(dir) = &a.write_workload {
             let d = dir.join(format!("{w}x{h}"));
             std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
-            omniwarp::io::ocamcalib::write(&data.model, d.join("calib_results.txt"))?;
+            if let Some(m) = data.model.ocam() {
+                omniwarp::io::ocamcalib::write(m, d.join("calib_results.txt"))?;
+            }
             omniwarp::io::image::write(&data.rgba, d.join("source_rgba.png"))?;
             omniwarp::io::image::write(&data.gray, d.join("source_gray.png"))?;
             omniwarp::io::npy::write_lut(&data.lut, d.join("lut.npy"))?;

@@ -27,8 +27,7 @@ fn ms(t: Instant) -> String {
 pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     quiet_gpu_env();
     let t = Instant::now();
-    let model =
-        omniwarp::io::ocamcalib::parse_str(omniwarp::assets::SAMPLE_CALIB, "<bundled sample>")?;
+    let model = omniwarp::io::parse_camera(omniwarp::assets::SAMPLE_CALIB, "<bundled sample>")?;
     let photo =
         omniwarp::io::image::decode_bytes(omniwarp::assets::SAMPLE_IMAGE_JPEG, "<bundled image>")?;
     println!(
@@ -73,8 +72,8 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
             cpu.iter().map(|v| v.as_vec3().to_array()).collect()
         }
     };
-    let img = image::RgbImage::from_fn(model.width, model.height, |x, y| {
-        let r = rays[(y * model.width + x) as usize];
+    let img = image::RgbImage::from_fn(model.width(), model.height(), |x, y| {
+        let r = rays[(y * model.width() + x) as usize];
         image::Rgb(r.map(|v| ((v + 1.0) * 127.5).round().clamp(0.0, 255.0) as u8))
     });
     let rays_png = a.out_dir.join("rays.png");
@@ -83,7 +82,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
 
     // The views: the toolbox's own undistortion (sf = 4 perspective, bilinear, constant 0
     // border), a rotated virtual pinhole, a cylinder and the full sphere.
-    let (w, h) = (model.width, model.height);
+    let (w, h) = (model.width(), model.height());
     let pinhole = omniwarp::Pinhole::from_hfov(w, h * 3 / 4, 100f64.to_radians())?;
     let views = [
         (
@@ -144,8 +143,11 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     println!("contact sheet    {} ({})", sheet_png.display(), ms(t));
 
     let calib_out = a.out_dir.join("calib_results.txt");
-    omniwarp::io::ocamcalib::write(&model, &calib_out)?;
-    let back = omniwarp::io::ocamcalib::read(&calib_out)?;
+    let ocam = model
+        .ocam()
+        .context("the bundled sample is an OCamCalib calibration")?;
+    omniwarp::io::ocamcalib::write(ocam, &calib_out)?;
+    let back = omniwarp::io::read_camera(&calib_out)?;
     anyhow::ensure!(
         back == model,
         "the written calibration did not read back identically"

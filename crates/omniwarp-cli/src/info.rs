@@ -46,31 +46,49 @@ pub fn write_text(r: &Report, out: &mut impl Write, file: &str) -> std::io::Resu
     writeln!(
         out,
         "image size       {}x{} (width x height)",
-        m.width, m.height
+        m.width(),
+        m.height()
     )?;
-    writeln!(out, "centre           row {}, col {}", m.xc, m.yc)?;
-    writeln!(out, "affine           c {}, d {}, e {}", m.c, m.d, m.e)?;
-    writeln!(
-        out,
-        "ss               {} coefficients, a0 = {}",
-        m.ss.len(),
-        m.ss[0]
-    )?;
-    writeln!(out, "invpol           {} coefficients", m.invpol.len())?;
+    match m.ocam() {
+        Some(o) => {
+            writeln!(out, "centre           row {}, col {}", o.xc, o.yc)?;
+            writeln!(out, "affine           c {}, d {}, e {}", o.c, o.d, o.e)?;
+            writeln!(
+                out,
+                "ss               {} coefficients, a0 = {}",
+                o.ss.len(),
+                o.ss[0]
+            )?;
+            writeln!(out, "invpol           {} coefficients", o.invpol.len())?;
+        }
+        None => {
+            writeln!(out, "model            {}", m.kind())?;
+            let params: Vec<String> = m
+                .named_params()
+                .iter()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect();
+            writeln!(out, "parameters       {}", params.join(", "))?;
+            let c = m.centre();
+            writeln!(out, "centre           row {}, col {}", c.x, c.y)?;
+        }
+    }
     writeln!(
         out,
         "field of view    {:.2}° horizontal, {:.2}° vertical, {:.2}° diagonal; \
          largest off-axis angle {:.2}°",
         r.fov.horizontal_deg, r.fov.vertical_deg, r.fov.diagonal_deg, r.fov.max_off_axis_deg
     )?;
-    writeln!(out, "invpol round trip {}", rt(&r.invpol))?;
+    if let Some(invpol) = &r.invpol {
+        writeln!(out, "invpol round trip {}", rt(invpol))?;
+    }
     writeln!(out, "exact round trip  {}", rt(&r.exact))?;
     if r.stride > 1 {
         writeln!(
             out,
             "                 (sampled: every {}th row and column, {} pixels, as the image has \
              more than {ROUND_TRIP_PIXEL_BUDGET})",
-            r.stride, r.invpol.count
+            r.stride, r.exact.count
         )?;
     }
     for (name, v) in &r.fits {
@@ -81,9 +99,9 @@ pub fn write_text(r: &Report, out: &mut impl Write, file: &str) -> std::io::Resu
                 k.fx,
                 k.cx,
                 k.cy,
-                m.width,
-                m.height,
-                k.hfov(m.width).to_degrees()
+                m.width(),
+                m.height(),
+                k.hfov(m.width()).to_degrees()
             )?,
             None => writeln!(out, "K --fit {name:11} none (the lens does not see forward)")?,
         }
@@ -95,7 +113,7 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     if let Some(path) = &a.plot {
         omniwarp::io::outputs::check_outputs(&[(path, "--plot")], &[(&a.calib, "calibration")])?;
     }
-    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let model = omniwarp::io::read_camera(&a.calib)?;
     let report = Report::new(model);
     let file = a.calib.display().to_string();
     // The plot first: a bad plot path fails before anything is printed.

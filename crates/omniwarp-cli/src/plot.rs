@@ -46,7 +46,13 @@ fn elide_left(s: &str, max_chars: usize) -> String {
 
 /// Draws the plot of `report` (calibration `file`) into an RGB8 buffer of WIDTH x HEIGHT.
 pub fn render(report: &Report, file: &str) -> anyhow::Result<ImageBuf> {
-    let m = &report.model;
+    let (Some(m), Some(invpol)) = (report.model.ocam(), report.invpol) else {
+        anyhow::bail!(
+            "--plot draws OCamCalib's lens curve and inverse-polynomial error; a {} \
+             calibration has no inverse polynomial",
+            report.model.kind()
+        );
+    };
     let data = LensProfile::new(m);
     let mut rgb = vec![0u8; WIDTH as usize * HEIGHT as usize * 3];
     {
@@ -152,7 +158,7 @@ pub fn render(report: &Report, file: &str) -> anyhow::Result<ImageBuf> {
         }
 
         // Panel 2: invpol world2cam against the exact inverse, log scale.
-        let reported = report.invpol.max_px;
+        let reported = invpol.max_px;
         let positive = || {
             data.error
                 .iter()
@@ -211,7 +217,7 @@ pub fn render(report: &Report, file: &str) -> anyhow::Result<ImageBuf> {
             chart.draw_series(std::iter::once(Text::new(
                 format!(
                     "round trip over every pixel: max {reported:.2e} px, RMS {:.2e} px",
-                    report.invpol.rms_px
+                    invpol.rms_px
                 ),
                 (data.corner * 0.01, reported),
                 label(14, &RGBColor(160, 90, 0), HPos::Left, VPos::Bottom),

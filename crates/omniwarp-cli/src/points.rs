@@ -118,18 +118,18 @@ fn write_lines(lines: impl Iterator<Item = String>) -> anyhow::Result<()> {
 }
 
 pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
-    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let model = omniwarp::io::read_camera(&a.calib)?;
     let points = read_points::<2>("row,col")?;
     let px: Vec<DVec2> = points.iter().map(|&[r, c]| DVec2::new(r, c)).collect();
-    let rays: Vec<DVec3> = a.backend.open()?.cam2world(&model, &px)?;
-    write_lines(
-        rays.iter()
-            .map(|r| format!("{},{},{}", num(r.x), num(r.y), num(r.z))),
-    )
+    let rays: Vec<Option<DVec3>> = a.backend.open()?.cam2world(&model, &px)?;
+    write_lines(rays.iter().map(|r| match r {
+        Some(r) => format!("{},{},{}", num(r.x), num(r.y), num(r.z)),
+        None => "nan,nan,nan".into(),
+    }))
 }
 
 pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
-    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let model = omniwarp::io::read_camera(&a.calib)?;
     let rays: Vec<DVec3> = read_points::<3>("X,Y,Z")?
         .into_iter()
         .map(DVec3::from_array)

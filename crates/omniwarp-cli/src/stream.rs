@@ -12,7 +12,7 @@ use clap::{Args, ValueEnum};
 use omniwarp::image::{ImageBuf, PixelFormat};
 use omniwarp::io::rawvideo::{FrameReader, RawFrame};
 use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, LoopMode, PosePath, MAX_DEPTH};
-use omniwarp::OcamModel;
+use omniwarp::Camera;
 
 use crate::viewargs::ViewArgs;
 use crate::warp::{parse_size, SampleArgs, Size};
@@ -123,21 +123,25 @@ enum Input {
 
 /// The calibration for frames of `size`: the calibration's own size, or one of the same
 /// aspect ratio (the calibration scaled to it).
-fn model_for(model: OcamModel, size: Option<Size>) -> anyhow::Result<OcamModel> {
+fn model_for(model: Camera, size: Option<Size>) -> anyhow::Result<Camera> {
     let Some(s) = size else { return Ok(model) };
-    if (s.width, s.height) == (model.width, model.height) {
+    if (s.width, s.height) == (model.width(), model.height()) {
         return Ok(model);
     }
-    if u64::from(s.width) * u64::from(model.height) != u64::from(s.height) * u64::from(model.width)
+    if u64::from(s.width) * u64::from(model.height())
+        != u64::from(s.height) * u64::from(model.width())
     {
         return Err(UsageError(format!(
             "--size {}x{}: the calibration is for {}x{} frames (give that size, or one of the \
              same aspect ratio)",
-            s.width, s.height, model.width, model.height
+            s.width,
+            s.height,
+            model.width(),
+            model.height()
         ))
         .into());
     }
-    let scale = f64::from(s.width) / f64::from(model.width);
+    let scale = f64::from(s.width) / f64::from(model.width());
     Ok(model.scaled(scale, s.width, s.height)?)
 }
 
@@ -158,8 +162,8 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
         }
         (None, None) => None,
     };
-    let model = model_for(omniwarp::io::ocamcalib::read(&a.calib)?, a.frame_size)?;
-    a.view.default_size(model.width, model.height);
+    let model = model_for(omniwarp::io::read_camera(&a.calib)?, a.frame_size)?;
+    a.view.default_size(model.width(), model.height());
     let mut views = a.view.views(&model)?;
     if views.len() != 1 {
         return Err(
@@ -180,7 +184,7 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     let backend = open_backend(a.backend)?;
     let mut frames = FrameLoop::new(&backend, &config)?;
 
-    let (fw, fh) = (model.width, model.height);
+    let (fw, fh) = (model.width(), model.height());
     let (in_tx, in_rx) = sync_channel::<Input>(a.depth);
     let (back_tx, back_rx) = channel::<Vec<u8>>();
     std::thread::spawn(move || reader(in_tx, back_rx, fw, fh, format));

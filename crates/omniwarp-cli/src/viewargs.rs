@@ -8,7 +8,7 @@ use clap::Args;
 use omniwarp::image::RemapLut;
 use omniwarp::io::outputs::suffixed;
 use omniwarp::view::{FitMode, NamedView, ViewName, ViewSpec};
-use omniwarp::{OcamModel, Projection, View};
+use omniwarp::{Camera, Projection, View};
 
 use crate::warp::{choice, parse_size, Size};
 use crate::UsageError;
@@ -226,7 +226,7 @@ impl ViewArgs {
 
     /// The views to render, each with its name (`None` for a single view), as the library
     /// resolves them; anything the user got wrong is a usage error.
-    pub fn views(&self, model: &OcamModel) -> anyhow::Result<Vec<(Option<String>, View)>> {
+    pub fn views(&self, model: &Camera) -> anyhow::Result<Vec<(Option<String>, View)>> {
         let views = self.spec()?.resolve(model).map_err(usage_if_spec)?;
         Ok(views.into_iter().map(|v| (v.name, v.view)).collect())
     }
@@ -265,7 +265,7 @@ impl ViewArgs {
     /// `staged` (written when the command commits).
     pub fn stage_side_outputs(
         &self,
-        model: &OcamModel,
+        model: &Camera,
         views: &[(Option<String>, View, &RemapLut)],
         staged: &mut omniwarp::io::outputs::Staged,
     ) -> anyhow::Result<()> {
@@ -273,7 +273,7 @@ impl ViewArgs {
             for (name, _, lut) in views {
                 let out = suffixed(path, name.as_deref());
                 let bytes = omniwarp::io::image::encode_for_path(
-                    &lut.mask(model.width, model.height)?,
+                    &lut.mask(model.width(), model.height())?,
                     &out,
                     omniwarp::io::image::FileLayout::AsIs,
                 )?;

@@ -179,7 +179,7 @@ fn planned_outputs(
 }
 
 pub fn lut(a: LutArgs) -> anyhow::Result<()> {
-    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let model = omniwarp::io::read_camera(&a.calib)?;
     let views = a.view.views(&model)?;
     let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
     check_outputs(
@@ -239,7 +239,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
         return undistort_one(a);
     };
     let started = std::time::Instant::now();
-    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let model = omniwarp::io::read_camera(&a.calib)?;
     let views = a.view.views(&model)?;
     let opts = a.sample.options()?;
     let view = match &views[..] {
@@ -299,7 +299,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
 /// failure is the command's one error.
 fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
     let input = &a.inputs[0];
-    let model = omniwarp::io::ocamcalib::read(&a.calib)?;
+    let model = omniwarp::io::read_camera(&a.calib)?;
     let views = a.view.views(&model)?;
     let opts = a.sample.options()?;
     let format = a.format.unwrap_or_default();

@@ -219,7 +219,7 @@ fn bad_view_values_are_usage_errors_everywhere() -> TestResult {
     assert_usage_error(&r, "--yaw");
     assert!(!lut.exists());
     // The library refuses the same values, whatever builds the view.
-    let m = omniwarp::assets::sample_model();
+    let m = omniwarp::assets::sample_camera();
     let mut v = omniwarp::View::perspective_sf(4.0, 64, 48)?;
     v.rotation = omniwarp::view::rotation_from_ypr(f64::NAN, 0.0, 0.0);
     assert!(omniwarp::Engine::Native

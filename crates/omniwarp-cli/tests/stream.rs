@@ -4,13 +4,14 @@
 
 mod common;
 
+use omniwarp::Camera;
 use std::io::{Read, Write};
 use std::path::PathBuf;
 use std::process::{Command, Output, Stdio};
 
 use omniwarp::image::{ImageBuf, SampleOptions};
 use omniwarp::realtime::{frame_time, PosePath};
-use omniwarp::{Engine, OcamModel, Pinhole, Projection, View, SO3};
+use omniwarp::{Engine, Pinhole, Projection, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -40,14 +41,16 @@ fn tmp(name: &str) -> PathBuf {
     d
 }
 
-fn model() -> omniwarp::Result<OcamModel> {
-    omniwarp::assets::sample_model().scaled(f64::from(SIDE) / 1600.0, SIDE, SIDE)
+fn model() -> omniwarp::Result<Camera> {
+    omniwarp::assets::sample_camera().scaled(f64::from(SIDE) / 1600.0, SIDE, SIDE)
 }
 
 /// Frame `k` of the test video: the procedural scene through the fisheye, turning 4° a frame.
-fn frame(model: &OcamModel, k: usize) -> ImageBuf {
+fn frame(model: &Camera, k: usize) -> ImageBuf {
     let turn = SO3::exp(glam::DVec3::new(0.0, 0.0, (4.0 * k as f64).to_radians()));
-    common::render(SIDE, SIDE, |r, c| Some(turn.act(model.cam2world(r, c))))
+    common::render(SIDE, SIDE, |r, c| {
+        model.cam2world(r, c).map(|ray| turn.act(ray))
+    })
 }
 
 /// The arguments that give the view below (plus `extra`).
@@ -78,7 +81,7 @@ fn stream_args<'a>(calib: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
 /// The one-shot output of frame `k` on `backend`, with the pose the stream gives it.
 fn expected(
     backend: &Engine,
-    model: &OcamModel,
+    model: &Camera,
     src: &ImageBuf,
     k: usize,
 ) -> omniwarp::Result<ImageBuf> {
@@ -135,7 +138,7 @@ fn run_with_input(args: &[&str], input: Vec<u8>) -> std::io::Result<Output> {
 
 fn check_frames(
     backend: &Engine,
-    model: &OcamModel,
+    model: &Camera,
     inputs: &[ImageBuf],
     stdout: &[u8],
 ) -> TestResult {

@@ -247,7 +247,7 @@ mod tests {
 
     /// A plan of `view` (its LUT computed: `n` pixels, 8 bytes each).
     fn plan(view: View) -> Res<Undistorter> {
-        let model = omniwarp::assets::sample_model().scaled(0.05, 80, 80)?;
+        let model = omniwarp::Camera::from(omniwarp::assets::sample_model().scaled(0.05, 80, 80)?);
         Ok(Undistorter::with_strategy(
             Engine::Native,
             model,

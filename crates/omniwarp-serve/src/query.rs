@@ -270,7 +270,7 @@ mod tests {
         ) {
             let pairs: Vec<(String, String)> =
                 q.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
-            let model = omniwarp::assets::sample_model();
+            let model = omniwarp::Camera::from(omniwarp::assets::sample_model());
             match undistort(&pairs) {
                 Ok(u) => {
                     if let Ok(views) = u.view.resolve(&model) {

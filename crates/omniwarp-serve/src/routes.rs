@@ -13,7 +13,7 @@ use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
 use image::ImageFormat;
-use omniwarp::{OcamModel, SampleOptions, Strategy, Undistorter, View};
+use omniwarp::{SampleOptions, Strategy, Undistorter, View};
 use serde::Serialize;
 use serde_json::json;
 use utoipa::ToSchema;
@@ -401,7 +401,7 @@ fn format_name(f: ImageFormat) -> &'static str {
 fn check_dimensions(
     body: &[u8],
     format: ImageFormat,
-    model: &OcamModel,
+    model: &omniwarp::Camera,
     max_pixels: u64,
 ) -> ApiResult<()> {
     let reader = image::ImageReader::with_format(std::io::Cursor::new(body), format);
@@ -414,12 +414,13 @@ fn check_dimensions(
             format!("the image is {w}x{h}, more than the limit of {max_pixels} pixels"),
         ));
     }
-    if (w, h) != (model.width, model.height) {
+    if (w, h) != (model.width(), model.height()) {
         return Err(ApiError::new(
             StatusCode::UNPROCESSABLE_ENTITY,
             format!(
                 "the image is {w}x{h} but the camera is calibrated for {}x{} images",
-                model.width, model.height
+                model.width(),
+                model.height()
             ),
         ));
     }
@@ -679,8 +680,8 @@ async fn list_cameras(State(s): State<Arc<AppState>>) -> ApiResult<Json<CameraLi
             .into_iter()
             .map(|id| match s.store.get(&id) {
                 Ok(c) => CameraSummary {
-                    width: Some(c.model.width),
-                    height: Some(c.model.height),
+                    width: Some(c.model.width()),
+                    height: Some(c.model.height()),
                     id,
                     error: None,
                 },
@@ -709,14 +710,21 @@ pub struct CameraInfo {
     pub width: u32,
     /// Image height.
     pub height: u32,
-    /// Distortion centre (row, col).
+    /// The camera model (`ocamcalib`, `kb4`, `radtan`, `mei`, `ucm`, `eucm`, `ds`, `fov`).
+    pub model: String,
+    /// The model's parameters by name (as `omniwarp info --json` lists them).
+    pub params: std::collections::BTreeMap<String, f64>,
+    /// The pixel (row, col) of the optical axis (OCamCalib: the distortion centre).
     pub centre: [f64; 2],
-    /// Affine parameters c, d, e.
-    pub affine: [f64; 3],
-    /// The direct polynomial.
-    pub ss: Vec<f64>,
-    /// The inverse polynomial.
-    pub invpol: Vec<f64>,
+    /// OCamCalib: affine parameters c, d, e.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub affine: Option<[f64; 3]>,
+    /// OCamCalib: the direct polynomial.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ss: Option<Vec<f64>>,
+    /// OCamCalib: the inverse polynomial.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub invpol: Option<Vec<f64>>,
 }
 
 /// A camera: its parameters as JSON, or its calibration file with `Accept: text/plain`.
@@ -746,14 +754,18 @@ async fn get_camera(
             .into_response());
     }
     let m = &c.model;
+    let centre = m.centre();
+    let ocam = m.ocam();
     Ok(Json(CameraInfo {
         id,
-        width: m.width,
-        height: m.height,
-        centre: [m.xc, m.yc],
-        affine: [m.c, m.d, m.e],
-        ss: m.ss.clone(),
-        invpol: m.invpol.clone(),
+        width: m.width(),
+        height: m.height(),
+        model: m.kind().name().to_string(),
+        params: m.named_params().into_iter().collect(),
+        centre: [centre.x, centre.y],
+        affine: ocam.map(|o| [o.c, o.d, o.e]),
+        ss: ocam.map(|o| o.ss.clone()),
+        invpol: ocam.map(|o| o.invpol.clone()),
     })
     .into_response())
 }
@@ -831,8 +843,8 @@ async fn put_camera(
         status,
         Json(PutResult {
             id,
-            width: model.width,
-            height: model.height,
+            width: model.width(),
+            height: model.height(),
             created,
         }),
     )

@@ -10,8 +10,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
-use omniwarp::OcamModel;
-
 /// Longest camera id.
 pub const MAX_ID_LEN: usize = 64;
 
@@ -44,7 +42,7 @@ pub fn valid_id(id: &str) -> bool {
 #[derive(Debug, Clone)]
 pub struct Camera {
     /// The validated model.
-    pub model: Arc<OcamModel>,
+    pub model: Arc<omniwarp::Camera>,
     /// A hash of the file's bytes: the version of the camera (cache keys use it).
     pub version: u64,
     /// The file's text.
@@ -66,7 +64,7 @@ pub enum StoreError {
 #[derive(Debug)]
 pub struct Store {
     dir: PathBuf,
-    parsed: Mutex<HashMap<u64, Arc<OcamModel>>>,
+    parsed: Mutex<HashMap<u64, Arc<omniwarp::Camera>>>,
     tmp_counter: AtomicU64,
     /// When temporaries were last swept.
     last_sweep: Mutex<Option<std::time::Instant>>,
@@ -158,12 +156,12 @@ impl Store {
         self.dir.join(format!("{id}.{EXT}"))
     }
 
-    fn parse(&self, id: &str, text: &str) -> Result<(Arc<OcamModel>, u64), StoreError> {
+    fn parse(&self, id: &str, text: &str) -> Result<(Arc<omniwarp::Camera>, u64), StoreError> {
         let version = content_hash(text);
         if let Some(m) = self.lock().get(&version) {
             return Ok((m.clone(), version));
         }
-        let model = omniwarp::io::ocamcalib::parse_str(text, format!("camera {id}"))
+        let model = omniwarp::io::parse_camera(text, format!("camera {id}"))
             .map_err(|e| StoreError::Invalid(e.to_string()))?;
         let model = Arc::new(model);
         let mut parsed = self.lock();
@@ -174,7 +172,7 @@ impl Store {
         Ok((model, version))
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<u64, Arc<OcamModel>>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<u64, Arc<omniwarp::Camera>>> {
         // The map holds no invariant a panic could break: take it back after a poison.
         self.parsed.lock().unwrap_or_else(|p| p.into_inner())
     }
@@ -217,7 +215,7 @@ impl Store {
     /// flushed to disk, renamed over `ID.txt`, and the directory flushed, so that once this
     /// returns the camera survives a crash and a reader sees either the old file or the new
     /// one, never a part. Returns the model and whether the camera is new.
-    pub fn put(&self, id: &str, text: &str) -> Result<(Arc<OcamModel>, bool), StoreError> {
+    pub fn put(&self, id: &str, text: &str) -> Result<(Arc<omniwarp::Camera>, bool), StoreError> {
         let (model, _) = self.parse(id, text)?;
         self.sweep_now_and_then();
         let path = self.path(id);

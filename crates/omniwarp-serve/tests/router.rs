@@ -365,7 +365,7 @@ async fn undistort_and_lut_match_the_library() -> TestResult {
     let got = omniwarp::io::npy::read_lut(&path)?;
     std::fs::remove_file(&path)?;
     let want = Engine::Native.lut(
-        &model,
+        &model.into(),
         &View::perspective_sf(4.0, 40, 30)?,
         Projection::Exact,
     )?;
@@ -438,7 +438,7 @@ async fn the_cache_holds_one_plan_per_camera_version_view_and_projection() -> Te
     };
     let want = Engine::Native.remap(
         &src,
-        &Engine::Native.lut(&small_model(0.0)?, &view, Projection::Invpol)?,
+        &Engine::Native.lut(&small_model(0.0)?.into(), &view, Projection::Invpol)?,
         &opts,
         None,
     )?;

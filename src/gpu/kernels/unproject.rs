@@ -14,11 +14,7 @@ const RAY_BYTES: u64 = 16;
 
 /// The unprojection map on the GPU: the unit ray of every pixel of the model's image, rotated
 /// by `rotation` (camera frame -> target frame), row-major; NaN where the model has no ray.
-pub(crate) fn unproject_map(
-    ctx: &GpuContext,
-    model: &Camera,
-    rotation: &SO3,
-) -> Result<Vec<Vec3>> {
+pub(crate) fn unproject_map(ctx: &GpuContext, model: &Camera, rotation: &SO3) -> Result<Vec<Vec3>> {
     let (w, h) = (model.width(), model.height());
     let pipeline = ctx.pipeline(shaders::UNPROJECT.name, &shaders::UNPROJECT.source(), &[])?;
     let cam = ctx.uniform("ocam", &CameraParams::new(model));

@@ -82,7 +82,7 @@ pub fn png(img: &ImageBuf) -> Res<Vec<u8>> {
 /// What the library itself gives for the default view of `model` at `size`.
 pub fn reference(model: &OcamModel, src: &ImageBuf, w: u32, h: u32) -> Res<ImageBuf> {
     let view = View::perspective_sf(4.0, w, h)?;
-    let lut = Engine::Native.lut(model, &view, Projection::Invpol)?;
+    let lut = Engine::Native.lut(&model.clone().into(), &view, Projection::Invpol)?;
     Ok(Engine::Native.remap(src, &lut, &SampleOptions::default(), None)?)
 }
 
