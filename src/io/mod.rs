@@ -1,6 +1,7 @@
 //! File formats: calibration files, images, `.npy` LUTs, rig files (TOML), pose paths (CSV).
 //! The text formats are read through one `read_text` (a size limit, UTF-8 checked).
 
+pub mod calib;
 pub mod image;
 mod jpeg;
 pub mod npy;
