@@ -2,9 +2,10 @@
 //!
 //! The format is told from the content, never from the file name, in this order:
 //!
-//! 1. OpenCV FileStorage: XML (`<opencv_storage>`), or YAML with the `%YAML:1.0` header or
-//!    `!!opencv-matrix` tags (a Kalibr camchain that starts with `%YAML:1.0`, as open_vins
-//!    writes it, is still Kalibr) ([`opencv`]);
+//! 1. OpenCV FileStorage: XML (`<opencv_storage>`), or YAML with `!!opencv-matrix` tags or a
+//!    `%YAML` header (`%YAML:1.0` from OpenCV 3/4, `%YAML 1.2` from OpenCV 5); a Kalibr
+//!    camchain that starts with `%YAML:1.0`, as open_vins writes it, is still Kalibr, and a
+//!    ROS camera_info with a header is still ROS ([`opencv`]);
 //! 2. Kalibr camchain: top-level `camN:` mappings with a `camera_model` ([`kalibr`]);
 //! 3. ROS camera_info: `camera_matrix` with `rows`/`cols`/`data` and a `distortion_model` or
 //!    `distortion_coefficients` ([`ros`]);
@@ -127,13 +128,14 @@ fn parse_any(text: &str, cx: &Ctx, sel: &Select) -> Result<(&'static str, LensPa
         return Err(cx.unknown("a JSON file without value0.intrinsics (basalt's form)"));
     }
     let first = first_data_line(text);
-    let opencv_header = start.starts_with("%YAML:");
+    // OpenCV 3/4 write `%YAML:1.0`, OpenCV 5 a standard `%YAML 1.2` and `---`.
+    let opencv_header = start.starts_with("%YAML");
     if opencv_header || text.contains("!!opencv-matrix") || looks_yaml(first) {
         let doc = tree::from_yaml(text, cx)?;
         if kalibr::looks_like(&doc.root) {
             return Ok(("Kalibr", kalibr::from_tree(&doc.root, cx, sel)?));
         }
-        if opencv_header || doc.opencv_tags {
+        if doc.opencv_tags {
             one_camera(cx, sel, "OpenCV FileStorage")?;
             return Ok(("OpenCV FileStorage", opencv::from_tree(&doc.root, cx, sel)?));
         }
@@ -141,7 +143,7 @@ fn parse_any(text: &str, cx: &Ctx, sel: &Select) -> Result<(&'static str, LensPa
             one_camera(cx, sel, "ROS camera_info")?;
             return Ok(("ROS camera_info", ros::from_tree(&doc.root, cx)?));
         }
-        if opencv::looks_like(&doc.root) {
+        if opencv_header || opencv::looks_like(&doc.root) {
             one_camera(cx, sel, "OpenCV FileStorage")?;
             return Ok(("OpenCV FileStorage", opencv::from_tree(&doc.root, cx, sel)?));
         }
@@ -164,7 +166,7 @@ fn one_camera(cx: &Ctx, sel: &Select, format: &str) -> Result<()> {
         Some(c) => Err(cx.err(
             None,
             format!(
-                "--camera {:?}: a {format} file holds one camera (names are for Kalibr, basalt and COLMAP files)",
+                "--camera {:?}: this {format} file holds one camera (names are for Kalibr, basalt and COLMAP files)",
                 c
             ),
         )),
