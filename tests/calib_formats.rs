@@ -1035,3 +1035,241 @@ fn the_extension_does_not_matter() {
     let msg = calib::read(&dir.join("missing.yaml"), &Select::default()).unwrap_err().to_string();
     has(&msg, &["missing.yaml", "cannot read"]);
 }
+
+// ---- fuzzing (as tests/fuzz.rs does for calib_results.txt) ----
+
+mod fuzz {
+    use std::time::{Duration, Instant};
+
+    use omniwarp::io::calib::{self, Select};
+    use proptest::prelude::*;
+
+    /// Cases per run (`OMNIWARP_FUZZ_CASES` overrides).
+    fn cases() -> u32 {
+        std::env::var("OMNIWARP_FUZZ_CASES")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(4_000)
+    }
+
+    const FIXTURES: &[&[u8]] = &[
+        include_bytes!("fixtures/calib/opencv_out_camera_data.yml"),
+        include_bytes!("fixtures/calib/opencv_tutorial.xml"),
+        include_bytes!("fixtures/calib/opencv_omnidir.yml"),
+        include_bytes!("fixtures/calib/cv2_fisheye.yml"),
+        include_bytes!("fixtures/calib/cv2_pinhole.xml"),
+        include_bytes!("fixtures/calib/cv2_pinhole_f32.yml"),
+        include_bytes!("fixtures/calib/kalibr_tlab_cam3_ds_flow.yaml"),
+        include_bytes!("fixtures/calib/kalibr_tlab_cam2_ds_block.yaml"),
+        include_bytes!("fixtures/calib/kalibr_openvins_euroc.yaml"),
+        include_bytes!("fixtures/calib/kalibr_models.yaml"),
+        include_bytes!("fixtures/calib/ros_mekabot_plumb_bob.yml"),
+        include_bytes!("fixtures/calib/ros_equidistant.yaml"),
+        include_bytes!("fixtures/calib/basalt_euroc_ds_calib.json"),
+        include_bytes!("fixtures/calib/basalt_mixed_types.json"),
+        include_bytes!("fixtures/calib/colmap_several.txt"),
+        include_bytes!("fixtures/calib/colmap_blowtorch_cameras.txt"),
+        include_bytes!("../assets/matsuren_0/calib_results.txt"),
+    ];
+
+    #[derive(Debug, Clone)]
+    enum Edit {
+        Set(usize, u8),
+        Insert(usize, Vec<u8>),
+        Delete(usize, usize),
+        Truncate(usize),
+        Repeat(usize, usize, usize),
+        /// `depth` copies of an opener (deep nesting).
+        Nest(usize, &'static str, usize),
+        /// A huge or odd number in place of a token.
+        Number(usize, &'static str),
+    }
+
+    fn edit() -> impl Strategy<Value = Edit> {
+        prop_oneof![
+            (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Set(i, b)),
+            (
+                any::<usize>(),
+                prop::collection::vec(
+                    prop_oneof![
+                        Just(b'{'),
+                        Just(b'['),
+                        Just(b'<'),
+                        Just(b'>'),
+                        Just(b'/'),
+                        Just(b':'),
+                        Just(b','),
+                        Just(b'\n'),
+                        Just(b' '),
+                        Just(b'"'),
+                        Just(b'-'),
+                        Just(b'&'),
+                        Just(b'*'),
+                        Just(b'!'),
+                        Just(b'#'),
+                        Just(b'e'),
+                        any::<u8>()
+                    ],
+                    1..16
+                )
+            )
+                .prop_map(|(i, v)| Edit::Insert(i, v)),
+            (any::<usize>(), 1usize..32).prop_map(|(i, n)| Edit::Delete(i, n)),
+            any::<usize>().prop_map(Edit::Truncate),
+            (any::<usize>(), 1usize..64, 1usize..200).prop_map(|(i, n, k)| Edit::Repeat(i, n, k)),
+            (
+                any::<usize>(),
+                prop_oneof![
+                    Just("["),
+                    Just("{"),
+                    Just("- "),
+                    Just("a:\n "),
+                    Just("<a>"),
+                    Just("{\"a\":"),
+                    Just("&x [*x, ")
+                ],
+                1usize..5000
+            )
+                .prop_map(|(i, s, n)| Edit::Nest(i, s, n)),
+            (
+                any::<usize>(),
+                prop_oneof![
+                    Just("1e999999"),
+                    Just("-1e400"),
+                    Just("99999999999999999999999999999999"),
+                    Just("4294967297"),
+                    Just("-0"),
+                    Just(".nan"),
+                    Just("inf"),
+                    Just("1e-400"),
+                    Just("0x10"),
+                ]
+            )
+                .prop_map(|(i, s)| Edit::Number(i, s)),
+        ]
+    }
+
+    fn apply(mut v: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
+        for e in edits {
+            let len = v.len().max(1);
+            match e {
+                Edit::Set(i, b) if !v.is_empty() => {
+                    let i = i % v.len();
+                    v[i] = *b;
+                }
+                Edit::Set(..) => {}
+                Edit::Insert(i, bytes) => {
+                    let i = i % (v.len() + 1);
+                    v.splice(i..i, bytes.iter().copied());
+                }
+                Edit::Delete(i, n) => {
+                    let i = i % len;
+                    let end = (i + n).min(v.len());
+                    if i < end {
+                        v.drain(i..end);
+                    }
+                }
+                Edit::Truncate(i) => v.truncate(i % len),
+                Edit::Repeat(i, n, k) => {
+                    let i = i % len;
+                    let end = (i + n).min(v.len());
+                    if i < end {
+                        let piece = v[i..end].to_vec();
+                        for _ in 0..*k {
+                            v.splice(end..end, piece.iter().copied());
+                        }
+                    }
+                }
+                Edit::Nest(i, s, n) => {
+                    let i = i % (v.len() + 1);
+                    let deep = s.repeat(*n);
+                    v.splice(i..i, deep.bytes());
+                }
+                Edit::Number(i, s) => {
+                    // Replace the token (a run of non-blank, non-separator bytes) at i.
+                    let i = i % len;
+                    let sep = |b: &u8| b" \t\r\n,[]{}<>:\"".contains(b);
+                    let start = v[..i.min(v.len())].iter().rposition(sep).map_or(0, |p| p + 1);
+                    let end = v[i.min(v.len())..]
+                        .iter()
+                        .position(sep)
+                        .map_or(v.len(), |p| i + p);
+                    v.splice(start..end.max(start), s.bytes());
+                }
+            }
+        }
+        v
+    }
+
+    fn input() -> impl Strategy<Value = Vec<u8>> {
+        prop_oneof![
+            8 => (0..FIXTURES.len(), prop::collection::vec(edit(), 1..6))
+                .prop_map(|(f, e)| apply(FIXTURES[f].to_vec(), &e)),
+            1 => prop::collection::vec(any::<u8>(), 0..512),
+        ]
+    }
+
+    fn select() -> impl Strategy<Value = Select> {
+        (
+            prop_oneof![Just(None), Just(Some("cam1".to_string())), Just(Some("1".to_string()))],
+            prop_oneof![
+                Just(None),
+                Just(Some(omniwarp::ModelKind::Kb4)),
+                Just(Some(omniwarp::ModelKind::Radtan))
+            ],
+        )
+            .prop_map(|(camera, model)| Select { camera, model })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+
+        #[test]
+        fn mutated_calibration_files(bytes in input(), sel in select()) {
+            let text = String::from_utf8_lossy(&bytes);
+            let t = Instant::now();
+            let r = calib::parse_str(&text, "fuzz.calib", &sel);
+            prop_assert!(t.elapsed() < Duration::from_secs(2), "took {:?}", t.elapsed());
+            match r {
+                Ok(p) => {
+                    // A parsed value validates (or is refused) without a panic.
+                    let _ = omniwarp::Camera::new(p);
+                }
+                Err(e) => {
+                    let msg = e.to_string();
+                    prop_assert!(msg.starts_with("fuzz.calib") && !msg.contains('\n'), "{}", msg);
+                    prop_assert!(msg.len() < 1000, "{}", msg);
+                }
+            }
+        }
+    }
+
+    /// The nesting limits, deterministically: deep YAML, JSON and XML are errors.
+    #[test]
+    fn deep_nesting_is_an_error() {
+        let n = 100_000;
+        for (t, what) in [
+            (format!("a: {}", "[".repeat(n)), "recursion limit exceeded"),
+            (format!("a:\n{}", "- ".repeat(n)), "nested more than 32 deep"),
+            (format!("a: {}", "[".repeat(40)), "nested more than 32 deep"),
+            (format!("a:\n{}1", "- ".repeat(40)), "nested more than 32 deep"),
+            (format!("{}{}", "{\"value0\":".repeat(n), "1"), "not valid JSON"),
+            (format!("<opencv_storage>{}", "<a>".repeat(n)), "nested more than"),
+        ] {
+            let msg = calib::parse_str(&t, "deep", &Select::default()).unwrap_err().to_string();
+            assert!(msg.contains(what), "{msg}");
+        }
+        // Aliases that multiply (a billion laughs) stop at the node limit.
+        let mut t = String::from("a: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n");
+        for i in 1..12 {
+            let p = i - 1;
+            t.push_str(&format!(
+                "b{i}: &a{i} [*a{p}, *a{p}, *a{p}, *a{p}, *a{p}, *a{p}, *a{p}, *a{p}, *a{p}, *a{p}]\n"
+            ));
+        }
+        let start = Instant::now();
+        let msg = calib::parse_str(&t, "laughs", &Select::default()).unwrap_err().to_string();
+        assert!(msg.contains("YAML nodes"), "{msg}");
+        assert!(start.elapsed() < Duration::from_secs(5));
+    }
+}

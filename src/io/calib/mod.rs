@@ -154,7 +154,11 @@ fn parse_any(text: &str, cx: &Ctx, sel: &Select) -> Result<(&'static str, LensPa
     }
     if looks_ocam(first) {
         one_camera(cx, sel, "OCamCalib")?;
-        let model = crate::io::ocamcalib::parse_str(text, cx.name)?;
+        // Its errors as it words them, clipped as every error here is.
+        let model = crate::io::ocamcalib::parse_str(text, cx.name).map_err(|e| match e {
+            Error::Calib { line, msg, .. } => cx.err(line, msg),
+            other => other,
+        })?;
         return Ok(("OCamCalib", LensParams::Ocam(model.coeffs().clone())))
     }
     Err(cx.unknown("not one of them"))
@@ -202,6 +206,10 @@ fn looks_ocam(line: &str) -> bool {
         && toks.next().is_none_or(|t| t.parse::<f64>().is_ok())
 }
 
+/// The longest error message (past it, the message is cut), so that an echoed piece of a
+/// mangled file keeps the error one short line.
+const MAX_MESSAGE_CHARS: usize = 400;
+
 /// The file being parsed, for errors.
 pub(crate) struct Ctx<'a> {
     /// The file's name as given.
@@ -211,10 +219,15 @@ pub(crate) struct Ctx<'a> {
 impl Ctx<'_> {
     /// An [`Error::Calib`] for this file (the message clipped to one short line).
     pub(crate) fn err(&self, line: Option<usize>, msg: impl AsRef<str>) -> Error {
+        let mut msg = clip(&msg.as_ref().replace(['\n', '\r'], " "));
+        if let Some((cut, _)) = msg.char_indices().nth(MAX_MESSAGE_CHARS) {
+            msg.truncate(cut);
+            msg.push_str("...");
+        }
         Error::Calib {
             path: PathBuf::from(self.name),
             line,
-            msg: clip(&msg.as_ref().replace(['\n', '\r'], " ")),
+            msg,
         }
     }
 
