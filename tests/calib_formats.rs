@@ -2,6 +2,10 @@
 //! see its README) and the variants, every parsed value asserted exactly (f64 `==`), and the
 //! error cases by their message.
 
+// The expected values are spelled as the files spell them (rustc rounds a literal correctly,
+// as the readers must), digits past f64's included.
+#![allow(clippy::excessive_precision)]
+
 use std::path::{Path, PathBuf};
 
 use omniwarp::camera::{DoubleSphere, Eucm, Fov, Kb4, Mei, Radtan, Ucm};
@@ -276,7 +280,9 @@ fn opencv_radtan_lengths_and_plain_lists() {
         let d: Vec<String> = (1..=n).map(|i| format!("{i}e-3")).collect();
         let p = calib::parse_str(&opencv_yaml(&d.join(", "), ""), "n.yml", &Select::default())
             .expect("radtan");
-        let want: Vec<f64> = (1..=n).map(|i| format!("{i}e-3").parse().unwrap()).collect();
+        let want: Vec<f64> = (1..=n)
+            .map(|i| format!("{i}e-3").parse().unwrap())
+            .collect();
         match p {
             LensParams::Radtan(r) => assert_eq!(r.dist, want),
             other => panic!("{other:?}"),
@@ -285,7 +291,10 @@ fn opencv_radtan_lengths_and_plain_lists() {
     let msg = err(&opencv_yaml("1, 2, 3, 4, 5, 6", ""), &Select::default());
     has(
         &msg,
-        &["distortion_coefficients", "6 coefficients, expected 4, 5, 8, 12 or 14"],
+        &[
+            "distortion_coefficients",
+            "6 coefficients, expected 4, 5, 8, 12 or 14",
+        ],
     );
     // A hand-written file: no header, no tags, K as rows, D as a list.
     let t = "image_width: 10\nimage_height: 20\nK: [[5, 0, 4.5], [0, 6, 9.5], [0, 0, 1]]\nD: [0.5, 0.25, 0.125, 0.0625, 0.03125]\n";
@@ -313,23 +322,43 @@ fn opencv_errors_name_the_key() {
         &["image_width is missing", "required"],
     );
     has(
-        &err(&good.replace("image_height: 480", "image_height: 0"), &Select::default()),
-        &["image_height", "expected an integer from 1 to", "found \"0\""],
+        &err(
+            &good.replace("image_height: 480", "image_height: 0"),
+            &Select::default(),
+        ),
+        &[
+            "image_height",
+            "expected an integer from 1 to",
+            "found \"0\"",
+        ],
     );
     has(
-        &err(&good.replace("0.001, 0.0001", "0.001, x1"), &Select::default()),
-        &["distortion_coefficients.data[3]", "expected a finite number", "\"x1\""],
+        &err(
+            &good.replace("0.001, 0.0001", "0.001, x1"),
+            &Select::default(),
+        ),
+        &[
+            "distortion_coefficients.data[3]",
+            "expected a finite number",
+            "\"x1\"",
+        ],
     );
     has(
         &err(&good.replace("501.", "1e999"), &Select::default()),
         &["camera_matrix.data[4]", "\"1e999\""],
     );
     has(
-        &err(&good.replace("0., 0., 1. ]", "0., 0., 2. ]"), &Select::default()),
+        &err(
+            &good.replace("0., 0., 1. ]", "0., 0., 2. ]"),
+            &Select::default(),
+        ),
         &["camera_matrix", "K(2,2) is 2, expected 1"],
     );
     has(
-        &err(&good.replace("rows: 3\n   cols: 3", "rows: 3\n   cols: 2"), &Select::default()),
+        &err(
+            &good.replace("rows: 3\n   cols: 3", "rows: 3\n   cols: 2"),
+            &Select::default(),
+        ),
         &["camera_matrix.data", "9 values, expected rows x cols = 3x2"],
     );
     has(
@@ -337,15 +366,24 @@ fn opencv_errors_name_the_key() {
         &["camera_matrix.dt", "expected d (f64) or f (f32)"],
     );
     has(
-        &err(&good.replace("image_width: 640\n", "image_width: 640\nImage_Width: 640\n"), &Select::default()),
+        &err(
+            &good.replace("image_width: 640\n", "image_width: 640\nImage_Width: 640\n"),
+            &Select::default(),
+        ),
         &["image_width and Image_Width both given"],
     );
     has(
-        &err(&good.replace("camera_matrix", "camera_matrx"), &Select::default()),
+        &err(
+            &good.replace("camera_matrix", "camera_matrx"),
+            &Select::default(),
+        ),
         &["camera_matrix or K is missing"],
     );
     has(
-        &err(&opencv_yaml("0.1, 0.01, 0.001, 0.0001", "fisheye_model: 2\n"), &Select::default()),
+        &err(
+            &opencv_yaml("0.1, 0.01, 0.001, 0.0001", "fisheye_model: 2\n"),
+            &Select::default(),
+        ),
         &["fisheye_model", "expected 0 or 1"],
     );
     has(
@@ -359,7 +397,10 @@ fn opencv_errors_name_the_key() {
     let xml = text("opencv_tutorial.xml");
     let msg = err(&xml.replace("</rows>", "</cols>"), &Select::default());
     has(&msg, &["bad.calib:14:", "XML", "</cols> closes <rows>"]);
-    let msg = err(&xml.replace("<image_Width>640", "<image_Width>64.5"), &Select::default());
+    let msg = err(
+        &xml.replace("<image_Width>640", "<image_Width>64.5"),
+        &Select::default(),
+    );
     has(&msg, &["image_Width", "\"64.5\""]);
 }
 
@@ -381,7 +422,10 @@ fn ds_cam0_tlab3() -> LensParams {
 #[test]
 fn kalibr_ds_flow_and_block_lists() {
     assert_eq!(read("kalibr_tlab_cam3_ds_flow.yaml"), ds_cam0_tlab3());
-    assert_eq!(read_sel("kalibr_tlab_cam3_ds_flow.yaml", &cam("cam0")), ds_cam0_tlab3());
+    assert_eq!(
+        read_sel("kalibr_tlab_cam3_ds_flow.yaml", &cam("cam0")),
+        ds_cam0_tlab3()
+    );
     let cam1 = LensParams::Ds(DoubleSphere {
         width: 1440,
         height: 1080,
@@ -392,7 +436,10 @@ fn kalibr_ds_flow_and_block_lists() {
         xi: -0.20630128027924707,
         alpha: 0.5918822747581824,
     });
-    assert_eq!(read_sel("kalibr_tlab_cam3_ds_flow.yaml", &cam("cam1")), cam1);
+    assert_eq!(
+        read_sel("kalibr_tlab_cam3_ds_flow.yaml", &cam("cam1")),
+        cam1
+    );
     assert_eq!(read_sel("kalibr_tlab_cam3_ds_flow.yaml", &cam("1")), cam1);
     assert_eq!(
         read_sel("kalibr_tlab_cam2_ds_block.yaml", &cam("cam1")),
@@ -422,7 +469,10 @@ fn kalibr_ds_flow_and_block_lists() {
     );
     // The ds/eucm/omni files all give the model they name.
     assert_eq!(
-        calib::kind(&read_sel("kalibr_tlab_cam3_ds_flow.yaml", &model(ModelKind::Ds))),
+        calib::kind(&read_sel(
+            "kalibr_tlab_cam3_ds_flow.yaml",
+            &model(ModelKind::Ds)
+        )),
         ModelKind::Ds
     );
 }
@@ -562,32 +612,57 @@ fn kalibr_errors() {
         &["no camera \"cam7\"", "it has cam0, cam1", "--camera"],
     );
     has(
-        &err(&t.replacen("  resolution: [1440, 1080]\n", "", 1), &Select::default()),
+        &err(
+            &t.replacen("  resolution: [1440, 1080]\n", "", 1),
+            &Select::default(),
+        ),
         &["cam0.resolution is missing"],
     );
     has(
-        &err(&t.replacen("[1440, 1080]", "[1440.5, 1080]", 1), &Select::default()),
+        &err(
+            &t.replacen("[1440, 1080]", "[1440.5, 1080]", 1),
+            &Select::default(),
+        ),
         &["cam0.resolution[0] (width)", "\"1440.5\""],
     );
     has(
-        &err(&t.replacen("0.5879434001849153", "0.58.79", 1), &Select::default()),
+        &err(
+            &t.replacen("0.5879434001849153", "0.58.79", 1),
+            &Select::default(),
+        ),
         &["cam0.intrinsics[1]", "\"0.58.79\""],
     );
     has(
-        &err(&t.replacen("camera_model: ds", "camera_model: pinhole", 1), &Select::default()),
+        &err(
+            &t.replacen("camera_model: ds", "camera_model: pinhole", 1),
+            &Select::default(),
+        ),
         &["cam0.intrinsics", "6 values, expected 4 for pinhole"],
     );
     has(
-        &err(&t.replacen("distortion_model: none", "distortion_model: radtan", 1), &Select::default()),
-        &["cam0.camera_model", "\"ds\" with distortion_model \"radtan\"", "allowed:"],
+        &err(
+            &t.replacen("distortion_model: none", "distortion_model: radtan", 1),
+            &Select::default(),
+        ),
+        &[
+            "cam0.camera_model",
+            "\"ds\" with distortion_model \"radtan\"",
+            "allowed:",
+        ],
     );
     has(
-        &err(&t.replacen("camera_model: ds", "camera_model: mystery", 1), &Select::default()),
+        &err(
+            &t.replacen("camera_model: ds", "camera_model: mystery", 1),
+            &Select::default(),
+        ),
         &["\"mystery\"", "is not a Kalibr camera"],
     );
     has(
         &err(&t, &model(ModelKind::Kb4)),
-        &["--calib-model kb4", "this Kalibr file holds a ds calibration"],
+        &[
+            "--calib-model kb4",
+            "this Kalibr file holds a ds calibration",
+        ],
     );
 }
 
@@ -648,7 +723,10 @@ fn ros_errors() {
     );
     has(
         &err(&t.replace("cols: 5", "cols: 4"), &Select::default()),
-        &["distortion_coefficients.data", "5 values, expected rows x cols = 1x4"],
+        &[
+            "distortion_coefficients.data",
+            "5 values, expected rows x cols = 1x4",
+        ],
     );
     has(
         &err(
@@ -657,14 +735,30 @@ fn ros_errors() {
                 .replace("cols: 5", "cols: 4"),
             &Select::default(),
         ),
-        &["distortion_coefficients", "4 values, expected 5 for plumb_bob"],
+        &[
+            "distortion_coefficients",
+            "4 values, expected 5 for plumb_bob",
+        ],
     );
     has(
-        &err(&t.replace("camera_name:", "distortion_model: fisheye\ncamera_name:"), &Select::default()),
-        &["distortion_model", "\"fisheye\" is not understood", "plumb_bob, rational_polynomial or equidistant"],
+        &err(
+            &t.replace("camera_name:", "distortion_model: fisheye\ncamera_name:"),
+            &Select::default(),
+        ),
+        &[
+            "distortion_model",
+            "\"fisheye\" is not understood",
+            "plumb_bob, rational_polynomial or equidistant",
+        ],
     );
     has(
-        &err(&t.replace("538.63, 0, 457.698, 0, 539.723", "538.63, 0, 457.698, 1, 539.723"), &Select::default()),
+        &err(
+            &t.replace(
+                "538.63, 0, 457.698, 0, 539.723",
+                "538.63, 0, 457.698, 1, 539.723",
+            ),
+            &Select::default(),
+        ),
         &["camera_matrix", "K(1,0) is 1, expected 0"],
     );
     has(&err(&t, &cam("0")), &["holds one camera"]);
@@ -790,21 +884,42 @@ fn basalt_ucm_eucm_fov_pinhole() {
 fn basalt_errors() {
     let t = text("basalt_euroc_ds_calib.json");
     has(&err(&t, &cam("2")), &["no camera 2", "it has 0, 1"]);
-    has(&err(&t, &cam("left")), &["--camera \"left\"", "index, 0 to 1"]);
     has(
-        &err(&t.replace("\"camera_type\": \"ds\"", "\"camera_type\": \"pinhole-radtan8\""), &Select::default()),
-        &["value0.intrinsics[0].camera_type", "\"pinhole-radtan8\" is not understood"],
+        &err(&t, &cam("left")),
+        &["--camera \"left\"", "index, 0 to 1"],
     );
     has(
-        &err(&t.replace("\"alpha\": 0.566996899163044", "\"alpha\": \"big\""), &Select::default()),
+        &err(
+            &t.replace(
+                "\"camera_type\": \"ds\"",
+                "\"camera_type\": \"pinhole-radtan8\"",
+            ),
+            &Select::default(),
+        ),
+        &[
+            "value0.intrinsics[0].camera_type",
+            "\"pinhole-radtan8\" is not understood",
+        ],
+    );
+    has(
+        &err(
+            &t.replace("\"alpha\": 0.566996899163044", "\"alpha\": \"big\""),
+            &Select::default(),
+        ),
         &["value0.intrinsics[0].intrinsics.alpha", "\"big\""],
     );
     has(
-        &err(&t.replace("\"xi\": -0.2409573942178872,", ""), &Select::default()),
+        &err(
+            &t.replace("\"xi\": -0.2409573942178872,", ""),
+            &Select::default(),
+        ),
         &["value0.intrinsics[0].intrinsics.xi is missing"],
     );
     let no_res = t.replace("\"resolution\"", "\"resolutions\"");
-    has(&err(&no_res, &Select::default()), &["value0.resolution is missing"]);
+    has(
+        &err(&no_res, &Select::default()),
+        &["value0.resolution is missing"],
+    );
     has(
         &err(&t.replace("752,", "-752,"), &Select::default()),
         &["value0.resolution[0][0] (width)", "\"-752\""],
@@ -872,7 +987,15 @@ fn colmap_every_model_and_camera_ids() {
     );
     assert_eq!(
         read_sel(f, &cam("8")),
-        radtan(1000, 800, 700.125, 700.125, 500.5, 400.5, vec![-0.0625, 0.015625, 0.0, 0.0])
+        radtan(
+            1000,
+            800,
+            700.125,
+            700.125,
+            500.5,
+            400.5,
+            vec![-0.0625, 0.015625, 0.0, 0.0]
+        )
     );
     assert_eq!(
         read_sel(f, &cam("9")),
@@ -933,27 +1056,63 @@ fn colmap_every_model_and_camera_ids() {
     );
     assert_eq!(
         read_sel(f, &cam("13")),
-        kb4(1280, 960, 320.5, 320.5, 640.0, 480.0, [0.03125, 0.0, 0.0, 0.0])
+        kb4(
+            1280,
+            960,
+            320.5,
+            320.5,
+            640.0,
+            480.0,
+            [0.03125, 0.0, 0.0, 0.0]
+        )
     );
     assert_eq!(
         read_sel(f, &cam("14")),
-        kb4(1280, 960, 321.5, 321.5, 639.5, 479.5, [0.03125, -0.0078125, 0.0, 0.0])
+        kb4(
+            1280,
+            960,
+            321.5,
+            321.5,
+            639.5,
+            479.5,
+            [0.03125, -0.0078125, 0.0, 0.0]
+        )
     );
     assert_eq!(
         read_sel(f, &cam("15")),
-        radtan(4240, 2830, 6876.88, 6876.88, 2120.0, 1415.0, vec![0.206773, 0.0, 0.0, 0.0])
+        radtan(
+            4240,
+            2830,
+            6876.88,
+            6876.88,
+            2120.0,
+            1415.0,
+            vec![0.206773, 0.0, 0.0, 0.0]
+        )
     );
 }
 
 #[test]
 fn colmap_errors() {
     let f = "colmap_several.txt";
-    let msg = calib::read(&fixture(f), &cam("16")).unwrap_err().to_string();
-    has(&msg, &[":16:", "THIN_PRISM_FISHEYE is not supported", "do not map onto kb4"]);
+    let msg = calib::read(&fixture(f), &cam("16"))
+        .unwrap_err()
+        .to_string();
+    has(
+        &msg,
+        &[
+            ":16:",
+            "THIN_PRISM_FISHEYE is not supported",
+            "do not map onto kb4",
+        ],
+    );
     let msg = calib::read(&fixture(f), &cam("4")).unwrap_err().to_string();
     has(
         &msg,
-        &["no camera with CAMERA_ID 4", "the file has 3, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16"],
+        &[
+            "no camera with CAMERA_ID 4",
+            "the file has 3, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16",
+        ],
     );
     let t = text(f);
     has(
@@ -961,11 +1120,20 @@ fn colmap_errors() {
         &["--camera \"x\"", "CAMERA_ID (an integer)"],
     );
     has(
-        &err("1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415\n", &Select::default()),
-        &["bad.calib:1:", "SIMPLE_RADIAL: 3 parameters, expected 4 (f cx cy k)"],
+        &err(
+            "1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415\n",
+            &Select::default(),
+        ),
+        &[
+            "bad.calib:1:",
+            "SIMPLE_RADIAL: 3 parameters, expected 4 (f cx cy k)",
+        ],
     );
     has(
-        &err("# c\n1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415 0.2x\n", &Select::default()),
+        &err(
+            "# c\n1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415 0.2x\n",
+            &Select::default(),
+        ),
         &["bad.calib:2:", "SIMPLE_RADIAL k", "\"0.2x\""],
     );
     has(
@@ -973,11 +1141,20 @@ fn colmap_errors() {
         &["WIDTH", "found \"0\""],
     );
     has(
-        &err("1 RAD_TAN_THIN_PRISM_FISHEYE 640 480 1 1 1 1\n", &Select::default()),
-        &["unknown COLMAP model \"RAD_TAN_THIN_PRISM_FISHEYE\"", "understood: SIMPLE_PINHOLE"],
+        &err(
+            "1 RAD_TAN_THIN_PRISM_FISHEYE 640 480 1 1 1 1\n",
+            &Select::default(),
+        ),
+        &[
+            "unknown COLMAP model \"RAD_TAN_THIN_PRISM_FISHEYE\"",
+            "understood: SIMPLE_PINHOLE",
+        ],
     );
     has(
-        &err("1 PINHOLE 640 480 1 1 1 1\n1 PINHOLE 640 480 1 1 1 1\n", &Select::default()),
+        &err(
+            "1 PINHOLE 640 480 1 1 1 1\n1 PINHOLE 640 480 1 1 1 1\n",
+            &Select::default(),
+        ),
         &["bad.calib:2:", "CAMERA_ID 1 appears twice"],
     );
     has(
@@ -999,14 +1176,26 @@ fn ocamcalib_goes_through_its_parser_unchanged() {
     let t = std::fs::read_to_string(&path).expect("text");
     // Its errors are its own (file and line).
     let bad = t.replacen("#center", "#center\n1 2 3", 1);
-    let direct = omniwarp::io::ocamcalib::parse_str(&bad, "bad.calib").unwrap_err().to_string();
+    let direct = omniwarp::io::ocamcalib::parse_str(&bad, "bad.calib")
+        .unwrap_err()
+        .to_string();
     assert_eq!(err(&bad, &Select::default()), direct);
-    has(&err(&t, &cam("cam0")), &["this OCamCalib file holds one camera"]);
+    has(
+        &err(&t, &cam("cam0")),
+        &["this OCamCalib file holds one camera"],
+    );
 }
 
 #[test]
 fn unknown_formats_list_the_understood_ones() {
-    for t in ["", "hello world\n", "<html></html>", "[1, 2]", "a: 1\nb: 2\n", "\u{0}\u{1}"] {
+    for t in [
+        "",
+        "hello world\n",
+        "<html></html>",
+        "[1, 2]",
+        "a: 1\nb: 2\n",
+        "\u{0}\u{1}",
+    ] {
         let msg = err(t, &Select::default());
         has(
             &msg,
@@ -1027,12 +1216,21 @@ fn unknown_formats_list_the_understood_ones() {
 fn the_extension_does_not_matter() {
     let dir = std::env::temp_dir().join(format!("omniwarp-calib-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
-    for name in ["kalibr_openvins_euroc.yaml", "basalt_euroc_ds_calib.json", "opencv_tutorial.xml"] {
+    for name in [
+        "kalibr_openvins_euroc.yaml",
+        "basalt_euroc_ds_calib.json",
+        "opencv_tutorial.xml",
+    ] {
         let moved = dir.join(format!("{name}.txt"));
         std::fs::copy(fixture(name), &moved).expect("copy");
-        assert_eq!(calib::read(&moved, &Select::default()).expect("read"), read(name));
+        assert_eq!(
+            calib::read(&moved, &Select::default()).expect("read"),
+            read(name)
+        );
     }
-    let msg = calib::read(&dir.join("missing.yaml"), &Select::default()).unwrap_err().to_string();
+    let msg = calib::read(&dir.join("missing.yaml"), &Select::default())
+        .unwrap_err()
+        .to_string();
     has(&msg, &["missing.yaml", "cannot read"]);
 }
 
@@ -1189,7 +1387,10 @@ mod fuzz {
                     // Replace the token (a run of non-blank, non-separator bytes) at i.
                     let i = i % len;
                     let sep = |b: &u8| b" \t\r\n,[]{}<>:\"".contains(b);
-                    let start = v[..i.min(v.len())].iter().rposition(sep).map_or(0, |p| p + 1);
+                    let start = v[..i.min(v.len())]
+                        .iter()
+                        .rposition(sep)
+                        .map_or(0, |p| p + 1);
                     let end = v[i.min(v.len())..]
                         .iter()
                         .position(sep)
@@ -1211,7 +1412,11 @@ mod fuzz {
 
     fn select() -> impl Strategy<Value = Select> {
         (
-            prop_oneof![Just(None), Just(Some("cam1".to_string())), Just(Some("1".to_string()))],
+            prop_oneof![
+                Just(None),
+                Just(Some("cam1".to_string())),
+                Just(Some("1".to_string()))
+            ],
             prop_oneof![
                 Just(None),
                 Just(Some(omniwarp::ModelKind::Kb4)),
@@ -1250,13 +1455,27 @@ mod fuzz {
         let n = 100_000;
         for (t, what) in [
             (format!("a: {}", "[".repeat(n)), "recursion limit exceeded"),
-            (format!("a:\n{}", "- ".repeat(n)), "nested more than 32 deep"),
+            (
+                format!("a:\n{}", "- ".repeat(n)),
+                "nested more than 32 deep",
+            ),
             (format!("a: {}", "[".repeat(40)), "nested more than 32 deep"),
-            (format!("a:\n{}1", "- ".repeat(40)), "nested more than 32 deep"),
-            (format!("{}{}", "{\"value0\":".repeat(n), "1"), "not valid JSON"),
-            (format!("<opencv_storage>{}", "<a>".repeat(n)), "nested more than"),
+            (
+                format!("a:\n{}1", "- ".repeat(40)),
+                "nested more than 32 deep",
+            ),
+            (
+                format!("{}{}", "{\"value0\":".repeat(n), "1"),
+                "not valid JSON",
+            ),
+            (
+                format!("<opencv_storage>{}", "<a>".repeat(n)),
+                "nested more than",
+            ),
         ] {
-            let msg = calib::parse_str(&t, "deep", &Select::default()).unwrap_err().to_string();
+            let msg = calib::parse_str(&t, "deep", &Select::default())
+                .unwrap_err()
+                .to_string();
             assert!(msg.contains(what), "{msg}");
         }
         // Aliases that multiply (a billion laughs) stop at the node limit.
@@ -1268,8 +1487,31 @@ mod fuzz {
             ));
         }
         let start = Instant::now();
-        let msg = calib::parse_str(&t, "laughs", &Select::default()).unwrap_err().to_string();
+        let msg = calib::parse_str(&t, "laughs", &Select::default())
+            .unwrap_err()
+            .to_string();
         assert!(msg.contains("YAML nodes"), "{msg}");
         assert!(start.elapsed() < Duration::from_secs(5));
+    }
+}
+
+#[test]
+fn crlf_and_bom_read_the_same() {
+    for name in [
+        "opencv_out_camera_data.yml",
+        "opencv_tutorial.xml",
+        "cv2_fisheye.yml",
+        "kalibr_tlab_cam2_ds_block.yaml",
+        "kalibr_openvins_euroc.yaml",
+        "ros_mekabot_plumb_bob.yml",
+        "basalt_euroc_ds_calib.json",
+        "colmap_several.txt",
+    ] {
+        let crlf = format!("\u{feff}{}", text(name).replace('\n', "\r\n"));
+        assert_eq!(
+            calib::parse_str(&crlf, name, &Select::default()).expect(name),
+            read(name),
+            "{name}"
+        );
     }
 }

@@ -55,22 +55,26 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
     let p_path = format!("{at}.intrinsics");
     let p = cx.need(cam, &at, "intrinsics")?;
     if p.map().is_none() {
-        return Err(cx.at(p, &p_path, format!("expected a mapping, found {}", p.describe())));
+        return Err(cx.at(
+            p,
+            &p_path,
+            format!("expected a mapping, found {}", p.describe()),
+        ));
     }
     let f = |k: &str| -> Result<f64> { cx.num(cx.need(p, &p_path, k)?, &format!("{p_path}.{k}")) };
 
     let res = cx.need(v0, "value0", "resolution")?;
     let res_path = format!("value0.resolution[{index}]");
-    let size = res
-        .seq()
-        .and_then(|r| r.get(index))
-        .ok_or_else(|| {
-            cx.at(
-                res,
-                "value0.resolution",
-                format!("no entry {index} (found {}): the image size is required", res.describe()),
-            )
-        })?;
+    let size = res.seq().and_then(|r| r.get(index)).ok_or_else(|| {
+        cx.at(
+            res,
+            "value0.resolution",
+            format!(
+                "no entry {index} (found {}): the image size is required",
+                res.describe()
+            ),
+        )
+    })?;
     let (width, height) = cx.size_pair(size, &res_path)?;
     let (fx, fy, cxx, cy) = (f("fx")?, f("fy")?, f("cx")?, f("cy")?);
     Ok(match ty {

@@ -31,7 +31,8 @@ pub(crate) fn looks_like(first: &str) -> bool {
     t.next().is_some_and(|id| id.parse::<u64>().is_ok())
         && t.next().is_some_and(|m| {
             m.starts_with(|c: char| c.is_ascii_uppercase())
-                && m.bytes().all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_')
+                && m.bytes()
+                    .all(|b| b.is_ascii_uppercase() || b.is_ascii_digit() || b == b'_')
         })
 }
 
@@ -70,7 +71,10 @@ pub(crate) fn parse(text: &str, cx: &Ctx, sel: &Select) -> Result<LensParams> {
         let id: u64 = toks[0].parse().map_err(|_| {
             cx.err(
                 Some(line),
-                format!("CAMERA_ID: expected an integer, found {}", super::show(toks[0])),
+                format!(
+                    "CAMERA_ID: expected an integer, found {}",
+                    super::show(toks[0])
+                ),
             )
         })?;
         if ids.contains(&id) {
@@ -94,7 +98,10 @@ pub(crate) fn parse(text: &str, cx: &Ctx, sel: &Select) -> Result<LensParams> {
                     super::listing(&have)
                 ),
             ),
-            None => cx.err(None, "no camera lines (CAMERA_ID MODEL WIDTH HEIGHT PARAMS...)"),
+            None => cx.err(
+                None,
+                "no camera lines (CAMERA_ID MODEL WIDTH HEIGHT PARAMS...)",
+            ),
         });
     };
     camera(&toks, line, cx)
@@ -167,7 +174,10 @@ fn camera(toks: &[&str], line: usize, cx: &Ctx) -> Result<LensParams> {
             super::parse_number(t).ok_or_else(|| {
                 cx.err(
                     Some(line),
-                    format!("{model} {n}: expected a finite number, found {}", super::show(t)),
+                    format!(
+                        "{model} {n}: expected a finite number, found {}",
+                        super::show(t)
+                    ),
                 )
             })
         })

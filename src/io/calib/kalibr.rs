@@ -7,13 +7,13 @@
 //!
 //! | camera_model `intrinsics` | distortion_model `distortion_coeffs` | model |
 //! |---|---|---|
-//! | `pinhole` [fu fv pu pv] | `radtan` [k1 k2 p1 p2] | radtan |
-//! | `pinhole` | `equidistant` [k1 k2 k3 k4] | kb4 |
-//! | `pinhole` | `fov` [w] | fov |
-//! | `pinhole` | `none` [] | radtan, zero coefficients |
-//! | `omni` [xi fu fv pu pv] | `radtan` [k1 k2 p1 p2] or `none` | mei |
-//! | `ds` [xi alpha fu fv pu pv] | `none` | ds |
-//! | `eucm` [alpha beta fu fv pu pv] | `none` | eucm |
+//! | `pinhole` `[fu fv pu pv]` | `radtan` `[k1 k2 p1 p2]` | radtan |
+//! | `pinhole` | `equidistant` `[k1 k2 k3 k4]` | kb4 |
+//! | `pinhole` | `fov` `[w]` | fov |
+//! | `pinhole` | `none` `[]` | radtan, zero coefficients |
+//! | `omni` `[xi fu fv pu pv]` | `radtan` `[k1 k2 p1 p2]` or `none` | mei |
+//! | `ds` `[xi alpha fu fv pu pv]` | `none` | ds |
+//! | `eucm` `[alpha beta fu fv pu pv]` | `none` | eucm |
 //!
 //! A missing `distortion_model` (with no `distortion_coeffs`) is `none`.
 
@@ -50,18 +50,25 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
         Some(c) if c.bytes().all(|b| b.is_ascii_digit()) && !c.is_empty() => format!("cam{c}"),
         Some(c) => c.clone(),
     };
-    let cam = root.get(&want).filter(|_| is_cam_name(&want)).ok_or_else(|| {
-        cx.err(
-            None,
-            format!(
-                "no camera {:?} in this Kalibr camchain (it has {}; pick one with --camera)",
-                crate::error::clip(&want),
-                listing(&cams)
-            ),
-        )
-    })?;
+    let cam = root
+        .get(&want)
+        .filter(|_| is_cam_name(&want))
+        .ok_or_else(|| {
+            cx.err(
+                None,
+                format!(
+                    "no camera {:?} in this Kalibr camchain (it has {}; pick one with --camera)",
+                    crate::error::clip(&want),
+                    listing(&cams)
+                ),
+            )
+        })?;
     if cam.map().is_none() {
-        return Err(cx.at(cam, &want, format!("expected a mapping, found {}", cam.describe())));
+        return Err(cx.at(
+            cam,
+            &want,
+            format!("expected a mapping, found {}", cam.describe()),
+        ));
     }
     let key = |k: &str| format!("{want}.{k}");
     let model_node = cx.need(cam, &want, "camera_model")?;
@@ -69,7 +76,10 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
     let intr_node = cx.need(cam, &want, "intrinsics")?;
     let intr = cx.nums(intr_node, &key("intrinsics"))?;
     let (dist_model, dist_node) = match cam.get("distortion_model") {
-        Some(n) => (cx.text(n, &key("distortion_model"))?, cam.get("distortion_coeffs")),
+        Some(n) => (
+            cx.text(n, &key("distortion_model"))?,
+            cam.get("distortion_coeffs"),
+        ),
         None => ("none", cam.get("distortion_coeffs")),
     };
     let dist = match dist_node {
@@ -78,7 +88,10 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
         None => {
             return Err(cx.err(
                 cam.line,
-                format!("{} is missing (required with distortion_model {dist_model})", key("distortion_coeffs")),
+                format!(
+                    "{} is missing (required with distortion_model {dist_model})",
+                    key("distortion_coeffs")
+                ),
             ))
         }
     };

@@ -86,9 +86,7 @@ pub fn parse_str(text: &str, name: &str, sel: &Select) -> Result<LensParams> {
         if got != want {
             return Err(cx.err(
                 None,
-                format!(
-                    "--calib-model {want}, but this {format} file holds a {got} calibration"
-                ),
+                format!("--calib-model {want}, but this {format} file holds a {got} calibration"),
             ));
         }
     }
@@ -159,7 +157,7 @@ fn parse_any(text: &str, cx: &Ctx, sel: &Select) -> Result<(&'static str, LensPa
             Error::Calib { line, msg, .. } => cx.err(line, msg),
             other => other,
         })?;
-        return Ok(("OCamCalib", LensParams::Ocam(model.coeffs().clone())))
+        return Ok(("OCamCalib", LensParams::Ocam(model.coeffs().clone())));
     }
     Err(cx.unknown("not one of them"))
 }
@@ -190,11 +188,13 @@ fn first_data_line(text: &str) -> &str {
 fn looks_yaml(line: &str) -> bool {
     let body = line.trim_start_matches(['"', '\'']);
     match body.find(':') {
-        Some(at) => body[..at]
-            .trim_end_matches(['"', '\''])
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == ' ')
-            && body.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_'),
+        Some(at) => {
+            body[..at]
+                .trim_end_matches(['"', '\''])
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-' || c == ' ')
+                && body.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_')
+        }
         None => false,
     }
 }
@@ -248,7 +248,11 @@ impl Ctx<'_> {
     pub(crate) fn num(&self, node: &Node, key: &str) -> Result<f64> {
         match node.scalar() {
             Some(s) => parse_number(s).ok_or_else(|| {
-                self.at(node, key, format!("expected a finite number, found {}", show(s)))
+                self.at(
+                    node,
+                    key,
+                    format!("expected a finite number, found {}", show(s)),
+                )
             }),
             None => Err(self.at(
                 node,

@@ -71,7 +71,11 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
     // A plain list of nine values is K row by row.
     let flat9 = matches!(k_node.val, Val::Seq(_)) && k.len() == 9;
     if (rows, cols) != (3, 3) && !flat9 {
-        return Err(cx.at(k_node, &kk, format!("expected a 3x3 matrix, found {rows}x{cols}")));
+        return Err(cx.at(
+            k_node,
+            &kk,
+            format!("expected a 3x3 matrix, found {rows}x{cols}"),
+        ));
     }
     let (fx, skew, cx0, fy, cy0) = camera_matrix(&k, k_node, &kk, cx)?;
     let (rows, cols, d) = matrix(d_node, &dk, cx)?;
@@ -87,9 +91,7 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
         Some((name, n)) => match n.scalar().map(str::trim) {
             Some("0") => Some(false),
             Some("1") => Some(true),
-            _ => {
-                return Err(cx.at(n, name, format!("expected 0 or 1, found {}", n.describe())))
-            }
+            _ => return Err(cx.at(n, name, format!("expected 0 or 1, found {}", n.describe()))),
         },
     };
     let four = |d: &[f64]| -> Result<[f64; 4]> {
@@ -97,7 +99,10 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
             cx.at(
                 d_node,
                 &dk,
-                format!("{} coefficients, expected 4 (k1 k2 p1 p2 / k1..k4)", d.len()),
+                format!(
+                    "{} coefficients, expected 4 (k1 k2 p1 p2 / k1..k4)",
+                    d.len()
+                ),
             )
         })
     };
@@ -142,9 +147,7 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
                 return Err(cx.at(
                     d_node,
                     &dk,
-                    format!(
-                        "4 coefficients, read as kb4 or radtan, not --calib-model {other}"
-                    ),
+                    format!("4 coefficients, read as kb4 or radtan, not --calib-model {other}"),
                 ))
             }
             None => {
@@ -234,7 +237,11 @@ pub(crate) fn matrix(node: &Node, key: &str, cx: &Ctx) -> Result<(usize, usize, 
         Val::Map(_) => {
             let need = |k: &str| {
                 sub(k).ok_or_else(|| {
-                    cx.at(node, key, format!("{k} is missing (expected rows, cols and data)"))
+                    cx.at(
+                        node,
+                        key,
+                        format!("{k} is missing (expected rows, cols and data)"),
+                    )
                 })
             };
             let dim = |k: &str| -> Result<usize> {
@@ -260,10 +267,7 @@ pub(crate) fn matrix(node: &Node, key: &str, cx: &Ctx) -> Result<(usize, usize, 
                         return Err(cx.at(
                             n,
                             &format!("{key}.dt"),
-                            format!(
-                                "expected d (f64) or f (f32), found {}",
-                                n.describe()
-                            ),
+                            format!("expected d (f64) or f (f32), found {}", n.describe()),
                         ))
                     }
                 },
@@ -301,7 +305,10 @@ pub(crate) fn matrix(node: &Node, key: &str, cx: &Ctx) -> Result<(usize, usize, 
                 return Err(cx.at(
                     data_node,
                     &path,
-                    format!("{} values, expected rows x cols = {rows}x{cols}", data.len()),
+                    format!(
+                        "{} values, expected rows x cols = {rows}x{cols}",
+                        data.len()
+                    ),
                 ));
             }
             Ok((rows, cols, data))

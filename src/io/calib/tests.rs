@@ -1,5 +1,8 @@
 //! Unit tests of the tree builders, the number parser and the format detection.
 
+// Expected values are spelled as files spell them.
+#![allow(clippy::excessive_precision)]
+
 use super::tree::{self, Val};
 use super::*;
 
@@ -9,11 +12,25 @@ fn cx() -> Ctx<'static> {
 
 #[test]
 fn numbers_are_correctly_rounded_and_finite() {
-    assert_eq!(parse_number("6.5746697810243404e+002"), Some(657.46697810243404));
+    assert_eq!(
+        parse_number("6.5746697810243404e+002"),
+        Some(657.46697810243404)
+    );
     assert_eq!(parse_number("0."), Some(0.0));
     assert_eq!(parse_number("-.5"), Some(-0.5));
     assert_eq!(parse_number(" 1e-3 "), Some(0.001));
-    for bad in ["", "inf", "-infinity", "NaN", ".nan", "1e999", "0x10", "1,5", "1_0", "e"] {
+    for bad in [
+        "",
+        "inf",
+        "-infinity",
+        "NaN",
+        ".nan",
+        "1e999",
+        "0x10",
+        "1,5",
+        "1_0",
+        "e",
+    ] {
         assert_eq!(parse_number(bad), None, "{bad:?}");
     }
 }
@@ -39,22 +56,34 @@ fn yaml_tree_keeps_text_lines_and_tags() {
     assert_eq!(doc.root.get("k").and_then(|n| n.scalar()), Some("1"));
     // Aliases expand.
     let doc = tree::from_yaml("a: &x [1, 2]\nb: *x\n", &cx()).expect("alias");
-    assert_eq!(doc.root.get("a").map(|n| &n.val), doc.root.get("b").map(|n| &n.val));
-    assert_eq!(doc.root.get("b").and_then(|n| n.seq()).map(<[_]>::len), Some(2));
+    assert_eq!(
+        doc.root.get("a").map(|n| &n.val),
+        doc.root.get("b").map(|n| &n.val)
+    );
+    assert_eq!(
+        doc.root.get("b").and_then(|n| n.seq()).map(<[_]>::len),
+        Some(2)
+    );
 }
 
 #[test]
 fn yaml_tree_refuses_duplicates_complex_keys_and_depth() {
-    let e = tree::from_yaml("a: 1\nb: 2\na: 3\n", &cx()).err().expect("dup").to_string();
+    let e = tree::from_yaml("a: 1\nb: 2\na: 3\n", &cx())
+        .expect_err("dup")
+        .to_string();
     assert!(e.contains("the key \"a\" appears twice"), "{e}");
-    let e = tree::from_yaml("? [1, 2]\n: 3\n", &cx()).err().expect("complex").to_string();
+    let e = tree::from_yaml("? [1, 2]\n: 3\n", &cx())
+        .expect_err("complex")
+        .to_string();
     assert!(e.contains("mapping key that is a list"), "{e}");
     let deep = format!("a: {}1{}", "[".repeat(33), "]".repeat(33));
-    let e = tree::from_yaml(&deep, &cx()).err().expect("deep").to_string();
+    let e = tree::from_yaml(&deep, &cx()).expect_err("deep").to_string();
     assert!(e.contains("nested more than 32 deep"), "{e}");
     let ok = format!("a: {}1{}", "[".repeat(31), "]".repeat(31));
     assert!(tree::from_yaml(&ok, &cx()).is_ok());
-    let e = tree::from_yaml("a: [1,\n", &cx()).err().expect("syntax").to_string();
+    let e = tree::from_yaml("a: [1,\n", &cx())
+        .expect_err("syntax")
+        .to_string();
     assert!(e.starts_with("t:") && e.contains("not valid YAML"), "{e}");
 }
 
@@ -76,28 +105,52 @@ fn xml_tree_mappings_sequences_entities() {
     ));
     for (bad, what) in [
         ("<other></other>", "expected <opencv_storage>"),
-        ("<opencv_storage><a>1</b></opencv_storage>", "</b> closes <a>"),
+        (
+            "<opencv_storage><a>1</b></opencv_storage>",
+            "</b> closes <a>",
+        ),
         ("<opencv_storage><a>1", "never closed"),
-        ("<opencv_storage><a>&bogus;</a></opencv_storage>", "unknown entity"),
-        ("<opencv_storage><a>1<b/></a></opencv_storage>", "mixes text and elements"),
-        ("<opencv_storage><a/><a/></opencv_storage>", "<a> appears twice"),
+        (
+            "<opencv_storage><a>&bogus;</a></opencv_storage>",
+            "unknown entity",
+        ),
+        (
+            "<opencv_storage><a>1<b/></a></opencv_storage>",
+            "mixes text and elements",
+        ),
+        (
+            "<opencv_storage><a/><a/></opencv_storage>",
+            "<a> appears twice",
+        ),
         ("<opencv_storage></opencv_storage>x", "text after"),
-        ("<opencv_storage x=1></opencv_storage>", "unquoted attribute"),
+        (
+            "<opencv_storage x=1></opencv_storage>",
+            "unquoted attribute",
+        ),
     ] {
-        let e = xml::parse(bad, &cx()).err().expect(bad).to_string();
+        let e = xml::parse(bad, &cx()).expect_err(bad).to_string();
         assert!(e.contains(what), "{bad}: {e}");
     }
 }
 
 #[test]
 fn json_tree_numbers_round_trip() {
-    let root = tree::from_json("{\"a\": [286.60144163375528, 7, -0.0, 1e-300]}", &cx()).expect("json");
+    let root =
+        tree::from_json("{\"a\": [286.60144163375528, 7, -0.0, 1e-300]}", &cx()).expect("json");
     let a = root.get("a").and_then(|n| n.seq()).expect("a");
-    let vals: Vec<f64> = a.iter().map(|n| parse_number(n.scalar().unwrap_or("")).unwrap_or(f64::NAN)).collect();
-    assert_eq!(vals[0], "286.60144163375528".parse::<f64>().unwrap_or_default());
+    let vals: Vec<f64> = a
+        .iter()
+        .map(|n| parse_number(n.scalar().unwrap_or("")).unwrap_or(f64::NAN))
+        .collect();
+    assert_eq!(
+        vals[0],
+        "286.60144163375528".parse::<f64>().unwrap_or_default()
+    );
     assert_eq!(vals[1], 7.0);
     assert_eq!(vals[3], 1e-300);
-    let e = tree::from_json("{\"a\": \n 1,}", &cx()).err().expect("bad").to_string();
+    let e = tree::from_json("{\"a\": \n 1,}", &cx())
+        .expect_err("bad")
+        .to_string();
     assert!(e.starts_with("t:2: not valid JSON"), "{e}");
 }
 
@@ -110,13 +163,20 @@ fn json_floats_match_str_parse() {
         x ^= x << 13;
         x ^= x >> 7;
         x ^= x << 17;
-        let v = f64::from_bits(x >> 2) ; // finite, positive
+        let v = f64::from_bits(x >> 2); // finite, positive
         if !v.is_finite() {
             continue;
         }
-        for s in [format!("{v:e}"), format!("{:.25e}", v), format!("{}", (x % 1_000_000_007) as f64 / 997.0)] {
+        for s in [
+            format!("{v:e}"),
+            format!("{:.25e}", v),
+            format!("{}", (x % 1_000_000_007) as f64 / 997.0),
+        ] {
             let root = tree::from_json(&format!("[{s}]"), &cx()).expect("json");
-            let got = root.seq().and_then(|a| a[0].scalar()).and_then(parse_number);
+            let got = root
+                .seq()
+                .and_then(|a| a[0].scalar())
+                .and_then(parse_number);
             assert_eq!(got, s.parse::<f64>().ok(), "{s}");
         }
     }
@@ -127,10 +187,14 @@ fn detection_helpers() {
     assert!(looks_yaml("camera_matrix: !!opencv-matrix"));
     assert!(looks_yaml("cam0:"));
     assert!(looks_yaml("\"image_width\": 3"));
-    assert!(!looks_yaml("1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415 0.206773"));
+    assert!(!looks_yaml(
+        "1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415 0.206773"
+    ));
     assert!(!looks_yaml("5 -2.0e+02 0.0 1.0e-03"));
     assert!(!looks_yaml("%YAML:1.0"));
-    assert!(colmap::looks_like("1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415 0.206773"));
+    assert!(colmap::looks_like(
+        "1 SIMPLE_RADIAL 4240 2830 6876.88 2120 1415 0.206773"
+    ));
     assert!(!colmap::looks_like("5 -2.0e+02 0.0 1.0e-03"));
     assert!(looks_ocam("5 -2.0e+02 0.0 1.0e-03"));
     assert!(!looks_ocam("hello world"));
@@ -140,7 +204,9 @@ fn detection_helpers() {
 #[test]
 fn parse_str_limits_size_and_strips_bom() {
     let big = "#".repeat(MAX_FILE_BYTES as usize + 1);
-    let e = parse_str(&big, "big", &Select::default()).err().expect("big").to_string();
+    let e = parse_str(&big, "big", &Select::default())
+        .expect_err("big")
+        .to_string();
     assert!(e.contains("too large"), "{e}");
     let t = "\u{feff}1 PINHOLE 4 3 2 2 2.5 2\n";
     assert!(matches!(
@@ -148,6 +214,11 @@ fn parse_str_limits_size_and_strips_bom() {
         Ok(LensParams::Radtan(r)) if r.cx == 2.0 && r.cy == 1.5 && r.width == 4
     ));
     // Messages are one line, cut when long.
-    let e = cx().err(None, format!("a\nb {}", "x ".repeat(1000))).to_string();
-    assert!(!e.contains('\n') && e.len() < 420 && e.ends_with("..."), "{e}");
+    let e = cx()
+        .err(None, format!("a\nb {}", "x ".repeat(1000)))
+        .to_string();
+    assert!(
+        !e.contains('\n') && e.len() < 420 && e.ends_with("..."),
+        "{e}"
+    );
 }

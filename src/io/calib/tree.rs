@@ -85,6 +85,7 @@ impl Node {
 }
 
 /// A parsed YAML document.
+#[derive(Debug)]
 pub(crate) struct YamlDoc {
     /// The first document's root.
     pub(crate) root: Node,
@@ -116,9 +117,12 @@ pub(crate) fn from_yaml(text: &str, cx: &Ctx) -> Result<YamlDoc> {
     let mut nodes = 0usize;
     let mut opencv_tags = false;
     loop {
-        let (event, mark) = parser
-            .next_token()
-            .map_err(|e| cx.err(Some(e.marker().line()), format!("not valid YAML: {}", e.info())))?;
+        let (event, mark) = parser.next_token().map_err(|e| {
+            cx.err(
+                Some(e.marker().line()),
+                format!("not valid YAML: {}", e.info()),
+            )
+        })?;
         let line = mark.line();
         let done: Option<(Node, usize)> = match event {
             Event::StreamEnd => return Err(cx.err(None, "the YAML file holds no document")),
@@ -156,7 +160,12 @@ pub(crate) fn from_yaml(text: &str, cx: &Ctx) -> Result<YamlDoc> {
                 if tag.as_ref().is_some_and(|t| t.suffix == "opencv-matrix") {
                     opencv_tags = true;
                 }
-                open(&mut stack, Open::Map(Vec::new(), None, line, anchor), cx, line)?;
+                open(
+                    &mut stack,
+                    Open::Map(Vec::new(), None, line, anchor),
+                    cx,
+                    line,
+                )?;
                 None
             }
             Event::SequenceEnd => match stack.pop() {
@@ -178,12 +187,12 @@ pub(crate) fn from_yaml(text: &str, cx: &Ctx) -> Result<YamlDoc> {
                         ));
                     }
                     Some((
-                    Node {
-                        line: Some(l),
-                        val: Val::Map(entries),
-                    },
-                    anchor,
-                ))
+                        Node {
+                            line: Some(l),
+                            val: Val::Map(entries),
+                        },
+                        anchor,
+                    ))
                 }
                 _ => return Err(cx.err(Some(line), "unbalanced YAML mapping")),
             },
@@ -238,7 +247,9 @@ fn open(stack: &mut Vec<Open>, o: Open, cx: &Ctx, line: usize) -> Result<()> {
 pub(crate) fn duplicate(entries: &[(String, Node)]) -> Option<String> {
     let mut keys: Vec<&str> = entries.iter().map(|(k, _)| k.as_str()).collect();
     keys.sort_unstable();
-    keys.windows(2).find(|w| w[0] == w[1]).map(|w| w[0].to_string())
+    keys.windows(2)
+        .find(|w| w[0] == w[1])
+        .map(|w| w[0].to_string())
 }
 
 /// The nodes of a tree.

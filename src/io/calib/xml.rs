@@ -48,13 +48,18 @@ impl<'a> XmlParser<'a> {
         let (at, line) = self.seen.get();
         let to = self.pos.min(self.s.len());
         let (from, base) = if to >= at { (at, line) } else { (0, 1) };
-        let line = base + self.s.as_bytes()[from..to].iter().filter(|&&b| b == b'\n').count();
+        let line = base
+            + self.s.as_bytes()[from..to]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count();
         self.seen.set((to, line));
         line
     }
 
     fn fail(&self, msg: impl AsRef<str>) -> crate::error::Error {
-        self.cx.err(Some(self.line()), format!("XML: {}", msg.as_ref()))
+        self.cx
+            .err(Some(self.line()), format!("XML: {}", msg.as_ref()))
     }
 
     fn rest(&self) -> &'a str {
@@ -177,7 +182,9 @@ impl<'a> XmlParser<'a> {
             } else if r.starts_with("<?") {
                 self.skip_past("?>", "<? ... ?>")?;
             } else if let Some(after) = r.strip_prefix("</") {
-                let len = after.find('>').ok_or_else(|| self.fail("unterminated end tag"))?;
+                let len = after
+                    .find('>')
+                    .ok_or_else(|| self.fail("unterminated end tag"))?;
                 let end = after[..len].trim();
                 if end != name {
                     return Err(self.fail(format!("</{end}> closes <{name}>")));
