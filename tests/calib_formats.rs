@@ -1247,7 +1247,7 @@ mod fuzz {
         std::env::var("OMNIWARP_FUZZ_CASES")
             .ok()
             .and_then(|v| v.parse().ok())
-            .unwrap_or(4_000)
+            .unwrap_or(10_000)
     }
 
     const FIXTURES: &[&[u8]] = &[
