@@ -87,16 +87,30 @@ pub(crate) fn read_text(path: &Path, limit: u64) -> std::result::Result<String, 
     String::from_utf8(bytes).map_err(|e| TextFileError::NotUtf8(e.utf8_error().valid_up_to()))
 }
 
-/// Reads a calibration file of any supported format into a validated [`Camera`].
-///
-/// [`Camera`]: crate::Camera
+/// Reads a calibration file of any supported format ([`calib`]) into a validated
+/// [`Camera`](crate::Camera): the file's own camera (the first of a multi-camera file).
 pub fn read_camera(path: impl AsRef<Path>) -> Result<crate::Camera> {
-    ocamcalib::read(path).map(crate::Camera::from)
+    read_camera_with(path, &calib::Select::default())
+}
+
+/// [`read_camera`] with the camera (and, for an ambiguous OpenCV file, the model) chosen.
+pub fn read_camera_with(path: impl AsRef<Path>, sel: &calib::Select) -> Result<crate::Camera> {
+    crate::Camera::new(calib::read(path.as_ref(), sel)?)
 }
 
 /// Parses calibration text of any supported format; `source` names it in errors.
 pub fn parse_camera(text: &str, source: impl AsRef<Path>) -> Result<crate::Camera> {
-    ocamcalib::parse_str(text, source).map(crate::Camera::from)
+    parse_camera_with(text, source, &calib::Select::default())
+}
+
+/// [`parse_camera`] with the camera (and model) chosen.
+pub fn parse_camera_with(
+    text: &str,
+    source: impl AsRef<Path>,
+    sel: &calib::Select,
+) -> Result<crate::Camera> {
+    let name = source.as_ref().to_string_lossy();
+    crate::Camera::new(calib::parse_str(text, &name, sel)?)
 }
 
 #[cfg(test)]
