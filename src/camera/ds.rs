@@ -1,5 +1,12 @@
 //! The double sphere model of Usenko et al. (basalt and Kalibr ds).
 
+use glam::{DVec2, DVec3};
+
+use super::lens::{check_intrinsics, in_range, scaled_centre, Lens, Limits};
+use super::ucm::{alpha_m_radius, alpha_w};
+use crate::error::{Error, Result};
+
+
 /// A double sphere lens: d1 = |P|, k = xi d1 + z, d2 = |(x, y, k)|, m = (x, y) / (alpha d2 + (1 - alpha) k).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DoubleSphere {
@@ -21,29 +28,97 @@ pub struct DoubleSphere {
     pub alpha: f64,
 }
 
-// PENDING(models): the f64 projection lands with the model work; until then the model is
-// refused when a camera is built, so nothing below is reachable.
-impl crate::camera::Lens for DoubleSphere {
+/// w2 = (w1 + xi) / sqrt(2 w1 xi + xi^2 + 1): a point is valid iff z > -w2 |P|.
+#[inline]
+fn w2(xi: f64, alpha: f64) -> f64 {
+    let w1 = alpha_w(alpha);
+    (w1 + xi) / (2.0 * w1 * xi + xi * xi + 1.0).sqrt()
+}
+
+impl Lens for DoubleSphere {
     const NAME: &'static str = "ds";
+
     fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
-    fn check(&self) -> crate::error::Result<crate::camera::Limits> {
-        Err(crate::error::Error::param("camera model", "ds is not supported yet"))
+
+    /// xi in (-1, 1] (at xi = -1 the optical axis has no single pixel: every ray near it
+    /// lands near the circle |m| = 1 / alpha), alpha in [0, 1]. Valid rays: z > -w2 |P|, so
+    /// the largest off-axis angle is arccos(-w2); the inverse needs r^2 (2 alpha - 1) < 1.
+    fn check(&self) -> Result<Limits> {
+        check_intrinsics(self.size(), self.fx, self.fy, self.cx, self.cy)?;
+        let xi = in_range("xi", self.xi, -1.0, 1.0)?;
+        if xi == -1.0 {
+            return Err(Error::param(
+                "xi",
+                "-1 (must be in (-1, 1]: at -1 the optical axis has no pixel)",
+            ));
+        }
+        let alpha = in_range("alpha", self.alpha, 0.0, 1.0)?;
+        let w = w2(xi, alpha);
+        Ok(Limits {
+            max_off_axis: (1.0 - w * w).max(0.0).sqrt().atan2(-w),
+            max_m_radius: alpha_m_radius(alpha, 1.0),
+        })
     }
-    fn project(&self, _: &crate::camera::Limits, _: glam::DVec3) -> Option<glam::DVec2> {
-        None
+
+    /// d1 = |P|, k = xi d1 + z, d2 = |(x, y, k)|, m = (x, y) / (alpha d2 + (1 - alpha) k);
+    /// `None` unless z > -w2 d1.
+    #[inline]
+    fn project(&self, _lim: &Limits, p: DVec3) -> Option<DVec2> {
+        let (xi, alpha) = (self.xi, self.alpha);
+        let d1 = p.length();
+        if !(p.z > -w2(xi, alpha) * d1) {
+            return None;
+        }
+        let k = xi * d1 + p.z;
+        let d2 = (p.x * p.x + p.y * p.y + k * k).sqrt();
+        let den = alpha * d2 + (1.0 - alpha) * k;
+        let uv = DVec2::new(self.fx * p.x / den + self.cx, self.fy * p.y / den + self.cy);
+        uv.is_finite().then_some(uv)
     }
-    fn unproject(&self, _: &crate::camera::Limits, _: glam::DVec2) -> Option<glam::DVec3> {
-        None
+
+    /// basalt's closed form; `None` where r^2 (2 alpha - 1) >= 1.
+    #[inline]
+    fn unproject(&self, _lim: &Limits, uv: DVec2) -> Option<DVec3> {
+        let (xi, alpha) = (self.xi, self.alpha);
+        let m = DVec2::new((uv.x - self.cx) / self.fx, (uv.y - self.cy) / self.fy);
+        let s = m.length_squared();
+        let disc = 1.0 - (2.0 * alpha - 1.0) * s;
+        if !(disc > 0.0) {
+            return None;
+        }
+        let mz = (1.0 - alpha * alpha * s) / (alpha * disc.sqrt() + 1.0 - alpha);
+        let mz2 = mz * mz;
+        let k = (mz * xi + (mz2 + (1.0 - xi * xi) * s).sqrt()) / (mz2 + s);
+        Some(DVec3::new(k * m.x, k * m.y, k * mz - xi))
     }
+
+    fn principal_point(&self) -> DVec2 {
+        DVec2::new(self.cx, self.cy)
+    }
+
     fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+        vec![
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("cx", self.cx),
+            ("cy", self.cy),
+            ("xi", self.xi),
+            ("alpha", self.alpha),
+        ]
     }
-    fn principal_point(&self) -> glam::DVec2 {
-        glam::DVec2::new(self.cx, self.cy)
-    }
-    fn scaled(&self, _: f64, _: u32, _: u32) -> Self {
-        self.clone()
+
+    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
+        DoubleSphere {
+            width,
+            height,
+            fx: self.fx * scale,
+            fy: self.fy * scale,
+            cx: scaled_centre(self.cx, scale),
+            cy: scaled_centre(self.cy, scale),
+            xi: self.xi,
+            alpha: self.alpha,
+        }
     }
 }

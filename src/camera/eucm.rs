@@ -1,5 +1,12 @@
 //! The extended unified camera model (basalt and Kalibr eucm).
 
+use glam::{DVec2, DVec3};
+
+use super::lens::{check_intrinsics, finite, in_range, scaled_centre, Lens, Limits};
+use super::ucm::{alpha_m_radius, alpha_w};
+use crate::error::{Error, Result};
+
+
 /// An EUCM lens: rho = sqrt(beta (x^2 + y^2) + z^2), m = (x, y) / (alpha rho + (1 - alpha) z).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Eucm {
@@ -21,29 +28,84 @@ pub struct Eucm {
     pub beta: f64,
 }
 
-// PENDING(models): the f64 projection lands with the model work; until then the model is
-// refused when a camera is built, so nothing below is reachable.
-impl crate::camera::Lens for Eucm {
+
+impl Lens for Eucm {
     const NAME: &'static str = "eucm";
+
     fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
-    fn check(&self) -> crate::error::Result<crate::camera::Limits> {
-        Err(crate::error::Error::param("camera model", "eucm is not supported yet"))
+
+    /// alpha in [0, 1], beta finite and > 0. Valid rays: z > -w rho, so the largest off-axis
+    /// angle is pi - atan(sqrt(1 - w^2) / (w sqrt(beta))); the inverse needs
+    /// beta r^2 (2 alpha - 1) < 1.
+    fn check(&self) -> Result<Limits> {
+        check_intrinsics(self.size(), self.fx, self.fy, self.cx, self.cy)?;
+        let alpha = in_range("alpha", self.alpha, 0.0, 1.0)?;
+        let beta = finite("beta", self.beta)?;
+        if !(beta > 0.0) {
+            return Err(Error::param("beta", format!("{beta} (must be > 0)")));
+        }
+        let w = alpha_w(alpha);
+        Ok(Limits {
+            max_off_axis: (1.0 - w * w).sqrt().atan2(-w * beta.sqrt()),
+            max_m_radius: alpha_m_radius(alpha, beta),
+        })
     }
-    fn project(&self, _: &crate::camera::Limits, _: glam::DVec3) -> Option<glam::DVec2> {
-        None
+
+    /// rho = sqrt(beta (x^2 + y^2) + z^2), m = (x, y) / (alpha rho + (1 - alpha) z); `None`
+    /// unless z > -w rho.
+    #[inline]
+    fn project(&self, _lim: &Limits, p: DVec3) -> Option<DVec2> {
+        let alpha = self.alpha;
+        let rho = (self.beta * (p.x * p.x + p.y * p.y) + p.z * p.z).sqrt();
+        if !(p.z > -alpha_w(alpha) * rho) {
+            return None;
+        }
+        let den = alpha * rho + (1.0 - alpha) * p.z;
+        let uv = DVec2::new(self.fx * p.x / den + self.cx, self.fy * p.y / den + self.cy);
+        uv.is_finite().then_some(uv)
     }
-    fn unproject(&self, _: &crate::camera::Limits, _: glam::DVec2) -> Option<glam::DVec3> {
-        None
+
+    /// basalt's closed form; `None` where beta r^2 (2 alpha - 1) >= 1.
+    #[inline]
+    fn unproject(&self, _lim: &Limits, uv: DVec2) -> Option<DVec3> {
+        let (alpha, beta) = (self.alpha, self.beta);
+        let m = DVec2::new((uv.x - self.cx) / self.fx, (uv.y - self.cy) / self.fy);
+        let s = m.length_squared();
+        let disc = 1.0 - (2.0 * alpha - 1.0) * beta * s;
+        if !(disc > 0.0) {
+            return None;
+        }
+        let mz = (1.0 - beta * alpha * alpha * s) / (alpha * disc.sqrt() + (1.0 - alpha));
+        Some(DVec3::new(m.x, m.y, mz).normalize())
     }
+
+    fn principal_point(&self) -> DVec2 {
+        DVec2::new(self.cx, self.cy)
+    }
+
     fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+        vec![
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("cx", self.cx),
+            ("cy", self.cy),
+            ("alpha", self.alpha),
+            ("beta", self.beta),
+        ]
     }
-    fn principal_point(&self) -> glam::DVec2 {
-        glam::DVec2::new(self.cx, self.cy)
-    }
-    fn scaled(&self, _: f64, _: u32, _: u32) -> Self {
-        self.clone()
+
+    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
+        Eucm {
+            width,
+            height,
+            fx: self.fx * scale,
+            fy: self.fy * scale,
+            cx: scaled_centre(self.cx, scale),
+            cy: scaled_centre(self.cy, scale),
+            alpha: self.alpha,
+            beta: self.beta,
+        }
     }
 }

@@ -1,5 +1,11 @@
 //! The FOV (Devernay-Faugeras, "ATAN") model in basalt's atan2 form (also Kalibr pinhole-fov, COLMAP FOV).
 
+use glam::{DVec2, DVec3};
+
+use super::lens::{check_intrinsics, finite, scaled_centre, Lens, Limits};
+use crate::error::{Error, Result};
+
+
 /// A FOV lens: r = |(x, y)|, m = (x, y) atan2(2 tan(w/2) r, z) / (r w).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Fov {
@@ -19,29 +25,84 @@ pub struct Fov {
     pub w: f64,
 }
 
-// PENDING(models): the f64 projection lands with the model work; until then the model is
-// refused when a camera is built, so nothing below is reachable.
-impl crate::camera::Lens for Fov {
+
+impl Lens for Fov {
     const NAME: &'static str = "fov";
+
     fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
-    fn check(&self) -> crate::error::Result<crate::camera::Limits> {
-        Err(crate::error::Error::param("camera model", "fov is not supported yet"))
+
+    /// w in (0, pi). Every ray but the backward optical axis has a pixel (the largest
+    /// off-axis angle is pi, open); the inverse needs |m| < pi / w.
+    fn check(&self) -> Result<Limits> {
+        check_intrinsics(self.size(), self.fx, self.fy, self.cx, self.cy)?;
+        let w = finite("w", self.w)?;
+        if !(w > 0.0 && w < std::f64::consts::PI) {
+            return Err(Error::param("w", format!("{w} (must be in (0, pi))")));
+        }
+        Ok(Limits {
+            max_off_axis: std::f64::consts::PI,
+            max_m_radius: std::f64::consts::PI / w,
+        })
     }
-    fn project(&self, _: &crate::camera::Limits, _: glam::DVec3) -> Option<glam::DVec2> {
-        None
+
+    /// m = (x, y) atan2(2 tan(w/2) r, z) / (r w); `None` on the optical axis behind the camera.
+    #[inline]
+    fn project(&self, _lim: &Limits, p: DVec3) -> Option<DVec2> {
+        let r = p.x.hypot(p.y);
+        let m = if r > 0.0 {
+            let factor = (2.0 * (0.5 * self.w).tan() * r).atan2(p.z) / (r * self.w);
+            DVec2::new(p.x, p.y) * factor
+        } else if p.z > 0.0 {
+            DVec2::ZERO
+        } else {
+            return None;
+        };
+        let uv = DVec2::new(self.fx * m.x + self.cx, self.fy * m.y + self.cy);
+        uv.is_finite().then_some(uv)
     }
-    fn unproject(&self, _: &crate::camera::Limits, _: glam::DVec2) -> Option<glam::DVec3> {
-        None
+
+    /// ray = (m sin(rd w) / (2 rd tan(w/2)), cos(rd w)) normalised, rd = |m|; `None` where
+    /// rd >= pi / w.
+    #[inline]
+    fn unproject(&self, lim: &Limits, uv: DVec2) -> Option<DVec3> {
+        let m = DVec2::new((uv.x - self.cx) / self.fx, (uv.y - self.cy) / self.fy);
+        let rd = m.length();
+        if !(rd < lim.max_m_radius) {
+            return None;
+        }
+        if rd == 0.0 {
+            return Some(DVec3::Z);
+        }
+        let (s, c) = (rd * self.w).sin_cos();
+        let f = s / (2.0 * rd * (0.5 * self.w).tan());
+        Some(DVec3::new(m.x * f, m.y * f, c).normalize())
     }
+
+    fn principal_point(&self) -> DVec2 {
+        DVec2::new(self.cx, self.cy)
+    }
+
     fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+        vec![
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("cx", self.cx),
+            ("cy", self.cy),
+            ("w", self.w),
+        ]
     }
-    fn principal_point(&self) -> glam::DVec2 {
-        glam::DVec2::new(self.cx, self.cy)
-    }
-    fn scaled(&self, _: f64, _: u32, _: u32) -> Self {
-        self.clone()
+
+    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
+        Fov {
+            width,
+            height,
+            fx: self.fx * scale,
+            fy: self.fy * scale,
+            cx: scaled_centre(self.cx, scale),
+            cy: scaled_centre(self.cy, scale),
+            w: self.w,
+        }
     }
 }

@@ -1,5 +1,12 @@
 //! The unified omnidirectional model of Mei (OpenCV omnidir, Kalibr omni-radtan): xi, then radial-tangential k1 k2 p1 p2, and skew.
 
+use glam::{DVec2, DVec3};
+
+use super::lens::{check_intrinsics, finite, scaled_centre, Lens, Limits};
+use super::radtan::{distort, radial_limit_sq, undistort, Coeffs};
+use crate::error::{Error, Result};
+
+
 /// A Mei lens: Xs = P / |P|, m = Xs.xy / (Xs.z + xi), then radtan (k1, k2, p1, p2), u = fx xd + skew yd + cx.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mei {
@@ -23,29 +30,156 @@ pub struct Mei {
     pub dist: [f64; 4],
 }
 
-// PENDING(models): the f64 projection lands with the model work; until then the model is
-// refused when a camera is built, so nothing below is reachable.
-impl crate::camera::Lens for Mei {
+/// Directions sampled on the boundary of the valid region for [`Limits::max_m_radius`].
+const BOUNDARY_SAMPLES: usize = 4096;
+
+/// Names of the distortion coefficients.
+const DIST_NAMES: [&str; 4] = ["k1", "k2", "p1", "p2"];
+
+impl Mei {
+    /// k1 k2 p1 p2 as radtan coefficients.
+    #[inline]
+    fn coeffs(&self) -> Coeffs {
+        let [k1, k2, p1, p2] = self.dist;
+        [k1, k2, p1, p2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    }
+
+    /// The squared bound on the undistorted radius: where r (1 + k1 r^2 + k2 r^4) stops
+    /// increasing and, for xi > 1, Kalibr's 1 / (xi^2 - 1) (where the sphere lift ends).
+    fn r2_max(&self) -> f64 {
+        let lift = if self.xi > 1.0 {
+            1.0 / (self.xi * self.xi - 1.0)
+        } else {
+            f64::INFINITY
+        };
+        radial_limit_sq(&self.coeffs()).min(lift)
+    }
+
+    /// The unit ray of the undistorted point `p` (closed form; valid for r^2 below the lift's
+    /// bound).
+    #[inline]
+    fn lift(&self, p: DVec2) -> DVec3 {
+        let xi = self.xi;
+        let s = p.length_squared();
+        let k = (xi + (1.0 + (1.0 - xi * xi) * s).sqrt()) / (1.0 + s);
+        DVec3::new(k * p.x, k * p.y, k - xi)
+    }
+
+    /// The squared undistorted radius limit from the limits.
+    #[inline]
+    fn r2_from(&self, lim: &Limits) -> f64 {
+        let (s, c) = lim.max_off_axis.sin_cos();
+        let den = c + self.xi;
+        if den > 0.0 {
+            (s / den) * (s / den)
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+impl Lens for Mei {
     const NAME: &'static str = "mei";
+
     fn size(&self) -> (u32, u32) {
         (self.width, self.height)
     }
-    fn check(&self) -> crate::error::Result<crate::camera::Limits> {
-        Err(crate::error::Error::param("camera model", "mei is not supported yet"))
+
+    /// xi finite and >= 0, k1 k2 p1 p2 and the skew finite. Valid rays are Kalibr's
+    /// (z > -fovp |P|, fovp = xi up to 1, else 1 / xi), further bounded where the radial part
+    /// r (1 + k1 r^2 + k2 r^4) of the distortion stops increasing.
+    fn check(&self) -> Result<Limits> {
+        check_intrinsics(self.size(), self.fx, self.fy, self.cx, self.cy)?;
+        finite("skew", self.skew)?;
+        let xi = finite("xi", self.xi)?;
+        if !(xi >= 0.0) {
+            return Err(Error::param("xi", format!("{xi} (must be >= 0)")));
+        }
+        for (name, v) in DIST_NAMES.into_iter().zip(self.dist) {
+            finite(name, v)?;
+        }
+        let r2 = self.r2_max();
+        let (max_off_axis, max_m_radius) = if r2.is_finite() {
+            let r = r2.sqrt();
+            let ray = self.lift(DVec2::new(r, 0.0));
+            let k = self.coeffs();
+            let m = (0..BOUNDARY_SAMPLES)
+                .map(|i| {
+                    let a = std::f64::consts::TAU * i as f64 / BOUNDARY_SAMPLES as f64;
+                    let (s, c) = a.sin_cos();
+                    distort(&k, DVec2::new(c, s) * r).0.length()
+                })
+                .fold(0.0f64, f64::max);
+            (ray.x.atan2(ray.z), m)
+        } else {
+            ((-xi).acos(), f64::INFINITY)
+        };
+        Ok(Limits {
+            max_off_axis,
+            max_m_radius,
+        })
     }
-    fn project(&self, _: &crate::camera::Limits, _: glam::DVec3) -> Option<glam::DVec2> {
-        None
+
+    /// Xs = P / |P|, m = Xs.xy / (Xs.z + xi), radtan, u = fx xd + skew yd + cx; `None` unless
+    /// the ray is within the largest off-axis angle (Kalibr's z > -fovp |P| where the
+    /// distortion does not bound it first).
+    #[inline]
+    fn project(&self, lim: &Limits, p: DVec3) -> Option<DVec2> {
+        let d = p.length();
+        if !(p.z > lim.max_off_axis.cos() * d) {
+            return None;
+        }
+        let den = p.z + self.xi * d;
+        let q = DVec2::new(p.x / den, p.y / den);
+        let (m, _) = distort(&self.coeffs(), q);
+        let uv = DVec2::new(self.fx * m.x + self.skew * m.y + self.cx, self.fy * m.y + self.cy);
+        uv.is_finite().then_some(uv)
     }
-    fn unproject(&self, _: &crate::camera::Limits, _: glam::DVec2) -> Option<glam::DVec3> {
-        None
+
+    /// Newton on the radtan part (exact), then the closed-form lift; `None` where the
+    /// undistorted radius is past the limit (Kalibr's r^2 <= 1 / (xi^2 - 1) for xi > 1).
+    #[inline]
+    fn unproject(&self, lim: &Limits, uv: DVec2) -> Option<DVec3> {
+        let y = (uv.y - self.cy) / self.fy;
+        let x = (uv.x - self.cx - self.skew * y) / self.fx;
+        let p = undistort(&self.coeffs(), DVec2::new(x, y), self.r2_from(lim))?;
+        Some(self.lift(p))
     }
+
     fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)]
+        let [k1, k2, p1, p2] = self.dist;
+        let mut v = vec![
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("cx", self.cx),
+            ("cy", self.cy),
+            ("xi", self.xi),
+            ("k1", k1),
+            ("k2", k2),
+            ("p1", p1),
+            ("p2", p2),
+        ];
+        if self.skew != 0.0 {
+            v.push(("skew", self.skew));
+        }
+        v
     }
-    fn principal_point(&self) -> glam::DVec2 {
-        glam::DVec2::new(self.cx, self.cy)
+
+    fn principal_point(&self) -> DVec2 {
+        DVec2::new(self.cx, self.cy)
     }
-    fn scaled(&self, _: f64, _: u32, _: u32) -> Self {
-        self.clone()
+
+    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
+        Mei {
+            width,
+            height,
+            fx: self.fx * scale,
+            fy: self.fy * scale,
+            cx: scaled_centre(self.cx, scale),
+            cy: scaled_centre(self.cy, scale),
+            skew: self.skew * scale,
+            xi: self.xi,
+            dist: self.dist,
+        }
     }
 }
