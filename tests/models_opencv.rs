@@ -14,7 +14,10 @@ const PX_TOL: f64 = 1e-9;
 const RAY_TOL: f64 = 1e-11;
 
 fn load(name: &str) -> Value {
-    let path = format!("{}/tests/fixtures/models/{name}", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/tests/fixtures/models/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    );
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
@@ -52,14 +55,22 @@ fn check_case<L: Lens>(lens: &L, case: &Value) -> (f64, f64, f64) {
     assert!(pts.len() >= 32, "a case has too few points");
     let (mut worst_px, mut worst_rel, mut worst_ray) = (0.0f64, 0.0f64, 0.0f64);
     for (p, q) in pts.iter().zip(pxs) {
-        let p = DVec3::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap(), p[2].as_f64().unwrap());
+        let p = DVec3::new(
+            p[0].as_f64().unwrap(),
+            p[1].as_f64().unwrap(),
+            p[2].as_f64().unwrap(),
+        );
         let want = DVec2::new(q[0].as_f64().unwrap(), q[1].as_f64().unwrap());
         let got = lens
             .project(&lim, p)
             .unwrap_or_else(|| panic!("{}: {p} has no pixel (reference {want})", L::NAME));
         let err = got.distance(want);
         let tol = PX_TOL * (want.length() / LARGE_PX).max(1.0);
-        assert!(err <= tol, "{}: {p} -> {got}, reference {want} ({err:e} px)", L::NAME);
+        assert!(
+            err <= tol,
+            "{}: {p} -> {got}, reference {want} ({err:e} px)",
+            L::NAME
+        );
         if want.length() <= LARGE_PX {
             worst_px = worst_px.max(err);
         } else {
@@ -69,8 +80,16 @@ fn check_case<L: Lens>(lens: &L, case: &Value) -> (f64, f64, f64) {
             .unproject(&lim, want)
             .unwrap_or_else(|| panic!("{}: reference pixel {want} has no ray", L::NAME));
         let a = angle(ray, p);
-        assert!(a <= RAY_TOL, "{}: {want} -> {ray}, point {p} ({a:e} rad)", L::NAME);
-        assert!((ray.length() - 1.0).abs() < 1e-14, "{}: ray {ray} not unit", L::NAME);
+        assert!(
+            a <= RAY_TOL,
+            "{}: {want} -> {ray}, point {p} ({a:e} rad)",
+            L::NAME
+        );
+        assert!(
+            (ray.length() - 1.0).abs() < 1e-14,
+            "{}: ray {ray} not unit",
+            L::NAME
+        );
         worst_ray = worst_ray.max(a);
     }
     (worst_px, worst_rel, worst_ray)
@@ -97,35 +116,95 @@ fn run(file: &str, models: &[&str]) {
         let (worst_px, worst_rel, worst_ray) = match model {
             "kb4" => {
                 let k = nums(pr, "k");
-                let lens = Kb4 { width, height, fx, fy, cx, cy, k: [k[0], k[1], k[2], k[3]] };
+                let lens = Kb4 {
+                    width,
+                    height,
+                    fx,
+                    fy,
+                    cx,
+                    cy,
+                    k: [k[0], k[1], k[2], k[3]],
+                };
                 check_case(&lens, case)
             }
             "radtan" => {
                 let lens = Radtan {
-                    width, height, fx, fy, cx, cy, skew: num(pr, "skew"), dist: nums(pr, "dist"),
+                    width,
+                    height,
+                    fx,
+                    fy,
+                    cx,
+                    cy,
+                    skew: num(pr, "skew"),
+                    dist: nums(pr, "dist"),
                 };
                 check_case(&lens, case)
             }
             "mei" => {
                 let d = nums(pr, "dist");
                 let lens = Mei {
-                    width, height, fx, fy, cx, cy,
+                    width,
+                    height,
+                    fx,
+                    fy,
+                    cx,
+                    cy,
                     skew: num(pr, "skew"),
                     xi: num(pr, "xi"),
                     dist: [d[0], d[1], d[2], d[3]],
                 };
                 check_case(&lens, case)
             }
-            "ucm" => check_case(&Ucm { width, height, fx, fy, cx, cy, alpha: num(pr, "alpha") }, case),
+            "ucm" => check_case(
+                &Ucm {
+                    width,
+                    height,
+                    fx,
+                    fy,
+                    cx,
+                    cy,
+                    alpha: num(pr, "alpha"),
+                },
+                case,
+            ),
             "eucm" => check_case(
-                &Eucm { width, height, fx, fy, cx, cy, alpha: num(pr, "alpha"), beta: num(pr, "beta") },
+                &Eucm {
+                    width,
+                    height,
+                    fx,
+                    fy,
+                    cx,
+                    cy,
+                    alpha: num(pr, "alpha"),
+                    beta: num(pr, "beta"),
+                },
                 case,
             ),
             "ds" => check_case(
-                &DoubleSphere { width, height, fx, fy, cx, cy, xi: num(pr, "xi"), alpha: num(pr, "alpha") },
+                &DoubleSphere {
+                    width,
+                    height,
+                    fx,
+                    fy,
+                    cx,
+                    cy,
+                    xi: num(pr, "xi"),
+                    alpha: num(pr, "alpha"),
+                },
                 case,
             ),
-            "fov" => check_case(&Fov { width, height, fx, fy, cx, cy, w: num(pr, "w") }, case),
+            "fov" => check_case(
+                &Fov {
+                    width,
+                    height,
+                    fx,
+                    fy,
+                    cx,
+                    cy,
+                    w: num(pr, "w"),
+                },
+                case,
+            ),
             other => panic!("{file}: unknown model {other}"),
         };
         let extra = pr.get("dist").map_or(String::new(), |d| {

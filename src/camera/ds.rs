@@ -1,11 +1,13 @@
 //! The double sphere model of Usenko et al. (basalt and Kalibr ds).
 
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use super::lens::{check_intrinsics, in_range, scaled_centre, Lens, Limits};
 use super::ucm::{alpha_m_radius, alpha_w};
 use crate::error::{Error, Result};
-
 
 /// A double sphere lens: d1 = |P|, k = xi d1 + z, d2 = |(x, y, k)|, m = (x, y) / (alpha d2 + (1 - alpha) k).
 #[derive(Debug, Clone, PartialEq)]
@@ -28,11 +30,21 @@ pub struct DoubleSphere {
     pub alpha: f64,
 }
 
-/// w2 = (w1 + xi) / sqrt(2 w1 xi + xi^2 + 1): a point is valid iff z > -w2 |P|.
+/// The cosine c of the largest off-axis angle: a point is valid iff z > c |P|.
+///
+/// The first projection moves the unit-sphere point Xs to s = Xs + (0, 0, xi); the second (the
+/// alpha model) needs s_z > -w1 |s|. On the unit sphere that is cos(theta) > c with
+/// c = -xi (1 - w1^2) - w1 sqrt(1 - xi^2 (1 - w1^2)), the root of
+/// (c + xi)^2 = w1^2 (1 + 2 xi c + xi^2) with c + xi <= 0 (derived here; checked numerically
+/// against the fold of the projection). basalt's bound -w2, w2 = (w1 + xi) /
+/// sqrt(2 w1 xi + xi^2 + 1), differs from it (for its EuRoC calibration xi = -0.241,
+/// alpha = 0.567: -0.629 against the model's -0.654), so basalt refuses rays whose pixels its
+/// own unprojection returns.
 #[inline]
-fn w2(xi: f64, alpha: f64) -> f64 {
+fn cos_limit(xi: f64, alpha: f64) -> f64 {
     let w1 = alpha_w(alpha);
-    (w1 + xi) / (2.0 * w1 * xi + xi * xi + 1.0).sqrt()
+    let q = 1.0 - w1 * w1;
+    (-xi * q - w1 * (1.0 - xi * xi * q).sqrt()).max(-1.0)
 }
 
 impl Lens for DoubleSphere {
@@ -43,8 +55,9 @@ impl Lens for DoubleSphere {
     }
 
     /// xi in (-1, 1] (at xi = -1 the optical axis has no single pixel: every ray near it
-    /// lands near the circle |m| = 1 / alpha), alpha in [0, 1]. Valid rays: z > -w2 |P|, so
-    /// the largest off-axis angle is arccos(-w2); the inverse needs r^2 (2 alpha - 1) < 1.
+    /// lands near the circle |m| = 1 / alpha), alpha in [0, 1]. Valid rays: z > c |P| (see
+    /// `cos_limit`), so the largest off-axis angle is arccos(c); the inverse needs
+    /// r^2 (2 alpha - 1) < 1.
     fn check(&self) -> Result<Limits> {
         check_intrinsics(self.size(), self.fx, self.fy, self.cx, self.cy)?;
         let xi = in_range("xi", self.xi, -1.0, 1.0)?;
@@ -55,20 +68,19 @@ impl Lens for DoubleSphere {
             ));
         }
         let alpha = in_range("alpha", self.alpha, 0.0, 1.0)?;
-        let w = w2(xi, alpha);
         Ok(Limits {
-            max_off_axis: (1.0 - w * w).max(0.0).sqrt().atan2(-w),
+            max_off_axis: cos_limit(xi, alpha).acos(),
             max_m_radius: alpha_m_radius(alpha, 1.0),
         })
     }
 
     /// d1 = |P|, k = xi d1 + z, d2 = |(x, y, k)|, m = (x, y) / (alpha d2 + (1 - alpha) k);
-    /// `None` unless z > -w2 d1.
+    /// `None` unless z > c d1.
     #[inline]
     fn project(&self, _lim: &Limits, p: DVec3) -> Option<DVec2> {
         let (xi, alpha) = (self.xi, self.alpha);
         let d1 = p.length();
-        if !(p.z > -w2(xi, alpha) * d1) {
+        if !(p.z > cos_limit(xi, alpha) * d1) {
             return None;
         }
         let k = xi * d1 + p.z;

@@ -1,11 +1,13 @@
 //! The extended unified camera model (basalt and Kalibr eucm).
 
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use super::lens::{check_intrinsics, finite, in_range, scaled_centre, Lens, Limits};
 use super::ucm::{alpha_m_radius, alpha_w};
 use crate::error::{Error, Result};
-
 
 /// An EUCM lens: rho = sqrt(beta (x^2 + y^2) + z^2), m = (x, y) / (alpha rho + (1 - alpha) z).
 #[derive(Debug, Clone, PartialEq)]
@@ -27,7 +29,6 @@ pub struct Eucm {
     /// beta > 0.
     pub beta: f64,
 }
-
 
 impl Lens for Eucm {
     const NAME: &'static str = "eucm";

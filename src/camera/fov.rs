@@ -1,10 +1,12 @@
 //! The FOV (Devernay-Faugeras, "ATAN") model in basalt's atan2 form (also Kalibr pinhole-fov, COLMAP FOV).
 
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use super::lens::{check_intrinsics, finite, scaled_centre, Lens, Limits};
 use crate::error::{Error, Result};
-
 
 /// A FOV lens: r = |(x, y)|, m = (x, y) atan2(2 tan(w/2) r, z) / (r w).
 #[derive(Debug, Clone, PartialEq)]
@@ -24,7 +26,6 @@ pub struct Fov {
     /// w (COLMAP's omega), radians.
     pub w: f64,
 }
-
 
 impl Lens for Fov {
     const NAME: &'static str = "fov";

@@ -1,5 +1,8 @@
 //! Kannala-Brandt with four coefficients (OpenCV fisheye, Kalibr pinhole-equidistant, basalt kb4, COLMAP OPENCV_FISHEYE), in the atan2 form so lenses past 180° work.
 
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use super::lens::{check_intrinsics, finite, first_positive_root, scaled_centre, Lens, Limits};

@@ -3,6 +3,9 @@
 //! centre, 0-based). [`Camera`](super::Camera) wraps a validated lens and converts to the
 //! library's internal axes (OCamCalib's: x along rows, y along columns, optical axis -z).
 
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use crate::error::{Error, Result};
@@ -58,13 +61,7 @@ pub trait Lens: Clone + std::fmt::Debug + PartialEq + Send + Sync + 'static {
 
 /// Checks what every lens shares: a non-empty image, finite focal lengths > 0 and a finite
 /// principal point; the error names the parameter.
-pub(crate) fn check_intrinsics(
-    size: (u32, u32),
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
-) -> Result<()> {
+pub(crate) fn check_intrinsics(size: (u32, u32), fx: f64, fy: f64, cx: f64, cy: f64) -> Result<()> {
     if size.0 == 0 {
         return Err(Error::param("width", format!("{} (must be > 0)", size.0)));
     }

@@ -1,11 +1,13 @@
 //! The unified omnidirectional model of Mei (OpenCV omnidir, Kalibr omni-radtan): xi, then radial-tangential k1 k2 p1 p2, and skew.
 
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use super::lens::{check_intrinsics, finite, scaled_centre, Lens, Limits};
-use super::radtan::{distort, radial_limit_sq, undistort, Coeffs};
+use super::radtan::{distort, undistort, valid_limit_sq, Coeffs};
 use crate::error::{Error, Result};
-
 
 /// A Mei lens: Xs = P / |P|, m = Xs.xy / (Xs.z + xi), then radtan (k1, k2, p1, p2), u = fx xd + skew yd + cx.
 #[derive(Debug, Clone, PartialEq)]
@@ -45,14 +47,15 @@ impl Mei {
     }
 
     /// The squared bound on the undistorted radius: where r (1 + k1 r^2 + k2 r^4) stops
-    /// increasing and, for xi > 1, Kalibr's 1 / (xi^2 - 1) (where the sphere lift ends).
+    /// increasing (or, with p1, p2, the Jacobian of the distortion first vanishes) and, for
+    /// xi > 1, Kalibr's 1 / (xi^2 - 1) (where the sphere lift ends).
     fn r2_max(&self) -> f64 {
         let lift = if self.xi > 1.0 {
             1.0 / (self.xi * self.xi - 1.0)
         } else {
             f64::INFINITY
         };
-        radial_limit_sq(&self.coeffs()).min(lift)
+        valid_limit_sq(&self.coeffs()).min(lift)
     }
 
     /// The unit ray of the undistorted point `p` (closed form; valid for r^2 below the lift's
@@ -101,7 +104,6 @@ impl Lens for Mei {
         let r2 = self.r2_max();
         let (max_off_axis, max_m_radius) = if r2.is_finite() {
             let r = r2.sqrt();
-            let ray = self.lift(DVec2::new(r, 0.0));
             let k = self.coeffs();
             let m = (0..BOUNDARY_SAMPLES)
                 .map(|i| {
@@ -110,7 +112,15 @@ impl Lens for Mei {
                     distort(&k, DVec2::new(c, s) * r).0.length()
                 })
                 .fold(0.0f64, f64::max);
-            (ray.x.atan2(ray.z), m)
+            let theta = if xi > 1.0 && r2 == 1.0 / (xi * xi - 1.0) {
+                // The lift's own bound: Kalibr's arccos(-1 / xi) (the lift is a fold there,
+                // so the angle from it would lose half the digits).
+                (-1.0 / xi).acos()
+            } else {
+                let ray = self.lift(DVec2::new(r, 0.0));
+                ray.x.atan2(ray.z)
+            };
+            (theta, m)
         } else {
             ((-xi).acos(), f64::INFINITY)
         };
@@ -132,7 +142,10 @@ impl Lens for Mei {
         let den = p.z + self.xi * d;
         let q = DVec2::new(p.x / den, p.y / den);
         let (m, _) = distort(&self.coeffs(), q);
-        let uv = DVec2::new(self.fx * m.x + self.skew * m.y + self.cx, self.fy * m.y + self.cy);
+        let uv = DVec2::new(
+            self.fx * m.x + self.skew * m.y + self.cx,
+            self.fy * m.y + self.cy,
+        );
         uv.is_finite().then_some(uv)
     }
 

@@ -2,9 +2,14 @@
 //!
 //! The valid region is where the radial map r -> r (1 + k1 r^2 + k2 r^4 + k3 r^6) /
 //! (1 + k4 r^2 + k5 r^4 + k6 r^6) still increases (and its denominator is positive): the
-//! pinhole radius r = |(x/z, y/z)| must stay below the first root r_max of its derivative, so
-//! [`Limits::max_off_axis`] is atan(r_max) (90° when the map increases everywhere). The inverse
+//! pinhole radius r = |(x/z, y/z)| must stay below the first root r_max of its derivative
+//! (and, with tangential or thin-prism terms, below the first radius where the 2-D map's
+//! Jacobian determinant reaches zero), so [`Limits::max_off_axis`] is atan(r_max) (90° when
+//! the map increases everywhere). The inverse
 //! is Newton on the 2-D map, iterated to convergence and checked, never a fixed count.
+
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use glam::{DVec2, DVec3};
 
@@ -38,8 +43,9 @@ pub(crate) type Coeffs = [f64; 12];
 /// Directions sampled on the boundary of the valid region for [`Limits::max_m_radius`].
 const BOUNDARY_SAMPLES: usize = 4096;
 
-/// The most Newton steps of the inverse (it converges quadratically in a handful).
-const MAX_ITER: usize = 100;
+/// The most Newton steps of the inverse (a handful near the image; far outside it, where a
+/// high power of r dominates, Newton shrinks the radius by a constant factor per step).
+const MAX_ITER: usize = 400;
 
 /// The residual (normalised units, relative to max(1, |m|)) the inverse must reach.
 const ACCEPT_TOL: f64 = 1e-12;
@@ -75,7 +81,7 @@ pub(crate) fn distort(k: &Coeffs, p: DVec2) -> (DVec2, [f64; 4]) {
 /// The square r_max^2 of the first pinhole radius where r (1 + k1 r^2 + k2 r^4 + k3 r^6) /
 /// (1 + k4 r^2 + k5 r^4 + k6 r^6) stops increasing or its denominator reaches zero
 /// (infinite when neither happens).
-pub(crate) fn radial_limit_sq(k: &Coeffs) -> f64 {
+fn radial_limit_sq(k: &Coeffs) -> f64 {
     let [k1, k2, _, _, k3, k4, k5, k6, ..] = *k;
     // (N + r N_r) D - r N D_r in t = r^2: the sign of d(r N / D)/dr where D > 0.
     let a = [1.0, 3.0 * k1, 5.0 * k2, 7.0 * k3];
@@ -91,6 +97,63 @@ pub(crate) fn radial_limit_sq(k: &Coeffs) -> f64 {
     let slope = first_positive_root(&p, f64::INFINITY).unwrap_or(f64::INFINITY);
     let denom = first_positive_root(&d, f64::INFINITY).unwrap_or(f64::INFINITY);
     slope.min(denom)
+}
+
+/// Directions and radial steps of the Jacobian scan in [`valid_limit_sq`].
+const DET_DIRECTIONS: usize = 512;
+const DET_STEPS: usize = 256;
+
+/// The smallest Jacobian determinant of [`distort`] over [`DET_DIRECTIONS`] directions at
+/// radius `r`.
+fn min_det(k: &Coeffs, r: f64) -> f64 {
+    (0..DET_DIRECTIONS)
+        .map(|i| {
+            let a = std::f64::consts::TAU * i as f64 / DET_DIRECTIONS as f64;
+            let (s, c) = a.sin_cos();
+            let (_, j) = distort(k, DVec2::new(c, s) * r);
+            j[0] * j[3] - j[1] * j[2]
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The squared radius r_max^2 of the valid region: the radial limit ([`radial_limit_sq`]),
+/// and, where tangential or thin-prism terms are present, the first radius where the
+/// Jacobian determinant of the 2-D map reaches zero in some direction (scanned in
+/// [`DET_DIRECTIONS`] directions, then bisected), so that the map is locally invertible on
+/// the whole disk.
+pub(crate) fn valid_limit_sq(k: &Coeffs) -> f64 {
+    let radial = radial_limit_sq(k);
+    let [_, _, p1, p2, _, _, _, _, s1, s2, s3, s4] = *k;
+    if [p1, p2, s1, s2, s3, s4].iter().all(|&c| c == 0.0) {
+        return radial;
+    }
+    let r_at = |i: usize| {
+        let f = i as f64 / DET_STEPS as f64;
+        if radial.is_finite() {
+            radial.sqrt() * f
+        } else {
+            // 1e-3 .. 1e6, geometrically (89.99994° off axis).
+            1e-3 * 1e9f64.powf(f)
+        }
+    };
+    let mut lo = 0.0;
+    for i in 1..=DET_STEPS {
+        let hi = r_at(i);
+        if min_det(k, hi) <= 0.0 {
+            let mut hi = hi;
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                if min_det(k, mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            return radial.min(lo * lo);
+        }
+        lo = hi;
+    }
+    radial
 }
 
 /// The pinhole point whose distortion is `target`, with r^2 < `r2_max`: Newton from `target`
@@ -268,7 +331,7 @@ impl Lens for Radtan {
             }
         }
         let k = self.coeffs();
-        let r2 = radial_limit_sq(&k);
+        let r2 = valid_limit_sq(&k);
         let max_off_axis = if r2.is_finite() {
             r2.sqrt().atan()
         } else {
@@ -303,7 +366,10 @@ impl Lens for Radtan {
             return None;
         }
         let d = self.distort_full(&self.coeffs(), q)?;
-        let uv = DVec2::new(self.fx * d.x + self.skew * d.y + self.cx, self.fy * d.y + self.cy);
+        let uv = DVec2::new(
+            self.fx * d.x + self.skew * d.y + self.cx,
+            self.fy * d.y + self.cy,
+        );
         uv.is_finite().then_some(uv)
     }
 
@@ -322,7 +388,12 @@ impl Lens for Radtan {
     }
 
     fn params(&self) -> Vec<(&'static str, f64)> {
-        let mut v = vec![("fx", self.fx), ("fy", self.fy), ("cx", self.cx), ("cy", self.cy)];
+        let mut v = vec![
+            ("fx", self.fx),
+            ("fy", self.fy),
+            ("cx", self.cx),
+            ("cy", self.cy),
+        ];
         v.extend(DIST_NAMES.iter().copied().zip(self.dist.iter().copied()));
         if self.skew != 0.0 {
             v.push(("skew", self.skew));

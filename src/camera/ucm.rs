@@ -1,10 +1,12 @@
 //! The unified camera model in basalt's alpha form.
 
+// Validity tests are written `!(a > b)`: a NaN fails them (and gets no pixel or ray).
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use super::lens::{check_intrinsics, in_range, scaled_centre, Lens, Limits};
 use crate::error::Result;
-
 
 /// A UCM lens: d = |P|, m = (x, y) / (alpha d + (1 - alpha) z).
 #[derive(Debug, Clone, PartialEq)]
