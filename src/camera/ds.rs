@@ -86,6 +86,10 @@ impl Lens for DoubleSphere {
         let k = xi * d1 + p.z;
         let d2 = (p.x * p.x + p.y * p.y + k * k).sqrt();
         let den = alpha * d2 + (1.0 - alpha) * k;
+        if !(den > 0.0) {
+            // Only within rounding of the validity bound, where den vanishes.
+            return None;
+        }
         let uv = DVec2::new(self.fx * p.x / den + self.cx, self.fy * p.y / den + self.cy);
         uv.is_finite().then_some(uv)
     }

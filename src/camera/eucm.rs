@@ -64,6 +64,10 @@ impl Lens for Eucm {
             return None;
         }
         let den = alpha * rho + (1.0 - alpha) * p.z;
+        if !(den > 0.0) {
+            // Only within rounding of the validity bound, where den vanishes.
+            return None;
+        }
         let uv = DVec2::new(self.fx * p.x / den + self.cx, self.fy * p.y / den + self.cy);
         uv.is_finite().then_some(uv)
     }

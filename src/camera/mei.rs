@@ -64,7 +64,8 @@ impl Mei {
     fn lift(&self, p: DVec2) -> DVec3 {
         let xi = self.xi;
         let s = p.length_squared();
-        let k = (xi + (1.0 + (1.0 - xi * xi) * s).sqrt()) / (1.0 + s);
+        // Clamped: the radius bound recovered from the limits may pass the fold by an ulp.
+        let k = (xi + (1.0 + (1.0 - xi * xi) * s).max(0.0).sqrt()) / (1.0 + s);
         DVec3::new(k * p.x, k * p.y, k - xi)
     }
 
@@ -140,6 +141,10 @@ impl Lens for Mei {
             return None;
         }
         let den = p.z + self.xi * d;
+        if !(den > 0.0) {
+            // Only within an ulp of Kalibr's bound (cos(arccos(-xi)) may round below -xi).
+            return None;
+        }
         let q = DVec2::new(p.x / den, p.y / den);
         let (m, _) = distort(&self.coeffs(), q);
         let uv = DVec2::new(
