@@ -168,21 +168,19 @@ mod tests {
 
     #[test]
     fn sample_report_json_matches_the_fields() {
-        let report = CalibrationReport::new(crate::assets::sample_model());
+        let report = CalibrationReport::new(crate::assets::sample_model().into());
         assert_eq!(report.stride, 1);
         assert_eq!(report.fits.len(), REPORTED_FITS.len());
         let m = &report.model;
-        assert_eq!(
-            report.invpol.count,
-            u64::from(m.width()) * u64::from(m.height())
-        );
-        assert_eq!(report.exact.count, report.invpol.count);
-        assert!(report.invpol.max_px.is_finite() && report.exact.max_px.is_finite());
+        let invpol = report.invpol.as_ref().expect("OCamCalib has an invpol");
+        assert_eq!(invpol.count, u64::from(m.width()) * u64::from(m.height()));
+        assert_eq!(report.exact.count, invpol.count);
+        assert!(invpol.max_px.is_finite() && report.exact.max_px.is_finite());
         let v = report.to_json("calib.txt");
         assert_eq!(v["file"], "calib.txt");
         assert_eq!(v["width"], m.width());
-        assert_eq!(v["ss_len"], m.ss.len());
-        assert_eq!(v["invpol_round_trip"]["max_px"], report.invpol.max_px);
+        assert_eq!(v["ss_len"], m.ocam().expect("OCamCalib").ss.len());
+        assert_eq!(v["invpol_round_trip"]["max_px"], invpol.max_px);
         assert_eq!(v["new_camera_matrix"]["fits"][2]["fit"], "balance 0.5");
         let k = &v["new_camera_matrix"]["fits"][0]["K"];
         assert!(k.is_null() || k[2][2] == 1.0, "{k}");

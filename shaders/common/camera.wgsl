@@ -18,11 +18,20 @@ struct CameraParams {
     ss: array<vec4<f32>, 16>,      // ss[k] rho_scale^k
     invpol: array<vec4<f32>, 16>,  // invpol as Chebyshev coefficients c_k of T_k(x)
     // Models other than OCamCalib: lens[0] = (fx, fy, cx, cy), lens[1] = (skew,
-    // max_off_axis, max_m_radius, 0), lens[2..8] the model's own parameters.
-    lens: array<vec4<f32>, 8>,
+    // max_off_axis, max_m_radius, 0), lens[2..12] the model's own parameters and derived
+    // constants (computed in f64: src/gpu/uniforms.rs; the layout heads each
+    // shaders/models/*.wgsl).
+    lens: array<vec4<f32>, 12>,
 }
 
 const MODEL_OCAMCALIB: u32 = 0u;
+const MODEL_KB4: u32 = 1u;
+const MODEL_RADTAN: u32 = 2u;
+const MODEL_MEI: u32 = 3u;
+const MODEL_UCM: u32 = 4u;
+const MODEL_EUCM: u32 = 5u;
+const MODEL_DS: u32 = 6u;
+const MODEL_FOV: u32 = 7u;
 
 const HALF_PI: f32 = 1.5707963267948966;
 const PI: f32 = 3.141592653589793;
@@ -161,15 +170,78 @@ fn ocam_world2cam_exact(p_in: vec3<f32>, steps: u32) -> vec3<f32> {
     return vec3(ocam_affine(p.xy * (t * cam.rho_scale / n)), 1.0);
 }
 
+// The models other than OCamCalib (shaders/models/*.wgsl) speak OpenCV's conventions: axes x
+// right, y down, z forward, pixels (u, v) = (col, row).
+
+// Normalised (distorted) image point m -> pixel (u, v): u = fx mx + skew my + cx, v = fy my + cy.
+fn cam_pixel_cv(m: vec2<f32>) -> vec2<f32> {
+    let k = cam.lens[0];
+    return vec2(k.x * m.x + cam.lens[1].x * m.y + k.z, k.y * m.y + k.w);
+}
+
+// Pixel (u, v) -> normalised (distorted) image point m (the inverse of `cam_pixel_cv`).
+fn cam_normalised_cv(uv: vec2<f32>) -> vec2<f32> {
+    let k = cam.lens[0];
+    let my = (uv.y - k.w) / k.y;
+    return vec2((uv.x - k.z - cam.lens[1].x * my) / k.x, my);
+}
+
+// A model's projection of a ray in library axes: (row, col, 1), or 0 where it has no pixel.
+fn cam_project_lens(p: vec3<f32>) -> vec3<f32> {
+    let len = length(p);
+    if !(len > 0.0) || len > 3.0e38 {
+        return vec3(0.0);
+    }
+    let q = p / len;
+    let cv = vec3(q.y, q.x, -q.z);
+    var r: vec3<f32>;
+    switch cam.model {
+        case MODEL_KB4 { r = kb4_project(cv); }
+        case MODEL_RADTAN { r = radtan_project(cv); }
+        case MODEL_MEI { r = mei_project(cv); }
+        case MODEL_UCM { r = ucm_project(cv); }
+        case MODEL_EUCM { r = eucm_project(cv); }
+        case MODEL_DS { r = ds_project(cv); }
+        default { r = fov_project(cv); }
+    }
+    if r.z == 0.0 {
+        return vec3(0.0);
+    }
+    return vec3(r.y, r.x, 1.0);
+}
+
+// A model's unprojection of pixel (row, col): (unit ray in library axes, 1), or 0.
+fn cam_unproject_lens(row: f32, col: f32) -> vec4<f32> {
+    let uv = vec2(col, row);
+    var r: vec4<f32>;
+    switch cam.model {
+        case MODEL_KB4 { r = kb4_unproject(uv); }
+        case MODEL_RADTAN { r = radtan_unproject(uv); }
+        case MODEL_MEI { r = mei_unproject(uv); }
+        case MODEL_UCM { r = ucm_unproject(uv); }
+        case MODEL_EUCM { r = eucm_unproject(uv); }
+        case MODEL_DS { r = ds_unproject(uv); }
+        default { r = fov_unproject(uv); }
+    }
+    if r.w == 0.0 {
+        return vec4(0.0);
+    }
+    return vec4(r.y, r.x, -r.z, 1.0);
+}
+
 // Ray p (library axes, any scale) -> (row, col, 1), or (0, 0, 0) where the camera cannot see
-// it; `method` 1 is OCamCalib's exact inverse with `steps` Newton steps, 0 its invpol.
+// it; for OCamCalib `method` 1 is the exact inverse with `steps` Newton steps, 0 its invpol
+// (the other models have one projection).
 fn cam_world2cam(p: vec3<f32>, method: u32, steps: u32) -> vec3<f32> {
     switch cam.model {
-        default {
+        case MODEL_OCAMCALIB {
             if method == 1u {
                 return ocam_world2cam_exact(p, steps);
             }
             return vec3(ocam_world2cam(p), 1.0);
+        }
+        default {
+            return cam_project_lens(p);
         }
     }
 }
@@ -178,8 +250,11 @@ fn cam_world2cam(p: vec3<f32>, method: u32, steps: u32) -> vec3<f32> {
 // ray (OCamCalib has one everywhere).
 fn cam_cam2world(row: f32, col: f32) -> vec4<f32> {
     switch cam.model {
-        default {
+        case MODEL_OCAMCALIB {
             return vec4(ocam_cam2world(row, col), 1.0);
+        }
+        default {
+            return cam_unproject_lens(row, col);
         }
     }
 }

@@ -10,7 +10,7 @@
 
 mod context;
 pub(crate) mod frame;
-mod kernels;
+pub(crate) mod kernels;
 pub(crate) use kernels::remap_tile_count;
 pub(crate) mod readback;
 pub(crate) mod sampler;
@@ -20,6 +20,8 @@ mod timer;
 pub(crate) mod uniforms;
 #[cfg(test)]
 mod wgsl_tests;
+#[cfg(test)]
+mod models_tests;
 
 pub use context::{
     list_adapters, use_private_runtime_dir, AdapterSummary, GpuContext, GpuOptions, GpuStats,

@@ -4,7 +4,7 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::camera::ocam::MAX_COEFFS;
-use crate::camera::{Camera, ModelKind};
+use crate::camera::{Camera, LensParams, Limits, ModelKind};
 use crate::camera::InvpolChebyshev;
 use crate::image::{Border, Interp, PixelFormat};
 use crate::lie::SO3;
@@ -48,12 +48,12 @@ pub struct CameraParams {
     /// vec4.
     pub invpol: [[f32; 4]; MAX_COEFFS / 4],
     /// Models other than OCamCalib: `[fx, fy, cx, cy]`, `[skew, max_off_axis, max_m_radius,
-    /// 0]`, then the model's own parameters ([`lens_block`]).
+    /// 0]`, then the model's parameters and derived constants ([`lens_block`]).
     pub lens: [[f32; 4]; LENS_VEC4S],
 }
 
 /// vec4s in [`CameraParams::lens`].
-pub const LENS_VEC4S: usize = 8;
+pub const LENS_VEC4S: usize = 12;
 
 /// The WGSL tag of a camera model (`MODEL_*` in `shaders/common/camera.wgsl`).
 pub(crate) const fn model_code(kind: ModelKind) -> u32 {
@@ -69,40 +69,125 @@ pub(crate) const fn model_code(kind: ModelKind) -> u32 {
     }
 }
 
-/// `lens` of a model other than OCamCalib: the intrinsics, the limits, then the model's
-/// parameters after fx, fy, cx, cy in [`Lens::params`](crate::camera::Lens::params) order.
-fn lens_block(camera: &Camera) -> [[f32; 4]; LENS_VEC4S] {
-    let mut flat = [0f32; 4 * LENS_VEC4S];
-    let params = camera.named_params();
-    let value = |name: &str| {
-        params
-            .iter()
-            .find(|(n, _)| n == name)
-            .map_or(0.0, |(_, v)| *v)
+/// `lens` of a model other than OCamCalib (the layout heads `camera.wgsl` and each
+/// `shaders/models/*.wgsl`): `[fx, fy, cx, cy]`, `[skew, max_off_axis, max_m_radius, 0]`,
+/// then per model its parameters and the constants its f32 code needs, derived here in f64.
+/// Bounds that do not exist are `f32::MAX`.
+fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
+    let big = |v: f64| if v.is_finite() { v.min(f64::from(f32::MAX)) } else { f64::from(f32::MAX) };
+    let mut out = [[0f64; 4]; LENS_VEC4S];
+    let mut head = |fx: f64, fy: f64, cx: f64, cy: f64, skew: f64| {
+        out[0] = [fx, fy, cx, cy];
+        out[1] = [skew, lim.max_off_axis, big(lim.max_m_radius), 0.0];
     };
-    let lim = camera.limits();
-    let head = [
-        value("fx"),
-        value("fy"),
-        value("cx"),
-        value("cy"),
-        value("skew"),
-        lim.max_off_axis,
-        lim.max_m_radius.min(f64::from(f32::MAX)),
-        0.0,
-    ];
-    let rest = params
-        .iter()
-        .filter(|(n, _)| !matches!(n.as_str(), "fx" | "fy" | "cx" | "cy" | "skew"))
-        .map(|(_, v)| *v);
-    for (slot, v) in flat.iter_mut().zip(head.into_iter().chain(rest)) {
-        *slot = v as f32;
+    // UCM's w: the cosine bound of the validity region z > -w |P|.
+    let ucm_w = |alpha: f64| {
+        if alpha <= 0.5 {
+            alpha / (1.0 - alpha)
+        } else {
+            (1.0 - alpha) / alpha
+        }
+    };
+    match params {
+        LensParams::Ocam(_) => {}
+        LensParams::Kb4(l) => {
+            head(l.fx, l.fy, l.cx, l.cy, 0.0);
+            out[2] = l.k;
+        }
+        LensParams::Radtan(l) => {
+            head(l.fx, l.fy, l.cx, l.cy, l.skew);
+            let k = |i: usize| l.dist.get(i).copied().unwrap_or(0.0);
+            out[2] = [k(0), k(1), k(2), k(3)];
+            out[3] = [k(4), k(5), k(6), k(7)];
+            out[4] = [k(8), k(9), k(10), k(11)];
+            let tilt = tilt_matrix(k(12), k(13));
+            let inv = tilt.inverse();
+            for r in 0..3 {
+                out[5 + r] = [tilt.row(r).x, tilt.row(r).y, tilt.row(r).z, 0.0];
+                out[8 + r] = [inv.row(r).x, inv.row(r).y, inv.row(r).z, 0.0];
+            }
+            let t = lim.max_off_axis;
+            out[11][0] = if t < std::f64::consts::FRAC_PI_2 {
+                big(t.tan().powi(2))
+            } else {
+                big(f64::INFINITY)
+            };
+        }
+        LensParams::Mei(l) => {
+            head(l.fx, l.fy, l.cx, l.cy, l.skew);
+            out[2] = l.dist;
+            let xi = l.xi;
+            let fovp = if xi <= 1.0 { xi } else { 1.0 / xi };
+            let lift = if xi > 1.0 { 1.0 / (xi * xi - 1.0) } else { f64::INFINITY };
+            let (s, c) = lim.max_off_axis.sin_cos();
+            let und = if c + xi > 0.0 { (s / (c + xi)).powi(2) } else { f64::INFINITY };
+            out[5] = [xi, fovp, big(lift), big(und)];
+        }
+        LensParams::Ucm(l) => {
+            head(l.fx, l.fy, l.cx, l.cy, 0.0);
+            let a = l.alpha;
+            let r2 = if a > 0.5 {
+                (1.0 - a).powi(2) / (2.0 * a - 1.0)
+            } else {
+                f64::INFINITY
+            };
+            out[2] = [a, a / (1.0 - a), ucm_w(a), big(r2)];
+        }
+        LensParams::Eucm(l) => {
+            head(l.fx, l.fy, l.cx, l.cy, 0.0);
+            let (a, b) = (l.alpha, l.beta);
+            let r2 = if a > 0.5 {
+                1.0 / (b * (2.0 * a - 1.0))
+            } else {
+                f64::INFINITY
+            };
+            out[2] = [a, b, ucm_w(a), big(r2)];
+        }
+        LensParams::Ds(l) => {
+            head(l.fx, l.fy, l.cx, l.cy, 0.0);
+            let (xi, a) = (l.xi, l.alpha);
+            let w1 = ucm_w(a);
+            let w2 = (w1 + xi) / (2.0 * w1 * xi + xi * xi + 1.0).sqrt();
+            let r2 = if a > 0.5 {
+                1.0 / (2.0 * a - 1.0)
+            } else {
+                f64::INFINITY
+            };
+            out[2] = [xi, a, w2, big(r2)];
+        }
+        LensParams::Fov(l) => {
+            head(l.fx, l.fy, l.cx, l.cy, 0.0);
+            out[2] = [l.w, 2.0 * (l.w / 2.0).tan(), 0.0, 0.0];
+        }
     }
-    let mut out = [[0f32; 4]; LENS_VEC4S];
-    for (k, v) in flat.iter().enumerate() {
-        out[k / 4][k % 4] = *v;
-    }
-    out
+    out.map(|v| v.map(|x| x as f32))
+}
+
+/// OpenCV's tilt homography (`computeTiltProjectionMatrix`) for the angles tau_x, tau_y: the
+/// identity when both are 0.
+pub(crate) fn tilt_matrix(tau_x: f64, tau_y: f64) -> glam::DMat3 {
+    use glam::{DMat3, DVec3};
+    let (sx, cx) = tau_x.sin_cos();
+    let (sy, cy) = tau_y.sin_cos();
+    // Row-major in OpenCV; glam takes columns.
+    let rot_x = DMat3::from_cols(
+        DVec3::new(1.0, 0.0, 0.0),
+        DVec3::new(0.0, cx, -sx),
+        DVec3::new(0.0, sx, cx),
+    );
+    let rot_y = DMat3::from_cols(
+        DVec3::new(cy, 0.0, sy),
+        DVec3::new(0.0, 1.0, 0.0),
+        DVec3::new(-sy, 0.0, cy),
+    );
+    let rxy = rot_y * rot_x;
+    let (r02, r12, r22) = (rxy.col(2).x, rxy.col(2).y, rxy.col(2).z);
+    let proj_z = DMat3::from_cols(
+        DVec3::new(r22, 0.0, 0.0),
+        DVec3::new(0.0, r22, 0.0),
+        DVec3::new(-r02, -r12, 1.0),
+    );
+    proj_z * rxy
 }
 
 fn pack(coeffs: impl Iterator<Item = f64>) -> [[f32; 4]; MAX_COEFFS / 4] {
@@ -114,26 +199,42 @@ fn pack(coeffs: impl Iterator<Item = f64>) -> [[f32; 4]; MAX_COEFFS / 4] {
 }
 
 impl CameraParams {
+    /// The f32 parameters of a lens other than OCamCalib with its limits (the `lens` block;
+    /// `centre` is its principal point (row, col)).
+    pub(crate) fn of_lens(params: &LensParams, lim: &Limits) -> Self {
+        let lens = lens_block(params, lim);
+        let kind = match params {
+            LensParams::Ocam(_) => ModelKind::Ocamcalib,
+            LensParams::Kb4(_) => ModelKind::Kb4,
+            LensParams::Radtan(_) => ModelKind::Radtan,
+            LensParams::Mei(_) => ModelKind::Mei,
+            LensParams::Ucm(_) => ModelKind::Ucm,
+            LensParams::Eucm(_) => ModelKind::Eucm,
+            LensParams::Ds(_) => ModelKind::Ds,
+            LensParams::Fov(_) => ModelKind::Fov,
+        };
+        CameraParams {
+            centre: [lens[0][3], lens[0][2]],
+            inv_det: 1.0,
+            c: 1.0,
+            d: 0.0,
+            e: 0.0,
+            n_ss: 0,
+            n_invpol: 0,
+            rho_scale: 1.0,
+            max_off_axis: lim.max_off_axis as f32,
+            invpol_scale: 1.0,
+            model: model_code(kind),
+            ss: [[0.0; 4]; MAX_COEFFS / 4],
+            invpol: [[0.0; 4]; MAX_COEFFS / 4],
+            lens,
+        }
+    }
+
     /// The f32 parameters of a camera.
     pub fn new(camera: &Camera) -> Self {
         let Some(m) = camera.ocam() else {
-            let centre = camera.centre();
-            return CameraParams {
-                centre: [centre.x as f32, centre.y as f32],
-                inv_det: 1.0,
-                c: 1.0,
-                d: 0.0,
-                e: 0.0,
-                n_ss: 0,
-                n_invpol: 0,
-                rho_scale: 1.0,
-                max_off_axis: camera.limits().max_off_axis as f32,
-                invpol_scale: 1.0,
-                model: model_code(camera.kind()),
-                ss: [[0.0; 4]; MAX_COEFFS / 4],
-                invpol: [[0.0; 4]; MAX_COEFFS / 4],
-                lens: lens_block(camera),
-            };
+            return CameraParams::of_lens(&camera.params(), &camera.limits());
         };
         let rho_scale = m.max_radius().max(1.0);
         let max_off_axis = m.field_of_view().max_off_axis_deg.to_radians();

@@ -42,7 +42,7 @@ fn every_wgsl_file_belongs_to_a_kernel() -> TestResult {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/shaders");
     let all: String = shaders::ALL.iter().map(|k| k.source()).collect();
     let mut files = vec![];
-    for sub in ["", "common"] {
+    for sub in ["", "common", "models"] {
         for e in std::fs::read_dir(format!("{dir}/{sub}"))? {
             let p = e?.path();
             if p.extension().is_some_and(|x| x == "wgsl") {

@@ -925,7 +925,7 @@ mod tests {
         assert_eq!(one[0].name, None);
         assert_eq!(
             one[0].view,
-            View::perspective_sf(DEFAULT_SF, m.width, m.height)?
+            View::perspective_sf(DEFAULT_SF, m.width(), m.height())?
         );
         let cube = ViewSpec {
             faces: Some(vec!["cube".into()]),
@@ -937,7 +937,7 @@ mod tests {
             .map(|v| v.name.as_deref().unwrap_or(""))
             .collect();
         assert_eq!(names, ["front", "left", "right", "back", "up", "down"]);
-        let side = m.height / 2;
+        let side = m.height() / 2;
         assert!(cube
             .iter()
             .all(|v| (v.view.width, v.view.height) == (side, side)));

@@ -1,7 +1,7 @@
 //! One driver per WGSL kernel, and [`GpuContext`] as an engine implementation.
 
 mod lut;
-mod points;
+pub(crate) mod points;
 mod remap;
 mod rig_map;
 mod undistort;

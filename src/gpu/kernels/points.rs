@@ -17,15 +17,15 @@ const WORKGROUP: u32 = 64;
 
 /// Runs a point kernel over `input` (`IN` words per point) giving `[f32; 4]` per point, in
 /// chunks that fit the binding limit.
-fn run<const IN: usize>(
+pub(crate) fn run<const IN: usize>(
     ctx: &GpuContext,
-    model: &Camera,
+    camera: &CameraParams,
     kernel: &KernelSource,
     method: u32,
     input: &[[f32; IN]],
 ) -> Result<Vec<[f32; 4]>> {
     let pipeline = ctx.pipeline(kernel.name, &kernel.source(), &[])?;
-    let cam = ctx.uniform("ocam", &CameraParams::new(model));
+    let cam = ctx.uniform("ocam", camera);
     let chunk = (ctx.binding_limit() / 16).min(u64::from(u32::MAX / 2)) as usize;
     let mut out = Vec::with_capacity(input.len());
     for part in input.chunks(chunk.max(1)) {
@@ -73,7 +73,7 @@ pub(crate) fn cam2world(
         return Ok(vec![]);
     }
     let input: Vec<[f32; 2]> = pixels.iter().map(|p| [p.x as f32, p.y as f32]).collect();
-    let out = run(ctx, model, &shaders::CAM2WORLD_POINTS, 0, &input)?;
+    let out = run(ctx, &CameraParams::new(model), &shaders::CAM2WORLD_POINTS, 0, &input)?;
     Ok(out
         .iter()
         .map(|r| (r[3] != 0.0).then(|| DVec3::new(r[0].into(), r[1].into(), r[2].into())))
@@ -100,7 +100,13 @@ pub(crate) fn world2cam(
         })
         .collect();
     let method = u32::from(projection == Projection::Exact);
-    let out = run(ctx, model, &shaders::WORLD2CAM_POINTS, method, &input)?;
+    let out = run(
+        ctx,
+        &CameraParams::new(model),
+        &shaders::WORLD2CAM_POINTS,
+        method,
+        &input,
+    )?;
     Ok(out
         .iter()
         .zip(rays)
