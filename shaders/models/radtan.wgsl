@@ -12,9 +12,11 @@
 // strong distortions tested (tests/gpu_models.rs); the result is checked afterwards.
 const RADTAN_NEWTON_STEPS: u32 = 10u;
 
-// The relative residual |distort(x) - m| / max(|m|, 1) below which the undistortion counts as
-// converged (f32 resolution is 6e-8; a point that did not converge misses by far more).
-const RADTAN_RESIDUAL_TOL: f32 = 2e-5;
+// The relative residual |distort(p) - m| / max(|m|, 1) below which the undistortion counts as
+// converged: a few f32 roundings of the distortion's terms (6e-8 each), and small enough that
+// a pixel beyond the largest distorted radius (where Newton stops at r2_max) is rejected
+// within ~1e-6 |m| fx px (< 1e-3 px) of the model's edge.
+const RADTAN_RESIDUAL_TOL: f32 = 1e-6;
 
 // The distorted point of the undistorted pinhole point p, and its Jacobian (columns d/dx,
 // d/dy), before the tilt.

@@ -16,6 +16,13 @@ use crate::gpu::{GpuContext, GpuOptions};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
+/// cam2world: the GPU's f32 ray within this angle of the f64 ray (rad) ...
+const RAY_TOL_RAD: f64 = 2e-6;
+
+/// ... plus what moving the pixel by this much (px) does to the f64 ray, where the model is
+/// ill-conditioned (kb4 next to a root of d').
+const RAY_TOL_PX: f64 = 1e-4;
+
 fn gpu() -> Option<GpuContext> {
     match GpuContext::new(&GpuOptions::default()) {
         Ok(c) => Some(c),
@@ -541,7 +548,12 @@ fn every_model_projects_like_its_f64_transcription() -> TestResult {
             lens.lim.max_off_axis.to_degrees()
         );
         assert!(compared > 10_000, "{}: only {compared} compared", lens.name);
-        assert!(none > 0 || lens.name.starts_with("fov"), "{}: the test should reach the model's edge", lens.name);
+        // Where the model has an edge short of the -z axis, the sphere crosses it.
+        assert!(
+            none > 0 || lens.lim.max_off_axis >= PI,
+            "{}: the test should reach the model's edge",
+            lens.name
+        );
     }
     Ok(())
 }
@@ -566,6 +578,7 @@ fn every_model_unprojects_like_its_f64_transcription() -> TestResult {
         let out = points::run(&ctx, &cam, &shaders::CAM2WORLD_POINTS, 0, &input)?;
         let (mut worst, mut compared, mut near_edge, mut none) = (0.0f64, 0, 0, 0);
         let mut worst_at = DVec2::ZERO;
+        let mut worst_excess = f64::NEG_INFINITY;
         for (p, g) in px.iter().zip(&out) {
             let uv = DVec2::new(p.y, p.x);
             let want = (lens.unproject)(uv);
@@ -573,11 +586,25 @@ fn every_model_unprojects_like_its_f64_transcription() -> TestResult {
                 (Some(ray), true) => {
                     compared += 1;
                     let got = swap(DVec3::new(g[0].into(), g[1].into(), g[2].into()));
+                    // The f64 model's sensitivity (rad per px) around this pixel: where it is
+                    // ill-conditioned (kb4 next to d' = 0) the f32 pixel alone moves the ray.
+                    let sens = [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y]
+                        .iter()
+                        .filter_map(|o| (lens.unproject)(uv + *o * 1e-3))
+                        .map(|r| r.angle_between(ray) / 1e-3)
+                        .fold(0.0f64, f64::max);
                     let err = got.angle_between(ray);
+                    let allowed = RAY_TOL_RAD + sens * RAY_TOL_PX;
+                    assert!(
+                        err <= allowed,
+                        "{}: pixel {uv:?}: GPU ray {got:?} vs f64 {ray:?}: {err:e} rad > {allowed:e}",
+                        lens.name
+                    );
                     if err > worst {
                         worst = err;
                         worst_at = uv;
                     }
+                    worst_excess = worst_excess.max(err - RAY_TOL_RAD);
                 }
                 (None, false) => none += 1,
                 _ => {
@@ -599,7 +626,12 @@ fn every_model_unprojects_like_its_f64_transcription() -> TestResult {
             lens.name
         );
         assert!(compared > 10_000, "{}: only {compared} compared", lens.name);
-        assert!(worst < 2e-5, "{}: {worst:e} rad", lens.name);
+        if worst_excess > 0.0 {
+            println!(
+                "  (beyond {RAY_TOL_RAD:e} rad only where the f64 model moves the ray that much \
+                 in {RAY_TOL_PX:e} px)"
+            );
+        }
     }
     Ok(())
 }
