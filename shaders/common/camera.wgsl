@@ -18,7 +18,7 @@ struct CameraParams {
     ss: array<vec4<f32>, 16>,      // ss[k] rho_scale^k
     invpol: array<vec4<f32>, 16>,  // invpol as Chebyshev coefficients c_k of T_k(x)
     // Models other than OCamCalib: lens[0] = (fx, fy, cx, cy), lens[1] = (skew,
-    // max_off_axis, max_m_radius, 0), lens[2..12] the model's own parameters and derived
+    // max_off_axis, max_m_radius, cos max_off_axis), lens[2..12] the model's own parameters and derived
     // constants (computed in f64: src/gpu/uniforms.rs; the layout heads each
     // shaders/models/*.wgsl).
     lens: array<vec4<f32>, 12>,

@@ -1,6 +1,6 @@
 // The double sphere model (src/camera/ds.rs), OpenCV axes and pixels.
-// lens[2] = (xi, alpha, w2, r2_max): w2 = (w1 + xi) / sqrt(2 w1 xi + xi^2 + 1) with w1 as UCM's
-// w; r2_max = 1 / (2 alpha - 1) for alpha > 0.5 (exclusive), else f32 MAX.
+// lens[2] = (xi, alpha, w2, 2 alpha - 1): w2 = (w1 + xi) / sqrt(2 w1 xi + xi^2 + 1) with w1 as
+// UCM's w.
 
 // Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= -w2 |P|.
 fn ds_project(p: vec3<f32>) -> vec3<f32> {
@@ -14,17 +14,18 @@ fn ds_project(p: vec3<f32>) -> vec3<f32> {
     return vec3(cam_pixel_cv(p.xy / den), 1.0);
 }
 
-// Pixel (u, v) -> (unit ray, 1), or 0 where r^2 >= r2_max.
+// Pixel (u, v) -> (unit ray, 1), or 0 where 1 - (2 alpha - 1) r^2 is not positive.
 fn ds_unproject(uv: vec2<f32>) -> vec4<f32> {
     let q = cam.lens[2];
     let m = cam_normalised_cv(uv);
     let r2 = dot(m, m);
-    if !(r2 < q.w) {
+    let disc = 1.0 - q.w * r2;
+    if !(disc > 0.0) {
         return vec4(0.0);
     }
     let xi = q.x;
     let a = q.y;
-    let mz = (1.0 - a * a * r2) / (a * sqrt(max(1.0 - (2.0 * a - 1.0) * r2, 0.0)) + 1.0 - a);
+    let mz = (1.0 - a * a * r2) / (a * sqrt(disc) + 1.0 - a);
     let k = (mz * xi + sqrt(max(mz * mz + (1.0 - xi * xi) * r2, 0.0))) / (mz * mz + r2);
     return vec4(normalize(vec3(k * m, k * mz - xi)), 1.0);
 }

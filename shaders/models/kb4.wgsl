@@ -26,8 +26,8 @@ fn kb4_project(p: vec3<f32>) -> vec3<f32> {
         return vec3(0.0);
     }
     if r == 0.0 {
-        // On the axis (theta = 0: p.z > 0 here).
-        return vec3(cam.lens[0].zw, 1.0);
+        // On the axis: the principal point in front, nothing behind (theta_max = pi).
+        return select(vec3(0.0), vec3(cam.lens[0].zw, 1.0), p.z > 0.0);
     }
     let m = p.xy * (kb4_d(theta).x / r);
     return vec3(cam_pixel_cv(m), 1.0);

@@ -4,33 +4,27 @@
 // lens[5] = (xi, fovp = min(xi, 1 / xi), r2_lift (1 / (xi^2 - 1) for xi > 1, else f32 MAX),
 // r2_und (the largest squared radius of xu inside the validity region)).
 
-// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= -fovp |P| or beyond theta_max.
+// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= cos(theta_max) |P|
+// (theta_max: the lift's bound z > -fovp |P|, or less where radtan stops increasing).
 fn mei_project(p: vec3<f32>) -> vec3<f32> {
     let q = cam.lens[5];
-    if !(p.z > -q.y) || atan2_accurate(length(p.xy), p.z) > cam.lens[1].y {
+    if !(p.z > cam.lens[1].w) {
         return vec3(0.0);
     }
     let xu = p.xy / (p.z + q.x);
     return vec3(cam_pixel_cv(radtan_distort(xu).m), 1.0);
 }
 
-// Pixel (u, v) -> (unit ray, 1), or 0 outside the model's region.
+// Pixel (u, v) -> (unit ray, 1), or 0 where no xu inside r2_und gives the pixel (r2_und is
+// within the lift's domain r2_lift).
 fn mei_unproject(uv: vec2<f32>) -> vec4<f32> {
     let q = cam.lens[5];
-    let m = cam_normalised_cv(uv);
-    if !(length(m) <= cam.lens[1].z) {
-        return vec4(0.0);
-    }
-    let pu = radtan_undistort(m, q.w);
-    let r2 = dot(pu.xy, pu.xy);
-    if pu.z == 0.0 || !(r2 <= q.z) {
+    let pu = radtan_undistort(cam_normalised_cv(uv), q.w);
+    if pu.z == 0.0 {
         return vec4(0.0);
     }
     let xi = q.x;
-    let s = sqrt(max(1.0 + (1.0 - xi * xi) * r2, 0.0));
-    let ray = normalize(vec3(pu.xy, 1.0 - xi * (r2 + 1.0) / (xi + s)));
-    if !(ray.z > -q.y) || atan2_accurate(length(ray.xy), ray.z) > cam.lens[1].y {
-        return vec4(0.0);
-    }
-    return vec4(ray, 1.0);
+    let r2 = dot(pu.xy, pu.xy);
+    let s = sqrt(max(1.0 + (1.0 - xi * xi) * min(r2, q.z), 0.0));
+    return vec4(normalize(vec3(pu.xy, 1.0 - xi * (r2 + 1.0) / (xi + s))), 1.0);
 }

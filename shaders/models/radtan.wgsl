@@ -51,8 +51,8 @@ fn radtan_distort(p: vec2<f32>) -> RadtanDistorted {
     return RadtanDistorted(vec2(mx, my), mat2x2(vec2(dxdx, dydx), vec2(dxdy, dydy)));
 }
 
-// Solves radtan_distort(p) = m by Newton from p = m: (p, 1), or (0, 0) when the result lies
-// beyond r2_max or does not reproduce m.
+// Solves radtan_distort(p) = m by Newton from p = m: (p, 1), or (0, 0) when the result does
+// not lie inside r2_max or does not reproduce m.
 fn radtan_undistort(m: vec2<f32>, r2_max: f32) -> vec3<f32> {
     var p = m;
     for (var i = 0u; i < RADTAN_NEWTON_STEPS; i++) {
@@ -71,33 +71,52 @@ fn radtan_undistort(m: vec2<f32>, r2_max: f32) -> vec3<f32> {
         }
     }
     let res = length(radtan_distort(p).m - m);
-    if !(dot(p, p) <= r2_max && res <= RADTAN_RESIDUAL_TOL * max(length(m), 1.0)) {
+    if !(dot(p, p) < r2_max && res <= RADTAN_RESIDUAL_TOL * max(length(m), 1.0)) {
         return vec3(0.0);
     }
     return vec3(p, 1.0);
 }
 
-// The tilt homography (rows lens[base..base + 3]) applied to (m, 1).
-fn radtan_homography(m: vec2<f32>, base: u32) -> vec2<f32> {
+// The tilt homography (rows lens[base..base + 3]) applied to (m, 1): (m', 1), or 0 where the
+// point maps behind (w <= 0; never without tilt, whose rows are the identity's).
+fn radtan_homography(m: vec2<f32>, base: u32) -> vec3<f32> {
     let h = vec3(m, 1.0);
-    let w = vec3(dot(cam.lens[base].xyz, h), dot(cam.lens[base + 1u].xyz, h), dot(cam.lens[base + 2u].xyz, h));
-    return w.xy / w.z;
-}
-
-// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 behind the camera or beyond theta_max.
-fn radtan_project(p: vec3<f32>) -> vec3<f32> {
-    if !(p.z > 0.0) || atan2_accurate(length(p.xy), p.z) > cam.lens[1].y {
+    let w = vec3(
+        dot(cam.lens[base].xyz, h),
+        dot(cam.lens[base + 1u].xyz, h),
+        dot(cam.lens[base + 2u].xyz, h),
+    );
+    if !(w.z > 0.0) {
         return vec3(0.0);
     }
-    let m = radtan_distort(p.xy / p.z).m;
-    return vec3(cam_pixel_cv(radtan_homography(m, 5u)), 1.0);
+    return vec3(w.xy / w.z, 1.0);
+}
+
+// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 behind the camera or where the pinhole
+// radius reaches tan(theta_max).
+fn radtan_project(p: vec3<f32>) -> vec3<f32> {
+    if !(p.z > 0.0) {
+        return vec3(0.0);
+    }
+    let x = p.xy / p.z;
+    if !(dot(x, x) < cam.lens[11].x) {
+        return vec3(0.0);
+    }
+    let m = radtan_homography(radtan_distort(x).m, 5u);
+    if m.z == 0.0 {
+        return vec3(0.0);
+    }
+    return vec3(cam_pixel_cv(m.xy), 1.0);
 }
 
 // Pixel (u, v) -> (unit ray, 1), or 0 where no ray within theta_max gives the pixel.
 fn radtan_unproject(uv: vec2<f32>) -> vec4<f32> {
     let m = radtan_homography(cam_normalised_cv(uv), 8u);
-    let p = radtan_undistort(m, cam.lens[11].x);
-    if p.z == 0.0 || atan2_accurate(length(p.xy), 1.0) > cam.lens[1].y {
+    if m.z == 0.0 {
+        return vec4(0.0);
+    }
+    let p = radtan_undistort(m.xy, cam.lens[11].x);
+    if p.z == 0.0 {
         return vec4(0.0);
     }
     return vec4(normalize(vec3(p.xy, 1.0)), 1.0);

@@ -1,7 +1,6 @@
 // The unified camera model, basalt's alpha form (src/camera/ucm.rs), OpenCV axes and pixels.
-// lens[2] = (alpha, xi = alpha / (1 - alpha), w, r2_max): w = alpha / (1 - alpha) for alpha <=
-// 0.5, else (1 - alpha) / alpha; r2_max = (1 - alpha)^2 / (2 alpha - 1) for alpha > 0.5 (the
-// square root's domain, on the (1 - alpha)-scaled m), else f32 MAX.
+// lens[2] = (alpha, 1 - 2 alpha, w, 0): w = alpha / (1 - alpha) for alpha <= 0.5, else
+// (1 - alpha) / alpha.
 
 // Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= -w |P|.
 fn ucm_project(p: vec3<f32>) -> vec3<f32> {
@@ -13,15 +12,18 @@ fn ucm_project(p: vec3<f32>) -> vec3<f32> {
     return vec3(cam_pixel_cv(p.xy / den), 1.0);
 }
 
-// Pixel (u, v) -> (unit ray, 1), or 0 beyond r2_max.
+// Pixel (u, v) -> (unit ray, 1), or 0 where the discriminant 1 + (1 - 2 alpha) |m|^2 is not
+// positive (only for alpha > 0.5: basalt's documented bound, not its code's looser one).
 fn ucm_unproject(uv: vec2<f32>) -> vec4<f32> {
     let q = cam.lens[2];
-    let m = cam_normalised_cv(uv) * (1.0 - q.x);
-    let r2 = dot(m, m);
-    if !(r2 <= q.w) {
+    let m = cam_normalised_cv(uv);
+    let s = dot(m, m);
+    let disc = 1.0 + s * q.y;
+    if !(disc > 0.0) {
         return vec4(0.0);
     }
-    let xi = q.y;
-    let k = (xi + sqrt(max(1.0 + (1.0 - xi * xi) * r2, 0.0))) / (1.0 + r2);
-    return vec4(normalize(vec3(k * m, k - xi)), 1.0);
+    let a = q.x;
+    let b = 1.0 - a;
+    let z = (sqrt(disc) - s * a * b) / (1.0 + s * b * b);
+    return vec4(normalize(vec3(m * (a + b * z), z)), 1.0);
 }

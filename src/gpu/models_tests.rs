@@ -428,7 +428,7 @@ fn fov(name: &'static str, wv: f64) -> Oracle {
         unproject: Box::new(move |uv| {
             let m = DVec2::new((uv.x - cx) / fx, (uv.y - cy) / fy);
             let rd = m.length();
-            if rd > PI / wv {
+            if rd >= PI / wv {
                 return None;
             }
             if rd == 0.0 {

@@ -48,7 +48,7 @@ pub struct CameraParams {
     /// vec4.
     pub invpol: [[f32; 4]; MAX_COEFFS / 4],
     /// Models other than OCamCalib: `[fx, fy, cx, cy]`, `[skew, max_off_axis, max_m_radius,
-    /// 0]`, then the model's parameters and derived constants ([`lens_block`]).
+    /// cos max_off_axis]`, then the model's parameters and derived constants ([`lens_block`]).
     pub lens: [[f32; 4]; LENS_VEC4S],
 }
 
@@ -70,15 +70,20 @@ pub(crate) const fn model_code(kind: ModelKind) -> u32 {
 }
 
 /// `lens` of a model other than OCamCalib (the layout heads `camera.wgsl` and each
-/// `shaders/models/*.wgsl`): `[fx, fy, cx, cy]`, `[skew, max_off_axis, max_m_radius, 0]`,
-/// then per model its parameters and the constants its f32 code needs, derived here in f64.
+/// `shaders/models/*.wgsl`): `[fx, fy, cx, cy]`, `[skew, max_off_axis, max_m_radius,
+/// cos max_off_axis]`, then per model its parameters and the constants its f32 code needs, derived here in f64.
 /// Bounds that do not exist are `f32::MAX`.
 fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
     let big = |v: f64| if v.is_finite() { v.min(f64::from(f32::MAX)) } else { f64::from(f32::MAX) };
     let mut out = [[0f64; 4]; LENS_VEC4S];
     let mut head = |fx: f64, fy: f64, cx: f64, cy: f64, skew: f64| {
         out[0] = [fx, fy, cx, cy];
-        out[1] = [skew, lim.max_off_axis, big(lim.max_m_radius), 0.0];
+        out[1] = [
+            skew,
+            lim.max_off_axis,
+            big(lim.max_m_radius),
+            lim.max_off_axis.cos(),
+        ];
     };
     // UCM's w: the cosine bound of the validity region z > -w |P|.
     let ucm_w = |alpha: f64| {
@@ -126,34 +131,19 @@ fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
         LensParams::Ucm(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
             let a = l.alpha;
-            let r2 = if a > 0.5 {
-                (1.0 - a).powi(2) / (2.0 * a - 1.0)
-            } else {
-                f64::INFINITY
-            };
-            out[2] = [a, a / (1.0 - a), ucm_w(a), big(r2)];
+            out[2] = [a, 1.0 - 2.0 * a, ucm_w(a), 0.0];
         }
         LensParams::Eucm(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
             let (a, b) = (l.alpha, l.beta);
-            let r2 = if a > 0.5 {
-                1.0 / (b * (2.0 * a - 1.0))
-            } else {
-                f64::INFINITY
-            };
-            out[2] = [a, b, ucm_w(a), big(r2)];
+            out[2] = [a, b, ucm_w(a), (2.0 * a - 1.0) * b];
         }
         LensParams::Ds(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
             let (xi, a) = (l.xi, l.alpha);
             let w1 = ucm_w(a);
             let w2 = (w1 + xi) / (2.0 * w1 * xi + xi * xi + 1.0).sqrt();
-            let r2 = if a > 0.5 {
-                1.0 / (2.0 * a - 1.0)
-            } else {
-                f64::INFINITY
-            };
-            out[2] = [xi, a, w2, big(r2)];
+            out[2] = [xi, a, w2, 2.0 * a - 1.0];
         }
         LensParams::Fov(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
