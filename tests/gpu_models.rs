@@ -23,8 +23,18 @@ const EDGE_TOL_RAD: f64 = 1e-5;
 /// f64 model has a ray.
 const EDGE_TOL_PX: f64 = 1e-3;
 
-/// cam2world: the largest angle between the GPU's f32 ray and the f64 ray (rad).
-const RAY_TOL_RAD: f64 = 2e-5;
+/// cam2world: the GPU's f32 ray within this angle of the f64 ray (rad) ...
+const RAY_TOL_RAD: f64 = 2e-6;
+
+/// ... plus what moving the pixel by this much (px) does to the f64 ray, where the model is
+/// ill-conditioned (kb4 next to a root of d', the sphere models next to their edge).
+const RAY_TOL_PX: f64 = 1e-4;
+
+/// The LUT: beyond `LUT_TOL_PX` only by what turning the view's ray by this angle (rad, a few
+/// f32 ulps of the angles the GPU computes the ray from) moves the f64 pixel: next to a
+/// singular point of the lens (kb4 or fov seeing the -z pole, which maps to a circle) the f32
+/// view ray alone moves the pixel by more than 1e-3 px. Such pixels are counted and reported.
+const VIEW_RAY_F32_RAD: f64 = 5e-7;
 
 fn gpu() -> Option<Engine> {
     match Engine::gpu() {
@@ -177,6 +187,22 @@ fn views() -> Result<Vec<(&'static str, View)>, omniwarp::Error> {
     ])
 }
 
+/// How far (px per rad) turning `ray` moves the f64 pixel (col, row), at most, over 8
+/// directions of a 1e-6 rad turn.
+fn lut_sensitivity(cam: &Camera, ray: DVec3, at: DVec2) -> f64 {
+    let ray = ray.normalize();
+    let a = ray.any_orthonormal_vector();
+    let b = ray.cross(a);
+    let d = 1e-6;
+    (0..8)
+        .filter_map(|k| {
+            let phi = f64::from(k) * std::f64::consts::PI / 4.0;
+            cam.world2cam(ray + (a * phi.cos() + b * phi.sin()) * d, Projection::Exact)
+        })
+        .map(|rc| DVec2::new(rc.y, rc.x).distance(at) / d)
+        .fold(0.0, f64::max)
+}
+
 /// Whether moving `ray` by `EDGE_TOL_RAD` in some direction changes the f64 validity.
 fn near_ray_edge(cam: &Camera, ray: DVec3) -> bool {
     let ray = ray.normalize();
@@ -204,6 +230,8 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
             let cpu = omniwarp::reference::lut_f64(&cam, &view, Projection::Exact)?;
             let (mut worst, mut at, mut compared, mut unseen, mut edge) =
                 (0.0f64, (0, 0), 0u64, 0u64, 0u64);
+            // Pixels beyond LUT_TOL_PX (all next to a singular point) and their worst error.
+            let (mut singular, mut worst_singular) = (0u64, 0.0f64);
             for y in 0..view.height {
                 for x in 0..view.width {
                     let g = gpu.at(x, y);
@@ -214,7 +242,20 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
                             }
                             compared += 1;
                             let err = DVec2::new(g[0].into(), g[1].into()).distance(c);
-                            if err > worst {
+                            if err > LUT_TOL_PX {
+                                let ray = view
+                                    .ray(f64::from(y), f64::from(x))
+                                    .ok_or("a ray view")?;
+                                let allowed =
+                                    LUT_TOL_PX + lut_sensitivity(&cam, ray, c) * VIEW_RAY_F32_RAD;
+                                assert!(
+                                    err <= allowed,
+                                    "{name} / {vname}: pixel (x {x}, y {y}): GPU {g:?} vs f64 \
+                                     {c:?}: {err:e} px > {allowed:e}"
+                                );
+                                singular += 1;
+                                worst_singular = worst_singular.max(err);
+                            } else if err > worst {
                                 (worst, at) = (err, (x, y));
                             }
                         }
@@ -236,12 +277,13 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
             println!(
                 "{name} / {vname}: worst |GPU - f64| {worst:.3e} px at (x {}, y {}), {compared} \
                  pixels compared, {unseen} unseen, {edge} validity mismatches within \
-                 {EDGE_TOL_RAD:e} rad of the edge",
+                 {EDGE_TOL_RAD:e} rad of the edge; {singular} pixels next to a singular point \
+                 beyond {LUT_TOL_PX:e} px (worst {worst_singular:.3e} px)",
                 at.0, at.1
             );
             assert!(
-                worst <= LUT_TOL_PX,
-                "{name} / {vname}: {worst:e} px > {LUT_TOL_PX:e}"
+                compared > 10_000,
+                "{name} / {vname}: only {compared} pixels compared"
             );
         }
     }
@@ -266,12 +308,31 @@ fn every_model_cam2world_matches_f64_on_every_pixel() -> TestResult {
         let cpu = Engine::Reference.cam2world(&cam, &px)?;
         let (mut worst, mut at, mut compared, mut none, mut edge) =
             (0.0f64, DVec2::ZERO, 0u64, 0u64, 0u64);
+        // Pixels beyond RAY_TOL_RAD (where the f64 model is ill-conditioned) and their worst.
+        let (mut steep, mut worst_steep) = (0u64, 0.0f64);
         for ((p, g), c) in px.iter().zip(&gpu).zip(&cpu) {
             match (g, c) {
                 (Some(g), Some(c)) => {
                     compared += 1;
                     let err = g.angle_between(*c);
-                    if err > worst {
+                    if err > RAY_TOL_RAD {
+                        // The f64 model's sensitivity (rad per px) around this pixel.
+                        let sens = [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y]
+                            .iter()
+                            .filter_map(|o| {
+                                let q = *p + *o * 1e-3;
+                                cam.cam2world(q.x, q.y)
+                            })
+                            .map(|r| r.angle_between(*c) / 1e-3)
+                            .fold(0.0f64, f64::max);
+                        let allowed = RAY_TOL_RAD + sens * RAY_TOL_PX;
+                        assert!(
+                            err <= allowed,
+                            "{name}: pixel {p:?}: GPU {g:?} vs f64 {c:?}: {err:e} rad > {allowed:e}"
+                        );
+                        steep += 1;
+                        worst_steep = worst_steep.max(err);
+                    } else if err > worst {
                         (worst, at) = (err, *p);
                     }
                 }
@@ -291,10 +352,10 @@ fn every_model_cam2world_matches_f64_on_every_pixel() -> TestResult {
         println!(
             "{name}: cam2world worst angle |GPU - f64| {worst:.3e} rad at (row, col) {at:?}, \
              {compared} pixels compared, {none} without ray, {edge} validity mismatches \
-             within {EDGE_TOL_PX:e} px of the edge"
+             within {EDGE_TOL_PX:e} px of the edge; {steep} ill-conditioned pixels beyond \
+             {RAY_TOL_RAD:e} rad (worst {worst_steep:.3e} rad)"
         );
         assert!(compared > 10_000, "{name}: only {compared} pixels compared");
-        assert!(worst <= RAY_TOL_RAD, "{name}: {worst:e} rad > {RAY_TOL_RAD:e}");
     }
     Ok(())
 }
