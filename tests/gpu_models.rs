@@ -126,7 +126,10 @@ fn lenses() -> Vec<(&'static str, LensParams)> {
             ]),
         ),
         ("mei xi 1.6", mei(1.6, 250.0, [-0.1, 0.02, 0.0005, -0.0003])),
-        ("mei xi 0.8", mei(0.8, 120.0, [-0.05, 0.004, 0.0003, 0.0002])),
+        (
+            "mei xi 0.8",
+            mei(0.8, 120.0, [-0.05, 0.004, 0.0003, 0.0002]),
+        ),
         ("ucm 0.65", ucm(0.65)),
         ("ucm 0.4", ucm(0.4)),
         (
@@ -243,9 +246,8 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
                             compared += 1;
                             let err = DVec2::new(g[0].into(), g[1].into()).distance(c);
                             if err > LUT_TOL_PX {
-                                let ray = view
-                                    .ray(f64::from(y), f64::from(x))
-                                    .ok_or("a ray view")?;
+                                let ray =
+                                    view.ray(f64::from(y), f64::from(x)).ok_or("a ray view")?;
                                 let allowed =
                                     LUT_TOL_PX + lut_sensitivity(&cam, ray, c) * VIEW_RAY_F32_RAD;
                                 assert!(
@@ -261,9 +263,7 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
                         }
                         (None, false) => unseen += 1,
                         (c, _) => {
-                            let ray = view
-                                .ray(f64::from(y), f64::from(x))
-                                .ok_or("a ray view")?;
+                            let ray = view.ray(f64::from(y), f64::from(x)).ok_or("a ray view")?;
                             assert!(
                                 near_ray_edge(&cam, ray),
                                 "{name} / {vname}: pixel (x {x}, y {y}) seen on one side only: \

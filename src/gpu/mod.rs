@@ -12,6 +12,8 @@ mod context;
 pub(crate) mod frame;
 pub(crate) mod kernels;
 pub(crate) use kernels::remap_tile_count;
+#[cfg(test)]
+mod models_tests;
 pub(crate) mod readback;
 pub(crate) mod sampler;
 pub(crate) mod shaders;
@@ -20,8 +22,6 @@ mod timer;
 pub(crate) mod uniforms;
 #[cfg(test)]
 mod wgsl_tests;
-#[cfg(test)]
-mod models_tests;
 
 pub use context::{
     list_adapters, use_private_runtime_dir, AdapterSummary, GpuContext, GpuOptions, GpuStats,

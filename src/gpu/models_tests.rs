@@ -108,7 +108,11 @@ fn kb4(name: &'static str, fx: f64, k: [f64; 4]) -> Oracle {
             if t > tmax {
                 return None;
             }
-            let m = if r == 0.0 { DVec2::ZERO } else { p.truncate() * (d(t) / r) };
+            let m = if r == 0.0 {
+                DVec2::ZERO
+            } else {
+                p.truncate() * (d(t) / r)
+            };
             Some(DVec2::new(fx * m.x + cx, fy * m.y + cy))
         }),
         unproject: Box::new(move |uv| {
@@ -140,9 +144,15 @@ fn radtan_distort(k: &[f64; 14], p: DVec2) -> DVec2 {
     let rad = (1.0 + r2 * (k[0] + r2 * (k[1] + r2 * k[4])))
         / (1.0 + r2 * (k[5] + r2 * (k[6] + r2 * k[7])));
     DVec2::new(
-        p.x * rad + 2.0 * k[2] * p.x * p.y + k[3] * (r2 + 2.0 * p.x * p.x) + k[8] * r2
+        p.x * rad
+            + 2.0 * k[2] * p.x * p.y
+            + k[3] * (r2 + 2.0 * p.x * p.x)
+            + k[8] * r2
             + k[9] * r2 * r2,
-        p.y * rad + k[2] * (r2 + 2.0 * p.y * p.y) + 2.0 * k[3] * p.x * p.y + k[10] * r2
+        p.y * rad
+            + k[2] * (r2 + 2.0 * p.y * p.y)
+            + 2.0 * k[3] * p.x * p.y
+            + k[10] * r2
             + k[11] * r2 * r2,
     )
 }
@@ -157,9 +167,11 @@ fn undistort(k: &[f64; 14], m: DVec2, r2_max: f64) -> Option<DVec2> {
             break;
         }
         let hstep = 1e-7 * p.length().max(1e-3);
-        let jx = (radtan_distort(k, p + DVec2::X * hstep) - radtan_distort(k, p - DVec2::X * hstep))
+        let jx = (radtan_distort(k, p + DVec2::X * hstep)
+            - radtan_distort(k, p - DVec2::X * hstep))
             / (2.0 * hstep);
-        let jy = (radtan_distort(k, p + DVec2::Y * hstep) - radtan_distort(k, p - DVec2::Y * hstep))
+        let jy = (radtan_distort(k, p + DVec2::Y * hstep)
+            - radtan_distort(k, p - DVec2::Y * hstep))
             / (2.0 * hstep);
         let det = jx.x * jy.y - jy.x * jx.y;
         let step = DVec2::new(jy.y * e.x - jy.x * e.y, -jx.y * e.x + jx.x * e.y) / det;
@@ -230,7 +242,11 @@ fn mei(name: &'static str, xi: f64, fx: f64, dist: [f64; 4]) -> Oracle {
     let tmax = (-fovp).acos();
     let mut k = [0.0; 14];
     k[..4].copy_from_slice(&dist);
-    let lift = if xi > 1.0 { 1.0 / (xi * xi - 1.0) } else { f64::INFINITY };
+    let lift = if xi > 1.0 {
+        1.0 / (xi * xi - 1.0)
+    } else {
+        f64::INFINITY
+    };
     Oracle {
         name,
         params: LensParams::Mei(Mei {
@@ -434,7 +450,11 @@ fn fov(name: &'static str, wv: f64) -> Oracle {
             if rd == 0.0 {
                 return Some(DVec3::Z);
             }
-            Some((m * ((rd * wv).sin() / (t2 * rd))).extend((rd * wv).cos()).normalize())
+            Some(
+                (m * ((rd * wv).sin() / (t2 * rd)))
+                    .extend((rd * wv).cos())
+                    .normalize(),
+            )
         }),
     }
 }

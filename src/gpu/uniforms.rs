@@ -4,8 +4,8 @@
 use bytemuck::{Pod, Zeroable};
 
 use crate::camera::ocam::MAX_COEFFS;
-use crate::camera::{Camera, LensParams, Limits, ModelKind};
 use crate::camera::InvpolChebyshev;
+use crate::camera::{Camera, LensParams, Limits, ModelKind};
 use crate::image::{Border, Interp, PixelFormat};
 use crate::lie::SO3;
 use crate::view::{Projection, View, ViewKind};
@@ -74,7 +74,13 @@ pub(crate) const fn model_code(kind: ModelKind) -> u32 {
 /// cos max_off_axis]`, then per model its parameters and the constants its f32 code needs, derived here in f64.
 /// Bounds that do not exist are `f32::MAX`.
 fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
-    let big = |v: f64| if v.is_finite() { v.min(f64::from(f32::MAX)) } else { f64::from(f32::MAX) };
+    let big = |v: f64| {
+        if v.is_finite() {
+            v.min(f64::from(f32::MAX))
+        } else {
+            f64::from(f32::MAX)
+        }
+    };
     let mut out = [[0f64; 4]; LENS_VEC4S];
     let mut head = |fx: f64, fy: f64, cx: f64, cy: f64, skew: f64| {
         out[0] = [fx, fy, cx, cy];
@@ -123,9 +129,17 @@ fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
             out[2] = l.dist;
             let xi = l.xi;
             let fovp = if xi <= 1.0 { xi } else { 1.0 / xi };
-            let lift = if xi > 1.0 { 1.0 / (xi * xi - 1.0) } else { f64::INFINITY };
+            let lift = if xi > 1.0 {
+                1.0 / (xi * xi - 1.0)
+            } else {
+                f64::INFINITY
+            };
             let (s, c) = lim.max_off_axis.sin_cos();
-            let und = if c + xi > 0.0 { (s / (c + xi)).powi(2) } else { f64::INFINITY };
+            let und = if c + xi > 0.0 {
+                (s / (c + xi)).powi(2)
+            } else {
+                f64::INFINITY
+            };
             out[5] = [xi, fovp, big(lift), big(und)];
         }
         LensParams::Ucm(l) => {

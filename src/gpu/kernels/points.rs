@@ -73,7 +73,13 @@ pub(crate) fn cam2world(
         return Ok(vec![]);
     }
     let input: Vec<[f32; 2]> = pixels.iter().map(|p| [p.x as f32, p.y as f32]).collect();
-    let out = run(ctx, &CameraParams::new(model), &shaders::CAM2WORLD_POINTS, 0, &input)?;
+    let out = run(
+        ctx,
+        &CameraParams::new(model),
+        &shaders::CAM2WORLD_POINTS,
+        0,
+        &input,
+    )?;
     Ok(out
         .iter()
         .map(|r| (r[3] != 0.0).then(|| DVec3::new(r[0].into(), r[1].into(), r[2].into())))
