@@ -3,10 +3,12 @@
 // d_max = lens[1].z = d(theta_max).
 
 // Newton steps of the unprojection. Bracketed on [0, theta_max], where d is increasing: a
-// step that leaves the bracket bisects it instead. From theta = min(|m|, theta_max) the
-// iteration is in Newton's quadratic range for the lenses tested (tests/gpu_models.rs); the
-// remaining steps cover the slow region next to a double root at theta_max (d' = 0), where
-// f32 cannot resolve theta better than sqrt(eps) anyway.
+// step that leaves the bracket bisects it instead, so it cannot diverge. From theta =
+// min(|m|, theta_max) Newton converges quadratically once close; the slow part is the start
+// far from the root (a 360° lens near theta = pi) and next to a double root at theta_max
+// (d' = 0), where f32 cannot resolve theta better than sqrt(eps) anyway. Measured on the
+// lenses of src/gpu/models_tests.rs (lavapipe): 6 steps leave 2e-3 rad near theta = pi, 9 give
+// the same errors as 12 and 40 (f32 rounding only); 12 keeps a margin.
 const KB4_NEWTON_STEPS: u32 = 12u;
 
 // (d(theta), d'(theta)).

@@ -6,10 +6,12 @@
 // theta_max >= 90 degrees), lens[1].y = theta_max. Mei (mei.wgsl) reuses `radtan_distort`
 // with lens[3] = lens[4] = 0.
 
-// 2-D Newton steps of the undistortion from the distorted point itself. The radial map is
-// increasing up to theta_max (the model's validity region), so the iteration converges
-// there; each step squares the error once close, and 10 steps leave f32 resolution for the
-// strong distortions tested (tests/gpu_models.rs); the result is checked afterwards.
+// 2-D Newton steps of the undistortion from the distorted point itself, kept inside r2_max.
+// The radial map is increasing up to theta_max (the model's validity region), so the
+// iteration converges there; each step squares the error once close, and the result is
+// checked afterwards (residual and region). Measured on the lenses of src/gpu/models_tests.rs
+// (lavapipe, radtan with 5/8/14 coefficients and Mei): 5 steps leave 5e-6 rad at an image
+// corner, 10 give the same errors as 30 (f32 rounding only).
 const RADTAN_NEWTON_STEPS: u32 = 10u;
 
 // The relative residual |distort(p) - m| / max(|m|, 1) below which the undistortion counts as
