@@ -655,3 +655,52 @@ fn every_model_unprojects_like_its_f64_transcription() -> TestResult {
     }
     Ok(())
 }
+
+/// The dispatch still reaches OCamCalib (model 0): the bundled calibration's cam2world and
+/// exact world2cam on the GPU against its f64 model, over a pixel grid and the rays it gives.
+#[test]
+fn ocamcalib_is_still_the_model_0_arm() -> TestResult {
+    let Some(ctx) = gpu() else {
+        return Ok(());
+    };
+    let camera = crate::assets::sample_camera();
+    let cam = CameraParams::new(&camera);
+    let mut px = vec![];
+    for row in (0..camera.height()).step_by(7) {
+        for col in (0..camera.width()).step_by(7) {
+            px.push([row as f32, col as f32]);
+        }
+    }
+    let rays = points::run(&ctx, &cam, &shaders::CAM2WORLD_POINTS, 0, &px)?;
+    let (mut worst_ray, mut worst_px, mut compared) = (0.0f64, 0.0f64, 0);
+    let proj = camera.projector();
+    let mut input = vec![];
+    for (p, r) in px.iter().zip(&rays) {
+        assert_eq!(r[3], 1.0, "OCamCalib has a ray for every pixel");
+        let want = camera
+            .cam2world(p[0].into(), p[1].into())
+            .ok_or("OCamCalib has a ray for every pixel")?;
+        let got = DVec3::new(r[0].into(), r[1].into(), r[2].into());
+        worst_ray = worst_ray.max(got.angle_between(want));
+        input.push([r[0], r[1], r[2], 0.0]);
+    }
+    let back = points::run(&ctx, &cam, &shaders::WORLD2CAM_POINTS, 1, &input)?;
+    for (r, g) in input.iter().zip(&back) {
+        let ray = DVec3::new(r[0].into(), r[1].into(), r[2].into());
+        if let Some(want) = proj.world2cam(ray, crate::Projection::Exact) {
+            if g[2] != 0.0 {
+                compared += 1;
+                worst_px = worst_px.max(DVec2::new(g[0].into(), g[1].into()).distance(want));
+            }
+        }
+    }
+    println!(
+        "ocamcalib: cam2world worst {worst_ray:.3e} rad over {} pixels; exact world2cam worst \
+         {worst_px:.3e} px over {compared} rays",
+        px.len()
+    );
+    assert!(worst_ray < 1e-5, "{worst_ray:e} rad");
+    assert!(compared > px.len() / 2, "{compared} of {}", px.len());
+    assert!(worst_px < 1e-3, "{worst_px:e} px");
+    Ok(())
+}
