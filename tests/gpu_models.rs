@@ -359,3 +359,58 @@ fn every_model_cam2world_matches_f64_on_every_pixel() -> TestResult {
     }
     Ok(())
 }
+
+/// The unprojection map (every pixel, rotated): NaN exactly where the f64 map is NaN (but
+/// next to the model's edge), elsewhere the rays within `RAY_TOL_RAD` (a few pixels where the
+/// f64 model is ill-conditioned, counted, within 100x that).
+#[test]
+fn every_model_unprojection_map_matches_f64() -> TestResult {
+    let Some(engine) = gpu() else {
+        return Ok(());
+    };
+    let rotation = SO3::from_euler_zyx(0.4, -0.3, 1.2);
+    for (name, params) in lenses() {
+        let cam = Camera::new(params)?;
+        let gpu = engine.unproject(&cam, &rotation)?;
+        let cpu = omniwarp::reference::unproject_map(&cam, &rotation)?;
+        assert_eq!(gpu.len(), cpu.len(), "{name}");
+        let w = cam.width() as usize;
+        let (mut worst, mut compared, mut none, mut edge, mut steep) =
+            (0.0f64, 0u64, 0u64, 0u64, 0u64);
+        for (i, (g, c)) in gpu.iter().zip(&cpu).enumerate() {
+            let (row, col) = ((i / w) as f64, (i % w) as f64);
+            match (g.is_nan(), c.is_nan()) {
+                (false, false) => {
+                    compared += 1;
+                    let err = g.as_dvec3().angle_between(*c);
+                    assert!(
+                        err <= 100.0 * RAY_TOL_RAD,
+                        "{name}: pixel (row {row}, col {col}): GPU {g:?} vs f64 {c:?}: {err:e} rad"
+                    );
+                    if err > RAY_TOL_RAD {
+                        steep += 1;
+                    }
+                    worst = worst.max(err);
+                }
+                (true, true) => none += 1,
+                _ => {
+                    let has = |d: DVec2| cam.cam2world(row + d.x, col + d.y).is_some();
+                    let around = [DVec2::X, DVec2::Y, -DVec2::X, -DVec2::Y, DVec2::ONE]
+                        .map(|o| has(o * EDGE_TOL_PX));
+                    assert!(
+                        around.contains(&true) && around.contains(&false),
+                        "{name}: pixel (row {row}, col {col}) has a ray on one side only: GPU {g:?}, f64 {c:?}"
+                    );
+                    edge += 1;
+                }
+            }
+        }
+        println!(
+            "{name}: unprojection map worst {worst:.3e} rad over {compared} pixels ({steep} beyond \
+             {RAY_TOL_RAD:e}), {none} without ray, {edge} validity mismatches within \
+             {EDGE_TOL_PX:e} px of the edge"
+        );
+        assert!(compared > 10_000, "{name}: only {compared} pixels compared");
+    }
+    Ok(())
+}
