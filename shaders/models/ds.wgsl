@@ -1,11 +1,11 @@
 // The double sphere model (src/camera/ds.rs), OpenCV axes and pixels.
-// lens[2] = (xi, alpha, w2, 2 alpha - 1): w2 = (w1 + xi) / sqrt(2 w1 xi + xi^2 + 1) with w1 as
-// UCM's w.
+// lens[2] = (xi, alpha, 2 alpha - 1, 0).
 
-// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= -w2 |P|.
+// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= cos(max_off_axis) (lens[1].w:
+// the f64 model's bound, src/camera/ds.rs).
 fn ds_project(p: vec3<f32>) -> vec3<f32> {
     let q = cam.lens[2];
-    if !(p.z > -q.z) {
+    if !(p.z > cam.lens[1].w) {
         return vec3(0.0);
     }
     let k = q.x + p.z; // xi |p| + z
@@ -19,7 +19,7 @@ fn ds_unproject(uv: vec2<f32>) -> vec4<f32> {
     let q = cam.lens[2];
     let m = cam_normalised_cv(uv);
     let r2 = dot(m, m);
-    let disc = 1.0 - q.w * r2;
+    let disc = 1.0 - q.z * r2;
     if !(disc > 0.0) {
         return vec4(0.0);
     }

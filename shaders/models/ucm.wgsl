@@ -1,11 +1,12 @@
 // The unified camera model, basalt's alpha form (src/camera/ucm.rs), OpenCV axes and pixels.
-// lens[2] = (alpha, 1 - 2 alpha, w, 0): w = alpha / (1 - alpha) for alpha <= 0.5, else
-// (1 - alpha) / alpha.
+// lens[2] = (alpha, 1 - 2 alpha, 0, 0). Like every sphere model (mei, eucm, ds), the rays it
+// sees are those less than max_off_axis off the axis: z > cos(max_off_axis) |P| (lens[1].w;
+// for UCM cos = -w, w = alpha / (1 - alpha) for alpha <= 0.5, else (1 - alpha) / alpha).
 
-// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= -w |P|.
+// Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= cos(max_off_axis).
 fn ucm_project(p: vec3<f32>) -> vec3<f32> {
     let q = cam.lens[2];
-    if !(p.z > -q.z) {
+    if !(p.z > cam.lens[1].w) {
         return vec3(0.0);
     }
     let den = q.x + (1.0 - q.x) * p.z; // alpha |p| + (1 - alpha) z, |p| = 1

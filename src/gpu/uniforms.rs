@@ -91,14 +91,6 @@ fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
             lim.max_off_axis.cos(),
         ];
     };
-    // UCM's w: the cosine bound of the validity region z > -w |P|.
-    let ucm_w = |alpha: f64| {
-        if alpha <= 0.5 {
-            alpha / (1.0 - alpha)
-        } else {
-            (1.0 - alpha) / alpha
-        }
-    };
     match params {
         LensParams::Ocam(_) => {}
         LensParams::Kb4(l) => {
@@ -145,19 +137,16 @@ fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
         LensParams::Ucm(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
             let a = l.alpha;
-            out[2] = [a, 1.0 - 2.0 * a, ucm_w(a), 0.0];
+            out[2] = [a, 1.0 - 2.0 * a, 0.0, 0.0];
         }
         LensParams::Eucm(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
             let (a, b) = (l.alpha, l.beta);
-            out[2] = [a, b, ucm_w(a), (2.0 * a - 1.0) * b];
+            out[2] = [a, b, (2.0 * a - 1.0) * b, 0.0];
         }
         LensParams::Ds(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
-            let (xi, a) = (l.xi, l.alpha);
-            let w1 = ucm_w(a);
-            let w2 = (w1 + xi) / (2.0 * w1 * xi + xi * xi + 1.0).sqrt();
-            out[2] = [xi, a, w2, 2.0 * a - 1.0];
+            out[2] = [l.xi, l.alpha, 2.0 * l.alpha - 1.0, 0.0];
         }
         LensParams::Fov(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
