@@ -1,11 +1,12 @@
 // Mei's unified omnidirectional model (src/camera/mei.rs), OpenCV axes and pixels:
 // Xs = P / |P|, xu = Xs.xy / (Xs.z + xi), then radtan k1 k2 p1 p2 (radtan.wgsl's
 // `radtan_distort`, lens[2] = (k1, k2, p1, p2), lens[3] = lens[4] = 0), then K with skew.
-// lens[5] = (xi, fovp = min(xi, 1 / xi), r2_lift (1 / (xi^2 - 1) for xi > 1, else f32 MAX),
+// lens[5] = (xi, 0, r2_lift (1 / (xi^2 - 1) for xi > 1, else f32 MAX),
 // r2_und (the largest squared radius of xu inside the validity region)).
 
 // Point (OpenCV axes, unit length) -> (u, v, 1), or 0 where z <= cos(theta_max) |P|
-// (theta_max: the lift's bound z > -fovp |P|, or less where radtan stops increasing).
+// (lens[1].w; theta_max: the lift's bound z > -min(xi, 1 / xi) |P|, or less where radtan
+// stops being invertible: src/camera/mei.rs).
 fn mei_project(p: vec3<f32>) -> vec3<f32> {
     let q = cam.lens[5];
     if !(p.z > cam.lens[1].w) {

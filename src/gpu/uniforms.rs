@@ -120,7 +120,6 @@ fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
             head(l.fx, l.fy, l.cx, l.cy, l.skew);
             out[2] = l.dist;
             let xi = l.xi;
-            let fovp = if xi <= 1.0 { xi } else { 1.0 / xi };
             let lift = if xi > 1.0 {
                 1.0 / (xi * xi - 1.0)
             } else {
@@ -132,7 +131,7 @@ fn lens_block(params: &LensParams, lim: &Limits) -> [[f32; 4]; LENS_VEC4S] {
             } else {
                 f64::INFINITY
             };
-            out[5] = [xi, fovp, big(lift), big(und)];
+            out[5] = [xi, 0.0, big(lift), big(und)];
         }
         LensParams::Ucm(l) => {
             head(l.fx, l.fy, l.cx, l.cy, 0.0);
