@@ -38,28 +38,7 @@ impl InvpolRows {
     /// The fast mapping of `view` (perspective or pinhole: rays linear in the pixel), or `None`
     /// for the other kinds.
     pub(crate) fn new(model: &OcamModel, view: &View) -> Option<Self> {
-        // The view's ray in OpenCV axes before normalisation, as an affine function of
-        // (row, col): cv = a + row b + col s.
-        use glam::DVec3 as V;
-        let (a, b, s) = match view.kind {
-            ViewKind::PerspectiveSf { sf } => {
-                let (w, h) = (view.width as f64, view.height as f64);
-                (V::new(-w / 2.0, -h / 2.0, w / sf), V::Y, V::X)
-            }
-            ViewKind::Pinhole(k) => {
-                // y = (row - cy) / fy, x = (col - cx - skew y) / fx, z = 1.
-                let (fx, fy) = (k.fx, k.fy);
-                (
-                    V::new((-k.cx + k.skew * k.cy / fy) / fx, -k.cy / fy, 1.0),
-                    V::new(-k.skew / (fy * fx), 1.0 / fy, 0.0),
-                    V::new(1.0 / fx, 0.0, 0.0),
-                )
-            }
-            _ => return None,
-        };
-        // OpenCV axes -> OCamCalib axes (x = cv y, y = cv x, z = -cv z), then the rotation.
-        let r = view.rotation.matrix();
-        let to_fisheye = |v: V| r * V::new(v.y, v.x, -v.z);
+        let (a, b, s) = linear_rays(view)?;
         let cheb = model.invpol_chebyshev();
         Some(InvpolRows {
             coeffs: cheb.coeffs[1..].iter().rev().map(|&c| c as f32).collect(),
@@ -70,9 +49,9 @@ impl InvpolRows {
             e: model.e as f32,
             xc: model.xc as f32,
             yc: model.yc as f32,
-            a: to_fisheye(a),
-            b: to_fisheye(b),
-            s: to_fisheye(s),
+            a,
+            b,
+            s,
         })
     }
 
@@ -102,15 +81,7 @@ impl InvpolRows {
         let mut b1 = vec![0f32; width];
         let mut b2 = vec![0f32; width];
         for (k, row) in out.chunks_exact_mut(width).enumerate() {
-            let p0 = self.a + (row0 + k) as f64 * self.b;
-            let (px, py, pz) = (p0.x as f32, p0.y as f32, p0.z as f32);
-            let (sx, sy, sz) = (self.s.x as f32, self.s.y as f32, self.s.z as f32);
-            for (j, ((x, y), z)) in x.iter_mut().zip(&mut y).zip(&mut z).enumerate() {
-                let j = j as f32;
-                *x = px + j * sx;
-                *y = py + j * sy;
-                *z = pz + j * sz;
-            }
+            row_rays((self.a, self.b, self.s), row0 + k, &mut x, &mut y, &mut z);
             // The Chebyshev variable of the off-axis angle atan2(n, -z), n = |(x, y)|.
             for (((t, x), y), z) in t.iter_mut().zip(&x).zip(&y).zip(&z) {
                 *t = atan2_nonneg_y((x * x + y * y).sqrt(), -z) * self.scale - 1.0;
@@ -140,6 +111,56 @@ impl InvpolRows {
     }
 }
 
+/// The rays of a perspective or pinhole view as an affine function of the output pixel, in
+/// the fisheye frame (library axes, any scale): ray = a + row b + col s; `None` for the other
+/// kinds.
+pub(super) fn linear_rays(view: &View) -> Option<(glam::DVec3, glam::DVec3, glam::DVec3)> {
+    // The view's ray in OpenCV axes before normalisation, as an affine function of
+    // (row, col): cv = a + row b + col s.
+    use glam::DVec3 as V;
+    let (a, b, s) = match view.kind {
+        ViewKind::PerspectiveSf { sf } => {
+            let (w, h) = (view.width as f64, view.height as f64);
+            (V::new(-w / 2.0, -h / 2.0, w / sf), V::Y, V::X)
+        }
+        ViewKind::Pinhole(k) => {
+            // y = (row - cy) / fy, x = (col - cx - skew y) / fx, z = 1.
+            let (fx, fy) = (k.fx, k.fy);
+            (
+                V::new((-k.cx + k.skew * k.cy / fy) / fx, -k.cy / fy, 1.0),
+                V::new(-k.skew / (fy * fx), 1.0 / fy, 0.0),
+                V::new(1.0 / fx, 0.0, 0.0),
+            )
+        }
+        _ => return None,
+    };
+    // OpenCV axes -> OCamCalib axes (x = cv y, y = cv x, z = -cv z), then the rotation.
+    let r = view.rotation.matrix();
+    let to_fisheye = |v: V| r * V::new(v.y, v.x, -v.z);
+    Some((to_fisheye(a), to_fisheye(b), to_fisheye(s)))
+}
+
+/// Output row `row` of a linear ray map: the rays' x, y, z (f64 at the row's start, stepped
+/// in f32 along the row).
+#[inline(always)]
+pub(super) fn row_rays(
+    (a, b, s): (glam::DVec3, glam::DVec3, glam::DVec3),
+    row: usize,
+    x: &mut [f32],
+    y: &mut [f32],
+    z: &mut [f32],
+) {
+    let p0 = a + row as f64 * b;
+    let (px, py, pz) = (p0.x as f32, p0.y as f32, p0.z as f32);
+    let (sx, sy, sz) = (s.x as f32, s.y as f32, s.z as f32);
+    for (j, ((x, y), z)) in x.iter_mut().zip(y.iter_mut()).zip(z.iter_mut()).enumerate() {
+        let j = j as f32;
+        *x = px + j * sx;
+        *y = py + j * sy;
+        *z = pz + j * sz;
+    }
+}
+
 /// atan(u) for |u| <= tan(pi/8): the GPU's Taylor series to u^21 by Horner in u^2.
 #[inline(always)]
 fn atan_small(u: f32) -> f32 {
@@ -159,7 +180,7 @@ fn atan_small(u: f32) -> f32 {
 
 /// atan2(y, x) for y >= 0 (the GPU's `atan2_accurate`), branch-free so that it vectorises.
 #[inline(always)]
-fn atan2_nonneg_y(y: f32, x: f32) -> f32 {
+pub(super) fn atan2_nonneg_y(y: f32, x: f32) -> f32 {
     let ax = x.abs();
     let hi = ax.max(y);
     let lo = ax.min(y);

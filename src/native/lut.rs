@@ -9,6 +9,7 @@ use crate::view::{Projection, View};
 
 use super::band::{Rows, BAND_ROWS};
 use super::invpol::InvpolRows;
+use super::lens_rows::LensRows;
 
 /// Cells of the exact projection's table of the sensor radius over the ray elevation
 /// theta in [-pi/2, pi/2]: 4096 cells of 7.7e-4 rad, where the linear guess is within about
@@ -88,6 +89,8 @@ pub(crate) struct Mapper<'a> {
     table: Option<(&'a OcamModel, ExactTable)>,
     /// The f32 row passes, for invpol perspective views.
     fast: Option<InvpolRows>,
+    /// The f32 row passes of kb4 and double-sphere perspective views.
+    lens_fast: Option<LensRows>,
 }
 
 impl<'a> Mapper<'a> {
@@ -103,8 +106,10 @@ impl<'a> Mapper<'a> {
         let fast = ocam
             .filter(|_| projection == Projection::Invpol)
             .and_then(|m| InvpolRows::new(m, view));
+        let lens_fast = LensRows::new(camera.camera(), view);
         Mapper {
             fast,
+            lens_fast,
             camera,
             view,
             projection,
@@ -134,6 +139,10 @@ impl Rows for Mapper<'_> {
     fn rows(&self, row0: usize, out: &mut [[f32; 2]]) {
         let w = self.view.width as usize;
         if let Some(fast) = &self.fast {
+            fast.rows(row0, w, out);
+            return;
+        }
+        if let Some(fast) = &self.lens_fast {
             fast.rows(row0, w, out);
             return;
         }

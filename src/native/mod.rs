@@ -15,6 +15,7 @@
 
 mod band;
 mod invpol;
+mod lens_rows;
 mod lut;
 mod rig;
 mod sample;
