@@ -10,8 +10,10 @@
 
 mod context;
 pub(crate) mod frame;
-mod kernels;
+pub(crate) mod kernels;
 pub(crate) use kernels::remap_tile_count;
+#[cfg(test)]
+mod models_tests;
 pub(crate) mod readback;
 pub(crate) mod sampler;
 pub(crate) mod shaders;
