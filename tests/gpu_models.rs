@@ -30,12 +30,6 @@ const RAY_TOL_RAD: f64 = 2e-6;
 /// ill-conditioned (kb4 next to a root of d', the sphere models next to their edge).
 const RAY_TOL_PX: f64 = 1e-4;
 
-/// The LUT: beyond `LUT_TOL_PX` only by what turning the view's ray by this angle (rad, a few
-/// f32 ulps of the angles the GPU computes the ray from) moves the f64 pixel: next to a
-/// singular point of the lens (kb4 or fov seeing the -z pole, which maps to a circle) the f32
-/// view ray alone moves the pixel by more than 1e-3 px. Such pixels are counted and reported.
-const VIEW_RAY_F32_RAD: f64 = 5e-7;
-
 fn gpu() -> Option<Engine> {
     match Engine::gpu() {
         Ok(e) => Some(e),
@@ -190,22 +184,6 @@ fn views() -> Result<Vec<(&'static str, View)>, omniwarp::Error> {
     ])
 }
 
-/// How far (px per rad) turning `ray` moves the f64 pixel (col, row), at most, over 8
-/// directions of a 1e-6 rad turn.
-fn lut_sensitivity(cam: &Camera, ray: DVec3, at: DVec2) -> f64 {
-    let ray = ray.normalize();
-    let a = ray.any_orthonormal_vector();
-    let b = ray.cross(a);
-    let d = 1e-6;
-    (0..8)
-        .filter_map(|k| {
-            let phi = f64::from(k) * std::f64::consts::PI / 4.0;
-            cam.world2cam(ray + (a * phi.cos() + b * phi.sin()) * d, Projection::Exact)
-        })
-        .map(|rc| DVec2::new(rc.y, rc.x).distance(at) / d)
-        .fold(0.0, f64::max)
-}
-
 /// Whether moving `ray` by `EDGE_TOL_RAD` in some direction changes the f64 validity.
 fn near_ray_edge(cam: &Camera, ray: DVec3) -> bool {
     let ray = ray.normalize();
@@ -233,7 +211,7 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
             let cpu = omniwarp::reference::lut_f64(&cam, &view, Projection::Exact)?;
             let (mut worst, mut at, mut compared, mut unseen, mut edge) =
                 (0.0f64, (0, 0), 0u64, 0u64, 0u64);
-            // Pixels beyond LUT_TOL_PX (all next to a singular point) and their worst error.
+            // Pixels beyond LUT_TOL_PX (none allowed) and their worst error.
             let (mut singular, mut worst_singular) = (0u64, 0.0f64);
             for y in 0..view.height {
                 for x in 0..view.width {
@@ -246,14 +224,9 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
                             compared += 1;
                             let err = DVec2::new(g[0].into(), g[1].into()).distance(c);
                             if err > LUT_TOL_PX {
-                                let ray =
-                                    view.ray(f64::from(y), f64::from(x)).ok_or("a ray view")?;
-                                let allowed =
-                                    LUT_TOL_PX + lut_sensitivity(&cam, ray, c) * VIEW_RAY_F32_RAD;
-                                assert!(
-                                    err <= allowed,
+                                eprintln!(
                                     "{name} / {vname}: pixel (x {x}, y {y}): GPU {g:?} vs f64 \
-                                     {c:?}: {err:e} px > {allowed:e}"
+                                     {c:?}: {err:e} px"
                                 );
                                 singular += 1;
                                 worst_singular = worst_singular.max(err);
@@ -277,13 +250,18 @@ fn every_model_lut_matches_f64_on_every_view() -> TestResult {
             println!(
                 "{name} / {vname}: worst |GPU - f64| {worst:.3e} px at (x {}, y {}), {compared} \
                  pixels compared, {unseen} unseen, {edge} validity mismatches within \
-                 {EDGE_TOL_RAD:e} rad of the edge; {singular} pixels next to a singular point \
-                 beyond {LUT_TOL_PX:e} px (worst {worst_singular:.3e} px)",
+                 {EDGE_TOL_RAD:e} rad of the edge; {singular} pixels beyond {LUT_TOL_PX:e} px \
+                 (worst {worst_singular:.3e} px)",
                 at.0, at.1
             );
             assert!(
                 compared > 10_000,
                 "{name} / {vname}: only {compared} pixels compared"
+            );
+            assert!(
+                singular == 0,
+                "{name} / {vname}: {singular} pixels beyond {LUT_TOL_PX:e} px (worst \
+                 {worst_singular:.3e} px)"
             );
         }
     }

@@ -9,16 +9,55 @@ struct ViewParams {
     row0: u32,              // first output row of this tile
     method: u32,            // 0 = invpol, 1 = exact
     newton_steps: u32,
-    _pad0: u32,
-    _pad1: u32,
+    lon_j0: i32,            // equirect: first quarter turn of lon_ref
+    lat_j0: i32,            // equirect: first quarter turn of lat_ref
     k: vec4<f32>,           // the kind's parameters (src/gpu/uniforms.rs, `view_kind`)
     k2: vec4<f32>,
+    // Equirect: (hi, lo) pairs of the t where the angle a0 + t da is (j0 + i) pi/2
+    // (src/gpu/uniforms.rs, `angle_refs`).
+    lon_ref: array<vec4<f32>, 3>,
+    lat_ref: array<vec4<f32>, 3>,
 }
 
 const VIEW_PERSPECTIVE: u32 = 0u;   // k = (fx, fy, cx, cy), k2.x = skew
 const VIEW_CYLINDRICAL: u32 = 1u;   // k = (fx, fy, cx, cy)
 const VIEW_EQUIRECT: u32 = 2u;      // k = (lon_min, dlon, lat_max, dlat)
 const VIEW_PANORAMIC: u32 = 3u;     // k = (rmin, rmax, height, 0)
+
+// (sin, cos) of r + j pi/2.
+fn quarter_turns(sc: vec2<f32>, j: i32) -> vec2<f32> {
+    switch j & 3 {
+        case 0 { return sc; }
+        case 1 { return vec2(sc.y, -sc.x); }
+        case 2 { return -sc; }
+        default { return vec2(-sc.y, sc.x); }
+    }
+}
+
+// (sin, cos) of a0 + t da, reduced about its nearest quarter turn j pi/2 as
+// ((t - hi) - lo) da, with (hi, lo) = pair i of the view's references (j = j0 + i): accurate
+// relative to the distance from the quarter turn, so a ray near the back pole keeps its
+// direction (a fisheye past 180° maps the pole to a circle).
+fn reduced_sincos(t: f32, a0: f32, da: f32, j0: i32, pair: vec2<f32>, i: i32) -> vec2<f32> {
+    let r = ((t - pair.x) - pair.y) * da;
+    return quarter_turns(sincos_accurate(r), j0 + i);
+}
+
+fn equirect_lon(t: f32) -> vec2<f32> {
+    let j = i32(round((view.k.x + t * view.k.y) / HALF_PI));
+    let i = clamp(j - view.lon_j0, 0, 5);
+    let v = view.lon_ref[i / 2];
+    let pair = select(v.xy, v.zw, (i & 1) == 1);
+    return reduced_sincos(t, view.k.x, view.k.y, view.lon_j0, pair, i);
+}
+
+fn equirect_lat(t: f32) -> vec2<f32> {
+    let j = i32(round((view.k.z - t * view.k.w) / HALF_PI));
+    let i = clamp(j - view.lat_j0, 0, 5);
+    let v = view.lat_ref[i / 2];
+    let pair = select(v.xy, v.zw, (i & 1) == 1);
+    return reduced_sincos(t, view.k.z, -view.k.w, view.lat_j0, pair, i);
+}
 
 // The ray of output pixel (col x, row y) in the virtual camera's OpenCV axes.
 fn view_ray_cv(x: u32, y: u32) -> vec3<f32> {
@@ -30,8 +69,8 @@ fn view_ray_cv(x: u32, y: u32) -> vec3<f32> {
             return vec3(sc.x, (row - view.k.w) / view.k.y, sc.y);
         }
         case VIEW_EQUIRECT {
-            let lon = sincos_accurate(view.k.x + (col + 0.5) * view.k.y);
-            let lat = sincos_accurate(view.k.z - (row + 0.5) * view.k.w);
+            let lon = equirect_lon(col + 0.5);
+            let lat = equirect_lat(row + 0.5);
             return vec3(lat.y * lon.x, -lat.x, lat.y * lon.y);
         }
         default {

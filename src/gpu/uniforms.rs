@@ -306,12 +306,53 @@ pub struct ViewParams {
     pub method: u32,
     /// Newton steps of the exact method.
     pub newton_steps: u32,
-    /// Padding.
-    pub _pad: [u32; 2],
+    /// Equirect: the first quarter turn j0 of [`lon_ref`](Self::lon_ref) (longitude).
+    pub lon_j0: i32,
+    /// Equirect: the same for [`lat_ref`](Self::lat_ref) (latitude).
+    pub lat_j0: i32,
     /// The kind's parameters (see [`view_kind`]).
     pub k: [f32; 4],
     /// More of the kind's parameters (perspective: skew).
     pub k2: [f32; 4],
+    /// Equirect: for the longitude a0 + t da (t = col + 0.5) and j = lon_j0 + i, the t where
+    /// the angle is j pi/2, as f32 pairs (hi, lo) ([`angle_refs`]), so the GPU reduces the
+    /// angle about the nearest quarter turn with small relative error.
+    pub lon_ref: [[f32; 4]; ANGLE_REF_VEC4S],
+    /// Equirect: the same for the latitude (t = row + 0.5).
+    pub lat_ref: [[f32; 4]; ANGLE_REF_VEC4S],
+}
+
+/// vec4s of quarter-turn references per equirect angle: 6 (hi, lo) pairs, enough for a span
+/// of 2 pi (5 quarter turns nearest to it) with one to spare.
+pub const ANGLE_REF_VEC4S: usize = 3;
+
+/// For the angle a0 + t da over t in [0, n]: the first quarter turn j0 (nearest to either end)
+/// and, for j = j0 + i, t_i = (j pi/2 - a0) / da as (hi, lo) f32 pairs (hi + lo = t_i to
+/// about 2^-48 relative): then a0 + t da - j pi/2 = ((t - hi) - lo) da, which f32 computes
+/// with small relative error near every quarter turn (where sin or cos of the angle is near 0
+/// and its absolute error matters).
+pub(crate) fn angle_refs(a0: f64, da: f64, n: f64) -> (i32, [[f32; 4]; ANGLE_REF_VEC4S]) {
+    let q = std::f64::consts::FRAC_PI_2;
+    let (lo_end, hi_end) = {
+        let b = a0 + n * da;
+        (a0.min(b), a0.max(b))
+    };
+    let j0 = (lo_end / q).round();
+    let mut out = [[0f32; 4]; ANGLE_REF_VEC4S];
+    if da != 0.0 && da.is_finite() && j0.is_finite() {
+        for i in 0..2 * ANGLE_REF_VEC4S {
+            let j = j0 + i as f64;
+            if j > (hi_end / q).round() + 1.0 {
+                break;
+            }
+            let t = (j * q - a0) / da;
+            let hi = t as f32;
+            let lo = (t - f64::from(hi)) as f32;
+            out[i / 2][2 * (i % 2)] = hi;
+            out[i / 2][2 * (i % 2) + 1] = lo;
+        }
+    }
+    (j0.clamp(-64.0, 64.0) as i32, out)
 }
 
 /// Newton steps of the GPU exact inverse from the invpol guess: invpol is within ~0.1 px, and
@@ -354,6 +395,16 @@ impl ViewParams {
                 [0.0; 2],
             ),
         };
+        let ((lon_j0, lon_ref), (lat_j0, lat_ref)) = match view.kind {
+            ViewKind::Equirect { .. } => (
+                angle_refs(k[0], k[1], f64::from(view.width)),
+                angle_refs(k[2], -k[3], f64::from(view.height)),
+            ),
+            _ => (
+                (0, [[0.0; 4]; ANGLE_REF_VEC4S]),
+                (0, [[0.0; 4]; ANGLE_REF_VEC4S]),
+            ),
+        };
         ViewParams {
             rotation: mat3(&view.rotation),
             kind,
@@ -365,9 +416,12 @@ impl ViewParams {
                 Projection::Exact => 1,
             },
             newton_steps: EXACT_NEWTON_STEPS,
-            _pad: [0; 2],
+            lon_j0,
+            lat_j0,
             k: k.map(|v| v as f32),
             k2: [k2[0] as f32, k2[1] as f32, 0.0, 0.0],
+            lon_ref,
+            lat_ref,
         }
     }
 }

@@ -137,9 +137,12 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 row0,
                 method,
                 newton_steps,
-                _pad,
+                lon_j0,
+                lat_j0,
                 k,
-                k2
+                k2,
+                lon_ref,
+                lat_ref
             }),
         ),
         (
