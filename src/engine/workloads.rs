@@ -18,7 +18,10 @@
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
 
-use crate::camera::{Camera, OcamCoeffs, OcamModel, Pinhole};
+use crate::camera::{
+    Camera, DoubleSphere, Eucm, Fov, Kb4, Lens, LensParams, Mei, ModelKind, OcamCoeffs, OcamModel,
+    Pinhole, Radtan, Ucm,
+};
 use crate::error::Result;
 use crate::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions};
 use crate::lie::SO3;
@@ -36,6 +39,115 @@ pub fn model(w: u32, h: u32) -> Result<OcamModel> {
         yc,
         ..m.into_coeffs()
     })
+}
+
+/// The half field of view (radians) the synthetic lenses of [`camera`] reach at the image
+/// circle: 92.5° (a 185° lens, as the bundled one), 60° for the pinhole radtan model.
+fn half_fov(kind: ModelKind) -> f64 {
+    match kind {
+        ModelKind::Radtan => 60f64.to_radians(),
+        _ => 92.5f64.to_radians(),
+    }
+}
+
+/// A lens of `kind` for a `w` x `h` frame, centred, whose image circle (the ray
+/// [`half_fov`] off axis) fills the frame's height: [`model`] for OCamCalib, and for the other
+/// models typical parameters of each (kb4 near-equidistant, ds and eucm basalt-like values,
+/// radtan barrel 8-coefficient) with the focal length set so. The calibrations of
+/// `omniwarp bench --model`.
+pub fn camera(kind: ModelKind, w: u32, h: u32) -> Result<Camera> {
+    let (cx, cy) = ((f64::from(w) - 1.0) / 2.0, (f64::from(h) - 1.0) / 2.0);
+    // The lens at unit focal length, then scaled so that the edge ray lands at h / 2.
+    fn edge_radius<L: Lens>(l: &L, theta: f64) -> Result<f64> {
+        let lim = l.check()?;
+        let p = l
+            .project(&lim, glam::DVec3::new(theta.sin(), 0.0, theta.cos()))
+            .ok_or_else(|| {
+                crate::Error::param("model", "the workload lens does not see its edge")
+            })?;
+        Ok(p.x - l.principal_point().x)
+    }
+    macro_rules! focal {
+        ($l:expr) => {{
+            let mut l = $l;
+            let f = (f64::from(h) / 2.0) / edge_radius(&l, half_fov(kind))?;
+            l.fx = f;
+            l.fy = f;
+            l
+        }};
+    }
+    let params = match kind {
+        ModelKind::Ocamcalib => return Ok(Camera::from(model(w, h)?)),
+        ModelKind::Kb4 => LensParams::Kb4(focal!(Kb4 {
+            width: w,
+            height: h,
+            fx: 1.0,
+            fy: 1.0,
+            cx,
+            cy,
+            k: [0.02, -0.004, 0.0008, -0.0001],
+        })),
+        ModelKind::Radtan => LensParams::Radtan(focal!(Radtan {
+            width: w,
+            height: h,
+            fx: 1.0,
+            fy: 1.0,
+            cx,
+            cy,
+            skew: 0.0,
+            dist: vec![-0.28, 0.07, 0.0002, -0.0003, -0.008, 0.0, 0.0, 0.0],
+        })),
+        ModelKind::Mei => LensParams::Mei(focal!(Mei {
+            width: w,
+            height: h,
+            fx: 1.0,
+            fy: 1.0,
+            cx,
+            cy,
+            skew: 0.0,
+            xi: 1.2,
+            dist: [-0.05, 0.01, 0.0, 0.0],
+        })),
+        ModelKind::Ucm => LensParams::Ucm(focal!(Ucm {
+            width: w,
+            height: h,
+            fx: 1.0,
+            fy: 1.0,
+            cx,
+            cy,
+            alpha: 0.6,
+        })),
+        ModelKind::Eucm => LensParams::Eucm(focal!(Eucm {
+            width: w,
+            height: h,
+            fx: 1.0,
+            fy: 1.0,
+            cx,
+            cy,
+            alpha: 0.6,
+            beta: 1.1,
+        })),
+        ModelKind::Ds => LensParams::Ds(focal!(DoubleSphere {
+            width: w,
+            height: h,
+            fx: 1.0,
+            fy: 1.0,
+            cx,
+            cy,
+            xi: -0.2,
+            alpha: 0.6,
+        })),
+        ModelKind::Fov => LensParams::Fov(focal!(Fov {
+            width: w,
+            height: h,
+            fx: 1.0,
+            fy: 1.0,
+            cx,
+            cy,
+            w: 0.9,
+        })),
+    };
+    Camera::new(params)
 }
 
 /// A deterministic noise image (xorshift bytes; incompressible, so nothing is faster than it
@@ -106,7 +218,12 @@ impl std::fmt::Debug for Workload<'_> {
 impl Workloads {
     /// The `w` x `h` workloads' data, with the LUT computed on `engine`.
     pub fn new(engine: &Engine, w: u32, h: u32) -> Result<Self> {
-        let model = Camera::from(model(w, h)?);
+        Self::with_model(engine, ModelKind::Ocamcalib, w, h)
+    }
+
+    /// The same workloads with a lens of `kind` ([`camera`]).
+    pub fn with_model(engine: &Engine, kind: ModelKind, w: u32, h: u32) -> Result<Self> {
+        let model = camera(kind, w, h)?;
         let view = view(w, h)?;
         let lut = engine.lut(&model, &view, Projection::Invpol)?;
         Ok(Workloads {
@@ -120,6 +237,7 @@ impl Workloads {
 
     /// The standard workloads on `engine`, in `omniwarp bench`'s order: unproject; lut invpol,
     /// exact; remap rgba8 / gray8, bilinear / bicubic; fused undistortion rgba8 bilinear.
+    /// A model without an inverse polynomial (not OCamCalib) has one LUT, named `exact`.
     pub fn list<'a>(&'a self, engine: &'a Engine) -> Vec<Workload<'a>> {
         let (model, view, lut) = (&self.model, &self.view, &self.lut);
         let remap = |variant, src: &'a ImageBuf, opts: SampleOptions| Workload {
@@ -133,7 +251,8 @@ impl Workloads {
             run: Box::new(move || engine.lut(model, view, projection).map(drop)),
         };
         let bilinear = SampleOptions::default();
-        vec![
+        let has_invpol = model.ocam().is_some();
+        let mut list = vec![
             Workload {
                 name: "unproject",
                 variant: "rays",
@@ -155,6 +274,54 @@ impl Workloads {
                         .map(drop)
                 }),
             },
-        ]
+        ];
+        if !has_invpol {
+            list.retain(|w| !(w.name == "lut" && w.variant == "invpol"));
+        }
+        list
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every model's workload lens sees its edge ray at the top of the frame, and its
+    /// workloads run (the LUT maps the view's centre to the principal point).
+    #[test]
+    fn every_model_has_a_workload_lens() -> Result<()> {
+        let (w, h) = (97, 61);
+        for kind in ModelKind::ALL {
+            let cam = camera(kind, w, h)?;
+            assert_eq!(cam.kind(), kind);
+            let theta = half_fov(kind);
+            // OCamCalib axes: the edge ray straight up (rows decrease) from the optical axis.
+            let up = glam::DVec3::new(-theta.sin(), 0.0, -theta.cos());
+            let px = cam
+                .world2cam(up, Projection::Exact)
+                .expect("the edge ray is seen");
+            let centre = cam.centre();
+            let r = centre.x - px.x;
+            // The bundled lens' image circle is not exactly the frame's height.
+            let tol = if kind == ModelKind::Ocamcalib {
+                0.05
+            } else {
+                1e-9
+            };
+            assert!(
+                (r / (f64::from(h) / 2.0) - 1.0).abs() < tol,
+                "{kind}: edge radius {r}"
+            );
+            let data = Workloads::with_model(&Engine::Native, kind, w, h)?;
+            let list = data.list(&Engine::Native);
+            assert_eq!(
+                list.iter().any(|l| l.variant == "invpol"),
+                kind == ModelKind::Ocamcalib
+            );
+            for l in &list {
+                (l.run)()?;
+            }
+        }
+        Ok(())
     }
 }

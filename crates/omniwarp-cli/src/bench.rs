@@ -37,6 +37,10 @@ pub struct BenchArgs {
     /// tools (bench/compare_opencv.py) can time the very same work.
     #[arg(long, value_name = "DIR")]
     write_workload: Option<PathBuf>,
+    /// The camera model of the workloads' lens (a synthetic 185° lens of that model filling
+    /// the frame's height; radtan 120°).
+    #[arg(long, value_parser = crate::warp::choice(&omniwarp::ModelKind::ALL, omniwarp::ModelKind::name), default_value = "ocamcalib")]
+    model: omniwarp::ModelKind,
 }
 
 struct Stat {
@@ -99,6 +103,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
     if !a.json {
         writeln!(out, "backend: {}", backend.name())?;
+        writeln!(out, "lens: {}", a.model)?;
         writeln!(
             out,
             "end to end per call (upload, compute, readback), median of {runs} after a warm-up"
@@ -114,13 +119,26 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     for size in sizes {
         let (w, h) = (size.width, size.height);
         // The standard workloads (omniwarp::workloads), shared with the criterion benches.
-        let data = Workloads::new(&backend, w, h)?;
+        let data = Workloads::with_model(&backend, a.model, w, h)?;
         if let Some(dir) = &a.write_workload {
             let d = dir.join(format!("{w}x{h}"));
             std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
             if let Some(m) = data.model.ocam() {
                 omniwarp::io::ocamcalib::write(m, d.join("calib_results.txt"))?;
             }
+            // Every model: its parameters by name (what bench/compare_kb4.py reads).
+            let params: serde_json::Map<String, serde_json::Value> = data
+                .model
+                .named_params()
+                .into_iter()
+                .map(|(k, v)| (k, json!(v)))
+                .collect();
+            let camera = json!({"model": data.model.kind().name(), "width": w, "height": h, "params": params});
+            std::fs::write(
+                d.join("camera.json"),
+                serde_json::to_string_pretty(&camera)?,
+            )
+            .with_context(|| format!("writing {}", d.join("camera.json").display()))?;
             omniwarp::io::image::write(&data.rgba, d.join("source_rgba.png"))?;
             omniwarp::io::image::write(&data.gray, d.join("source_gray.png"))?;
             omniwarp::io::npy::write_lut(&data.lut, d.join("lut.npy"))?;
@@ -157,6 +175,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     if a.json {
         let v = json!({
             "backend": backend.name(),
+            "model": a.model.name(),
             "adapter": backend.gpu_context().map(|c| c.adapter().to_string()),
             "runs": runs,
             "timing": "end to end per call: upload, compute, readback",

@@ -199,11 +199,13 @@ fn looks_yaml(line: &str) -> bool {
     }
 }
 
-/// OCamCalib's first data line: a coefficient count, then numbers.
+/// OCamCalib's first data line: a coefficient count, then numbers. Any line that starts
+/// like a number counts, so a damaged calib_results.txt gets OCamCalib's own error (naming
+/// the line and the token) rather than "unknown format".
 fn looks_ocam(line: &str) -> bool {
-    let mut toks = line.split_whitespace();
-    toks.next().is_some_and(|t| t.parse::<u64>().is_ok())
-        && toks.next().is_none_or(|t| t.parse::<f64>().is_ok())
+    line.split_whitespace().next().is_some_and(|t| {
+        t.starts_with(|c: char| c.is_ascii_digit() || matches!(c, '+' | '-' | '.'))
+    })
 }
 
 /// The longest error message (past it, the message is cut), so that an echoed piece of a
