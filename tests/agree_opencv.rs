@@ -42,7 +42,12 @@ fn f(v: &Value) -> f64 {
 
 /// The view `--k fx,fy,cx,cy --size WxH` gives (the CLI's spec, resolved by the library).
 fn k_view(camera: &Camera, case: &Value) -> View {
-    let k: Vec<f64> = case["knew"].as_array().expect("knew").iter().map(f).collect();
+    let k: Vec<f64> = case["knew"]
+        .as_array()
+        .expect("knew")
+        .iter()
+        .map(f)
+        .collect();
     let size = case["size"].as_array().expect("size");
     let spec = ViewSpec {
         view: ViewName::Perspective,
@@ -184,7 +189,10 @@ fn agree(file: &str) {
                 "{name} on {}: excluded pixels against the generator's count",
                 engine.name()
             );
-            assert!(a.compared * 2 > inside, "{name}: most inside pixels compared");
+            assert!(
+                a.compared * 2 > inside,
+                "{name}: most inside pixels compared"
+            );
         }
         // The same camera projects OpenCV's projectPoints points.
         let pts = case["points"].as_array().expect("points");
