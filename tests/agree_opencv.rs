@@ -228,3 +228,41 @@ fn kb4_and_radtan_luts_equal_opencv_maps() {
 fn mei_luts_equal_opencv_omnidir_maps() {
     agree("omnidir.json");
 }
+
+/// The comparison can fail: the kb4 lens read from the same file with its principal point
+/// moved by a thousandth of a pixel misses OpenCV's map by more than [`REFERENCE_PX`].
+#[test]
+fn a_principal_point_off_by_a_thousandth_of_a_pixel_disagrees() {
+    let doc = load("opencv.json");
+    let case = doc["cases"]
+        .as_array()
+        .expect("cases")
+        .iter()
+        .find(|c| c["model"] == "kb4")
+        .expect("a kb4 case");
+    let calib = format!("{}/{}", dir(), case["calib"].as_str().expect("calib"));
+    let camera = omniwarp::io::read_camera(&calib).expect("the fixture reads");
+    let view = k_view(&camera, case);
+    let cv = omniwarp::io::npy::read_lut(format!("{}/{}", dir(), case["map"].as_str().unwrap()))
+        .expect("the map reads");
+    let omniwarp::LensParams::Kb4(mut lens) = camera.params() else {
+        panic!("not kb4");
+    };
+    lens.cx += 1e-3;
+    let moved = Camera::new(omniwarp::LensParams::Kb4(lens)).expect("still valid");
+    let lut = Engine::Reference
+        .lut(&moved, &view, Projection::Exact)
+        .expect("the LUT");
+    let worst = (0..cv.height)
+        .flat_map(|y| (0..cv.width).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let ([u, v], [cu, cv_]) = (lut.at(x, y), cv.at(x, y));
+            f64::from(u - cu).hypot(f64::from(v - cv_))
+        })
+        .fold(0.0f64, f64::max);
+    println!("cx + 1e-3 px: worst {worst:.3e} px against OpenCV's map");
+    assert!(
+        worst > REFERENCE_PX,
+        "a moved lens still agrees ({worst:e} px)"
+    );
+}
