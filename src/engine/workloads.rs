@@ -302,11 +302,13 @@ mod tests {
                 .expect("the edge ray is seen");
             let centre = cam.centre();
             let r = centre.x - px.x;
-            // The bundled lens' image circle is not exactly the frame's height.
-            let tol = if kind == ModelKind::Ocamcalib {
-                0.05
-            } else {
-                1e-9
+            // The bundled lens' image circle is not exactly the frame's height; radtan's
+            // tangential terms make it slightly taller than wide (the focal length is set
+            // along the width).
+            let tol = match kind {
+                ModelKind::Ocamcalib => 0.05,
+                ModelKind::Radtan => 2e-3,
+                _ => 1e-9,
             };
             assert!(
                 (r / (f64::from(h) / 2.0) - 1.0).abs() < tol,
