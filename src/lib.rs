@@ -1,7 +1,7 @@
 //! # omniwarp
 //!
-//! Undistortion of fisheye and omnidirectional images (the Scaramuzza / OCamCalib model) on the
-//! GPU through WebGPU (wgpu + WGSL, the default `gpu` feature), a native SIMD CPU engine, an f64
+//! Undistortion of fisheye and omnidirectional images (OCamCalib, Kannala-Brandt, OpenCV
+//! radial-tangential, Mei, UCM, EUCM, double sphere and FOV: [`Camera`]) on the GPU through WebGPU (wgpu + WGSL, the default `gpu` feature), a native SIMD CPU engine, an f64
 //! twin of every kernel as test oracle ([`Engine`] runs all three), and camera extrinsics as Lie groups (SO3, SE3, Sim3).
 //!
 //! ```

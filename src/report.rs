@@ -3,9 +3,12 @@
 //!
 //! ```no_run
 //! use omniwarp::report::CalibrationReport;
-//! let model = omniwarp::io::ocamcalib::read("calib_results.txt")?;
+//! let model = omniwarp::io::read_camera("calib_results.txt")?; // any supported format
 //! let report = CalibrationReport::new(model);
-//! println!("invpol round trip: max {:.3e} px", report.invpol.max_px);
+//! println!("exact round trip: max {:.3e} px", report.exact.max_px);
+//! if let Some(invpol) = &report.invpol {
+//!     println!("invpol round trip: max {:.3e} px", invpol.max_px); // OCamCalib only
+//! }
 //! println!("{}", report.to_json("calib_results.txt"));
 //! # Ok::<(), omniwarp::Error>(())
 //! ```

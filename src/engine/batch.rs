@@ -5,8 +5,8 @@
 //! ```no_run
 //! use omniwarp::batch::{self, BatchJob, BatchOptions, Event};
 //! use omniwarp::{Engine, Projection, SampleOptions, Undistorter, View};
-//! let model = omniwarp::io::ocamcalib::read("calib_results.txt")?;
-//! let view = View::perspective_sf(4.0, model.width, model.height)?;
+//! let model = omniwarp::io::read_camera("calib_results.txt")?; // any supported format
+//! let view = View::perspective_sf(4.0, model.width(), model.height())?;
 //! let plan = Undistorter::new(Engine::auto(), model, view, Projection::Invpol, SampleOptions::default())?;
 //! let jobs = vec![BatchJob::new("in/a.jpg", "out/a.png"), BatchJob::new("in/b.jpg", "out/b.png")];
 //! let failures = batch::run(&plan, &jobs, &BatchOptions::default(), |p| {

@@ -13,7 +13,7 @@
 //!
 //! ```
 //! use omniwarp::{Engine, Projection, View};
-//! let model = omniwarp::assets::sample_model().scaled(0.05, 80, 80)?;
+//! let model = omniwarp::assets::sample_camera().scaled(0.05, 80, 80)?;
 //! let view = View::perspective_sf(4.0, 32, 24)?;
 //! let lut = Engine::Native.lut(&model, &view, Projection::Exact)?;
 //! assert_eq!((lut.width, lut.height), (32, 24));

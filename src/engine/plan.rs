@@ -46,7 +46,7 @@ impl Strategy {
 ///
 /// ```
 /// use omniwarp::{Engine, ImageBuf, PixelFormat, Projection, SampleOptions, Undistorter, View};
-/// let model = omniwarp::assets::sample_model().scaled(0.05, 80, 80)?;
+/// let model = omniwarp::assets::sample_camera().scaled(0.05, 80, 80)?;
 /// let view = View::perspective_sf(4.0, 32, 24)?;
 /// let plan = Undistorter::new(
 ///     Engine::Native,

@@ -19,7 +19,7 @@
 //! ```
 //! use omniwarp::realtime::{Extrinsics, FrameLoop, FrameLoopConfig};
 //! use omniwarp::{Engine, ImageBuf, PixelFormat, View, SO3};
-//! let model = omniwarp::assets::sample_model().scaled(0.1, 160, 160)?; // 160 x 160 frames
+//! let model = omniwarp::assets::sample_camera().scaled(0.1, 160, 160)?; // 160 x 160 frames
 //! let view = View::perspective_sf(4.0, 64, 48)?;
 //! let config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
 //! let mut frames = FrameLoop::new(&Engine::Native, &config)?;

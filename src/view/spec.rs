@@ -113,7 +113,7 @@ pub struct NamedView {
 ///
 /// ```
 /// use omniwarp::view::{ViewName, ViewSpec};
-/// let model = omniwarp::assets::sample_model();
+/// let model = omniwarp::assets::sample_camera();
 /// // From JSON, or from a query string (`serde_urlencoded`, axum's `Query`): the same type.
 /// let spec: ViewSpec = serde_json::from_str(r#"{"view": "cylindrical", "hfov": 150, "yaw": 20}"#)?;
 /// let query: ViewSpec = serde_urlencoded::from_str("view=cylindrical&hfov=150&yaw=20")?;
@@ -121,7 +121,7 @@ pub struct NamedView {
 /// let views = spec.resolve(&model)?;
 /// assert_eq!(views.len(), 1);
 /// assert_eq!(views[0].view.name(), ViewName::Cylindrical);
-/// assert_eq!((views[0].view.width, views[0].view.height), (model.width, model.height));
+/// assert_eq!((views[0].view.width, views[0].view.height), (model.width(), model.height()));
 ///
 /// let cube = ViewSpec { faces: Some(vec!["cube".into()]), ..Default::default() };
 /// assert_eq!(cube.resolve(&model)?.len(), 6);
@@ -692,7 +692,7 @@ fn view_object(
 /// `name`. Keys are sorted; the format is extended, never changed.
 ///
 /// ```
-/// let model = omniwarp::assets::sample_model();
+/// let model = omniwarp::assets::sample_camera();
 /// let views = omniwarp::view::ViewSpec::default().resolve(&model)?;
 /// let text = omniwarp::view::view_json(&views, omniwarp::Projection::Invpol)?;
 /// let v: serde_json::Value = serde_json::from_str(&text)?;
