@@ -17,6 +17,11 @@
 //! }
 //! # Ok::<(), omniwarp::Error>(())
 //! ```
+//!
+//! [`time`] is `omniwarp bench`'s measurement: one warm-up call, then the median, minimum and
+//! maximum of `runs` calls, end to end, and on a GPU the compute passes alone.
+
+use std::time::Instant;
 
 use crate::camera::{Camera, OcamCoeffs, OcamModel, Pinhole};
 use crate::error::Result;
@@ -70,6 +75,60 @@ pub fn bicubic() -> SampleOptions {
         border: Border::Constant,
         ..Default::default()
     }
+}
+
+/// One view of `omniwarp demo`: the file name (without `.png`), what the demo prints, the view
+/// and the projection it is computed with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DemoView {
+    /// The output's file name, without the extension.
+    pub file: &'static str,
+    /// What the demo prints for it.
+    pub label: &'static str,
+    /// The view.
+    pub view: View,
+    /// How its rays become fisheye pixels.
+    pub projection: Projection,
+}
+
+/// The views of `omniwarp demo` for a `w` x `h` calibration: the toolbox's own undistortion
+/// (sf = 4 perspective, invpol), a rotated virtual pinhole, a cylinder and the full sphere.
+pub fn demo_views(w: u32, h: u32) -> Result<Vec<DemoView>> {
+    let pinhole = Pinhole::from_hfov(w, h * 3 / 4, 100f64.to_radians())?;
+    let rotation = crate::view::rotation_from_ypr(45f64.to_radians(), 20f64.to_radians(), 0.0);
+    let (deg200, deg100) = (200f64.to_radians(), 100f64.to_radians());
+    let view = |file, label, view, projection| DemoView {
+        file,
+        label,
+        view,
+        projection,
+    };
+    Ok(vec![
+        view(
+            "perspective_sf4",
+            "perspective, sf = 4 (OCamCalib)",
+            View::perspective_sf(4.0, w, h)?,
+            Projection::Invpol,
+        ),
+        view(
+            "perspective_rotated",
+            "perspective 100°, yaw 45°, pitch 20° down",
+            View::pinhole(pinhole, w, h * 3 / 4)?.rotated(rotation),
+            Projection::Exact,
+        ),
+        view(
+            "cylindrical",
+            "cylindrical 200° x 100°",
+            View::cylindrical(deg200, Some(deg100), w, w / 2)?,
+            Projection::Exact,
+        ),
+        view(
+            "equirect",
+            "equirectangular, full sphere",
+            View::full_sphere(w, w / 2)?,
+            Projection::Exact,
+        ),
+    ])
 }
 
 /// The data of one size's workloads on one engine.
@@ -156,5 +215,140 @@ impl Workloads {
                 }),
             },
         ]
+    }
+}
+
+/// The timing of one workload ([`time`]): milliseconds per call, end to end (upload, compute,
+/// readback).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// The median of the timed calls.
+    pub median_ms: f64,
+    /// The fastest timed call.
+    pub min_ms: f64,
+    /// The slowest timed call.
+    pub max_ms: f64,
+    /// On a GPU engine, the median GPU time of the compute passes alone (see
+    /// [`gpu_timing_source`]); `None` on the CPU engines.
+    pub gpu_median_ms: Option<f64>,
+}
+
+fn median(t: &mut [f64]) -> f64 {
+    t.sort_by(f64::total_cmp);
+    t[t.len() / 2]
+}
+
+/// Times `f`: one warm-up call (pipeline compilation, buffer pool), then `runs` timed calls
+/// (at least one), end to end, and on a GPU engine also the compute passes alone (timestamp
+/// queries where the adapter has them, else submit-to-done). The first error of `f` is
+/// returned.
+pub fn time(engine: &Engine, runs: usize, f: impl Fn() -> Result<()>) -> Result<Timing> {
+    #[cfg(feature = "gpu")]
+    let gpu = engine.gpu_context();
+    #[cfg(not(feature = "gpu"))]
+    let _ = engine;
+    f()?;
+    let runs = runs.max(1);
+    let mut t = Vec::with_capacity(runs);
+    let mut g: Vec<f64> = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        #[cfg(feature = "gpu")]
+        if let Some(ctx) = gpu {
+            ctx.start_gpu_timing();
+        }
+        let s = Instant::now();
+        f()?;
+        t.push(s.elapsed().as_secs_f64() * 1e3);
+        #[cfg(feature = "gpu")]
+        if let Some(time) = gpu.map(|ctx| ctx.take_gpu_time()).transpose()?.flatten() {
+            g.push(time.total.as_secs_f64() * 1e3);
+        }
+    }
+    let gpu_median_ms = (!g.is_empty()).then(|| median(&mut g));
+    let median_ms = median(&mut t);
+    Ok(Timing {
+        median_ms,
+        min_ms: t[0],
+        max_ms: t[t.len() - 1],
+        gpu_median_ms,
+    })
+}
+
+/// How [`Timing::gpu_median_ms`] is measured on `engine`; `None` on the CPU engines.
+pub fn gpu_timing_source(engine: &Engine) -> Option<&'static str> {
+    #[cfg(feature = "gpu")]
+    if let Some(ctx) = engine.gpu_context() {
+        return Some(if ctx.has_timestamp_queries() {
+            "timestamp queries around each compute pass"
+        } else {
+            "submit-to-done of each compute submission (no timestamp queries)"
+        });
+    }
+    #[cfg(not(feature = "gpu"))]
+    let _ = engine;
+    None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::Cell;
+
+    #[test]
+    fn time_warms_up_once_then_times_each_run() -> Result<()> {
+        for (runs, calls) in [(0, 2), (1, 2), (5, 6)] {
+            let n = Cell::new(0);
+            let t = time(&Engine::Native, runs, || {
+                n.set(n.get() + 1);
+                std::thread::sleep(std::time::Duration::from_micros(200 * n.get()));
+                Ok(())
+            })?;
+            assert_eq!(n.get(), calls, "runs {runs}");
+            assert!(t.min_ms <= t.median_ms && t.median_ms <= t.max_ms, "{t:?}");
+            assert!(t.min_ms >= 0.2, "{t:?}");
+            assert_eq!(t.gpu_median_ms, None);
+        }
+        assert_eq!(gpu_timing_source(&Engine::Native), None);
+        Ok(())
+    }
+
+    #[test]
+    fn demo_views_are_the_four_documented_ones() -> Result<()> {
+        let v = demo_views(1600, 1600)?;
+        let files: Vec<_> = v.iter().map(|d| d.file).collect();
+        assert_eq!(
+            files,
+            [
+                "perspective_sf4",
+                "perspective_rotated",
+                "cylindrical",
+                "equirect"
+            ]
+        );
+        assert_eq!(v[0].view, View::perspective_sf(4.0, 1600, 1600)?);
+        assert_eq!(v[0].projection, Projection::Invpol);
+        let sizes: Vec<_> = v.iter().map(|d| (d.view.width, d.view.height)).collect();
+        assert_eq!(
+            sizes,
+            [(1600, 1600), (1600, 1200), (1600, 800), (1600, 800)]
+        );
+        assert!(v[1..].iter().all(|d| d.projection == Projection::Exact));
+        assert_ne!(v[1].view.rotation, SO3::identity());
+        Ok(())
+    }
+
+    #[test]
+    fn time_returns_the_first_error() {
+        let n = Cell::new(0);
+        let e = time(&Engine::Native, 3, || {
+            n.set(n.get() + 1);
+            if n.get() == 2 {
+                Err(crate::Error::param("x", "second call"))
+            } else {
+                Ok(())
+            }
+        });
+        assert!(e.is_err_and(|e| e.to_string().contains("second call")));
+        assert_eq!(n.get(), 2);
     }
 }

@@ -7,6 +7,7 @@ mod jpeg;
 pub mod npy;
 pub mod ocamcalib;
 pub mod outputs;
+pub mod points_csv;
 pub mod pose_csv;
 pub mod rawvideo;
 pub mod rig_toml;

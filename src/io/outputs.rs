@@ -9,7 +9,10 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::camera::Camera;
 use crate::error::{Error, Result};
+use crate::image::RemapLut;
+use crate::view::{NamedView, Projection, View};
 
 /// What identifies a file: (device, inode) where it exists, else its canonical path.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -49,19 +52,24 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
 
 /// Refuses a set of outputs that would overwrite one of `inputs` or each other. Each entry is a
 /// path and what it is (`"output"`, `"--mask-out"`, `"calibration"`...), named in the error.
-pub fn check_outputs(outputs: &[(&Path, &str)], inputs: &[(&Path, &str)]) -> Result<()> {
-    let ids: Vec<Option<Identity>> = outputs.iter().map(|(p, _)| identity(p)).collect();
+pub fn check_outputs<P: AsRef<Path>>(
+    outputs: &[(P, &str)],
+    inputs: &[(&Path, &str)],
+) -> Result<()> {
+    let ids: Vec<Option<Identity>> = outputs.iter().map(|(p, _)| identity(p.as_ref())).collect();
     for (k, ((path, role), id)) in outputs.iter().zip(&ids).enumerate() {
+        let path = path.as_ref();
         for (input, what) in inputs {
             let same = match (id, identity(input)) {
                 (Some(x), Some(y)) => *x == y,
-                _ => path == input,
+                _ => path == *input,
             };
             if same {
                 return Err(clash(path, role, input, what));
             }
         }
         for ((other, other_role), other_id) in outputs[..k].iter().zip(&ids) {
+            let other = other.as_ref();
             let same = match (id, other_id) {
                 (Some(x), Some(y)) => x == y,
                 _ => path == other,
@@ -183,6 +191,103 @@ pub fn suffixed(path: &Path, name: Option<&str>) -> PathBuf {
     }
 }
 
+/// The default output of `undistort INPUT` without `-o`: `NAME.undistorted.EXT` next to it.
+///
+/// ```
+/// use std::path::Path;
+/// use omniwarp::io::outputs::undistorted_name;
+/// let out = undistorted_name(Path::new("in/cam0.jpg"), "png");
+/// assert_eq!(out, Path::new("in/cam0.undistorted.png"));
+/// ```
+pub fn undistorted_name(input: &Path, extension: &str) -> PathBuf {
+    let stem = input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    input.with_file_name(format!("{stem}.undistorted.{extension}"))
+}
+
+/// The side outputs of a view command: `--mask-out` (which output pixels have a source: a
+/// PNG per view, 255 = has one) and `--view-json` (every view's parameters in one file).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct SideOutputs {
+    /// Where the mask goes (suffixed by each view's name).
+    pub mask: Option<PathBuf>,
+    /// Where the view description goes.
+    pub view_json: Option<PathBuf>,
+}
+
+impl SideOutputs {
+    /// Whether any side output was asked for.
+    pub fn any(&self) -> bool {
+        self.mask.is_some() || self.view_json.is_some()
+    }
+
+    /// The paths written for views named `names`, each with its flag (for [`check_outputs`]).
+    pub fn paths(&self, names: &[Option<String>]) -> Vec<(PathBuf, &'static str)> {
+        let mut out = vec![];
+        if let Some(path) = &self.mask {
+            for name in names {
+                out.push((suffixed(path, name.as_deref()), "--mask-out"));
+            }
+        }
+        if let Some(path) = &self.view_json {
+            out.push((path.clone(), "--view-json"));
+        }
+        out
+    }
+
+    /// Every output of a command that writes `main` (suffixed by each of `names`, with its
+    /// `role`), then the side outputs.
+    pub fn with_main(
+        &self,
+        main: &Path,
+        role: &'static str,
+        names: &[Option<String>],
+    ) -> Vec<(PathBuf, &'static str)> {
+        let mut out: Vec<_> = names
+            .iter()
+            .map(|n| (suffixed(main, n.as_deref()), role))
+            .collect();
+        out.extend(self.paths(names));
+        out
+    }
+
+    /// Stages the side outputs of `views` (each with its name and LUT on `model`) in
+    /// `staged`, names suffixed: written when the command commits.
+    pub fn stage(
+        &self,
+        model: &Camera,
+        views: &[(Option<String>, View, &RemapLut)],
+        projection: Projection,
+        staged: &mut Staged,
+    ) -> Result<()> {
+        if let Some(path) = &self.mask {
+            for (name, _, lut) in views {
+                let out = suffixed(path, name.as_deref());
+                let bytes = crate::io::image::encode_for_path(
+                    &lut.mask(model.width(), model.height())?,
+                    &out,
+                    crate::io::image::FileLayout::AsIs,
+                )?;
+                staged.add(&out, &bytes)?;
+            }
+        }
+        if let Some(path) = &self.view_json {
+            let named: Vec<NamedView> = views
+                .iter()
+                .map(|(name, view, _)| NamedView {
+                    name: name.clone(),
+                    view: *view,
+                })
+                .collect();
+            let text = crate::view::view_json(&named, projection)?;
+            staged.add(path, text.as_bytes())?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -219,6 +324,62 @@ mod tests {
         s.add(dir.join("b.txt"), b"b").unwrap();
         s.commit().unwrap();
         assert_eq!(std::fs::read(dir.join("b.txt")).unwrap(), b"b");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn side_outputs_plan_and_stage_every_view() {
+        let dir = std::env::temp_dir().join(format!("omniwarp-side-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let side = SideOutputs {
+            mask: Some(dir.join("m.png")),
+            view_json: Some(dir.join("v.json")),
+        };
+        assert!(side.any() && !SideOutputs::default().any());
+        let names = [Some("front".to_string()), Some("left".to_string())];
+        let planned = side.with_main(&dir.join("o.png"), "output", &names);
+        let files: Vec<_> = planned
+            .iter()
+            .map(|(p, r)| (p.file_name().unwrap().to_str().unwrap(), *r))
+            .collect();
+        assert_eq!(
+            files,
+            [
+                ("o_front.png", "output"),
+                ("o_left.png", "output"),
+                ("m_front.png", "--mask-out"),
+                ("m_left.png", "--mask-out"),
+                ("v.json", "--view-json")
+            ]
+        );
+        let model = Camera::from(crate::assets::sample_model().scaled(0.05, 80, 80).unwrap());
+        let view = View::perspective_sf(4.0, 16, 12).unwrap();
+        let lut = crate::Engine::Native
+            .lut(&model, &view, Projection::Exact)
+            .unwrap();
+        let views: Vec<_> = names.iter().map(|n| (n.clone(), view, &lut)).collect();
+        let mut staged = Staged::new();
+        side.stage(&model, &views, Projection::Exact, &mut staged)
+            .unwrap();
+        staged.commit().unwrap();
+        let mask = crate::io::image::read(dir.join("m_left.png")).unwrap();
+        assert_eq!(mask, lut.mask(80, 80).unwrap());
+        let text = std::fs::read_to_string(dir.join("v.json")).unwrap();
+        let named: Vec<_> = names
+            .iter()
+            .map(|n| NamedView {
+                name: n.clone(),
+                view,
+            })
+            .collect();
+        assert_eq!(
+            text,
+            crate::view::view_json(&named, Projection::Exact).unwrap()
+        );
+        assert_eq!(
+            undistorted_name(Path::new("a/b.c.tif"), "jpg"),
+            Path::new("a/b.c.undistorted.jpg")
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -445,6 +445,18 @@ impl RigRender {
     pub fn covered(&self, x: u32, y: u32) -> bool {
         self.weight_sum[(y * self.image.width + x) as usize] > 0.0
     }
+
+    /// The coverage mask (`omniwarp rig --mask-out`): a Gray8 image of the output's size, 255
+    /// where at least one camera sees the pixel, else 0.
+    pub fn mask(&self) -> Result<ImageBuf> {
+        let data = self
+            .weight_sum
+            .iter()
+            .map(|&s| if s > 0.0 { 255 } else { 0 })
+            .collect();
+        let (w, h) = (self.image.width, self.image.height);
+        ImageBuf::from_bytes(w, h, crate::image::PixelFormat::Gray8, data)
+    }
 }
 
 /// Blends the cameras' images warped onto the surface (`warped[i]` sampled through `maps[i]`)
@@ -516,5 +528,28 @@ pub(crate) fn map_row(
             Some((px, w)) => ([px.x as f32, px.y as f32], w as f32),
             None => ([NO_SOURCE; 2], 0.0),
         };
+    }
+}
+
+#[cfg(test)]
+mod render_tests {
+    use super::*;
+
+    #[test]
+    fn the_mask_is_the_coverage() -> Result<()> {
+        let r = RigRender {
+            image: ImageBuf::new(3, 2, crate::image::PixelFormat::Rgb8)?,
+            weight_sum: vec![0.0, 0.5, 0.0, 1e-9, 0.0, 2.0],
+        };
+        let m = r.mask()?;
+        assert_eq!(
+            (m.width, m.height, m.format),
+            (3, 2, crate::image::PixelFormat::Gray8)
+        );
+        assert_eq!(m.data, [0, 255, 0, 255, 0, 255]);
+        for (i, &v) in m.data.iter().enumerate() {
+            assert_eq!(r.covered(i as u32 % 3, i as u32 / 3), v == 255);
+        }
+        Ok(())
     }
 }

@@ -5,11 +5,10 @@
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
-use omniwarp::workloads::Workloads;
+use omniwarp::workloads::{gpu_timing_source, time, Timing, Workloads};
 use serde_json::json;
 
 use crate::warp::{parse_size, Size};
@@ -39,50 +38,6 @@ pub struct BenchArgs {
     write_workload: Option<PathBuf>,
 }
 
-struct Stat {
-    median: f64,
-    min: f64,
-    max: f64,
-    /// Median GPU time of the compute passes (ms), on a GPU backend.
-    gpu: Option<f64>,
-}
-
-fn median(t: &mut [f64]) -> f64 {
-    t.sort_by(f64::total_cmp);
-    t[t.len() / 2]
-}
-
-/// Times `f` `runs` times after a warm-up: end to end, and on a GPU the compute passes alone
-/// (timestamp queries, or submit-to-done where the adapter has none).
-fn time(
-    runs: usize,
-    gpu: Option<&omniwarp::gpu::GpuContext>,
-    f: impl Fn() -> omniwarp::Result<()>,
-) -> anyhow::Result<Stat> {
-    f()?;
-    let mut t = Vec::with_capacity(runs);
-    let mut g = Vec::with_capacity(runs);
-    for _ in 0..runs {
-        if let Some(ctx) = gpu {
-            ctx.start_gpu_timing();
-        }
-        let s = Instant::now();
-        f()?;
-        t.push(s.elapsed().as_secs_f64() * 1e3);
-        if let Some(time) = gpu.map(|ctx| ctx.take_gpu_time()).transpose()?.flatten() {
-            g.push(time.total.as_secs_f64() * 1e3);
-        }
-    }
-    let gpu = (!g.is_empty()).then(|| median(&mut g));
-    let median = median(&mut t);
-    Ok(Stat {
-        median,
-        min: t[0],
-        max: t[t.len() - 1],
-        gpu,
-    })
-}
-
 pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     let mut sizes: Vec<Size> = a
         .sizes
@@ -94,7 +49,6 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let runs = a.runs.unwrap_or(if a.quick { 3 } else { 7 }).max(1);
     let backend = open_backend(a.backend)?;
-    let gpu = backend.gpu_context();
     let mut results = vec![];
     let mut out = std::io::stdout().lock();
     if !a.json {
@@ -103,12 +57,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             out,
             "end to end per call (upload, compute, readback), median of {runs} after a warm-up"
         )?;
-        if let Some(ctx) = gpu {
-            writeln!(
-                out,
-                "gpu: the compute passes alone ({})",
-                gpu_time_source(ctx)
-            )?;
+        if let Some(source) = gpu_timing_source(&backend) {
+            writeln!(out, "gpu: the compute passes alone ({source})")?;
         }
     }
     for size in sizes {
@@ -125,32 +75,34 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             omniwarp::io::image::write(&data.gray, d.join("source_gray.png"))?;
             omniwarp::io::npy::write_lut(&data.lut, d.join("lut.npy"))?;
         }
-        let workloads: Vec<(&str, &str, Stat)> = data
+        let workloads: Vec<(&str, &str, Timing)> = data
             .list(&backend)
             .into_iter()
-            .map(|w| Ok((w.name, w.variant, time(runs, gpu, &w.run)?)))
+            .map(|w| Ok((w.name, w.variant, time(&backend, runs, &w.run)?)))
             .collect::<anyhow::Result<_>>()?;
         if !a.json {
             writeln!(out, "{w}x{h}:")?;
         }
         for (name, variant, s) in workloads {
-            let mpix = (w as f64 * h as f64) / s.median / 1e3;
+            let mpix = (w as f64 * h as f64) / s.median_ms / 1e3;
             if !a.json {
-                let gpu = s.gpu.map_or(String::new(), |g| format!("  gpu {g:.1} ms"));
+                let gpu = s
+                    .gpu_median_ms
+                    .map_or(String::new(), |g| format!("  gpu {g:.1} ms"));
                 writeln!(
                     out,
                     "  {:34} {:8.1} ms  (min {:.1}, max {:.1})  {:7.1} Mpixel/s{gpu}",
                     format!("{name} {variant}"),
-                    s.median,
-                    s.min,
-                    s.max,
+                    s.median_ms,
+                    s.min_ms,
+                    s.max_ms,
                     mpix
                 )?;
             }
             results.push(json!({
                 "workload": name, "variant": variant, "width": w, "height": h,
-                "median_ms": s.median, "min_ms": s.min, "max_ms": s.max, "mpix_per_s": mpix,
-                "gpu_median_ms": s.gpu,
+                "median_ms": s.median_ms, "min_ms": s.min_ms, "max_ms": s.max_ms,
+                "mpix_per_s": mpix, "gpu_median_ms": s.gpu_median_ms,
             }));
         }
     }
@@ -160,20 +112,11 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             "adapter": backend.gpu_context().map(|c| c.adapter().to_string()),
             "runs": runs,
             "timing": "end to end per call: upload, compute, readback",
-            "gpu_timing": gpu.map(gpu_time_source),
+            "gpu_timing": gpu_timing_source(&backend),
             "results": results,
         });
         serde_json::to_writer_pretty(&mut out, &v)?;
         writeln!(out)?;
     }
     Ok(())
-}
-
-/// How `gpu_median_ms` is measured on `ctx`.
-fn gpu_time_source(ctx: &omniwarp::gpu::GpuContext) -> &'static str {
-    if ctx.has_timestamp_queries() {
-        "timestamp queries around each compute pass"
-    } else {
-        "submit-to-done of each compute submission (no timestamp queries)"
-    }
 }

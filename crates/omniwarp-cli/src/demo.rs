@@ -80,41 +80,14 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
     img.save(&rays_png)
         .with_context(|| format!("writing {}", rays_png.display()))?;
 
-    // The views: the toolbox's own undistortion (sf = 4 perspective, bilinear, constant 0
-    // border), a rotated virtual pinhole, a cylinder and the full sphere.
-    let (w, h) = (model.width(), model.height());
-    let pinhole = omniwarp::Pinhole::from_hfov(w, h * 3 / 4, 100f64.to_radians())?;
-    let views = [
-        (
-            "perspective_sf4",
-            "perspective, sf = 4 (OCamCalib)",
-            omniwarp::View::perspective_sf(4.0, w, h)?,
-            omniwarp::Projection::Invpol,
-        ),
-        (
-            "perspective_rotated",
-            "perspective 100°, yaw 45°, pitch 20° down",
-            omniwarp::View::pinhole(pinhole, w, h * 3 / 4)?.rotated(
-                omniwarp::view::rotation_from_ypr(45f64.to_radians(), 20f64.to_radians(), 0.0),
-            ),
-            omniwarp::Projection::Exact,
-        ),
-        (
-            "cylindrical",
-            "cylindrical 200° x 100°",
-            omniwarp::View::cylindrical(200f64.to_radians(), Some(100f64.to_radians()), w, w / 2)?,
-            omniwarp::Projection::Exact,
-        ),
-        (
-            "equirect",
-            "equirectangular, full sphere",
-            omniwarp::View::full_sphere(w, w / 2)?,
-            omniwarp::Projection::Exact,
-        ),
-    ];
+    // The views (omniwarp::workloads::demo_views): the toolbox's own undistortion (sf = 4
+    // perspective, bilinear, constant 0 border), a rotated virtual pinhole, a cylinder and the
+    // full sphere.
+    let views = omniwarp::workloads::demo_views(model.width(), model.height())?;
     let mut tiles = vec![];
     let mut written = vec![];
-    for (file, label, view, projection) in views {
+    for d in views {
+        let (file, label, view, projection) = (d.file, d.label, d.view, d.projection);
         let t = Instant::now();
         let out = backend.undistort(
             &model,

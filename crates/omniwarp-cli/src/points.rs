@@ -1,11 +1,11 @@
 //! `cam2world` and `world2cam`: CSV points on stdin, CSV points on stdout.
 
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
-use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use glam::{DVec2, DVec3};
+use omniwarp::io::points_csv::number as num;
 use omniwarp::Projection;
 
 /// Where the points commands compute.
@@ -57,55 +57,10 @@ pub struct World2camArgs {
     backend: PointsBackend,
 }
 
-/// Formats an f64 in its shortest round-trip form (`nan` for NaN).
-fn num(v: f64) -> String {
-    if v.is_nan() {
-        "nan".into()
-    } else {
-        format!("{v:?}")
-    }
-}
-
-/// Parses one CSV line of `N` finite numbers; `None` if any field is not a number.
-fn fields<const N: usize>(line: &str) -> Option<Result<[f64; N], String>> {
-    let parts: Vec<&str> = line.split(',').map(str::trim).collect();
-    let mut out = [0.0; N];
-    let mut numbers = 0;
-    for (i, p) in parts.iter().enumerate() {
-        let v: f64 = p.parse().ok()?;
-        if !v.is_finite() {
-            return Some(Err(format!("{p:?} is not a finite number")));
-        }
-        if i < N {
-            out[i] = v;
-        }
-        numbers += 1;
-    }
-    if numbers != N {
-        return Some(Err(format!(
-            "expected {N} comma-separated numbers, found {numbers}"
-        )));
-    }
-    Some(Ok(out))
-}
-
-/// Reads every line of stdin as `N` numbers (a first non-numeric line is a header).
+/// Every point on stdin ([`omniwarp::io::points_csv::read`]).
 fn read_points<const N: usize>(columns: &str) -> anyhow::Result<Vec<[f64; N]>> {
     let stdin = std::io::stdin().lock();
-    let mut points = vec![];
-    for (i, line) in stdin.lines().enumerate() {
-        let line_no = i + 1;
-        let line = line.with_context(|| format!("<stdin>:{line_no}: cannot read"))?;
-        // A UTF-8 byte order mark may open the first line.
-        let text = line.trim_start_matches('\u{feff}').trim();
-        match fields::<N>(text) {
-            Some(Ok(v)) => points.push(v),
-            Some(Err(msg)) => bail!("<stdin>:{line_no}: {msg} ({columns})"),
-            None if line_no == 1 => {} // a header
-            None => bail!("<stdin>:{line_no}: expected {columns}, found {text:?}"),
-        }
-    }
-    Ok(points)
+    Ok(omniwarp::io::points_csv::read(stdin, "<stdin>", columns)?)
 }
 
 fn write_lines(lines: impl Iterator<Item = String>) -> anyhow::Result<()> {

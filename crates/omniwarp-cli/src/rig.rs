@@ -101,16 +101,10 @@ fn usage(msg: impl Into<String>) -> anyhow::Error {
     UsageError(msg.into()).into()
 }
 
+/// `s` as exactly `N` comma-separated finite numbers (the view flags' parser), or a usage error.
 fn numbers<const N: usize>(flag: &str, s: &str) -> anyhow::Result<[f64; N]> {
-    let v: Option<Vec<f64>> = s
-        .split(',')
-        .map(|t| t.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
-        .collect();
-    v.and_then(|v| v.try_into().ok()).ok_or_else(|| {
-        usage(format!(
-            "{flag} {s:?}: expected {N} comma-separated numbers"
-        ))
-    })
+    let v = crate::viewargs::numbers(flag, s, &[N])?;
+    Ok(v.try_into().unwrap_or([0.0; N]))
 }
 
 impl RigArgs {
@@ -248,14 +242,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
     };
     staged.add(&a.output, &encode(&out.image, &a.output)?)?;
     if let Some(path) = &a.mask_out {
-        let (w, h) = surface.size();
-        let mask: Vec<u8> = out
-            .weight_sum
-            .iter()
-            .map(|&s| if s > 0.0 { 255 } else { 0 })
-            .collect();
-        let img = omniwarp::ImageBuf::from_bytes(w, h, omniwarp::PixelFormat::Gray8, mask)?;
-        staged.add(path, &encode(&img, path)?)?;
+        staged.add(path, &encode(&out.mask()?, path)?)?;
     }
     Ok(staged.commit()?)
 }

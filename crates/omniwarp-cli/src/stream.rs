@@ -12,7 +12,6 @@ use clap::{Args, ValueEnum};
 use omniwarp::image::{ImageBuf, PixelFormat};
 use omniwarp::io::rawvideo::{FrameReader, RawFrame};
 use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, LoopMode, PosePath, MAX_DEPTH};
-use omniwarp::Camera;
 
 use crate::viewargs::ViewArgs;
 use crate::warp::{parse_size, SampleArgs, Size};
@@ -121,32 +120,8 @@ enum Input {
     Failed(std::io::Error),
 }
 
-/// The calibration for frames of `size`: the calibration's own size, or one of the same
-/// aspect ratio (the calibration scaled to it).
-fn model_for(model: Camera, size: Option<Size>) -> anyhow::Result<Camera> {
-    let Some(s) = size else { return Ok(model) };
-    if (s.width, s.height) == (model.width(), model.height()) {
-        return Ok(model);
-    }
-    if u64::from(s.width) * u64::from(model.height())
-        != u64::from(s.height) * u64::from(model.width())
-    {
-        return Err(UsageError(format!(
-            "--size {}x{}: the calibration is for {}x{} frames (give that size, or one of the \
-             same aspect ratio)",
-            s.width,
-            s.height,
-            model.width(),
-            model.height()
-        ))
-        .into());
-    }
-    let scale = f64::from(s.width) / f64::from(model.width());
-    Ok(model.scaled(scale, s.width, s.height)?)
-}
-
 pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
-    if a.view.wants_side_outputs() {
+    if a.view.side_outputs().any() {
         return Err(UsageError("--mask-out and --view-json do not apply to stream".into()).into());
     }
     if !(a.fps.is_finite() && a.fps > 0.0) {
@@ -162,7 +137,9 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
         }
         (None, None) => None,
     };
-    let model = model_for(omniwarp::io::read_camera(&a.calib)?, a.frame_size)?;
+    let model =
+        omniwarp::realtime::camera_for_frames(omniwarp::io::read_camera(&a.calib)?, a.frame_size)
+            .map_err(crate::viewargs::usage_if_spec)?;
     a.view.default_size(model.width(), model.height());
     let mut views = a.view.views(&model)?;
     if views.len() != 1 {

@@ -5,9 +5,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use omniwarp::image::RemapLut;
-use omniwarp::io::outputs::suffixed;
-use omniwarp::view::{FitMode, NamedView, ViewName, ViewSpec};
+use omniwarp::io::outputs::SideOutputs;
+use omniwarp::view::{FitMode, ViewName, ViewSpec};
 use omniwarp::{Camera, Projection, View};
 
 use crate::warp::{choice, parse_size, Size};
@@ -148,7 +147,7 @@ pub fn unit_f64(s: &str) -> Result<f64, String> {
 
 /// `s` as `n` comma-separated finite numbers (one of the counts in `n`), or a usage error
 /// naming `flag` and quoting `s`.
-fn numbers(flag: &str, s: &str, n: &[usize]) -> Result<Vec<f64>, UsageError> {
+pub fn numbers(flag: &str, s: &str, n: &[usize]) -> Result<Vec<f64>, UsageError> {
     let v: Option<Vec<f64>> = s
         .split(',')
         .map(|t| t.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
@@ -236,61 +235,16 @@ impl ViewArgs {
         self.size.get_or_insert(Size { width, height });
     }
 
-    /// Whether `--mask-out` or `--view-json` was asked for.
-    pub fn wants_side_outputs(&self) -> bool {
-        self.mask_out.is_some() || self.view_json.is_some()
+    /// `--mask-out` and `--view-json`.
+    pub fn side_outputs(&self) -> SideOutputs {
+        SideOutputs {
+            mask: self.mask_out.clone(),
+            view_json: self.view_json.clone(),
+        }
     }
 
     /// The projection method.
     pub fn projection(&self) -> Projection {
         self.method
-    }
-
-    /// The paths `--mask-out` and `--view-json` will write for views named `names`, each
-    /// with its flag (for [`omniwarp::io::outputs::check_outputs`]).
-    pub fn side_output_paths(&self, names: &[Option<String>]) -> Vec<(PathBuf, &'static str)> {
-        let mut out = vec![];
-        if let Some(path) = &self.mask_out {
-            for name in names {
-                out.push((suffixed(path, name.as_deref()), "--mask-out"));
-            }
-        }
-        if let Some(path) = &self.view_json {
-            out.push((path.clone(), "--view-json"));
-        }
-        out
-    }
-
-    /// Stages `--mask-out` and `--view-json` for `views` (with their LUTs), names suffixed, in
-    /// `staged` (written when the command commits).
-    pub fn stage_side_outputs(
-        &self,
-        model: &Camera,
-        views: &[(Option<String>, View, &RemapLut)],
-        staged: &mut omniwarp::io::outputs::Staged,
-    ) -> anyhow::Result<()> {
-        if let Some(path) = &self.mask_out {
-            for (name, _, lut) in views {
-                let out = suffixed(path, name.as_deref());
-                let bytes = omniwarp::io::image::encode_for_path(
-                    &lut.mask(model.width(), model.height())?,
-                    &out,
-                    omniwarp::io::image::FileLayout::AsIs,
-                )?;
-                staged.add(&out, &bytes)?;
-            }
-        }
-        if let Some(path) = &self.view_json {
-            let named: Vec<NamedView> = views
-                .iter()
-                .map(|(name, view, _)| NamedView {
-                    name: name.clone(),
-                    view: *view,
-                })
-                .collect();
-            let text = omniwarp::view::view_json(&named, self.projection())?;
-            staged.add(path, text.as_bytes())?;
-        }
-        Ok(())
     }
 }

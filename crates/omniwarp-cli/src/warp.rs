@@ -11,7 +11,7 @@ use omniwarp::{Engine, Projection, Undistorter};
 use crate::batch::{self, FormatArg};
 use crate::viewargs::{usage_if_spec, ViewArgs};
 use crate::{open_backend, BackendArg, Reported, UsageError};
-use omniwarp::io::outputs::suffixed;
+use omniwarp::io::outputs::{check_outputs, suffixed};
 
 /// `WxH`, width first, as in ffmpeg and ImageMagick (the library's [`omniwarp::image::Size`]).
 pub use omniwarp::image::Size;
@@ -153,37 +153,13 @@ fn with_backend<T>(
     f(&open_backend(arg)?)
 }
 
-/// Refuses outputs (each with its role) that would overwrite an input or each other, before
-/// any work.
-fn check_outputs(
-    outputs: &[(PathBuf, &'static str)],
-    inputs: &[(&Path, &str)],
-) -> anyhow::Result<()> {
-    let outs: Vec<(&Path, &str)> = outputs.iter().map(|(p, r)| (p.as_path(), *r)).collect();
-    Ok(omniwarp::io::outputs::check_outputs(&outs, inputs)?)
-}
-
-/// The main outputs of `views` (suffixed by their names), then the side outputs.
-fn planned_outputs(
-    main: &Path,
-    role: &'static str,
-    names: &[Option<String>],
-    view: &ViewArgs,
-) -> Vec<(PathBuf, &'static str)> {
-    let mut out: Vec<_> = names
-        .iter()
-        .map(|n| (suffixed(main, n.as_deref()), role))
-        .collect();
-    out.extend(view.side_output_paths(names));
-    out
-}
-
 pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     let model = omniwarp::io::read_camera(&a.calib)?;
     let views = a.view.views(&model)?;
     let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
+    let side = a.view.side_outputs();
     check_outputs(
-        &planned_outputs(&a.out, "--out", &names, &a.view),
+        &side.with_main(&a.out, "--out", &names),
         &[(&a.calib, "calibration")],
     )?;
     with_backend(a.backend, |b| {
@@ -197,12 +173,12 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
             )?;
             luts.push(lut);
         }
-        let side: Vec<_> = views
+        let views: Vec<_> = views
             .iter()
             .zip(&luts)
             .map(|((n, v), l)| (n.clone(), *v, l))
             .collect();
-        a.view.stage_side_outputs(&model, &side, &mut staged)?;
+        side.stage(&model, &views, a.view.projection(), &mut staged)?;
         Ok(staged.commit()?)
     })
 }
@@ -252,7 +228,8 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     };
     let (inputs, mut failures) = omniwarp::batch::expand_inputs(&a.inputs);
     // The side outputs (one mask / view description for the batch) may overwrite no input.
-    let side_paths = a.view.side_output_paths(&[None]);
+    let side = a.view.side_outputs();
+    let side_paths = side.paths(&[None]);
     {
         let mut ins: Vec<(&Path, &str)> = vec![(&a.calib, "calibration")];
         ins.extend(inputs.iter().map(|i| (i.as_path(), "input image")));
@@ -274,11 +251,11 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
             // One plan for every image (on the CPU engines it computes the LUT once).
             let plan = Undistorter::new(b.clone(), model.clone(), view, projection, opts)
                 .context("computing the view's LUT")?;
-            if a.view.wants_side_outputs() {
+            if side.any() {
                 // The same view for every image: one mask / view description for the batch.
                 let mut staged = omniwarp::io::outputs::Staged::new();
-                a.view
-                    .stage_side_outputs(&model, &[(None, view, plan.lut()?)], &mut staged)?;
+                let views = [(None, view, plan.lut()?)];
+                side.stage(&model, &views, projection, &mut staged)?;
                 staged.commit()?;
             }
             let read = read_options(a.allow_truncated);
@@ -315,23 +292,18 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
             }
             o.clone()
         }
-        None => {
-            let stem = input
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            input.with_file_name(format!("{stem}.undistorted.{}", format.extension()))
-        }
+        None => omniwarp::io::outputs::undistorted_name(input, format.extension()),
     };
     let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
+    let side = a.view.side_outputs();
     check_outputs(
-        &planned_outputs(&output, "output", &names, &a.view),
+        &side.with_main(&output, "output", &names),
         &[(input, "input image"), (&a.calib, "calibration")],
     )?;
     let src = batch::read_for(input, &model, &a.calib, &read_options(a.allow_truncated))?;
     check_fill(&opts, src.image.format)?;
     let projection: Projection = a.view.projection();
-    let side_outputs = a.view.wants_side_outputs();
+    let side_outputs = side.any();
     with_backend(a.backend, |b| {
         let mut luts = vec![];
         let mut staged = omniwarp::io::outputs::Staged::new();
@@ -346,12 +318,12 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
             }
         }
         if side_outputs {
-            let side: Vec<_> = views
+            let views: Vec<_> = views
                 .iter()
                 .zip(&luts)
                 .map(|((n, v), l)| (n.clone(), *v, l))
                 .collect();
-            a.view.stage_side_outputs(&model, &side, &mut staged)?;
+            side.stage(&model, &views, projection, &mut staged)?;
         }
         Ok(staged.commit()?)
     })
