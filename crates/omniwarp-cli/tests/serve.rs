@@ -10,12 +10,10 @@ mod common;
 mod fixtures;
 
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use omniwarp::image::{ImageBuf, PixelFormat};
-use omniwarp::OcamModel;
 use reqwest::blocking::{Client, Response};
 use reqwest::StatusCode;
 
