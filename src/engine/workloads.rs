@@ -341,52 +341,6 @@ impl Workloads {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Every model's workload lens sees its edge ray at the top of the frame, and its
-    /// workloads run (the LUT maps the view's centre to the principal point).
-    #[test]
-    fn every_model_has_a_workload_lens() -> Result<()> {
-        let (w, h) = (97, 61);
-        for kind in ModelKind::ALL {
-            let cam = camera(kind, w, h)?;
-            assert_eq!(cam.kind(), kind);
-            let theta = half_fov(kind);
-            // OCamCalib axes: the edge ray straight up (rows decrease) from the optical axis.
-            let up = glam::DVec3::new(-theta.sin(), 0.0, -theta.cos());
-            let px = cam
-                .world2cam(up, Projection::Exact)
-                .expect("the edge ray is seen");
-            let centre = cam.centre();
-            let r = centre.x - px.x;
-            // The bundled lens' image circle is not exactly the frame's height; radtan's
-            // tangential terms make it slightly taller than wide (the focal length is set
-            // along the width).
-            let tol = match kind {
-                ModelKind::Ocamcalib => 0.05,
-                ModelKind::Radtan => 2e-3,
-                _ => 1e-9,
-            };
-            assert!(
-                (r / (f64::from(h) / 2.0) - 1.0).abs() < tol,
-                "{kind}: edge radius {r}"
-            );
-            let data = Workloads::with_model(&Engine::Native, kind, w, h)?;
-            let list = data.list(&Engine::Native);
-            assert_eq!(
-                list.iter().any(|l| l.variant == "invpol"),
-                kind == ModelKind::Ocamcalib
-            );
-            for l in &list {
-                (l.run)()?;
-            }
-        }
-        Ok(())
-    }
-}
-
 /// The timing of one workload ([`time`]): milliseconds per call, end to end (upload, compute,
 /// readback).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -519,5 +473,46 @@ mod tests {
         });
         assert!(e.is_err_and(|e| e.to_string().contains("second call")));
         assert_eq!(n.get(), 2);
+    }
+
+    /// Every model's workload lens sees its edge ray at the top of the frame, and its
+    /// workloads run (the LUT maps the view's centre to the principal point).
+    #[test]
+    fn every_model_has_a_workload_lens() -> Result<()> {
+        let (w, h) = (97, 61);
+        for kind in ModelKind::ALL {
+            let cam = camera(kind, w, h)?;
+            assert_eq!(cam.kind(), kind);
+            let theta = half_fov(kind);
+            // OCamCalib axes: the edge ray straight up (rows decrease) from the optical axis.
+            let up = glam::DVec3::new(-theta.sin(), 0.0, -theta.cos());
+            let px = cam
+                .world2cam(up, Projection::Exact)
+                .expect("the edge ray is seen");
+            let centre = cam.centre();
+            let r = centre.x - px.x;
+            // The bundled lens' image circle is not exactly the frame's height; radtan's
+            // tangential terms make it slightly taller than wide (the focal length is set
+            // along the width).
+            let tol = match kind {
+                ModelKind::Ocamcalib => 0.05,
+                ModelKind::Radtan => 2e-3,
+                _ => 1e-9,
+            };
+            assert!(
+                (r / (f64::from(h) / 2.0) - 1.0).abs() < tol,
+                "{kind}: edge radius {r}"
+            );
+            let data = Workloads::with_model(&Engine::Native, kind, w, h)?;
+            let list = data.list(&Engine::Native);
+            assert_eq!(
+                list.iter().any(|l| l.variant == "invpol"),
+                kind == ModelKind::Ocamcalib
+            );
+            for l in &list {
+                (l.run)()?;
+            }
+        }
+        Ok(())
     }
 }
