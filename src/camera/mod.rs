@@ -23,7 +23,9 @@ pub use fov::Fov;
 pub use kb4::Kb4;
 pub use lens::{Lens, Limits};
 pub use mei::Mei;
-pub use model::{cv_to_ocam, ocam_to_cv, Camera, LensParams, ModelKind, Projection, Projector};
+pub use model::{
+    cv_to_ocam, ocam_to_cv, Axes, Camera, LensParams, ModelKind, Projection, Projector,
+};
 pub use ocam::{FieldOfView, InvpolFit, InvpolFitOptions, OcamCoeffs, OcamModel, RoundTripError};
 pub use pinhole::Pinhole;
 pub use profile::{LensProfile, ProfileOptions};

@@ -128,6 +128,59 @@ pub fn ocam_to_cv(p: DVec3) -> DVec3 {
     DVec3::new(p.y, p.x, -p.z)
 }
 
+/// The axes and pixel order of the point API ([`crate::Engine::cam2world_in`],
+/// [`crate::Engine::world2cam_in`]) and of `cam2world`/`world2cam --axes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Axes {
+    /// The library's (OCamCalib's): rays with x along the rows, y along the columns and the
+    /// optical axis -z; pixels (row, col).
+    #[default]
+    Ocamcalib,
+    /// OpenCV's (Kalibr's, basalt's): points with x right, y down, z forward; pixels (u, v)
+    /// = (col, row).
+    Opencv,
+}
+
+crate::names::spelled_enum!(Axes, "axes", {
+    Ocamcalib => "ocamcalib",
+    Opencv => "opencv",
+});
+
+impl Axes {
+    /// A pixel in these axes -> (row, col) (exact: a swap at most).
+    #[inline]
+    pub fn pixel_to_rc(self, p: DVec2) -> DVec2 {
+        match self {
+            Axes::Ocamcalib => p,
+            Axes::Opencv => DVec2::new(p.y, p.x),
+        }
+    }
+
+    /// (row, col) -> a pixel in these axes (exact).
+    #[inline]
+    pub fn rc_to_pixel(self, rc: DVec2) -> DVec2 {
+        self.pixel_to_rc(rc)
+    }
+
+    /// A point in these axes -> the library's axes (exact: a swap and a sign).
+    #[inline]
+    pub fn to_library(self, p: DVec3) -> DVec3 {
+        match self {
+            Axes::Ocamcalib => p,
+            Axes::Opencv => cv_to_ocam(p),
+        }
+    }
+
+    /// A point in the library's axes -> these axes (exact).
+    #[inline]
+    pub fn from_library(self, p: DVec3) -> DVec3 {
+        match self {
+            Axes::Ocamcalib => p,
+            Axes::Opencv => ocam_to_cv(p),
+        }
+    }
+}
+
 /// Densely sampled points per image side for the field of view of models other than OCamCalib.
 const FOV_SIDE_SAMPLES: u32 = 2048;
 

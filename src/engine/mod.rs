@@ -33,7 +33,7 @@ use std::sync::Arc;
 
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::camera::Camera;
+use crate::camera::{Axes, Camera};
 use crate::error::Result;
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuOptions};
@@ -264,6 +264,52 @@ impl Engine {
     ) -> Result<Vec<Option<DVec2>>> {
         // No input check: a `Camera` is valid by construction.
         self.kernels().world2cam(model, rays, projection)
+    }
+
+    /// [`Engine::cam2world`] with the pixels and rays in `axes`: with [`Axes::Opencv`] the
+    /// pixels are (u, v) = (col, row) and the unit rays are in OpenCV camera axes (x right, y
+    /// down, z forward), as [`Camera::unproject_cv`] (on the CPU engines equal to it bit for
+    /// bit: the axes are changed by swaps and a sign, exactly).
+    ///
+    /// ```
+    /// use glam::DVec2;
+    /// use omniwarp::camera::Axes;
+    /// let model = omniwarp::assets::sample_model();
+    /// let uv = DVec2::new(900.0, 700.0);
+    /// let rays = omniwarp::Engine::Reference.cam2world_in(&model, &[uv], Axes::Opencv)?;
+    /// assert_eq!(rays[0], model.unproject_cv(uv));
+    /// # Ok::<(), omniwarp::Error>(())
+    /// ```
+    pub fn cam2world_in(
+        &self,
+        model: &Camera,
+        pixels: &[DVec2],
+        axes: Axes,
+    ) -> Result<Vec<Option<DVec3>>> {
+        let rc: Vec<DVec2> = pixels.iter().map(|&p| axes.pixel_to_rc(p)).collect();
+        let rays = self.cam2world(model, &rc)?;
+        Ok(rays
+            .into_iter()
+            .map(|r| r.map(|r| axes.from_library(r)))
+            .collect())
+    }
+
+    /// [`Engine::world2cam`] with the points and pixels in `axes`: with [`Axes::Opencv`] the
+    /// points are in OpenCV camera axes (any scale) and the pixels (u, v) = (col, row); with
+    /// [`Projection::Exact`] as [`Camera::project_cv`] (bit for bit on the CPU engines).
+    pub fn world2cam_in(
+        &self,
+        model: &Camera,
+        points: &[DVec3],
+        projection: Projection,
+        axes: Axes,
+    ) -> Result<Vec<Option<DVec2>>> {
+        let rays: Vec<DVec3> = points.iter().map(|&p| axes.to_library(p)).collect();
+        let px = self.world2cam(model, &rays, projection)?;
+        Ok(px
+            .into_iter()
+            .map(|p| p.map(|p| axes.rc_to_pixel(p)))
+            .collect())
     }
 
     /// The map of a rig `camera` onto `surface`: per output pixel the camera's (col, row) and

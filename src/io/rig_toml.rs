@@ -3,7 +3,9 @@
 //! ```toml
 //! [[camera]]
 //! name = "front"
-//! calib = "front.txt"            # OCamCalib calib_results.txt, relative to this file
+//! calib = "front.txt"            # any calibration file (crate::io::calib), relative to this file
+//! camera = "cam1"                # optional: the camera of a multi-camera file (as --camera)
+//! calib_model = "kb4"            # optional: the model, where the file leaves it open (as --calib-model)
 //! max_off_axis_deg = 95          # optional: the image circle (default: the calibration's FOV)
 //! [camera.camera_to_vehicle]     # or [camera.vehicle_to_camera]: P_C = R P_V + t
 //! axes = "flu"                   # camera axes: "ocamcalib" (default), "opencv" or "flu"
@@ -63,6 +65,9 @@ struct RigToml {
 struct CameraToml {
     name: String,
     calib: PathBuf,
+    #[serde(default, deserialize_with = "camera_name")]
+    camera: Option<String>,
+    calib_model: Option<crate::camera::ModelKind>,
     max_off_axis_deg: Option<f64>,
     camera_to_vehicle: Option<PoseToml>,
     vehicle_to_camera: Option<PoseToml>,
@@ -75,6 +80,25 @@ enum Axes {
     Ocamcalib,
     Opencv,
     Flu,
+}
+
+/// A camera's `camera` key: a name (`"cam1"`) or a number (basalt's index, COLMAP's id).
+fn camera_name<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<String>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum NameOrNumber {
+        Name(String),
+        Number(i64),
+    }
+    match Option::<NameOrNumber>::deserialize(d) {
+        Ok(v) => Ok(v.map(|v| match v {
+            NameOrNumber::Name(s) => s,
+            NameOrNumber::Number(n) => n.to_string(),
+        })),
+        Err(_) => Err(serde::de::Error::custom(
+            "camera: expected a camera name (\"cam1\") or number (1)",
+        )),
+    }
 }
 
 /// An array of exactly N values (TOML's fixed-size arrays would silently drop extra ones).
@@ -259,8 +283,11 @@ pub fn parse_str(text: &str, source: impl AsRef<Path>, base: impl AsRef<Path>) -
             bad(format!("{key}{which}: {m}"))
         })?;
         let calib_path = base.as_ref().join(&c.calib);
-        let model = crate::io::ocamcalib::read(&calib_path)
-            .map(crate::camera::Camera::from)
+        let sel = crate::io::calib::Select {
+            camera: c.camera.clone(),
+            model: c.calib_model,
+        };
+        let model = crate::io::read_camera_with(&calib_path, &sel)
             .map_err(|e| bad(format!("{key}: calib: {e}")))?;
         let mut cam = RigCamera::new(c.name.clone(), model, pose)
             .map_err(|e| bad(format!("{key}: calib {}: {e}", calib_path.display())))?;

@@ -9,9 +9,8 @@ use omniwarp::camera::RoundTripError;
 /// Arguments of `omniwarp info`.
 #[derive(Debug, Args)]
 pub struct InfoArgs {
-    /// The OCamCalib calibration file (calib_results.txt).
-    #[arg(long, value_name = "FILE")]
-    calib: PathBuf,
+    #[command(flatten)]
+    calib: crate::calib::CalibArgs,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -111,11 +110,14 @@ pub fn write_text(r: &Report, out: &mut impl Write, file: &str) -> std::io::Resu
 
 pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     if let Some(path) = &a.plot {
-        omniwarp::io::outputs::check_outputs(&[(path, "--plot")], &[(&a.calib, "calibration")])?;
+        omniwarp::io::outputs::check_outputs(
+            &[(path, "--plot")],
+            &[(a.calib.path(), "calibration")],
+        )?;
     }
-    let model = omniwarp::io::read_camera(&a.calib)?;
+    let model = a.calib.load()?;
     let report = Report::new(model);
-    let file = a.calib.display().to_string();
+    let file = a.calib.path().display().to_string();
     // The plot first: a bad plot path fails before anything is printed.
     if let Some(path) = &a.plot {
         crate::plot::write(&report, &file, path)?;

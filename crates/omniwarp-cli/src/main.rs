@@ -6,6 +6,7 @@
 
 mod batch;
 mod bench;
+mod calib;
 mod demo;
 mod info;
 mod points;
@@ -35,11 +36,13 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Print a calibration's size, centre, affine, polynomials, field of view and round-trip errors.
+    /// Print a calibration's model, size, parameters, field of view and round-trip errors.
     Info(info::InfoArgs),
-    /// Pixels to rays: reads `row,col` CSV lines on stdin, writes unit rays `x,y,z`.
+    /// Pixels to rays: reads `row,col` CSV lines on stdin (`u,v` with --axes opencv), writes
+    /// unit rays `x,y,z`.
     Cam2world(points::Cam2worldArgs),
-    /// Rays to pixels: reads `X,Y,Z` CSV lines on stdin, writes `row,col`.
+    /// Rays to pixels: reads `X,Y,Z` CSV lines on stdin, writes `row,col` (`u,v` with --axes
+    /// opencv; `nan,nan` where the lens cannot see the ray).
     World2cam(points::World2camArgs),
     /// Write the remap LUT of a view as a float32 .npy (H, W, 2): mapx, mapy.
     Lut(warp::LutArgs),

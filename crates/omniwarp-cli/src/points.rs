@@ -1,12 +1,15 @@
 //! `cam2world` and `world2cam`: CSV points on stdin, CSV points on stdout.
 
 use std::io::{BufRead, BufWriter, Write};
-use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use glam::{DVec2, DVec3};
+use omniwarp::camera::Axes;
 use omniwarp::Projection;
+
+use crate::calib::{projection_for, CalibArgs, METHOD_HELP};
+use crate::warp::choice;
 
 /// Where the points commands compute.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -32,12 +35,33 @@ impl PointsBackend {
     }
 }
 
+/// `--axes`: the points' axes and the pixels' order.
+#[derive(Debug, Args)]
+pub struct AxesArg {
+    /// ocamcalib: pixels `row,col`, rays with x down the rows, y along the columns, optical
+    /// axis -z (the toolbox's); opencv: pixels `u,v` (u = column, v = row), points with x
+    /// right, y down, z forward (OpenCV's, Kalibr's, basalt's).
+    #[arg(long, value_parser = choice(&Axes::ALL, Axes::name), default_value_t)]
+    axes: Axes,
+}
+
+impl AxesArg {
+    /// The pixel columns' names.
+    fn pixel_columns(&self) -> &'static str {
+        match self.axes {
+            Axes::Ocamcalib => "row,col",
+            Axes::Opencv => "u,v",
+        }
+    }
+}
+
 /// Arguments of `omniwarp cam2world`.
 #[derive(Debug, Args)]
 pub struct Cam2worldArgs {
-    /// The OCamCalib calibration file (calib_results.txt).
-    #[arg(long, value_name = "FILE")]
-    calib: PathBuf,
+    #[command(flatten)]
+    calib: CalibArgs,
+    #[command(flatten)]
+    axes: AxesArg,
     /// cpu: f64, the toolbox's formula; gpu: the f32 kernel.
     #[arg(long, value_enum, default_value_t)]
     backend: PointsBackend,
@@ -46,12 +70,12 @@ pub struct Cam2worldArgs {
 /// Arguments of `omniwarp world2cam`.
 #[derive(Debug, Args)]
 pub struct World2camArgs {
-    /// The OCamCalib calibration file (calib_results.txt).
-    #[arg(long, value_name = "FILE")]
-    calib: PathBuf,
-    /// invpol: the toolbox's formula; exact: the exact inverse (`nan,nan` where the lens cannot see).
-    #[arg(long, value_parser = crate::warp::choice(&Projection::ALL, Projection::name), default_value_t)]
-    method: Projection,
+    #[command(flatten)]
+    calib: CalibArgs,
+    #[command(flatten)]
+    axes: AxesArg,
+    #[arg(long, help = METHOD_HELP, value_parser = choice(&Projection::ALL, Projection::name))]
+    method: Option<Projection>,
     /// cpu: f64, the toolbox's formula; gpu: the f32 kernel.
     #[arg(long, value_enum, default_value_t)]
     backend: PointsBackend,
@@ -118,10 +142,11 @@ fn write_lines(lines: impl Iterator<Item = String>) -> anyhow::Result<()> {
 }
 
 pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
-    let model = omniwarp::io::read_camera(&a.calib)?;
-    let points = read_points::<2>("row,col")?;
+    let model = a.calib.load()?;
+    let points = read_points::<2>(a.axes.pixel_columns())?;
     let px: Vec<DVec2> = points.iter().map(|&[r, c]| DVec2::new(r, c)).collect();
-    let rays: Vec<Option<DVec3>> = a.backend.open()?.cam2world(&model, &px)?;
+    let engine = a.backend.open()?;
+    let rays: Vec<Option<DVec3>> = engine.cam2world_in(&model, &px, a.axes.axes)?;
     write_lines(rays.iter().map(|r| match r {
         Some(r) => format!("{},{},{}", num(r.x), num(r.y), num(r.z)),
         None => "nan,nan,nan".into(),
@@ -129,13 +154,14 @@ pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
 }
 
 pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
-    let model = omniwarp::io::read_camera(&a.calib)?;
+    let model = a.calib.load()?;
+    let projection = projection_for(a.method, &model, "the calibration")?;
     let rays: Vec<DVec3> = read_points::<3>("X,Y,Z")?
         .into_iter()
         .map(DVec3::from_array)
         .collect();
-    let projection = a.method;
-    let pixels: Vec<Option<DVec2>> = a.backend.open()?.world2cam(&model, &rays, projection)?;
+    let engine = a.backend.open()?;
+    let pixels: Vec<Option<DVec2>> = engine.world2cam_in(&model, &rays, projection, a.axes.axes)?;
     write_lines(pixels.iter().map(|px| match px {
         Some(px) => format!("{},{}", num(px.x), num(px.y)),
         None => "nan,nan".into(),

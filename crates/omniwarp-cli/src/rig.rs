@@ -76,9 +76,11 @@ pub struct RigArgs {
     /// Surround: elevation range MIN,MAX (degrees).
     #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true)]
     lat: Option<String>,
-    /// world2cam method.
-    #[arg(long, value_parser = choice(&Projection::ALL, Projection::name), default_value_t)]
-    method: Projection,
+    /// world2cam method: invpol (the toolbox's inverse polynomial) or exact, for the OCamCalib
+    /// cameras; invpol is refused when the rig has a camera of another model (they project
+    /// exactly). Default: invpol for the OCamCalib cameras, the others exactly.
+    #[arg(long, value_parser = choice(&Projection::ALL, Projection::name))]
+    method: Option<Projection>,
     /// Interpolation.
     #[arg(long, value_parser = choice(&Interp::ALL, Interp::name), default_value_t)]
     interp: Interp,
@@ -187,6 +189,15 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
             names.join(", ")
         )));
     }
+    // The default: invpol for OCamCalib cameras (the library projects every other model
+    // exactly whatever the method); invpol asked for is refused for a rig with another model.
+    let other = rig.cameras.iter().find(|c| c.model.ocam().is_none());
+    let projection = match (a.method, other) {
+        (Some(Projection::Invpol), Some(c)) => {
+            crate::calib::projection_for(a.method, &c.model, &format!("rig camera `{}`", c.name))?
+        }
+        (method, _) => method.unwrap_or(Projection::Invpol),
+    };
     let kind = a
         .kind
         .unwrap_or(if rig.birdseye.is_none() && rig.surround.is_some() {
@@ -231,7 +242,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         })
         .collect::<Result<Vec<_>, _>>()?;
     let opts = RigOptions {
-        projection: a.method,
+        projection,
         sample: SampleOptions {
             interp: a.interp,
             fill,

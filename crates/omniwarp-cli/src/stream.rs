@@ -71,9 +71,8 @@ Example: ffmpeg -i in.mp4 -f rawvideo -pix_fmt rgb24 - | omniwarp stream --calib
 --pan-rate 10 --out-size 960x540 | ffplay -f rawvideo -pixel_format rgb24 -video_size 960x540 -"
 )]
 pub struct StreamArgs {
-    /// The OCamCalib calibration file (calib_results.txt).
-    #[arg(long, value_name = "FILE")]
-    calib: PathBuf,
+    #[command(flatten)]
+    calib: crate::calib::CalibArgs,
     /// Input frame size WxH; default: the calibration's. A size of the calibration's aspect
     /// ratio uses the calibration scaled to it.
     #[arg(id = "frame_size", long = "size", value_name = "WxH", value_parser = parse_size)]
@@ -162,7 +161,7 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
         }
         (None, None) => None,
     };
-    let model = model_for(omniwarp::io::read_camera(&a.calib)?, a.frame_size)?;
+    let model = model_for(a.calib.load()?, a.frame_size)?;
     a.view.default_size(model.width(), model.height());
     let mut views = a.view.views(&model)?;
     if views.len() != 1 {
@@ -173,7 +172,7 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     let (_, view) = views.remove(0);
     let format = PixelFormat::from(a.pix_fmt);
     let mut config = FrameLoopConfig::new(&model, &view, format);
-    config.projection = a.view.projection();
+    config.projection = a.view.projection(&model)?;
     config.sample = a.sample.options()?;
     crate::warp::check_fill(&config.sample, format)?;
     config.depth = a.depth;

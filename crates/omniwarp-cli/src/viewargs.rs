@@ -95,9 +95,8 @@ pub struct ViewArgs {
     /// width x width/2 for the full sphere; panoramic: 2 pi rmax x (rmax - rmin); faces: H x H/2).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     size: Option<Size>,
-    /// How rays become fisheye pixels: the toolbox's invpol, or the exact inverse.
-    #[arg(long, value_parser = choice(&Projection::ALL, Projection::name), default_value_t)]
-    pub method: Projection,
+    #[arg(long, help = crate::calib::METHOD_HELP, value_parser = choice(&Projection::ALL, Projection::name))]
+    method: Option<Projection>,
     /// Also write which output pixels have a source (PNG, 255 = has one, 0 = none).
     #[arg(long, value_name = "FILE.png")]
     mask_out: Option<PathBuf>,
@@ -215,7 +214,8 @@ impl ViewArgs {
                 .as_ref()
                 .map(|f| f.split(',').map(str::to_string).collect()),
             size: self.size,
-            method: self.method,
+            // Carried, not used to resolve the views: `projection` decides it per camera.
+            method: self.method.unwrap_or_default(),
         };
         spec.validate().map_err(usage_if_spec)?;
         match bad {
@@ -241,9 +241,10 @@ impl ViewArgs {
         self.mask_out.is_some() || self.view_json.is_some()
     }
 
-    /// The projection method.
-    pub fn projection(&self) -> Projection {
-        self.method
+    /// The projection method for `model` ([`crate::calib::projection_for`]): a usage error
+    /// for `--method invpol` on a model other than OCamCalib.
+    pub fn projection(&self, model: &Camera) -> Result<Projection, UsageError> {
+        crate::calib::projection_for(self.method, model, "the calibration")
     }
 
     /// The paths `--mask-out` and `--view-json` will write for views named `names`, each
@@ -288,7 +289,7 @@ impl ViewArgs {
                     view: *view,
                 })
                 .collect();
-            let text = omniwarp::view::view_json(&named, self.projection())?;
+            let text = omniwarp::view::view_json(&named, self.projection(model)?)?;
             staged.add(path, text.as_bytes())?;
         }
         Ok(())

@@ -6,9 +6,10 @@ use anyhow::Context;
 use clap::Args;
 use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::{Decoded, ReadOptions};
-use omniwarp::{Engine, Projection, Undistorter};
+use omniwarp::{Engine, Undistorter};
 
 use crate::batch::{self, FormatArg};
+use crate::calib::CalibArgs;
 use crate::viewargs::{usage_if_spec, ViewArgs};
 use crate::{open_backend, BackendArg, Reported, UsageError};
 use omniwarp::io::outputs::suffixed;
@@ -69,9 +70,8 @@ impl SampleArgs {
 /// Arguments of `omniwarp lut`.
 #[derive(Debug, Args)]
 pub struct LutArgs {
-    /// The OCamCalib calibration file (calib_results.txt).
-    #[arg(long, value_name = "FILE")]
-    calib: PathBuf,
+    #[command(flatten)]
+    calib: CalibArgs,
     /// The output .npy: float32 (H, W, 2), [..., 0] = mapx (source column), [..., 1] = mapy
     /// (source row); pixels with no source hold -1e6 in both.
     #[arg(long, value_name = "FILE.npy")]
@@ -93,9 +93,8 @@ written there as NAME.png (NAME.jpg, NAME.tiff with --format). An input is never
 A bad file (unreadable, corrupt, wrong size, unwritable output) does not stop the batch: the \
 failures are listed at the end as `error: PATH: reason` and the exit status is 1.")]
 pub struct UndistortArgs {
-    /// The OCamCalib calibration file (calib_results.txt).
-    #[arg(long, value_name = "FILE")]
-    calib: PathBuf,
+    #[command(flatten)]
+    calib: CalibArgs,
     /// Fisheye images (PNG, JPEG, TIFF; 8 or 16 bits, gray or colour), directories of them, or
     /// quoted glob patterns; all of the calibration's size.
     #[arg(value_name = "INPUT", required = true, num_args = 1..)]
@@ -179,18 +178,19 @@ fn planned_outputs(
 }
 
 pub fn lut(a: LutArgs) -> anyhow::Result<()> {
-    let model = omniwarp::io::read_camera(&a.calib)?;
+    let model = a.calib.load()?;
     let views = a.view.views(&model)?;
+    let projection = a.view.projection(&model)?;
     let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
     check_outputs(
         &planned_outputs(&a.out, "--out", &names, &a.view),
-        &[(&a.calib, "calibration")],
+        &[(a.calib.path(), "calibration")],
     )?;
     with_backend(a.backend, |b| {
         let mut luts = vec![];
         let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
-            let lut = b.lut(&model, view, a.view.projection())?;
+            let lut = b.lut(&model, view, projection)?;
             staged.add(
                 suffixed(&a.out, name.as_deref()),
                 &omniwarp::io::npy::encode_lut(&lut)?,
@@ -239,8 +239,9 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
         return undistort_one(a);
     };
     let started = std::time::Instant::now();
-    let model = omniwarp::io::read_camera(&a.calib)?;
+    let model = a.calib.load()?;
     let views = a.view.views(&model)?;
+    let projection = a.view.projection(&model)?;
     let opts = a.sample.options()?;
     let view = match &views[..] {
         [(None, v)] => *v,
@@ -254,17 +255,16 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     // The side outputs (one mask / view description for the batch) may overwrite no input.
     let side_paths = a.view.side_output_paths(&[None]);
     {
-        let mut ins: Vec<(&Path, &str)> = vec![(&a.calib, "calibration")];
+        let mut ins: Vec<(&Path, &str)> = vec![(a.calib.path(), "calibration")];
         ins.extend(inputs.iter().map(|i| (i.as_path(), "input image")));
         check_outputs(&side_paths, &ins)?;
     }
     let side_refs: Vec<&Path> = side_paths.iter().map(|(p, _)| p.as_path()).collect();
-    let mut not_outputs = vec![a.calib.as_path()];
+    let mut not_outputs = vec![a.calib.path()];
     not_outputs.extend(side_refs);
     let (jobs, refused) =
         batch::plan(inputs, &out_dir, a.format.unwrap_or_default(), &not_outputs)?;
     failures.extend(refused);
-    let projection = a.view.projection();
     let failed = if jobs.is_empty() {
         Vec::new()
     } else {
@@ -282,7 +282,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
                 staged.commit()?;
             }
             let read = read_options(a.allow_truncated);
-            Ok(batch::run(&plan, &jobs, &a.calib, read))
+            Ok(batch::run(&plan, &jobs, a.calib.path(), read))
         })?
     };
     let written = jobs.len() - failed.len();
@@ -299,8 +299,9 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
 /// failure is the command's one error.
 fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
     let input = &a.inputs[0];
-    let model = omniwarp::io::read_camera(&a.calib)?;
+    let model = a.calib.load()?;
     let views = a.view.views(&model)?;
+    let projection = a.view.projection(&model)?;
     let opts = a.sample.options()?;
     let format = a.format.unwrap_or_default();
     let output = match &a.output {
@@ -326,11 +327,15 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
     let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
     check_outputs(
         &planned_outputs(&output, "output", &names, &a.view),
-        &[(input, "input image"), (&a.calib, "calibration")],
+        &[(input, "input image"), (a.calib.path(), "calibration")],
     )?;
-    let src = batch::read_for(input, &model, &a.calib, &read_options(a.allow_truncated))?;
+    let src = batch::read_for(
+        input,
+        &model,
+        a.calib.path(),
+        &read_options(a.allow_truncated),
+    )?;
     check_fill(&opts, src.image.format)?;
-    let projection: Projection = a.view.projection();
     let side_outputs = a.view.wants_side_outputs();
     with_backend(a.backend, |b| {
         let mut luts = vec![];

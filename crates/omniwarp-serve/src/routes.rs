@@ -783,12 +783,14 @@ pub struct PutResult {
     pub created: bool,
 }
 
-/// Stores a camera: the body is a calib_results.txt, validated by the library's parser, then
+/// Stores a camera: the body is a calibration file of any format the library reads (OCamCalib
+/// calib_results.txt, OpenCV FileStorage YAML/XML, Kalibr camchain, ROS camera_info, basalt
+/// JSON, COLMAP cameras.txt; its first camera), validated by the library's parser, then
 /// written atomically (temporary file, flush, rename). Once answered, it survives a restart.
 #[utoipa::path(put, path = "/v1/cameras/{id}", tag = "cameras",
     params(("id" = String, Path, description = "Camera id, [A-Za-z0-9_-]{1,64}")),
     request_body(content = String, content_type = "text/plain",
-        description = "An OCamCalib calib_results.txt (text/plain, application/octet-stream or no Content-Type)"),
+        description = "A calibration file of any supported format, told from its content (text/plain, application/octet-stream, application/json, a YAML or XML type, or no Content-Type)"),
     responses(
         (status = 201, description = "Created", body = PutResult),
         (status = 200, description = "Replaced", body = PutResult),
@@ -804,11 +806,26 @@ async fn put_camera(
 ) -> ApiResult<Response> {
     let id = camera_id(path)?;
     match content_type(&headers).as_deref() {
-        None | Some("text/plain" | "application/octet-stream") => {}
+        // The format is told from the content; these types only say it is text.
+        None
+        | Some(
+            "text/plain"
+            | "application/octet-stream"
+            | "application/json"
+            | "application/yaml"
+            | "application/x-yaml"
+            | "text/yaml"
+            | "text/x-yaml"
+            | "application/xml"
+            | "text/xml",
+        ) => {}
         Some(other) => {
             return Err(ApiError::new(
                 StatusCode::UNSUPPORTED_MEDIA_TYPE,
-                format!("Content-Type {other:?}: send the calibration as text/plain"),
+                format!(
+                    "Content-Type {other:?}: send the calibration as text/plain (or as JSON, \
+                     YAML or XML)"
+                ),
             ))
         }
     }

@@ -219,8 +219,8 @@ async fn cameras_crud_and_bad_ids() -> TestResult {
     )?;
     expect(
         &s.call(
-            Request::put("/v1/cameras/json")
-                .header("content-type", "application/json")
+            Request::put("/v1/cameras/png")
+                .header("content-type", "image/png")
                 .body(Body::from(calib.clone()))?,
         )
         .await?,
