@@ -162,7 +162,7 @@ fn info_json_of_every_format() -> TestResult {
         let rt = &v["exact_round_trip"];
         let max = rt["max_px"].as_f64().ok_or("max_px")?;
         assert!(max < 1e-9, "{}: exact round trip {rt}", case.file);
-        assert!(rt["count"].as_u64().ok_or("count")? > 1000, "{rt}");
+        assert!(rt["pixels"].as_u64().ok_or("pixels")? > 1000, "{rt}");
         assert!(v.get("invpol_round_trip").is_none(), "{}: {v}", case.file);
         assert!(v.get("ss").is_none(), "{}", case.file);
     }
@@ -240,7 +240,7 @@ fn lut_and_undistort_equal_the_library() -> TestResult {
         let view = spec.resolve(&cam)?.remove(0).view;
         for (backend, engine) in [("cpu", Engine::Reference), ("native", Engine::Native)] {
             let want = engine.lut(&cam, &view, Projection::Exact)?;
-            let valid = want.data.iter().filter(|p| p[0] > -1e5).count();
+            let valid = want.map.iter().filter(|p| p[0] > -1e5).count();
             assert!(valid > 64 * 48 / 2, "{}: {valid} valid pixels", case.file);
             for method in [&[][..], &["--method", "exact"][..]] {
                 let mut tail = vec!["--out", s(&npy), "--backend", backend];
@@ -478,7 +478,12 @@ fn method_invpol_is_a_usage_error_for_other_models() -> TestResult {
 /// decides it; a disagreeing model or a camera name on a one-camera file exits 1.
 #[test]
 fn calib_model_and_camera_select_or_refuse() -> TestResult {
-    let amb = fixture("small_ambiguous_160x120.yml");
+    // Copies at short paths, so that the error line names them unclipped.
+    let d = tmp("models-select");
+    let amb = d.join("small_ambiguous_160x120.yml");
+    std::fs::copy(fixture("small_ambiguous_160x120.yml"), &amb)?;
+    let kb4 = d.join("small_kb4_160x120.yml");
+    std::fs::copy(fixture("small_kb4_160x120.yml"), &kb4)?;
     for cmd in [
         &["info", "--calib", s(&amb)][..],
         &["cam2world", "--calib", s(&amb)],
@@ -512,7 +517,6 @@ fn calib_model_and_camera_select_or_refuse() -> TestResult {
         assert_eq!(v["width"], want.width());
     }
     // The kb4 file is not a ds one; a one-camera file has no cam1; Kalibr has no cam7 here.
-    let kb4 = fixture("small_kb4_160x120.yml");
     let out = run(&["info", "--calib", s(&kb4), "--calib-model", "ds"], "")?;
     assert_data_error(&out, "small_kb4_160x120.yml");
     let out = run(&["info", "--calib", s(&kb4), "--camera", "cam1"], "")?;
@@ -524,7 +528,6 @@ fn calib_model_and_camera_select_or_refuse() -> TestResult {
     )?;
     assert_data_error(&out, "cam7");
     // info --plot draws OCamCalib's curves only: an honest error for another model.
-    let d = tmp("models-plot");
     let png = d.join("plot.png");
     let out = run(&["info", "--calib", s(&kb4), "--plot", s(&png)], "")?;
     assert_data_error(&out, "no inverse polynomial");
