@@ -274,7 +274,7 @@ impl Engine {
     /// ```
     /// use glam::DVec2;
     /// use omniwarp::camera::Axes;
-    /// let model = omniwarp::assets::sample_model();
+    /// let model = omniwarp::Camera::from(omniwarp::assets::sample_model());
     /// let uv = DVec2::new(900.0, 700.0);
     /// let rays = omniwarp::Engine::Reference.cam2world_in(&model, &[uv], Axes::Opencv)?;
     /// assert_eq!(rays[0], model.unproject_cv(uv));
