@@ -589,7 +589,7 @@ fn rig_with_a_kb4_camera_renders() -> TestResult {
         .iter()
         .map(omniwarp::io::image::read)
         .collect::<Result<Vec<_>, _>>()?;
-    let surface = omniwarp::OutputSurface::Birdseye(rig.birdseye.clone().ok_or("[birdseye]")?);
+    let surface = omniwarp::OutputSurface::Birdseye(rig.birdseye.ok_or("[birdseye]")?);
     let want = Engine::Reference.render_rig(&rig, &surface, &srcs, &Default::default())?;
     let got = omniwarp::io::image::read(&out_path)?;
     assert_eq!(
