@@ -142,7 +142,12 @@ fn configs(model: &Camera) -> omniwarp::Result<Vec<FrameLoopConfig>> {
 /// Runs FRAMES frames through a loop of each depth and checks every output against the
 /// one-shot of its pose, in order.
 fn check_backend(backend: &Engine) -> TestResult {
-    let model = model()?;
+    check_camera(backend, &model()?)
+}
+
+/// [`check_backend`] with `model` as the source camera.
+fn check_camera(backend: &Engine, model: &Camera) -> TestResult {
+    let model = model.clone();
     for config in configs(&model)? {
         let frames: Vec<ImageBuf> = (0..FRAMES)
             .map(|k| frame(&model, k, config.format))
@@ -191,6 +196,21 @@ fn check_backend(backend: &Engine) -> TestResult {
                 );
                 fl.recycle(out.image);
             }
+        }
+    }
+    Ok(())
+}
+
+/// The frame loop with lenses of other models (a 185° kb4 and a double sphere, 160 x 160):
+/// the same frames as the one-shot calls on the native engine and the GPU.
+#[test]
+fn frames_of_other_models_equal_the_one_shot() -> TestResult {
+    let mut engines = vec![Engine::Native];
+    engines.extend(common::gpu_engine());
+    for kind in [omniwarp::ModelKind::Kb4, omniwarp::ModelKind::Ds] {
+        let camera = omniwarp::workloads::camera(kind, 160, 160)?;
+        for engine in &engines {
+            check_camera(engine, &camera)?;
         }
     }
     Ok(())
