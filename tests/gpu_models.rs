@@ -30,6 +30,16 @@ const RAY_TOL_RAD: f64 = 2e-6;
 /// ill-conditioned (kb4 next to a root of d', the sphere models next to their edge).
 const RAY_TOL_PX: f64 = 1e-4;
 
+/// The GPU engine; `None` (a skip, not a failure) without an adapter unless
+/// `OMNIWARP_REQUIRE_GPU=1`, and always in a build without the `gpu` feature.
+#[cfg(not(feature = "gpu"))]
+fn gpu() -> Option<Engine> {
+    None
+}
+
+/// The GPU engine; `None` (a skip, not a failure) without an adapter unless
+/// `OMNIWARP_REQUIRE_GPU=1`, and always in a build without the `gpu` feature.
+#[cfg(feature = "gpu")]
 fn gpu() -> Option<Engine> {
     match Engine::gpu() {
         Ok(e) => Some(e),
