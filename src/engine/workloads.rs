@@ -56,7 +56,7 @@ fn half_fov(kind: ModelKind) -> f64 {
 }
 
 /// A lens of `kind` for a `w` x `h` frame, centred, whose image circle (the ray
-/// [`half_fov`] off axis) fills the frame's height: [`model`] for OCamCalib, and for the other
+/// 92.5° off axis, 60° for radtan) fills the frame's height: [`model`] for OCamCalib, and for the other
 /// models typical parameters of each (kb4 near-equidistant, ds and eucm basalt-like values,
 /// radtan barrel 8-coefficient) with the focal length set so. The calibrations of
 /// `omniwarp bench --model`.
