@@ -147,3 +147,133 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
         }
     })
 }
+
+/// The basalt calibration JSON of one kb4, ds, eucm, ucm or fov camera: `T_imu_cam` the
+/// identity, the intrinsics and the resolution, and the IMU fields basalt's loader expects
+/// set to zero biases (not a calibration of any IMU).
+pub(crate) fn to_json(params: &LensParams) -> Result<String> {
+    use super::write::num;
+    let (ty, w, h, fields): (&str, u32, u32, Vec<(&str, f64)>) = match params {
+        LensParams::Kb4(l) => (
+            "kb4",
+            l.width,
+            l.height,
+            vec![
+                ("fx", l.fx),
+                ("fy", l.fy),
+                ("cx", l.cx),
+                ("cy", l.cy),
+                ("k1", l.k[0]),
+                ("k2", l.k[1]),
+                ("k3", l.k[2]),
+                ("k4", l.k[3]),
+            ],
+        ),
+        LensParams::Ds(l) => (
+            "ds",
+            l.width,
+            l.height,
+            vec![
+                ("fx", l.fx),
+                ("fy", l.fy),
+                ("cx", l.cx),
+                ("cy", l.cy),
+                ("xi", l.xi),
+                ("alpha", l.alpha),
+            ],
+        ),
+        LensParams::Eucm(l) => (
+            "eucm",
+            l.width,
+            l.height,
+            vec![
+                ("fx", l.fx),
+                ("fy", l.fy),
+                ("cx", l.cx),
+                ("cy", l.cy),
+                ("alpha", l.alpha),
+                ("beta", l.beta),
+            ],
+        ),
+        LensParams::Ucm(l) => (
+            "ucm",
+            l.width,
+            l.height,
+            vec![
+                ("fx", l.fx),
+                ("fy", l.fy),
+                ("cx", l.cx),
+                ("cy", l.cy),
+                ("alpha", l.alpha),
+            ],
+        ),
+        LensParams::Fov(l) => (
+            "fov",
+            l.width,
+            l.height,
+            vec![
+                ("fx", l.fx),
+                ("fy", l.fy),
+                ("cx", l.cx),
+                ("cy", l.cy),
+                ("w", l.w),
+            ],
+        ),
+        other => {
+            let m = super::kind(other);
+            return Err(crate::Error::spec(format!(
+                "the basalt format cannot hold a {m} camera; formats that can: {}",
+                super::write::holding_list(m, None)
+            )));
+        }
+    };
+    let intr: Vec<String> = fields
+        .iter()
+        .map(|(k, v)| format!("                    \"{k}\": {}", num(*v)))
+        .collect();
+    let zeros = |n: usize| vec!["0.0"; n].join(", ");
+    Ok(format!(
+        r#"{{
+    "value0": {{
+        "T_imu_cam": [
+            {{
+                "px": 0.0,
+                "py": 0.0,
+                "pz": 0.0,
+                "qx": 0.0,
+                "qy": 0.0,
+                "qz": 0.0,
+                "qw": 1.0
+            }}
+        ],
+        "intrinsics": [
+            {{
+                "camera_type": "{ty}",
+                "intrinsics": {{
+{}
+                }}
+            }}
+        ],
+        "resolution": [
+            [
+                {w},
+                {h}
+            ]
+        ],
+        "vignette": [],
+        "calib_accel_bias": [{}],
+        "calib_gyro_bias": [{}],
+        "imu_update_rate": 200.0,
+        "accel_noise_std": [0.0, 0.0, 0.0],
+        "gyro_noise_std": [0.0, 0.0, 0.0],
+        "accel_bias_std": [0.0, 0.0, 0.0],
+        "gyro_bias_std": [0.0, 0.0, 0.0],
+        "cam_time_offset_ns": 0
+    }}
+}}
+"#,
+        intr.join(",\n"),
+        zeros(9),
+        zeros(12)
+    ))
+}

@@ -230,3 +230,57 @@ fn camera(toks: &[&str], line: usize, cx: &Ctx) -> Result<LensParams> {
         }),
     })
 }
+
+/// The `cameras.txt` of one camera (CAMERA_ID 1, COLMAP's header comments): radtan as
+/// `OPENCV` (k1 k2 p1 p2) or `FULL_OPENCV` (k1..k6), kb4 as `OPENCV_FISHEYE`, fov as `FOV`;
+/// cx and cy moved by +0.5 to COLMAP's pixel convention. No skew.
+pub(crate) fn to_text(params: &LensParams) -> Result<String> {
+    use super::write::{no_skew, num, radtan_first, Format};
+    let (w, h, fx, fy, cx, cy, model, rest) = match params {
+        LensParams::Radtan(l) => {
+            no_skew(l.skew, Format::Colmap, crate::camera::ModelKind::Radtan)?;
+            let (model, d) = if l.dist.iter().skip(4).all(|v| *v == 0.0) {
+                ("OPENCV", radtan_first(l, 4, Format::Colmap, "")?)
+            } else {
+                (
+                    "FULL_OPENCV",
+                    radtan_first(
+                        l,
+                        8,
+                        Format::Colmap,
+                        "COLMAP's FULL_OPENCV holds k1 k2 p1 p2 k3 k4 k5 k6 only",
+                    )?,
+                )
+            };
+            (l.width, l.height, l.fx, l.fy, l.cx, l.cy, model, d)
+        }
+        LensParams::Kb4(l) => (
+            l.width,
+            l.height,
+            l.fx,
+            l.fy,
+            l.cx,
+            l.cy,
+            "OPENCV_FISHEYE",
+            l.k.to_vec(),
+        ),
+        LensParams::Fov(l) => (l.width, l.height, l.fx, l.fy, l.cx, l.cy, "FOV", vec![l.w]),
+        other => {
+            let m = super::kind(other);
+            return Err(crate::Error::spec(format!(
+                "the colmap format cannot hold a {m} camera; formats that can: {}",
+                super::write::holding_list(m, None)
+            )));
+        }
+    };
+    let mut vals = vec![fx, fy, cx + 0.5, cy + 0.5];
+    vals.extend(rest);
+    let vals: Vec<String> = vals.into_iter().map(num).collect();
+    Ok(format!(
+        "# Camera list with one line of data per camera:\n\
+         #   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n\
+         # Number of cameras: 1\n\
+         1 {model} {w} {h} {}\n",
+        vals.join(" ")
+    ))
+}

@@ -9,7 +9,8 @@
 //! 2. Kalibr camchain: top-level `camN:` mappings with a `camera_model` ([`kalibr`]);
 //! 3. ROS camera_info: `camera_matrix` with `rows`/`cols`/`data` and a `distortion_model` or
 //!    `distortion_coefficients` ([`ros`]);
-//! 4. basalt calibration JSON: `{"value0": {... "intrinsics": ...}}` ([`basalt`]);
+//! 4. basalt calibration JSON: `{"value0": {... "intrinsics": ...}}` ([`basalt`]), or
+//!    MATLAB's `jsonencode(fisheyeIntrinsics)`: a JSON with `MappingCoefficients` ([`matlab`]);
 //! 5. COLMAP `cameras.txt`: lines `CAMERA_ID MODEL WIDTH HEIGHT PARAMS...` ([`colmap`]);
 //! 6. otherwise OCamCalib `calib_results.txt`, read by [`crate::io::ocamcalib`] unchanged.
 //!
@@ -20,14 +21,22 @@
 //! `CAMERA_ID`) and the model where the file leaves it open (an OpenCV vector of four
 //! coefficients: kb4 or radtan). Every malformed file is one [`Error::Calib`] naming the file,
 //! the key (and the line where it is known) and what was expected; no input panics.
+//!
+//! Writing: [`format_camera`] and [`write_camera`] in any [`Format`] (see [`write`]); Kalibr
+//! rig chains: [`kalibr::read_chain`], [`kalibr::rig_from_camchain`],
+//! [`kalibr::rig_toml_from_camchain`] and [`kalibr::camchain_from_rig`].
 
 pub mod basalt;
 pub mod colmap;
 pub mod kalibr;
+pub mod matlab;
 pub mod opencv;
 pub mod ros;
 mod tree;
+pub mod write;
 mod xml;
+
+pub use write::{format_camera, write_camera, Format};
 
 use std::path::{Path, PathBuf};
 
@@ -42,7 +51,8 @@ pub const MAX_FILE_BYTES: u64 = crate::io::ocamcalib::MAX_FILE_BYTES;
 
 /// The formats understood, as an error lists them.
 pub const FORMATS: &str = "OpenCV FileStorage (YAML or XML), Kalibr camchain YAML, \
-     ROS camera_info YAML, basalt calibration JSON, COLMAP cameras.txt, OCamCalib calib_results.txt";
+     ROS camera_info YAML, basalt calibration JSON, MATLAB fisheyeIntrinsics JSON, COLMAP cameras.txt, \
+     OCamCalib calib_results.txt";
 
 /// Which calibration to take from a file, where the file leaves it open.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -123,7 +133,13 @@ fn parse_any(text: &str, cx: &Ctx, sel: &Select) -> Result<(&'static str, LensPa
         if basalt::looks_like(&root) {
             return Ok(("basalt", basalt::from_tree(&root, cx, sel)?));
         }
-        return Err(cx.unknown("a JSON file without value0.intrinsics (basalt's form)"));
+        if matlab::looks_like(&root) {
+            one_camera(cx, sel, "MATLAB fisheyeIntrinsics")?;
+            return Ok(("MATLAB fisheyeIntrinsics", matlab::from_tree(&root, cx)?));
+        }
+        return Err(cx.unknown(
+            "a JSON file with neither value0.intrinsics (basalt's form) nor MappingCoefficients (MATLAB's)",
+        ));
     }
     let first = first_data_line(text);
     // OpenCV 3/4 write `%YAML:1.0`, OpenCV 5 a standard `%YAML 1.2` and `---`.

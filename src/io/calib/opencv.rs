@@ -336,3 +336,102 @@ pub(crate) fn matrix(node: &Node, key: &str, cx: &Ctx) -> Result<(usize, usize, 
         )),
     }
 }
+
+/// One entry of a written FileStorage file.
+enum Entry {
+    /// An integer.
+    Int(i64),
+    /// A `rows` x `cols` f64 matrix, row-major.
+    Mat(usize, usize, Vec<f64>),
+}
+
+/// The entries of a camera's FileStorage file, in the calibration sample's order.
+fn entries(params: &LensParams) -> Result<Vec<(&'static str, Entry)>> {
+    let k = |fx: f64, skew: f64, cx: f64, fy: f64, cy: f64| {
+        Entry::Mat(3, 3, vec![fx, skew, cx, 0.0, fy, cy, 0.0, 0.0, 1.0])
+    };
+    let size = |w: u32, h: u32| {
+        vec![
+            ("image_width", Entry::Int(i64::from(w))),
+            ("image_height", Entry::Int(i64::from(h))),
+        ]
+    };
+    Ok(match params {
+        LensParams::Radtan(l) => {
+            let mut e = size(l.width, l.height);
+            e.push(("fisheye_model", Entry::Int(0)));
+            e.push(("camera_matrix", k(l.fx, l.skew, l.cx, l.fy, l.cy)));
+            e.push((
+                "distortion_coefficients",
+                Entry::Mat(l.dist.len(), 1, l.dist.clone()),
+            ));
+            e
+        }
+        LensParams::Kb4(l) => {
+            let mut e = size(l.width, l.height);
+            e.push(("fisheye_model", Entry::Int(1)));
+            e.push(("camera_matrix", k(l.fx, 0.0, l.cx, l.fy, l.cy)));
+            e.push(("distortion_coefficients", Entry::Mat(4, 1, l.k.to_vec())));
+            e
+        }
+        LensParams::Mei(l) => {
+            let mut e = size(l.width, l.height);
+            e.push(("camera_matrix", k(l.fx, l.skew, l.cx, l.fy, l.cy)));
+            e.push(("distortion_coefficients", Entry::Mat(1, 4, l.dist.to_vec())));
+            e.push(("xi", Entry::Mat(1, 1, vec![l.xi])));
+            e
+        }
+        other => {
+            let m = super::kind(other);
+            return Err(crate::Error::spec(format!(
+                "the opencv format cannot hold a {m} camera; formats that can: {}",
+                super::write::holding_list(m, None)
+            )));
+        }
+    })
+}
+
+/// The FileStorage YAML of a radtan, kb4 or mei camera, as `cv::FileStorage` writes it
+/// (`%YAML:1.0`, `!!opencv-matrix`, `dt: d`), numbers in their shortest round-trip form.
+pub(crate) fn to_yaml(params: &LensParams) -> Result<String> {
+    use std::fmt::Write as _;
+    let mut s = String::from("%YAML:1.0\n---\n");
+    for (key, e) in entries(params)? {
+        match e {
+            Entry::Int(v) => {
+                let _ = writeln!(s, "{key}: {v}");
+            }
+            Entry::Mat(rows, cols, data) => {
+                let _ = write!(
+                    s,
+                    "{key}: !!opencv-matrix\n   rows: {rows}\n   cols: {cols}\n   dt: d\n   data: [ {} ]\n",
+                    super::write::num_list(&data)
+                );
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// The FileStorage XML of a radtan, kb4 or mei camera, as `cv::FileStorage` writes it.
+pub(crate) fn to_xml(params: &LensParams) -> Result<String> {
+    use std::fmt::Write as _;
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<opencv_storage>\n");
+    for (key, e) in entries(params)? {
+        match e {
+            Entry::Int(v) => {
+                let _ = writeln!(s, "<{key}>{v}</{key}>");
+            }
+            Entry::Mat(rows, cols, data) => {
+                let data: Vec<String> = data.iter().map(|v| super::write::num(*v)).collect();
+                let _ = write!(
+                    s,
+                    "<{key} type_id=\"opencv-matrix\">\n  <rows>{rows}</rows>\n  <cols>{cols}</cols>\n  <dt>d</dt>\n  <data>\n    {}</data></{key}>\n",
+                    data.join(" ")
+                );
+            }
+        }
+    }
+    s.push_str("</opencv_storage>\n");
+    Ok(s)
+}

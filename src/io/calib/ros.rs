@@ -89,3 +89,66 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx) -> Result<LensParams> {
         dist: d,
     }))
 }
+
+/// The camera_info YAML of a radtan (plumb_bob with 5 coefficients, rational_polynomial
+/// with 8) or kb4 (equidistant) camera, as camera_calibration_parsers writes it: R the
+/// identity and P = [K | 0].
+pub(crate) fn to_yaml(params: &LensParams) -> Result<String> {
+    use super::write::{num_list, radtan_first, Format};
+    use std::fmt::Write as _;
+    let (w, h, fx, skew, cx, fy, cy, model, d) = match params {
+        LensParams::Radtan(l) => {
+            let d = if l.dist.iter().skip(5).all(|v| *v == 0.0) {
+                radtan_first(l, 5, Format::Ros, "")?
+            } else {
+                radtan_first(
+                    l,
+                    8,
+                    Format::Ros,
+                    "ROS's rational_polynomial holds k1 k2 p1 p2 k3 k4 k5 k6 only",
+                )?
+            };
+            let model = if d.len() == 5 {
+                "plumb_bob"
+            } else {
+                "rational_polynomial"
+            };
+            (l.width, l.height, l.fx, l.skew, l.cx, l.fy, l.cy, model, d)
+        }
+        LensParams::Kb4(l) => (
+            l.width,
+            l.height,
+            l.fx,
+            0.0,
+            l.cx,
+            l.fy,
+            l.cy,
+            "equidistant",
+            l.k.to_vec(),
+        ),
+        other => {
+            let m = super::kind(other);
+            return Err(crate::Error::spec(format!(
+                "the ros format cannot hold a {m} camera; formats that can: {}",
+                super::write::holding_list(m, None)
+            )));
+        }
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "image_width: {w}\nimage_height: {h}\ncamera_name: camera");
+    let mat = |s: &mut String, key: &str, rows: usize, cols: usize, data: &[f64]| {
+        let _ = writeln!(
+            s,
+            "{key}:\n  rows: {rows}\n  cols: {cols}\n  data: [{}]",
+            num_list(data)
+        );
+    };
+    mat(&mut s, "camera_matrix", 3, 3, &[fx, skew, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]);
+    let _ = writeln!(s, "distortion_model: {model}");
+    mat(&mut s, "distortion_coefficients", 1, d.len(), &d);
+    let eye = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+    mat(&mut s, "rectification_matrix", 3, 3, &eye);
+    let p = [fx, skew, cx, 0.0, 0.0, fy, cy, 0.0, 0.0, 0.0, 1.0, 0.0];
+    mat(&mut s, "projection_matrix", 3, 4, &p);
+    Ok(s)
+}
