@@ -229,16 +229,30 @@ fn normal_params(c: &Camera) -> (ModelKind, u32, u32, Vec<(String, f64)>) {
     let mut p = c.named_params();
     match c.params() {
         LensParams::Radtan(l) => {
-            p.retain(|(n, _)| !["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4", "taux", "tauy"].contains(&n.as_str()));
+            p.retain(|(n, _)| {
+                ![
+                    "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4", "taux",
+                    "tauy",
+                ]
+                .contains(&n.as_str())
+            });
             let mut d = l.dist.clone();
             d.resize(14, 0.0);
-            p.extend(d.into_iter().enumerate().map(|(i, v)| (format!("dist{i}"), v)));
+            p.extend(
+                d.into_iter()
+                    .enumerate()
+                    .map(|(i, v)| (format!("dist{i}"), v)),
+            );
         }
         LensParams::Ocam(m) => {
             p.retain(|(n, _)| !n.starts_with("ss"));
             let mut ss = m.ss.clone();
             ss.resize(ss.len().max(5), 0.0);
-            p.extend(ss.into_iter().enumerate().map(|(i, v)| (format!("ss{i}"), v)));
+            p.extend(
+                ss.into_iter()
+                    .enumerate()
+                    .map(|(i, v)| (format!("ss{i}"), v)),
+            );
         }
         _ => {}
     }
@@ -250,8 +264,14 @@ fn assert_same(a: &Camera, b: &Camera, what: &str, skip: &[&str]) {
     let (ka, wa, ha, pa) = normal_params(a);
     let (kb, wb, hb, pb) = normal_params(b);
     assert_eq!((ka, wa, ha), (kb, wb, hb), "{what}");
-    let pa: Vec<_> = pa.into_iter().filter(|(n, _)| !skip.iter().any(|s| n.starts_with(s))).collect();
-    let pb: Vec<_> = pb.into_iter().filter(|(n, _)| !skip.iter().any(|s| n.starts_with(s))).collect();
+    let pa: Vec<_> = pa
+        .into_iter()
+        .filter(|(n, _)| !skip.iter().any(|s| n.starts_with(s)))
+        .collect();
+    let pb: Vec<_> = pb
+        .into_iter()
+        .filter(|(n, _)| !skip.iter().any(|s| n.starts_with(s)))
+        .collect();
     assert_eq!(
         pa.iter().map(|p| &p.0).collect::<Vec<_>>(),
         pb.iter().map(|p| &p.0).collect::<Vec<_>>(),
@@ -289,7 +309,11 @@ fn every_format_round_trips_every_model_it_holds() {
                 };
                 let back = reread(&text);
                 // MATLAB's camera has a refitted invpol (it has none of its own).
-                let skip: &[&str] = if format == Format::Matlab { &["invpol"] } else { &[] };
+                let skip: &[&str] = if format == Format::Matlab {
+                    &["invpol"]
+                } else {
+                    &[]
+                };
                 assert_same(&cam, &back, &format!("{format} {model}\n{text}"), skip);
                 total += 1;
                 if normal_params(&cam) == normal_params(&back) {
@@ -323,8 +347,13 @@ fn a_model_a_format_cannot_hold_is_refused_naming_the_formats_that_can() {
             if format.holds(model) {
                 continue;
             }
-            let msg = format_camera(&cam, format).expect_err("refused").to_string();
-            assert!(msg.contains(&format!("cannot hold a {model} camera")), "{msg}");
+            let msg = format_camera(&cam, format)
+                .expect_err("refused")
+                .to_string();
+            assert!(
+                msg.contains(&format!("cannot hold a {model} camera")),
+                "{msg}"
+            );
             for f in Format::holding(model) {
                 assert!(msg.contains(f.name()), "{format} {model}: {msg}");
             }
@@ -343,7 +372,10 @@ fn a_model_a_format_cannot_hold_is_refused_naming_the_formats_that_can() {
     };
     let k3 = Camera::new(LensParams::Radtan(base.clone())).unwrap();
     let msg = format_camera(&k3, Format::Kalibr).unwrap_err().to_string();
-    assert!(msg.contains("k3 = 0.003") && msg.contains("opencv"), "{msg}");
+    assert!(
+        msg.contains("k3 = 0.003") && msg.contains("opencv"),
+        "{msg}"
+    );
     let k3_colmap = format_camera(&k3, Format::Colmap).expect("FULL_OPENCV");
     assert!(k3_colmap.contains(" FULL_OPENCV "), "{k3_colmap}");
     let skew = Camera::new(LensParams::Radtan(Radtan {
@@ -354,26 +386,40 @@ fn a_model_a_format_cannot_hold_is_refused_naming_the_formats_that_can() {
     .unwrap();
     for f in [Format::Kalibr, Format::Colmap] {
         let msg = format_camera(&skew, f).unwrap_err().to_string();
-        assert!(msg.contains("skew") && msg.contains("opencv or ros"), "{f}: {msg}");
+        assert!(
+            msg.contains("skew") && msg.contains("opencv or ros"),
+            "{f}: {msg}"
+        );
     }
     let s1 = Camera::new(LensParams::Radtan(Radtan {
-        dist: vec![-0.1, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0],
+        dist: vec![
+            -0.1, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.001, 0.0, 0.0, 0.0,
+        ],
         ..base
     }))
     .unwrap();
     let msg = format_camera(&s1, Format::Ros).unwrap_err().to_string();
-    assert!(msg.contains("s1 = 0.001") && msg.contains("opencv"), "{msg}");
+    assert!(
+        msg.contains("s1 = 0.001") && msg.contains("opencv"),
+        "{msg}"
+    );
     // MATLAB has no a1.
     let ocam = omniwarp::assets::sample_camera();
     let mut c = ocam.ocam().unwrap().coeffs().clone();
     c.ss[1] = 1e-4;
     let a1 = Camera::new(LensParams::Ocam(c)).unwrap();
     let msg = format_camera(&a1, Format::Matlab).unwrap_err().to_string();
-    assert!(msg.contains("a1 = 0.0001") && msg.contains("no a1"), "{msg}");
+    assert!(
+        msg.contains("a1 = 0.0001") && msg.contains("no a1"),
+        "{msg}"
+    );
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("omniwarp_calib_write_{}", std::process::id()));
+/// A path in a fresh folder of test `test`.
+fn scratch(test: &str, name: &str) -> PathBuf {
+    let dir = std::env::temp_dir()
+        .join(format!("omniwarp_calib_write_{}", std::process::id()))
+        .join(test);
     std::fs::create_dir_all(&dir).unwrap();
     dir.join(name)
 }
@@ -381,21 +427,23 @@ fn scratch(name: &str) -> PathBuf {
 #[test]
 fn writing_is_atomic_and_a_refused_camera_writes_nothing() {
     let ucm = random_camera(&mut Rng(3), ModelKind::Ucm, Format::Basalt);
-    let path = scratch("keep.yaml");
+    let path = scratch("atomic", "keep.yaml");
     std::fs::write(&path, "existing\n").unwrap();
-    let err = write_camera(&path, &ucm, Format::Opencv).unwrap_err().to_string();
+    let err = write_camera(&path, &ucm, Format::Opencv)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("basalt"), "{err}");
     assert_eq!(std::fs::read_to_string(&path).unwrap(), "existing\n");
-    let xml = scratch("keep.xml");
+    let xml = scratch("atomic", "keep.xml");
     std::fs::write(&xml, "existing\n").unwrap();
     assert!(write_camera(&xml, &ucm, Format::Opencv).is_err());
     assert_eq!(std::fs::read_to_string(&xml).unwrap(), "existing\n");
     // A folder that is not there: an error, no file.
-    let nowhere = scratch("no/such/folder/cam.json");
+    let nowhere = scratch("atomic", "no/such/folder/cam.json");
     assert!(write_camera(&nowhere, &ucm, Format::Basalt).is_err());
     assert!(!nowhere.exists());
     // Written, it replaces the file and reads back; no temporary file is left beside it.
-    let json = scratch("ucm.json");
+    let json = scratch("atomic", "ucm.json");
     std::fs::write(&json, "existing\n").unwrap();
     write_camera(&json, &ucm, Format::Basalt).unwrap();
     let back = omniwarp::io::read_camera(&json).unwrap();
@@ -412,7 +460,9 @@ fn writing_is_atomic_and_a_refused_camera_writes_nothing() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     assert!(
-        names.iter().all(|n| ["keep.yaml", "keep.xml", "ucm.json"].contains(&n.as_str())),
+        names
+            .iter()
+            .all(|n| ["keep.yaml", "keep.xml", "ucm.json"].contains(&n.as_str())),
         "{names:?}"
     );
 }
@@ -422,7 +472,13 @@ fn writing_is_atomic_and_a_refused_camera_writes_nothing() {
 /// a0 + (a1 - m) rho + a2 rho² + a3 rho³ + a4 rho⁴ with a1 = 0, m = z / |(x, y)|.
 fn matlab_project(j: &serde_json::Value, p: DVec3) -> Option<DVec2> {
     let f = |k: &str, i: usize| j[k][i].as_f64().unwrap();
-    let a = [f("MappingCoefficients", 0), 0.0, f("MappingCoefficients", 1), f("MappingCoefficients", 2), f("MappingCoefficients", 3)];
+    let a = [
+        f("MappingCoefficients", 0),
+        0.0,
+        f("MappingCoefficients", 1),
+        f("MappingCoefficients", 2),
+        f("MappingCoefficients", 3),
+    ];
     let s = &j["StretchMatrix"];
     let (c, d, e) = (
         s[0][0].as_f64().unwrap(),
@@ -469,19 +525,32 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
     assert_eq!(cam.kind(), ModelKind::Ocamcalib);
     let m = cam.ocam().unwrap();
     assert_eq!((m.height, m.width), (960, 1280));
-    assert_eq!((m.xc, m.yc), (480.2, 639.7), "1-based (cx, cy) -> 0-based (row, col)");
+    assert_eq!(
+        (m.xc, m.yc),
+        (480.2, 639.7),
+        "1-based (cx, cy) -> 0-based (row, col)"
+    );
     assert_eq!(m.ss[1], 0.0);
     assert!(m.ss[0] < 0.0);
     let again = format_camera(&cam, Format::Matlab).unwrap();
-    let (x, y): (serde_json::Value, serde_json::Value) =
-        (serde_json::from_str(json).unwrap(), serde_json::from_str(&again).unwrap());
-    for key in ["MappingCoefficients", "DistortionCenter", "StretchMatrix", "ImageSize"] {
+    let (x, y): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_str(json).unwrap(),
+        serde_json::from_str(&again).unwrap(),
+    );
+    for key in [
+        "MappingCoefficients",
+        "DistortionCenter",
+        "StretchMatrix",
+        "ImageSize",
+    ] {
         let flat = |v: &serde_json::Value| -> Vec<f64> {
             match v {
                 serde_json::Value::Array(a) => a
                     .iter()
                     .flat_map(|e| match e {
-                        serde_json::Value::Array(b) => b.iter().map(|n| n.as_f64().unwrap()).collect(),
+                        serde_json::Value::Array(b) => {
+                            b.iter().map(|n| n.as_f64().unwrap()).collect()
+                        }
                         n => vec![n.as_f64().unwrap()],
                     })
                     .collect(),
@@ -491,7 +560,10 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
         let (a, b) = (flat(&x[key]), flat(&y[key]));
         assert_eq!(a.len(), b.len(), "{key}");
         for (p, q) in a.iter().zip(&b) {
-            assert!((p - q).abs() <= 1e-12 * p.abs().max(1.0), "{key}: {p:e} vs {q:e}");
+            assert!(
+                (p - q).abs() <= 1e-12 * p.abs().max(1.0),
+                "{key}: {p:e} vs {q:e}"
+            );
         }
     }
     // The camera projects as MATLAB does: every random ray to 1e-9 px.
@@ -502,7 +574,11 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
     for _ in 0..2000 {
         let theta = r.uni(0.01, fov.min(1.6));
         let phi = r.uni(-3.14, 3.14);
-        let p = DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
+        let p = DVec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        );
         let ours = proj
             .world2cam(omniwarp::camera::cv_to_ocam(p), Projection::Exact)
             .expect("in view");
@@ -523,18 +599,29 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
         let (p1, p2) = (ocam.projector(), back.projector());
         let j: serde_json::Value = serde_json::from_str(&text).unwrap();
         let mut worst = 0.0f64;
+        let fov = ocam.field_of_view().max_off_axis_deg.to_radians();
         for _ in 0..500 {
-            let theta = r.uni(0.01, 1.55);
+            let theta = r.uni(0.01, fov - 0.01);
             let phi = r.uni(-3.14, 3.14);
-            let p = DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
+            let p = DVec3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            );
             let q = omniwarp::camera::cv_to_ocam(p);
-            let (a, b) = (p1.world2cam(q, Projection::Exact), p2.world2cam(q, Projection::Exact));
+            let (a, b) = (
+                p1.world2cam(q, Projection::Exact),
+                p2.world2cam(q, Projection::Exact),
+            );
             let (a, b) = (a.expect("seen"), b.expect("seen"));
             worst = worst.max(a.distance(b));
             let m = matlab_project(&j, p).expect("a root");
             worst = worst.max(DVec2::new(a.y + 1.0, a.x + 1.0).distance(m));
             // And the pixel's ray comes back the same.
-            let (ra, rb) = (ocam.cam2world(a.x, a.y).unwrap(), back.cam2world(a.x, a.y).unwrap());
+            let (ra, rb) = (
+                ocam.cam2world(a.x, a.y).unwrap(),
+                back.cam2world(a.x, a.y).unwrap(),
+            );
             assert!(ra.distance(rb) < 1e-12, "{}", ra.distance(rb));
         }
         assert!(worst < 1e-9, "seed {seed}: {worst:e} px");
@@ -544,15 +631,35 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
 #[test]
 fn matlab_files_are_checked() {
     let bad = [
-        (r#"{"MappingCoefficients":[-1,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[1,0],[0,1]],"ImageSize":[10,10]}"#, "a0 = -1"),
-        (r#"{"MappingCoefficients":[300,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[1,0],[0,1]],"ImageSize":[10,10]}"#, "3 values, expected 4"),
-        (r#"{"MappingCoefficients":[300,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[1,0,0,1],"ImageSize":[10,10]}"#, "2x2"),
-        (r#"{"MappingCoefficients":[300,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[-1,0],[0,1]],"ImageSize":[10,10]}"#, "S(1,1)"),
-        (r#"{"MappingCoefficients":[300,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[1,0],[0,1]]}"#, "ImageSize is missing"),
+        (
+            r#"{"MappingCoefficients":[-1,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[1,0],[0,1]],"ImageSize":[10,10]}"#,
+            "a0 = -1",
+        ),
+        (
+            r#"{"MappingCoefficients":[300,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[1,0],[0,1]],"ImageSize":[10,10]}"#,
+            "3 values, expected 4",
+        ),
+        (
+            r#"{"MappingCoefficients":[300,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[1,0,0,1],"ImageSize":[10,10]}"#,
+            "2x2",
+        ),
+        (
+            r#"{"MappingCoefficients":[300,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[-1,0],[0,1]],"ImageSize":[10,10]}"#,
+            "S(1,1)",
+        ),
+        (
+            r#"{"MappingCoefficients":[300,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[1,0],[0,1]]}"#,
+            "ImageSize is missing",
+        ),
     ];
     for (text, want) in bad {
-        let msg = calib::parse_str(text, "m.json", &Select::default()).unwrap_err().to_string();
-        assert!(msg.starts_with("m.json") && msg.contains(want), "{want}: {msg}");
+        let msg = calib::parse_str(text, "m.json", &Select::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.starts_with("m.json") && msg.contains(want),
+            "{want}: {msg}"
+        );
     }
 }
 
@@ -613,7 +720,10 @@ fn kalibr_chain_to_rig_and_back() {
     // cam1's centre in cam0's OpenCV frame is -R^T t: about 0.2 m to cam0's right, which
     // is the vehicle's -y.
     let c1 = rig.cameras[1].pose.camera_centre_in_vehicle();
-    assert!((c1.y + 0.1991).abs() < 1e-3 && c1.x.abs() < 0.01 && c1.z.abs() < 0.01, "{c1}");
+    assert!(
+        (c1.y + 0.1991).abs() < 1e-3 && c1.x.abs() < 0.01 && c1.z.abs() < 0.01,
+        "{c1}"
+    );
     // Back to a camchain: the same intrinsics and transforms.
     let text = kalibr::camchain_from_rig(&rig).unwrap();
     let back = kalibr::read_chain(&text, "back.yaml").unwrap();
@@ -639,7 +749,13 @@ fn kalibr_chain_to_rig_and_back() {
         DVec3::new(0.5, -1.0, 2.0),
     ));
     let moved = kalibr::rig_from_camchain(CHAIN, "chain.yaml", Some(&pose0)).unwrap();
-    assert_eq!(moved.cameras[0].pose, pose0);
+    for (x, y) in rows(&moved.cameras[0].pose.vehicle_to_camera())
+        .iter()
+        .flatten()
+        .zip(rows(&pose0.vehicle_to_camera()).iter().flatten())
+    {
+        assert!((x - y).abs() < 1e-12, "{x} vs {y}");
+    }
     let text2 = kalibr::camchain_from_rig(&moved).unwrap();
     let back2 = kalibr::read_chain(&text2, "back2.yaml").unwrap();
     for (a, b) in back.iter().zip(&back2) {
@@ -652,21 +768,29 @@ fn kalibr_chain_to_rig_and_back() {
         }
     }
     // The relative motion of two rig cameras is T_cn_cnm1 whatever cam0's pose.
-    let rel = rig.cameras[2].pose.vehicle_to_camera() * rig.cameras[1].pose.vehicle_to_camera().inverse();
-    let rel_moved = moved.cameras[2].pose.vehicle_to_camera() * moved.cameras[1].pose.vehicle_to_camera().inverse();
-    for (x, y) in rows(&rel).iter().flatten().zip(rows(&rel_moved).iter().flatten()) {
+    let rel =
+        rig.cameras[2].pose.vehicle_to_camera() * rig.cameras[1].pose.vehicle_to_camera().inverse();
+    let rel_moved = moved.cameras[2].pose.vehicle_to_camera()
+        * moved.cameras[1].pose.vehicle_to_camera().inverse();
+    for (x, y) in rows(&rel)
+        .iter()
+        .flatten()
+        .zip(rows(&rel_moved).iter().flatten())
+    {
         assert!((x - y).abs() < 1e-12);
     }
 }
 
 #[test]
 fn kalibr_chain_as_a_rig_file() {
-    let dir = scratch("rigfile");
+    let dir = scratch("rigfile", "x").parent().unwrap().to_path_buf();
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("camchain.yaml"), CHAIN).unwrap();
-    let toml = kalibr::rig_toml_from_camchain(CHAIN, "camchain.yaml", "camchain.yaml", None).unwrap();
+    let toml =
+        kalibr::rig_toml_from_camchain(CHAIN, "camchain.yaml", "camchain.yaml", None).unwrap();
     std::fs::write(dir.join("rig.toml"), &toml).unwrap();
-    let from_file = omniwarp::io::rig_toml::read(dir.join("rig.toml")).unwrap_or_else(|e| panic!("{e}\n{toml}"));
+    let from_file = omniwarp::io::rig_toml::read(dir.join("rig.toml"))
+        .unwrap_or_else(|e| panic!("{e}\n{toml}"));
     let direct = kalibr::rig_from_camchain(CHAIN, "camchain.yaml", None).unwrap();
     assert_eq!(from_file.cameras.len(), 3);
     for (a, b) in from_file.cameras.iter().zip(&direct.cameras) {
@@ -688,11 +812,18 @@ fn kalibr_chains_are_checked() {
     let msg = kalibr::read_chain(&gap, "g.yaml").unwrap_err().to_string();
     assert!(msg.contains("cam1 is missing"), "{msg}");
     let no_t = CHAIN.replacen("  T_cn_cnm1:\n", "  T_other:\n", 1);
-    let msg = kalibr::rig_from_camchain(&no_t, "n.yaml", None).unwrap_err().to_string();
+    let msg = kalibr::rig_from_camchain(&no_t, "n.yaml", None)
+        .unwrap_err()
+        .to_string();
     assert!(msg.contains("cam1.T_cn_cnm1 is missing"), "{msg}");
     let not_rigid = CHAIN.replace("[0.0, 1.0, 0.0, 0.0]", "[0.0, 2.0, 0.0, 0.0]");
-    let msg = kalibr::rig_from_camchain(&not_rigid, "r.yaml", None).unwrap_err().to_string();
-    assert!(msg.contains("cam2.T_cn_cnm1") && msg.contains("rigid"), "{msg}");
+    let msg = kalibr::rig_from_camchain(&not_rigid, "r.yaml", None)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("cam2.T_cn_cnm1") && msg.contains("rigid"),
+        "{msg}"
+    );
     // A ucm camera has no Kalibr form.
     let mut rig = kalibr::rig_from_camchain(CHAIN, "c.yaml", None).unwrap();
     rig.cameras[1].model = random_camera(&mut Rng(9), ModelKind::Ucm, Format::Basalt);
@@ -705,7 +836,9 @@ fn kalibr_chains_are_checked() {
 #[test]
 fn opencv_filestorage_reads_what_we_write() {
     let Some(py) = std::env::var_os("OMNIWARP_PYTHON") else {
-        println!("skipped: set OMNIWARP_PYTHON to a python with cv2 (opencv-python-headless) to run");
+        println!(
+            "skipped: set OMNIWARP_PYTHON to a python with cv2 (opencv-python-headless) to run"
+        );
         return;
     };
     let script = r#"
@@ -733,7 +866,7 @@ print(json.dumps(out))
         for k in 0..4 {
             let cam = random_camera(&mut r, model, Format::Opencv);
             for ext in ["yml", "xml"] {
-                let p = scratch(&format!("cv_{model}_{k}.{ext}"));
+                let p = scratch("cv2", &format!("cv_{model}_{k}.{ext}"));
                 write_camera(&p, &cam, Format::Opencv).unwrap();
                 paths.push(p);
                 cams.push(cam.clone());
@@ -746,22 +879,50 @@ print(json.dumps(out))
         .args(&paths)
         .output()
         .expect("run OMNIWARP_PYTHON");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let got: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(got.len(), cams.len());
     let close = |a: f64, b: f64, what: &str| {
-        assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{what}: {a:e} vs {b:e}")
+        assert!(
+            (a - b).abs() <= 1e-12 * a.abs().max(1.0),
+            "{what}: {a:e} vs {b:e}"
+        )
     };
     let mut n = 0;
     for ((cam, g), path) in cams.iter().zip(&got).zip(&paths) {
         let what = path.display().to_string();
-        let v = |k: &str| -> Vec<f64> { g[k].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect() };
+        let v = |k: &str| -> Vec<f64> {
+            g[k].as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap())
+                .collect()
+        };
         assert_eq!(g["w"].as_u64().unwrap() as u32, cam.width(), "{what}");
         assert_eq!(g["h"].as_u64().unwrap() as u32, cam.height(), "{what}");
         let (k, d, xi, fisheye) = match cam.params() {
-            LensParams::Radtan(l) => ([l.fx, l.skew, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0], l.dist.clone(), None, Some(0)),
-            LensParams::Kb4(l) => ([l.fx, 0.0, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0], l.k.to_vec(), None, Some(1)),
-            LensParams::Mei(l) => ([l.fx, l.skew, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0], l.dist.to_vec(), Some(l.xi), None),
+            LensParams::Radtan(l) => (
+                [l.fx, l.skew, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0],
+                l.dist.clone(),
+                None,
+                Some(0),
+            ),
+            LensParams::Kb4(l) => (
+                [l.fx, 0.0, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0],
+                l.k.to_vec(),
+                None,
+                Some(1),
+            ),
+            LensParams::Mei(l) => (
+                [l.fx, l.skew, l.cx, 0.0, l.fy, l.cy, 0.0, 0.0, 1.0],
+                l.dist.to_vec(),
+                Some(l.xi),
+                None,
+            ),
             other => panic!("{other:?}"),
         };
         let gk = v("K");

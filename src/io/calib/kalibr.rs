@@ -247,7 +247,13 @@ pub(crate) fn write_camera(
         }
         LensParams::Kb4(l) => {
             let i = vec![l.fx, l.fy, l.cx, l.cy];
-            ("pinhole", i, "equidistant", l.k.to_vec(), (l.width, l.height))
+            (
+                "pinhole",
+                i,
+                "equidistant",
+                l.k.to_vec(),
+                (l.width, l.height),
+            )
         }
         LensParams::Fov(l) => {
             let i = vec![l.fx, l.fy, l.cx, l.cy];
@@ -320,10 +326,16 @@ pub fn read_chain(text: &str, name: &str) -> Result<Vec<ChainCamera>> {
     for (k, _) in doc.root.map().unwrap_or_default() {
         if is_cam_name(k) {
             let n = k[3..].parse::<usize>().map_err(|_| {
-                cx.err(None, format!("{:?}: camera number out of range", crate::error::clip(k)))
+                cx.err(
+                    None,
+                    format!("{:?}: camera number out of range", crate::error::clip(k)),
+                )
             })?;
             if format!("cam{n}") != *k {
-                return Err(cx.err(None, format!("{k}: write camera numbers without leading zeros")));
+                return Err(cx.err(
+                    None,
+                    format!("{k}: write camera numbers without leading zeros"),
+                ));
             }
             numbers.push(n);
         }
@@ -371,15 +383,22 @@ pub fn read_chain(text: &str, name: &str) -> Result<Vec<ChainCamera>> {
 
 /// A 4x4 matrix given as four rows of four numbers.
 fn matrix4(node: &Node, key: &str, cx: &Ctx) -> Result<[[f64; 4]; 4]> {
-    let rows = node
-        .seq()
-        .filter(|r| r.len() == 4)
-        .ok_or_else(|| cx.at(node, key, format!("expected 4 rows of 4 numbers, found {}", node.describe())))?;
+    let rows = node.seq().filter(|r| r.len() == 4).ok_or_else(|| {
+        cx.at(
+            node,
+            key,
+            format!("expected 4 rows of 4 numbers, found {}", node.describe()),
+        )
+    })?;
     let mut m = [[0.0; 4]; 4];
     for (i, (dst, row)) in m.iter_mut().zip(rows).enumerate() {
         let vals = cx.nums(row, &format!("{key}[{i}]"))?;
         if vals.len() != 4 {
-            return Err(cx.at(row, &format!("{key}[{i}]"), format!("{} values, expected 4", vals.len())));
+            return Err(cx.at(
+                row,
+                &format!("{key}[{i}]"),
+                format!("{} values, expected 4", vals.len()),
+            ));
         }
         dst.copy_from_slice(&vals);
     }
@@ -390,7 +409,8 @@ fn matrix4(node: &Node, key: &str, cx: &Ctx) -> Result<[[f64; 4]; 4]> {
 fn se3(m: &[[f64; 4]; 4], node: &Node, key: &str, cx: &Ctx) -> Result<crate::lie::SE3> {
     let cols = |j: usize| glam::DVec4::new(m[0][j], m[1][j], m[2][j], m[3][j]);
     let mat = glam::DMat4::from_cols(cols(0), cols(1), cols(2), cols(3));
-    crate::lie::SE3::from_matrix(mat).map_err(|e| cx.at(node, key, format!("not a rigid motion: {e}")))
+    crate::lie::SE3::from_matrix(mat)
+        .map_err(|e| cx.at(node, key, format!("not a rigid motion: {e}")))
 }
 
 /// The row-major 4x4 matrix of a rigid motion.
@@ -488,8 +508,10 @@ pub fn rig_from_camchain(
     let cx = Ctx { name };
     let mut cameras = Vec::with_capacity(chain.len());
     for (c, t) in chain.into_iter().zip(poses) {
-        let model = crate::Camera::new(c.params).map_err(|e| cx.err(None, format!("{}: {e}", c.name)))?;
-        let pose = CameraPose::from_vehicle_to_camera(SE3::new(ocam_from_opencv(), glam::DVec3::ZERO) * t);
+        let model =
+            crate::Camera::new(c.params).map_err(|e| cx.err(None, format!("{}: {e}", c.name)))?;
+        let pose =
+            CameraPose::from_vehicle_to_camera(SE3::new(ocam_from_opencv(), glam::DVec3::ZERO) * t);
         cameras.push(crate::rig::RigCamera::new(c.name, model, pose)?);
     }
     Ok(crate::rig::Rig {
@@ -515,13 +537,23 @@ pub fn rig_toml_from_camchain(
     let chain = read_chain(text, name)?;
     let poses = chain_poses(&chain, cam0_pose, name)?;
     let cx = Ctx { name };
-    let mut s = String::from("# A rig from a Kalibr camchain: each camera's pose chains T_cn_cnm1 from cam0.\n");
+    let mut s = String::from(
+        "# A rig from a Kalibr camchain: each camera's pose chains T_cn_cnm1 from cam0.\n",
+    );
     let quoted = toml_string(calib_path);
     for (c, t) in chain.iter().zip(poses) {
         // Every camera must be one omniwarp can use.
-        crate::Camera::new(c.params.clone()).map_err(|e| cx.err(None, format!("{}: {e}", c.name)))?;
-        let _ = writeln!(s, "\n[[camera]]\nname = \"{}\"\ncalib = {quoted}\ncamera = \"{}\"", c.name, c.name);
-        let _ = writeln!(s, "[camera.vehicle_to_camera]\naxes = \"opencv\"\nmatrix = [");
+        crate::Camera::new(c.params.clone())
+            .map_err(|e| cx.err(None, format!("{}: {e}", c.name)))?;
+        let _ = writeln!(
+            s,
+            "\n[[camera]]\nname = \"{}\"\ncalib = {quoted}\ncamera = \"{}\"",
+            c.name, c.name
+        );
+        let _ = writeln!(
+            s,
+            "[camera.vehicle_to_camera]\naxes = \"opencv\"\nmatrix = ["
+        );
         for row in se3_rows(&t) {
             let _ = writeln!(s, "    [{}],", super::write::num_list(&row));
         }

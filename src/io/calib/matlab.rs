@@ -33,7 +33,11 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx) -> Result<LensParams> {
         let node = cx.need(root, "", key)?;
         let v = cx.nums(node, key)?;
         if v.len() != n {
-            return Err(cx.at(node, key, format!("{} values, expected {n} ({what})", v.len())));
+            return Err(cx.at(
+                node,
+                key,
+                format!("{} values, expected {n} ({what})", v.len()),
+            ));
         }
         Ok(v)
     };
@@ -47,13 +51,20 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx) -> Result<LensParams> {
             cx.at(
                 s_node,
                 "StretchMatrix",
-                format!("expected a 2x2 matrix [[c, d], [e, 1]], found {}", s_node.describe()),
+                format!(
+                    "expected a 2x2 matrix [[c, d], [e, 1]], found {}",
+                    s_node.describe()
+                ),
             )
         })?;
     let r0 = cx.nums(&rows[0], "StretchMatrix[0]")?;
     let r1 = cx.nums(&rows[1], "StretchMatrix[1]")?;
     if r0.len() != 2 || r1.len() != 2 {
-        return Err(cx.at(s_node, "StretchMatrix", "expected a 2x2 matrix [[c, d], [e, 1]]"));
+        return Err(cx.at(
+            s_node,
+            "StretchMatrix",
+            "expected a 2x2 matrix [[c, d], [e, 1]]",
+        ));
     }
     let size_node = cx.need(root, "", "ImageSize")?;
     let size = size_node.seq().filter(|s| s.len() == 2).ok_or_else(|| {
@@ -81,13 +92,7 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx) -> Result<LensParams> {
         ));
     }
     let s = 1.0 / c1;
-    let ss = vec![
-        -a[0] * c1,
-        0.0,
-        -a[1] * s,
-        -a[2] * s * s,
-        -a[3] * s * s * s,
-    ];
+    let ss = vec![-a[0] * c1, 0.0, -a[1] * s, -a[2] * s * s, -a[3] * s * s * s];
     let coeffs = OcamCoeffs {
         ss,
         // A placeholder for the validation; the fit below replaces it.
@@ -151,7 +156,12 @@ pub(crate) fn to_json(params: &LensParams) -> Result<String> {
     }
     let c1 = 1.0 / m.c;
     // a_k = -ss_k c'^(k-1).
-    let a = [-ss(0) / c1, -ss(2) * c1, -ss(3) * c1 * c1, -ss(4) * c1 * c1 * c1];
+    let a = [
+        -ss(0) / c1,
+        -ss(2) * c1,
+        -ss(3) * c1 * c1,
+        -ss(4) * c1 * c1 * c1,
+    ];
     let (d1, e1) = (m.e * c1, m.d * c1);
     Ok(format!(
         "{{\"MappingCoefficients\":[{},{},{},{}],\"DistortionCenter\":[{},{}],\

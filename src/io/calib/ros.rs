@@ -135,7 +135,10 @@ pub(crate) fn to_yaml(params: &LensParams) -> Result<String> {
         }
     };
     let mut s = String::new();
-    let _ = writeln!(s, "image_width: {w}\nimage_height: {h}\ncamera_name: camera");
+    let _ = writeln!(
+        s,
+        "image_width: {w}\nimage_height: {h}\ncamera_name: camera"
+    );
     let mat = |s: &mut String, key: &str, rows: usize, cols: usize, data: &[f64]| {
         let _ = writeln!(
             s,
@@ -143,7 +146,13 @@ pub(crate) fn to_yaml(params: &LensParams) -> Result<String> {
             num_list(data)
         );
     };
-    mat(&mut s, "camera_matrix", 3, 3, &[fx, skew, cx, 0.0, fy, cy, 0.0, 0.0, 1.0]);
+    mat(
+        &mut s,
+        "camera_matrix",
+        3,
+        3,
+        &[fx, skew, cx, 0.0, fy, cy, 0.0, 0.0, 1.0],
+    );
     let _ = writeln!(s, "distortion_model: {model}");
     mat(&mut s, "distortion_coefficients", 1, d.len(), &d);
     let eye = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0];

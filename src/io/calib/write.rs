@@ -94,10 +94,7 @@ impl Format {
 
     /// The formats that hold cameras of `model`, in [`Format::ALL`]'s order.
     pub fn holding(model: ModelKind) -> Vec<Format> {
-        Format::ALL
-            .into_iter()
-            .filter(|f| f.holds(model))
-            .collect()
+        Format::ALL.into_iter().filter(|f| f.holds(model)).collect()
     }
 
     /// What the format is, for messages ("Kalibr camchain YAML").
@@ -274,8 +271,19 @@ mod tests {
     #[test]
     fn numbers_round_trip_and_stay_floats() {
         for v in [
-            0.0, -0.0, 1.0, 0.1, -2.5e-7, 1e-5, 9.99e-6, 1e16, 1.2345678901234567e21, 5e-324,
-            f64::MAX, -f64::MIN_POSITIVE, 657.46697810243404,
+            0.0,
+            -0.0,
+            1.0,
+            0.1,
+            -2.5e-7,
+            1e-5,
+            9.99e-6,
+            1e16,
+            1.2345678901234567e21,
+            5e-324,
+            f64::MAX,
+            -f64::MIN_POSITIVE,
+            657.46697810243404,
         ] {
             let s = num(v);
             assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
