@@ -573,7 +573,7 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
     let mut worst = 0.0f64;
     for _ in 0..2000 {
         let theta = r.uni(0.01, fov.min(1.6));
-        let phi = r.uni(-3.14, 3.14);
+        let phi = r.uni(-std::f64::consts::PI, std::f64::consts::PI);
         let p = DVec3::new(
             theta.sin() * phi.cos(),
             theta.sin() * phi.sin(),
@@ -602,7 +602,7 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
         let fov = ocam.field_of_view().max_off_axis_deg.to_radians();
         for _ in 0..500 {
             let theta = r.uni(0.01, fov - 0.01);
-            let phi = r.uni(-3.14, 3.14);
+            let phi = r.uni(-std::f64::consts::PI, std::f64::consts::PI);
             let p = DVec3::new(
                 theta.sin() * phi.cos(),
                 theta.sin() * phi.sin(),

@@ -77,14 +77,14 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx) -> Result<LensParams> {
     let height = cx.side(&size[0], "ImageSize[0] (rows)")?;
     let width = cx.side(&size[1], "ImageSize[1] (cols)")?;
     let (c1, d1, e1) = (r0[0], r0[1], r1[0]);
-    if !(c1 > 0.0) {
+    if c1 <= 0.0 {
         return Err(cx.at(
             s_node,
             "StretchMatrix",
             format!("S(1,1) = {c1}: expected > 0 (a stretch near 1)"),
         ));
     }
-    if !(a[0] > 0.0) {
+    if a[0] <= 0.0 {
         return Err(cx.at(
             cx.need(root, "", "MappingCoefficients")?,
             "MappingCoefficients",
@@ -148,7 +148,7 @@ pub(crate) fn to_json(params: &LensParams) -> Result<String> {
             ),
         ));
     }
-    if !(m.c > 0.0) {
+    if m.c <= 0.0 {
         return Err(Error::param(
             "c",
             format!("{}: MATLAB's stretch S(1,1) = 1/c must be > 0", num(m.c)),
