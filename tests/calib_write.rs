@@ -886,11 +886,17 @@ print(json.dumps(out))
     );
     let got: Vec<serde_json::Value> = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(got.len(), cams.len());
+    let exact = std::cell::Cell::new(0usize);
+    let values = std::cell::Cell::new(0usize);
     let close = |a: f64, b: f64, what: &str| {
         assert!(
             (a - b).abs() <= 1e-12 * a.abs().max(1.0),
             "{what}: {a:e} vs {b:e}"
-        )
+        );
+        values.set(values.get() + 1);
+        if a.to_bits() == b.to_bits() {
+            exact.set(exact.get() + 1);
+        }
     };
     let mut n = 0;
     for ((cam, g), path) in cams.iter().zip(&got).zip(&paths) {
@@ -942,5 +948,34 @@ print(json.dumps(out))
         assert_eq!(g.get("fisheye").and_then(|f| f.as_i64()), fisheye, "{what}");
         n += 1;
     }
-    println!("cv2.FileStorage read {n} files (YAML and XML) equal to 1e-12");
+    println!(
+        "cv2.FileStorage read {n} files (YAML and XML) equal to 1e-12; {} of {} values bit-exact",
+        exact.get(),
+        values.get()
+    );
+}
+
+#[test]
+fn ocamcalib_text_is_the_toolbox_layout() {
+    let cam = omniwarp::assets::sample_camera();
+    let text = format_camera(&cam, Format::Ocamcalib).unwrap();
+    let data: Vec<&str> = text
+        .lines()
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .collect();
+    // ss as the toolbox's %e spells it (shortest digits), invpol, centre (row col), affine,
+    // size (height width).
+    assert_eq!(
+        data[0],
+        "5 -4.714441e+02 0e+00 7.356108e-04 -3.773045e-07 5.800006e-10"
+    );
+    assert!(
+        data[1].starts_with("10 772.40547 504.754051 "),
+        "{}",
+        data[1]
+    );
+    assert_eq!(data[2], "794.308657 798.175741");
+    assert_eq!(data[3], "1.000305 -0.000277 -0.000925");
+    assert_eq!(data[4], "1600 1600");
+    assert_eq!(reread(&text), cam);
 }

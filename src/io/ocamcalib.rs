@@ -210,7 +210,7 @@ pub fn to_string(model: &OcamCoeffs) -> String {
         let _ = write!(s, "{}", p.len());
         for v in p {
             let _ = if sci {
-                write!(s, " {v:e}")
+                write!(s, " {}", toolbox_exp(*v))
             } else {
                 write!(s, " {v:?}")
             };
@@ -228,6 +228,19 @@ pub fn to_string(model: &OcamCoeffs) -> String {
     s.push_str("#image size: \"height\" and \"width\"\n\n");
     let _ = writeln!(s, "{} {}", model.height, model.width);
     s
+}
+
+/// `v` as the toolbox's `%e` spells it (a signed exponent of at least two digits,
+/// `-4.714441e+02`), with the shortest mantissa that reads back as exactly `v`.
+fn toolbox_exp(v: f64) -> String {
+    let s = format!("{v:e}");
+    match s.split_once('e').map(|(m, e)| (m, e.parse::<i32>())) {
+        Some((mant, Ok(exp))) => {
+            let sign = if exp < 0 { '-' } else { '+' };
+            format!("{mant}e{sign}{:02}", exp.unsigned_abs())
+        }
+        _ => s,
+    }
 }
 
 /// Writes a model to a file atomically (a temporary file in the same folder, then a rename),

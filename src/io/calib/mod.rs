@@ -22,7 +22,7 @@
 //! coefficients: kb4 or radtan). Every malformed file is one [`Error::Calib`] naming the file,
 //! the key (and the line where it is known) and what was expected; no input panics.
 //!
-//! Writing: [`format_camera`] and [`write_camera`] in any [`Format`] (see [`write`]); Kalibr
+//! Writing: [`format_camera`] and [`write_camera`] in any [`Format`] (see [`mod@write`]); Kalibr
 //! rig chains: [`kalibr::read_chain`], [`kalibr::rig_from_camchain`],
 //! [`kalibr::rig_toml_from_camchain`] and [`kalibr::camchain_from_rig`].
 
