@@ -652,6 +652,34 @@ fn matlab_files_are_checked() {
             "ImageSize is missing",
         ),
     ];
+    // A huge image reads quickly (the invpol fit runs on a smaller copy) and its invpol still
+    // projects as the exact inverse does.
+    let t0 = std::time::Instant::now();
+    let huge = reread(
+        r#"{"MappingCoefficients":[24000,-1.7e-5,2.1e-10,-2.6e-15],"DistortionCenter":[50000.5,40000.5],"StretchMatrix":[[1,0],[0,1]],"ImageSize":[80000,100000]}"#,
+    );
+    let secs = t0.elapsed().as_secs_f64();
+    assert!(secs < 30.0, "{secs} s");
+    let proj = huge.projector();
+    let fov = huge.field_of_view().max_off_axis_deg.to_radians();
+    let mut r = Rng(5);
+    let mut worst = 0.0f64;
+    for _ in 0..1000 {
+        let theta = r.uni(0.0, fov);
+        let phi = r.uni(-std::f64::consts::PI, std::f64::consts::PI);
+        let q = DVec3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            -theta.cos(),
+        );
+        let (a, b) = (
+            proj.world2cam(q, Projection::Invpol).unwrap(),
+            proj.world2cam(q, Projection::Exact).unwrap(),
+        );
+        worst = worst.max(a.distance(b));
+    }
+    println!("100000x80000 MATLAB camera read in {secs:.2} s; invpol vs exact max {worst:e} px");
+    assert!(worst < 2e-3, "{worst:e} px");
     for (text, want) in bad {
         let msg = calib::parse_str(text, "m.json", &Select::default())
             .unwrap_err()

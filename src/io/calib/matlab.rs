@@ -107,15 +107,35 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx) -> Result<LensParams> {
     };
     let bad = |e: Error| cx.err(None, format!("not a valid fisheye camera: {e}"));
     let model = OcamModel::new(coeffs).map_err(bad)?;
-    let fit = model
-        .fit_inverse_polynomial(&InvpolFitOptions::default())
-        .map_err(bad)?;
+    let invpol = fit_invpol(&model).map_err(bad)?;
     let coeffs = OcamCoeffs {
-        invpol: fit.invpol,
+        invpol,
         ..model.into_coeffs()
     };
     OcamModel::new(coeffs.clone()).map_err(bad)?;
     Ok(LensParams::Ocam(coeffs))
+}
+
+/// The longest image side the invpol fit runs on (its check visits every pixel): a larger
+/// image is fitted at this size, with the error bound scaled down with it, and the fitted
+/// polynomial scaled back (rho scales with the image, so invpol does exactly).
+const FIT_SIDE: u32 = 2048;
+
+/// The inverse polynomial of a MATLAB camera (it has none): the default fit's 1e-3 px.
+fn fit_invpol(model: &OcamModel) -> Result<Vec<f64>> {
+    let opts = InvpolFitOptions::default();
+    let side = model.width.max(model.height);
+    if side <= FIT_SIDE {
+        return Ok(model.fit_inverse_polynomial(&opts)?.invpol);
+    }
+    let s = f64::from(FIT_SIDE) / f64::from(side);
+    let small_side = |v: u32| ((f64::from(v) * s).round() as u32).max(1);
+    let small = model.scaled(s, small_side(model.width), small_side(model.height))?;
+    let fit = small.fit_inverse_polynomial(&InvpolFitOptions {
+        max_error_px: opts.max_error_px * s,
+        ..opts
+    })?;
+    Ok(fit.invpol.iter().map(|a| a / s).collect())
 }
 
 /// The `jsonencode(fisheyeIntrinsics)` JSON of an OCamCalib camera with a1 = 0 and no power
