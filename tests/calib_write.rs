@@ -1007,3 +1007,114 @@ fn ocamcalib_text_is_the_toolbox_layout() {
     assert_eq!(data[4], "1600 1600");
     assert_eq!(reread(&text), cam);
 }
+
+/// PyYAML (Kalibr's and ROS python's YAML reader: YAML 1.1, where `1e-7` would be a string)
+/// reads every number of our Kalibr camchain and ROS camera_info as the float we wrote (when
+/// OMNIWARP_PYTHON names a python with PyYAML; skipped with a line otherwise).
+#[test]
+fn pyyaml_reads_our_numbers_as_floats() {
+    let Some(py) = std::env::var_os("OMNIWARP_PYTHON") else {
+        println!("skipped: set OMNIWARP_PYTHON to a python with PyYAML to run");
+        return;
+    };
+    let script = r#"
+import sys, json
+try:
+    import yaml
+except ImportError:
+    print("null"); sys.exit(0)
+def floats(v, out):
+    if isinstance(v, dict):
+        for k in sorted(v): floats(v[k], out)
+    elif isinstance(v, list):
+        for x in v: floats(x, out)
+    elif isinstance(v, float):
+        out.append(v)
+    elif isinstance(v, str) and any(c.isdigit() for c in v) and not v.startswith("/"):
+        raise SystemExit("a number read as a string: %r" % v)
+res = []
+for path in sys.argv[1:]:
+    out = []
+    floats(yaml.safe_load(open(path)), out)
+    res.append(out)
+print(json.dumps(res))
+"#;
+    // Numbers of every form: tiny (exponent), large, negative zero.
+    let kb4 = Camera::new(LensParams::Kb4(Kb4 {
+        width: 1280,
+        height: 960,
+        fx: 412.5,
+        fy: 411.25,
+        cx: 640.1,
+        cy: 480.0,
+        k: [-0.0125, 1.0e-7, -2.5e-9, -0.0],
+    }))
+    .unwrap();
+    let radtan = Camera::new(LensParams::Radtan(Radtan {
+        width: 640,
+        height: 480,
+        fx: 500.0,
+        fy: 501.0,
+        cx: 320.0,
+        cy: 240.0,
+        skew: 0.0,
+        dist: vec![-0.1, 3e-6, 1e-8, -4e-7, 2e-5],
+    }))
+    .unwrap();
+    let mut rig = kalibr::rig_from_camchain(CHAIN, "c.yaml", None).unwrap();
+    rig.cameras[1].model = kb4.clone();
+    let chain = kalibr::camchain_from_rig(&rig).unwrap();
+    let texts = [
+        chain.clone(),
+        format_camera(&kb4, Format::Kalibr).unwrap(),
+        format_camera(&radtan, Format::Ros).unwrap(),
+        format_camera(&kb4, Format::Ros).unwrap(),
+    ];
+    let paths: Vec<PathBuf> = texts
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let p = scratch("pyyaml", &format!("f{i}.yaml"));
+            std::fs::write(&p, t).unwrap();
+            p
+        })
+        .collect();
+    let out = std::process::Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .args(&paths)
+        .output()
+        .expect("run OMNIWARP_PYTHON");
+    assert!(
+        out.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    if got.is_null() {
+        println!("skipped: OMNIWARP_PYTHON has no PyYAML");
+        return;
+    }
+    // What each file holds as floats, in PyYAML's sorted-key order, must include our values.
+    let want_kb4 = [412.5, 411.25, 640.1, 480.0, -0.0125, 1.0e-7, -2.5e-9, -0.0];
+    let mut n = 0;
+    for (i, vals) in got.as_array().unwrap().iter().enumerate() {
+        let vals: Vec<f64> = vals
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let has = |x: f64| vals.iter().any(|v| v.to_bits() == x.to_bits());
+        let want: &[f64] = match i {
+            0 | 1 | 3 => &want_kb4,
+            _ => &[500.0, 501.0, 320.0, 240.0, -0.1, 3e-6, 1e-8, -4e-7, 2e-5],
+        };
+        for &x in want {
+            assert!(has(x), "file {i}: {x:e} not among {vals:?}\n{}", texts[i]);
+            n += 1;
+        }
+    }
+    println!("PyYAML read {n} numbers of 4 files as the same floats");
+}
