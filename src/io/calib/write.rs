@@ -283,7 +283,7 @@ mod tests {
             5e-324,
             f64::MAX,
             -f64::MIN_POSITIVE,
-            657.46697810243404,
+            657.466_978_102_434,
         ] {
             let s = num(v);
             assert_eq!(s.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{s}");
