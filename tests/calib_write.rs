@@ -1118,3 +1118,36 @@ print(json.dumps(res))
     }
     println!("PyYAML read {n} numbers of 4 files as the same floats");
 }
+
+#[test]
+fn open_vins_chain_poses_come_from_t_imu_cam() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/calib/kalibr_openvins_euroc.yaml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let chain = kalibr::read_chain(&text, "euroc").unwrap();
+    assert!(chain
+        .iter()
+        .all(|c| c.t_cn_cnm1.is_none() && c.t_cam_imu.is_some()));
+    let rig = kalibr::rig_from_camchain(&text, "euroc", None).unwrap();
+    // Independently: cam1's centre in cam0's OpenCV frame is R_C0toI^T (p_C1inI - p_C0inI),
+    // from the file's T_imu_cam (rotation camera -> IMU, camera position in the IMU frame).
+    let r0 = [
+        [0.0148655429818, -0.999880929698, 0.00414029679422],
+        [0.999557249008, 0.0149672133247, 0.025715529948],
+        [-0.0257744366974, 0.00375618835797, 0.999660727178],
+    ];
+    let p0 = [-0.0216401454975, -0.064676986768, 0.00981073058949];
+    let p1 = [-0.0198435579556, 0.0453689425024, 0.00786212447038];
+    let d = [p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]];
+    let c = [0, 1, 2].map(|j| (0..3).map(|i| r0[i][j] * d[i]).sum::<f64>());
+    // cam0's OpenCV (x right, y down, z forward) -> the vehicle's forward-left-up.
+    let want = DVec3::new(c[2], -c[0], -c[1]);
+    let got = rig.cameras[1].pose.camera_centre_in_vehicle();
+    println!(
+        "cam1 centre {got}: {:e} m from the independent value",
+        (got - want).length()
+    );
+    assert!((got - want).length() < 1e-12, "{got} vs {want}");
+    // EuRoC's stereo baseline: about 11 cm to cam0's right.
+    assert!((got.y + 0.11).abs() < 0.01, "{got}");
+}
