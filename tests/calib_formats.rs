@@ -1267,6 +1267,7 @@ mod fuzz {
         include_bytes!("fixtures/calib/basalt_mixed_types.json"),
         include_bytes!("fixtures/calib/colmap_several.txt"),
         include_bytes!("fixtures/calib/colmap_blowtorch_cameras.txt"),
+        include_bytes!("fixtures/calib/matlab_fisheye_intrinsics.json"),
         include_bytes!("../assets/matsuren_0/calib_results.txt"),
     ];
 

@@ -630,6 +630,20 @@ fn matlab_both_ways_and_its_own_projection_agrees() {
 
 #[test]
 fn matlab_files_are_checked() {
+    let fixture = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/calib/matlab_fisheye_intrinsics.json");
+    let t0 = std::time::Instant::now();
+    let cam = omniwarp::io::read_camera(&fixture).unwrap();
+    println!(
+        "1280x960 MATLAB camera read in {:.3} s",
+        t0.elapsed().as_secs_f64()
+    );
+    let m = cam.ocam().expect("ocamcalib");
+    assert_eq!((m.xc, m.yc, m.height, m.width), (480.25, 639.75, 960, 1280));
+    assert_eq!(m.ss[0], -347.25 * 1.0004);
+    assert_eq!((m.ss[1], m.ss.len()), (0.0, 5));
+    let fit = m.invpol_error();
+    assert!(fit.max_px <= 1e-3, "invpol {} px", fit.max_px);
     let bad = [
         (
             r#"{"MappingCoefficients":[-1,0,0,0],"DistortionCenter":[1,1],"StretchMatrix":[[1,0],[0,1]],"ImageSize":[10,10]}"#,

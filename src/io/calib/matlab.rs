@@ -119,7 +119,7 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx) -> Result<LensParams> {
 /// The longest image side the invpol fit runs on (its check visits every pixel): a larger
 /// image is fitted at this size, with the error bound scaled down with it, and the fitted
 /// polynomial scaled back (rho scales with the image, so invpol does exactly).
-const FIT_SIDE: u32 = 2048;
+const FIT_SIDE: u32 = 1024;
 
 /// The inverse polynomial of a MATLAB camera (it has none): the default fit's 1e-3 px.
 fn fit_invpol(model: &OcamModel) -> Result<Vec<f64>> {
