@@ -1205,6 +1205,7 @@ fn unknown_formats_list_the_understood_ones() {
                 "Kalibr camchain YAML",
                 "ROS camera_info YAML",
                 "basalt calibration JSON",
+                "MATLAB fisheyeIntrinsics JSON",
                 "COLMAP cameras.txt",
                 "OCamCalib calib_results.txt",
             ],
