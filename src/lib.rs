@@ -20,6 +20,7 @@
 
 pub mod assets;
 pub mod camera;
+pub mod convert;
 pub(crate) mod de;
 pub mod engine;
 pub mod error;
