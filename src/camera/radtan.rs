@@ -81,7 +81,7 @@ pub(crate) fn distort(k: &Coeffs, p: DVec2) -> (DVec2, [f64; 4]) {
 /// The square r_max^2 of the first pinhole radius where r (1 + k1 r^2 + k2 r^4 + k3 r^6) /
 /// (1 + k4 r^2 + k5 r^4 + k6 r^6) stops increasing or its denominator reaches zero
 /// (infinite when neither happens).
-fn radial_limit_sq(k: &Coeffs) -> f64 {
+pub(crate) fn radial_limit_sq(k: &Coeffs) -> f64 {
     let [k1, k2, _, _, k3, k4, k5, k6, ..] = *k;
     // (N + r N_r) D - r N D_r in t = r^2: the sign of d(r N / D)/dr where D > 0.
     let a = [1.0, 3.0 * k1, 5.0 * k2, 7.0 * k3];

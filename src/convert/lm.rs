@@ -24,7 +24,15 @@ pub(crate) struct Problem<'a> {
 pub(crate) struct Solution {
     /// The parameters.
     pub p: Vec<f64>,
+    /// Half the sum of squared residuals there.
+    pub cost: f64,
+    /// Jacobians used.
+    pub iterations: usize,
 }
+
+/// A step that lowers the cost by less than this fraction ends the run (the RMS then moves
+/// by less than half of it).
+const REL_TOL: f64 = 1e-10;
 
 /// Relative step of the forward differences (about the square root of f64's epsilon).
 const FD_STEP: f64 = 1.5e-8;
@@ -135,7 +143,7 @@ pub(crate) fn minimize(prob: &Problem<'_>, p0: &[f64], max_iter: usize) -> Optio
                     cost = c;
                     lambda = (lambda / 3.0).max(1e-12);
                     improved = true;
-                    converged = rel < 1e-14;
+                    converged = rel < REL_TOL;
                     break;
                 }
             }
@@ -145,7 +153,11 @@ pub(crate) fn minimize(prob: &Problem<'_>, p0: &[f64], max_iter: usize) -> Optio
             break;
         }
     }
-    Some(Solution { p })
+    Some(Solution {
+        p,
+        cost,
+        iterations,
+    })
 }
 
 /// Solves `a x = b` for a symmetric positive definite `a` (n x n, row-major) by Cholesky;

@@ -87,8 +87,15 @@ pub const RADTAN_MAX_ANGLE_DEG: f64 = 85.0;
 /// Reweighting rounds after the plain fit.
 const ROUNDS: usize = 4;
 
-/// Jacobians per Levenberg-Marquardt run.
+/// Jacobians per Levenberg-Marquardt run: the plain fit, and each reweighting round (which
+/// starts next to its optimum).
 const MAX_ITER: usize = 100;
+const MAX_ITER_ROUND: usize = 20;
+
+/// Initial values the plain fit of a double sphere starts from (xi = 0 with UCM's alpha, and
+/// xi on either side; the best result is kept). Other models start from their first initial
+/// value that sees every sample (the rest are fallbacks).
+const MAX_STARTS: usize = 3;
 
 /// Options of [`fit`] and [`evaluate`] (the same options must be given to both).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -557,20 +564,22 @@ fn solve(t: &Target, seed: &Seed, set: &[Sample], covered: f64) -> Result<Vec<f6
     let rings: Vec<usize> = set.iter().map(ring).collect();
     let mut scratch = vec![0.0; 2 * set.len()];
     let base: Vec<f64> = set.iter().map(|s| s.w).collect();
-    let start = target::initial(t, seed, set)
+    let starts: Vec<Vec<f64>> = target::initial(t, seed, set)
         .into_iter()
-        .find(|p| residuals(t, set, &base, p, &mut scratch))
-        .ok_or_else(|| {
-            Error::param(
-                "target",
-                format!(
-                    "no initial {} camera sees the covered field ({:.2}° off axis); pass a \
-                     smaller max_angle_deg",
-                    t.kind,
-                    covered.to_degrees()
-                ),
-            )
-        })?;
+        .filter(|p| residuals(t, set, &base, p, &mut scratch))
+        .take(if t.kind == ModelKind::Ds { MAX_STARTS } else { 1 })
+        .collect();
+    if starts.is_empty() {
+        return Err(Error::param(
+            "target",
+            format!(
+                "no initial {} camera sees the covered field ({:.2}° off axis); pass a \
+                 smaller max_angle_deg",
+                t.kind,
+                covered.to_degrees()
+            ),
+        ));
+    }
     // Per-sample (unweighted) squared pixel errors of a vector.
     let errors = |p: &[f64]| -> Option<Vec<f64>> {
         let built: Built = t.build(p)?;
@@ -579,7 +588,7 @@ fn solve(t: &Target, seed: &Seed, set: &[Sample], covered: f64) -> Result<Vec<f6
             .collect()
     };
     let mut ring_w = vec![1.0; RINGS];
-    let mut p = start;
+    let mut p = starts[0].clone();
     let mut kept: Option<(f64, Vec<f64>)> = None;
     let mut rms0 = f64::INFINITY;
     for round in 0..=ROUNDS {
@@ -596,11 +605,23 @@ fn solve(t: &Target, seed: &Seed, set: &[Sample], covered: f64) -> Result<Vec<f6
             hi: hi.clone(),
             typical: typical.clone(),
         };
-        let Some(sol) = lm::minimize(&prob, &p, MAX_ITER) else {
+        let sol = if round == 0 {
+            // The plain fit from every start; the lowest cost is kept.
+            starts
+                .iter()
+                .filter_map(|p0| lm::minimize(&prob, p0, MAX_ITER))
+                .min_by(|a, b| a.cost.total_cmp(&b.cost))
+        } else {
+            lm::minimize(&prob, &p, MAX_ITER_ROUND)
+        };
+        let Some(sol) = sol else {
             break;
         };
         p = sol.p;
         let Some(e2) = errors(&p) else { break };
+        if std::env::var("OMNIWARP_FIT_DEBUG").is_ok() {
+            eprintln!("round {round}: {} iterations, p {p:?}", sol.iterations);
+        }
         let wsum: f64 = base.iter().sum();
         let rms = (e2.iter().zip(&base).map(|(e, b)| e * b).sum::<f64>() / wsum).sqrt();
         let max = e2.iter().fold(0.0f64, |m, &e| m.max(e)).sqrt();

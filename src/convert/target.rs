@@ -4,6 +4,7 @@
 use glam::{DVec2, DVec3};
 
 use super::lm::linear_lsq;
+use crate::camera::radtan::{distort, radial_limit_sq};
 use super::Sample;
 use crate::camera::{
     Camera, DoubleSphere, Eucm, Fov, Kb4, LensParams, Mei, ModelKind, OcamCoeffs,
@@ -31,6 +32,15 @@ pub(crate) struct Target {
 pub(crate) enum Built {
     Lens(Camera),
     Ocam(OcamCoeffs),
+    /// Radtan by its distortion formula with the radial validity bound only (the full check,
+    /// tangential terms' Jacobian included, costs a scan per call; the fitted camera gets it
+    /// from `Camera::new`, and the evaluation then refuses a ray outside it).
+    Radtan {
+        k: [f64; 12],
+        f: DVec2,
+        c: DVec2,
+        r2_max: f64,
+    },
 }
 
 const INF: f64 = f64::INFINITY;
@@ -193,6 +203,20 @@ impl Target {
                 let c = self.ocam_coeffs(p);
                 (c.c - c.d * c.e > 1e-9).then_some(Built::Ocam(c))
             }
+            ModelKind::Radtan => {
+                if !(p[0] > 0.0 && p[1] > 0.0) {
+                    return None;
+                }
+                let mut k = [0.0; 12];
+                k[..self.radtan_coeffs].copy_from_slice(&p[4..]);
+                let r2_max = radial_limit_sq(&k);
+                Some(Built::Radtan {
+                    k,
+                    f: DVec2::new(p[0], p[1]),
+                    c: DVec2::new(p[2], p[3]),
+                    r2_max,
+                })
+            }
             _ => self.lens_params(p).ok().map(Built::Lens),
         }
     }
@@ -230,6 +254,18 @@ impl Built {
             Built::Lens(cam) => {
                 // Non-OCamCalib models have one projection; no table is built.
                 cam.projector().world2cam(s.ray, Projection::Exact)
+            }
+            Built::Radtan { k, f, c, r2_max } => {
+                let cv = crate::camera::ocam_to_cv(s.ray);
+                if !(cv.z > 0.0) {
+                    return None;
+                }
+                let m = DVec2::new(cv.x / cv.z, cv.y / cv.z);
+                if !(m.length_squared() < *r2_max) {
+                    return None;
+                }
+                let uv = distort(k, m).0 * *f + *c;
+                Some(DVec2::new(uv.y, uv.x))
             }
             Built::Ocam(c) => {
                 let ray = s.ray;
@@ -394,6 +430,13 @@ pub(crate) fn initial(t: &Target, seed: &Seed, samples: &[Sample]) -> Vec<Vec<f6
         }
         ModelKind::Ucm | ModelKind::Eucm | ModelKind::Ds | ModelKind::Mei => {
             let alpha = ucm_alpha(seed, samples);
+            if t.kind == ModelKind::Ds {
+                // Also from the other side of xi (the axis slope is f / (1 + xi)).
+                for xi in [0.5, -0.3] {
+                    let k = 1.0 + xi;
+                    out.push(vec![fu * k, fv * k, cx, cy, xi, alpha]);
+                }
+            }
             // Towards alpha = 0.5 (the widest field), should the closed form not see it all.
             for a in [alpha, 0.75 * alpha + 0.125, 0.5 * alpha + 0.25, 0.5] {
                 out.push(match t.kind {
