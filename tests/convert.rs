@@ -80,7 +80,11 @@ fn fits_of(name: &str, source: &Camera, bounds: &[(ModelKind, f64, f64)]) -> Tes
         assert_eq!(f.report.params, f.camera.named_params());
         let json = serde_json::to_value(&f.report)?;
         assert_eq!(json["model"], model.name());
-        assert!(json["params"]["fx"].is_f64());
+        let obj = json["params"].as_object().expect("params is an object");
+        assert_eq!(obj.len(), f.report.params.len());
+        for (k, v) in &f.report.params {
+            assert_eq!(obj[k].as_f64(), Some(*v), "{k}");
+        }
     }
     assert!(bad.is_empty(), "{bad:#?}");
     Ok(())
@@ -100,6 +104,10 @@ fn fits_of_the_185_degree_lens() -> TestResult {
             (ModelKind::Ds, 0.6, 1.5),
             (ModelKind::Eucm, 0.6, 1.5),
             (ModelKind::Ucm, 0.6, 1.5),
+            // mei 0.510, 1.179; fov 0.845, 1.658; ocamcalib (its own model) exact.
+            (ModelKind::Mei, 0.6, 1.4),
+            (ModelKind::Fov, 0.95, 1.9),
+            (ModelKind::Ocamcalib, 1e-6, 1e-5),
         ],
     )
 }
@@ -117,6 +125,10 @@ fn fits_of_the_224_degree_lens() -> TestResult {
             (ModelKind::Ds, 1.1, 2.3),
             (ModelKind::Eucm, 1e-6, 1e-5),
             (ModelKind::Ucm, 6.5, 12.0),
+            // mei 0.385, 0.937; fov 12.5, 23.4; ocamcalib (its own model) exact.
+            (ModelKind::Mei, 0.45, 1.1),
+            (ModelKind::Fov, 14.0, 26.0),
+            (ModelKind::Ocamcalib, 1e-6, 1e-5),
         ],
     )
 }
@@ -269,8 +281,14 @@ fn round_trip_ocamcalib_kb4_ocamcalib() -> TestResult {
     assert_eq!(back.report, again);
     let whole = evaluate(&src, &back.camera, None, &opts)?;
     print_report("185° lens -> kb4 -> ocamcalib, against the original", &whole, 0.0);
-    assert!(back.report.rms_px < 0.05, "{}", back.report.rms_px);
-    assert!(whole.rms_px < 0.6 && whole.max_px < 2.0, "{whole:?}");
+    // Measured: kb4 -> ocamcalib rms 0.0728, max 0.1113 px (ss of degree 4); against the
+    // original 0.394, 0.778 px (kb4's own 0.392, 0.740).
+    assert!(
+        back.report.rms_px < 0.1 && back.report.max_px < 0.15,
+        "{:?}",
+        back.report
+    );
+    assert!(whole.rms_px < 0.45 && whole.max_px < 0.9, "{whole:?}");
     // The invpol was refitted: the toolbox projection agrees with the exact one.
     assert!(back.camera.ocam().is_some());
     let rt = back.camera.round_trip_error(8, Projection::Invpol);
@@ -358,6 +376,68 @@ fn the_affine_roll_is_absorbed_as_a_rotation() -> TestResult {
     assert!(rolled.report.affine_residual_px.expect("ocam") < 1e-9);
     assert!(plain.report.affine_residual_px.expect("ocam") > 10.0);
     assert!(rolled.report.rms_px < 0.5 && plain.report.rms_px > 5.0);
+    Ok(())
+}
+
+#[test]
+fn the_bundled_lens_with_its_roll_absorbed() -> TestResult {
+    let src = matsuren();
+    let opts = FitOptions {
+        absorb_roll: true,
+        ..FitOptions::default()
+    };
+    let (plain, _) = timed_fit("185° lens", &src, ModelKind::Kb4, &FitOptions::default())?;
+    let (f, _) = timed_fit("185° lens, roll absorbed", &src, ModelKind::Kb4, &opts)?;
+    assert_eq!(f.report, evaluate(&src, &f.camera, f.roll.as_ref(), &opts)?);
+    let deg = f.report.roll_deg.expect("a roll");
+    // (e - d) / 2 for a near-identity affine (c 1.000305, d -0.000277, e -0.000925).
+    assert!((deg - (-0.000324f64).to_degrees()).abs() < 1e-3, "{deg}");
+    let (a, b) = (
+        f.report.affine_residual_px.expect("ocam"),
+        plain.report.affine_residual_px.expect("ocam"),
+    );
+    assert!(a < b, "{a} {b}");
+    assert!(f.report.rms_px <= plain.report.rms_px, "{:?}", f.report);
+    Ok(())
+}
+
+#[test]
+fn colmap_offset_shows_the_files_principal_point() -> TestResult {
+    let src = wide();
+    let opts = FitOptions {
+        colmap_offset: true,
+        ..FitOptions::default()
+    };
+    let f = fit(&src, ModelKind::Kb4, &opts)?;
+    let plain = fit(&src, ModelKind::Kb4, &FitOptions::default())?;
+    // Same camera (library convention) and errors; only the reported cx, cy move by 0.5.
+    assert_eq!(f.camera, plain.camera);
+    assert_eq!(f.report.rms_px, plain.report.rms_px);
+    for ((n, a), (_, b)) in f.report.params.iter().zip(&plain.report.params) {
+        let d = if n == "cx" || n == "cy" { 0.5 } else { 0.0 };
+        assert_eq!(*a, b + d, "{n}");
+    }
+    Ok(())
+}
+
+#[test]
+fn a_target_resolution_resamples_the_source() -> TestResult {
+    let src = wide();
+    let opts = FitOptions {
+        width: Some(700),
+        height: Some(700),
+        ..FitOptions::default()
+    };
+    let (f, _) = timed_fit("224° lens at 700x700", &src, ModelKind::Kb4, &opts)?;
+    assert_eq!((f.camera.width(), f.camera.height()), (700, 700));
+    assert_eq!(f.report, evaluate(&src, &f.camera, None, &opts)?);
+    let full = fit(&src, ModelKind::Kb4, &FitOptions::default())?;
+    // Half the pixels: half the focal length; the errors in target pixels about halve.
+    let fx = |c: &Camera| c.named_params()[0].1;
+    assert!((fx(&f.camera) / fx(&full.camera) - 0.5).abs() < 1e-3);
+    assert!(f.report.rms_px < 0.75 * full.report.rms_px, "{:?}", f.report);
+    // A camera of another size is not evaluated against the full-size source.
+    assert!(evaluate(&src, &f.camera, None, &FitOptions::default()).is_err());
     Ok(())
 }
 

@@ -26,8 +26,6 @@ pub(crate) struct Solution {
     pub p: Vec<f64>,
     /// Half the sum of squared residuals there.
     pub cost: f64,
-    /// Jacobians used.
-    pub iterations: usize,
 }
 
 /// A step that lowers the cost by less than this fraction ends the run (the RMS then moves
@@ -156,7 +154,6 @@ pub(crate) fn minimize(prob: &Problem<'_>, p0: &[f64], max_iter: usize) -> Optio
     Some(Solution {
         p,
         cost,
-        iterations,
     })
 }
 

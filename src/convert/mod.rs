@@ -619,9 +619,6 @@ fn solve(t: &Target, seed: &Seed, set: &[Sample], covered: f64) -> Result<Vec<f6
         };
         p = sol.p;
         let Some(e2) = errors(&p) else { break };
-        if std::env::var("OMNIWARP_FIT_DEBUG").is_ok() {
-            eprintln!("round {round}: {} iterations, p {p:?}", sol.iterations);
-        }
         let wsum: f64 = base.iter().sum();
         let rms = (e2.iter().zip(&base).map(|(e, b)| e * b).sum::<f64>() / wsum).sqrt();
         let max = e2.iter().fold(0.0f64, |m, &e| m.max(e)).sqrt();

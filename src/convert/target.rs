@@ -41,6 +41,15 @@ pub(crate) enum Built {
         c: DVec2,
         r2_max: f64,
     },
+    /// Mei likewise: Kalibr's bound z > -fovp |P| and the radial bound of its radtan part.
+    Mei {
+        k: [f64; 12],
+        f: DVec2,
+        c: DVec2,
+        xi: f64,
+        fovp: f64,
+        r2_max: f64,
+    },
 }
 
 const INF: f64 = f64::INFINITY;
@@ -217,6 +226,27 @@ impl Target {
                     r2_max,
                 })
             }
+            ModelKind::Mei => {
+                let xi = p[4];
+                if !(p[0] > 0.0 && p[1] > 0.0 && xi >= 0.0) {
+                    return None;
+                }
+                let mut k = [0.0; 12];
+                k[..4].copy_from_slice(&p[5..9]);
+                let lift = if xi > 1.0 {
+                    1.0 / (xi * xi - 1.0)
+                } else {
+                    INF
+                };
+                Some(Built::Mei {
+                    k,
+                    f: DVec2::new(p[0], p[1]),
+                    c: DVec2::new(p[2], p[3]),
+                    xi,
+                    fovp: if xi <= 1.0 { xi } else { 1.0 / xi },
+                    r2_max: radial_limit_sq(&k).min(lift),
+                })
+            }
             _ => self.lens_params(p).ok().map(Built::Lens),
         }
     }
@@ -265,6 +295,27 @@ impl Built {
                     return None;
                 }
                 let uv = distort(k, m).0 * *f + *c;
+                Some(DVec2::new(uv.y, uv.x))
+            }
+            Built::Mei {
+                k,
+                f,
+                c,
+                xi,
+                fovp,
+                r2_max,
+            } => {
+                let cv = crate::camera::ocam_to_cv(s.ray);
+                let d = cv.length();
+                let den = cv.z + xi * d;
+                if !(cv.z > -fovp * d && den > 0.0) {
+                    return None;
+                }
+                let q = DVec2::new(cv.x / den, cv.y / den);
+                if !(q.length_squared() < *r2_max) {
+                    return None;
+                }
+                let uv = distort(k, q).0 * *f + *c;
                 Some(DVec2::new(uv.y, uv.x))
             }
             Built::Ocam(c) => {
