@@ -56,7 +56,10 @@ fn print_report(name: &str, r: &FitReport, secs: f64) {
         r.samples,
         r.stride
     );
-    println!("  {}", serde_json::to_string(r).expect("a report serializes"));
+    println!(
+        "  {}",
+        serde_json::to_string(r).expect("a report serializes")
+    );
 }
 
 /// Fits `source` into each model, checks that the report is what an independent evaluation
@@ -67,7 +70,10 @@ fn fits_of(name: &str, source: &Camera, bounds: &[(ModelKind, f64, f64)]) -> Tes
     for &(model, rms, max) in bounds {
         let (f, secs) = timed_fit(name, source, model, &opts)?;
         let again = evaluate(source, &f.camera, f.roll.as_ref(), &opts)?;
-        assert_eq!(f.report, again, "{name} -> {model}: the report is the evaluation");
+        assert_eq!(
+            f.report, again,
+            "{name} -> {model}: the report is the evaluation"
+        );
         assert_eq!(f.camera.kind(), model);
         if !(f.report.rms_px < rms && f.report.max_px < max) {
             bad.push(format!(
@@ -185,9 +191,15 @@ fn plain_kb4(source: &Camera, samples: &[(DVec2, DVec3)]) -> Camera {
             })
             .collect();
         let a: Vec<Vec<f64>> = (0..n)
-            .map(|i| (0..n).map(|k| jac[i].iter().zip(&jac[k]).map(|(x, y)| x * y).sum()).collect())
+            .map(|i| {
+                (0..n)
+                    .map(|k| jac[i].iter().zip(&jac[k]).map(|(x, y)| x * y).sum())
+                    .collect()
+            })
             .collect();
-        let g: Vec<f64> = (0..n).map(|i| jac[i].iter().zip(&r).map(|(x, y)| x * y).sum()).collect();
+        let g: Vec<f64> = (0..n)
+            .map(|i| jac[i].iter().zip(&r).map(|(x, y)| x * y).sum())
+            .collect();
         let mut improved = false;
         while lambda < 1e12 {
             let mut m = a.clone();
@@ -224,10 +236,11 @@ fn gauss(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
             .expect("rows");
         a.swap(k, piv);
         b.swap(k, piv);
+        let pivot = a[k].clone();
         for i in k + 1..n {
-            let f = a[i][k] / a[k][k];
-            for j in k..n {
-                a[i][j] -= f * a[k][j];
+            let f = a[i][k] / pivot[k];
+            for (x, p) in a[i][k..].iter_mut().zip(&pivot[k..]) {
+                *x -= f * p;
             }
             b[i] -= f * b[k];
         }
@@ -280,7 +293,11 @@ fn round_trip_ocamcalib_kb4_ocamcalib() -> TestResult {
     let again = evaluate(&kb4.camera, &back.camera, None, &opts)?;
     assert_eq!(back.report, again);
     let whole = evaluate(&src, &back.camera, None, &opts)?;
-    print_report("185° lens -> kb4 -> ocamcalib, against the original", &whole, 0.0);
+    print_report(
+        "185° lens -> kb4 -> ocamcalib, against the original",
+        &whole,
+        0.0,
+    );
     // Measured: kb4 -> ocamcalib rms 0.0728, max 0.1113 px (ss of degree 4); against the
     // original 0.394, 0.778 px (kb4's own 0.392, 0.740).
     assert!(
@@ -292,7 +309,10 @@ fn round_trip_ocamcalib_kb4_ocamcalib() -> TestResult {
     // The invpol was refitted: the toolbox projection agrees with the exact one.
     assert!(back.camera.ocam().is_some());
     let rt = back.camera.round_trip_error(8, Projection::Invpol);
-    println!("  invpol round trip: max {:.5} px, rms {:.5} px", rt.max_px, rt.rms_px);
+    println!(
+        "  invpol round trip: max {:.5} px, rms {:.5} px",
+        rt.max_px, rt.rms_px
+    );
     assert!(rt.max_px < 0.01, "{rt:?}");
     Ok(())
 }
@@ -300,7 +320,12 @@ fn round_trip_ocamcalib_kb4_ocamcalib() -> TestResult {
 #[test]
 fn a_kb4_camera_fitted_into_kb4_recovers_its_parameters() -> TestResult {
     let truth = omniwarp::workloads::camera(ModelKind::Kb4, 1280, 960)?;
-    let (f, _) = timed_fit("kb4 1280x960", &truth, ModelKind::Kb4, &FitOptions::default())?;
+    let (f, _) = timed_fit(
+        "kb4 1280x960",
+        &truth,
+        ModelKind::Kb4,
+        &FitOptions::default(),
+    )?;
     for ((n, a), (_, b)) in f.camera.named_params().iter().zip(truth.named_params()) {
         let tol = 1e-9 * b.abs().max(1.0);
         assert!((a - b).abs() <= tol, "{n}: {a} against {b}");
@@ -313,8 +338,7 @@ fn a_kb4_camera_fitted_into_kb4_recovers_its_parameters() -> TestResult {
 fn radtan_is_refused_past_its_field_and_accepted_within_it() -> TestResult {
     let src = matsuren();
     let err = fit(&src, ModelKind::Radtan, &FitOptions::default())
-        .err()
-        .expect("radtan cannot hold a 185° lens");
+        .expect_err("radtan cannot hold a 185° lens");
     let msg = err.to_string();
     println!("refused: {msg}");
     assert!(msg.contains("85") && msg.contains("max_angle_deg"), "{msg}");
@@ -327,12 +351,21 @@ fn radtan_is_refused_past_its_field_and_accepted_within_it() -> TestResult {
     assert!(f.report.max_angle_deg <= 60.0 && f.report.max_angle_deg > 59.0);
     // Four coefficients (k1 k2 p1 p2) cannot bend a fisheye into a pinhole well; the
     // rational form (8) can.
-    assert!(f.report.rms_px < 2.5 && f.report.max_px < 8.0, "{:?}", f.report);
+    assert!(
+        f.report.rms_px < 2.5 && f.report.max_px < 8.0,
+        "{:?}",
+        f.report
+    );
     let opts8 = FitOptions {
         radtan_coeffs: Some(8),
         ..opts
     };
-    let (f8, _) = timed_fit("185° lens within 60°, 8 coefficients", &src, ModelKind::Radtan, &opts8)?;
+    let (f8, _) = timed_fit(
+        "185° lens within 60°, 8 coefficients",
+        &src,
+        ModelKind::Radtan,
+        &opts8,
+    )?;
     assert_eq!(f8.report, evaluate(&src, &f8.camera, None, &opts8)?);
     assert!(f8.report.rms_px < f.report.rms_px, "{:?}", f8.report);
     Ok(())
@@ -363,7 +396,12 @@ fn the_affine_roll_is_absorbed_as_a_rotation() -> TestResult {
         ..FitOptions::default()
     };
     let (plain, _) = timed_fit("224° lens rolled 2°", &src, ModelKind::Kb4, &plain_opts)?;
-    let (rolled, _) = timed_fit("224° lens rolled 2°, absorbed", &src, ModelKind::Kb4, &roll_opts)?;
+    let (rolled, _) = timed_fit(
+        "224° lens rolled 2°, absorbed",
+        &src,
+        ModelKind::Kb4,
+        &roll_opts,
+    )?;
     let roll = rolled.roll.expect("a roll");
     let deg = rolled.report.roll_deg.expect("reported");
     assert!((deg - 2.0).abs() < 1e-9, "{deg}");
@@ -435,7 +473,11 @@ fn a_target_resolution_resamples_the_source() -> TestResult {
     // Half the pixels: half the focal length; the errors in target pixels about halve.
     let fx = |c: &Camera| c.named_params()[0].1;
     assert!((fx(&f.camera) / fx(&full.camera) - 0.5).abs() < 1e-3);
-    assert!(f.report.rms_px < 0.75 * full.report.rms_px, "{:?}", f.report);
+    assert!(
+        f.report.rms_px < 0.75 * full.report.rms_px,
+        "{:?}",
+        f.report
+    );
     // A camera of another size is not evaluated against the full-size source.
     assert!(evaluate(&src, &f.camera, None, &FitOptions::default()).is_err());
     Ok(())

@@ -4,6 +4,9 @@
 //! that moves a sample outside the model's validity region, is rejected like a step that
 //! raises the cost).
 
+// Validity tests are written `!(a > b)`: a NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 /// A least-squares problem: `residuals(p, out)` fills `out` (length `len`) and returns
 /// `false` where the parameters are invalid (no residuals).
 pub(crate) struct Problem<'a> {
@@ -74,7 +77,9 @@ pub(crate) fn minimize(prob: &Problem<'_>, p0: &[f64], max_iter: usize) -> Optio
                 pj[j] = v;
                 let h = v - p[j];
                 if (prob.residuals)(&pj, col) {
-                    col.iter_mut().zip(&r).for_each(|(c, ri)| *c = (*c - ri) / h);
+                    col.iter_mut()
+                        .zip(&r)
+                        .for_each(|(c, ri)| *c = (*c - ri) / h);
                     done = true;
                     break;
                 }
@@ -151,10 +156,7 @@ pub(crate) fn minimize(prob: &Problem<'_>, p0: &[f64], max_iter: usize) -> Optio
             break;
         }
     }
-    Some(Solution {
-        p,
-        cost,
-    })
+    Some(Solution { p, cost })
 }
 
 /// Solves `a x = b` for a symmetric positive definite `a` (n x n, row-major) by Cholesky;

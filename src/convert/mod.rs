@@ -59,6 +59,9 @@
 //! [`FitReport::affine_residual_px`] is the largest pixel displacement, at the largest
 //! covered sensor radius, of the off-diagonal remainder no target can hold.
 
+// Validity tests are written `!(a > b)`: a NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 mod lm;
 mod target;
 
@@ -372,7 +375,14 @@ pub fn evaluate(
     let proj = target.projector();
     let mut errs = Vec::with_capacity(set.len());
     let (mut sum_sq, mut sum_sq_deg, mut covered) = (0.0, 0.0, 0.0f64);
-    let mut worst = (0.0, Where { row: 0.0, col: 0.0, angle_deg: 0.0 });
+    let mut worst = (
+        0.0,
+        Where {
+            row: 0.0,
+            col: 0.0,
+            angle_deg: 0.0,
+        },
+    );
     for (_, _, s) in &set {
         covered = covered.max(s.theta);
         let refuse = || {
@@ -384,7 +394,10 @@ pub fn evaluate(
                      axis); pass a smaller max_angle_deg",
                     target.kind(),
                     target.limits().max_off_axis.to_degrees(),
-                    set.iter().map(|t| t.2.theta).fold(0.0, f64::max).to_degrees(),
+                    set.iter()
+                        .map(|t| t.2.theta)
+                        .fold(0.0, f64::max)
+                        .to_degrees(),
                     s.px.x,
                     s.px.y,
                     s.theta.to_degrees()
@@ -490,7 +503,10 @@ pub fn fit(source: &Camera, target: ModelKind, opts: &FitOptions) -> Result<Fit>
     if !(2..crate::camera::ocam::MAX_COEFFS).contains(&degree) {
         return Err(Error::param(
             "degree",
-            format!("{degree} (must be in 2..{})", crate::camera::ocam::MAX_COEFFS),
+            format!(
+                "{degree} (must be in 2..{})",
+                crate::camera::ocam::MAX_COEFFS
+            ),
         ));
     }
     let fit_set = fit_samples(&all);
@@ -567,7 +583,11 @@ fn solve(t: &Target, seed: &Seed, set: &[Sample], covered: f64) -> Result<Vec<f6
     let starts: Vec<Vec<f64>> = target::initial(t, seed, set)
         .into_iter()
         .filter(|p| residuals(t, set, &base, p, &mut scratch))
-        .take(if t.kind == ModelKind::Ds { MAX_STARTS } else { 1 })
+        .take(if t.kind == ModelKind::Ds {
+            MAX_STARTS
+        } else {
+            1
+        })
         .collect();
     if starts.is_empty() {
         return Err(Error::param(
@@ -587,7 +607,7 @@ fn solve(t: &Target, seed: &Seed, set: &[Sample], covered: f64) -> Result<Vec<f6
             .map(|s| built.project(s).map(|q| q.distance_squared(s.px)))
             .collect()
     };
-    let mut ring_w = vec![1.0; RINGS];
+    let mut ring_w = [1.0; RINGS];
     let mut p = starts[0].clone();
     let mut kept: Option<(f64, Vec<f64>)> = None;
     let mut rms0 = f64::INFINITY;
@@ -653,4 +673,33 @@ fn solve(t: &Target, seed: &Seed, set: &[Sample], covered: f64) -> Result<Vec<f6
             format!("the {} fit found no valid camera", t.kind),
         )
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_roll_of_an_affine_is_its_rotation() {
+        assert_eq!(affine_roll(1.0, 0.0, 0.0), 0.0);
+        for phi in [-0.3f64, -0.01, 0.02, 0.5] {
+            for a in [0.9, 1.0, 1.2] {
+                // A = diag(a, 1 / cos) R(phi) = [a cos, -a sin; tan, 1].
+                let (s, c) = phi.sin_cos();
+                let (ac, ad, ae) = (a * c, -a * s, s / c);
+                let got = affine_roll(ac, ad, ae);
+                assert!((got - phi).abs() < 1e-12, "{phi} {a}: {got}");
+                let (m01, m10) = affine_remainder(ac, ad, ae, got);
+                assert!(m01.abs() < 1e-12 && m10.abs() < 1e-12, "{m01} {m10}");
+            }
+        }
+    }
+
+    #[test]
+    fn strides_keep_the_report_small() {
+        assert_eq!(eval_stride(512, 512), 1);
+        assert_eq!(eval_stride(1600, 1600), 4);
+        assert_eq!(eval_stride(1280, 960), 3);
+        assert!((1600u64 / 4 + 1).pow(2) <= 2 * EVAL_MAX_PIXELS);
+    }
 }

@@ -1,14 +1,17 @@
 //! The fitted models as parameter vectors: layout, bounds, the camera a vector gives, the
 //! projection the fit uses, and the initial values (models.md §3).
 
+// Validity tests are written `!(a > b)`: a NaN fails them.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use glam::{DVec2, DVec3};
 
 use super::lm::linear_lsq;
-use crate::camera::radtan::{distort, radial_limit_sq};
 use super::Sample;
+use crate::camera::radtan::{distort, radial_limit_sq};
 use crate::camera::{
-    Camera, DoubleSphere, Eucm, Fov, Kb4, LensParams, Mei, ModelKind, OcamCoeffs,
-    OcamModel, Projection, Radtan, Ucm,
+    Camera, DoubleSphere, Eucm, Fov, Kb4, LensParams, Mei, ModelKind, OcamCoeffs, OcamModel,
+    Projection, Radtan, Ucm,
 };
 use crate::error::{Error, Result};
 
@@ -233,11 +236,7 @@ impl Target {
                 }
                 let mut k = [0.0; 12];
                 k[..4].copy_from_slice(&p[5..9]);
-                let lift = if xi > 1.0 {
-                    1.0 / (xi * xi - 1.0)
-                } else {
-                    INF
-                };
+                let lift = if xi > 1.0 { 1.0 / (xi * xi - 1.0) } else { INF };
                 Some(Built::Mei {
                     k,
                     f: DVec2::new(p[0], p[1]),
@@ -374,8 +373,8 @@ impl Seed {
     pub fn of(source: &Camera) -> Result<Seed> {
         let centre = source.centre();
         let proj = source.projector();
-        let delta = 1e-4;
-        let (s, c) = (delta as f64).sin_cos();
+        let delta: f64 = 1e-4;
+        let (s, c) = delta.sin_cos();
         let px = |cv: DVec3| {
             proj.world2cam(crate::camera::cv_to_ocam(cv), Projection::Exact)
                 .filter(|p| p.is_finite())
@@ -389,7 +388,10 @@ impl Seed {
         let fu = (pu - centre).length() / delta;
         let fv = (pv - centre).length() / delta;
         if !(fu > 0.0 && fv > 0.0 && fu.is_finite() && fv.is_finite()) {
-            return Err(Error::param("source", "no focal length at the optical axis"));
+            return Err(Error::param(
+                "source",
+                "no focal length at the optical axis",
+            ));
         }
         Ok(Seed { centre, fu, fv })
     }
@@ -459,7 +461,9 @@ pub(crate) fn initial(t: &Target, seed: &Seed, samples: &[Sample]) -> Vec<Vec<f6
                 .iter()
                 .map(|s| {
                     let r = s.theta.tan();
-                    (1..=radial_terms).map(|k| r.powi(2 * k as i32 + 1)).collect()
+                    (1..=radial_terms)
+                        .map(|k| r.powi(2 * k as i32 + 1))
+                        .collect()
                 })
                 .collect();
             let b: Vec<f64> = front
@@ -529,7 +533,13 @@ pub(crate) fn initial(t: &Target, seed: &Seed, samples: &[Sample]) -> Vec<Vec<f6
             }
             let k = w / (2.0 * (0.5 * w).tan());
             out.push(vec![fu * k, fv * k, cx, cy, w]);
-            out.push(vec![fu * 0.5 / (0.25f64).tan(), fv * 0.5 / (0.25f64).tan(), cx, cy, 1.0]);
+            out.push(vec![
+                fu * 0.5 / (0.25f64).tan(),
+                fv * 0.5 / (0.25f64).tan(),
+                cx,
+                cy,
+                1.0,
+            ]);
         }
         ModelKind::Ocamcalib => {
             // Centre and affine from the seed (c = fv / fu: ss in units of the column
