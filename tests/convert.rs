@@ -484,6 +484,36 @@ fn a_target_resolution_resamples_the_source() -> TestResult {
 }
 
 #[test]
+fn a_1280x960_conversion_takes_seconds() -> TestResult {
+    // The bundled lens scaled so that its 185° circle fills a 1280x960 frame's height.
+    let src = omniwarp::workloads::camera(ModelKind::Ocamcalib, 1280, 960)?;
+    let within_60 = FitOptions {
+        max_angle_deg: Some(60.0),
+        ..FitOptions::default()
+    };
+    for model in [
+        ModelKind::Kb4,
+        ModelKind::Ds,
+        ModelKind::Eucm,
+        ModelKind::Ucm,
+        ModelKind::Mei,
+        ModelKind::Fov,
+        ModelKind::Radtan,
+        ModelKind::Ocamcalib,
+    ] {
+        let opts = if model == ModelKind::Radtan {
+            &within_60
+        } else {
+            &FitOptions::default()
+        };
+        let (f, secs) = timed_fit("1280x960 185° lens", &src, model, opts)?;
+        assert!(secs < MAX_FIT_SECONDS, "{model}: {secs} s");
+        assert!(f.report.rms_px < 2.0, "{model}: {:?}", f.report);
+    }
+    Ok(())
+}
+
+#[test]
 fn bad_options_are_errors() {
     let src = matsuren();
     for opts in [
