@@ -108,7 +108,8 @@ pub struct FitOptions {
     /// Without `max_angle_deg`: cover the whole frame instead of the image circle (see the
     /// [module docs](self)).
     pub full_frame: bool,
-    /// OCamCalib source: return its affine roll as a rotation ([`Fit::roll`]).
+    /// OCamCalib source: return its affine roll as a rotation ([`Fit::roll`]); other sources
+    /// have no affine, and no roll is returned.
     pub absorb_roll: bool,
     /// Target pixel convention COLMAP's (+0.5): only the report's `params` change (see the
     /// [module docs](self#pixel-convention)).
