@@ -82,6 +82,7 @@ fn fits_of(name: &str, source: &Camera, bounds: &[(ModelKind, f64, f64)]) -> Tes
             ));
         }
         assert!(secs < MAX_FIT_SECONDS, "{name} -> {model}: {secs} s");
+        assert!(f.report.front_max_px <= f.report.max_px);
         // The report's params are the camera's.
         assert_eq!(f.report.params, f.camera.named_params());
         let json = serde_json::to_value(&f.report)?;
@@ -262,7 +263,11 @@ fn kb4_is_at_least_as_good_as_a_plain_lm() -> TestResult {
         let samples = report_samples(&src, None, &opts)?;
         let t0 = Instant::now();
         let plain = plain_kb4(&src, &samples);
-        println!("plain LM over {} samples: {:.2} s", samples.len(), t0.elapsed().as_secs_f64());
+        println!(
+            "plain LM over {} samples: {:.2} s",
+            samples.len(),
+            t0.elapsed().as_secs_f64()
+        );
         let base = evaluate(&src, &plain, None, &opts)?;
         print_report(&format!("{name} (ours)"), &ours.report, 0.0);
         print_report(&format!("{name} (plain LM)"), &base, 0.0);

@@ -151,6 +151,11 @@ pub struct FitReport {
     pub p99_px: f64,
     /// RMS angle (degrees) between the source ray and the target's ray of the pixel.
     pub rms_deg: f64,
+    /// RMS pixel residual over the samples within 90° of the optical axis (the front
+    /// hemisphere, where models limited to it are compared; 0 with no such sample).
+    pub front_rms_px: f64,
+    /// Largest pixel residual within 90° of the optical axis.
+    pub front_max_px: f64,
     /// The largest off-axis angle (degrees) among the samples: the field covered.
     pub max_angle_deg: f64,
     /// What bounded the covered field: `"max_angle_deg"`, `"full frame"` or `"image circle"`.
@@ -376,6 +381,7 @@ pub fn evaluate(
     let proj = target.projector();
     let mut errs = Vec::with_capacity(set.len());
     let (mut sum_sq, mut sum_sq_deg, mut covered) = (0.0, 0.0, 0.0f64);
+    let mut front = (0.0, 0.0f64, 0usize);
     let mut worst = (
         0.0,
         Where {
@@ -412,6 +418,11 @@ pub fn evaluate(
         let back = target.cam2world(s.px.x, s.px.y).ok_or_else(refuse)?;
         let e = q.distance(s.px);
         sum_sq += e * e;
+        if s.theta <= std::f64::consts::FRAC_PI_2 {
+            front.0 += e * e;
+            front.1 = front.1.max(e);
+            front.2 += 1;
+        }
         let ang = back.cross(s.ray).length().atan2(back.dot(s.ray));
         sum_sq_deg += ang.to_degrees().powi(2);
         if e > worst.0 || errs.is_empty() {
@@ -452,6 +463,8 @@ pub fn evaluate(
         max_px: worst.0,
         max_at: worst.1,
         p99_px: p99,
+        front_rms_px: (front.0 / front.2.max(1) as f64).sqrt(),
+        front_max_px: front.1,
         rms_deg: (sum_sq_deg / n as f64).sqrt(),
         max_angle_deg: covered.to_degrees(),
         coverage,
