@@ -529,6 +529,42 @@ fn a_1280x960_conversion_takes_seconds() -> TestResult {
 }
 
 #[test]
+fn a_target_whose_field_ends_inside_the_lens_is_refused() -> TestResult {
+    // d'(theta) = 1 - 0.3 theta^2 vanishes at 104.6°: short of the 224° lens' 112.4°.
+    let short = Camera::new(LensParams::Kb4(Kb4 {
+        width: 1400,
+        height: 1400,
+        fx: 300.0,
+        fy: 300.0,
+        cx: 699.5,
+        cy: 699.5,
+        k: [-0.1, 0.0, 0.0, 0.0],
+    }))?;
+    let msg = evaluate(&wide(), &short, None, &FitOptions::default())
+        .expect_err("kb4 ends at 104.6°")
+        .to_string();
+    println!("refused: {msg}");
+    assert!(msg.contains("104.6") && msg.contains("112.3"), "{msg}");
+    // Within its field it is evaluated.
+    let opts = FitOptions {
+        max_angle_deg: Some(60.0),
+        ..FitOptions::default()
+    };
+    assert!(evaluate(&wide(), &short, None, &opts)?.max_angle_deg <= 60.0);
+    // At 100° the rays project, but the source pixels lie past the short lens' image.
+    let opts = FitOptions {
+        max_angle_deg: Some(100.0),
+        ..FitOptions::default()
+    };
+    let msg = evaluate(&wide(), &short, None, &opts)
+        .expect_err("no ray at the source pixels")
+        .to_string();
+    println!("refused: {msg}");
+    assert!(msg.contains("no ray at the source pixel"), "{msg}");
+    Ok(())
+}
+
+#[test]
 fn bad_options_are_errors() {
     let src = matsuren();
     for opts in [

@@ -415,7 +415,21 @@ pub fn evaluate(
             .world2cam(s.ray, Projection::Exact)
             .filter(|q| q.is_finite())
             .ok_or_else(refuse)?;
-        let back = target.cam2world(s.px.x, s.px.y).ok_or_else(refuse)?;
+        let back = target.cam2world(s.px.x, s.px.y).ok_or_else(|| {
+            Error::param(
+                "target",
+                format!(
+                    "the {} model has no ray at the source pixel row {}, col {} ({:.2}° off \
+                     axis): its image of the field it reaches ({:.2}°) ends before it; pass a \
+                     smaller max_angle_deg",
+                    target.kind(),
+                    s.px.x,
+                    s.px.y,
+                    s.theta.to_degrees(),
+                    target.limits().max_off_axis.to_degrees(),
+                ),
+            )
+        })?;
         let e = q.distance(s.px);
         sum_sq += e * e;
         if s.theta <= std::f64::consts::FRAC_PI_2 {
