@@ -7,6 +7,7 @@
 mod batch;
 mod bench;
 mod calib;
+mod convert;
 mod demo;
 mod info;
 mod points;
@@ -36,6 +37,9 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Fit a calibration into another camera model and write it in any format, with the error
+    /// report of the written file; --rig: a Kalibr camchain to a rig file and back.
+    Convert(convert::ConvertArgs),
     /// Print a calibration's model, size, parameters, field of view and round-trip errors.
     Info(info::InfoArgs),
     /// Pixels to rays: reads `row,col` CSV lines on stdin (`u,v` with --axes opencv), writes
@@ -123,6 +127,7 @@ pub fn open_backend(backend: BackendArg) -> anyhow::Result<omniwarp::Engine> {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Info(a) => info::run(a),
+        Command::Convert(a) => convert::run(a),
         Command::Cam2world(a) => points::cam2world(a),
         Command::World2cam(a) => points::world2cam(a),
         Command::Devices => {

@@ -1,0 +1,362 @@
+//! `omniwarp convert`: fit a calibration into another camera model and write it in any
+//! format, with the error report of the file as written ([`omniwarp::convert`]); with `--rig`,
+//! a Kalibr camchain to an omniwarp rig file and back.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::Args;
+use glam::DVec3;
+use omniwarp::camera::ModelKind;
+use omniwarp::convert::{FitOptions, FitReport};
+use omniwarp::io::calib::{kalibr, Format, Select};
+use omniwarp::io::outputs::{check_outputs, Staged};
+use omniwarp::lie::{CameraPose, SE3, SO3};
+use omniwarp::Camera;
+
+use crate::warp::choice;
+use crate::UsageError;
+
+/// Arguments of `omniwarp convert`.
+#[derive(Debug, Args)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["calib", "rig"])))]
+pub struct ConvertArgs {
+    /// The calibration to convert (any format `--calib` reads).
+    #[arg(long, value_name = "FILE")]
+    calib: Option<PathBuf>,
+    /// The camera of a multi-camera --calib file (as everywhere: Kalibr's camN, basalt's
+    /// index, COLMAP's CAMERA_ID).
+    #[arg(long, value_name = "NAME", requires = "calib")]
+    camera: Option<String>,
+    /// The model of --calib where the file leaves it open (an OpenCV 4-vector: kb4 or radtan).
+    #[arg(long, value_name = "MODEL", requires = "calib", value_parser = choice(&ModelKind::ALL, ModelKind::name))]
+    calib_model: Option<ModelKind>,
+    /// A rig instead: a Kalibr camchain (-o RIG.toml writes an omniwarp rig file; -o
+    /// CHAIN.yaml with --to converts every camera) or an omniwarp rig file (.toml; -o writes a
+    /// Kalibr camchain).
+    #[arg(long, value_name = "FILE", conflicts_with = "format")]
+    rig: Option<PathBuf>,
+    /// The target camera model (with --rig: optional, every camera converted).
+    #[arg(long, value_name = "MODEL", required_unless_present = "rig", value_parser = choice(&ModelKind::ALL, ModelKind::name))]
+    to: Option<ModelKind>,
+    /// The output file.
+    #[arg(short = 'o', long = "out", value_name = "OUT")]
+    out: PathBuf,
+    /// The output format; default from OUT's name: .txt ocamcalib, .json basalt, .yaml/.yml
+    /// opencv (.xml: OpenCV XML).
+    #[arg(long, value_parser = choice(&Format::ALL, Format::name))]
+    format: Option<Format>,
+    /// Cover only rays within DEG degrees of the optical axis (default: the lens' image
+    /// circle, the largest disc about the axis inside the frame).
+    #[arg(long, value_name = "DEG", value_parser = crate::viewargs::positive_f64)]
+    max_angle: Option<f64>,
+    /// Cover the whole frame (every pixel with a ray) instead of the image circle.
+    #[arg(long)]
+    full_frame: bool,
+    /// Refuse (exit 1, nothing written) a fit whose RMS error exceeds PX pixels.
+    #[arg(long, value_name = "PX", value_parser = crate::viewargs::positive_f64)]
+    max_rms: Option<f64>,
+    /// OCamCalib source: return the roll its affine (c, d, e) holds as a rotation of the
+    /// camera frame (printed; applied to the poses of a rig) instead of leaving it in the error.
+    #[arg(long)]
+    absorb_roll: bool,
+    /// --rig from a camchain: cam0's pose in the vehicle frame as camera-to-vehicle
+    /// translation (metres) and yaw, pitch, roll (degrees, forward-left-up axes as a rig
+    /// file's `axes = "flu"`); default: the vehicle frame is cam0's forward-left-up frame.
+    #[arg(long, value_name = "X,Y,Z,YAW,PITCH,ROLL", requires = "rig", allow_hyphen_values = true)]
+    cam0_pose: Option<String>,
+    /// Print the report as one JSON object on stdout (the text report goes to stderr).
+    #[arg(long)]
+    json: bool,
+}
+
+/// The report as printed: the fit's, with the format and file written.
+#[derive(serde::Serialize)]
+struct Printed<'a> {
+    #[serde(flatten)]
+    report: &'a FitReport,
+    format: Format,
+    out: String,
+}
+
+/// `omniwarp convert`.
+pub fn run(a: ConvertArgs) -> anyhow::Result<()> {
+    if let Some(rig) = a.rig.clone() {
+        return run_rig(&a, &rig);
+    }
+    let calib = a.calib.as_deref().expect("clap: --calib or --rig");
+    let to = a.to.expect("clap: --to without --rig");
+    let format = out_format(&a)?;
+    if !format.holds(to) {
+        return Err(cannot_hold(format, to).into());
+    }
+    check_outputs(&[(&a.out, "output")], &[(calib, "calibration")])?;
+    let sel = Select {
+        camera: a.camera.clone(),
+        model: a.calib_model,
+    };
+    let source = omniwarp::io::read_camera_with(calib, &sel)?;
+    let opts = options(&a, format);
+    let fit = omniwarp::convert::fit(&source, to, &opts)?;
+    if let Some(limit) = a.max_rms {
+        if fit.report.rms_px > limit {
+            print_text(&fit.report, None, &a.out)?;
+            anyhow::bail!(
+                "the {to} fit's RMS error {:.4} px exceeds --max-rms {limit} px; nothing written",
+                fit.report.rms_px
+            );
+        }
+    }
+    omniwarp::io::calib::write_camera(&a.out, &fit.camera, format)?;
+    // The report is the written file's, read back and evaluated afresh.
+    let written = omniwarp::io::read_camera(&a.out)
+        .with_context(|| format!("re-reading {}", a.out.display()))?;
+    let report = omniwarp::convert::evaluate(&source, &written, fit.roll.as_ref(), &opts)?;
+    print_text(&report, Some(format), &a.out)?;
+    if a.json {
+        let p = Printed {
+            report: &report,
+            format,
+            out: a.out.display().to_string(),
+        };
+        print_json(&p)?;
+    }
+    Ok(())
+}
+
+/// The output format: `--format`, else from OUT's name.
+fn out_format(a: &ConvertArgs) -> Result<Format, UsageError> {
+    match a.format {
+        Some(f) => Ok(f),
+        None => Format::from_path(&a.out).ok_or_else(|| {
+            UsageError(format!(
+                "-o {}: cannot tell the format from the name (.txt ocamcalib, .json basalt, \
+                 .yaml/.yml/.xml opencv); give --format ({})",
+                a.out.display(),
+                Format::ALL.map(Format::name).join(", ")
+            ))
+        }),
+    }
+}
+
+fn cannot_hold(format: Format, to: ModelKind) -> UsageError {
+    let can: Vec<&str> = Format::holding(to).iter().map(|f| f.name()).collect();
+    UsageError(format!(
+        "--to {to}: the {format} format cannot hold a {to} camera; formats that can: {}",
+        can.join(", ")
+    ))
+}
+
+fn options(a: &ConvertArgs, format: Format) -> FitOptions {
+    FitOptions {
+        max_angle_deg: a.max_angle,
+        full_frame: a.full_frame,
+        absorb_roll: a.absorb_roll,
+        colmap_offset: format == Format::Colmap,
+        ..FitOptions::default()
+    }
+}
+
+fn print_json(v: &impl serde::Serialize) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    serde_json::to_writer(&mut out, v)?;
+    writeln!(out)?;
+    Ok(())
+}
+
+/// The text report, on stderr; `format` is `None` for a fit that was not written.
+fn print_text(r: &FitReport, format: Option<Format>, out: &Path) -> anyhow::Result<()> {
+    let mut e = std::io::stderr().lock();
+    match format {
+        Some(f) => writeln!(e, "wrote {} ({f}, {})", out.display(), r.model)?,
+        None => writeln!(e, "not written: {} ({})", out.display(), r.model)?,
+    }
+    writeln!(
+        e,
+        "  rms {:.4} px, max {:.4} px at (row {:.1}, col {:.1}, {:.2}° off axis), p99 {:.4} px, rms {:.5}° of ray angle",
+        r.rms_px, r.max_px, r.max_at.row, r.max_at.col, r.max_at.angle_deg, r.p99_px, r.rms_deg
+    )?;
+    writeln!(
+        e,
+        "  covered {:.2}° off axis ({}), {} samples (every {} rows and columns)",
+        r.max_angle_deg, r.coverage, r.samples, r.stride
+    )?;
+    if let Some(roll) = r.roll_deg {
+        writeln!(
+            e,
+            "  roll absorbed {roll:.6}° about the optical axis: the converted camera's frame is \
+             turned by it (apply it to the camera's pose)"
+        )?;
+    }
+    if let Some(px) = r.affine_residual_px {
+        writeln!(
+            e,
+            "  affine residual {px:.4} px: OCamCalib's skew, which no other model holds"
+        )?;
+    }
+    let params: Vec<String> = r.params.iter().map(|(k, v)| format!("{k} {v}")).collect();
+    writeln!(e, "  params {}", params.join(", "))?;
+    Ok(())
+}
+
+/// One converted rig camera in the `--json` report.
+#[derive(serde::Serialize)]
+struct RigPrinted<'a> {
+    name: &'a str,
+    #[serde(flatten)]
+    report: &'a FitReport,
+}
+
+/// `convert --rig`.
+fn run_rig(a: &ConvertArgs, input: &Path) -> anyhow::Result<()> {
+    check_outputs(&[(&a.out, "output")], &[(input, "rig")])?;
+    let is_toml = |p: &Path| {
+        p.extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+    };
+    let cam0 = a.cam0_pose.as_deref().map(parse_cam0_pose).transpose()?;
+    if is_toml(input) {
+        if cam0.is_some() {
+            return Err(UsageError(
+                "--cam0-pose: the rig file gives every camera's pose already".into(),
+            )
+            .into());
+        }
+        if is_toml(&a.out) {
+            return Err(UsageError(format!(
+                "-o {}: from a rig file, --rig writes a Kalibr camchain (.yaml)",
+                a.out.display()
+            ))
+            .into());
+        }
+        let rig = omniwarp::io::rig_toml::read(input)?;
+        return write_chain(a, rig);
+    }
+    let text = std::fs::read_to_string(input)
+        .with_context(|| format!("reading {}", input.display()))?;
+    let name = input.display().to_string();
+    if is_toml(&a.out) {
+        if a.to.is_some() {
+            return Err(UsageError(
+                "--to with a rig file output: convert the camchain first (--rig CHAIN --to \
+                 MODEL -o NEW.yaml), then --rig NEW.yaml -o RIG.toml"
+                    .into(),
+            )
+            .into());
+        }
+        let calib = calib_path_from(&a.out, input)?;
+        let toml = kalibr::rig_toml_from_camchain(&text, &name, &calib, cam0.as_ref())?;
+        let mut staged = Staged::new();
+        staged.add(&a.out, toml.as_bytes())?;
+        staged.commit()?;
+        // The rig file as written reads back: every camera and pose.
+        let rig = omniwarp::io::rig_toml::read(&a.out)
+            .with_context(|| format!("re-reading {}", a.out.display()))?;
+        eprintln!(
+            "wrote {} (an omniwarp rig file of {} cameras from {})",
+            a.out.display(),
+            rig.cameras.len(),
+            input.display()
+        );
+        return Ok(());
+    }
+    let rig = kalibr::rig_from_camchain(&text, &name, cam0.as_ref())?;
+    write_chain(a, rig)
+}
+
+/// Writes `rig` as a Kalibr camchain, every camera converted with `--to` first (its absorbed
+/// roll applied to its pose), and reports each camera's fit as the written file gives it.
+fn write_chain(a: &ConvertArgs, mut rig: omniwarp::rig::Rig) -> anyhow::Result<()> {
+    if let Some(f) = a.format.filter(|f| *f != Format::Kalibr) {
+        return Err(UsageError(format!("--format {f}: --rig writes a Kalibr camchain")).into());
+    }
+    let opts = options(a, Format::Kalibr);
+    let mut sources: Vec<(Camera, Option<SO3>)> = Vec::new();
+    if let Some(to) = a.to {
+        if !Format::Kalibr.holds(to) {
+            return Err(cannot_hold(Format::Kalibr, to).into());
+        }
+        for c in &mut rig.cameras {
+            let fit = omniwarp::convert::fit(&c.model, to, &opts)
+                .with_context(|| format!("rig camera {}", c.name))?;
+            if let Some(limit) = a.max_rms {
+                if fit.report.rms_px > limit {
+                    anyhow::bail!(
+                        "rig camera {}: the {to} fit's RMS error {:.4} px exceeds --max-rms {limit} px; nothing written",
+                        c.name,
+                        fit.report.rms_px
+                    );
+                }
+            }
+            sources.push((c.model.clone(), fit.roll));
+            if let Some(roll) = fit.roll {
+                c.pose = c.pose.with_camera_axes(roll);
+            }
+            c.model = fit.camera;
+        }
+    }
+    let text = kalibr::camchain_from_rig(&rig)?;
+    let mut staged = Staged::new();
+    staged.add(&a.out, text.as_bytes())?;
+    staged.commit()?;
+    let chain = kalibr::read_chain(
+        &std::fs::read_to_string(&a.out)?,
+        &a.out.display().to_string(),
+    )?;
+    eprintln!(
+        "wrote {} (a Kalibr camchain of {} cameras)",
+        a.out.display(),
+        chain.len()
+    );
+    let mut reports = Vec::new();
+    for ((c, (source, roll)), rc) in chain.into_iter().zip(&sources).zip(&rig.cameras) {
+        let written = Camera::new(c.params)?;
+        let r = omniwarp::convert::evaluate(source, &written, roll.as_ref(), &opts)?;
+        eprint!("{}: ", rc.name);
+        print_text(&r, Some(Format::Kalibr), &a.out)?;
+        reports.push((rc.name.clone(), r));
+    }
+    if a.json {
+        let list: Vec<RigPrinted> = reports
+            .iter()
+            .map(|(name, report)| RigPrinted { name, report })
+            .collect();
+        print_json(&serde_json::json!({ "format": "kalibr", "out": a.out.display().to_string(), "cameras": list }))?;
+    }
+    Ok(())
+}
+
+/// The camchain as the rig file at `out` names it: relative to the rig file's folder where
+/// both are in one folder, else its absolute path.
+fn calib_path_from(out: &Path, input: &Path) -> anyhow::Result<String> {
+    let dir = |p: &Path| {
+        let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_path_buf())
+    };
+    let name = input.file_name().context("--rig names no file")?;
+    if dir(out) == dir(input) {
+        return Ok(name.to_string_lossy().into_owned());
+    }
+    let abs = std::fs::canonicalize(input).with_context(|| format!("{}", input.display()))?;
+    Ok(abs.to_string_lossy().into_owned())
+}
+
+/// `--cam0-pose X,Y,Z,YAW,PITCH,ROLL`: camera-to-vehicle in forward-left-up camera axes.
+fn parse_cam0_pose(s: &str) -> Result<CameraPose, UsageError> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .ok()
+        .filter(|v: &Vec<f64>| v.len() == 6 && v.iter().all(|x| x.is_finite()))
+        .ok_or_else(|| {
+            UsageError(format!(
+                "--cam0-pose {}: expected six finite numbers X,Y,Z,YAW,PITCH,ROLL",
+                omniwarp::error::clip(s)
+            ))
+        })?;
+    let r = SO3::from_euler_zyx(v[3].to_radians(), v[4].to_radians(), v[5].to_radians());
+    let motion = SE3::new(r, DVec3::new(v[0], v[1], v[2]));
+    Ok(CameraPose::from_camera_to_vehicle(motion).with_camera_axes(omniwarp::view::ocam_from_flu()))
+}
