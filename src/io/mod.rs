@@ -11,6 +11,7 @@ pub mod points_csv;
 pub mod pose_csv;
 pub mod rawvideo;
 pub mod rig_toml;
+pub mod stmap;
 
 use std::path::Path;
 

@@ -7,6 +7,7 @@
 //! The panoramic view is the toolbox's polar unwrap around the distortion centre (no ray).
 
 pub mod fit;
+pub mod inverse;
 pub mod path;
 pub mod spec;
 
@@ -17,6 +18,7 @@ use crate::error::{Error, Result};
 use crate::image::check_size;
 use crate::lie::SO3;
 
+pub use inverse::{inverse_lut, inverse_map};
 pub use spec::{view_json, FitMode, NamedView, ViewName, ViewSpec, CUBE_FACES};
 
 pub use crate::camera::Projection;

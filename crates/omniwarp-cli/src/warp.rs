@@ -73,9 +73,18 @@ pub struct LutArgs {
     #[command(flatten)]
     calib: CalibArgs,
     /// The output .npy: float32 (H, W, 2), [..., 0] = mapx (source column), [..., 1] = mapy
-    /// (source row); pixels with no source hold -1e6 in both.
-    #[arg(long, value_name = "FILE.npy")]
+    /// (source row); pixels with no source hold -1e6 in both. A name ending in .exr writes an
+    /// STMap instead (float32 OpenEXR, Nuke's and gyroflow's convention): red = (mapx + 0.5) /
+    /// source width, green = 1 - (mapy + 0.5) / source height, blue 0, alpha 1 (0 and red =
+    /// green = -1e6 where there is no source).
+    #[arg(long, value_name = "FILE.npy|FILE.exr")]
     out: PathBuf,
+    /// Write the inverse map: for every fisheye pixel (the calibration's size), the output-view
+    /// pixel (col, row) it lands on, -1e6 where none (no ray, not in the view, or outside the
+    /// output image); exact (f64 on the CPU whatever --backend). --mask-out and --view-json
+    /// still describe the view.
+    #[arg(long)]
+    inverse: bool,
     #[command(flatten)]
     view: ViewArgs,
     /// Where the work runs.
@@ -162,15 +171,35 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
         &side.with_main(&a.out, "--out", &names),
         &[(a.calib.path(), "calibration")],
     )?;
+    let encode = |lut: &omniwarp::RemapLut, (w, h): (u32, u32)| {
+        if omniwarp::io::stmap::is_stmap_path(&a.out) {
+            omniwarp::io::stmap::encode_stmap(lut, w, h)
+        } else {
+            omniwarp::io::npy::encode_lut(lut)
+        }
+    };
+    if a.inverse && !side.any() {
+        // The inverse is computed in f64 on the CPU: no engine to open.
+        let mut staged = omniwarp::io::outputs::Staged::new();
+        for (name, view) in &views {
+            let inv = omniwarp::view::inverse_lut(&model, view)?;
+            let bytes = encode(&inv, (view.width, view.height))?;
+            staged.add(suffixed(&a.out, name.as_deref()), &bytes)?;
+        }
+        return Ok(staged.commit()?);
+    }
     with_backend(a.backend, |b| {
         let mut luts = vec![];
         let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
             let lut = b.lut(&model, view, projection)?;
-            staged.add(
-                suffixed(&a.out, name.as_deref()),
-                &omniwarp::io::npy::encode_lut(&lut)?,
-            )?;
+            let bytes = if a.inverse {
+                let inv = omniwarp::view::inverse_lut(&model, view)?;
+                encode(&inv, (view.width, view.height))?
+            } else {
+                encode(&lut, (model.width(), model.height()))?
+            };
+            staged.add(suffixed(&a.out, name.as_deref()), &bytes)?;
             luts.push(lut);
         }
         let views: Vec<_> = views
