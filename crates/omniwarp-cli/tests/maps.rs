@@ -87,6 +87,16 @@ fn inverse_and_stmap_files_hold_the_library_maps() -> TestResult {
             assert_eq!(px.0, omniwarp::io::stmap::stmap_pixel(*e, sw, sh));
         }
     }
+    // With side outputs (which describe the view, so need its forward LUT) the inverse is the
+    // same and the mask is the one the forward command writes.
+    let (inv2, m_inv, m_fwd) = (d.join("inv2.npy"), d.join("m_inv.png"), d.join("m_fwd.png"));
+    lut(&inv2, &["--inverse", "--mask-out", s(&m_inv)])?;
+    assert_eq!(omniwarp::io::npy::read_lut(&inv2)?, want);
+    lut(&d.join("fwd2.npy"), &["--mask-out", s(&m_fwd)])?;
+    assert_eq!(
+        image::open(&m_inv)?.to_luma8(),
+        image::open(&m_fwd)?.to_luma8()
+    );
     std::fs::remove_dir_all(&d)?;
     Ok(())
 }
