@@ -18,8 +18,8 @@
 //! 0..1, so the tools sample their outside value). Computed in f64 from the f32 LUT entry and
 //! rounded once to f32.
 //!
-//! The file is an uncompressed scanline OpenEXR with the channels R, G, B, A (float32), written
-//! by the `image` crate's OpenEXR encoder.
+//! The file is an OpenEXR with the channels R, G, B, A (float32), written by the `image`
+//! crate's OpenEXR encoder: the `exr` crate's default encoding, lossless RLE in 64 x 64 tiles.
 
 use std::path::Path;
 
