@@ -129,7 +129,7 @@ impl CalibrationReport {
             "new_camera_matrix": {
                 "view": format!("perspective {}x{}, forward, square pixels, centred", m.width(), m.height()),
                 "fits": self.fits.iter().map(|(name, v)| {
-                    let k = v.and_then(|v| v.pinhole_intrinsics());
+                    let k = v.as_ref().and_then(|v| v.pinhole_intrinsics());
                     json!({"fit": name, "K": k.map(|k| {
                         let r = k.k();
                         [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()]

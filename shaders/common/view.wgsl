@@ -1,5 +1,7 @@
 // Shared WGSL: output views as data. Kernels that use it declare
 // `var<uniform> view: ViewParams;` and `var<uniform> cam: CameraParams;`; needs common/trig.wgsl.
+// The camera view calls `tgt_cam_cam2world`: camera.wgsl's functions reading `view.target`
+// instead of `cam`, generated when the kernel is composed (src/gpu/shaders.rs, `retarget`).
 
 struct ViewParams {
     rotation: mat3x3<f32>,  // virtual camera frame -> fisheye frame (OCamCalib axes)
@@ -17,12 +19,14 @@ struct ViewParams {
     // (src/gpu/uniforms.rs, `angle_refs`).
     lon_ref: array<vec4<f32>, 3>,
     lat_ref: array<vec4<f32>, 3>,
+    target_cam: CameraParams,  // camera view: the target camera (zero for the other kinds)
 }
 
 const VIEW_PERSPECTIVE: u32 = 0u;   // k = (fx, fy, cx, cy), k2.x = skew
 const VIEW_CYLINDRICAL: u32 = 1u;   // k = (fx, fy, cx, cy)
 const VIEW_EQUIRECT: u32 = 2u;      // k = (lon_min, dlon, lat_max, dlat)
 const VIEW_PANORAMIC: u32 = 3u;     // k = (rmin, rmax, height, 0)
+const VIEW_CAMERA: u32 = 4u;        // the target camera in view.target
 
 // (sin, cos) of r + j pi/2.
 fn quarter_turns(sc: vec2<f32>, j: i32) -> vec2<f32> {
@@ -105,7 +109,18 @@ fn view_source(x: u32, y: u32) -> vec2<f32> {
         let rho = view.k.y - (view.k.y - view.k.x) / view.k.z * f32(y);
         return vec2(cam.centre.y - rho * sc.x, cam.centre.x + rho * sc.y); // (col, row)
     }
-    let r = cam_world2cam(view_ray(x, y), view.method, view.newton_steps);
+    var ray: vec3<f32>;
+    if view.kind == VIEW_CAMERA {
+        // The target camera's ray of its pixel (row y, col x), library axes, then the turn.
+        let t = tgt_cam_cam2world(f32(y), f32(x));
+        if t.w == 0.0 {
+            return vec2(NO_SOURCE);
+        }
+        ray = view.rotation * t.xyz;
+    } else {
+        ray = view_ray(x, y);
+    }
+    let r = cam_world2cam(ray, view.method, view.newton_steps);
     if r.z == 0.0 {
         return vec2(NO_SOURCE);
     }

@@ -191,7 +191,7 @@ pub fn bicubic() -> SampleOptions {
 
 /// One view of `omniwarp demo`: the file name (without `.png`), what the demo prints, the view
 /// and the projection it is computed with.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DemoView {
     /// The output's file name, without the extension.
     pub file: &'static str,

@@ -49,10 +49,100 @@ pub struct KernelSource {
 }
 
 impl KernelSource {
-    /// The complete WGSL module text.
+    /// The complete WGSL module text; a kernel with `view.wgsl` also gets the target camera's
+    /// functions ([`retarget`]).
     pub fn source(&self) -> String {
-        self.parts.concat()
+        let mut text = self.parts.concat();
+        if self.parts.contains(&VIEW) {
+            text.push_str(&retarget(&[CAMERA, KB4, RADTAN, MEI, UCM, EUCM, DS, FOV]));
+        }
+        text
     }
+}
+
+/// The function the camera view calls on its target camera (`shaders/common/view.wgsl`).
+const TARGET_ENTRY: &str = "cam_cam2world";
+
+/// The camera view's target camera in WGSL: `cam_cam2world` and every function it calls from
+/// `parts`, copied with `tgt_` before their names and `view.target_cam` for the source camera's
+/// `cam` uniform. WGSL has neither generics nor pointers to uniforms as function parameters, so
+/// this is how one body serves both cameras (the copy is validated with every kernel by naga
+/// in the tests, and the GPU results are compared with the f64 reference).
+fn retarget(parts: &[&str]) -> String {
+    let fns: Vec<(String, String)> = parts.iter().flat_map(|p| top_level_fns(p)).collect();
+    let calls = |body: &str, name: &str| find_word(body, &format!("{name}(")).is_some();
+    // The functions reachable from the entry point.
+    let mut keep = vec![TARGET_ENTRY.to_string()];
+    let mut k = 0;
+    while k < keep.len() {
+        let body = fns
+            .iter()
+            .find(|(n, _)| *n == keep[k])
+            .map_or("", |(_, b)| b.as_str());
+        for (n, _) in &fns {
+            if !keep.contains(n) && calls(body, n) {
+                keep.push(n.clone());
+            }
+        }
+        k += 1;
+    }
+    let mut out = String::from("\n// Generated: the camera view's target camera (src/gpu/shaders.rs, `retarget`).\n");
+    for (name, body) in fns.iter().filter(|(n, _)| keep.contains(n)) {
+        let mut text = replace_word(body, "cam.", "view.target_cam.");
+        for other in &keep {
+            text = replace_word(&text, &format!("{other}("), &format!("tgt_{other}("));
+        }
+        debug_assert!(text.contains(&format!("fn tgt_{name}(")));
+        out.push_str(&text);
+        out.push('\n');
+    }
+    out
+}
+
+/// The top-level `fn` items of a WGSL text as (name, text), comments dropped.
+fn top_level_fns(src: &str) -> Vec<(String, String)> {
+    let mut out = vec![];
+    let mut current: Option<(String, String)> = None;
+    let mut depth = 0i32;
+    for line in src.lines() {
+        let code = line.split("//").next().unwrap_or("");
+        if depth == 0 && current.is_none() {
+            if let Some(rest) = code.strip_prefix("fn ") {
+                let name = rest.split('(').next().unwrap_or("").trim().to_string();
+                current = Some((name, String::new()));
+            }
+        }
+        depth += code.matches('{').count() as i32 - code.matches('}').count() as i32;
+        if let Some((_, text)) = &mut current {
+            text.push_str(code.trim_end());
+            text.push('\n');
+            if depth == 0 && code.contains('}') {
+                out.extend(current.take());
+            }
+        }
+    }
+    out
+}
+
+/// The first index of `word` in `text` not preceded by an identifier character.
+fn find_word(text: &str, word: &str) -> Option<usize> {
+    let ident = |c: char| c.is_ascii_alphanumeric() || c == '_';
+    text.match_indices(word)
+        .map(|(i, _)| i)
+        .find(|&i| !text[..i].chars().next_back().is_some_and(ident))
+}
+
+/// `text` with every `from` not preceded by an identifier character replaced by `to`.
+fn replace_word(text: &str, from: &str, to: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = find_word(rest, from) {
+        out.push_str(&rest[..i]);
+        out.push_str(to);
+        rest = &rest[i + from.len()..];
+    }
+    out.push_str(rest);
+    out
 }
 
 /// The unprojection map kernel.

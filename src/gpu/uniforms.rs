@@ -286,6 +286,9 @@ pub mod view_kind {
     pub const EQUIRECT: u32 = 2;
     /// The toolbox's polar unwrap: k = (rmin, rmax, height, 0).
     pub const PANORAMIC: u32 = 3;
+    /// Another camera's view: [`ViewParams::target_cam`](super::ViewParams::target_cam) is the target
+    /// camera, its `cam2world` gives the rays.
+    pub const CAMERA: u32 = 4;
 }
 
 /// `ViewParams` in `shaders/common/view.wgsl`: an output view and the projection method.
@@ -320,6 +323,9 @@ pub struct ViewParams {
     pub lon_ref: [[f32; 4]; ANGLE_REF_VEC4S],
     /// Equirect: the same for the latitude (t = row + 0.5).
     pub lat_ref: [[f32; 4]; ANGLE_REF_VEC4S],
+    /// Camera view: the target camera, packed as the source ([`CameraParams::new`]); zero for
+    /// the other kinds.
+    pub target_cam: CameraParams,
 }
 
 /// vec4s of quarter-turn references per equirect angle: 6 (hi, lo) pairs, enough for a span
@@ -394,6 +400,11 @@ impl ViewParams {
                 [rmin, rmax, view.height as f64, 0.0],
                 [0.0; 2],
             ),
+            ViewKind::Camera(_) => (view_kind::CAMERA, [0.0; 4], [0.0; 2]),
+        };
+        let target_cam = match &view.kind {
+            ViewKind::Camera(c) => CameraParams::new(c),
+            _ => CameraParams::zeroed(),
         };
         let ((lon_j0, lon_ref), (lat_j0, lat_ref)) = match view.kind {
             ViewKind::Equirect { .. } => (
@@ -422,6 +433,7 @@ impl ViewParams {
             k2: [k2[0] as f32, k2[1] as f32, 0.0, 0.0],
             lon_ref,
             lat_ref,
+            target_cam,
         }
     }
 }

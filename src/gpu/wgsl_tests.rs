@@ -142,7 +142,8 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 k,
                 k2,
                 lon_ref,
-                lat_ref
+                lat_ref,
+                target_cam
             }),
         ),
         (

@@ -278,7 +278,7 @@ impl SideOutputs {
                 .iter()
                 .map(|(name, view, _)| NamedView {
                     name: name.clone(),
-                    view: *view,
+                    view: view.clone(),
                 })
                 .collect();
             let text = crate::view::view_json(&named, projection)?;

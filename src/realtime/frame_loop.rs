@@ -135,7 +135,7 @@ impl FrameLoopConfig {
     pub fn new(model: &Camera, view: &View, format: PixelFormat) -> Self {
         FrameLoopConfig {
             model: model.clone(),
-            view: *view,
+            view: view.clone(),
             projection: Projection::default(),
             sample: SampleOptions::default(),
             input_width: model.width(),
@@ -160,7 +160,7 @@ impl FrameLoopConfig {
 
     /// The view of one frame: the template turned by `pose`.
     pub fn view_for(&self, pose: &Extrinsics) -> View {
-        self.view.rotated(self.rotation(pose))
+        self.view.clone().rotated(self.rotation(pose))
     }
 }
 

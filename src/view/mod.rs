@@ -5,14 +5,18 @@
 //! in the virtual camera's OpenCV axes (x right, y down, z forward), turn it into OCamCalib axes
 //! ((x, y, z)_ocam = (y, x, -z)_cv) and rotate it by [`View::rotation`] into the fisheye frame.
 //! The panoramic view is the toolbox's polar unwrap around the distortion centre (no ray).
+//! The camera view is what another calibrated camera (any model) would see: its own
+//! `cam2world` gives the ray of each output pixel, in library axes, before the rotation.
 
 pub mod fit;
 pub mod path;
 pub mod spec;
 
+use std::sync::Arc;
+
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::camera::{Pinhole, Projector};
+use crate::camera::{ocam_to_cv, Camera, Pinhole, Projector};
 use crate::error::{Error, Result};
 use crate::image::check_size;
 use crate::lie::SO3;
@@ -22,7 +26,10 @@ pub use spec::{view_json, FitMode, NamedView, ViewName, ViewSpec, CUBE_FACES};
 pub use crate::camera::Projection;
 
 /// The kind of output view and its parameters (angles in radians).
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Not `Copy`: the camera view holds its target camera (behind an [`Arc`], so cloning a view
+/// stays cheap).
+#[derive(Debug, Clone, PartialEq)]
 pub enum ViewKind {
     /// OCamCalib's perspective view: output pixel (i, j) looks along
     /// M = (i - H/2, j - W/2, -W/sf) in the fisheye frame (focal length W/sf for both axes,
@@ -69,10 +76,14 @@ pub enum ViewKind {
         /// Outer radius (pixels), at row 0.
         rmax: f64,
     },
+    /// What the target camera (any model) would see: output pixel (row, col) looks along the
+    /// target's `cam2world(row, col)` (library axes), turned by [`View::rotation`]; a pixel
+    /// the target cannot unproject has no source. The view's size is the target's.
+    Camera(Arc<Camera>),
 }
 
 /// An output view: kind, size and the virtual camera's orientation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct View {
     /// What each output pixel looks at.
     pub kind: ViewKind,
@@ -241,6 +252,22 @@ impl View {
         match self.kind {
             ViewKind::PerspectiveSf { sf } => positive("sf", sf).map(|_| ()),
             ViewKind::Pinhole(k) => k.validated().map(|_| ()),
+            ViewKind::Camera(ref c) => {
+                if (c.width(), c.height()) == (self.width, self.height) {
+                    Ok(())
+                } else {
+                    Err(Error::param(
+                        "camera view size",
+                        format!(
+                            "{}x{} is not the target camera's {}x{} (resample the target with                              Camera::scaled instead)",
+                            self.width,
+                            self.height,
+                            c.width(),
+                            c.height()
+                        ),
+                    ))
+                }
+            }
             ViewKind::Cylindrical { fx, fy, cx, cy } => {
                 positive("cylindrical fx", fx)?;
                 positive("cylindrical fy", fy)?;
@@ -268,6 +295,23 @@ impl View {
             ViewKind::Panoramic { rmin, rmax } => {
                 Self::panoramic(rmin, rmax, self.width, self.height).map(|_| ())
             }
+        }
+    }
+
+    /// The view of the `target` camera (any model) at its own size: the output image is what
+    /// it would see, the source lens converted into the target's (see [`ViewKind::Camera`]).
+    /// Resample the target with [`Camera::scaled`] for another output size.
+    pub fn camera(target: impl Into<Arc<Camera>>) -> Result<Self> {
+        let target = target.into();
+        let (w, h) = (target.width(), target.height());
+        Self::new(ViewKind::Camera(target), w, h)
+    }
+
+    /// The target camera of a camera view, `None` for other kinds.
+    pub fn target_camera(&self) -> Option<&Camera> {
+        match &self.kind {
+            ViewKind::Camera(c) => Some(c),
+            _ => None,
         }
     }
 
@@ -300,6 +344,7 @@ impl View {
             ViewKind::Cylindrical { .. } => ViewName::Cylindrical,
             ViewKind::Equirect { .. } => ViewName::Equirect,
             ViewKind::Panoramic { .. } => ViewName::Panoramic,
+            ViewKind::Camera(_) => ViewName::Camera,
         }
     }
 
@@ -322,9 +367,10 @@ impl View {
     }
 
     /// The ray of output pixel (row, col) in the virtual camera's OpenCV axes (any scale);
-    /// `None` for the panoramic view.
+    /// `None` for the panoramic view and where a camera view's target has no ray.
     pub fn local_ray_cv(&self, row: f64, col: f64) -> Option<DVec3> {
         match self.kind {
+            ViewKind::Camera(ref c) => c.cam2world(row, col).map(ocam_to_cv),
             ViewKind::PerspectiveSf { sf } => {
                 // Exactly the toolbox's M (in double here; the toolbox uses float), in cv axes.
                 let (w, h) = (self.width as f64, self.height as f64);
@@ -354,8 +400,12 @@ impl View {
     }
 
     /// The ray (any scale) of output pixel (row, col) in the fisheye camera frame, f64;
-    /// `None` for the panoramic view.
+    /// `None` for the panoramic view and where a camera view's target has no ray.
     pub fn ray(&self, row: f64, col: f64) -> Option<DVec3> {
+        if let ViewKind::Camera(c) = &self.kind {
+            // The target's own ray (library axes), without the round trip through cv axes.
+            return Some(self.rotation.act(c.cam2world(row, col)?));
+        }
         let cv = self.local_ray_cv(row, col)?;
         Some(self.rotation.act(DVec3::new(cv.y, cv.x, -cv.z)))
     }

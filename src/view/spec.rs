@@ -5,6 +5,8 @@
 //! `ViewSpec`; [`view_json`] describes resolved views for downstream use (`--view-json`).
 
 use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -30,6 +32,8 @@ pub enum ViewName {
     Equirect,
     /// The toolbox's polar unwrap around the centre (catadioptric cameras).
     Panoramic,
+    /// What another calibrated camera (any model) would see: lens conversion of images.
+    Camera,
 }
 
 crate::names::spelled_enum!(ViewName, "view", {
@@ -37,6 +41,7 @@ crate::names::spelled_enum!(ViewName, "view", {
     Cylindrical => "cylindrical",
     Equirect => "equirect",
     Panoramic => "panoramic",
+    Camera => "camera",
 });
 
 /// A fit strategy by name (the CLI's `--fit`); `balance` is its own field.
@@ -92,7 +97,7 @@ pub struct NamedView {
 ///
 /// | field | CLI | meaning |
 /// |---|---|---|
-/// | `view` | `--view` | `perspective` (default), `cylindrical`, `equirect`, `panoramic` |
+/// | `view` | `--view` | `perspective` (default), `cylindrical`, `equirect`, `panoramic`, `camera` |
 /// | `sf` | `--sf` | perspective: OCamCalib zoom factor (focal W/sf) |
 /// | `hfov`, `vfov` | `--hfov`, `--vfov` | perspective / cylindrical field of view |
 /// | `focal` | `--focal` | perspective / cylindrical focal length, pixels |
@@ -104,12 +109,19 @@ pub struct NamedView {
 /// | `lon`, `lat` | same | equirect window min,max |
 /// | `rmin`, `rmax` | same | panoramic radii, pixels |
 /// | `faces` | `--faces` | perspective: `cube` or a list of front,left,right,back,up,down |
+/// | `view_calib` | `--view-calib` | camera: the target camera's calibration file |
+/// | `view_camera` | (service) | camera: the id of a stored calibration, the service resolves it |
 /// | `size` | `--size` | `WxH` |
 /// | `method` | `--method` | `invpol` (default) or `exact` |
 ///
 /// Numbers may be given as strings and lists (`k`, `rotvec`, `lon`, `lat`, `faces`) as
 /// comma-separated strings, so a flat string map (a URL query, axum's `Query`) deserializes as
 /// well as JSON does. Unknown fields are refused.
+///
+/// The camera view's target is [`target`](Self::target) when the caller has resolved it (the
+/// service, from `view_camera`; a program, from its own calibration), else the file
+/// `view_calib`, read by [`resolve`](Self::resolve). `target` is not serialized: the path or
+/// the id says where it came from.
 ///
 /// ```
 /// use omniwarp::view::{ViewName, ViewSpec};
@@ -223,8 +235,22 @@ pub struct ViewSpec {
         deserialize_with = "de::opt_names"
     )]
     pub faces: Option<Vec<String>>,
+    /// Camera: the target camera's calibration file (any format [`crate::io::read_camera`]
+    /// reads).
+    #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "de::some")]
+    pub view_calib: Option<PathBuf>,
+    /// Camera: the id of a stored calibration (the service's `view_camera`); the caller
+    /// resolves it into [`target`](Self::target).
+    #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "de::some")]
+    pub view_camera: Option<String>,
+    /// Camera: the target camera itself, supplied by the caller; wins over
+    /// [`view_calib`](Self::view_calib). Not serialized.
+    #[serde(skip)]
+    pub target: Option<Arc<Camera>>,
     /// Output size; default the calibration's image size (equirect: width x width/2 for the
-    /// full sphere; panoramic: 2 pi rmax x (rmax - rmin); faces: H/2 x H/2).
+    /// full sphere; panoramic: 2 pi rmax x (rmax - rmin); faces: H/2 x H/2; camera: the
+    /// target's size, another size resamples the target with [`Camera::scaled`] and keeps its
+    /// aspect ratio).
     #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "de::some")]
     pub size: Option<Size>,
     /// How rays become fisheye pixels.
@@ -328,11 +354,17 @@ impl ViewSpec {
             "--rmin/--rmax",
             &[Panoramic],
         )?;
+        given(self.view_calib.is_some(), "--view-calib", &[Camera])?;
+        given(self.view_camera.is_some(), "view_camera", &[Camera])?;
+        given(self.target.is_some(), "a target camera", &[Camera])?;
+        if kind == Camera && self.view_calib.is_some() && self.view_camera.is_some() {
+            return Err(spec_err("give --view-calib or view_camera, not both"));
+        }
         let ypr = self.yaw != 0.0 || self.pitch != 0.0 || self.roll != 0.0;
         given(
             ypr || self.rotvec.is_some(),
             "a rotation",
-            &[Perspective, Cylindrical, Equirect],
+            &[Perspective, Cylindrical, Equirect, Camera],
         )?;
         if self.rotvec.is_some() && ypr {
             return Err(spec_err("give --rotvec or --yaw/--pitch/--roll, not both"));
@@ -448,6 +480,47 @@ impl ViewSpec {
         Ok(view.rotated(rotation))
     }
 
+    /// The target camera of a camera view: [`target`](Self::target), else read from
+    /// [`view_calib`](Self::view_calib); an error naming what is missing otherwise.
+    pub fn target_camera(&self) -> Result<Arc<Camera>> {
+        if let Some(t) = &self.target {
+            return Ok(t.clone());
+        }
+        match (&self.view_calib, &self.view_camera) {
+            (Some(path), _) => Ok(Arc::new(crate::io::read_camera(path)?)),
+            (None, Some(id)) => Err(spec_err(format!(
+                "view_camera {id:?}: a stored calibration id, resolved by the service only"
+            ))),
+            (None, None) => Err(spec_err(
+                "--view camera needs --view-calib FILE (the target camera's calibration)",
+            )),
+        }
+    }
+
+    /// The camera view at the target's size, or at `size` by resampling the target.
+    fn camera_view(&self) -> Result<View> {
+        let target = self.target_camera()?;
+        let Some(size) = self.size else {
+            return View::camera(target);
+        };
+        let (w, h) = (target.width(), target.height());
+        if (size.width, size.height) == (w, h) {
+            return View::camera(target);
+        }
+        let scale = f64::from(size.width) / f64::from(w);
+        // The resampled target keeps its aspect ratio: the height within a pixel of h scale.
+        if (f64::from(size.height) - f64::from(h) * scale).abs() > 1.0 {
+            return Err(spec_err(format!(
+                "--size {}x{}: a camera view keeps the target camera's aspect ratio ({w}x{h};                  e.g. --size {}x{})",
+                size.width,
+                size.height,
+                size.width,
+                (f64::from(h) * scale).round().max(1.0)
+            )));
+        }
+        View::camera(target.scaled(scale, size.width, size.height)?)
+    }
+
     /// The views this spec asks for on `model`'s images, each with its name (`None` for a
     /// single view, the face names with [`faces`](Self::faces)). Everything the caller got
     /// wrong, including a view the library refuses (an equirect window, a field of view, a
@@ -551,6 +624,7 @@ impl ViewSpec {
                 });
                 View::equirect(lon, lat, size.width, size.height)?.rotated(rotation)
             }
+            ViewName::Camera => self.camera_view()?.rotated(rotation),
             ViewName::Panoramic => {
                 let (Some(rmin), Some(rmax)) = (self.rmin, self.rmax) else {
                     return Err(spec_err("--view panoramic needs --rmin and --rmax"));
@@ -667,6 +741,26 @@ fn view_object(
                 json!(
                     "lon = lon_min + (col + 0.5) dlon, lat = lat_max - (row + 0.5) dlat; lon 0, \
                      lat 0 = forward"
+                ),
+            ),
+        ]),
+        ViewKind::Camera(ref c) => put(vec![
+            ("kind", json!("camera")),
+            ("model", json!(c.kind().name())),
+            (
+                "params",
+                Value::Object(
+                    c.named_params()
+                        .into_iter()
+                        .map(|(n, v)| (n, json!(v)))
+                        .collect(),
+                ),
+            ),
+            (
+                "axes",
+                json!(
+                    "the target camera's own: output pixel (row, col) looks along its \
+                     cam2world(row, col), then the rotation"
                 ),
             ),
         ]),
@@ -804,7 +898,7 @@ mod tests {
             ("bogus=1", "unknown field `bogus`"),
             (
                 "view=sphere",
-                "invalid view: \"sphere\" (use perspective, cylindrical, equirect or panoramic)",
+                "invalid view: \"sphere\" (use perspective, cylindrical, equirect, panoramic or camera)",
             ),
             ("sf=abc", "\"abc\" is not a number"),
             ("lon=1,2,3", "expected 2 comma-separated numbers, got 3"),

@@ -90,6 +90,10 @@ pub struct ViewArgs {
     /// Each is a 90° view (or --hfov/--focal/--fit) turned from the --yaw/--pitch/--roll one.
     #[arg(long, value_name = "LIST")]
     faces: Option<String>,
+    /// Camera: the target camera's calibration (any model and format `calib` reads); the
+    /// output is what it would see, at its size (--size resamples it, same aspect ratio).
+    #[arg(long, value_name = "FILE")]
+    view_calib: Option<PathBuf>,
     /// Output size WxH (width x height); default: the calibration's image size (equirect:
     /// width x width/2 for the full sphere; panoramic: 2 pi rmax x (rmax - rmin); faces: H x H/2).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
@@ -212,6 +216,9 @@ impl ViewArgs {
                 .faces
                 .as_ref()
                 .map(|f| f.split(',').map(str::to_string).collect()),
+            view_calib: self.view_calib.clone(),
+            view_camera: None,
+            target: None,
             size: self.size,
             // Carried, not used to resolve the views: `projection` decides it per camera.
             method: self.method.unwrap_or_default(),
@@ -230,9 +237,12 @@ impl ViewArgs {
         Ok(views.into_iter().map(|v| (v.name, v.view)).collect())
     }
 
-    /// Sets the output size used when `--size` was not given (`stream`: the frame size).
+    /// Sets the output size used when `--size` was not given (`stream`: the frame size);
+    /// not for the camera view, whose size is its target camera's.
     pub fn default_size(&mut self, width: u32, height: u32) {
-        self.size.get_or_insert(Size { width, height });
+        if self.kind != ViewName::Camera {
+            self.size.get_or_insert(Size { width, height });
+        }
     }
 
     /// `--mask-out` and `--view-json`.

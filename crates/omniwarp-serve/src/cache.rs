@@ -42,7 +42,7 @@ impl Key {
 /// A resolved [`View`] as a hashable value: its kind, size and rotation with every `f64` as
 /// its bits. Equal keys are bit-identical views, so they give bit-identical LUTs (two views
 /// that differ only in, say, the sign of a zero are two entries: never a wrong hit).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct ViewKey {
     kind: KindKey,
     width: u32,
@@ -52,13 +52,16 @@ pub struct ViewKey {
 }
 
 /// [`ViewKind`] with its parameters as bits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 enum KindKey {
     PerspectiveSf([u64; 1]),
     Pinhole([u64; 5]),
     Cylindrical([u64; 4]),
     Equirect([u64; 4]),
     Panoramic([u64; 2]),
+    /// The target camera: its model and every parameter ([`omniwarp::Camera::named_params`];
+    /// its size is the view's).
+    Camera(omniwarp::ModelKind, Vec<u64>),
 }
 
 impl ViewKey {
@@ -80,6 +83,10 @@ impl ViewKey {
                 lat_max,
             } => KindKey::Equirect([b(lon_min), b(lon_max), b(lat_min), b(lat_max)]),
             ViewKind::Panoramic { rmin, rmax } => KindKey::Panoramic([b(rmin), b(rmax)]),
+            ViewKind::Camera(ref c) => KindKey::Camera(
+                c.kind(),
+                c.named_params().into_iter().map(|(_, v)| b(v)).collect(),
+            ),
         };
         let q = view.rotation.to_quat();
         ViewKey {

@@ -8,9 +8,9 @@ use serde::de::DeserializeOwned;
 use serde::Deserialize;
 
 /// Query keys that choose the view (both routes).
-pub const VIEW_KEYS: [&str; 18] = [
+pub const VIEW_KEYS: [&str; 19] = [
     "view", "sf", "hfov", "vfov", "focal", "k", "fit", "balance", "yaw", "pitch", "roll", "rotvec",
-    "lon", "lat", "rmin", "rmax", "size", "method",
+    "lon", "lat", "rmin", "rmax", "size", "method", "view_camera",
 ];
 
 /// Query keys of the sampling options (`/undistort` only).
@@ -20,9 +20,13 @@ pub const SAMPLE_KEYS: [&str; 3] = ["interp", "border", "fill"];
 pub const OUTPUT_KEYS: [&str; 2] = ["format", "allow_truncated"];
 
 /// CLI options that the service refuses: they name files on the server or several outputs.
-const REFUSED: [(&str, &str); 3] = [
+const REFUSED: [(&str, &str); 4] = [
     ("mask_out", "writes a file on the server"),
     ("view_json", "writes a file on the server"),
+    (
+        "view_calib",
+        "names a file on the server; give view_camera=ID, a stored camera's id",
+    ),
     (
         "faces",
         "gives several images; ask once per face with yaw/pitch",

@@ -430,10 +430,14 @@ fn check_dimensions(
 /// Something that holds the view options of a query.
 trait HasView: Send + 'static {
     fn view_spec(&self) -> &ViewSpec;
+    fn view_spec_mut(&mut self) -> &mut ViewSpec;
 }
 
 impl HasView for ViewSpec {
     fn view_spec(&self) -> &ViewSpec {
+        self
+    }
+    fn view_spec_mut(&mut self) -> &mut ViewSpec {
         self
     }
 }
@@ -442,6 +446,31 @@ impl HasView for query::Undistort {
     fn view_spec(&self) -> &ViewSpec {
         &self.view
     }
+    fn view_spec_mut(&mut self) -> &mut ViewSpec {
+        &mut self.view
+    }
+}
+
+/// The camera view's target: the stored camera `view_camera` names (a malformed id is 400, an
+/// unknown one 404, as for the camera in the path), set as the spec's target.
+async fn resolve_target<Q: HasView>(s: &Arc<AppState>, mut q: Q) -> ApiResult<Q> {
+    let Some(id) = q.view_spec().view_camera.clone() else {
+        return Ok(q);
+    };
+    if !valid_id(&id) {
+        return Err(ApiError::bad(format!(
+            "view_camera {id:?}: expected 1 to {MAX_ID_LEN} of A-Z a-z 0-9 _ -"
+        )));
+    }
+    let target = load_camera(s, &id).await.map_err(|e| {
+        if e.status == StatusCode::NOT_FOUND {
+            ApiError::new(StatusCode::NOT_FOUND, format!("view_camera {id:?}: no such camera"))
+        } else {
+            e
+        }
+    })?;
+    q.view_spec_mut().target = Some(Arc::new(target.model));
+    Ok(q)
 }
 
 /// The one view a query asks for, resolved off the async threads (a fit searches) before any
@@ -454,7 +483,7 @@ async fn resolve_view<Q: HasView>(q: Q, camera: &Camera) -> ApiResult<(View, Q)>
             .resolve(&model)
             .map_err(|e| ApiError::bad(query::query_names(&e.to_string())))?;
         match &views[..] {
-            [one] if one.name.is_none() => Ok((one.view, q)),
+            [one] if one.name.is_none() => Ok((one.view.clone(), q)),
             _ => Err(ApiError::bad("the query gives several views; ask for one")),
         }
     })
@@ -895,7 +924,7 @@ async fn delete_camera(
 #[into_params(parameter_in = Query)]
 #[allow(dead_code)] // documentation only
 pub struct ViewParams {
-    /// perspective (default), cylindrical, equirect or panoramic.
+    /// perspective (default), cylindrical, equirect, panoramic or camera.
     view: Option<String>,
     /// Perspective: OCamCalib zoom factor (focal length W/sf); default 4.
     sf: Option<f64>,
@@ -927,6 +956,8 @@ pub struct ViewParams {
     rmin: Option<f64>,
     /// Panoramic: outer radius, pixels.
     rmax: Option<f64>,
+    /// Camera: the id of another stored camera; the output is what it would see (404 if none).
+    view_camera: Option<String>,
     /// Output size WxH (default: the calibration's image size).
     size: Option<String>,
     /// invpol (default) or exact.
@@ -980,6 +1011,7 @@ async fn undistort(
     check_query_size(&pairs, s.limits.max_output_pixels)?;
     let q = query::undistort(&pairs).map_err(ApiError::bad)?;
     let camera = load_camera(&s, &id).await?;
+    let q = resolve_target(&s, q).await?;
     let (view, q) = resolve_view(q, &camera).await?;
     check_output(view.width, view.height, s.limits.max_output_pixels)?;
     let declared = declared_format(&headers)?;
@@ -1071,6 +1103,7 @@ async fn lut(
     check_query_size(&pairs, s.limits.max_output_pixels)?;
     let view_args = query::lut(&pairs).map_err(ApiError::bad)?;
     let camera = load_camera(&s, &id).await?;
+    let view_args = resolve_target(&s, view_args).await?;
     let (view, view_args) = resolve_view(view_args, &camera).await?;
     check_output(view.width, view.height, s.limits.max_output_pixels)?;
     let projection = view_args.method;
