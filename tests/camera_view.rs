@@ -31,6 +31,12 @@ const EDGE_TOL_PX: f64 = 1e-3;
 /// See [`EDGE_TOL_PX`].
 const EDGE_TOL_RAD: f64 = 1e-5;
 
+/// Where the target's unprojection is ill-conditioned (radtan next to the fold of its
+/// distortion, where d r_d / d r goes to 0), an f32 ray is as uncertain as moving its pixel by
+/// this much (px), as in tests/gpu_models.rs: a pixel beyond [`LUT_TOL_PX`] is allowed only
+/// within `LUT_TOL_PX` plus what such a move does to the f64 source.
+const COND_TOL_PX: f64 = 1e-4;
+
 fn engines() -> Vec<(&'static str, Engine)> {
     let mut out = vec![("native", Engine::Native)];
     if let Some(g) = common::gpu_engine() {
@@ -169,8 +175,23 @@ fn near_ray_edge(source: &Camera, view: &View, row: f64, col: f64) -> bool {
     })
 }
 
+/// How far the f64 source of (row, col) moves when the pixel moves by [`COND_TOL_PX`].
+fn conditioning(proj: &omniwarp::camera::Projector<'_>, view: &View, p: Projection, row: f64, col: f64) -> f64 {
+    let Some(here) = view.source(proj, p, row, col) else {
+        return 0.0;
+    };
+    (0..8)
+        .filter_map(|k| {
+            let phi = f64::from(k) * std::f64::consts::PI / 4.0;
+            let (r, c) = (row + COND_TOL_PX * phi.sin(), col + COND_TOL_PX * phi.cos());
+            view.source(proj, p, r, c).map(|q| q.distance(here))
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The worst |engine - f64| over the pixels with a source inside `source`'s image, and how
-/// many were compared; a pixel with a source on one side only must be next to an edge.
+/// many were compared; a pixel with a source on one side only must be next to an edge, one
+/// beyond [`LUT_TOL_PX`] where the mapping is ill-conditioned ([`COND_TOL_PX`]).
 fn compare(
     label: &str,
     engine: &Engine,
@@ -183,6 +204,8 @@ fn compare(
     let want = omniwarp::reference::lut_f64(source, view, projection)?;
     let (w, h) = (f64::from(source.width()), f64::from(source.height()));
     let (mut worst, mut at, mut compared, mut edge) = (0.0f64, (0, 0), 0u64, 0u64);
+    let (mut ill, mut worst_ill) = (0u64, 0.0f64);
+    let proj = source.projector();
     for y in 0..view.height {
         for x in 0..view.width {
             let g = got.at(x, y);
@@ -194,7 +217,16 @@ fn compare(
                     }
                     compared += 1;
                     let err = DVec2::new(g[0].into(), g[1].into()).distance(c);
-                    if err > worst {
+                    if err > LUT_TOL_PX {
+                        let cond = conditioning(&proj, view, projection, row, col);
+                        assert!(
+                            err <= LUT_TOL_PX + cond,
+                            "{label}: pixel (x {x}, y {y}): engine {g:?} vs f64 {c:?}: {err:e} \
+                             px (conditioning {cond:e} px)"
+                        );
+                        ill += 1;
+                        worst_ill = worst_ill.max(err);
+                    } else if err > worst {
                         (worst, at) = (err, (x, y));
                     }
                 }
@@ -213,7 +245,8 @@ fn compare(
     }
     println!(
         "{label}: worst |engine - f64| {worst:.3e} px at (x {}, y {}), {compared} pixels \
-         compared, {edge} validity mismatches next to an edge",
+         compared, {edge} validity mismatches next to an edge; {ill} ill-conditioned pixels \
+         beyond {LUT_TOL_PX:e} px (worst {worst_ill:.3e} px)",
         at.0, at.1
     );
     Ok((worst, compared))
