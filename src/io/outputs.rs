@@ -357,7 +357,7 @@ mod tests {
         let lut = crate::Engine::Native
             .lut(&model, &view, Projection::Exact)
             .unwrap();
-        let views: Vec<_> = names.iter().map(|n| (n.clone(), view, &lut)).collect();
+        let views: Vec<_> = names.iter().map(|n| (n.clone(), view.clone(), &lut)).collect();
         let mut staged = Staged::new();
         side.stage(&model, &views, Projection::Exact, &mut staged)
             .unwrap();
@@ -369,7 +369,7 @@ mod tests {
             .iter()
             .map(|n| NamedView {
                 name: n.clone(),
-                view,
+                view: view.clone(),
             })
             .collect();
         assert_eq!(

@@ -91,7 +91,7 @@ pub fn write_text(r: &Report, out: &mut impl Write, file: &str) -> std::io::Resu
         )?;
     }
     for (name, v) in &r.fits {
-        match v.and_then(|v| v.pinhole_intrinsics()) {
+        match v.as_ref().and_then(|v| v.pinhole_intrinsics()) {
             Some(k) => writeln!(
                 out,
                 "K --fit {name:11} fx = fy = {:.3}, cx {}, cy {} ({}x{} forward perspective, {:.1}° across)",

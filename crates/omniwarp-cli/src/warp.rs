@@ -176,7 +176,7 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
         let views: Vec<_> = views
             .iter()
             .zip(&luts)
-            .map(|((n, v), l)| (n.clone(), *v, l))
+            .map(|((n, v), l)| (n.clone(), v.clone(), l))
             .collect();
         side.stage(&model, &views, projection, &mut staged)?;
         Ok(staged.commit()?)
@@ -220,7 +220,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     let projection = a.view.projection(&model)?;
     let opts = a.sample.options()?;
     let view = match &views[..] {
-        [(None, v)] => *v,
+        [(None, v)] => v.clone(),
         _ => {
             return Err(usage(
                 "--faces gives several views: use it with one input and -o",
@@ -249,7 +249,7 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
             .with_context(|| format!("{}: cannot create the output folder", out_dir.display()))?;
         with_backend(a.backend, |b| {
             // One plan for every image (on the CPU engines it computes the LUT once).
-            let plan = Undistorter::new(b.clone(), model.clone(), view, projection, opts)
+            let plan = Undistorter::new(b.clone(), model.clone(), view.clone(), projection, opts)
                 .context("computing the view's LUT")?;
             if side.any() {
                 // The same view for every image: one mask / view description for the batch.
@@ -313,7 +313,7 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
         let mut luts = vec![];
         let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
-            let plan = Undistorter::new(b.clone(), model.clone(), *view, projection, opts)?;
+            let plan = Undistorter::new(b.clone(), model.clone(), view.clone(), projection, opts)?;
             let out = plan.run(&src.image)?;
             let path = suffixed(&output, name.as_deref());
             let bytes = omniwarp::io::image::encode_for_path(&out, &path, src.layout)?;
@@ -326,7 +326,7 @@ fn undistort_one(a: UndistortArgs) -> anyhow::Result<()> {
             let views: Vec<_> = views
                 .iter()
                 .zip(&luts)
-                .map(|((n, v), l)| (n.clone(), *v, l))
+                .map(|((n, v), l)| (n.clone(), v.clone(), l))
                 .collect();
             side.stage(&model, &views, projection, &mut staged)?;
         }

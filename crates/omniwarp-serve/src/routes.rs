@@ -469,7 +469,7 @@ async fn resolve_target<Q: HasView>(s: &Arc<AppState>, mut q: Q) -> ApiResult<Q>
             e
         }
     })?;
-    q.view_spec_mut().target = Some(Arc::new(target.model));
+    q.view_spec_mut().target = Some(target.model);
     Ok(q)
 }
 
@@ -510,7 +510,7 @@ fn plan_for(
     let plan = Undistorter::with_strategy(
         (*s.backend).clone(),
         (*camera.model).clone(),
-        *view,
+        view.clone(),
         projection,
         SampleOptions::default(),
         Strategy::CachedLut,
