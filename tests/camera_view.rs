@@ -10,9 +10,7 @@ mod common;
 use glam::DVec2;
 use omniwarp::camera::{DoubleSphere, Eucm, Fov, Kb4, Mei, Radtan, Ucm};
 use omniwarp::image::NO_SOURCE;
-use omniwarp::{
-    Border, Camera, Engine, Interp, LensParams, Projection, SampleOptions, View, SO3,
-};
+use omniwarp::{Border, Camera, Engine, Interp, LensParams, Projection, SampleOptions, View, SO3};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -176,7 +174,13 @@ fn near_ray_edge(source: &Camera, view: &View, row: f64, col: f64) -> bool {
 }
 
 /// How far the f64 source of (row, col) moves when the pixel moves by [`COND_TOL_PX`].
-fn conditioning(proj: &omniwarp::camera::Projector<'_>, view: &View, p: Projection, row: f64, col: f64) -> f64 {
+fn conditioning(
+    proj: &omniwarp::camera::Projector<'_>,
+    view: &View,
+    p: Projection,
+    row: f64,
+    col: f64,
+) -> f64 {
     let Some(here) = view.source(proj, p, row, col) else {
         return 0.0;
     };
@@ -233,8 +237,7 @@ fn compare(
                 (None, false) => {}
                 (c, _) => {
                     assert!(
-                        near_pixel_edge(target, row, col)
-                            || near_ray_edge(source, view, row, col),
+                        near_pixel_edge(target, row, col) || near_ray_edge(source, view, row, col),
                         "{label}: pixel (x {x}, y {y}) has a source on one side only: engine \
                          {g:?}, f64 {c:?}"
                     );
@@ -284,7 +287,9 @@ fn a_camera_rendered_as_itself_is_the_identity() -> TestResult {
                 }
             }
         }
-        println!("{name}: f64 identity worst {worst:.3e} px over {n} pixels ({none} without a ray)");
+        println!(
+            "{name}: f64 identity worst {worst:.3e} px over {n} pixels ({none} without a ray)"
+        );
         assert!(n > 10_000, "{name}: only {n} pixels");
         assert!(
             worst < IDENTITY_F64_TOL_PX,
@@ -381,8 +386,16 @@ fn every_target_model_on_every_engine_matches_f64() -> TestResult {
             .ok_or("a source")
     };
     let sources = [
-        ("ocamcalib 185°", omniwarp::assets::sample_camera(), Projection::Invpol),
-        ("ocamcalib 185° exact", omniwarp::assets::sample_camera(), Projection::Exact),
+        (
+            "ocamcalib 185°",
+            omniwarp::assets::sample_camera(),
+            Projection::Invpol,
+        ),
+        (
+            "ocamcalib 185° exact",
+            omniwarp::assets::sample_camera(),
+            Projection::Exact,
+        ),
         ("kb4", source("kb4")?, Projection::Exact),
         ("ds", source("ds")?, Projection::Exact),
     ];

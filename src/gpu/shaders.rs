@@ -86,7 +86,9 @@ fn retarget(parts: &[&str]) -> String {
         }
         k += 1;
     }
-    let mut out = String::from("\n// Generated: the camera view's target camera (src/gpu/shaders.rs, `retarget`).\n");
+    let mut out = String::from(
+        "\n// Generated: the camera view's target camera (src/gpu/shaders.rs, `retarget`).\n",
+    );
     for (name, body) in fns.iter().filter(|(n, _)| keep.contains(n)) {
         let mut text = replace_word(body, "cam.", "view.target_cam.");
         for other in &keep {

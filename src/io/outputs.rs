@@ -357,7 +357,10 @@ mod tests {
         let lut = crate::Engine::Native
             .lut(&model, &view, Projection::Exact)
             .unwrap();
-        let views: Vec<_> = names.iter().map(|n| (n.clone(), view.clone(), &lut)).collect();
+        let views: Vec<_> = names
+            .iter()
+            .map(|n| (n.clone(), view.clone(), &lut))
+            .collect();
         let mut staged = Staged::new();
         side.stage(&model, &views, Projection::Exact, &mut staged)
             .unwrap();

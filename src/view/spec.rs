@@ -492,7 +492,8 @@ impl ViewSpec {
                 "view_camera {id:?}: a stored calibration id, resolved by the service only"
             ))),
             (None, None) => Err(spec_err(
-                "--view camera needs --view-calib FILE (the target camera's calibration)",
+                "--view camera needs --view-calib FILE, or view_camera ID in the service (the target \
+                 camera)",
             )),
         }
     }

@@ -56,8 +56,11 @@ fn lut_renders_into_the_target_camera() -> TestResult {
     let source = omniwarp::io::read_camera(&c)?;
     let target = omniwarp::io::read_camera(&t)?;
     assert_eq!((lut.width, lut.height), (target.width(), target.height()));
-    let view = View::camera(target.clone())?
-        .rotated(omniwarp::view::rotation_from_ypr(15f64.to_radians(), 0.0, 0.0));
+    let view = View::camera(target.clone())?.rotated(omniwarp::view::rotation_from_ypr(
+        15f64.to_radians(),
+        0.0,
+        0.0,
+    ));
     let want = omniwarp::reference::lut_f64(&source, &view, Projection::Exact)?;
     let (mut worst, mut n) = (0.0f64, 0u32);
     for y in 0..lut.height {
@@ -74,11 +77,17 @@ fn lut_renders_into_the_target_camera() -> TestResult {
         }
     }
     println!("--view camera (ds 160x120): worst |CLI - f64| {worst:.3e} px over {n} pixels");
-    assert!(n > 10_000 && worst < LUT_TOL_PX, "{n} pixels, worst {worst:e} px");
+    assert!(
+        n > 10_000 && worst < LUT_TOL_PX,
+        "{n} pixels, worst {worst:e} px"
+    );
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json)?)?;
     assert_eq!(v["kind"], "camera");
     assert_eq!(v["model"], target.kind().name());
-    assert_eq!((v["width"].as_u64(), v["height"].as_u64()), (Some(160), Some(120)));
+    assert_eq!(
+        (v["width"].as_u64(), v["height"].as_u64()),
+        (Some(160), Some(120))
+    );
     let xi = target
         .named_params()
         .into_iter()
@@ -90,8 +99,19 @@ fn lut_renders_into_the_target_camera() -> TestResult {
     // --size resamples the target, keeping its aspect ratio.
     let r = run(
         &[
-            "lut", "--calib", s(&c), "--view", "camera", "--view-calib", s(&t), "--size",
-            "320x240", "--out", s(&out), "--backend", "native",
+            "lut",
+            "--calib",
+            s(&c),
+            "--view",
+            "camera",
+            "--view-calib",
+            s(&t),
+            "--size",
+            "320x240",
+            "--out",
+            s(&out),
+            "--backend",
+            "native",
         ],
         "",
     )?;
@@ -100,8 +120,17 @@ fn lut_renders_into_the_target_camera() -> TestResult {
     assert_eq!((lut.width, lut.height), (320, 240));
     let r = run(
         &[
-            "lut", "--calib", s(&c), "--view", "camera", "--view-calib", s(&t), "--size",
-            "320x100", "--out", s(&out),
+            "lut",
+            "--calib",
+            s(&c),
+            "--view",
+            "camera",
+            "--view-calib",
+            s(&t),
+            "--size",
+            "320x100",
+            "--out",
+            s(&out),
         ],
         "",
     )?;
@@ -114,18 +143,44 @@ fn camera_view_usage_errors_exit_2() -> TestResult {
     let d = tmp("camera-view-usage");
     let out = d.join("lut.npy");
     let (c, t) = (calib(), target_calib());
-    let r = run(&["lut", "--calib", s(&c), "--view", "camera", "--out", s(&out)], "")?;
+    let r = run(
+        &[
+            "lut",
+            "--calib",
+            s(&c),
+            "--view",
+            "camera",
+            "--out",
+            s(&out),
+        ],
+        "",
+    )?;
     assert_usage_error(&r, "--view camera needs --view-calib");
     let r = run(
         &[
-            "lut", "--calib", s(&c), "--view", "equirect", "--view-calib", s(&t), "--out",
+            "lut",
+            "--calib",
+            s(&c),
+            "--view",
+            "equirect",
+            "--view-calib",
+            s(&t),
+            "--out",
             s(&out),
         ],
         "",
     )?;
     assert_usage_error(&r, "--view-calib does not apply to --view equirect");
     let r = run(
-        &["lut", "--calib", s(&c), "--view-calib", s(&t), "--out", s(&out)],
+        &[
+            "lut",
+            "--calib",
+            s(&c),
+            "--view-calib",
+            s(&t),
+            "--out",
+            s(&out),
+        ],
         "",
     )?;
     assert_usage_error(&r, "--view-calib does not apply to --view perspective");
@@ -133,7 +188,14 @@ fn camera_view_usage_errors_exit_2() -> TestResult {
     let missing = d.join("missing.yaml");
     let r = run(
         &[
-            "lut", "--calib", s(&c), "--view", "camera", "--view-calib", s(&missing), "--out",
+            "lut",
+            "--calib",
+            s(&c),
+            "--view",
+            "camera",
+            "--view-calib",
+            s(&missing),
+            "--out",
             s(&out),
         ],
         "",

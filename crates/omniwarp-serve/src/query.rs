@@ -9,8 +9,25 @@ use serde::Deserialize;
 
 /// Query keys that choose the view (both routes).
 pub const VIEW_KEYS: [&str; 19] = [
-    "view", "sf", "hfov", "vfov", "focal", "k", "fit", "balance", "yaw", "pitch", "roll", "rotvec",
-    "lon", "lat", "rmin", "rmax", "size", "method", "view_camera",
+    "view",
+    "sf",
+    "hfov",
+    "vfov",
+    "focal",
+    "k",
+    "fit",
+    "balance",
+    "yaw",
+    "pitch",
+    "roll",
+    "rotvec",
+    "lon",
+    "lat",
+    "rmin",
+    "rmax",
+    "size",
+    "method",
+    "view_camera",
 ];
 
 /// Query keys of the sampling options (`/undistort` only).

@@ -464,7 +464,10 @@ async fn resolve_target<Q: HasView>(s: &Arc<AppState>, mut q: Q) -> ApiResult<Q>
     }
     let target = load_camera(s, &id).await.map_err(|e| {
         if e.status == StatusCode::NOT_FOUND {
-            ApiError::new(StatusCode::NOT_FOUND, format!("view_camera {id:?}: no such camera"))
+            ApiError::new(
+                StatusCode::NOT_FOUND,
+                format!("view_camera {id:?}: no such camera"),
+            )
         } else {
             e
         }
