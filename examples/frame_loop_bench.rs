@@ -88,7 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     if k == WARMUP {
                         t1 = Instant::now();
                     }
-                    let v = view.rotated(pose(k));
+                    let v = view.clone().rotated(pose(k));
                     let _out = match mode {
                         LoopMode::Fused => backend.undistort(
                             &model,

@@ -61,7 +61,7 @@ fn lost_pixels(model: &Camera, view: &View) -> u64 {
 }
 
 fn scaled(view: &View, s: f64) -> View {
-    let kind = match view.kind {
+    let kind = match view.kind.clone() {
         ViewKind::Pinhole(k) => ViewKind::Pinhole(omniwarp::Pinhole {
             fx: k.fx * s,
             fy: k.fy * s,
@@ -75,7 +75,10 @@ fn scaled(view: &View, s: f64) -> View {
         },
         other => other,
     };
-    View { kind, ..*view }
+    View {
+        kind,
+        ..view.clone()
+    }
 }
 
 #[test]

@@ -153,7 +153,14 @@ fn check_camera(backend: &Engine, model: &Camera) -> TestResult {
             .map(|k| frame(&model, k, config.format))
             .collect::<omniwarp::Result<_>>()?;
         let expected: Vec<ImageBuf> = (0..FRAMES)
-            .map(|k| one_shot(backend, &config, &config.view.rotated(pose(k)), &frames[k]))
+            .map(|k| {
+                one_shot(
+                    backend,
+                    &config,
+                    &config.view.clone().rotated(pose(k)),
+                    &frames[k],
+                )
+            })
             .collect::<omniwarp::Result<_>>()?;
         // Consecutive frames differ (else order would not be tested).
         assert!(
@@ -239,7 +246,7 @@ fn cpu_frames_equal_the_one_shot() -> TestResult {
         let want = one_shot(
             &Engine::Reference,
             config,
-            &config.view.rotated(pose(k)),
+            &config.view.clone().rotated(pose(k)),
             &f,
         )?;
         assert!(fl.process(&f, pose(k))? == want, "frame {k}");
@@ -366,7 +373,7 @@ fn odd_frame_sizes_pad_the_upload() -> TestResult {
         let mut fl = FrameLoop::new(&backend, &config)?;
         for k in 0..4 {
             let f = frame(&model, k, PixelFormat::Gray8)?;
-            let want = one_shot(&backend, &config, &view.rotated(pose(k)), &f)?;
+            let want = one_shot(&backend, &config, &view.clone().rotated(pose(k)), &f)?;
             let got = fl.process(&f, pose(k))?;
             assert!(
                 got == want,

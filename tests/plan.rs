@@ -99,8 +99,13 @@ fn plan_matches_one_shot(engine: &Engine, formats: &[PixelFormat]) -> TestResult
             for projection in [Projection::Invpol, Projection::Exact] {
                 let lut = engine.lut(&model, &view, projection)?;
                 for opts in samplings() {
-                    let plan =
-                        Undistorter::new(engine.clone(), model.clone(), view, projection, opts)?;
+                    let plan = Undistorter::new(
+                        engine.clone(),
+                        model.clone(),
+                        view.clone(),
+                        projection,
+                        opts,
+                    )?;
                     let got = plan.run(&src)?;
                     let what = format!("{format:?} {view:?} {projection:?} {opts:?}");
                     let remapped = engine.remap(&src, &lut, &opts, None)?;
@@ -129,7 +134,7 @@ fn native_plan_equals_the_one_shot_calls() -> TestResult {
     let plan = Undistorter::new(
         Engine::Native,
         small_model()?,
-        views()?[0],
+        views()?[0].clone(),
         Projection::Exact,
         SampleOptions::default(),
     )?;
@@ -155,7 +160,7 @@ fn gpu_plan_equals_the_one_shot_calls() -> TestResult {
     let plan = Undistorter::new(
         gpu.clone(),
         model.clone(),
-        views()?[0],
+        views()?[0].clone(),
         Projection::Invpol,
         SampleOptions::default(),
     )?;
@@ -180,7 +185,7 @@ fn gpu_plan_equals_the_one_shot_calls() -> TestResult {
         let plan = Undistorter::with_strategy(
             gpu.clone(),
             model.clone(),
-            view,
+            view.clone(),
             Projection::Exact,
             opts,
             Strategy::CachedLut,
@@ -196,19 +201,31 @@ fn gpu_plan_equals_the_one_shot_calls() -> TestResult {
 #[test]
 fn inputs_are_checked() -> TestResult {
     let model = small_model()?;
-    let view = views()?[0];
+    let view = views()?[0].clone();
     let nan = SampleOptions {
         fill: [f64::NAN, 0.0, 0.0, 0.0],
         ..Default::default()
     };
     for engine in [Engine::Native, Engine::Reference] {
-        let r = Undistorter::new(engine.clone(), model.clone(), view, Projection::Exact, nan);
+        let r = Undistorter::new(
+            engine.clone(),
+            model.clone(),
+            view.clone(),
+            Projection::Exact,
+            nan,
+        );
         assert!(r.is_err(), "a NaN fill must be refused by new");
         let bright = SampleOptions {
             fill: [300.0; 4],
             ..Default::default()
         };
-        let plan = Undistorter::new(engine, model.clone(), view, Projection::Exact, bright)?;
+        let plan = Undistorter::new(
+            engine,
+            model.clone(),
+            view.clone(),
+            Projection::Exact,
+            bright,
+        )?;
         // Another size than the calibration's.
         let small = noise(80, 79, PixelFormat::Rgb8, 1)?;
         let e = plan.run(&small).expect_err("a wrong size must be refused");
@@ -230,7 +247,7 @@ fn clones_share_the_plan_across_threads() -> TestResult {
     let plan = Undistorter::new(
         Engine::Native,
         model.clone(),
-        views()?[1],
+        views()?[1].clone(),
         Projection::Exact,
         SampleOptions::default(),
     )?;
@@ -261,7 +278,7 @@ fn clones_share_the_plan_across_threads() -> TestResult {
     let fused = Undistorter::with_strategy(
         Engine::Native,
         model,
-        views()?[1],
+        views()?[1].clone(),
         Projection::Exact,
         SampleOptions::default(),
         Strategy::Fused,
@@ -320,7 +337,7 @@ fn batch_reports_progress_and_failures_per_file() -> TestResult {
     let plan = Undistorter::new(
         Engine::Native,
         model.clone(),
-        views()?[0],
+        views()?[0].clone(),
         Projection::Invpol,
         SampleOptions::default(),
     )?;
@@ -403,7 +420,7 @@ fn batch_reports_decode_warnings_of_damaged_files_read_anyway() -> TestResult {
     let plan = Undistorter::new(
         Engine::Native,
         model.clone(),
-        views()?[0],
+        views()?[0].clone(),
         Projection::Invpol,
         SampleOptions::default(),
     )?;

@@ -259,7 +259,7 @@ fn lut_and_undistort_equal_the_library() -> TestResult {
             let want = omniwarp::Undistorter::new(
                 engine.clone(),
                 cam.clone(),
-                view,
+                view.clone(),
                 Projection::Exact,
                 omniwarp::SampleOptions::default(),
             )?

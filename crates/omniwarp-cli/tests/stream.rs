@@ -424,7 +424,9 @@ fn a_keyframe_path_turns_the_view_frame_by_frame() -> TestResult {
     assert_eq!(out.stdout.len(), 5 * n, "5 frames");
     let mut previous: Option<&[u8]> = None;
     for (k, got) in out.stdout.chunks_exact(n).enumerate() {
-        let v = view.rotated(path.rotation_at(frame_time(k as u64, 10.0)));
+        let v = view
+            .clone()
+            .rotated(path.rotation_at(frame_time(k as u64, 10.0)));
         let want = Engine::Native.undistort(&model, &v, Projection::Invpol, &frames[k], &opts)?;
         assert!(
             want.data == got,

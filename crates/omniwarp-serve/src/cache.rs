@@ -279,12 +279,12 @@ mod tests {
             view(3.0, 10)?,
             view(4.0, 10)?,
         ];
-        for v in [a, b, c] {
-            cache.insert(key("cam", &v), plan(v)?);
+        for v in [&a, &b, &c] {
+            cache.insert(key("cam", v), plan(v.clone())?);
         }
         // Touch "a": "b" is now the oldest and goes when "d" comes.
         cache.get(&key("cam", &a)).ok_or("a should be cached")?;
-        cache.insert(key("cam", &d), plan(d)?);
+        cache.insert(key("cam", &d), plan(d.clone())?);
         if cache.get(&key("cam", &b)).is_some() {
             return Err("b, the least recently used, should have been evicted".into());
         }
@@ -330,7 +330,7 @@ mod tests {
         if base != key("cam", &view(4.0, 10)?) {
             return Err("equal views should give equal keys".into());
         }
-        let mut rotated = v;
+        let mut rotated = v.clone();
         rotated.rotation = omniwarp::view::rotation_from_ypr(0.1, 0.0, 0.0);
         let others = [
             ("camera", key("other", &v)),

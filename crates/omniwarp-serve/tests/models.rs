@@ -115,7 +115,7 @@ async fn every_format_is_stored_described_and_served() -> TestResult {
         let want = omniwarp::Undistorter::new(
             Engine::Native,
             cam.clone(),
-            view,
+            view.clone(),
             Projection::Exact,
             SampleOptions::default(),
         )?
