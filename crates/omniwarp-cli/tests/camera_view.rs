@@ -204,3 +204,71 @@ fn camera_view_usage_errors_exit_2() -> TestResult {
     assert!(!out.exists(), "nothing written on an error");
     Ok(())
 }
+
+#[test]
+fn stream_renders_frames_into_the_target_camera() -> TestResult {
+    let (c, t) = (calib(), target_calib());
+    let model = omniwarp::assets::sample_camera().scaled(160.0 / 1600.0, 160, 160)?;
+    let target = omniwarp::io::read_camera(&t)?;
+    // Two gray frames with a pattern.
+    let frames: Vec<omniwarp::ImageBuf> = (0..2u32)
+        .map(|k| {
+            let data = (0..160 * 160u32)
+                .map(|i| ((i % 160) * 7 + (i / 160) * 3 + k * 50) as u8)
+                .collect();
+            omniwarp::ImageBuf::from_bytes(160, 160, omniwarp::PixelFormat::Gray8, data)
+        })
+        .collect::<Result<_, _>>()?;
+    let input: Vec<u8> = frames.iter().flat_map(|f| f.data.clone()).collect();
+    let args = [
+        "stream",
+        "--calib",
+        s(&c),
+        "--size",
+        "160x160",
+        "--pix-fmt",
+        "gray",
+        "--view",
+        "camera",
+        "--view-calib",
+        s(&t),
+        "--backend",
+        "native",
+    ];
+    let out = run_bytes(&args, input)?;
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // The output is the target's size (not the frame size), each frame the one-shot's.
+    let n = (target.width() * target.height()) as usize;
+    assert_eq!(out.stdout.len(), 2 * n, "2 frames of the target's 160x120");
+    let view = View::camera(target)?;
+    for (k, got) in out.stdout.chunks_exact(n).enumerate() {
+        let want = omniwarp::Engine::Native.undistort(
+            &model,
+            &view,
+            Projection::Invpol,
+            &frames[k],
+            &omniwarp::SampleOptions::default(),
+        )?;
+        assert!(want.data == got, "frame {k} differs from the one-shot");
+    }
+    Ok(())
+}
+
+/// Runs the binary with `input` (bytes) on stdin.
+fn run_bytes(args: &[&str], input: Vec<u8>) -> std::io::Result<std::process::Output> {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()?;
+    let mut stdin = child.stdin.take().ok_or(std::io::ErrorKind::BrokenPipe)?;
+    let feeder = std::thread::spawn(move || {
+        let _ = stdin.write_all(&input);
+    });
+    let out = child.wait_with_output()?;
+    let _ = feeder.join();
+    Ok(out)
+}
