@@ -459,6 +459,22 @@ fn the_spec_resolves_a_camera_view() -> TestResult {
         Err(omniwarp::Error::Spec(m)) => assert!(m.contains("aspect ratio"), "{m}"),
         other => panic!("expected a spec error, got {other:?}"),
     }
+    // From JSON and a query string: the path or the id, never the camera itself.
+    let json: ViewSpec = serde_json::from_str(r#"{"view": "camera", "view_calib": "ds.yaml"}"#)?;
+    assert_eq!(
+        json.view_calib.as_deref(),
+        Some(std::path::Path::new("ds.yaml"))
+    );
+    assert_eq!(
+        serde_json::to_string(&json)?,
+        r#"{"view":"camera","view_calib":"ds.yaml","method":"invpol"}"#
+    );
+    let query: ViewSpec = serde_urlencoded::from_str("view=camera&view_camera=ds1&yaw=5")?;
+    assert_eq!(
+        (query.view_camera.as_deref(), query.yaw),
+        (Some("ds1"), 5.0)
+    );
+    assert!(serde_json::to_string(&spec)?.find("target").is_none());
     let none = ViewSpec {
         view: ViewName::Camera,
         ..Default::default()

@@ -206,3 +206,46 @@ pub const RIG_MAP: KernelSource = KernelSource {
     name: "rig_map",
     parts: with_camera!(consts; RIG, include_str!("../../shaders/rig_map.wgsl")),
 };
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The target camera's copy: every function `cam_cam2world` needs, each model's
+    /// unprojection included, reading `view.target_cam` only; nothing of the projection.
+    #[test]
+    fn the_target_camera_is_the_unprojection_on_view_target_cam() {
+        let text = retarget(&[CAMERA, KB4, RADTAN, MEI, UCM, EUCM, DS, FOV]);
+        for f in [
+            "cam_cam2world",
+            "ocam_cam2world",
+            "cam_unproject_lens",
+            "kb4_unproject",
+            "radtan_unproject",
+            "mei_unproject",
+            "ucm_unproject",
+            "eucm_unproject",
+            "ds_unproject",
+            "fov_unproject",
+        ] {
+            assert!(text.contains(&format!("fn tgt_{f}(")), "tgt_{f} missing");
+        }
+        assert!(
+            find_word(&text, "cam.").is_none(),
+            "the source camera is read"
+        );
+        assert!(text.contains("view.target_cam."));
+        assert!(
+            !text.contains("fn tgt_cam_world2cam("),
+            "the projection is not needed"
+        );
+        // Calls go to the copies: no call of an original that has a copy.
+        for (name, _) in top_level_fns(&text) {
+            let original = name.trim_start_matches("tgt_");
+            assert!(
+                find_word(&text, &format!("{original}(")).is_none(),
+                "{original} is called"
+            );
+        }
+    }
+}
