@@ -118,10 +118,9 @@ pub struct NamedView {
 /// comma-separated strings, so a flat string map (a URL query, axum's `Query`) deserializes as
 /// well as JSON does. Unknown fields are refused.
 ///
-/// The camera view's target is [`target`](Self::target) when the caller has resolved it (the
-/// service, from `view_camera`; a program, from its own calibration), else the file
-/// `view_calib`, read by [`resolve`](Self::resolve). `target` is not serialized: the path or
-/// the id says where it came from.
+/// The camera view's target is [`target`](Self::target), which the caller resolves (the CLI
+/// reads the file `view_calib`, the service looks up the id `view_camera`, a program passes
+/// any camera). `target` is not serialized: the path or the id says where it came from.
 ///
 /// ```
 /// use omniwarp::view::{ViewName, ViewSpec};
@@ -236,7 +235,7 @@ pub struct ViewSpec {
     )]
     pub faces: Option<Vec<String>>,
     /// Camera: the target camera's calibration file (any format [`crate::io::read_camera`]
-    /// reads).
+    /// reads); the caller reads it into [`target`](Self::target).
     #[serde(skip_serializing_if = "Option::is_none", deserialize_with = "de::some")]
     pub view_calib: Option<PathBuf>,
     /// Camera: the id of a stored calibration (the service's `view_camera`); the caller
@@ -480,14 +479,20 @@ impl ViewSpec {
         Ok(view.rotated(rotation))
     }
 
-    /// The target camera of a camera view: [`target`](Self::target), else read from
-    /// [`view_calib`](Self::view_calib); an error naming what is missing otherwise.
+    /// The target camera of a camera view: [`target`](Self::target); an error naming what is
+    /// missing otherwise. The caller reads [`view_calib`](Self::view_calib) (with
+    /// [`crate::io::read_camera`], as the CLI does) or looks up
+    /// [`view_camera`](Self::view_camera) (the service) into `target`: views do no I/O.
     pub fn target_camera(&self) -> Result<Arc<Camera>> {
         if let Some(t) = &self.target {
             return Ok(t.clone());
         }
         match (&self.view_calib, &self.view_camera) {
-            (Some(path), _) => Ok(Arc::new(crate::io::read_camera(path)?)),
+            (Some(path), _) => Err(spec_err(format!(
+                "--view-calib {}: not read (the caller reads it into ViewSpec::target with \
+                 omniwarp::io::read_camera)",
+                path.display()
+            ))),
             (None, Some(id)) => Err(spec_err(format!(
                 "view_camera {id:?}: a stored calibration id, resolved by the service only"
             ))),

@@ -195,7 +195,7 @@ impl ViewArgs {
         let k = list("--k", &self.k, &[4, 5], &[1.0, 1.0, 0.0, 0.0]);
         let lon = list("--lon", &self.lon, &[2], &[-180.0, 180.0]);
         let lat = list("--lat", &self.lat, &[2], &[-90.0, 90.0]);
-        let spec = ViewSpec {
+        let mut spec = ViewSpec {
             view: self.kind,
             sf: self.sf,
             hfov: self.hfov,
@@ -224,10 +224,15 @@ impl ViewArgs {
             method: self.method.unwrap_or_default(),
         };
         spec.validate().map_err(usage_if_spec)?;
-        match bad {
-            Some(e) => Err(e.into()),
-            None => Ok(spec),
+        if let Some(e) = bad {
+            return Err(e.into());
         }
+        // The camera view's target, read once the flags are known to go together (a file
+        // that cannot be read is bad data: exit 1).
+        if let Some(path) = &spec.view_calib {
+            spec.target = Some(std::sync::Arc::new(omniwarp::io::read_camera(path)?));
+        }
+        Ok(spec)
     }
 
     /// The views to render, each with its name (`None` for a single view), as the library
