@@ -278,7 +278,7 @@ impl SideOutputs {
                 .iter()
                 .map(|(name, view, _)| NamedView {
                     name: name.clone(),
-                    view: *view,
+                    view: view.clone(),
                 })
                 .collect();
             let text = crate::view::view_json(&named, projection)?;
@@ -357,7 +357,10 @@ mod tests {
         let lut = crate::Engine::Native
             .lut(&model, &view, Projection::Exact)
             .unwrap();
-        let views: Vec<_> = names.iter().map(|n| (n.clone(), view, &lut)).collect();
+        let views: Vec<_> = names
+            .iter()
+            .map(|n| (n.clone(), view.clone(), &lut))
+            .collect();
         let mut staged = Staged::new();
         side.stage(&model, &views, Projection::Exact, &mut staged)
             .unwrap();
@@ -369,7 +372,7 @@ mod tests {
             .iter()
             .map(|n| NamedView {
                 name: n.clone(),
-                view,
+                view: view.clone(),
             })
             .collect();
         assert_eq!(

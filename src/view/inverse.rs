@@ -73,6 +73,11 @@ impl View {
                 DVec2::new(col, row)
             }
             ViewKind::Panoramic { .. } => return None,
+            // The target camera's own exact projection of the ray (library axes).
+            ViewKind::Camera(ref target) => {
+                let rc = target.world2cam(v, crate::camera::Projection::Exact)?;
+                DVec2::new(rc.y, rc.x)
+            }
         };
         self.inside(p).then_some(p)
     }
