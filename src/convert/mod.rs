@@ -76,7 +76,7 @@ use crate::lie::SO3;
 use target::{Built, Seed, Target};
 
 /// The report samples at most about this many pixels (a larger image gets a stride).
-pub const EVAL_MAX_PIXELS: u64 = 1 << 18;
+pub const EVAL_MAX_PIXELS: u64 = 1 << 22;
 
 /// The fit runs on about this many samples of the report's (plus the edge band).
 pub const FIT_MAX_SAMPLES: usize = 6000;
@@ -726,8 +726,10 @@ mod tests {
     #[test]
     fn strides_keep_the_report_small() {
         assert_eq!(eval_stride(512, 512), 1);
-        assert_eq!(eval_stride(1600, 1600), 4);
-        assert_eq!(eval_stride(1280, 960), 3);
-        assert!((1600u64 / 4 + 1).pow(2) <= 2 * EVAL_MAX_PIXELS);
+        assert_eq!(eval_stride(1600, 1600), 1);
+        assert_eq!(eval_stride(1280, 960), 1);
+        assert_eq!(eval_stride(4000, 3000), 2);
+        assert_eq!(eval_stride(8192, 8192), 4);
+        assert!((8192u64 / 4 + 1).pow(2) <= 2 * EVAL_MAX_PIXELS);
     }
 }

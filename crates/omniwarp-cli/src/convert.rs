@@ -143,7 +143,7 @@ fn out_format(a: &ConvertArgs) -> Result<Format, UsageError> {
 fn cannot_hold(format: Format, to: ModelKind) -> UsageError {
     let can: Vec<&str> = Format::holding(to).iter().map(|f| f.name()).collect();
     UsageError(format!(
-        "--to {to}: the {format} format cannot hold a {to} camera; formats that can: {}",
+        "--to {to}: the {format} format cannot hold {to} cameras; formats that can: {}",
         can.join(", ")
     ))
 }
