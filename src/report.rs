@@ -99,6 +99,92 @@ impl CalibrationReport {
         })
     }
 
+    /// The report as `omniwarp info` prints it without `--json`: one aligned `label value`
+    /// line per item; `file` names the calibration file.
+    pub fn write_text(&self, out: &mut impl std::io::Write, file: &str) -> std::io::Result<()> {
+        let (r, m) = (self, &self.model);
+        let rt = |e: &RoundTripError| {
+            format!(
+                "max {:.3e} px at (row {}, col {}), RMS {:.3e} px over {} pixels{}",
+                e.max_px,
+                e.worst.0,
+                e.worst.1,
+                e.rms_px,
+                e.count,
+                if e.failures > 0 {
+                    format!(", {} unmapped", e.failures)
+                } else {
+                    String::new()
+                }
+            )
+        };
+        writeln!(out, "calibration      {file}")?;
+        writeln!(
+            out,
+            "image size       {}x{} (width x height)",
+            m.width(),
+            m.height()
+        )?;
+        match m.ocam() {
+            Some(o) => {
+                writeln!(out, "centre           row {}, col {}", o.xc, o.yc)?;
+                writeln!(out, "affine           c {}, d {}, e {}", o.c, o.d, o.e)?;
+                writeln!(
+                    out,
+                    "ss               {} coefficients, a0 = {}",
+                    o.ss.len(),
+                    o.ss[0]
+                )?;
+                writeln!(out, "invpol           {} coefficients", o.invpol.len())?;
+            }
+            None => {
+                writeln!(out, "model            {}", m.kind())?;
+                let params: Vec<String> = m
+                    .named_params()
+                    .iter()
+                    .map(|(k, v)| format!("{k} {v}"))
+                    .collect();
+                writeln!(out, "parameters       {}", params.join(", "))?;
+                let c = m.centre();
+                writeln!(out, "centre           row {}, col {}", c.x, c.y)?;
+            }
+        }
+        writeln!(
+            out,
+            "field of view    {:.2}° horizontal, {:.2}° vertical, {:.2}° diagonal; \
+             largest off-axis angle {:.2}°",
+            r.fov.horizontal_deg, r.fov.vertical_deg, r.fov.diagonal_deg, r.fov.max_off_axis_deg
+        )?;
+        if let Some(invpol) = &r.invpol {
+            writeln!(out, "invpol round trip {}", rt(invpol))?;
+        }
+        writeln!(out, "exact round trip  {}", rt(&r.exact))?;
+        if r.stride > 1 {
+            writeln!(
+                out,
+                "                 (sampled: every {}th row and column, {} pixels, as the image has \
+                 more than {ROUND_TRIP_PIXEL_BUDGET})",
+                r.stride, r.exact.count
+            )?;
+        }
+        for (name, v) in &r.fits {
+            match v.and_then(|v| v.pinhole_intrinsics()) {
+                Some(k) => writeln!(
+                    out,
+                    "K --fit {name:11} fx = fy = {:.3}, cx {}, cy {} ({}x{} forward perspective, {:.1}° across)",
+                    k.fx,
+                    k.cx,
+                    k.cy,
+                    m.width(),
+                    m.height(),
+                    k.hfov(m.width()).to_degrees()
+                )?,
+                None => writeln!(out, "K --fit {name:11} none (the lens does not see forward)")?,
+            }
+        }
+        Ok(())
+    }
+
     /// The report as `omniwarp info --json` prints it; `file` names the calibration file.
     ///
     /// Every model: `file`, `model`, `params` (name -> value), `width`, `height`, `centre`
@@ -179,6 +265,29 @@ mod tests {
         assert_eq!(invpol.count, u64::from(m.width()) * u64::from(m.height()));
         assert_eq!(report.exact.count, invpol.count);
         assert!(invpol.max_px.is_finite() && report.exact.max_px.is_finite());
+        let mut text = vec![];
+        report
+            .write_text(&mut text, "calib.txt")
+            .expect("writes to a Vec");
+        let text = String::from_utf8(text).expect("UTF-8");
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "calibration      calib.txt");
+        assert_eq!(lines[1], "image size       1600x1600 (width x height)");
+        assert_eq!(
+            lines[2],
+            format!(
+                "centre           row {}, col {}",
+                m.centre().x,
+                m.centre().y
+            )
+        );
+        assert!(
+            lines
+                .iter()
+                .any(|l| l.starts_with("invpol round trip max ")),
+            "{text}"
+        );
+        assert_eq!(lines.len(), 9 + REPORTED_FITS.len(), "{text}");
         let v = report.to_json("calib.txt");
         assert_eq!(v["file"], "calib.txt");
         assert_eq!(v["model"], "ocamcalib");

@@ -1236,19 +1236,19 @@ fn the_extension_does_not_matter() {
 
 // ---- fuzzing (as tests/fuzz.rs does for calib_results.txt) ----
 
+#[path = "common/fuzz.rs"]
+mod fuzz_support;
+
 mod fuzz {
     use std::time::{Duration, Instant};
 
     use omniwarp::io::calib::{self, Select};
     use proptest::prelude::*;
 
-    /// Cases per run (`OMNIWARP_FUZZ_CASES` overrides).
-    fn cases() -> u32 {
-        std::env::var("OMNIWARP_FUZZ_CASES")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(10_000)
-    }
+    use super::fuzz_support::{apply, cases, edit, nest_or_number};
+
+    /// What insertions favour: the openers, separators and markers of YAML, JSON and XML.
+    const INSERTS: &[u8] = b"{[<>/:,\n \"-&*!#e";
 
     const FIXTURES: &[&[u8]] = &[
         include_bytes!("fixtures/calib/opencv_out_camera_data.yml"),
@@ -1270,141 +1270,14 @@ mod fuzz {
         include_bytes!("../assets/matsuren_0/calib_results.txt"),
     ];
 
-    #[derive(Debug, Clone)]
-    enum Edit {
-        Set(usize, u8),
-        Insert(usize, Vec<u8>),
-        Delete(usize, usize),
-        Truncate(usize),
-        Repeat(usize, usize, usize),
-        /// `depth` copies of an opener (deep nesting).
-        Nest(usize, &'static str, usize),
-        /// A huge or odd number in place of a token.
-        Number(usize, &'static str),
-    }
-
-    fn edit() -> impl Strategy<Value = Edit> {
-        prop_oneof![
-            (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Set(i, b)),
-            (
-                any::<usize>(),
-                prop::collection::vec(
-                    prop_oneof![
-                        Just(b'{'),
-                        Just(b'['),
-                        Just(b'<'),
-                        Just(b'>'),
-                        Just(b'/'),
-                        Just(b':'),
-                        Just(b','),
-                        Just(b'\n'),
-                        Just(b' '),
-                        Just(b'"'),
-                        Just(b'-'),
-                        Just(b'&'),
-                        Just(b'*'),
-                        Just(b'!'),
-                        Just(b'#'),
-                        Just(b'e'),
-                        any::<u8>()
-                    ],
-                    1..16
-                )
-            )
-                .prop_map(|(i, v)| Edit::Insert(i, v)),
-            (any::<usize>(), 1usize..32).prop_map(|(i, n)| Edit::Delete(i, n)),
-            any::<usize>().prop_map(Edit::Truncate),
-            (any::<usize>(), 1usize..64, 1usize..200).prop_map(|(i, n, k)| Edit::Repeat(i, n, k)),
-            (
-                any::<usize>(),
-                prop_oneof![
-                    Just("["),
-                    Just("{"),
-                    Just("- "),
-                    Just("a:\n "),
-                    Just("<a>"),
-                    Just("{\"a\":"),
-                    Just("&x [*x, ")
-                ],
-                1usize..5000
-            )
-                .prop_map(|(i, s, n)| Edit::Nest(i, s, n)),
-            (
-                any::<usize>(),
-                prop_oneof![
-                    Just("1e999999"),
-                    Just("-1e400"),
-                    Just("99999999999999999999999999999999"),
-                    Just("4294967297"),
-                    Just("-0"),
-                    Just(".nan"),
-                    Just("inf"),
-                    Just("1e-400"),
-                    Just("0x10"),
-                ]
-            )
-                .prop_map(|(i, s)| Edit::Number(i, s)),
-        ]
-    }
-
-    fn apply(mut v: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
-        for e in edits {
-            let len = v.len().max(1);
-            match e {
-                Edit::Set(i, b) if !v.is_empty() => {
-                    let i = i % v.len();
-                    v[i] = *b;
-                }
-                Edit::Set(..) => {}
-                Edit::Insert(i, bytes) => {
-                    let i = i % (v.len() + 1);
-                    v.splice(i..i, bytes.iter().copied());
-                }
-                Edit::Delete(i, n) => {
-                    let i = i % len;
-                    let end = (i + n).min(v.len());
-                    if i < end {
-                        v.drain(i..end);
-                    }
-                }
-                Edit::Truncate(i) => v.truncate(i % len),
-                Edit::Repeat(i, n, k) => {
-                    let i = i % len;
-                    let end = (i + n).min(v.len());
-                    if i < end {
-                        let piece = v[i..end].to_vec();
-                        for _ in 0..*k {
-                            v.splice(end..end, piece.iter().copied());
-                        }
-                    }
-                }
-                Edit::Nest(i, s, n) => {
-                    let i = i % (v.len() + 1);
-                    let deep = s.repeat(*n);
-                    v.splice(i..i, deep.bytes());
-                }
-                Edit::Number(i, s) => {
-                    // Replace the token (a run of non-blank, non-separator bytes) at i.
-                    let i = i % len;
-                    let sep = |b: &u8| b" \t\r\n,[]{}<>:\"".contains(b);
-                    let start = v[..i.min(v.len())]
-                        .iter()
-                        .rposition(sep)
-                        .map_or(0, |p| p + 1);
-                    let end = v[i.min(v.len())..]
-                        .iter()
-                        .position(sep)
-                        .map_or(v.len(), |p| i + p);
-                    v.splice(start..end.max(start), s.bytes());
-                }
-            }
-        }
-        v
+    /// The byte edits and the structural ones (as likely as each byte edit).
+    fn edit_any() -> impl Strategy<Value = super::fuzz_support::Edit> {
+        prop_oneof![5 => edit(INSERTS), 2 => nest_or_number()]
     }
 
     fn input() -> impl Strategy<Value = Vec<u8>> {
         prop_oneof![
-            8 => (0..FIXTURES.len(), prop::collection::vec(edit(), 1..6))
+            8 => (0..FIXTURES.len(), prop::collection::vec(edit_any(), 1..6))
                 .prop_map(|(f, e)| apply(FIXTURES[f].to_vec(), &e)),
             1 => prop::collection::vec(any::<u8>(), 0..512),
         ]

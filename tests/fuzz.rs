@@ -5,113 +5,20 @@
 //! within a time bound. `FUZZ_CASES` cases per target (the service's query string is fuzzed
 //! in the binary's unit tests). More: `OMNIWARP_FUZZ_CASES=1000000 cargo test --release --test fuzz`.
 
-use std::time::{Duration, Instant};
-
 use proptest::prelude::*;
 
-/// Cases per target in CI (`OMNIWARP_FUZZ_CASES` overrides).
-const FUZZ_CASES: u32 = 10_000;
+#[path = "common/fuzz.rs"]
+mod fuzz_support;
+use fuzz_support::{apply, cases, edit, timed};
 
-fn cases() -> u32 {
-    std::env::var("OMNIWARP_FUZZ_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(FUZZ_CASES)
-}
-
-/// No single parse may take longer than this (linear parsers take microseconds).
-const PARSE_TIME_LIMIT: Duration = Duration::from_secs(2);
-
-/// One mutation of a valid input.
-#[derive(Debug, Clone)]
-enum Edit {
-    Set(usize, u8),
-    Insert(usize, Vec<u8>),
-    Delete(usize, usize),
-    Truncate(usize),
-    Repeat(usize, usize, usize),
-}
-
-fn edit() -> impl Strategy<Value = Edit> {
-    prop_oneof![
-        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Edit::Set(i, b)),
-        (
-            any::<usize>(),
-            prop::collection::vec(
-                prop_oneof![
-                    Just(b'{'),
-                    Just(b'('),
-                    Just(b'['),
-                    Just(b','),
-                    Just(b'\n'),
-                    Just(b'"'),
-                    Just(b'-'),
-                    Just(b'e'),
-                    any::<u8>()
-                ],
-                1..16
-            )
-        )
-            .prop_map(|(i, v)| Edit::Insert(i, v)),
-        (any::<usize>(), 1usize..32).prop_map(|(i, n)| Edit::Delete(i, n)),
-        any::<usize>().prop_map(Edit::Truncate),
-        (any::<usize>(), 1usize..64, 1usize..200).prop_map(|(i, n, k)| Edit::Repeat(i, n, k)),
-    ]
-}
-
-fn apply(mut v: Vec<u8>, edits: &[Edit]) -> Vec<u8> {
-    for e in edits {
-        let len = v.len().max(1);
-        match e {
-            Edit::Set(i, b) if !v.is_empty() => {
-                let i = i % v.len();
-                v[i] = *b;
-            }
-            Edit::Set(..) => {}
-            Edit::Insert(i, bytes) => {
-                let i = i % (v.len() + 1);
-                v.splice(i..i, bytes.iter().copied());
-            }
-            Edit::Delete(i, n) => {
-                let i = i % len;
-                let end = (i + n).min(v.len());
-                if i < end {
-                    v.drain(i..end);
-                }
-            }
-            Edit::Truncate(i) => v.truncate(i % len),
-            Edit::Repeat(i, n, k) => {
-                let i = i % len;
-                let end = (i + n).min(v.len());
-                if i < end {
-                    let piece = v[i..end].to_vec();
-                    let at = end;
-                    for _ in 0..*k {
-                        v.splice(at..at, piece.iter().copied());
-                    }
-                }
-            }
-        }
-    }
-    v
-}
+/// What insertions favour: openers, separators and number characters.
+const INSERTS: &[u8] = b"{([,\n\"-e";
 
 fn input(valid: &'static [u8]) -> impl Strategy<Value = Vec<u8>> {
     prop_oneof![
-        4 => prop::collection::vec(edit(), 1..6).prop_map(move |e| apply(valid.to_vec(), &e)),
+        4 => prop::collection::vec(edit(INSERTS), 1..6).prop_map(move |e| apply(valid.to_vec(), &e)),
         1 => prop::collection::vec(any::<u8>(), 0..512),
     ]
-}
-
-fn timed<T>(what: &str, f: impl FnOnce() -> T) -> T {
-    let t = Instant::now();
-    let r = f();
-    assert!(
-        t.elapsed() < PARSE_TIME_LIMIT,
-        "{what} took {:?}",
-        t.elapsed()
-    );
-    r
 }
 
 const CALIB: &[u8] = include_bytes!("../assets/matsuren_0/calib_results.txt");

@@ -9,6 +9,14 @@ use omniwarp::camera::{
     Camera, DoubleSphere, Eucm, Fov, Kb4, Lens, LensParams, Limits, Mei, Projection, Radtan, Ucm,
 };
 
+/// A lens struct `$ty` from its `(width, height, fx, fy, cx, cy)` and its other fields.
+macro_rules! lens {
+    ($ty:ident, $intrinsics:expr, { $($field:ident: $value:expr),* $(,)? }) => {{
+        let (width, height, fx, fy, cx, cy) = $intrinsics;
+        $ty { width, height, fx, fy, cx, cy, $($field: $value),* }
+    }};
+}
+
 /// project(unproject(pixel)) == pixel to this.
 const PX_TOL: f64 = 1e-9;
 /// unproject(project(ray)) == ray to this (radians).
@@ -277,14 +285,10 @@ fn report(name: &str, lens_desc: &str, lim: &Limits, px: (f64, usize, usize), ra
 
 #[test]
 fn kb4_220_degrees_round_trips() {
-    for lens in at_sizes(|width, height, cx, cy| Kb4 {
-        width,
-        height,
-        fx: 115.0,
-        fy: 115.4,
-        cx,
-        cy,
-        k: [0.02, -0.003, 0.0004, -0.00002],
+    for lens in at_sizes(|width, height, cx, cy| {
+        lens!(Kb4, (width, height, 115.0, 115.4, cx, cy), {
+            k: [0.02, -0.003, 0.0004, -0.00002],
+        })
     }) {
         let lim = lens.check().expect("valid");
         assert!(
@@ -317,15 +321,9 @@ fn kb4_220_degrees_round_trips() {
 
 #[test]
 fn kb4_theta_max_is_the_first_root_of_d_prime() {
-    let lens = Kb4 {
-        width: 640,
-        height: 480,
-        fx: 160.0,
-        fy: 160.0,
-        cx: 319.5,
-        cy: 239.5,
+    let lens = lens!(Kb4, (640, 480, 160.0, 160.0, 319.5, 239.5), {
         k: [-0.1, 0.002, 0.0, 0.0],
-    };
+    });
     let lim = lens.check().expect("valid");
     let [k1, k2, k3, k4] = lens.k;
     let d_prime = |t: f64| {
@@ -350,15 +348,9 @@ fn kb4_theta_max_is_the_first_root_of_d_prime() {
 
 #[test]
 fn kb4_refuses_bad_parameters() {
-    let base = Kb4 {
-        width: 64,
-        height: 48,
-        fx: 20.0,
-        fy: 20.0,
-        cx: 31.5,
-        cy: 23.5,
+    let base = lens!(Kb4, (64, 48, 20.0, 20.0, 31.5, 23.5), {
         k: [0.0; 4],
-    };
+    });
     base.check().expect("the base lens is valid");
     refuses_intrinsics(&base, set_intrinsics!());
     for (i, name) in ["k1", "k2", "k3", "k4"].into_iter().enumerate() {
@@ -371,15 +363,11 @@ fn kb4_refuses_bad_parameters() {
 // ---------------------------------------------------------------------------- radtan
 
 fn radtan_lenses(dist: &[f64], fx: f64, skew: f64) -> Vec<Radtan> {
-    at_sizes(|width, height, cx, cy| Radtan {
-        width,
-        height,
-        fx,
-        fy: fx * 1.003,
-        cx,
-        cy,
-        skew,
-        dist: dist.to_vec(),
+    at_sizes(|width, height, cx, cy| {
+        lens!(Radtan, (width, height, fx, fx * 1.003, cx, cy), {
+            skew,
+            dist: dist.to_vec(),
+        })
     })
 }
 
@@ -447,16 +435,10 @@ fn radtan_strong_rational_round_trips() {
 
 #[test]
 fn radtan_limit_is_where_the_radial_map_stops_increasing() {
-    let base = Radtan {
-        width: 640,
-        height: 480,
-        fx: 100.0,
-        fy: 100.0,
-        cx: 319.5,
-        cy: 239.5,
+    let base = lens!(Radtan, (640, 480, 100.0, 100.0, 319.5, 239.5), {
         skew: 0.0,
         dist: vec![],
-    };
+    });
     for dist in [vec![-0.3, 0.02, 0.0, 0.0, 0.0], vec![-0.45, 0.02, 0.0, 0.0]] {
         let lens = Radtan {
             dist,
@@ -508,16 +490,10 @@ fn radtan_limit_is_where_the_radial_map_stops_increasing() {
 fn radtan_tangential_terms_bound_the_valid_region() {
     // Without radial terms the map is x + p (r^2 + 2 x^2) ...: its Jacobian vanishes at a
     // finite radius, which becomes the limit (below 90°).
-    let lens = Radtan {
-        width: 64,
-        height: 64,
-        fx: 10.0,
-        fy: 10.0,
-        cx: 31.5,
-        cy: 31.5,
+    let lens = lens!(Radtan, (64, 64, 10.0, 10.0, 31.5, 31.5), {
         skew: 0.0,
         dist: vec![0.0, 0.0, 0.01, 0.02],
-    };
+    });
     let lim = lens.check().expect("valid");
     assert!(lim.max_off_axis < 90f64.to_radians(), "{lim:?}");
     off_axis_edge(&lens, &lim);
@@ -577,16 +553,12 @@ fn radtan_refuses_bad_parameters() {
 // ------------------------------------------------------------------------------- mei
 
 fn mei_case(desc: &str, xi: f64, dist: [f64; 4], fx: f64, skew: f64, past_180: bool) {
-    for lens in at_sizes(|width, height, cx, cy| Mei {
-        width,
-        height,
-        fx,
-        fy: fx * 0.998,
-        cx,
-        cy,
-        skew,
-        xi,
-        dist,
+    for lens in at_sizes(|width, height, cx, cy| {
+        lens!(Mei, (width, height, fx, fx * 0.998, cx, cy), {
+            skew,
+            xi,
+            dist,
+        })
     }) {
         let lim = lens.check().expect("valid");
         if past_180 {
@@ -645,17 +617,11 @@ fn mei_round_trips() {
 fn mei_limits() {
     // No distortion: Kalibr's bound exactly, arccos(-xi) up to xi = 1, arccos(-1/xi) past it.
     for xi in [0.0, 0.5, 0.8, 1.0, 1.5, 3.0] {
-        let lens = Mei {
-            width: 64,
-            height: 64,
-            fx: 10.0,
-            fy: 10.0,
-            cx: 31.5,
-            cy: 31.5,
+        let lens = lens!(Mei, (64, 64, 10.0, 10.0, 31.5, 31.5), {
             skew: 0.0,
             xi,
             dist: [0.0; 4],
-        };
+        });
         let lim = lens.check().expect("valid");
         let fovp = if xi <= 1.0 { xi } else { 1.0 / xi };
         assert!(
@@ -678,17 +644,11 @@ fn mei_limits() {
 
 #[test]
 fn mei_refuses_bad_parameters() {
-    let base = Mei {
-        width: 64,
-        height: 48,
-        fx: 20.0,
-        fy: 20.0,
-        cx: 31.5,
-        cy: 23.5,
+    let base = lens!(Mei, (64, 48, 20.0, 20.0, 31.5, 23.5), {
         skew: 0.0,
         xi: 0.9,
         dist: [0.0; 4],
-    };
+    });
     base.check().expect("the base lens is valid");
     refuses_intrinsics(&base, set_intrinsics!());
     refused(
@@ -749,14 +709,10 @@ fn ucm_round_trips() {
         (0.0, 300.0),
         (1.0, 200.0),
     ] {
-        let lenses = at_sizes(|width, height, cx, cy| Ucm {
-            width,
-            height,
-            fx: f,
-            fy: f + 0.5,
-            cx,
-            cy,
-            alpha,
+        let lenses = at_sizes(|width, height, cx, cy| {
+            lens!(Ucm, (width, height, f, f + 0.5, cx, cy), {
+                alpha,
+            })
         });
         sphere_case(
             &format!("alpha {alpha}"),
@@ -767,15 +723,9 @@ fn ucm_round_trips() {
     }
     // The correct bound: r^2 (2 alpha - 1) < 1, i.e. (1 - alpha)^2 / (2 alpha - 1) on
     // basalt's scaled m, not its code's 1 / (2 alpha - 1).
-    let lim = Ucm {
-        width: 8,
-        height: 8,
-        fx: 1.0,
-        fy: 1.0,
-        cx: 0.0,
-        cy: 0.0,
+    let lim = lens!(Ucm, (8, 8, 1.0, 1.0, 0.0, 0.0), {
         alpha: 0.7,
-    }
+    })
     .check()
     .expect("valid");
     assert!((lim.max_m_radius - 1.0 / 0.4f64.sqrt()).abs() < 1e-15);
@@ -790,15 +740,11 @@ fn eucm_round_trips() {
         (0.7, 2.0, 100.0),
         (0.5, 1.0, 90.0),
     ] {
-        let lenses = at_sizes(|width, height, cx, cy| Eucm {
-            width,
-            height,
-            fx: f,
-            fy: f - 0.3,
-            cx,
-            cy,
-            alpha,
-            beta,
+        let lenses = at_sizes(|width, height, cx, cy| {
+            lens!(Eucm, (width, height, f, f - 0.3, cx, cy), {
+                alpha,
+                beta,
+            })
         });
         sphere_case(
             &format!("alpha {alpha} beta {beta}"),
@@ -808,16 +754,10 @@ fn eucm_round_trips() {
         );
     }
     // basalt's test values give 271°.
-    let lim = Eucm {
-        width: 8,
-        height: 8,
-        fx: 1.0,
-        fy: 1.0,
-        cx: 0.0,
-        cy: 0.0,
+    let lim = lens!(Eucm, (8, 8, 1.0, 1.0, 0.0, 0.0), {
         alpha: 0.59,
         beta: 1.127,
-    }
+    })
     .check()
     .expect("valid");
     assert!(
@@ -834,15 +774,11 @@ fn ds_round_trips() {
         (0.9, 0.7, 160.0),
         (-0.8, 0.3, 200.0),
     ] {
-        let lenses = at_sizes(|width, height, cx, cy| DoubleSphere {
-            width,
-            height,
-            fx: f,
-            fy: f + 0.2,
-            cx,
-            cy,
-            xi,
-            alpha,
+        let lenses = at_sizes(|width, height, cx, cy| {
+            lens!(DoubleSphere, (width, height, f, f + 0.2, cx, cy), {
+                xi,
+                alpha,
+            })
         });
         sphere_case(
             &format!("xi {xi} alpha {alpha}"),
@@ -852,16 +788,10 @@ fn ds_round_trips() {
         );
     }
     // basalt's euroc_ds_calib cam0: 261.68° (basalt's own bound says 258°, see src/camera/ds.rs).
-    let lim = DoubleSphere {
-        width: 8,
-        height: 8,
-        fx: 1.0,
-        fy: 1.0,
-        cx: 0.0,
-        cy: 0.0,
+    let lim = lens!(DoubleSphere, (8, 8, 1.0, 1.0, 0.0, 0.0), {
         xi: -0.241,
         alpha: 0.567,
-    }
+    })
     .check()
     .expect("valid");
     assert!(
@@ -873,14 +803,10 @@ fn ds_round_trips() {
 #[test]
 fn fov_round_trips() {
     for (w, f) in [(0.93, 120.0), (2.2, 200.0), (0.3, 60.0)] {
-        let lenses = at_sizes(|width, height, cx, cy| Fov {
-            width,
-            height,
-            fx: f,
-            fy: f * 1.01,
-            cx,
-            cy,
-            w,
+        let lenses = at_sizes(|width, height, cx, cy| {
+            lens!(Fov, (width, height, f, f * 1.01, cx, cy), {
+                w,
+            })
         });
         for lens in lenses {
             let lim = lens.check().expect("valid");
@@ -902,15 +828,9 @@ fn fov_round_trips() {
 
 #[test]
 fn sphere_models_refuse_bad_parameters() {
-    let ucm = Ucm {
-        width: 64,
-        height: 48,
-        fx: 20.0,
-        fy: 20.0,
-        cx: 31.5,
-        cy: 23.5,
+    let ucm = lens!(Ucm, (64, 48, 20.0, 20.0, 31.5, 23.5), {
         alpha: 0.5,
-    };
+    });
     ucm.check().expect("valid");
     refuses_intrinsics(&ucm, set_intrinsics!());
     for a in [-0.01, 1.01, f64::NAN] {
@@ -922,16 +842,10 @@ fn sphere_models_refuse_bad_parameters() {
             "alpha",
         );
     }
-    let eucm = Eucm {
-        width: 64,
-        height: 48,
-        fx: 20.0,
-        fy: 20.0,
-        cx: 31.5,
-        cy: 23.5,
+    let eucm = lens!(Eucm, (64, 48, 20.0, 20.0, 31.5, 23.5), {
         alpha: 0.5,
         beta: 1.0,
-    };
+    });
     eucm.check().expect("valid");
     refuses_intrinsics(&eucm, set_intrinsics!());
     for a in [-0.01, 1.01, f64::INFINITY] {
@@ -952,16 +866,10 @@ fn sphere_models_refuse_bad_parameters() {
             "beta",
         );
     }
-    let ds = DoubleSphere {
-        width: 64,
-        height: 48,
-        fx: 20.0,
-        fy: 20.0,
-        cx: 31.5,
-        cy: 23.5,
+    let ds = lens!(DoubleSphere, (64, 48, 20.0, 20.0, 31.5, 23.5), {
         xi: 0.0,
         alpha: 0.5,
-    };
+    });
     ds.check().expect("valid");
     refuses_intrinsics(&ds, set_intrinsics!());
     for x in [-1.0, -1.5, 1.01, f64::NAN] {
@@ -982,15 +890,9 @@ fn sphere_models_refuse_bad_parameters() {
             "alpha",
         );
     }
-    let fov = Fov {
-        width: 64,
-        height: 48,
-        fx: 20.0,
-        fy: 20.0,
-        cx: 31.5,
-        cy: 23.5,
+    let fov = lens!(Fov, (64, 48, 20.0, 20.0, 31.5, 23.5), {
         w: 1.0,
-    };
+    });
     fov.check().expect("valid");
     refuses_intrinsics(&fov, set_intrinsics!());
     for w in [0.0, -0.5, std::f64::consts::PI, 4.0, f64::NAN] {
@@ -1027,65 +929,31 @@ fn scaled_same_rays<L: Lens>(lens: &L) {
 
 #[test]
 fn scaled_keeps_the_rays() {
-    scaled_same_rays(&Kb4 {
-        width: 640,
-        height: 480,
-        fx: 200.0,
-        fy: 201.0,
-        cx: 320.1,
-        cy: 239.2,
+    scaled_same_rays(&lens!(Kb4, (640, 480, 200.0, 201.0, 320.1, 239.2), {
         k: [0.01, -0.002, 0.0, 0.0],
-    });
+    }));
     scaled_same_rays(&radtan_lenses(&[-0.28, 0.07, 0.0012, -0.0007, -0.008], 460.0, 0.8).remove(0));
-    scaled_same_rays(&Mei {
-        width: 640,
-        height: 480,
-        fx: 200.0,
-        fy: 200.0,
-        cx: 320.0,
-        cy: 240.0,
+    scaled_same_rays(&lens!(Mei, (640, 480, 200.0, 200.0, 320.0, 240.0), {
         skew: 0.3,
         xi: 0.9,
         dist: [-0.05, 0.004, 0.0003, 0.0002],
-    });
-    scaled_same_rays(&Ucm {
-        width: 640,
-        height: 480,
-        fx: 200.0,
-        fy: 200.0,
-        cx: 320.0,
-        cy: 240.0,
+    }));
+    scaled_same_rays(&lens!(Ucm, (640, 480, 200.0, 200.0, 320.0, 240.0), {
         alpha: 0.6,
-    });
-    scaled_same_rays(&Eucm {
-        width: 640,
-        height: 480,
-        fx: 200.0,
-        fy: 200.0,
-        cx: 320.0,
-        cy: 240.0,
+    }));
+    scaled_same_rays(&lens!(Eucm, (640, 480, 200.0, 200.0, 320.0, 240.0), {
         alpha: 0.6,
         beta: 1.1,
-    });
-    scaled_same_rays(&DoubleSphere {
-        width: 640,
-        height: 480,
-        fx: 200.0,
-        fy: 200.0,
-        cx: 320.0,
-        cy: 240.0,
-        xi: -0.2,
-        alpha: 0.57,
-    });
-    scaled_same_rays(&Fov {
-        width: 640,
-        height: 480,
-        fx: 200.0,
-        fy: 200.0,
-        cx: 320.0,
-        cy: 240.0,
+    }));
+    scaled_same_rays(
+        &lens!(DoubleSphere, (640, 480, 200.0, 200.0, 320.0, 240.0), {
+            xi: -0.2,
+            alpha: 0.57,
+        }),
+    );
+    scaled_same_rays(&lens!(Fov, (640, 480, 200.0, 200.0, 320.0, 240.0), {
         w: 0.9,
-    });
+    }));
 }
 
 fn names<L: Lens>(lens: &L) -> Vec<&'static str> {
@@ -1096,27 +964,17 @@ fn names<L: Lens>(lens: &L) -> Vec<&'static str> {
 fn params_are_named_as_basalt_and_kalibr_name_them() {
     let head = ["fx", "fy", "cx", "cy"];
     let with = |rest: &[&'static str]| head.iter().chain(rest).copied().collect::<Vec<_>>();
-    let kb4 = Kb4 {
-        width: 8,
-        height: 8,
-        fx: 1.0,
-        fy: 2.0,
-        cx: 3.0,
-        cy: 4.0,
+    let kb4 = lens!(Kb4, (8, 8, 1.0, 2.0, 3.0, 4.0), {
         k: [5.0, 6.0, 7.0, 8.0],
-    };
+    });
     assert_eq!(names(&kb4), with(&["k1", "k2", "k3", "k4"]));
     let values: Vec<f64> = kb4.params().into_iter().map(|(_, v)| v).collect();
     assert_eq!(values, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
-    let rt = |n: usize, skew: f64| Radtan {
-        width: 8,
-        height: 8,
-        fx: 1.0,
-        fy: 1.0,
-        cx: 0.0,
-        cy: 0.0,
-        skew,
-        dist: vec![0.5; n],
+    let rt = |n: usize, skew: f64| {
+        lens!(Radtan, (8, 8, 1.0, 1.0, 0.0, 0.0), {
+            skew,
+            dist: vec![0.5; n],
+        })
     };
     assert_eq!(names(&rt(4, 0.0)), with(&["k1", "k2", "p1", "p2"]));
     assert_eq!(names(&rt(5, 0.0)), with(&["k1", "k2", "p1", "p2", "k3"]));
@@ -1131,70 +989,40 @@ fn params_are_named_as_basalt_and_kalibr_name_them() {
             "skew"
         ])
     );
-    let mei = Mei {
-        width: 8,
-        height: 8,
-        fx: 1.0,
-        fy: 1.0,
-        cx: 0.0,
-        cy: 0.0,
+    let mei = lens!(Mei, (8, 8, 1.0, 1.0, 0.0, 0.0), {
         skew: 0.0,
         xi: 1.0,
         dist: [0.0; 4],
-    };
+    });
     assert_eq!(names(&mei), with(&["xi", "k1", "k2", "p1", "p2"]));
     assert_eq!(
         names(&Mei { skew: 1.0, ..mei }),
         with(&["xi", "k1", "k2", "p1", "p2", "skew"])
     );
     assert_eq!(
-        names(&Ucm {
-            width: 8,
-            height: 8,
-            fx: 1.0,
-            fy: 1.0,
-            cx: 0.0,
-            cy: 0.0,
+        names(&lens!(Ucm, (8, 8, 1.0, 1.0, 0.0, 0.0), {
             alpha: 0.5
-        }),
+        })),
         with(&["alpha"])
     );
     assert_eq!(
-        names(&Eucm {
-            width: 8,
-            height: 8,
-            fx: 1.0,
-            fy: 1.0,
-            cx: 0.0,
-            cy: 0.0,
+        names(&lens!(Eucm, (8, 8, 1.0, 1.0, 0.0, 0.0), {
             alpha: 0.5,
             beta: 1.0
-        }),
+        })),
         with(&["alpha", "beta"])
     );
     assert_eq!(
-        names(&DoubleSphere {
-            width: 8,
-            height: 8,
-            fx: 1.0,
-            fy: 1.0,
-            cx: 0.0,
-            cy: 0.0,
+        names(&lens!(DoubleSphere, (8, 8, 1.0, 1.0, 0.0, 0.0), {
             xi: 0.0,
             alpha: 0.5
-        }),
+        })),
         with(&["xi", "alpha"])
     );
     assert_eq!(
-        names(&Fov {
-            width: 8,
-            height: 8,
-            fx: 1.0,
-            fy: 1.0,
-            cx: 0.0,
-            cy: 0.0,
+        names(&lens!(Fov, (8, 8, 1.0, 1.0, 0.0, 0.0), {
             w: 1.0
-        }),
+        })),
         with(&["w"])
     );
 }
@@ -1204,67 +1032,31 @@ fn params_are_named_as_basalt_and_kalibr_name_them() {
 #[test]
 fn camera_takes_every_model() {
     let cams = [
-        LensParams::Kb4(Kb4 {
-            width: 320,
-            height: 240,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 160.0,
-            cy: 120.0,
+        LensParams::Kb4(lens!(Kb4, (320, 240, 60.0, 60.0, 160.0, 120.0), {
             k: [0.02, -0.003, 0.0004, -0.00002],
-        }),
+        })),
         LensParams::Radtan(
             radtan_lenses(&[-0.28, 0.07, 0.0012, -0.0007, -0.008], 460.0, 0.8).remove(0),
         ),
-        LensParams::Mei(Mei {
-            width: 320,
-            height: 240,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 160.0,
-            cy: 120.0,
+        LensParams::Mei(lens!(Mei, (320, 240, 60.0, 60.0, 160.0, 120.0), {
             skew: 0.0,
             xi: 0.9,
             dist: [-0.05, 0.004, 0.0003, 0.0002],
-        }),
-        LensParams::Ucm(Ucm {
-            width: 320,
-            height: 240,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 160.0,
-            cy: 120.0,
+        })),
+        LensParams::Ucm(lens!(Ucm, (320, 240, 60.0, 60.0, 160.0, 120.0), {
             alpha: 0.6,
-        }),
-        LensParams::Eucm(Eucm {
-            width: 320,
-            height: 240,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 160.0,
-            cy: 120.0,
+        })),
+        LensParams::Eucm(lens!(Eucm, (320, 240, 60.0, 60.0, 160.0, 120.0), {
             alpha: 0.6,
             beta: 1.1,
-        }),
-        LensParams::Ds(DoubleSphere {
-            width: 320,
-            height: 240,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 160.0,
-            cy: 120.0,
+        })),
+        LensParams::Ds(lens!(DoubleSphere, (320, 240, 60.0, 60.0, 160.0, 120.0), {
             xi: -0.2,
             alpha: 0.57,
-        }),
-        LensParams::Fov(Fov {
-            width: 320,
-            height: 240,
-            fx: 60.0,
-            fy: 60.0,
-            cx: 160.0,
-            cy: 120.0,
+        })),
+        LensParams::Fov(lens!(Fov, (320, 240, 60.0, 60.0, 160.0, 120.0), {
             w: 0.9,
-        }),
+        })),
     ];
     for p in cams {
         let cam = Camera::new(p.clone()).unwrap_or_else(|e| panic!("{p:?}: {e}"));

@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lens::{check_intrinsics, in_range, scaled_centre, Lens, Limits};
+use super::lens::{check_intrinsics, in_range, named_intrinsics, Lens, Limits};
 use super::ucm::{alpha_m_radius, alpha_w};
 use crate::error::{Error, Result};
 
@@ -50,8 +50,13 @@ fn cos_limit(xi: f64, alpha: f64) -> f64 {
 impl Lens for DoubleSphere {
     const NAME: &'static str = "ds";
 
-    fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
+    super::lens::intrinsic_members!();
+
+    fn params(&self) -> Vec<(&'static str, f64)> {
+        named_intrinsics(
+            [self.fx, self.fy, self.cx, self.cy],
+            [("xi", self.xi), ("alpha", self.alpha)],
+        )
     }
 
     /// xi in (-1, 1] (at xi = -1 the optical axis has no single pixel: every ray near it
@@ -108,33 +113,5 @@ impl Lens for DoubleSphere {
         let mz2 = mz * mz;
         let k = (mz * xi + (mz2 + (1.0 - xi * xi) * s).sqrt()) / (mz2 + s);
         Some(DVec3::new(k * m.x, k * m.y, k * mz - xi))
-    }
-
-    fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.cx, self.cy)
-    }
-
-    fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("xi", self.xi),
-            ("alpha", self.alpha),
-        ]
-    }
-
-    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
-        DoubleSphere {
-            width,
-            height,
-            fx: self.fx * scale,
-            fy: self.fy * scale,
-            cx: scaled_centre(self.cx, scale),
-            cy: scaled_centre(self.cy, scale),
-            xi: self.xi,
-            alpha: self.alpha,
-        }
     }
 }

@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lens::{check_intrinsics, finite, in_range, scaled_centre, Lens, Limits};
+use super::lens::{check_intrinsics, finite, in_range, named_intrinsics, Lens, Limits};
 use super::ucm::{alpha_m_radius, alpha_w};
 use crate::error::{Error, Result};
 
@@ -33,8 +33,13 @@ pub struct Eucm {
 impl Lens for Eucm {
     const NAME: &'static str = "eucm";
 
-    fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
+    super::lens::intrinsic_members!();
+
+    fn params(&self) -> Vec<(&'static str, f64)> {
+        named_intrinsics(
+            [self.fx, self.fy, self.cx, self.cy],
+            [("alpha", self.alpha), ("beta", self.beta)],
+        )
     }
 
     /// alpha in [0, 1], beta finite and > 0. Valid rays: z > -w rho, so the largest off-axis
@@ -84,33 +89,5 @@ impl Lens for Eucm {
         }
         let mz = (1.0 - beta * alpha * alpha * s) / (alpha * disc.sqrt() + (1.0 - alpha));
         Some(DVec3::new(m.x, m.y, mz).normalize())
-    }
-
-    fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.cx, self.cy)
-    }
-
-    fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("alpha", self.alpha),
-            ("beta", self.beta),
-        ]
-    }
-
-    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
-        Eucm {
-            width,
-            height,
-            fx: self.fx * scale,
-            fy: self.fy * scale,
-            cx: scaled_centre(self.cx, scale),
-            cy: scaled_centre(self.cy, scale),
-            alpha: self.alpha,
-            beta: self.beta,
-        }
     }
 }

@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lens::{check_intrinsics, finite, scaled_centre, Lens, Limits};
+use super::lens::{check_intrinsics, finite, named_intrinsics, Lens, Limits};
 use crate::error::{Error, Result};
 
 /// A FOV lens: r = |(x, y)|, m = (x, y) atan2(2 tan(w/2) r, z) / (r w).
@@ -30,8 +30,10 @@ pub struct Fov {
 impl Lens for Fov {
     const NAME: &'static str = "fov";
 
-    fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
+    super::lens::intrinsic_members!();
+
+    fn params(&self) -> Vec<(&'static str, f64)> {
+        named_intrinsics([self.fx, self.fy, self.cx, self.cy], [("w", self.w)])
     }
 
     /// w in (0, pi). Every ray but the backward optical axis has a pixel (the largest
@@ -79,31 +81,5 @@ impl Lens for Fov {
         let (s, c) = (rd * self.w).sin_cos();
         let f = s / (2.0 * rd * (0.5 * self.w).tan());
         Some(DVec3::new(m.x * f, m.y * f, c).normalize())
-    }
-
-    fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.cx, self.cy)
-    }
-
-    fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("w", self.w),
-        ]
-    }
-
-    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
-        Fov {
-            width,
-            height,
-            fx: self.fx * scale,
-            fy: self.fy * scale,
-            cx: scaled_centre(self.cx, scale),
-            cy: scaled_centre(self.cy, scale),
-            w: self.w,
-        }
     }
 }

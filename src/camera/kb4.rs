@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lens::{check_intrinsics, finite, first_positive_root, scaled_centre, Lens, Limits};
+use super::lens::{check_intrinsics, finite, first_positive_root, named_intrinsics, Lens, Limits};
 use crate::error::Result;
 
 /// A Kannala-Brandt lens: theta = atan2(r, z), d(theta) = theta (1 + k1 theta^2 + ... + k4 theta^8), m = (x, y) d / r.
@@ -80,9 +80,7 @@ const MAX_ITER: usize = 200;
 impl Lens for Kb4 {
     const NAME: &'static str = "kb4";
 
-    fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
-    }
+    super::lens::intrinsic_members!();
 
     /// Any finite k; theta_max is the first root of d'(theta) on (0, pi] (pi if none), so d
     /// is increasing on [0, theta_max].
@@ -139,31 +137,7 @@ impl Lens for Kb4 {
 
     fn params(&self) -> Vec<(&'static str, f64)> {
         let [k1, k2, k3, k4] = self.k;
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("k1", k1),
-            ("k2", k2),
-            ("k3", k3),
-            ("k4", k4),
-        ]
-    }
-
-    fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.cx, self.cy)
-    }
-
-    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
-        Kb4 {
-            width,
-            height,
-            fx: self.fx * scale,
-            fy: self.fy * scale,
-            cx: scaled_centre(self.cx, scale),
-            cy: scaled_centre(self.cy, scale),
-            k: self.k,
-        }
+        let k = [("k1", k1), ("k2", k2), ("k3", k3), ("k4", k4)];
+        named_intrinsics([self.fx, self.fy, self.cx, self.cy], k)
     }
 }

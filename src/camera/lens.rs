@@ -97,6 +97,57 @@ pub(crate) fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<f
     }
 }
 
+/// The [`Lens`] members that every model over `width`, `height`, `fx`, `fy`, `cx`, `cy` fields
+/// writes alike: `size`, `principal_point`, and `scaled` (the focal lengths and the fields
+/// named, such as `skew`, times the scale; the centre by [`scaled_centre`]; every other field
+/// kept).
+macro_rules! intrinsic_members {
+    ($($times_scale:ident),*) => {
+        fn size(&self) -> (u32, u32) {
+            (self.width, self.height)
+        }
+
+        fn principal_point(&self) -> glam::DVec2 {
+            glam::DVec2::new(self.cx, self.cy)
+        }
+
+        fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
+            use $crate::camera::lens::scaled_centre;
+            Self {
+                width,
+                height,
+                fx: self.fx * scale,
+                fy: self.fy * scale,
+                cx: scaled_centre(self.cx, scale),
+                cy: scaled_centre(self.cy, scale),
+                $($times_scale: self.$times_scale * scale,)*
+                ..self.clone()
+            }
+        }
+    };
+}
+pub(crate) use intrinsic_members;
+
+/// A lens struct `$ty` from its `(width, height, fx, fy, cx, cy)` and its other fields:
+/// `lens_struct!(Ucm, (w, h, fx, fy, cx, cy), { alpha: 0.6 })`.
+macro_rules! lens_struct {
+    ($ty:ident, $intrinsics:expr, { $($field:ident: $value:expr),* $(,)? }) => {{
+        let (width, height, fx, fy, cx, cy) = $intrinsics;
+        $ty { width, height, fx, fy, cx, cy, $($field: $value),* }
+    }};
+}
+pub(crate) use lens_struct;
+
+/// `fx`, `fy`, `cx`, `cy` by name, then `rest`: the start of every model's [`Lens::params`].
+pub(crate) fn named_intrinsics<const N: usize>(
+    [fx, fy, cx, cy]: [f64; 4],
+    rest: [(&'static str, f64); N],
+) -> Vec<(&'static str, f64)> {
+    let mut v = vec![("fx", fx), ("fy", fy), ("cx", cx), ("cy", cy)];
+    v.extend(rest);
+    v
+}
+
 /// A principal point coordinate for images resampled by `scale`: pixel centres map by
 /// x' = scale (x + 0.5) - 0.5.
 #[inline]

@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lens::{check_intrinsics, finite, scaled_centre, Lens, Limits};
+use super::lens::{check_intrinsics, finite, named_intrinsics, Lens, Limits};
 use super::radtan::{distort, undistort, valid_limit_sq, Coeffs};
 use crate::error::{Error, Result};
 
@@ -85,9 +85,7 @@ impl Mei {
 impl Lens for Mei {
     const NAME: &'static str = "mei";
 
-    fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
-    }
+    super::lens::intrinsic_members!(skew);
 
     /// xi finite and >= 0, k1 k2 p1 p2 and the skew finite. Valid rays are Kalibr's
     /// (z > -fovp |P|, fovp = xi up to 1, else 1 / xi), further bounded where the radial part
@@ -166,38 +164,17 @@ impl Lens for Mei {
 
     fn params(&self) -> Vec<(&'static str, f64)> {
         let [k1, k2, p1, p2] = self.dist;
-        let mut v = vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
+        let rest = [
             ("xi", self.xi),
             ("k1", k1),
             ("k2", k2),
             ("p1", p1),
             ("p2", p2),
         ];
+        let mut v = named_intrinsics([self.fx, self.fy, self.cx, self.cy], rest);
         if self.skew != 0.0 {
             v.push(("skew", self.skew));
         }
         v
-    }
-
-    fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.cx, self.cy)
-    }
-
-    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
-        Mei {
-            width,
-            height,
-            fx: self.fx * scale,
-            fy: self.fy * scale,
-            cx: scaled_centre(self.cx, scale),
-            cy: scaled_centre(self.cy, scale),
-            skew: self.skew * scale,
-            xi: self.xi,
-            dist: self.dist,
-        }
     }
 }

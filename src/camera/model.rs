@@ -147,6 +147,15 @@ crate::names::spelled_enum!(Axes, "axes", {
 });
 
 impl Axes {
+    /// The names of a pixel's two coordinates in these axes: `row,col` or `u,v` (the columns
+    /// of `omniwarp cam2world`'s input).
+    pub fn pixel_columns(self) -> &'static str {
+        match self {
+            Axes::Ocamcalib => "row,col",
+            Axes::Opencv => "u,v",
+        }
+    }
+
     /// A pixel in these axes -> (row, col) (exact: a swap at most).
     #[inline]
     pub fn pixel_to_rc(self, p: DVec2) -> DVec2 {
@@ -185,6 +194,33 @@ impl Axes {
 const FOV_SIDE_SAMPLES: u32 = 2048;
 
 impl Camera {
+    /// The projection method `method` asks for on this camera (`--method`): its default
+    /// (invpol for OCamCalib, exact for every other model, which has no inverse polynomial),
+    /// or the one given. `invpol` asked of a model other than OCamCalib is an
+    /// [`Error::Spec`](crate::Error::Spec) naming the model; `what` names the camera in it
+    /// (e.g. "the calibration").
+    ///
+    /// ```
+    /// use omniwarp::Projection;
+    /// let cam = omniwarp::assets::sample_camera(); // OCamCalib
+    /// assert_eq!(cam.projection_for(None, "the calibration")?, Projection::Invpol);
+    /// assert_eq!(cam.projection_for(Some(Projection::Exact), "it")?, Projection::Exact);
+    /// # Ok::<(), omniwarp::Error>(())
+    /// ```
+    pub fn projection_for(&self, method: Option<Projection>, what: &str) -> Result<Projection> {
+        let ocam = self.kind() == ModelKind::Ocamcalib;
+        match method {
+            None if ocam => Ok(Projection::Invpol),
+            None => Ok(Projection::Exact),
+            Some(Projection::Invpol) if !ocam => Err(crate::Error::Spec(format!(
+                "--method invpol: {what} is a {} camera, which has no inverse polynomial (only \
+                 OCamCalib has one); use --method exact or leave --method out",
+                self.kind()
+            ))),
+            Some(p) => Ok(p),
+        }
+    }
+
     /// Validates `params`, naming the first parameter out of range.
     pub fn new(params: LensParams) -> Result<Camera> {
         fn checked<L: Lens>(l: L, f: fn(L, Limits) -> Inner) -> Result<Inner> {

@@ -13,7 +13,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lens::{check_intrinsics, finite, first_positive_root, scaled_centre, Lens, Limits};
+use super::lens::{check_intrinsics, finite, first_positive_root, named_intrinsics, Lens, Limits};
 use crate::error::{Error, Result};
 
 /// An OpenCV pinhole lens with distortion k1 k2 p1 p2 [k3 [k4 k5 k6 [s1 s2 s3 s4 [taux tauy]]]] and skew from K.
@@ -301,9 +301,7 @@ impl Radtan {
 impl Lens for Radtan {
     const NAME: &'static str = "radtan";
 
-    fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
-    }
+    super::lens::intrinsic_members!(skew);
 
     /// 4, 5, 8, 12 or 14 finite coefficients, a finite skew; the tilt angles within ±90°.
     /// [`Limits::max_m_radius`] is the largest |(x'', y'')| over the boundary of the valid
@@ -388,33 +386,11 @@ impl Lens for Radtan {
     }
 
     fn params(&self) -> Vec<(&'static str, f64)> {
-        let mut v = vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-        ];
+        let mut v = named_intrinsics([self.fx, self.fy, self.cx, self.cy], []);
         v.extend(DIST_NAMES.iter().copied().zip(self.dist.iter().copied()));
         if self.skew != 0.0 {
             v.push(("skew", self.skew));
         }
         v
-    }
-
-    fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.cx, self.cy)
-    }
-
-    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
-        Radtan {
-            width,
-            height,
-            fx: self.fx * scale,
-            fy: self.fy * scale,
-            cx: scaled_centre(self.cx, scale),
-            cy: scaled_centre(self.cy, scale),
-            skew: self.skew * scale,
-            dist: self.dist.clone(),
-        }
     }
 }

@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::lens::{check_intrinsics, in_range, scaled_centre, Lens, Limits};
+use super::lens::{check_intrinsics, in_range, named_intrinsics, Lens, Limits};
 use crate::error::Result;
 
 /// A UCM lens: d = |P|, m = (x, y) / (alpha d + (1 - alpha) z).
@@ -51,8 +51,13 @@ pub(crate) fn alpha_m_radius(alpha: f64, scale: f64) -> f64 {
 impl Lens for Ucm {
     const NAME: &'static str = "ucm";
 
-    fn size(&self) -> (u32, u32) {
-        (self.width, self.height)
+    super::lens::intrinsic_members!();
+
+    fn params(&self) -> Vec<(&'static str, f64)> {
+        named_intrinsics(
+            [self.fx, self.fy, self.cx, self.cy],
+            [("alpha", self.alpha)],
+        )
     }
 
     /// alpha in [0, 1]. The valid rays are z > -w |P|, so the largest off-axis angle is
@@ -99,31 +104,5 @@ impl Lens for Ucm {
         let z = (disc.sqrt() - s * alpha * b) / (1.0 + s * b * b);
         let scale = alpha + b * z;
         Some(DVec3::new(m.x * scale, m.y * scale, z))
-    }
-
-    fn principal_point(&self) -> DVec2 {
-        DVec2::new(self.cx, self.cy)
-    }
-
-    fn params(&self) -> Vec<(&'static str, f64)> {
-        vec![
-            ("fx", self.fx),
-            ("fy", self.fy),
-            ("cx", self.cx),
-            ("cy", self.cy),
-            ("alpha", self.alpha),
-        ]
-    }
-
-    fn scaled(&self, scale: f64, width: u32, height: u32) -> Self {
-        Ucm {
-            width,
-            height,
-            fx: self.fx * scale,
-            fy: self.fy * scale,
-            cx: scaled_centre(self.cx, scale),
-            cy: scaled_centre(self.cy, scale),
-            alpha: self.alpha,
-        }
     }
 }

@@ -156,12 +156,30 @@ impl Engine {
 
     /// Opens the engine `choice` names.
     pub fn open(choice: EngineChoice) -> Result<Engine> {
-        match choice {
-            EngineChoice::Auto => Ok(Self::auto()),
-            EngineChoice::Gpu => Self::gpu(),
-            EngineChoice::Native => Ok(Engine::Native),
-            EngineChoice::Reference => Ok(Engine::Reference),
-        }
+        Self::open_with_reason(choice).map(|c| c.engine)
+    }
+
+    /// Opens the engine `choice` names, saying (for [`EngineChoice::Auto`]) why no GPU was
+    /// taken when none could be opened at all, as [`Engine::auto_with_reason`]; the other
+    /// choices give the engine or the error, with `no_gpu` `None`.
+    ///
+    /// ```
+    /// use omniwarp::engine::{Engine, EngineChoice};
+    /// let opened = Engine::open_with_reason(EngineChoice::Native)?;
+    /// assert!(matches!(opened.engine, Engine::Native) && opened.no_gpu.is_none());
+    /// # Ok::<(), omniwarp::Error>(())
+    /// ```
+    pub fn open_with_reason(choice: EngineChoice) -> Result<AutoChoice> {
+        let engine = match choice {
+            EngineChoice::Auto => return Ok(Self::auto_with_reason()),
+            EngineChoice::Gpu => Self::gpu()?,
+            EngineChoice::Native => Engine::Native,
+            EngineChoice::Reference => Engine::Reference,
+        };
+        Ok(AutoChoice {
+            engine,
+            no_gpu: None,
+        })
     }
 
     /// A short name for messages: the adapter, or which CPU path.

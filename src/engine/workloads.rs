@@ -21,6 +21,7 @@
 //! [`time`] is `omniwarp bench`'s measurement: one warm-up call, then the median, minimum and
 //! maximum of `runs` calls, end to end, and on a GPU the compute passes alone.
 
+use std::path::Path;
 use std::time::Instant;
 
 use crate::camera::{
@@ -33,6 +34,7 @@ use crate::lie::SO3;
 use crate::view::{Projection, View};
 
 use super::Engine;
+use crate::camera::lens::lens_struct;
 
 /// The bundled 185° lens scaled so that its image circle fills a `w` x `h` frame's height,
 /// centred: the calibration of each standard workload.
@@ -72,9 +74,11 @@ pub fn camera(kind: ModelKind, w: u32, h: u32) -> Result<Camera> {
             })?;
         Ok(p.x - l.principal_point().x)
     }
-    macro_rules! focal {
-        ($l:expr) => {{
-            let mut l = $l;
+    // A lens of type `$ty` at unit focal length, centred, with the given other fields; then
+    // its focal length set so that the edge ray lands at h / 2.
+    macro_rules! lens {
+        ($ty:ident { $($rest:tt)* }) => {{
+            let mut l = lens_struct!($ty, (w, h, 1.0, 1.0, cx, cy), { $($rest)* });
             let f = (f64::from(h) / 2.0) / edge_radius(&l, half_fov(kind))?;
             l.fx = f;
             l.fy = f;
@@ -83,74 +87,28 @@ pub fn camera(kind: ModelKind, w: u32, h: u32) -> Result<Camera> {
     }
     let params = match kind {
         ModelKind::Ocamcalib => return Ok(Camera::from(model(w, h)?)),
-        ModelKind::Kb4 => LensParams::Kb4(focal!(Kb4 {
-            width: w,
-            height: h,
-            fx: 1.0,
-            fy: 1.0,
-            cx,
-            cy,
-            k: [0.02, -0.004, 0.0008, -0.0001],
+        ModelKind::Kb4 => LensParams::Kb4(lens!(Kb4 {
+            k: [0.02, -0.004, 0.0008, -0.0001]
         })),
-        ModelKind::Radtan => LensParams::Radtan(focal!(Radtan {
-            width: w,
-            height: h,
-            fx: 1.0,
-            fy: 1.0,
-            cx,
-            cy,
+        ModelKind::Radtan => LensParams::Radtan(lens!(Radtan {
             skew: 0.0,
             dist: vec![-0.28, 0.07, 0.0002, -0.0003, -0.008, 0.0, 0.0, 0.0],
         })),
-        ModelKind::Mei => LensParams::Mei(focal!(Mei {
-            width: w,
-            height: h,
-            fx: 1.0,
-            fy: 1.0,
-            cx,
-            cy,
+        ModelKind::Mei => LensParams::Mei(lens!(Mei {
             skew: 0.0,
             xi: 1.2,
             dist: [-0.05, 0.01, 0.0, 0.0],
         })),
-        ModelKind::Ucm => LensParams::Ucm(focal!(Ucm {
-            width: w,
-            height: h,
-            fx: 1.0,
-            fy: 1.0,
-            cx,
-            cy,
+        ModelKind::Ucm => LensParams::Ucm(lens!(Ucm { alpha: 0.6 })),
+        ModelKind::Eucm => LensParams::Eucm(lens!(Eucm {
             alpha: 0.6,
+            beta: 1.1
         })),
-        ModelKind::Eucm => LensParams::Eucm(focal!(Eucm {
-            width: w,
-            height: h,
-            fx: 1.0,
-            fy: 1.0,
-            cx,
-            cy,
-            alpha: 0.6,
-            beta: 1.1,
-        })),
-        ModelKind::Ds => LensParams::Ds(focal!(DoubleSphere {
-            width: w,
-            height: h,
-            fx: 1.0,
-            fy: 1.0,
-            cx,
-            cy,
+        ModelKind::Ds => LensParams::Ds(lens!(DoubleSphere {
             xi: -0.2,
-            alpha: 0.6,
+            alpha: 0.6
         })),
-        ModelKind::Fov => LensParams::Fov(focal!(Fov {
-            width: w,
-            height: h,
-            fx: 1.0,
-            fy: 1.0,
-            cx,
-            cy,
-            w: 0.9,
-        })),
+        ModelKind::Fov => LensParams::Fov(lens!(Fov { w: 0.9 })),
     };
     Camera::new(params)
 }
@@ -292,6 +250,35 @@ impl Workloads {
             view,
             lut,
         })
+    }
+
+    /// Writes the workload's data into `dir` (which must exist), so that other tools
+    /// (bench/compare_opencv.py, bench/compare_kb4.py) can time the very same work
+    /// (`omniwarp bench --write-workload`): `calib_results.txt` (OCamCalib lenses),
+    /// `camera.json` (every model: `model`, `width`, `height` and its parameters by name),
+    /// `source_rgba.png`, `source_gray.png` and `lut.npy`.
+    pub fn write_files(&self, dir: &Path) -> Result<()> {
+        if let Some(m) = self.model.ocam() {
+            crate::io::ocamcalib::write(m, dir.join("calib_results.txt"))?;
+        }
+        let params: serde_json::Map<String, serde_json::Value> = self
+            .model
+            .named_params()
+            .into_iter()
+            .map(|(k, v)| (k, serde_json::json!(v)))
+            .collect();
+        let camera = serde_json::json!({
+            "model": self.model.kind().name(),
+            "width": self.model.width(),
+            "height": self.model.height(),
+            "params": params,
+        });
+        let path = dir.join("camera.json");
+        let text = serde_json::to_string_pretty(&camera).unwrap_or_default();
+        std::fs::write(&path, text).map_err(|error| crate::Error::Io { path, error })?;
+        crate::io::image::write(&self.rgba, dir.join("source_rgba.png"))?;
+        crate::io::image::write(&self.gray, dir.join("source_gray.png"))?;
+        crate::io::npy::write_lut(&self.lut, dir.join("lut.npy"))
     }
 
     /// The standard workloads on `engine`, in `omniwarp bench`'s order: unproject; lut invpol,

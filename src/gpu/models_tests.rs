@@ -8,6 +8,7 @@ use std::f64::consts::PI;
 
 use glam::{DVec2, DVec3};
 
+use crate::camera::lens::lens_struct;
 use crate::camera::{DoubleSphere, Eucm, Fov, Kb4, LensParams, Limits, Mei, Radtan, Ucm};
 use crate::gpu::kernels::points;
 use crate::gpu::shaders;
@@ -91,15 +92,9 @@ fn kb4(name: &'static str, fx: f64, k: [f64; 4]) -> Oracle {
     };
     Oracle {
         name,
-        params: LensParams::Kb4(Kb4 {
-            width: w,
-            height: h,
-            fx,
-            fy,
-            cx,
-            cy,
+        params: LensParams::Kb4(lens_struct!(Kb4, (w, h, fx, fy, cx, cy), {
             k,
-        }),
+        })),
         lim,
         size: (w, h),
         project: Box::new(move |p| {
@@ -205,16 +200,10 @@ fn radtan(name: &'static str, dist: Vec<f64>) -> Oracle {
     };
     Oracle {
         name,
-        params: LensParams::Radtan(Radtan {
-            width: w,
-            height: h,
-            fx,
-            fy,
-            cx,
-            cy,
+        params: LensParams::Radtan(lens_struct!(Radtan, (w, h, fx, fy, cx, cy), {
             skew,
             dist,
-        }),
+        })),
         lim: Limits {
             max_off_axis: tmax,
             max_m_radius: f64::INFINITY,
@@ -249,17 +238,11 @@ fn mei(name: &'static str, xi: f64, fx: f64, dist: [f64; 4]) -> Oracle {
     };
     Oracle {
         name,
-        params: LensParams::Mei(Mei {
-            width: w,
-            height: h,
-            fx,
-            fy,
-            cx,
-            cy,
+        params: LensParams::Mei(lens_struct!(Mei, (w, h, fx, fy, cx, cy), {
             skew,
             xi,
             dist,
-        }),
+        })),
         lim: Limits {
             max_off_axis: tmax,
             max_m_radius: f64::INFINITY,
@@ -309,25 +292,13 @@ fn eucm(name: &'static str, alpha: f64, beta: Option<f64>) -> Oracle {
         f64::INFINITY
     };
     let params = match beta {
-        None => LensParams::Ucm(Ucm {
-            width: w,
-            height: h,
-            fx,
-            fy,
-            cx,
-            cy,
+        None => LensParams::Ucm(lens_struct!(Ucm, (w, h, fx, fy, cx, cy), {
             alpha,
-        }),
-        Some(beta) => LensParams::Eucm(Eucm {
-            width: w,
-            height: h,
-            fx,
-            fy,
-            cx,
-            cy,
+        })),
+        Some(beta) => LensParams::Eucm(lens_struct!(Eucm, (w, h, fx, fy, cx, cy), {
             alpha,
             beta,
-        }),
+        })),
     };
     Oracle {
         name,
@@ -370,16 +341,10 @@ fn ds(name: &'static str, xi: f64, alpha: f64) -> Oracle {
     };
     Oracle {
         name,
-        params: LensParams::Ds(DoubleSphere {
-            width: w,
-            height: h,
-            fx,
-            fy,
-            cx,
-            cy,
+        params: LensParams::Ds(lens_struct!(DoubleSphere, (w, h, fx, fy, cx, cy), {
             xi,
             alpha,
-        }),
+        })),
         lim: Limits {
             max_off_axis: (-w2).acos(),
             max_m_radius: r2_max.sqrt(),
@@ -415,15 +380,9 @@ fn fov(name: &'static str, wv: f64) -> Oracle {
     let t2 = 2.0 * (wv / 2.0).tan();
     Oracle {
         name,
-        params: LensParams::Fov(Fov {
-            width: w,
-            height: h,
-            fx,
-            fy,
-            cx,
-            cy,
+        params: LensParams::Fov(lens_struct!(Fov, (w, h, fx, fy, cx, cy), {
             w: wv,
-        }),
+        })),
         lim: Limits {
             max_off_axis: PI,
             max_m_radius: PI / wv,

@@ -2,8 +2,10 @@
 //! `world2cam` reads (`X,Y,Z`). A first line that is not numeric is a header; a UTF-8 byte
 //! order mark may open it. Errors name the source and the line (`<stdin>:3: ...`).
 
-use std::io::BufRead;
+use std::io::{BufRead, Write};
 use std::path::PathBuf;
+
+use glam::{DVec2, DVec3};
 
 use crate::error::{Error, Result};
 
@@ -93,9 +95,46 @@ pub fn number(v: f64) -> String {
     }
 }
 
+/// Writes one line per point: `a,b` (`nan,nan` where the point is `None`), numbers as
+/// [`number`] formats them; what `omniwarp world2cam` prints.
+pub fn write_pairs(out: &mut impl Write, points: &[Option<DVec2>]) -> std::io::Result<()> {
+    for p in points {
+        match p {
+            Some(p) => writeln!(out, "{},{}", number(p.x), number(p.y))?,
+            None => writeln!(out, "nan,nan")?,
+        }
+    }
+    Ok(())
+}
+
+/// Writes one line per point: `x,y,z` (`nan,nan,nan` where the point is `None`), numbers as
+/// [`number`] formats them; what `omniwarp cam2world` prints.
+pub fn write_triples(out: &mut impl Write, points: &[Option<DVec3>]) -> std::io::Result<()> {
+    for p in points {
+        match p {
+            Some(p) => writeln!(out, "{},{},{}", number(p.x), number(p.y), number(p.z))?,
+            None => writeln!(out, "nan,nan,nan")?,
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn points_are_written_one_a_line() {
+        let mut out = vec![];
+        write_pairs(&mut out, &[Some(DVec2::new(0.1, -2.0)), None]).unwrap();
+        assert_eq!(String::from_utf8(out).unwrap(), "0.1,-2.0\nnan,nan\n");
+        let mut out = vec![];
+        write_triples(&mut out, &[None, Some(DVec3::new(1.0, 1e-20, f64::NAN))]).unwrap();
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "nan,nan,nan\n1.0,1e-20,nan\n"
+        );
+    }
 
     fn msg(text: &str) -> String {
         read::<3>(text.as_bytes(), "<stdin>", "X,Y,Z")

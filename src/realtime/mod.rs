@@ -3,11 +3,13 @@
 //! where the virtual camera looks at each frame time.
 
 pub mod frame_loop;
+pub mod pipe;
 /// Pose paths (moved to [`crate::view::path`]).
 pub use crate::view::path;
 
 pub use frame_loop::{Extrinsics, FrameLoop, FrameLoopConfig, FrameOutput, LoopMode, MAX_DEPTH};
 pub use path::{frame_time, Keyframe, PosePath};
+pub use pipe::{InputError, PipeError, Piped};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};

@@ -33,7 +33,7 @@ use crate::lie::CameraPose;
 use crate::view::Projection;
 
 mod spec;
-pub use spec::{BirdseyeSpec, SurroundSpec};
+pub use spec::{BirdseyeSpec, SurfaceKind, SurroundSpec};
 
 /// One camera of a rig.
 #[derive(Debug, Clone)]

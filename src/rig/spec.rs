@@ -1,10 +1,13 @@
 //! The user's changes to a rig file's output surface (command-line flags, JSON, query
 //! strings): each field left out keeps the rig file's (or the default) value.
 
+use std::path::Path;
+
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use super::{Birdseye, Rig, Surround, SurroundProjection};
+use crate::camera::Projection;
 use crate::error::{Error, Result};
 
 /// Changes to the rig's bird's-eye view.
@@ -93,5 +96,107 @@ impl SurroundSpec {
         }
         s.validate()?;
         Ok(s)
+    }
+}
+
+/// Which output of a rig to render.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SurfaceKind {
+    /// The ground plane seen from above.
+    Birdseye,
+    /// A 360° panorama around a point of the vehicle.
+    Surround,
+}
+
+impl Rig {
+    /// The output rendered when none is asked for: the bird's-eye view, or the surround
+    /// panorama when the file has only a `[surround]`.
+    pub fn default_surface(&self) -> SurfaceKind {
+        if self.birdseye.is_none() && self.surround.is_some() {
+            SurfaceKind::Surround
+        } else {
+            SurfaceKind::Birdseye
+        }
+    }
+
+    /// Checks that `count` images were given, one per camera; else an [`Error::Spec`]
+    /// naming the rig `file` and its cameras in order.
+    pub fn check_image_count(&self, count: usize, file: &Path) -> Result<()> {
+        if count == self.cameras.len() {
+            return Ok(());
+        }
+        let names: Vec<_> = self.cameras.iter().map(|c| c.name.as_str()).collect();
+        Err(Error::Spec(format!(
+            "{count} images for the {} cameras of {} ({}): give one per camera, in this order",
+            self.cameras.len(),
+            file.display(),
+            names.join(", ")
+        )))
+    }
+
+    /// The projection method `method` asks for on the rig: invpol by default (which the
+    /// OCamCalib cameras use; every other model projects exactly whatever the method);
+    /// `invpol` asked for is an [`Error::Spec`] when a camera has another model
+    /// ([`Camera::projection_for`](crate::Camera::projection_for) names it).
+    pub fn projection_for(&self, method: Option<Projection>) -> Result<Projection> {
+        let other = self.cameras.iter().find(|c| c.model.ocam().is_none());
+        match (method, other) {
+            (Some(Projection::Invpol), Some(c)) => c
+                .model
+                .projection_for(method, &format!("rig camera `{}`", c.name)),
+            (method, _) => Ok(method.unwrap_or(Projection::Invpol)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rig::RigCamera;
+
+    #[test]
+    fn image_count_and_method_are_checked_against_the_cameras() -> Result<()> {
+        let cam = |name: &str, model| RigCamera::new(name, model, Default::default());
+        let sample = crate::assets::sample_camera();
+        let kb4 = crate::workloads::camera(crate::ModelKind::Kb4, 64, 48)?;
+        let mut rig = Rig {
+            cameras: vec![cam("front", sample)?, cam("left", kb4)?],
+            birdseye: None,
+            surround: None,
+            blend: Default::default(),
+        };
+        assert_eq!(rig.default_surface(), SurfaceKind::Birdseye);
+        rig.check_image_count(rig.cameras.len(), Path::new("rig.toml"))?;
+        match rig.check_image_count(1, Path::new("rig.toml")) {
+            Err(Error::Spec(msg)) => assert!(
+                msg.starts_with(&format!(
+                    "1 images for the {} cameras of rig.toml (",
+                    rig.cameras.len()
+                )),
+                "{msg}"
+            ),
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(rig.projection_for(None)?, Projection::Invpol);
+        assert_eq!(
+            rig.projection_for(Some(Projection::Exact))?,
+            Projection::Exact
+        );
+        match rig.projection_for(Some(Projection::Invpol)) {
+            Err(Error::Spec(msg)) => assert!(
+                msg.starts_with("--method invpol: rig camera `left` is a kb4 camera"),
+                "{msg}"
+            ),
+            other => panic!("{other:?}"),
+        }
+        rig.cameras.pop();
+        assert_eq!(
+            rig.projection_for(Some(Projection::Invpol))?,
+            Projection::Invpol
+        );
+        rig.surround = Some(rig.default_surround());
+        assert_eq!(rig.default_surface(), SurfaceKind::Surround);
+        Ok(())
     }
 }

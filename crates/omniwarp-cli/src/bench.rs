@@ -73,25 +73,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         if let Some(dir) = &a.write_workload {
             let d = dir.join(format!("{w}x{h}"));
             std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
-            if let Some(m) = data.model.ocam() {
-                omniwarp::io::ocamcalib::write(m, d.join("calib_results.txt"))?;
-            }
-            // Every model: its parameters by name (what bench/compare_kb4.py reads).
-            let params: serde_json::Map<String, serde_json::Value> = data
-                .model
-                .named_params()
-                .into_iter()
-                .map(|(k, v)| (k, json!(v)))
-                .collect();
-            let camera = json!({"model": data.model.kind().name(), "width": w, "height": h, "params": params});
-            std::fs::write(
-                d.join("camera.json"),
-                serde_json::to_string_pretty(&camera)?,
-            )
-            .with_context(|| format!("writing {}", d.join("camera.json").display()))?;
-            omniwarp::io::image::write(&data.rgba, d.join("source_rgba.png"))?;
-            omniwarp::io::image::write(&data.gray, d.join("source_gray.png"))?;
-            omniwarp::io::npy::write_lut(&data.lut, d.join("lut.npy"))?;
+            data.write_files(&d)?;
         }
         let workloads: Vec<(&str, &str, Timing)> = data
             .list(&backend)

@@ -52,24 +52,14 @@ pub const METHOD_HELP: &str = "How rays become fisheye pixels: invpol (the toolb
      polynomial) or exact (the exact inverse), for OCamCalib; the other models project exactly \
      and take only exact. Default: invpol for OCamCalib, exact otherwise.";
 
-/// The projection `--method` asks for on `camera`: its default (invpol for OCamCalib, exact
-/// for every other model, which has no inverse polynomial), or the one given; `invpol` given
-/// for a model other than OCamCalib is a usage error naming the model (`what` names the
-/// camera in the message, e.g. "the calibration").
+/// The projection `--method` asks for on `camera` ([`Camera::projection_for`]), its error a
+/// usage error.
 pub fn projection_for(
     method: Option<Projection>,
     camera: &Camera,
     what: &str,
 ) -> Result<Projection, UsageError> {
-    let ocam = camera.kind() == ModelKind::Ocamcalib;
-    match method {
-        None if ocam => Ok(Projection::Invpol),
-        None => Ok(Projection::Exact),
-        Some(Projection::Invpol) if !ocam => Err(UsageError(format!(
-            "--method invpol: {what} is a {} camera, which has no inverse polynomial (only \
-             OCamCalib has one); use --method exact or leave --method out",
-            camera.kind()
-        ))),
-        Some(p) => Ok(p),
-    }
+    camera
+        .projection_for(method, what)
+        .map_err(|e| UsageError(e.to_string()))
 }

@@ -40,7 +40,7 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
 
     let t = Instant::now();
     let report = Report::new(model.clone());
-    crate::info::write_text(&report, &mut std::io::stdout().lock(), "<bundled sample>")?;
+    report.write_text(&mut std::io::stdout().lock(), "<bundled sample>")?;
     println!("model checks     {}", ms(t));
 
     std::fs::create_dir_all(&a.out_dir)

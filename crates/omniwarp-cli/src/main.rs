@@ -99,25 +99,29 @@ pub fn quiet_gpu_env() {
     omniwarp::gpu::use_private_runtime_dir();
 }
 
-/// Opens `backend` ([`omniwarp::Engine::open`]); `auto` prints one warning line when no
-/// adapter could be opened at all.
+impl From<BackendArg> for omniwarp::engine::EngineChoice {
+    fn from(b: BackendArg) -> Self {
+        use omniwarp::engine::EngineChoice as E;
+        match b {
+            BackendArg::Auto => E::Auto,
+            BackendArg::Gpu => E::Gpu,
+            BackendArg::Cpu => E::Reference,
+            BackendArg::Native => E::Native,
+        }
+    }
+}
+
+/// Opens `backend` ([`omniwarp::Engine::open_with_reason`]); `auto` prints one warning line
+/// when no adapter could be opened at all.
 pub fn open_backend(backend: BackendArg) -> anyhow::Result<omniwarp::Engine> {
-    use omniwarp::Engine;
     if matches!(backend, BackendArg::Gpu | BackendArg::Auto) {
         quiet_gpu_env();
     }
-    match backend {
-        BackendArg::Cpu => Ok(Engine::Reference),
-        BackendArg::Native => Ok(Engine::Native),
-        BackendArg::Gpu => Ok(Engine::gpu()?),
-        BackendArg::Auto => {
-            let auto = Engine::auto_with_reason();
-            if let Some(e) = auto.no_gpu {
-                eprintln!("warning: {e}; using the native CPU backend");
-            }
-            Ok(auto.engine)
-        }
+    let opened = omniwarp::Engine::open_with_reason(backend.into())?;
+    if let Some(e) = opened.no_gpu {
+        eprintln!("warning: {e}; using the native CPU backend");
     }
+    Ok(opened.engine)
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {

@@ -5,7 +5,7 @@ use std::io::{BufWriter, Write};
 use clap::{Args, ValueEnum};
 use glam::{DVec2, DVec3};
 use omniwarp::camera::Axes;
-use omniwarp::io::points_csv::number as num;
+use omniwarp::io::points_csv;
 use omniwarp::Projection;
 
 use crate::calib::{projection_for, CalibArgs, METHOD_HELP};
@@ -45,16 +45,6 @@ pub struct AxesArg {
     axes: Axes,
 }
 
-impl AxesArg {
-    /// The pixel columns' names.
-    fn pixel_columns(&self) -> &'static str {
-        match self.axes {
-            Axes::Ocamcalib => "row,col",
-            Axes::Opencv => "u,v",
-        }
-    }
-}
-
 /// Arguments of `omniwarp cam2world`.
 #[derive(Debug, Args)]
 pub struct Cam2worldArgs {
@@ -84,28 +74,26 @@ pub struct World2camArgs {
 /// Every point on stdin ([`omniwarp::io::points_csv::read`]).
 fn read_points<const N: usize>(columns: &str) -> anyhow::Result<Vec<[f64; N]>> {
     let stdin = std::io::stdin().lock();
-    Ok(omniwarp::io::points_csv::read(stdin, "<stdin>", columns)?)
+    Ok(points_csv::read(stdin, "<stdin>", columns)?)
 }
 
-fn write_lines(lines: impl Iterator<Item = String>) -> anyhow::Result<()> {
+/// Writes `f`'s lines to stdout, buffered.
+fn write_out(
+    f: impl FnOnce(&mut BufWriter<std::io::StdoutLock>) -> std::io::Result<()>,
+) -> anyhow::Result<()> {
     let mut out = BufWriter::new(std::io::stdout().lock());
-    for l in lines {
-        writeln!(out, "{l}")?;
-    }
+    f(&mut out)?;
     out.flush()?;
     Ok(())
 }
 
 pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
     let model = a.calib.load()?;
-    let points = read_points::<2>(a.axes.pixel_columns())?;
+    let points = read_points::<2>(a.axes.axes.pixel_columns())?;
     let px: Vec<DVec2> = points.iter().map(|&[r, c]| DVec2::new(r, c)).collect();
     let engine = a.backend.open()?;
-    let rays: Vec<Option<DVec3>> = engine.cam2world_in(&model, &px, a.axes.axes)?;
-    write_lines(rays.iter().map(|r| match r {
-        Some(r) => format!("{},{},{}", num(r.x), num(r.y), num(r.z)),
-        None => "nan,nan,nan".into(),
-    }))
+    let rays = engine.cam2world_in(&model, &px, a.axes.axes)?;
+    write_out(|out| points_csv::write_triples(out, &rays))
 }
 
 pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
@@ -116,9 +104,6 @@ pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
         .map(DVec3::from_array)
         .collect();
     let engine = a.backend.open()?;
-    let pixels: Vec<Option<DVec2>> = engine.world2cam_in(&model, &rays, projection, a.axes.axes)?;
-    write_lines(pixels.iter().map(|px| match px {
-        Some(px) => format!("{},{}", num(px.x), num(px.y)),
-        None => "nan,nan".into(),
-    }))
+    let pixels = engine.world2cam_in(&model, &rays, projection, a.axes.axes)?;
+    write_out(|out| points_csv::write_pairs(out, &pixels))
 }

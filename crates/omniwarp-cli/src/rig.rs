@@ -6,8 +6,8 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use omniwarp::image::{Interp, SampleOptions};
 use omniwarp::rig::{
-    Birdseye, BirdseyeSpec, OutputSurface, Rig, RigOptions, Surround, SurroundProjection,
-    SurroundSpec,
+    Birdseye, BirdseyeSpec, OutputSurface, Rig, RigOptions, SurfaceKind, Surround,
+    SurroundProjection, SurroundSpec,
 };
 use omniwarp::Projection;
 
@@ -173,32 +173,14 @@ impl RigArgs {
 
 pub fn run(a: RigArgs) -> anyhow::Result<()> {
     let rig = omniwarp::io::rig_toml::read(&a.rig)?;
-    if a.images.len() != rig.cameras.len() {
-        let names: Vec<_> = rig.cameras.iter().map(|c| c.name.as_str()).collect();
-        return Err(usage(format!(
-            "{} images for the {} cameras of {} ({}): give one per camera, in this order",
-            a.images.len(),
-            rig.cameras.len(),
-            a.rig.display(),
-            names.join(", ")
-        )));
-    }
-    // The default: invpol for OCamCalib cameras (the library projects every other model
-    // exactly whatever the method); invpol asked for is refused for a rig with another model.
-    let other = rig.cameras.iter().find(|c| c.model.ocam().is_none());
-    let projection = match (a.method, other) {
-        (Some(Projection::Invpol), Some(c)) => {
-            crate::calib::projection_for(a.method, &c.model, &format!("rig camera `{}`", c.name))?
-        }
-        (method, _) => method.unwrap_or(Projection::Invpol),
-    };
-    let kind = a
-        .kind
-        .unwrap_or(if rig.birdseye.is_none() && rig.surround.is_some() {
-            OutputKind::Surround
-        } else {
-            OutputKind::Birdseye
-        });
+    let spec = crate::viewargs::usage_if_spec;
+    rig.check_image_count(a.images.len(), &a.rig)
+        .map_err(spec)?;
+    let projection = rig.projection_for(a.method).map_err(spec)?;
+    let kind = a.kind.unwrap_or(match rig.default_surface() {
+        SurfaceKind::Birdseye => OutputKind::Birdseye,
+        SurfaceKind::Surround => OutputKind::Surround,
+    });
     let surround_only = a.projection.is_some()
         || a.radius.is_some()
         || a.centre.is_some()

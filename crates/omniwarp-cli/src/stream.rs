@@ -1,17 +1,15 @@
 //! `omniwarp stream`: raw frames on stdin, undistorted raw frames on stdout, the view turned
-//! along a pose path frame by frame. A reader thread and a writer thread around the frame loop
-//! let I/O overlap the compute.
+//! along a pose path frame by frame ([`omniwarp::realtime::pipe`]: a reader and a writer thread
+//! around the frame loop).
 
-use std::io::Write;
 use std::path::PathBuf;
-use std::sync::mpsc::{channel, sync_channel, Receiver, Sender};
 use std::time::Instant;
 
-use anyhow::Context;
 use clap::{Args, ValueEnum};
-use omniwarp::image::{ImageBuf, PixelFormat};
-use omniwarp::io::rawvideo::{FrameReader, RawFrame};
-use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, LoopMode, PosePath, MAX_DEPTH};
+use omniwarp::image::PixelFormat;
+use omniwarp::realtime::pipe::pipe;
+use omniwarp::realtime::{frame_time, FrameLoop, FrameLoopConfig, InputError, LoopMode, PipeError};
+use omniwarp::realtime::{PosePath, MAX_DEPTH};
 
 use crate::viewargs::ViewArgs;
 use crate::warp::{parse_size, SampleArgs, Size};
@@ -107,18 +105,6 @@ pub struct StreamArgs {
     verbose: bool,
 }
 
-/// What the reader thread sends.
-enum Input {
-    Frame(ImageBuf),
-    /// The input ended inside frame `index`.
-    Short {
-        index: u64,
-        got: usize,
-        want: usize,
-    },
-    Failed(std::io::Error),
-}
-
 pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     if a.view.side_outputs().any() {
         return Err(UsageError("--mask-out and --view-json do not apply to stream".into()).into());
@@ -160,65 +146,29 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     let mut frames = FrameLoop::new(&backend, &config)?;
 
     let (fw, fh) = (model.width(), model.height());
-    let (in_tx, in_rx) = sync_channel::<Input>(a.depth);
-    let (back_tx, back_rx) = channel::<Vec<u8>>();
-    std::thread::spawn(move || reader(in_tx, back_rx, fw, fh, format));
-    let (out_tx, out_rx) = sync_channel::<ImageBuf>(a.depth);
-    let (done_tx, done_rx) = channel::<ImageBuf>();
-    let writer = std::thread::spawn(move || writer(out_rx, done_tx));
-
     let started = Instant::now();
     let base = view.rotation;
-    let mut ended: anyhow::Result<()> = Ok(());
-    // Sends an output to the writer; false when the writer stopped (its error says why).
-    let send = |img: ImageBuf| out_tx.send(img).is_ok();
-    let mut writer_open = true;
-    for (count, input) in (0u64..).zip(in_rx.iter()) {
-        let frame = match input {
-            Input::Frame(f) => f,
-            Input::Short { index, got, want } => {
-                ended = Err(anyhow::anyhow!(
-                    "frame {index} (0-based) is short: got {got} of {want} bytes ({}x{} {:?}) \
-                     before the input ended",
-                    fw,
-                    fh,
-                    a.pix_fmt
-                ));
-                break;
-            }
-            Input::Failed(e) => {
-                ended =
-                    Err(anyhow::Error::new(e).context(format!("reading frame {count} from stdin")));
-                break;
-            }
-        };
-        let rotation = match &path {
-            Some(p) => p.rotation_at(frame_time(count, a.fps)) * base,
-            None => base,
-        };
-        let ready = frames.submit(&frame, rotation)?;
-        let _ = back_tx.send(frame.data);
-        while let Ok(img) = done_rx.try_recv() {
-            frames.recycle(img);
+    let rotation_at = |n| match &path {
+        Some(p) => p.rotation_at(frame_time(n, a.fps)) * base,
+        None => base,
+    };
+    let piped = match pipe(
+        &mut frames,
+        std::io::stdin(),
+        std::io::stdout(),
+        rotation_at,
+    ) {
+        Ok(piped) => piped,
+        Err(PipeError::Write { index, error }) => {
+            return Err(
+                anyhow::Error::new(error).context(format!("writing frame {index} to stdout"))
+            )
         }
-        if let Some(out) = ready {
-            if !send(out.image) {
-                writer_open = false;
-                break;
-            }
-        }
-    }
-    if writer_open {
-        while let Some(out) = frames.next_output()? {
-            if !send(out.image) {
-                break;
-            }
-        }
-    }
-    drop(out_tx);
-    let written = writer
-        .join()
-        .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+        Err(PipeError::Flush(e)) => return Err(anyhow::Error::new(e).context("flushing stdout")),
+        Err(PipeError::Frame(e)) => return Err(e.into()),
+        Err(e) => return Err(e.into()),
+    };
+    let written = piped.written;
     if a.verbose {
         let s = started.elapsed().as_secs_f64();
         eprintln!(
@@ -231,43 +181,15 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
             written as f64 / s.max(1e-9)
         );
     }
-    ended
-}
-
-fn reader(
-    tx: std::sync::mpsc::SyncSender<Input>,
-    back: Receiver<Vec<u8>>,
-    w: u32,
-    h: u32,
-    format: PixelFormat,
-) {
-    let mut frames = FrameReader::new(std::io::stdin().lock(), w, h, format);
-    loop {
-        let msg = match frames.read(back.try_recv().unwrap_or_default()) {
-            Ok(RawFrame::End) => return,
-            Ok(RawFrame::Short { index, got, want }) => Input::Short { index, got, want },
-            Ok(RawFrame::Frame(img)) => Input::Frame(img),
-            Err(e) => Input::Failed(e),
-        };
-        let last = !matches!(msg, Input::Frame(_));
-        if tx.send(msg).is_err() || last {
-            return;
+    match piped.input {
+        None => Ok(()),
+        Some(InputError::Short { index, got, want }) => Err(anyhow::anyhow!(
+            "frame {index} (0-based) is short: got {got} of {want} bytes ({fw}x{fh} {:?}) \
+             before the input ended",
+            a.pix_fmt
+        )),
+        Some(InputError::Read { index, error }) => {
+            Err(anyhow::Error::new(error).context(format!("reading frame {index} from stdin")))
         }
     }
-}
-
-/// Writes every output to stdout; the number written. A closed stdout is an `Err` of kind
-/// BrokenPipe, which the caller treats as a quiet end.
-fn writer(rx: Receiver<ImageBuf>, done: Sender<ImageBuf>) -> anyhow::Result<u64> {
-    let mut stdout = std::io::stdout().lock();
-    let mut n = 0;
-    for img in rx {
-        stdout
-            .write_all(&img.data)
-            .with_context(|| format!("writing frame {n} to stdout"))?;
-        n += 1;
-        let _ = done.send(img);
-    }
-    stdout.flush().context("flushing stdout")?;
-    Ok(n)
 }

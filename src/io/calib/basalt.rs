@@ -6,6 +6,7 @@
 
 use super::tree::Node;
 use super::{Ctx, Select};
+use crate::camera::lens::lens_struct;
 use crate::camera::{DoubleSphere, Eucm, Fov, Kb4, LensParams, Radtan, Ucm};
 use crate::error::Result;
 
@@ -78,63 +79,29 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
     let (width, height) = cx.size_pair(size, &res_path)?;
     let (fx, fy, cxx, cy) = (f("fx")?, f("fy")?, f("cx")?, f("cy")?);
     Ok(match ty {
-        "kb4" => LensParams::Kb4(Kb4 {
-            width,
-            height,
-            fx,
-            fy,
-            cx: cxx,
-            cy,
+        "kb4" => LensParams::Kb4(lens_struct!(Kb4, (width, height, fx, fy, cxx, cy), {
             k: [f("k1")?, f("k2")?, f("k3")?, f("k4")?],
-        }),
-        "ds" => LensParams::Ds(DoubleSphere {
-            width,
-            height,
-            fx,
-            fy,
-            cx: cxx,
-            cy,
-            xi: f("xi")?,
-            alpha: f("alpha")?,
-        }),
-        "eucm" => LensParams::Eucm(Eucm {
-            width,
-            height,
-            fx,
-            fy,
-            cx: cxx,
-            cy,
+        })),
+        "ds" => LensParams::Ds(
+            lens_struct!(DoubleSphere, (width, height, fx, fy, cxx, cy), {
+                xi: f("xi")?,
+                alpha: f("alpha")?,
+            }),
+        ),
+        "eucm" => LensParams::Eucm(lens_struct!(Eucm, (width, height, fx, fy, cxx, cy), {
             alpha: f("alpha")?,
             beta: f("beta")?,
-        }),
-        "ucm" => LensParams::Ucm(Ucm {
-            width,
-            height,
-            fx,
-            fy,
-            cx: cxx,
-            cy,
+        })),
+        "ucm" => LensParams::Ucm(lens_struct!(Ucm, (width, height, fx, fy, cxx, cy), {
             alpha: f("alpha")?,
-        }),
-        "fov" => LensParams::Fov(Fov {
-            width,
-            height,
-            fx,
-            fy,
-            cx: cxx,
-            cy,
+        })),
+        "fov" => LensParams::Fov(lens_struct!(Fov, (width, height, fx, fy, cxx, cy), {
             w: f("w")?,
-        }),
-        "pinhole" => LensParams::Radtan(Radtan {
-            width,
-            height,
-            fx,
-            fy,
-            cx: cxx,
-            cy,
+        })),
+        "pinhole" => LensParams::Radtan(lens_struct!(Radtan, (width, height, fx, fy, cxx, cy), {
             skew: 0.0,
             dist: vec![0.0; 4],
-        }),
+        })),
         other => {
             return Err(cx.at(
                 ty_node,

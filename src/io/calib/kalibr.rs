@@ -19,6 +19,7 @@
 
 use super::tree::Node;
 use super::{listing, Ctx, Select};
+use crate::camera::lens::lens_struct;
 use crate::camera::{DoubleSphere, Eucm, Fov, Kb4, LensParams, Mei, Radtan};
 use crate::error::Result;
 
@@ -114,16 +115,12 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
     let dist_count = |n: usize, names: &str| counted(dnode, "distortion_coeffs", &dist, n, names);
     let pinhole = |d: Vec<f64>| -> Result<LensParams> {
         intr_count(4, "pinhole [fu fv pu pv]")?;
-        Ok(LensParams::Radtan(Radtan {
-            width,
-            height,
-            fx: intr[0],
-            fy: intr[1],
-            cx: intr[2],
-            cy: intr[3],
-            skew: 0.0,
-            dist: d,
-        }))
+        Ok(LensParams::Radtan(
+            lens_struct!(Radtan, (width, height, intr[0], intr[1], intr[2], intr[3]), {
+                skew: 0.0,
+                dist: d,
+            }),
+        ))
     };
     match (model, dist_model) {
         ("pinhole", "radtan") => {
@@ -137,28 +134,20 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
         ("pinhole", "equidistant") => {
             intr_count(4, "pinhole [fu fv pu pv]")?;
             dist_count(4, "equidistant [k1 k2 k3 k4]")?;
-            Ok(LensParams::Kb4(Kb4 {
-                width,
-                height,
-                fx: intr[0],
-                fy: intr[1],
-                cx: intr[2],
-                cy: intr[3],
-                k: [dist[0], dist[1], dist[2], dist[3]],
-            }))
+            Ok(LensParams::Kb4(
+                lens_struct!(Kb4, (width, height, intr[0], intr[1], intr[2], intr[3]), {
+                    k: [dist[0], dist[1], dist[2], dist[3]],
+                }),
+            ))
         }
         ("pinhole", "fov") => {
             intr_count(4, "pinhole [fu fv pu pv]")?;
             dist_count(1, "fov [w]")?;
-            Ok(LensParams::Fov(Fov {
-                width,
-                height,
-                fx: intr[0],
-                fy: intr[1],
-                cx: intr[2],
-                cy: intr[3],
-                w: dist[0],
-            }))
+            Ok(LensParams::Fov(
+                lens_struct!(Fov, (width, height, intr[0], intr[1], intr[2], intr[3]), {
+                    w: dist[0],
+                }),
+            ))
         }
         ("omni", "radtan" | "none") => {
             intr_count(5, "omni [xi fu fv pu pv]")?;
@@ -169,45 +158,33 @@ pub(crate) fn from_tree(root: &Node, cx: &Ctx, sel: &Select) -> Result<LensParam
                 dist_count(0, "none")?;
                 [0.0; 4]
             };
-            Ok(LensParams::Mei(Mei {
-                width,
-                height,
-                fx: intr[1],
-                fy: intr[2],
-                cx: intr[3],
-                cy: intr[4],
-                skew: 0.0,
-                xi: intr[0],
-                dist: d,
-            }))
+            Ok(LensParams::Mei(
+                lens_struct!(Mei, (width, height, intr[1], intr[2], intr[3], intr[4]), {
+                    skew: 0.0,
+                    xi: intr[0],
+                    dist: d,
+                }),
+            ))
         }
         ("ds", "none") => {
             intr_count(6, "ds [xi alpha fu fv pu pv]")?;
             dist_count(0, "none")?;
-            Ok(LensParams::Ds(DoubleSphere {
-                width,
-                height,
-                fx: intr[2],
-                fy: intr[3],
-                cx: intr[4],
-                cy: intr[5],
-                xi: intr[0],
-                alpha: intr[1],
-            }))
+            Ok(LensParams::Ds(
+                lens_struct!(DoubleSphere, (width, height, intr[2], intr[3], intr[4], intr[5]), {
+                    xi: intr[0],
+                    alpha: intr[1],
+                }),
+            ))
         }
         ("eucm", "none") => {
             intr_count(6, "eucm [alpha beta fu fv pu pv]")?;
             dist_count(0, "none")?;
-            Ok(LensParams::Eucm(Eucm {
-                width,
-                height,
-                fx: intr[2],
-                fy: intr[3],
-                cx: intr[4],
-                cy: intr[5],
-                alpha: intr[0],
-                beta: intr[1],
-            }))
+            Ok(LensParams::Eucm(
+                lens_struct!(Eucm, (width, height, intr[2], intr[3], intr[4], intr[5]), {
+                    alpha: intr[0],
+                    beta: intr[1],
+                }),
+            ))
         }
         _ => Err(cx.at(
             model_node,
