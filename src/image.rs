@@ -151,6 +151,37 @@ impl ImageBuf {
         }
     }
 
+    /// The image as 8-bit RGB (for display): gray repeated, alpha dropped, 16 bits scaled to
+    /// 8, f32 gray read as 0..1 (clamped); rounded to nearest.
+    ///
+    /// ```
+    /// use omniwarp::{ImageBuf, PixelFormat};
+    /// let mut img = ImageBuf::new(1, 1, PixelFormat::Gray16)?;
+    /// img.set(0, 0, 0, 65535.0);
+    /// assert_eq!(img.to_rgb8().data, [255, 255, 255]);
+    /// # Ok::<(), omniwarp::Error>(())
+    /// ```
+    pub fn to_rgb8(&self) -> ImageBuf {
+        let to8 = |v: f64| match self.format.max_value() {
+            Some(max) => (v * 255.0 / max).round() as u8,
+            None => (v.clamp(0.0, 1.0) * 255.0).round() as u8,
+        };
+        let gray = self.format.channels() < 3;
+        let mut data = Vec::with_capacity(self.width as usize * self.height as usize * 3);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let c = |c| to8(self.get(x, y, if gray { 0 } else { c }));
+                data.extend([c(0), c(1), c(2)]);
+            }
+        }
+        ImageBuf {
+            width: self.width,
+            height: self.height,
+            format: PixelFormat::Rgb8,
+            data,
+        }
+    }
+
     /// Sets channel `c` of pixel (`x`, `y`) from a value already rounded and clamped to the
     /// format's range (see [`quantize`]).
     pub fn set(&mut self, x: u32, y: u32, c: u32, v: f64) {
@@ -458,5 +489,35 @@ impl RemapLut {
     /// The entry of output pixel (col `x`, row `y`).
     pub fn at(&self, x: u32, y: u32) -> [f32; 2] {
         self.map[y as usize * self.width as usize + x as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn converts_every_format_to_rgb8() -> Result<()> {
+        for format in PixelFormat::ALL {
+            let mut img = ImageBuf::new(3, 1, format)?;
+            let top = format.max_value().unwrap_or(1.0);
+            for c in 0..format.channels() {
+                img.set(1, 0, c, top);
+                img.set(2, 0, c, top * f64::from(c + 1) / 5.0);
+            }
+            let rgb = img.to_rgb8();
+            assert_eq!(
+                (rgb.width, rgb.height, rgb.format),
+                (3, 1, PixelFormat::Rgb8)
+            );
+            assert_eq!(rgb.data[..6], [0, 0, 0, 255, 255, 255], "{format:?}");
+            // A fifth, two and three fifths of the range, per channel (gray: the first).
+            let want: Vec<u8> = (0..3)
+                .map(|c| if format.channels() < 3 { 0 } else { c })
+                .map(|c| 51 * (c as u8 + 1))
+                .collect();
+            assert_eq!(rgb.data[6..], want[..], "{format:?}");
+        }
+        Ok(())
     }
 }

@@ -11,9 +11,9 @@ use omniwarp::camera::{
 
 /// A lens struct `$ty` from its `(width, height, fx, fy, cx, cy)` and its other fields.
 macro_rules! lens {
-    ($ty:ident, $intrinsics:expr, { $($field:ident: $value:expr),* $(,)? }) => {{
+    ($ty:ident, $intrinsics:expr, { $($field:ident $(: $value:expr)?),* $(,)? }) => {{
         let (width, height, fx, fy, cx, cy) = $intrinsics;
-        $ty { width, height, fx, fy, cx, cy, $($field: $value),* }
+        $ty { width, height, fx, fy, cx, cy, $($field $(: $value)?),* }
     }};
 }
 

@@ -131,9 +131,9 @@ pub(crate) use intrinsic_members;
 /// A lens struct `$ty` from its `(width, height, fx, fy, cx, cy)` and its other fields:
 /// `lens_struct!(Ucm, (w, h, fx, fy, cx, cy), { alpha: 0.6 })`.
 macro_rules! lens_struct {
-    ($ty:ident, $intrinsics:expr, { $($field:ident: $value:expr),* $(,)? }) => {{
+    ($ty:ident, $intrinsics:expr, { $($field:ident $(: $value:expr)?),* $(,)? }) => {{
         let (width, height, fx, fy, cx, cy) = $intrinsics;
-        $ty { width, height, fx, fy, cx, cy, $($field: $value),* }
+        $ty { width, height, fx, fy, cx, cy, $($field $(: $value)?),* }
     }};
 }
 pub(crate) use lens_struct;

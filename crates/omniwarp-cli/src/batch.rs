@@ -49,22 +49,6 @@ impl FormatArg {
 /// One input that failed, printed at the end as `error: PATH: reason`.
 pub use omniwarp::batch::InputFailure as Failure;
 
-/// The outputs of `inputs` in `out_dir` (`NAME.EXT`), as [`omniwarp::batch::plan_outputs`]
-/// plans them.
-pub fn plan(
-    inputs: Vec<PathBuf>,
-    out_dir: &Path,
-    format: FormatArg,
-    protected: &[&Path],
-) -> anyhow::Result<(Vec<BatchJob>, Vec<Failure>)> {
-    Ok(omniwarp::batch::plan_outputs(
-        inputs,
-        out_dir,
-        format.extension(),
-        protected,
-    )?)
-}
-
 /// Reads an image (printing the warning of a damaged file read anyway) and checks that it is
 /// one of `model`'s camera.
 pub fn read_for(

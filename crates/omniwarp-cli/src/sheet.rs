@@ -117,20 +117,11 @@ fn draw_labels(sheet: &mut RgbImage, labels: &[Label], size: u32) -> anyhow::Res
     Ok(())
 }
 
-/// Any [`ImageBuf`] as 8-bit RGB for a tile: gray is repeated, alpha dropped, 16 bits scaled
-/// to 8, f32 gray read as 0..1.
+/// Any [`ImageBuf`] as an 8-bit RGB tile ([`ImageBuf::to_rgb8`]).
 pub fn to_rgb8(img: &ImageBuf) -> RgbImage {
-    let to8 = |v: f64| match img.format.max_value() {
-        Some(max) => (v * 255.0 / max).round() as u8,
-        None => (v.clamp(0.0, 1.0) * 255.0).round() as u8,
-    };
-    RgbImage::from_fn(img.width, img.height, |x, y| match img.format {
-        PixelFormat::Gray8 | PixelFormat::Gray16 | PixelFormat::GrayF32 => {
-            let g = to8(img.get(x, y, 0));
-            Rgb([g, g, g])
-        }
-        _ => Rgb([0, 1, 2].map(|c| to8(img.get(x, y, c)))),
-    })
+    let rgb = img.to_rgb8();
+    RgbImage::from_raw(rgb.width, rgb.height, rgb.data)
+        .unwrap_or_else(|| RgbImage::new(img.width, img.height))
 }
 
 #[cfg(test)]
@@ -200,20 +191,5 @@ mod tests {
             0,
         );
         assert!(odd.width() > 0 && odd.height() > 0);
-    }
-
-    #[test]
-    fn converts_every_format_to_rgb8() -> anyhow::Result<()> {
-        for format in PixelFormat::ALL {
-            let mut img = ImageBuf::new(2, 1, format)?;
-            let top = format.max_value().unwrap_or(1.0);
-            for c in 0..format.channels() {
-                img.set(1, 0, c, top);
-            }
-            let rgb = to_rgb8(&img);
-            assert_eq!(rgb.get_pixel(0, 0), &Rgb([0, 0, 0]), "{format:?}");
-            assert_eq!(rgb.get_pixel(1, 0), &Rgb([255, 255, 255]), "{format:?}");
-        }
-        Ok(())
     }
 }

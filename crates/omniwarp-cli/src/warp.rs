@@ -239,8 +239,8 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     let side_refs: Vec<&Path> = side_paths.iter().map(|(p, _)| p.as_path()).collect();
     let mut not_outputs = vec![a.calib.path()];
     not_outputs.extend(side_refs);
-    let (jobs, refused) =
-        batch::plan(inputs, &out_dir, a.format.unwrap_or_default(), &not_outputs)?;
+    let extension = a.format.unwrap_or_default().extension();
+    let (jobs, refused) = omniwarp::batch::plan_outputs(inputs, &out_dir, extension, &not_outputs)?;
     failures.extend(refused);
     let failed = if jobs.is_empty() {
         Vec::new()
