@@ -55,22 +55,7 @@ impl InvpolRows {
         })
     }
 
-    /// The (col, row) of output rows `row0..` into `out` (whole rows of `width`).
-    pub(crate) fn rows(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            unsafe { self.rows_avx2(row0, width, out) };
-            return;
-        }
-        self.rows_portable(row0, width, out);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn rows_avx2(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
-        self.rows_portable(row0, width, out);
-    }
+    super::invpol::avx2_rows!();
 
     #[inline(always)]
     fn rows_portable(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
@@ -110,6 +95,31 @@ impl InvpolRows {
         }
     }
 }
+
+/// The `rows` method of a row-pass type over its `rows_portable`: the AVX2 copy where the CPU
+/// has it (`rows_portable` is `#[inline(always)]`, so it is compiled again for AVX2 inside
+/// `rows_avx2`), else the portable one. A macro, so that every pass gets the very same code.
+macro_rules! avx2_rows {
+    () => {
+        /// The (col, row) of output rows `row0..` into `out` (whole rows of `width`).
+        pub(crate) fn rows(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2 (checked just above).
+                unsafe { self.rows_avx2(row0, width, out) };
+                return;
+            }
+            self.rows_portable(row0, width, out);
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn rows_avx2(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
+            self.rows_portable(row0, width, out);
+        }
+    };
+}
+pub(super) use avx2_rows;
 
 /// The rays of a perspective or pinhole view as an affine function of the output pixel, in
 /// the fisheye frame (library axes, any scale): ray = a + row b + col s; `None` for the other

@@ -59,22 +59,7 @@ impl LensRows {
         })
     }
 
-    /// The (col, row) of output rows `row0..` into `out` (whole rows of `width`).
-    pub(crate) fn rows(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            unsafe { self.rows_avx2(row0, width, out) };
-            return;
-        }
-        self.rows_portable(row0, width, out);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn rows_avx2(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {
-        self.rows_portable(row0, width, out);
-    }
+    super::invpol::avx2_rows!();
 
     #[inline(always)]
     fn rows_portable(&self, row0: usize, width: usize, out: &mut [[f32; 2]]) {

@@ -197,3 +197,89 @@ fn writer(
     output.flush().map_err(PipeError::Flush)?;
     Ok(n)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::realtime::FrameLoopConfig;
+    use crate::{Engine, View};
+
+    fn frames() -> FrameLoop {
+        let model = crate::assets::sample_camera()
+            .scaled(0.01, 16, 16)
+            .expect("scaled");
+        let view = View::perspective_sf(4.0, 8, 6).expect("view");
+        let config = FrameLoopConfig::new(&model, &view, PixelFormat::Gray8);
+        FrameLoop::new(&Engine::Native, &config).expect("loop")
+    }
+
+    /// Takes `ok` bytes, then fails every write.
+    struct FailAfter(usize);
+
+    impl Write for FailAfter {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            if self.0 < b.len() {
+                return Err(std::io::ErrorKind::BrokenPipe.into());
+            }
+            self.0 -= b.len();
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    /// Gives `ok` bytes of zeros, then fails.
+    struct ReadFails(usize);
+
+    impl Read for ReadFails {
+        fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+            if self.0 == 0 {
+                return Err(std::io::Error::other("disk on fire"));
+            }
+            let n = buf.len().min(self.0);
+            buf[..n].fill(0);
+            self.0 -= n;
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn a_clean_end_writes_every_frame() {
+        let input = std::io::Cursor::new(vec![5u8; 16 * 16 * 3]);
+        let piped = pipe(&mut frames(), input, std::io::sink(), |_| SO3::identity()).unwrap();
+        assert_eq!(piped.written, 3);
+        assert!(piped.input.is_none());
+    }
+
+    #[test]
+    fn a_failed_write_names_its_frame() {
+        let input = std::io::Cursor::new(vec![5u8; 16 * 16 * 4]);
+        // Room for two 8 x 6 frames.
+        match pipe(&mut frames(), input, FailAfter(2 * 48), |_| SO3::identity()) {
+            Err(PipeError::Write { index, error }) => {
+                assert_eq!((index, error.kind()), (2, std::io::ErrorKind::BrokenPipe));
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_failed_read_is_reported_after_the_frames_before_it() {
+        let rotations = std::sync::Mutex::new(vec![]);
+        let input = ReadFails(16 * 16 * 2);
+        let piped = pipe(&mut frames(), input, std::io::sink(), |n| {
+            rotations.lock().unwrap().push(n);
+            SO3::identity()
+        })
+        .unwrap();
+        assert_eq!(piped.written, 2);
+        assert_eq!(*rotations.lock().unwrap(), [0, 1]);
+        match piped.input {
+            Some(InputError::Read { index: 2, error }) => {
+                assert_eq!(error.to_string(), "disk on fire");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}

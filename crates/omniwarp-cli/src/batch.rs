@@ -3,7 +3,7 @@
 //! stderr, the failures listed at the end.
 
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use clap::ValueEnum;

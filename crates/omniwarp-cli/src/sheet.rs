@@ -2,7 +2,7 @@
 //! its label underneath in the embedded font.
 
 use image::{imageops, Rgb, RgbImage};
-use omniwarp::{ImageBuf, PixelFormat};
+use omniwarp::ImageBuf;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
