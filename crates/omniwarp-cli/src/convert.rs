@@ -64,7 +64,12 @@ pub struct ConvertArgs {
     /// --rig from a camchain: cam0's pose in the vehicle frame as camera-to-vehicle
     /// translation (metres) and yaw, pitch, roll (degrees, forward-left-up axes as a rig
     /// file's `axes = "flu"`); default: the vehicle frame is cam0's forward-left-up frame.
-    #[arg(long, value_name = "X,Y,Z,YAW,PITCH,ROLL", requires = "rig", allow_hyphen_values = true)]
+    #[arg(
+        long,
+        value_name = "X,Y,Z,YAW,PITCH,ROLL",
+        requires = "rig",
+        allow_hyphen_values = true
+    )]
     cam0_pose: Option<String>,
     /// Print the report as one JSON object on stdout (the text report goes to stderr).
     #[arg(long)]
@@ -233,8 +238,8 @@ fn run_rig(a: &ConvertArgs, input: &Path) -> anyhow::Result<()> {
         let rig = omniwarp::io::rig_toml::read(input)?;
         return write_chain(a, rig);
     }
-    let text = std::fs::read_to_string(input)
-        .with_context(|| format!("reading {}", input.display()))?;
+    let text =
+        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
     let name = input.display().to_string();
     if is_toml(&a.out) {
         if a.to.is_some() {
@@ -322,7 +327,9 @@ fn write_chain(a: &ConvertArgs, mut rig: omniwarp::rig::Rig) -> anyhow::Result<(
             .iter()
             .map(|(name, report)| RigPrinted { name, report })
             .collect();
-        print_json(&serde_json::json!({ "format": "kalibr", "out": a.out.display().to_string(), "cameras": list }))?;
+        print_json(
+            &serde_json::json!({ "format": "kalibr", "out": a.out.display().to_string(), "cameras": list }),
+        )?;
     }
     Ok(())
 }
@@ -331,7 +338,10 @@ fn write_chain(a: &ConvertArgs, mut rig: omniwarp::rig::Rig) -> anyhow::Result<(
 /// both are in one folder, else its absolute path.
 fn calib_path_from(out: &Path, input: &Path) -> anyhow::Result<String> {
     let dir = |p: &Path| {
-        let parent = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        let parent = p
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
         std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_path_buf())
     };
     let name = input.file_name().context("--rig names no file")?;
@@ -358,5 +368,8 @@ fn parse_cam0_pose(s: &str) -> Result<CameraPose, UsageError> {
         })?;
     let r = SO3::from_euler_zyx(v[3].to_radians(), v[4].to_radians(), v[5].to_radians());
     let motion = SE3::new(r, DVec3::new(v[0], v[1], v[2]));
-    Ok(CameraPose::from_camera_to_vehicle(motion).with_camera_axes(omniwarp::view::ocam_from_flu()))
+    Ok(
+        CameraPose::from_camera_to_vehicle(motion)
+            .with_camera_axes(omniwarp::view::ocam_from_flu()),
+    )
 }

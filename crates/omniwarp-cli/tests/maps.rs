@@ -39,7 +39,7 @@ fn library_view(camera: &omniwarp::Camera) -> omniwarp::View {
         serde_json::from_str(r#"{"sf": 3, "size": "400x300", "yaw": 20}"#).expect("a view spec");
     let views = spec.resolve(camera).expect("the view");
     assert_eq!(views.len(), 1);
-    views[0].view
+    views[0].view.clone()
 }
 
 /// `lut --inverse` writes the library's inverse LUT, of the calibration's size; `lut --out
