@@ -514,7 +514,7 @@ pub fn fit(source: &Camera, target: ModelKind, opts: &FitOptions) -> Result<Fit>
             format!(
                 "radtan (a pinhole model) reaches at most {RADTAN_MAX_ANGLE_DEG}° off axis \
                  (a {}° field of view); the source covers {:.2}° off axis: pass \
-                 max_angle_deg <= {RADTAN_MAX_ANGLE_DEG}",
+                 max_angle_deg (the CLI's --max-angle) <= {RADTAN_MAX_ANGLE_DEG}",
                 2.0 * RADTAN_MAX_ANGLE_DEG,
                 covered.to_degrees()
             ),

@@ -17,7 +17,7 @@ use crate::UsageError;
 #[derive(Debug, Args)]
 pub struct CalibArgs {
     /// The calibration file: OCamCalib calib_results.txt, OpenCV FileStorage YAML/XML, Kalibr
-    /// camchain, ROS camera_info, basalt calibration JSON or COLMAP cameras.txt (told from the
+    /// camchain, ROS camera_info, basalt calibration JSON, COLMAP cameras.txt or MATLAB fisheyeIntrinsics JSON (told from the
     /// content).
     #[arg(long, value_name = "FILE")]
     pub calib: PathBuf,

@@ -28,14 +28,31 @@ fn the_report_is_the_written_files() -> TestResult {
     let out = dir.join("kb4.yaml");
     let c = calib();
     let o = run(
-        &["convert", "--calib", s(&c), "--to", "kb4", "-o", s(&out), "--json"],
+        &[
+            "convert",
+            "--calib",
+            s(&c),
+            "--to",
+            "kb4",
+            "-o",
+            s(&out),
+            "--json",
+        ],
         "",
     )?;
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout)?;
     for key in [
-        "model", "format", "rms_px", "max_px", "max_at", "p99_px", "rms_deg", "max_angle_deg",
-        "samples", "params",
+        "model",
+        "format",
+        "rms_px",
+        "max_px",
+        "max_at",
+        "p99_px",
+        "rms_deg",
+        "max_angle_deg",
+        "samples",
+        "params",
     ] {
         assert!(j.get(key).is_some(), "{key} missing from {j}");
     }
@@ -76,15 +93,29 @@ fn a_format_that_cannot_hold_the_model_is_a_usage_error() -> TestResult {
     let dir = tmp("convert-format");
     let c = calib();
     let out = dir.join("ds.yaml");
-    let o = run(&["convert", "--calib", s(&c), "--to", "ds", "-o", s(&out)], "")?;
+    let o = run(
+        &["convert", "--calib", s(&c), "--to", "ds", "-o", s(&out)],
+        "",
+    )?;
     assert_usage_error(&o, "formats that can: kalibr, basalt");
     assert!(!out.exists());
     let odd = dir.join("cam.cfg");
-    let o = run(&["convert", "--calib", s(&c), "--to", "kb4", "-o", s(&odd)], "")?;
+    let o = run(
+        &["convert", "--calib", s(&c), "--to", "kb4", "-o", s(&odd)],
+        "",
+    )?;
     assert_usage_error(&o, "--format");
     // The output may not be the input.
     let o = run(
-        &["convert", "--calib", s(&c), "--to", "ocamcalib", "-o", s(&c)],
+        &[
+            "convert",
+            "--calib",
+            s(&c),
+            "--to",
+            "ocamcalib",
+            "-o",
+            s(&c),
+        ],
         "",
     )?;
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
@@ -100,8 +131,17 @@ fn a_fit_worse_than_max_rms_writes_nothing() -> TestResult {
     let src = fixture("small_kb4_160x120.yml");
     let o = run(
         &[
-            "convert", "--calib", s(&src), "--calib-model", "kb4", "--to", "fov", "-o",
-            s(&out), "--max-rms", "1e-9",
+            "convert",
+            "--calib",
+            s(&src),
+            "--calib-model",
+            "kb4",
+            "--to",
+            "fov",
+            "-o",
+            s(&out),
+            "--max-rms",
+            "1e-9",
         ],
         "",
     )?;
@@ -111,7 +151,14 @@ fn a_fit_worse_than_max_rms_writes_nothing() -> TestResult {
     // Without the limit it is written.
     let o = run(
         &[
-            "convert", "--calib", s(&src), "--calib-model", "kb4", "--to", "fov", "-o",
+            "convert",
+            "--calib",
+            s(&src),
+            "--calib-model",
+            "kb4",
+            "--to",
+            "fov",
+            "-o",
             s(&out),
         ],
         "",
@@ -129,7 +176,10 @@ fn radtan_past_its_field_is_refused_with_the_angle() -> TestResult {
     let dir = tmp("convert-radtan");
     let out = dir.join("radtan.yaml");
     let c = calib();
-    let o = run(&["convert", "--calib", s(&c), "--to", "radtan", "-o", s(&out)], "")?;
+    let o = run(
+        &["convert", "--calib", s(&c), "--to", "radtan", "-o", s(&out)],
+        "",
+    )?;
     assert_data_error(&o, "max");
     assert!(!out.exists());
     Ok(())
@@ -142,8 +192,18 @@ fn colmap_files_state_the_half_pixel_offset() -> TestResult {
     let src = fixture("small_kb4_160x120.yml");
     let o = run(
         &[
-            "convert", "--calib", s(&src), "--calib-model", "kb4", "--to", "kb4", "-o",
-            s(&out), "--format", "colmap", "--json",
+            "convert",
+            "--calib",
+            s(&src),
+            "--calib-model",
+            "kb4",
+            "--to",
+            "kb4",
+            "-o",
+            s(&out),
+            "--format",
+            "colmap",
+            "--json",
         ],
         "",
     )?;
@@ -151,7 +211,11 @@ fn colmap_files_state_the_half_pixel_offset() -> TestResult {
     let j: serde_json::Value = serde_json::from_slice(&o.stdout)?;
     let written = omniwarp::io::read_camera(&out)?;
     let lib = written.named_params();
-    let cx = lib.iter().find(|(k, _)| k == "cx").map(|p| p.1).expect("cx");
+    let cx = lib
+        .iter()
+        .find(|(k, _)| k == "cx")
+        .map(|p| p.1)
+        .expect("cx");
     // The report's params are the file's: COLMAP's centre is the library's + 0.5.
     assert_eq!(j["params"]["cx"].as_f64(), Some(cx + 0.5));
     let line = std::fs::read_to_string(&out)?;
@@ -193,7 +257,16 @@ fn a_camchain_becomes_a_rig_file_and_back() -> TestResult {
     // Every camera converted, the report per camera in one JSON object.
     let kb = dir.join("kb4.yaml");
     let o = run(
-        &["convert", "--rig", s(&chain), "--to", "kb4", "-o", s(&kb), "--json"],
+        &[
+            "convert",
+            "--rig",
+            s(&chain),
+            "--to",
+            "kb4",
+            "-o",
+            s(&kb),
+            "--json",
+        ],
         "",
     )?;
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
@@ -208,12 +281,28 @@ fn a_camchain_becomes_a_rig_file_and_back() -> TestResult {
     }
     // A model Kalibr cannot hold, and a pose for a rig file that has its own.
     let o = run(
-        &["convert", "--rig", s(&chain), "--to", "ocamcalib", "-o", s(&kb)],
+        &[
+            "convert",
+            "--rig",
+            s(&chain),
+            "--to",
+            "ocamcalib",
+            "-o",
+            s(&kb),
+        ],
         "",
     )?;
     assert_usage_error(&o, "kalibr");
     let o = run(
-        &["convert", "--rig", s(&rig), "--cam0-pose", "0,0,1,0,0,0", "-o", s(&kb)],
+        &[
+            "convert",
+            "--rig",
+            s(&rig),
+            "--cam0-pose",
+            "0,0,1,0,0,0",
+            "-o",
+            s(&kb),
+        ],
         "",
     )?;
     assert_usage_error(&o, "--cam0-pose");
