@@ -327,3 +327,65 @@ fn stmap_refuses_bad_input() {
         .to_string();
     assert!(e.contains("3 entries for 2x2"), "{e}");
 }
+
+/// A fisheye rendered from an equirectangular panorama with `remap`-style sources: the inverse
+/// map of a full-sphere view gives, for every fisheye pixel, its panorama pixel; remapping the
+/// panorama through it is the scene seen by the fisheye, as rendering the scene through the
+/// camera directly gives it.
+#[test]
+fn a_fisheye_rendered_from_an_equirect_panorama() -> TestResult {
+    use omniwarp::image::{Border, ImageBuf, Interp, PixelFormat, SampleOptions};
+    // A smooth scene on the sphere (continuous at the seam and the poles).
+    let scene = |d: glam::DVec3| {
+        let d = d.normalize();
+        0.5 + 0.3 * (3.0 * d.x).sin() * (2.0 * d.y).cos() + 0.15 * d.z
+    };
+    let to_image = |w: u32, h: u32, v: &[f64]| {
+        let bytes: Vec<u8> = v.iter().flat_map(|&x| (x as f32).to_ne_bytes()).collect();
+        ImageBuf::from_bytes(w, h, PixelFormat::GrayF32, bytes)
+    };
+    let (pw, ph) = (2048u32, 1024u32);
+    let pano_view = View::full_sphere(pw, ph)?;
+    let mut pano = Vec::with_capacity((pw * ph) as usize);
+    for i in 0..ph {
+        for j in 0..pw {
+            let ray = pano_view.ray(f64::from(i), f64::from(j)).expect("every pixel has a ray");
+            pano.push(scene(ray));
+        }
+    }
+    let pano = to_image(pw, ph, &pano)?;
+    let opts = SampleOptions {
+        interp: Interp::Bicubic,
+        // The seam: the panorama's edge columns are neighbours on the sphere.
+        border: Border::Replicate,
+        ..SampleOptions::default()
+    };
+    for (name, camera) in cameras() {
+        let lut = inverse_lut(&camera, &pano_view)?;
+        let out = omniwarp::Engine::Reference.remap(&pano, &lut, &opts, None)?;
+        let got: Vec<f32> = out
+            .data
+            .chunks_exact(4)
+            .map(|b| f32::from_ne_bytes([b[0], b[1], b[2], b[3]]))
+            .collect();
+        let (mut sum, mut worst, mut n) = (0.0f64, 0.0f64, 0usize);
+        for r in 0..camera.height() {
+            for c in 0..camera.width() {
+                let Some(ray) = camera.cam2world(f64::from(r), f64::from(c)) else {
+                    continue;
+                };
+                let k = (r * camera.width() + c) as usize;
+                assert!(lut.map[k][0] != NO_SOURCE, "{name}: ({r}, {c}) has a ray");
+                let e = (f64::from(got[k]) - scene(ray)).abs();
+                sum += e;
+                worst = worst.max(e);
+                n += 1;
+            }
+        }
+        let mean = sum / n as f64;
+        println!("{name}: mean |error| {mean:.2e}, max {worst:.2e} over {n} pixels (scene range 0..1)");
+        // Bicubic sampling of a 2048-wide panorama: the error is the panorama's own sampling.
+        assert!(mean < 1e-3 && worst < 2e-2, "{name}: mean {mean}, max {worst}");
+    }
+    Ok(())
+}
