@@ -11,6 +11,7 @@
 pub mod fit;
 pub mod inverse;
 pub mod path;
+pub mod query;
 pub mod spec;
 
 use std::sync::Arc;

@@ -4,34 +4,13 @@
 //! the CLI's flags also become, so both accept and refuse the same things.
 
 use omniwarp::{SampleOptions, ViewSpec};
-use serde::de::DeserializeOwned;
 use serde::Deserialize;
 
 /// Query keys that choose the view (both routes).
-pub const VIEW_KEYS: [&str; 19] = [
-    "view",
-    "sf",
-    "hfov",
-    "vfov",
-    "focal",
-    "k",
-    "fit",
-    "balance",
-    "yaw",
-    "pitch",
-    "roll",
-    "rotvec",
-    "lon",
-    "lat",
-    "rmin",
-    "rmax",
-    "size",
-    "method",
-    "view_camera",
-];
+pub use omniwarp::view::query::VIEW_KEYS;
 
 /// Query keys of the sampling options (`/undistort` only).
-pub const SAMPLE_KEYS: [&str; 3] = ["interp", "border", "fill"];
+pub use omniwarp::view::query::SAMPLE_KEYS;
 
 /// Query keys of the response (`/undistort` only).
 pub const OUTPUT_KEYS: [&str; 2] = ["format", "allow_truncated"];
@@ -128,65 +107,22 @@ fn checked(
     Ok(out)
 }
 
-/// The pairs whose keys are in `keys`.
-fn only(pairs: &[(String, String)], keys: &[&str]) -> Vec<(String, String)> {
-    pairs
-        .iter()
-        .filter(|(k, _)| keys.contains(&k.as_str()))
-        .cloned()
-        .collect()
-}
-
-/// Deserializes `T` from `pairs` (as a query string, by `serde_urlencoded`, as axum's
-/// `Query` does). serde's messages do not say which parameter was wrong: on an error each pair
-/// is tried alone, and the message names the first that fails by itself.
-fn parse<T: DeserializeOwned>(pairs: &[(String, String)]) -> Result<T, String> {
-    let from = |p: &[(String, String)]| -> Result<T, String> {
-        let text = serde_urlencoded::to_string(p).map_err(|e| e.to_string())?;
-        serde_urlencoded::from_str(&text).map_err(|e| e.to_string())
-    };
-    from(pairs).map_err(|all| {
-        pairs
-            .iter()
-            .find_map(|(k, v)| {
-                from(std::slice::from_ref(&(k.clone(), v.clone())))
-                    .err()
-                    .map(|e| format!("invalid value {v:?} for {k}: {e}"))
-            })
-            .unwrap_or(all)
-    })
-}
-
 /// The library's messages name the CLI's flags (`--sf`): in a query they are `sf`.
-pub fn query_names(msg: &str) -> String {
-    let mut out = String::with_capacity(msg.len());
-    let mut rest = msg;
-    while let Some(i) = rest.find("--") {
-        out.push_str(&rest[..i]);
-        let after = &rest[i + 2..];
-        if !after.starts_with(|c: char| c.is_ascii_lowercase()) {
-            out.push_str("--");
-        }
-        rest = after;
-    }
-    out.push_str(rest);
-    out
-}
+pub use omniwarp::view::query::query_names;
+
+use omniwarp::view::query::{only, parse};
 
 fn view(pairs: &[(String, String)]) -> Result<ViewSpec, String> {
-    let spec: ViewSpec = parse(&only(pairs, &VIEW_KEYS))?;
-    // Checked here (a value out of range, options that do not go together) so that a bad
+    // Checked there (a value out of range, options that do not go together) so that a bad
     // query is a 400 before the camera is read.
-    spec.validate()
-        .map_err(|e| query_names(&omniwarp::error::clip(&e.to_string())))?;
-    Ok(spec)
+    omniwarp::view::query::view_spec(pairs)
 }
 
 /// Parses the query of `/undistort`.
 pub fn undistort(pairs: &[(String, String)]) -> Result<Undistort, String> {
     let pairs = checked(pairs, &[&VIEW_KEYS, &SAMPLE_KEYS, &OUTPUT_KEYS])?;
     let view = view(&pairs).map_err(|e| query_names(&e))?;
-    let sample: SampleOptions = parse(&only(&pairs, &SAMPLE_KEYS)).map_err(|e| query_names(&e))?;
+    let sample: SampleOptions = omniwarp::view::query::sample_options(&pairs)?;
     let out: Output = parse(&only(&pairs, &OUTPUT_KEYS))?;
     Ok(Undistort {
         view,

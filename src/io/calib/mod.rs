@@ -68,17 +68,35 @@ pub struct Select {
 
 /// Reads the calibration file `path` (any format listed in the [module docs](self)).
 pub fn read(path: &Path, sel: &Select) -> Result<LensParams> {
-    let text = super::read_text(path, MAX_FILE_BYTES).map_err(|e| Error::Calib {
+    let text = read_text(path)?;
+    parse_str(&text, &path.to_string_lossy(), sel)
+}
+
+/// The text of the calibration file `path`, as [`read`] reads it (at most [`MAX_FILE_BYTES`],
+/// UTF-8), for a caller that keeps the text (the Python package pickles a camera as its text).
+pub fn read_text(path: &Path) -> Result<String> {
+    super::read_text(path, MAX_FILE_BYTES).map_err(|e| Error::Calib {
         path: path.to_path_buf(),
         line: None,
         msg: e.message("calibration file"),
-    })?;
-    parse_str(&text, &path.to_string_lossy(), sel)
+    })
 }
 
 /// Parses calibration text of any format listed in the [module docs](self); `name` names it
 /// in errors (a path, or e.g. `"<stdin>"`).
 pub fn parse_str(text: &str, name: &str, sel: &Select) -> Result<LensParams> {
+    parse_str_detect(text, name, sel).map(|(_, params)| params)
+}
+
+/// [`parse_str`], also saying which [`Format`] the text was read as (told from the content).
+///
+/// ```
+/// use omniwarp::io::calib::{parse_str_detect, Format, Select};
+/// let (format, _) = parse_str_detect(omniwarp::assets::SAMPLE_CALIB, "sample", &Select::default())?;
+/// assert_eq!(format, Format::Ocamcalib);
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+pub fn parse_str_detect(text: &str, name: &str, sel: &Select) -> Result<(Format, LensParams)> {
     let cx = Ctx { name };
     if text.len() as u64 > MAX_FILE_BYTES {
         return Err(cx.err(
@@ -100,7 +118,16 @@ pub fn parse_str(text: &str, name: &str, sel: &Select) -> Result<LensParams> {
             ));
         }
     }
-    Ok(params)
+    let format = match format {
+        "OpenCV FileStorage" => Format::Opencv,
+        "basalt" => Format::Basalt,
+        "MATLAB fisheyeIntrinsics" => Format::Matlab,
+        "Kalibr" => Format::Kalibr,
+        "ROS camera_info" => Format::Ros,
+        "COLMAP" => Format::Colmap,
+        _ => Format::Ocamcalib,
+    };
+    Ok((format, params))
 }
 
 /// The model of a parameter set.
