@@ -4,11 +4,11 @@
 //! installed into it) or else `python3`, in which case a virtual environment is made under
 //! cargo's target dir (`CARGO_TARGET_TMPDIR`) and kept for the next run. The wheel is built
 //! and installed by pip through maturin, the package's PEP 517 backend (`pip install
-//! crates/omniwarp-py`, the documented install), with the `python` profile (see the root
-//! Cargo.toml) and its own target dir (`OMNIWARP_PY_TARGET_DIR`, default
-//! `<target>/python`), so the inner cargo never waits on the outer one's lock. Then pytest
-//! runs with this crate's `omniwarp` binary as `OMNIWARP_CLI` (the results are compared with
-//! it).
+//! crates/omniwarp-py`, the documented install) into cargo's own target dir with the `test`
+//! profile, so it reuses the library and the dependencies `cargo test` has just built (cargo
+//! holds its build lock only while it builds, not while the tests run).
+//! `OMNIWARP_PY_TARGET_DIR` and `OMNIWARP_PY_PROFILE` override the two. Then pytest runs with
+//! this crate's `omniwarp` binary as `OMNIWARP_CLI` (the results are compared with it).
 //!
 //! Without a Python >= 3.9, or when pip cannot install what is missing (no network), the test
 //! prints why and passes; with `OMNIWARP_REQUIRE_PYTHON=1` (CI) it fails instead.
@@ -94,10 +94,11 @@ fn python_package() {
     }
     let target = std::env::var_os("OMNIWARP_PY_TARGET_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_TARGET_TMPDIR")).join("../python"));
+        .unwrap_or_else(|| Path::new(env!("CARGO_TARGET_TMPDIR")).join(".."));
+    let profile = std::env::var("OMNIWARP_PY_PROFILE").unwrap_or_else(|_| "test".into());
     let started = std::time::Instant::now();
     // The wheel: pip -> maturin (PEP 517), no build isolation (maturin is in the venv; no
-    // network needed), the `python` profile, a target dir of its own.
+    // network needed).
     let built = runs(
         Command::new(&py)
             .current_dir(repo())
@@ -113,20 +114,28 @@ fn python_package() {
                 "./crates/omniwarp-py",
             ])
             .env("CARGO_TARGET_DIR", &target)
-            .env("MATURIN_PEP517_ARGS", "--profile python")
+            .env("MATURIN_PEP517_ARGS", format!("--profile {profile}"))
             .env_remove("CARGO_BUILD_TARGET_DIR"),
     );
     if let Err(e) = built {
         panic!("building and installing the wheel failed: {e}");
     }
     eprintln!(
-        "wheel built and installed in {:.1} s",
+        "wheel built (profile {profile}) and installed in {:.1} s",
         started.elapsed().as_secs_f64()
     );
     let started = std::time::Instant::now();
     let out = Command::new(&py)
         .current_dir(repo())
-        .args(["-m", "pytest", "crates/omniwarp-py/tests", "-q", "-rs", "-p", "no:cacheprovider"])
+        .args([
+            "-m",
+            "pytest",
+            "crates/omniwarp-py/tests",
+            "-q",
+            "-rs",
+            "-p",
+            "no:cacheprovider",
+        ])
         .env("OMNIWARP_CLI", env!("CARGO_BIN_EXE_omniwarp"))
         .env("OMNIWARP_REQUIRE_CLI", "1")
         .output()

@@ -18,11 +18,11 @@ use numpy::{
 };
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyDict, PyList, PyString, PyTuple, PyType};
 
+use glam::{DVec2, DVec3};
 use omniwarp::batch::{BatchOptions, InputFailure};
 use omniwarp::camera::{Axes, ModelKind};
-use glam::{DVec2, DVec3};
 use omniwarp::io::calib::{Format, Select};
 use omniwarp::io::image::ReadOptions;
 use omniwarp::view::query;
@@ -91,9 +91,9 @@ impl Camera {
         name: &str,
         path: Option<PathBuf>,
         camera: Option<String>,
-        model: Option<&str>,
+        model: Option<String>,
     ) -> PyResult<Self> {
-        let model = model.map(parse_name::<ModelKind>).transpose()?;
+        let model = model.as_deref().map(parse_name::<ModelKind>).transpose()?;
         let sel = Select {
             camera: camera.clone(),
             model,
@@ -132,7 +132,10 @@ impl Camera {
             )));
         }
         let ro = arr.readonly();
-        Ok(ro.as_slice().map_err(|e| value_err(e.to_string()))?.to_vec())
+        Ok(ro
+            .as_slice()
+            .map_err(|e| value_err(e.to_string()))?
+            .to_vec())
     }
 }
 
@@ -142,9 +145,14 @@ impl Camera {
     /// `camera` picks one camera of a multi-camera file (Kalibr's `cam1`, basalt's index,
     /// COLMAP's CAMERA_ID); `model` decides where the file leaves it open (an OpenCV vector of
     /// four coefficients: `"kb4"` or `"radtan"`). Raises ValueError naming what is wrong.
-    #[staticmethod]
+    #[classmethod]
     #[pyo3(signature = (path, camera = None, model = None))]
-    fn load(path: PathBuf, camera: Option<String>, model: Option<&str>) -> PyResult<Self> {
+    fn load(
+        _cls: &Bound<'_, PyType>,
+        path: PathBuf,
+        camera: Option<String>,
+        model: Option<String>,
+    ) -> PyResult<Self> {
         let text = omniwarp::io::calib::read_text(&path).map_err(lib_err)?;
         let name = path.to_string_lossy().into_owned();
         Self::parse(text, &name, Some(path), camera, model)
@@ -153,15 +161,16 @@ impl Camera {
     /// Parses calibration text of any supported format. `format` (`"ocamcalib"`, `"opencv"`,
     /// `"kalibr"`, `"basalt"`, `"ros"`, `"colmap"`, `"matlab"`), when given, must be the
     /// format the text is; `camera` and `model` as for `Camera.load`.
-    #[staticmethod]
+    #[classmethod]
     #[pyo3(signature = (text, format = None, camera = None, model = None))]
     fn from_str(
+        _cls: &Bound<'_, PyType>,
         text: String,
-        format: Option<&str>,
+        format: Option<String>,
         camera: Option<String>,
-        model: Option<&str>,
+        model: Option<String>,
     ) -> PyResult<Self> {
-        let want = format.map(parse_name::<Format>).transpose()?;
+        let want = format.as_deref().map(parse_name::<Format>).transpose()?;
         let cam = Self::parse(text, "<string>", None, camera, model)?;
         if let Some(want) = want {
             if want != cam.format {
@@ -234,11 +243,14 @@ impl Camera {
         &self,
         py: Python<'py>,
         pixels: &Bound<'py, PyAny>,
-        axes: &str,
+        axes: String,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let axes: Axes = parse_name(axes)?;
+        let axes: Axes = parse_name(&axes)?;
         let flat = Self::rows(py, pixels, 2, "pixels")?;
-        let pts: Vec<DVec2> = flat.chunks_exact(2).map(|p| DVec2::new(p[0], p[1])).collect();
+        let pts: Vec<DVec2> = flat
+            .chunks_exact(2)
+            .map(|p| DVec2::new(p[0], p[1]))
+            .collect();
         let rays = py
             .detach(|| Engine::Native.cam2world_in(&self.camera, &pts, axes))
             .map_err(lib_err)?;
@@ -261,11 +273,14 @@ impl Camera {
         &self,
         py: Python<'py>,
         points: &Bound<'py, PyAny>,
-        method: Option<&str>,
-        axes: &str,
+        method: Option<String>,
+        axes: String,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let axes: Axes = parse_name(axes)?;
-        let method = method.map(parse_name::<Projection>).transpose()?;
+        let axes: Axes = parse_name(&axes)?;
+        let method = method
+            .as_deref()
+            .map(parse_name::<Projection>)
+            .transpose()?;
         let projection = self
             .camera
             .projection_for(method, "the calibration")
@@ -337,28 +352,25 @@ fn known_keys() -> Vec<&'static str> {
 /// `true`/`false`, numbers as Python's `str` writes them (shortest round trip), tuples and
 /// lists joined by `sep` (`x` for `size`, `,` otherwise).
 fn spell(key: &str, v: &Bound<'_, PyAny>, nested: bool) -> PyResult<String> {
-    if let Ok(s) = v.cast::<PyString>() {
-        return Ok(s.to_str()?.to_string());
+    if v.cast::<PyString>().is_ok() {
+        return v.extract::<String>();
     }
     if let Ok(b) = v.cast::<pyo3::types::PyBool>() {
         return Ok(if b.is_true() { "true" } else { "false" }.into());
     }
     if !nested && (v.cast::<PyTuple>().is_ok() || v.cast::<PyList>().is_ok()) {
         let sep = if key == "size" { "x" } else { "," };
-        let parts: PyResult<Vec<String>> = v
-            .try_iter()?
-            .map(|item| spell(key, &item?, true))
-            .collect();
+        let parts: PyResult<Vec<String>> =
+            v.try_iter()?.map(|item| spell(key, &item?, true)).collect();
         return Ok(parts?.join(sep));
     }
-    if v.hasattr("__float__")? || v.hasattr("__index__")? {
-        if v.hasattr("__index__")? {
-            return Ok(v.call_method0("__index__")?.str()?.to_str()?.to_string());
-        }
+    // Integers (numpy's too) as integers, other numbers as Python writes a float.
+    if v.hasattr("__index__")? {
+        return v.call_method0("__index__")?.str()?.extract::<String>();
+    }
+    if v.hasattr("__float__")? {
         let f: f64 = v.extract()?;
-        return Ok(PyAny::str(&f.into_pyobject(v.py())?.into_any())?
-            .to_str()?
-            .to_string());
+        return f.into_pyobject(v.py())?.str()?.extract::<String>();
     }
     Err(value_err(format!(
         "invalid value {} for {key}: expected a string, a number{}",
@@ -680,7 +692,7 @@ impl Undistorter {
     fn new(
         py: Python<'_>,
         camera: Bound<'_, Camera>,
-        backend: &str,
+        backend: String,
         view: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let args = ViewArgs::from_kwargs(view)?;
@@ -694,14 +706,14 @@ impl Undistorter {
             projection,
         )
         .map_err(lib_err)?;
-        let engine = open_engine(py, backend)?;
+        let engine = open_engine(py, &backend)?;
         let plan = py
             .detach(|| omniwarp::Undistorter::new(engine, cam, v, projection, sample))
             .map_err(lib_err)?;
         Ok(Undistorter {
             plan,
             camera: camera.unbind(),
-            backend: backend.to_string(),
+            backend,
             args,
             view_json,
         })
@@ -772,11 +784,7 @@ impl Undistorter {
     fn mask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let m = self.plan.model();
         let img = py
-            .detach(|| {
-                self.plan
-                    .lut()
-                    .and_then(|l| l.mask(m.width(), m.height()))
-            })
+            .detach(|| self.plan.lut().and_then(|l| l.mask(m.width(), m.height())))
             .map_err(lib_err)?;
         PyArray1::from_vec(py, img.data)
             .reshape([img.height as usize, img.width as usize])
@@ -868,8 +876,8 @@ fn undistort_files<'py>(
     inputs: &Bound<'py, PyAny>,
     out_dir: PathBuf,
     camera: Bound<'py, Camera>,
-    backend: &str,
-    format: &str,
+    backend: String,
+    format: String,
     allow_truncated: bool,
     view: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -885,7 +893,7 @@ fn undistort_files<'py>(
             .collect::<PyResult<_>>()
             .map_err(|_| value_err("inputs: expected a path or a list of paths"))?
     };
-    let extension = match format {
+    let extension = match format.as_str() {
         "png" => "png",
         "jpeg" | "jpg" => "jpg",
         "tiff" | "tif" => "tiff",
@@ -900,8 +908,8 @@ fn undistort_files<'py>(
     let (v, projection, sample) = args.resolve(py, &cam.camera)?;
     let (found, mut failures) = omniwarp::batch::expand_inputs(&inputs);
     let protected: Vec<&std::path::Path> = cam.path.iter().map(PathBuf::as_path).collect();
-    let (jobs, refused) = omniwarp::batch::plan_outputs(found, &out_dir, extension, &protected)
-        .map_err(lib_err)?;
+    let (jobs, refused) =
+        omniwarp::batch::plan_outputs(found, &out_dir, extension, &protected).map_err(lib_err)?;
     failures.extend(refused);
     let mut written = Vec::new();
     if !jobs.is_empty() {
@@ -911,7 +919,7 @@ fn undistort_files<'py>(
                 out_dir.display()
             ))
         })?;
-        let engine = open_engine(py, backend)?;
+        let engine = open_engine(py, &backend)?;
         let model = cam.camera.clone();
         let opts = BatchOptions {
             read: ReadOptions { allow_truncated },

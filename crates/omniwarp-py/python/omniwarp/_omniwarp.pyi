@@ -20,11 +20,12 @@ _Number = Union[int, float]
 class Camera:
     """A validated calibration of any supported model, from any supported format."""
 
-    @staticmethod
-    def load(path: _Path, camera: Optional[str] = None, model: Optional[str] = None) -> "Camera":
+    @classmethod
+    def load(cls, path: _Path, camera: Optional[str] = None, model: Optional[str] = None) -> "Camera":
         """Reads a calibration file (format told from the content); ValueError on a bad file."""
-    @staticmethod
+    @classmethod
     def from_str(
+        cls,
         text: str,
         format: Optional[
             Literal["ocamcalib", "opencv", "kalibr", "basalt", "ros", "colmap", "matlab"]
