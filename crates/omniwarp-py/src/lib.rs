@@ -238,7 +238,7 @@ impl Camera {
     /// (rays in the library's axes: x down the rows, y along the columns, optical axis -z), or
     /// (u, v) = (col, row) with `axes="opencv"` (rays x right, y down, z forward). Returns
     /// (N, 3) float64; rows of NaN where the model has no ray.
-    #[pyo3(signature = (pixels, axes = "ocamcalib"))]
+    #[pyo3(signature = (pixels, axes = String::from("ocamcalib")))]
     fn cam2world<'py>(
         &self,
         py: Python<'py>,
@@ -268,7 +268,7 @@ impl Camera {
     /// default invpol for OCamCalib, exact for the other models. Returns (N, 2) float64
     /// ((row, col), or (u, v) with `axes="opencv"`); rows of NaN where the lens cannot see
     /// the point.
-    #[pyo3(signature = (points, method = None, axes = "ocamcalib"))]
+    #[pyo3(signature = (points, method = None, axes = String::from("ocamcalib")))]
     fn world2cam<'py>(
         &self,
         py: Python<'py>,
@@ -397,7 +397,7 @@ impl ViewArgs {
             let key: String = k.extract()?;
             if !known.contains(&key.as_str()) {
                 return Err(value_err(format!(
-                    "unknown keyword argument {key:?} (known: {})",
+                    "unknown keyword argument '{key}' (known: {})",
                     known.join(", ")
                 )));
             }
@@ -522,9 +522,11 @@ fn shape_of(arr: &Bound<'_, PyUntypedArray>) -> PyResult<Shape> {
 fn samples<'a, T: Element + Copy>(
     ro: &'a numpy::PyReadonlyArrayDyn<'_, T>,
 ) -> std::borrow::Cow<'a, [T]> {
+    // as_slice also takes Fortran-ordered memory: only C order is row-major.
+    let c_order = ro.as_array().is_standard_layout();
     match ro.as_slice() {
-        Ok(s) => std::borrow::Cow::Borrowed(s),
-        Err(_) => {
+        Ok(s) if c_order => std::borrow::Cow::Borrowed(s),
+        _ => {
             let v: ArrayViewD<'_, T> = ro.as_array();
             std::borrow::Cow::Owned(v.iter().copied().collect())
         }
@@ -650,7 +652,7 @@ impl Undistorter {
                 }
                 // One channel at a time, each plane with its channel's fill.
                 let gray = T::format(1).ok_or_else(|| {
-                    omniwarp::Error::param("image", format!("{c} channels of this type"))
+                    omniwarp::Error::Spec(format!("image: {c} channels of this type"))
                 })?;
                 let k = std::mem::size_of::<T>();
                 let mut planes = Vec::with_capacity(c);
@@ -688,7 +690,7 @@ impl Undistorter {
 #[pymethods]
 impl Undistorter {
     #[new]
-    #[pyo3(signature = (camera, backend = "auto", **view))]
+    #[pyo3(signature = (camera, backend = String::from("auto"), **view))]
     fn new(
         py: Python<'_>,
         camera: Bound<'_, Camera>,
@@ -869,7 +871,7 @@ impl Undistorter {
 /// all; a bad file does not stop the batch. Returns a dict: `written` (output paths),
 /// `failed` (a list of (input, reason)).
 #[pyfunction]
-#[pyo3(signature = (inputs, out_dir, camera, backend = "auto", format = "png", allow_truncated = false, **view))]
+#[pyo3(signature = (inputs, out_dir, camera, backend = String::from("auto"), format = String::from("png"), allow_truncated = false, **view))]
 #[allow(clippy::too_many_arguments)]
 fn undistort_files<'py>(
     py: Python<'py>,

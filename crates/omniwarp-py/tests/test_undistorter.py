@@ -40,7 +40,8 @@ def test_dtypes_agree(u):
     img8 = noise((120, 160, 3), np.uint8, seed=3)
     out8 = u(img8).astype(np.float64)
     outf = u(img8.astype(np.float32)).astype(np.float64)
-    assert np.abs(out8 - outf).max() <= 0.5 + 1e-3
+    # (the 8-bit paths weigh in fixed point: within one level of the float result)
+    assert np.abs(out8 - outf).max() <= 1.0
     out16 = u(img8.astype(np.uint16) * 257).astype(np.float64) / 257
     assert np.abs(out8 - out16).max() <= 1.0
 
@@ -150,7 +151,9 @@ def test_fill_per_channel(small_cam):
     u = omniwarp.Undistorter(
         small_cam, backend="native", hfov=170, size=(64, 48), fill=(10, 20, 30, 40)
     )
-    m = u.mask() == 0
+    lut = u.lut()
+    # Wholly outside (beyond one pixel of the edge, or no source): exactly the fill.
+    m = (lut[..., 0] < -1) | (lut[..., 0] > 160) | (lut[..., 1] < -1) | (lut[..., 1] > 120)
     assert m.any(), "the wide view has pixels outside the image"
     for dtype in (np.uint8, np.uint16, np.float32):
         out = u(noise((120, 160, 4), dtype))
