@@ -349,7 +349,9 @@ fn a_fisheye_rendered_from_an_equirect_panorama() -> TestResult {
     let mut pano = Vec::with_capacity((pw * ph) as usize);
     for i in 0..ph {
         for j in 0..pw {
-            let ray = pano_view.ray(f64::from(i), f64::from(j)).expect("every pixel has a ray");
+            let ray = pano_view
+                .ray(f64::from(i), f64::from(j))
+                .expect("every pixel has a ray");
             pano.push(scene(ray));
         }
     }
@@ -383,9 +385,14 @@ fn a_fisheye_rendered_from_an_equirect_panorama() -> TestResult {
             }
         }
         let mean = sum / n as f64;
-        println!("{name}: mean |error| {mean:.2e}, max {worst:.2e} over {n} pixels (scene range 0..1)");
+        println!(
+            "{name}: mean |error| {mean:.2e}, max {worst:.2e} over {n} pixels (scene range 0..1)"
+        );
         // Bicubic sampling of a 2048-wide panorama: the error is the panorama's own sampling.
-        assert!(mean < 1e-3 && worst < 2e-2, "{name}: mean {mean}, max {worst}");
+        assert!(
+            mean < 1e-3 && worst < 2e-2,
+            "{name}: mean {mean}, max {worst}"
+        );
     }
     Ok(())
 }
