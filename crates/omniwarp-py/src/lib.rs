@@ -126,7 +126,7 @@ impl Camera {
             .cast_into::<PyArrayDyn<f64>>()
             .map_err(|_| value_err(format!("{what}: expected an (N, {k}) float64 array")))?;
         let shape = arr.shape().to_vec();
-        if !(shape.len() == 2 && shape[1] == k) && !(shape.len() == 1 && shape[0] == k) {
+        if !(shape.len() == 2 && shape[1] == k || shape.len() == 1 && shape[0] == k) {
             return Err(value_err(format!(
                 "{what}: expected an (N, {k}) array, got shape {shape:?}"
             )));

@@ -58,6 +58,7 @@ def test_ray_actor_pool_equals_cli(local_ray, cli, sample_bgr, tmp_path):
         batch_format="numpy",
         batch_size=4,
         concurrency=2,
+        num_cpus=0.5,
     )
     rows = out.take_all()
     assert len(rows) == N
@@ -73,6 +74,9 @@ def test_ray_actor_pool_equals_cli(local_ray, cli, sample_bgr, tmp_path):
         omniwarp.ray.Undistort,
         fn_constructor_kwargs=dict(calib=str(SAMPLE_CALIB), backend="native", **VIEW),
         batch_format="numpy", batch_size=8, concurrency=2,
+        # Half a CPU per actor: with ray.init(num_cpus=2) two 1-CPU actors would hold both
+        # CPUs and read_images' tasks could never be scheduled (the job hangs).
+        num_cpus=0.5,
     ).take_all()
     assert len(rows) == N
     for row in rows:
