@@ -29,6 +29,9 @@ def main():
     ap.add_argument("--actors", type=int, default=2, help="undistorting actors")
     ap.add_argument("--batch-size", type=int, default=8)
     ap.add_argument("--gpus-per-actor", type=float, default=0)
+    ap.add_argument("--cpus-per-actor", type=float, default=1,
+                    help="CPUs Ray reserves per actor; with as many actors as CPUs, give less "
+                         "than 1 (e.g. 0.5) so that read_images' tasks can still be scheduled")
     ap.add_argument("--address", help="a Ray cluster (ray.init(address=...)); default local")
     ap.add_argument("--backend", default="auto", help="auto, gpu, native or cpu")
     ap.add_argument("--view", default="perspective")
@@ -53,6 +56,7 @@ def main():
         batch_format="numpy",
         batch_size=a.batch_size,
         concurrency=a.actors,
+        num_cpus=a.cpus_per_actor,
         **gpus,
     )
     out.write_images(a.out, column="image", file_format="png")
