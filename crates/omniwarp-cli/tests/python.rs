@@ -4,8 +4,9 @@
 //! installed into it) or else `python3`, in which case a virtual environment is made under
 //! cargo's target dir (`CARGO_TARGET_TMPDIR`) and kept for the next run. The wheel is built
 //! and installed by pip through maturin, the package's PEP 517 backend (`pip install
-//! crates/omniwarp-py`, the documented install) into cargo's own target dir with the `test`
-//! profile, so it reuses the library and the dependencies `cargo test` has just built (cargo
+//! crates/omniwarp-py`, the documented install) into cargo's own target dir with the `dev`
+//! profile (not `test`: cargo builds a library with it as a test harness, an executable Python
+//! cannot load), so it reuses the dependencies `cargo test` has just built (cargo
 //! holds its build lock only while it builds, not while the tests run).
 //! `OMNIWARP_PY_TARGET_DIR` and `OMNIWARP_PY_PROFILE` override the two. Then pytest runs with
 //! this crate's `omniwarp` binary as `OMNIWARP_CLI` (the results are compared with it).
@@ -95,8 +96,15 @@ fn python_package() {
     let target = std::env::var_os("OMNIWARP_PY_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_TARGET_TMPDIR")).join(".."));
-    let profile = std::env::var("OMNIWARP_PY_PROFILE").unwrap_or_else(|_| "test".into());
+    let profile = std::env::var("OMNIWARP_PY_PROFILE").unwrap_or_else(|_| "dev".into());
     let started = std::time::Instant::now();
+    // maturin's PEP 517 hooks run the `maturin` program from PATH: the venv's bin first (the
+    // venv is not activated).
+    let mut path = vec![py.parent().map(Path::to_path_buf).unwrap_or_default()];
+    path.extend(std::env::split_paths(
+        &std::env::var_os("PATH").unwrap_or_default(),
+    ));
+    let path = std::env::join_paths(path).expect("PATH");
     // The wheel: pip -> maturin (PEP 517), no build isolation (maturin is in the venv; no
     // network needed).
     let built = runs(
@@ -113,6 +121,7 @@ fn python_package() {
                 "--force-reinstall",
                 "./crates/omniwarp-py",
             ])
+            .env("PATH", &path)
             .env("CARGO_TARGET_DIR", &target)
             .env("MATURIN_PEP517_ARGS", format!("--profile {profile}"))
             .env_remove("CARGO_BUILD_TARGET_DIR"),

@@ -70,7 +70,7 @@ _GIL_SCRIPT = textwrap.dedent(
     import numpy as np
     import omniwarp
     cam = omniwarp.Camera.load(sys.argv[1])
-    # A bicubic cylinder of the full image on one core: ~0.1 s a call.
+    # A bicubic cylinder of the full image, on one core with backend `cpu`.
     u = omniwarp.Undistorter(cam, backend=sys.argv[2], view="cylindrical", hfov=160,
                              size=(int(sys.argv[3]), int(sys.argv[3]) // 2), interp="bicubic")
     img = np.random.default_rng(0).integers(0, 255, (1600, 1600, 3), dtype=np.uint8)
@@ -103,11 +103,13 @@ _GIL_SCRIPT = textwrap.dedent(
 
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs 2 cores")
 def test_two_threads_faster_than_one():
-    """With the engine on one core (RAYON_NUM_THREADS=1), two Python threads undistorting
-    finish the same work faster than one: the GIL is released while the engine works."""
-    env = dict(os.environ, RAYON_NUM_THREADS="1")
+    """With a single-threaded engine (the f64 reference, `cpu`: no rayon), two Python threads
+    undistorting finish the same work faster than one: the GIL is released while the engine
+    works. (Not the native engine with RAYON_NUM_THREADS=1: both threads' calls would queue on
+    rayon's one worker, whatever the GIL.)"""
+    env = dict(os.environ)
     r = subprocess.run(
-        [sys.executable, "-c", _GIL_SCRIPT, str(SAMPLE_CALIB), "native", "1600"],
+        [sys.executable, "-c", _GIL_SCRIPT, str(SAMPLE_CALIB), "cpu", "800"],
         env=env, capture_output=True, text=True, timeout=600,
     )
     assert r.returncode == 0, r.stderr
