@@ -140,14 +140,16 @@ impl ImageBuf {
     /// Channel `c` of pixel (col `x`, row `y`) as f64 in the format's units (0..255,
     /// 0..65535, or the f32 value).
     pub fn get(&self, x: u32, y: u32, c: u32) -> f64 {
-        let f = self.format;
-        let i = (y as usize * self.width as usize + x as usize) * f.pixel_bytes() as usize
-            + (c * f.sample_bytes()) as usize;
-        let d = &self.data;
-        match f.sample_bytes() {
-            1 => f64::from(d[i]),
-            2 => f64::from(u16::from_le_bytes([d[i], d[i + 1]])),
-            _ => f64::from(f32::from_le_bytes([d[i], d[i + 1], d[i + 2], d[i + 3]])),
+        self.as_image_ref().get(x, y, c)
+    }
+
+    /// The image borrowed as an [`ImageRef`] (no copy).
+    pub fn as_image_ref(&self) -> ImageRef<'_> {
+        ImageRef {
+            width: self.width,
+            height: self.height,
+            format: self.format,
+            data: &self.data,
         }
     }
 
@@ -193,6 +195,90 @@ impl ImageBuf {
             2 => self.data[i..i + 2].copy_from_slice(&(v as u16).to_le_bytes()),
             _ => self.data[i..i + 4].copy_from_slice(&(v as f32).to_le_bytes()),
         }
+    }
+}
+
+/// A borrowed image: the same layout as [`ImageBuf`] over bytes someone else owns (an
+/// [`ImageBuf`], a NumPy array, a mapped video frame), read in place. Every op that reads a
+/// source image takes one, or anything that converts into one (`&ImageBuf` does).
+///
+/// ```
+/// use omniwarp::image::{ImageBuf, ImageRef, PixelFormat};
+/// let bytes = [10u8, 20, 30, 40, 50, 60];
+/// let img = ImageRef::new(3, 2, PixelFormat::Gray8, &bytes)?;
+/// assert_eq!(img.get(2, 1, 0), 60.0);
+/// let owned: ImageBuf = img.to_image_buf();
+/// assert_eq!(owned.as_image_ref().data, &bytes);
+/// assert!(ImageRef::new(3, 3, PixelFormat::Gray8, &bytes).is_err()); // 6 bytes, 9 wanted
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImageRef<'a> {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Pixel layout.
+    pub format: PixelFormat,
+    /// `width * height * format.pixel_bytes()` bytes.
+    pub data: &'a [u8],
+}
+
+impl<'a> ImageRef<'a> {
+    /// Borrows `data` as an image, checking the size and the data's length.
+    pub fn new(width: u32, height: u32, format: PixelFormat, data: &'a [u8]) -> Result<Self> {
+        check_size("image size", width, height)?;
+        let want = width as usize * height as usize * format.pixel_bytes() as usize;
+        if data.len() != want {
+            return Err(Error::param(
+                "image data",
+                format!(
+                    "{} bytes for a {width}x{height} {format:?} image (expected {want})",
+                    data.len()
+                ),
+            ));
+        }
+        Ok(ImageRef {
+            width,
+            height,
+            format,
+            data,
+        })
+    }
+
+    /// Bytes per row.
+    pub fn stride(&self) -> usize {
+        self.width as usize * self.format.pixel_bytes() as usize
+    }
+
+    /// Channel `c` of pixel (col `x`, row `y`) as f64 in the format's units (0..255,
+    /// 0..65535, or the f32 value).
+    pub fn get(&self, x: u32, y: u32, c: u32) -> f64 {
+        let f = self.format;
+        let i = (y as usize * self.width as usize + x as usize) * f.pixel_bytes() as usize
+            + (c * f.sample_bytes()) as usize;
+        let d = self.data;
+        match f.sample_bytes() {
+            1 => f64::from(d[i]),
+            2 => f64::from(u16::from_le_bytes([d[i], d[i + 1]])),
+            _ => f64::from(f32::from_le_bytes([d[i], d[i + 1], d[i + 2], d[i + 3]])),
+        }
+    }
+
+    /// A copy that owns its pixels.
+    pub fn to_image_buf(&self) -> ImageBuf {
+        ImageBuf {
+            width: self.width,
+            height: self.height,
+            format: self.format,
+            data: self.data.to_vec(),
+        }
+    }
+}
+
+impl<'a> From<&'a ImageBuf> for ImageRef<'a> {
+    fn from(img: &'a ImageBuf) -> Self {
+        img.as_image_ref()
     }
 }
 

@@ -8,7 +8,7 @@ use glam::{DVec2, DVec3, Vec3};
 
 use crate::camera::Camera;
 use crate::error::Result;
-use crate::image::{Border, ImageBuf, RemapLut, SampleOptions};
+use crate::image::{Border, ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
 use crate::view::{Projection, View};
@@ -25,7 +25,7 @@ pub(crate) trait Kernels {
     /// Samples `src` through `lut`, starting from `dst` under a Transparent border.
     fn remap(
         &self,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         lut: &RemapLut,
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
@@ -37,7 +37,7 @@ pub(crate) trait Kernels {
         model: &Camera,
         view: &View,
         projection: Projection,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         opts: &SampleOptions,
     ) -> Result<ImageBuf>;
 
@@ -79,7 +79,7 @@ pub(crate) trait Kernels {
 /// The starting output of a sampling op over checked inputs: `dst` under
 /// [`Border::Transparent`], else a zeroed image of `width` x `height` in the source's format.
 pub(crate) fn initial_output(
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     width: u32,
     height: u32,
     opts: &SampleOptions,

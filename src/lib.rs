@@ -43,7 +43,7 @@ pub use camera::{Camera, LensParams, ModelKind, OcamCoeffs, OcamModel, Pinhole, 
 pub use engine::{batch, workloads};
 pub use engine::{Engine, EngineChoice, Strategy, Undistorter};
 pub use error::{Error, GpuErrorKind, Result};
-pub use image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOptions, Size};
+pub use image::{Border, ImageBuf, ImageRef, Interp, PixelFormat, RemapLut, SampleOptions, Size};
 pub use lie::{Sim3, SE3, SO3};
 pub use rig::{OutputSurface, Rig, RigCamera};
 pub use view::fit;

@@ -5,12 +5,12 @@
 //! Every check returns an [`Error`] naming the parameter; none panics.
 
 use crate::error::{Error, Result};
-use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::rig::{BlendOptions, OutputSurface};
 use crate::view::View;
 
 /// Checks that an image's size is in range and its data length matches its size and format.
-pub(crate) fn check_image(what: &'static str, img: &ImageBuf) -> Result<()> {
+pub(crate) fn check_image(what: &'static str, img: ImageRef<'_>) -> Result<()> {
     crate::image::check_size(what, img.width, img.height)?;
     let want = img.stride() * img.height as usize;
     if img.data.len() != want {
@@ -42,13 +42,13 @@ pub(crate) fn check_lut(lut: &RemapLut) -> Result<()> {
 
 /// Checks that `dst` (if any) is a whole image of the output's size and the source's format.
 pub(crate) fn check_dst(
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     width: u32,
     height: u32,
     dst: Option<&ImageBuf>,
 ) -> Result<()> {
     if let Some(d) = dst {
-        check_image("destination image", d)?;
+        check_image("destination image", d.into())?;
         if (d.width, d.height, d.format) != (width, height, src.format) {
             return Err(Error::param(
                 "destination image",
@@ -70,7 +70,7 @@ pub(crate) fn lut(view: &View) -> Result<()> {
 /// The inputs of a remap: options valid for the source's format, a whole source image, a
 /// whole LUT and a destination (if any) of the LUT's size and the source's format.
 pub(crate) fn remap(
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     lut: &RemapLut,
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
@@ -83,7 +83,7 @@ pub(crate) fn remap(
 
 /// The inputs of a fused undistortion: options valid for the source's format, a whole source
 /// image, a valid view (a `Camera` is valid by construction).
-pub(crate) fn undistort(view: &View, src: &ImageBuf, opts: &SampleOptions) -> Result<()> {
+pub(crate) fn undistort(view: &View, src: ImageRef<'_>, opts: &SampleOptions) -> Result<()> {
     opts.validate(src.format)?;
     check_image("source image", src)?;
     view.validate()
@@ -108,15 +108,15 @@ mod tests {
         let opts = SampleOptions::default();
         let wrong_size = ImageBuf::new(3, 2, PixelFormat::GrayF32)?;
         let wrong_format = ImageBuf::new(2, 2, PixelFormat::Gray8)?;
-        assert!(remap(&src, &lut, &opts, Some(&wrong_size)).is_err());
-        assert!(remap(&src, &lut, &opts, Some(&wrong_format)).is_err());
+        assert!(remap((&src).into(), &lut, &opts, Some(&wrong_size)).is_err());
+        assert!(remap((&src).into(), &lut, &opts, Some(&wrong_format)).is_err());
         let mut short = src.clone();
         short.data.pop();
-        assert!(remap(&short, &lut, &opts, None).is_err());
+        assert!(remap((&short).into(), &lut, &opts, None).is_err());
         let mut bad_lut = lut.clone();
         bad_lut.map.pop();
-        assert!(remap(&src, &bad_lut, &opts, None).is_err());
-        assert!(remap(&src, &lut, &opts, None).is_ok());
+        assert!(remap((&src).into(), &bad_lut, &opts, None).is_err());
+        assert!(remap((&src).into(), &lut, &opts, None).is_ok());
         Ok(())
     }
 }

@@ -37,7 +37,7 @@ use crate::camera::{Axes, Camera};
 use crate::error::Result;
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuOptions};
-use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -231,13 +231,14 @@ impl Engine {
     /// assert_eq!(out.data, vec![13]); // 10 + 0.25 * 10 = 12.5, rounded half up
     /// # Ok::<(), omniwarp::Error>(())
     /// ```
-    pub fn remap(
+    pub fn remap<'a>(
         &self,
-        src: &ImageBuf,
+        src: impl Into<ImageRef<'a>>,
         lut: &RemapLut,
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf> {
+        let src = src.into();
         contract::remap(src, lut, opts, dst)?;
         self.kernels().remap(src, lut, opts, dst)
     }
@@ -245,14 +246,15 @@ impl Engine {
     /// Undistorts `src` into `view`: on the GPU the fused kernel (mapping computed per pixel,
     /// no LUT in memory), natively the mapping per band of rows then its sampling (in cache),
     /// on the f64 reference the LUT then the remap.
-    pub fn undistort(
+    pub fn undistort<'a>(
         &self,
         model: &Camera,
         view: &View,
         projection: Projection,
-        src: &ImageBuf,
+        src: impl Into<ImageRef<'a>>,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
+        let src = src.into();
         contract::undistort(view, src, opts)?;
         self.kernels().undistort(model, view, projection, src, opts)
     }
@@ -346,12 +348,13 @@ impl Engine {
     /// The number of output tiles (row bands) [`Engine::remap`] runs these inputs in on a
     /// GPU engine (it tiles to fit the storage binding limit), for diagnostics and tests;
     /// `None` on the CPU engines.
-    pub fn remap_tile_count(
+    pub fn remap_tile_count<'a>(
         &self,
-        src: &ImageBuf,
+        src: impl Into<ImageRef<'a>>,
         lut: &RemapLut,
         opts: &SampleOptions,
     ) -> Result<Option<usize>> {
+        let src = src.into();
         contract::remap(src, lut, opts, None)?;
         match self {
             #[cfg(feature = "gpu")]

@@ -5,7 +5,7 @@ use std::sync::{Arc, OnceLock};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
-use crate::image::{ImageBuf, PixelFormat, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, PixelFormat, RemapLut, SampleOptions};
 use crate::view::{Projection, View};
 
 use super::Engine;
@@ -126,7 +126,7 @@ impl Undistorter {
     }
 
     /// Undistorts `src`, an image of the camera (the calibration's size), into the view.
-    pub fn run(&self, src: &ImageBuf) -> Result<ImageBuf> {
+    pub fn run<'a>(&self, src: impl Into<ImageRef<'a>>) -> Result<ImageBuf> {
         self.run_with(src, &self.inner.opts)
     }
 
@@ -134,7 +134,12 @@ impl Undistorter {
     /// LUT) depends only on the camera, the view and the projection, so one plan serves every
     /// interpolation, border and fill (a service caches one plan per view, not one per
     /// sampling). `opts` is checked against `src`'s format like the plan's own in `run`.
-    pub fn run_with(&self, src: &ImageBuf, opts: &SampleOptions) -> Result<ImageBuf> {
+    pub fn run_with<'a>(
+        &self,
+        src: impl Into<ImageRef<'a>>,
+        opts: &SampleOptions,
+    ) -> Result<ImageBuf> {
+        let src = src.into();
         self.check_size(src)?;
         opts.validate(src.format)?;
         let i = &*self.inner;
@@ -148,13 +153,14 @@ impl Undistorter {
 
     /// Checks that `src` is an image of the camera: the calibration's size, and a format that
     /// the fill value fits (what [`run`](Self::run) checks before any work).
-    pub fn check_source(&self, src: &ImageBuf) -> Result<()> {
+    pub fn check_source<'a>(&self, src: impl Into<ImageRef<'a>>) -> Result<()> {
+        let src = src.into();
         self.check_size(src)?;
         self.check_format(src.format)
     }
 
     /// Checks that `src` has the calibration's size.
-    fn check_size(&self, src: &ImageBuf) -> Result<()> {
+    fn check_size(&self, src: ImageRef<'_>) -> Result<()> {
         let m = &self.inner.model;
         if (src.width, src.height) != (m.width(), m.height()) {
             return Err(Error::param(

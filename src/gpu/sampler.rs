@@ -13,7 +13,7 @@ use crate::gpu::readback::read_buffer;
 use crate::gpu::shaders::KernelSource;
 use crate::gpu::uniforms::{border_code, format_code, interp_code, SampleParams};
 use crate::gpu::GpuContext;
-use crate::image::{Border, ImageBuf, PixelFormat, SampleOptions};
+use crate::image::{Border, ImageBuf, ImageRef, PixelFormat, SampleOptions};
 
 /// Workgroup edge of sampling kernels: their `main` is `@workgroup_size(16, 16)`.
 pub(crate) const WORKGROUP: u32 = 16;
@@ -153,7 +153,7 @@ pub(crate) struct SamplerJob<'a, 'c> {
     /// The kernel: sample.wgsl + a file declaring `sp`, `src`, `dst`, `source_coord`, `main`.
     pub kernel: &'a KernelSource,
     /// The source image.
-    pub src: &'a ImageBuf,
+    pub src: ImageRef<'a>,
     /// Output width.
     pub out_width: u32,
     /// Output height.

@@ -4,7 +4,7 @@
 
 use rayon::prelude::*;
 
-use crate::image::{ImageBuf, PixelFormat, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, PixelFormat, SampleOptions};
 
 use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
 use super::texel::{Texel, F32, U16, U8};
@@ -30,7 +30,7 @@ pub(crate) enum Map<'a> {
 /// Samples `src` at every output pixel into `out` (the output image, already holding the
 /// destination pixels that a Transparent border keeps), `width` pixels per row.
 pub(crate) fn run(
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     map: &Map<'_>,
     width: usize,
     opts: &SampleOptions,
@@ -60,13 +60,13 @@ pub(crate) fn run(
 }
 
 fn bands<T: Texel, const C: usize, const I: u8>(
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     map: &Map<'_>,
     width: usize,
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
-    let source = Source::new(&src.data, src.width, src.height, C * T::BYTES, opts);
+    let source = Source::new(src.data, src.width, src.height, C * T::BYTES, opts);
     let stride = width * C * T::BYTES;
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");

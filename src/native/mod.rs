@@ -31,7 +31,7 @@ use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::error::Result;
-use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -61,7 +61,7 @@ impl Kernels for Native {
 
     fn remap(
         &self,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         lut: &RemapLut,
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
@@ -76,7 +76,7 @@ impl Kernels for Native {
         model: &Camera,
         view: &View,
         projection: Projection,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
         let mut out = ImageBuf::new(view.width, view.height, src.format)?;

@@ -2,7 +2,7 @@
 //! buffer and samples them at once, so the LUT never exists whole and stays in cache.
 
 use crate::camera::Camera;
-use crate::image::{ImageBuf, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, SampleOptions};
 use crate::view::{Projection, View};
 
 use super::band::{self, Map};
@@ -14,7 +14,7 @@ pub(crate) fn undistort_into(
     model: &Camera,
     view: &View,
     projection: Projection,
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
@@ -26,7 +26,7 @@ pub(crate) fn undistort_into(
 /// Samples `src` through the LUT entries `map` (`out`'s size, row-major) into `out`, the native remap
 /// (also the frame loop's LUT mode with a reused output).
 pub(crate) fn remap_into(
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     map: &[[f32; 2]],
     opts: &SampleOptions,
     out: &mut ImageBuf,

@@ -302,7 +302,7 @@ impl FrameLoop {
                 ),
             ));
         }
-        check_image("frame", frame)
+        check_image("frame", frame.into())
     }
 
     /// Submits `frame` with its extrinsics. When the loop already holds `depth` frames, the
@@ -348,13 +348,18 @@ impl FrameLoop {
             out.data.fill(0);
         }
         match mode {
-            LoopMode::Fused => {
-                crate::native::undistort_into(&model, view, projection, frame, &sample, &mut out)
-            }
+            LoopMode::Fused => crate::native::undistort_into(
+                &model,
+                view,
+                projection,
+                frame.into(),
+                &sample,
+                &mut out,
+            ),
             LoopMode::Lut => {
                 if let LoopEngine::Cpu { table, .. } = &mut self.engine {
                     crate::native::lut_into(&model, view, projection, table);
-                    crate::native::remap_into(frame, table, &sample, &mut out);
+                    crate::native::remap_into(frame.into(), table, &sample, &mut out);
                 }
             }
         }

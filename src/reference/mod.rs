@@ -13,7 +13,7 @@ use glam::{DVec2, DVec3, Vec3};
 
 use crate::camera::Camera;
 use crate::error::Result;
-use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -62,7 +62,7 @@ impl Kernels for Reference {
 
     fn remap(
         &self,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         lut: &RemapLut,
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
@@ -75,7 +75,7 @@ impl Kernels for Reference {
         model: &Camera,
         view: &View,
         projection: Projection,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
         let lut = lut::lut(model, view, projection)?;

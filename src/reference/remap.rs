@@ -1,7 +1,7 @@
 //! f64 twin of `shaders/remap.wgsl`.
 
 use crate::error::Result;
-use crate::image::{quantize, ImageBuf, RemapLut, SampleOptions};
+use crate::image::{quantize, ImageBuf, ImageRef, RemapLut, SampleOptions};
 
 use super::sample::Sampler;
 
@@ -13,7 +13,7 @@ use super::sample::Sampler;
 /// half up and clamped ([`quantize`]). The output has the LUT's size and the source's format
 /// and starts as `dst` (or zeros); only a Transparent border leaves pixels of it.
 pub(super) fn remap(
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     lut: &RemapLut,
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
@@ -52,7 +52,7 @@ mod tests {
         img
     }
 
-    fn one(src: &ImageBuf, col: f32, row: f32, interp: Interp, border: Border) -> f64 {
+    fn one(src: ImageRef<'_>, col: f32, row: f32, interp: Interp, border: Border) -> f64 {
         let lut = RemapLut::new(1, 1, vec![[col, row]]).unwrap();
         let opts = SampleOptions {
             interp,
@@ -65,7 +65,7 @@ mod tests {
     #[test]
     fn nearest_rounds_half_up() {
         let p = plane();
-        let n = |c, r| one(&p, c, r, Interp::Nearest, Border::Constant);
+        let n = |c, r| one(p.as_image_ref(), c, r, Interp::Nearest, Border::Constant);
         assert_eq!(n(1.0, 1.0), 11.0);
         assert_eq!(n(1.49, 0.5), 11.0);
         assert_eq!(n(1.5, 0.49), 2.0);
@@ -80,7 +80,7 @@ mod tests {
     #[test]
     fn bilinear_by_hand() {
         let p = plane();
-        let b = |c, r, border| one(&p, c, r, Interp::Bilinear, border);
+        let b = |c, r, border| one(p.as_image_ref(), c, r, Interp::Bilinear, border);
         // Inside, a plane is reproduced exactly.
         assert_eq!(b(1.25, 0.5, Border::Constant), 6.25);
         assert_eq!(b(2.0, 2.0, Border::Constant), 22.0);
@@ -102,7 +102,7 @@ mod tests {
         // rows all read row 0 (Replicate), whose weights sum to 1.
         let mut img = ImageBuf::new(5, 1, PixelFormat::GrayF32).unwrap();
         img.set(2, 0, 0, 10.0);
-        let c = |col, border| one(&img, col, 0.0, Interp::Bicubic, border);
+        let c = |col, border| one(img.as_image_ref(), col, 0.0, Interp::Bicubic, border);
         assert!((c(1.5, Border::Replicate) - 5.9375).abs() < 1e-12);
         assert!((c(2.5, Border::Replicate) - 5.9375).abs() < 1e-12);
         // At 0.5 and 3.5 the 10 is the outer neighbour: 10 * -0.09375.
@@ -116,7 +116,7 @@ mod tests {
         // 0.04725 = 11.342 (a = -0.75 does not reproduce linear functions, only constants).
         // Row 3 (fill) has weight w(2) = 0. Tolerance: 1.3 is not exact in f32.
         let p = plane();
-        let v = one(&p, 1.3, 1.0, Interp::Bicubic, Border::Constant);
+        let v = one(p.as_image_ref(), 1.3, 1.0, Interp::Bicubic, Border::Constant);
         assert!((v - 11.342).abs() < 1e-6, "{v}");
     }
 
@@ -143,10 +143,10 @@ mod tests {
             border: Border::Transparent,
             fill: [7.0; 4],
         };
-        let out = remap(&p, &lut, &opts, Some(&dst))?;
+        let out = remap(p.as_image_ref(), &lut, &opts, Some(&dst))?;
         let got: Vec<f64> = (0..5).map(|x| out.get(x, 0, 0)).collect();
         assert_eq!(got, vec![100.0, 23.0, 102.0, 103.0, 104.0]);
-        let zero = remap(&p, &lut, &opts, None)?;
+        let zero = remap(p.as_image_ref(), &lut, &opts, None)?;
         assert_eq!(zero.get(0, 0, 0), 0.0);
         Ok(())
     }
@@ -156,12 +156,12 @@ mod tests {
         let p = plane();
         for border in [Border::Constant, Border::Replicate, Border::Reflect] {
             for (c, r) in [(NO_SOURCE, NO_SOURCE), (f32::NAN, 1.0), (1.0, f32::NAN)] {
-                assert_eq!(one(&p, c, r, Interp::Bilinear, border), -1.0);
+                assert_eq!(one(p.as_image_ref(), c, r, Interp::Bilinear, border), -1.0);
             }
         }
         // Infinities are far outside: Replicate gives the edge.
         assert_eq!(
-            one(&p, f32::INFINITY, 1.0, Interp::Bilinear, Border::Replicate),
+            one(p.as_image_ref(), f32::INFINITY, 1.0, Interp::Bilinear, Border::Replicate),
             13.0
         );
         Ok(())
@@ -175,7 +175,7 @@ mod tests {
             fill: [300.0; 4],
             ..Default::default()
         };
-        let out = remap(&src, &lut, &opts, None)?;
+        let out = remap(src.as_image_ref(), &lut, &opts, None)?;
         assert_eq!(out.data, vec![11, 10, 255]);
         Ok(())
     }
@@ -192,7 +192,7 @@ mod tests {
                 fill: [128.5; 4],
             };
             assert_eq!(
-                remap(&src, &lut, &opts, None)?.data,
+                remap(src.as_image_ref(), &lut, &opts, None)?.data,
                 vec![129; 3],
                 "{interp:?}"
             );

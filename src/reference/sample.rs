@@ -17,13 +17,13 @@
 //!   indices); Transparent leaves the destination pixel unchanged when the point lies outside
 //!   the pixel-centre rectangle [0, W-1] x [0, H-1] and reads neighbours as Replicate inside it.
 
-use crate::image::{Border, ImageBuf, Interp, SampleOptions};
+use crate::image::{Border, ImageRef, Interp, SampleOptions};
 use crate::sampling::{border_index, cubic_weights, footprint, is_no_source, COORD_LIMIT};
 
 /// Samples one (checked) image with fixed options.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Sampler<'a> {
-    src: &'a ImageBuf,
+    src: ImageRef<'a>,
     opts: SampleOptions,
     channels: usize,
 }
@@ -31,7 +31,7 @@ pub(crate) struct Sampler<'a> {
 impl<'a> Sampler<'a> {
     /// A sampler of `src` (its data length must match its size, as the
     /// engine checks).
-    pub(crate) fn new(src: &'a ImageBuf, opts: &SampleOptions) -> Self {
+    pub(crate) fn new(src: ImageRef<'a>, opts: &SampleOptions) -> Self {
         Sampler {
             src,
             opts: *opts,

@@ -26,7 +26,8 @@ use omniwarp::camera::{Axes, ModelKind};
 use omniwarp::io::calib::{Format, Select};
 use omniwarp::io::image::ReadOptions;
 use omniwarp::view::query;
-use omniwarp::{Engine, EngineChoice, ImageBuf, PixelFormat, Projection, SampleOptions};
+use omniwarp::{Engine, EngineChoice, ImageRef, PixelFormat, Projection, SampleOptions};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A library error as a Python exception: `RuntimeError` for an engine (GPU) failure,
 /// `ValueError` for everything else (the input was wrong).
@@ -527,21 +528,46 @@ fn samples<'a, T: Element + Copy>(
     match ro.as_slice() {
         Ok(s) if c_order => std::borrow::Cow::Borrowed(s),
         _ => {
+            INPUT_COPIES.fetch_add(1, Ordering::Relaxed);
             let v: ArrayViewD<'_, T> = ro.as_array();
             std::borrow::Cow::Owned(v.iter().copied().collect())
         }
     }
 }
 
+/// How many times an input image was copied before the engine read it (a strided array
+/// gathered into row-major order, an RGB uint16 array widened to RGBA, a float32 colour image
+/// split into planes): C-contiguous images in one of the library's formats are read in place
+/// and do not count. A test hook (`omniwarp._input_copies()`), not an API.
+static INPUT_COPIES: AtomicUsize = AtomicUsize::new(0);
+
+#[pyfunction]
+fn _input_copies() -> usize {
+    INPUT_COPIES.load(Ordering::Relaxed)
+}
+
+/// `v`'s samples as little-endian bytes: the memory itself on a little-endian machine.
+fn le_bytes<T: Sample>(v: &[T]) -> std::borrow::Cow<'_, [u8]> {
+    if cfg!(target_endian = "little") {
+        std::borrow::Cow::Borrowed(bytemuck::cast_slice(v))
+    } else {
+        INPUT_COPIES.fetch_add(1, Ordering::Relaxed);
+        let mut b = Vec::with_capacity(std::mem::size_of_val(v));
+        T::to_le(v, &mut b);
+        std::borrow::Cow::Owned(b)
+    }
+}
+
 /// A sample type of the images: the library's format for each channel count it has one
 /// for, and its little-endian bytes.
-trait Sample: Element + Copy + Send + Sync + 'static {
+trait Sample: Element + bytemuck::Pod + Send + Sync + 'static {
     /// The library's format of `channels` samples of this type, where there is one.
     fn format(channels: usize) -> Option<PixelFormat>;
     /// The opaque alpha of an RGB image held as RGBA (integer types).
     fn opaque() -> Option<Self>;
     fn to_le(v: &[Self], out: &mut Vec<u8>);
-    fn from_le(b: &[u8]) -> Vec<Self>;
+    /// The samples of little-endian bytes (for uint8 the bytes themselves, no copy).
+    fn from_le(b: Vec<u8>) -> Vec<Self>;
 }
 
 impl Sample for u8 {
@@ -559,8 +585,8 @@ impl Sample for u8 {
     fn to_le(v: &[u8], out: &mut Vec<u8>) {
         out.extend_from_slice(v);
     }
-    fn from_le(b: &[u8]) -> Vec<u8> {
-        b.to_vec()
+    fn from_le(b: Vec<u8>) -> Vec<u8> {
+        b
     }
 }
 
@@ -578,7 +604,7 @@ impl Sample for u16 {
     fn to_le(v: &[u16], out: &mut Vec<u8>) {
         out.extend(v.iter().flat_map(|x| x.to_le_bytes()));
     }
-    fn from_le(b: &[u8]) -> Vec<u16> {
+    fn from_le(b: Vec<u8>) -> Vec<u16> {
         b.chunks_exact(2)
             .map(|c| u16::from_le_bytes([c[0], c[1]]))
             .collect()
@@ -595,7 +621,7 @@ impl Sample for f32 {
     fn to_le(v: &[f32], out: &mut Vec<u8>) {
         out.extend(v.iter().flat_map(|x| x.to_le_bytes()));
     }
-    fn from_le(b: &[u8]) -> Vec<f32> {
+    fn from_le(b: Vec<u8>) -> Vec<f32> {
         b.chunks_exact(4)
             .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
             .collect()
@@ -624,26 +650,24 @@ impl Undistorter {
         let opts = *plan.options();
         let out_bytes: Vec<u8> = py
             .detach(|| -> omniwarp::Result<Vec<u8>> {
-                let single = |format: PixelFormat, bytes: Vec<u8>| {
-                    let img = ImageBuf::from_bytes(w, h, format, bytes)?;
-                    plan.run(&img).map(|o| o.data)
-                };
-                let bytes_of = |v: &[T]| {
-                    let mut b = Vec::with_capacity(std::mem::size_of_val(v));
-                    T::to_le(v, &mut b);
-                    b
+                // The engine reads the bytes in place: for a C-contiguous array in one of the
+                // library's formats, the array's own memory.
+                let single = |format: PixelFormat, bytes: &[u8]| {
+                    let img = ImageRef::new(w, h, format, bytes)?;
+                    plan.run(img).map(|o| o.data)
                 };
                 if let Some(format) = T::format(c) {
-                    return single(format, bytes_of(&data));
+                    return single(format, &le_bytes(&data));
                 }
                 if let (3, Some(alpha), Some(format)) = (c, T::opaque(), T::format(4)) {
                     // RGB held as RGBA with an opaque alpha (as the CLI reads a 16-bit RGB
                     // file), the alpha dropped after.
+                    INPUT_COPIES.fetch_add(1, Ordering::Relaxed);
                     let rgba: Vec<T> = data
                         .chunks_exact(3)
                         .flat_map(|p| [p[0], p[1], p[2], alpha])
                         .collect();
-                    let o = single(format, bytes_of(&rgba))?;
+                    let o = single(format, &le_bytes(&rgba))?;
                     let k = std::mem::size_of::<T>();
                     return Ok(o
                         .chunks_exact(4 * k)
@@ -655,15 +679,16 @@ impl Undistorter {
                     omniwarp::Error::Spec(format!("image: {c} channels of this type"))
                 })?;
                 let k = std::mem::size_of::<T>();
+                INPUT_COPIES.fetch_add(1, Ordering::Relaxed);
                 let mut planes = Vec::with_capacity(c);
                 for ch in 0..c {
                     let plane: Vec<T> = data.iter().skip(ch).step_by(c).copied().collect();
-                    let img = ImageBuf::from_bytes(w, h, gray, bytes_of(&plane))?;
+                    let bytes = le_bytes(&plane);
                     let o = SampleOptions {
                         fill: [opts.fill[ch]; 4],
                         ..opts
                     };
-                    planes.push(plan.run_with(&img, &o)?.data);
+                    planes.push(plan.run_with(ImageRef::new(w, h, gray, &bytes)?, &o)?.data);
                 }
                 let n = planes[0].len() / k;
                 let mut out = Vec::with_capacity(n * c * k);
@@ -678,7 +703,7 @@ impl Undistorter {
         drop(data);
         let view = plan.view();
         let (vw, vh) = (view.width as usize, view.height as usize);
-        let out = PyArray1::from_vec(py, T::from_le(&out_bytes));
+        let out = PyArray1::from_vec(py, T::from_le(out_bytes));
         if shape.flat {
             out.reshape([vh, vw]).map(Bound::into_any)
         } else {
@@ -967,6 +992,7 @@ fn _omniwarp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Camera>()?;
     m.add_class::<Undistorter>()?;
     m.add_function(wrap_pyfunction!(undistort_files, m)?)?;
+    m.add_function(wrap_pyfunction!(_input_copies, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("VIEW_KEYS", known_keys())?;
     Ok(())

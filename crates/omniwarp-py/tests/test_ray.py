@@ -46,10 +46,12 @@ def test_ray_actor_pool_equals_cli(local_ray, cli, sample_bgr, tmp_path):
         img = np.clip(small.astype(np.int16) + noise(small.shape, np.uint8, seed=i) // 8 - 16,
                       0, 255).astype(np.uint8)
         images.append(img)
-        cv2.imwrite(str(src / f"img{i:02d}.png"), img)
+        # (imwrite reports a failed write, a full disk say, only by returning False)
+        assert cv2.imwrite(str(src / f"img{i:02d}.png"), img), f"writing img{i:02d}.png"
     cli_out = tmp_path / "cli"
     cli("undistort", "--calib", SAMPLE_CALIB, src, "--out-dir", cli_out, "--backend", "native",
         *FLAGS)
+    assert sorted(p.name for p in cli_out.iterdir()) == [f"img{i:02d}.png" for i in range(N)]
 
     ds = ray.data.from_items([{"image": img, "name": f"img{i:02d}"} for i, img in enumerate(images)])
     out = ds.map_batches(

@@ -69,6 +69,30 @@ def test_strided_inputs(u, dtype):
     assert np.array_equal(img, before)
 
 
+def test_c_contiguous_inputs_are_read_in_place(u):
+    """The engine reads a C-contiguous image in one of the library's formats from the array's
+    own memory; strided images and the layouts the library has no format for are copied once
+    (omniwarp._input_copies() counts the copies made before the engine reads)."""
+    from omniwarp import _omniwarp
+
+    def copies(img):
+        before = _omniwarp._input_copies()
+        u(img)
+        return _omniwarp._input_copies() - before
+
+    for shape, dtype in [((120, 160), np.uint8), ((120, 160, 3), np.uint8),
+                         ((120, 160, 4), np.uint8), ((120, 160), np.uint16),
+                         ((120, 160, 4), np.uint16), ((120, 160, 1), np.float32)]:
+        img = noise(shape, dtype)
+        assert img.flags["C_CONTIGUOUS"]
+        assert copies(img) == 0, (shape, dtype)
+    big = noise((240, 320, 3), np.uint8)
+    assert copies(big[::2, ::2]) == 1
+    # uint16 RGB (widened to RGBA as the CLI reads it) and float32 colour (by planes).
+    assert copies(noise((120, 160, 3), np.uint16)) == 1
+    assert copies(noise((120, 160, 3), np.float32)) == 1
+
+
 def test_bad_images(u):
     cases = [
         (np.zeros((120, 160), np.float64), "dtype"),

@@ -12,7 +12,7 @@ use glam::{DVec2, DVec3, Vec3};
 use crate::camera::Camera;
 use crate::error::Result;
 use crate::gpu::GpuContext;
-use crate::image::{ImageBuf, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -31,7 +31,7 @@ impl Kernels for GpuContext {
 
     fn remap(
         &self,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         lut: &RemapLut,
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
@@ -45,7 +45,7 @@ impl Kernels for GpuContext {
         model: &Camera,
         view: &View,
         projection: Projection,
-        src: &ImageBuf,
+        src: ImageRef<'_>,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
         undistort::undistort(self, model, view, projection, src, opts, None)

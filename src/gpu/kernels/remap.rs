@@ -5,7 +5,7 @@ use crate::error::Result;
 use crate::gpu::sampler::{run_sampler, ExtraBuffer, SamplerJob, WINDOW_MARGIN};
 use crate::gpu::shaders;
 use crate::gpu::GpuContext;
-use crate::image::{Border, ImageBuf, RemapLut, SampleOptions};
+use crate::image::{Border, ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::sampling::{border_range, footprint, is_no_source, COORD_LIMIT};
 
 /// The source rows that LUT rows `[y0, y0 + rows)` read under `opts` for a `src_height`-row
@@ -59,7 +59,7 @@ pub(crate) fn lut_source_rows(
 /// do not fit.
 pub(crate) fn remap(
     ctx: &GpuContext,
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     lut: &RemapLut,
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
@@ -70,7 +70,7 @@ pub(crate) fn remap(
 /// The number of output tiles (row bands) [`remap`] uses for these inputs on `ctx`.
 pub(crate) fn remap_tile_count(
     ctx: &GpuContext,
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     lut: &RemapLut,
     opts: &SampleOptions,
 ) -> Result<usize> {
@@ -80,7 +80,7 @@ pub(crate) fn remap_tile_count(
 /// Builds the remap's [`SamplerJob`] and hands it to `f`.
 fn with_remap_job<'c, R>(
     ctx: &'c GpuContext,
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     lut: &RemapLut,
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,

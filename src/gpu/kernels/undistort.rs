@@ -7,7 +7,7 @@ use crate::error::Result;
 use crate::gpu::sampler::{run_sampler, ExtraBuffer, SamplerJob};
 use crate::gpu::uniforms::{CameraParams, ViewParams};
 use crate::gpu::{shaders, GpuContext};
-use crate::image::{ImageBuf, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, SampleOptions};
 use crate::view::{Projection, View};
 
 /// Source rows beyond the f64 mapping of a band's outline that the band may read: bicubic
@@ -53,7 +53,7 @@ pub(crate) fn undistort(
     model: &Camera,
     view: &View,
     projection: Projection,
-    src: &ImageBuf,
+    src: ImageRef<'_>,
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
