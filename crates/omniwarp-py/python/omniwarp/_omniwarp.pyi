@@ -127,3 +127,8 @@ def undistort_files(
     **view: Any,
 ) -> BatchReport:
     """The CLI's batch: outputs written atomically, bad files in report["failed"]."""
+
+def _input_copies() -> int:
+    """How many input images were copied before the engine read them (a test hook, not an
+    API): C-contiguous images in one of the library's formats are read in place."""
+    ...
