@@ -62,8 +62,14 @@
 // Validity tests are written `!(a > b)`: a NaN fails them.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+mod files;
 mod lm;
 mod target;
+
+pub use files::{
+    calib_path_for, check_max_rms, fit_rig, pose_from_flu, write_camchain, write_fit,
+    write_rig_file, RigFit,
+};
 
 use glam::{DVec2, DVec3};
 use serde::ser::SerializeMap;

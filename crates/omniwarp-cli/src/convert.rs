@@ -7,13 +7,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::Args;
-use glam::DVec3;
 use omniwarp::camera::ModelKind;
-use omniwarp::convert::{FitOptions, FitReport};
+use omniwarp::convert::{self, FitOptions, FitReport};
 use omniwarp::io::calib::{kalibr, Format, Select};
-use omniwarp::io::outputs::{check_outputs, Staged};
-use omniwarp::lie::{CameraPose, SE3, SO3};
-use omniwarp::Camera;
+use omniwarp::io::outputs::check_outputs;
+use omniwarp::lie::CameraPose;
 
 use crate::warp::choice;
 use crate::UsageError;
@@ -103,21 +101,13 @@ pub fn run(a: ConvertArgs) -> anyhow::Result<()> {
     };
     let source = omniwarp::io::read_camera_with(calib, &sel)?;
     let opts = options(&a, format);
-    let fit = omniwarp::convert::fit(&source, to, &opts)?;
-    if let Some(limit) = a.max_rms {
-        if fit.report.rms_px > limit {
-            print_text(&fit.report, None, &a.out)?;
-            anyhow::bail!(
-                "the {to} fit's RMS error {:.4} px exceeds --max-rms {limit} px; nothing written",
-                fit.report.rms_px
-            );
-        }
+    let fit = convert::fit(&source, to, &opts)?;
+    if let Err(e) = convert::check_max_rms(&fit.report, a.max_rms, "") {
+        print_text(&fit.report, None, &a.out)?;
+        return Err(e.into());
     }
-    omniwarp::io::calib::write_camera(&a.out, &fit.camera, format)?;
     // The report is the written file's, read back and evaluated afresh.
-    let written = omniwarp::io::read_camera(&a.out)
-        .with_context(|| format!("re-reading {}", a.out.display()))?;
-    let report = omniwarp::convert::evaluate(&source, &written, fit.roll.as_ref(), &opts)?;
+    let report = convert::write_fit(&source, &fit, &a.out, format, &opts)?;
     print_text(&report, Some(format), &a.out)?;
     if a.json {
         let p = Printed {
@@ -221,43 +211,28 @@ fn run_rig(a: &ConvertArgs, input: &Path) -> anyhow::Result<()> {
             .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
     };
     let cam0 = a.cam0_pose.as_deref().map(parse_cam0_pose).transpose()?;
+    let usage = |m: String| Err(UsageError(m).into());
     if is_toml(input) {
         if cam0.is_some() {
-            return Err(UsageError(
-                "--cam0-pose: the rig file gives every camera's pose already".into(),
-            )
-            .into());
+            return usage("--cam0-pose: the rig file gives every camera's pose already".into());
         }
         if is_toml(&a.out) {
-            return Err(UsageError(format!(
+            return usage(format!(
                 "-o {}: from a rig file, --rig writes a Kalibr camchain (.yaml)",
                 a.out.display()
-            ))
-            .into());
+            ));
         }
-        let rig = omniwarp::io::rig_toml::read(input)?;
-        return write_chain(a, rig);
+        return write_chain(a, omniwarp::io::rig_toml::read(input)?);
     }
-    let text =
-        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
-    let name = input.display().to_string();
     if is_toml(&a.out) {
         if a.to.is_some() {
-            return Err(UsageError(
+            return usage(
                 "--to with a rig file output: convert the camchain first (--rig CHAIN --to \
                  MODEL -o NEW.yaml), then --rig NEW.yaml -o RIG.toml"
                     .into(),
-            )
-            .into());
+            );
         }
-        let calib = calib_path_from(&a.out, input)?;
-        let toml = kalibr::rig_toml_from_camchain(&text, &name, &calib, cam0.as_ref())?;
-        let mut staged = Staged::new();
-        staged.add(&a.out, toml.as_bytes())?;
-        staged.commit()?;
-        // The rig file as written reads back: every camera and pose.
-        let rig = omniwarp::io::rig_toml::read(&a.out)
-            .with_context(|| format!("re-reading {}", a.out.display()))?;
+        let rig = convert::write_rig_file(input, &a.out, cam0.as_ref())?;
         eprintln!(
             "wrote {} (an omniwarp rig file of {} cameras from {})",
             a.out.display(),
@@ -266,61 +241,33 @@ fn run_rig(a: &ConvertArgs, input: &Path) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let rig = kalibr::rig_from_camchain(&text, &name, cam0.as_ref())?;
+    let text =
+        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let rig = kalibr::rig_from_camchain(&text, &input.display().to_string(), cam0.as_ref())?;
     write_chain(a, rig)
 }
 
-/// Writes `rig` as a Kalibr camchain, every camera converted with `--to` first (its absorbed
-/// roll applied to its pose), and reports each camera's fit as the written file gives it.
+/// Writes `rig` as a Kalibr camchain, every camera converted with `--to` first, and reports
+/// each camera's fit as the written file gives it.
 fn write_chain(a: &ConvertArgs, mut rig: omniwarp::rig::Rig) -> anyhow::Result<()> {
     if let Some(f) = a.format.filter(|f| *f != Format::Kalibr) {
         return Err(UsageError(format!("--format {f}: --rig writes a Kalibr camchain")).into());
     }
     let opts = options(a, Format::Kalibr);
-    let mut sources: Vec<(Camera, Option<SO3>)> = Vec::new();
-    if let Some(to) = a.to {
-        if !Format::Kalibr.holds(to) {
-            return Err(cannot_hold(Format::Kalibr, to).into());
-        }
-        for c in &mut rig.cameras {
-            let fit = omniwarp::convert::fit(&c.model, to, &opts)
-                .with_context(|| format!("rig camera {}", c.name))?;
-            if let Some(limit) = a.max_rms {
-                if fit.report.rms_px > limit {
-                    anyhow::bail!(
-                        "rig camera {}: the {to} fit's RMS error {:.4} px exceeds --max-rms {limit} px; nothing written",
-                        c.name,
-                        fit.report.rms_px
-                    );
-                }
-            }
-            sources.push((c.model.clone(), fit.roll));
-            if let Some(roll) = fit.roll {
-                c.pose = c.pose.with_camera_axes(roll);
-            }
-            c.model = fit.camera;
-        }
-    }
-    let text = kalibr::camchain_from_rig(&rig)?;
-    let mut staged = Staged::new();
-    staged.add(&a.out, text.as_bytes())?;
-    staged.commit()?;
-    let chain = kalibr::read_chain(
-        &std::fs::read_to_string(&a.out)?,
-        &a.out.display().to_string(),
-    )?;
+    let fits = match a.to {
+        Some(to) if !Format::Kalibr.holds(to) => return Err(cannot_hold(Format::Kalibr, to).into()),
+        Some(to) => convert::fit_rig(&mut rig, to, &opts, a.max_rms)?,
+        None => Vec::new(),
+    };
+    let reports = convert::write_camchain(&rig, &fits, &a.out, &opts)?;
     eprintln!(
         "wrote {} (a Kalibr camchain of {} cameras)",
         a.out.display(),
-        chain.len()
+        rig.cameras.len()
     );
-    let mut reports = Vec::new();
-    for ((c, (source, roll)), rc) in chain.into_iter().zip(&sources).zip(&rig.cameras) {
-        let written = Camera::new(c.params)?;
-        let r = omniwarp::convert::evaluate(source, &written, roll.as_ref(), &opts)?;
-        eprint!("{}: ", rc.name);
-        print_text(&r, Some(Format::Kalibr), &a.out)?;
-        reports.push((rc.name.clone(), r));
+    for (name, r) in &reports {
+        eprint!("{name}: ");
+        print_text(r, Some(Format::Kalibr), &a.out)?;
     }
     if a.json {
         let list: Vec<RigPrinted> = reports
@@ -332,24 +279,6 @@ fn write_chain(a: &ConvertArgs, mut rig: omniwarp::rig::Rig) -> anyhow::Result<(
         )?;
     }
     Ok(())
-}
-
-/// The camchain as the rig file at `out` names it: relative to the rig file's folder where
-/// both are in one folder, else its absolute path.
-fn calib_path_from(out: &Path, input: &Path) -> anyhow::Result<String> {
-    let dir = |p: &Path| {
-        let parent = p
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        std::fs::canonicalize(parent).unwrap_or_else(|_| parent.to_path_buf())
-    };
-    let name = input.file_name().context("--rig names no file")?;
-    if dir(out) == dir(input) {
-        return Ok(name.to_string_lossy().into_owned());
-    }
-    let abs = std::fs::canonicalize(input).with_context(|| format!("{}", input.display()))?;
-    Ok(abs.to_string_lossy().into_owned())
 }
 
 /// `--cam0-pose X,Y,Z,YAW,PITCH,ROLL`: camera-to-vehicle in forward-left-up camera axes.
@@ -366,10 +295,8 @@ fn parse_cam0_pose(s: &str) -> Result<CameraPose, UsageError> {
                 omniwarp::error::clip(s)
             ))
         })?;
-    let r = SO3::from_euler_zyx(v[3].to_radians(), v[4].to_radians(), v[5].to_radians());
-    let motion = SE3::new(r, DVec3::new(v[0], v[1], v[2]));
-    Ok(
-        CameraPose::from_camera_to_vehicle(motion)
-            .with_camera_axes(omniwarp::view::ocam_from_flu()),
-    )
+    Ok(convert::pose_from_flu(
+        [v[0], v[1], v[2]],
+        [v[3], v[4], v[5]],
+    ))
 }
