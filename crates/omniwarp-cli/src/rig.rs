@@ -12,7 +12,7 @@ use omniwarp::rig::{
 use omniwarp::Projection;
 
 use crate::warp::{choice, parse_size, Size};
-use crate::{open_backend, BackendArg, UsageError};
+use crate::{open_backend, usage, BackendArg};
 
 /// Which output of the rig to render.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -99,10 +99,6 @@ pub struct RigArgs {
     backend: BackendArg,
 }
 
-fn usage(msg: impl Into<String>) -> anyhow::Error {
-    UsageError(msg.into()).into()
-}
-
 /// `s` as exactly `N` comma-separated finite numbers (the view flags' parser), or a usage error.
 fn numbers<const N: usize>(flag: &str, s: &str) -> anyhow::Result<[f64; N]> {
     let v = crate::viewargs::numbers(flag, s, &[N])?;
@@ -152,23 +148,6 @@ impl RigArgs {
         };
         Ok(spec.resolve(rig)?)
     }
-
-    fn fill(&self) -> anyhow::Result<[f64; 4]> {
-        let v: Option<Vec<f64>> = self
-            .fill
-            .split(',')
-            .map(|t| t.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
-            .collect();
-        match v.as_deref() {
-            Some(&[v]) => Ok([v; 4]),
-            Some(&[a, b, c]) => Ok([a, b, c, 255.0]),
-            Some(&[a, b, c, d]) => Ok([a, b, c, d]),
-            _ => Err(usage(format!(
-                "--fill {:?}: give 1, 3 or 4 numbers",
-                self.fill
-            ))),
-        }
-    }
 }
 
 pub fn run(a: RigArgs) -> anyhow::Result<()> {
@@ -199,7 +178,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         OutputKind::Birdseye => OutputSurface::Birdseye(a.birdseye(&rig)?),
         OutputKind::Surround => OutputSurface::Surround(a.surround(&rig)?),
     };
-    let fill = a.fill()?;
+    let fill = omniwarp::image::parse_fill(&a.fill).map_err(spec)?;
     {
         let mut outs: Vec<(&std::path::Path, &str)> = vec![(&a.output, "output")];
         if let Some(m) = &a.mask_out {

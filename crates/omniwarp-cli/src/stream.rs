@@ -13,7 +13,7 @@ use omniwarp::realtime::{PosePath, MAX_DEPTH};
 
 use crate::viewargs::ViewArgs;
 use crate::warp::{parse_size, SampleArgs, Size};
-use crate::{open_backend, BackendArg, UsageError};
+use crate::{open_backend, usage, BackendArg, UsageError};
 
 /// Raw pixel formats, named as ffmpeg's `-pix_fmt`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -107,13 +107,16 @@ pub struct StreamArgs {
 
 pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     if a.view.side_outputs().any() {
-        return Err(UsageError("--mask-out and --view-json do not apply to stream".into()).into());
+        return Err(usage("--mask-out and --view-json do not apply to stream"));
     }
     if !(a.fps.is_finite() && a.fps > 0.0) {
-        return Err(UsageError(format!("--fps {}: must be > 0", a.fps)).into());
+        return Err(usage(format!("--fps {}: must be > 0", a.fps)));
     }
     if !(1..=MAX_DEPTH).contains(&a.depth) {
-        return Err(UsageError(format!("--depth {}: must be 1 to {MAX_DEPTH}", a.depth)).into());
+        return Err(usage(format!(
+            "--depth {}: must be 1 to {MAX_DEPTH}",
+            a.depth
+        )));
     }
     let path = match (&a.path, a.pan_rate) {
         (Some(p), _) => Some(omniwarp::io::pose_csv::read(p)?),
@@ -127,9 +130,9 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     a.view.default_size(model.width(), model.height());
     let mut views = a.view.views(&model)?;
     if views.len() != 1 {
-        return Err(
-            UsageError("--faces does not apply to stream (one view per frame)".into()).into(),
-        );
+        return Err(usage(
+            "--faces does not apply to stream (one view per frame)",
+        ));
     }
     let (_, view) = views.remove(0);
     let format = PixelFormat::from(a.pix_fmt);

@@ -11,7 +11,7 @@ use omniwarp::{Engine, Undistorter};
 use crate::batch::{self, FormatArg};
 use crate::calib::CalibArgs;
 use crate::viewargs::{usage_if_spec, ViewArgs};
-use crate::{open_backend, BackendArg, Reported, UsageError};
+use crate::{open_backend, usage, BackendArg, Reported};
 use omniwarp::io::outputs::{check_outputs, suffixed};
 
 /// `WxH`, width first, as in ffmpeg and ImageMagick (the library's [`omniwarp::image::Size`]).
@@ -217,10 +217,6 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
 pub fn check_fill(opts: &SampleOptions, format: PixelFormat) -> anyhow::Result<()> {
     opts.validate(format)
         .map_err(|e| usage(format!("--fill: {e}")))
-}
-
-fn usage(msg: impl Into<String>) -> anyhow::Error {
-    UsageError(msg.into()).into()
 }
 
 pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
