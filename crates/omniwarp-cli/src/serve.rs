@@ -72,11 +72,49 @@ pub struct ServeArgs {
     /// Log level on stderr: error, warn, info (start, stop, failures) or debug (every request).
     #[arg(long, default_value = "info")]
     log_level: omniwarp_serve::Level,
+    /// Log lines as plain text or as JSON objects, one a line (for log shippers). A request's
+    /// lines carry its id (the x-request-id it was sent, or a generated one; the answer
+    /// carries it too), method and path.
+    #[arg(long, value_enum, default_value_t = LogFormatArg::Text)]
+    log_format: LogFormatArg,
+    /// Bearer tokens (one a line; blank lines and # comments ignored) that every /v1/ route
+    /// then requires: `Authorization: Bearer TOKEN` (401 without, 403 for a wrong one).
+    /// /healthz, /readyz, /metrics and /openapi.json stay open. Read again on SIGHUP (on an
+    /// error the old tokens stay). Without it, anyone who can reach the port may replace or
+    /// delete every camera.
+    #[arg(long, value_name = "FILE")]
+    auth_token_file: Option<PathBuf>,
+    /// Read-only tokens (same format): they may list and read cameras and POST /undistort and
+    /// /lut; PUT and DELETE need a token of --auth-token-file (else 403). Read again on SIGHUP.
+    #[arg(long, value_name = "FILE", requires = "auth_token_file")]
+    read_token_file: Option<PathBuf>,
+}
+
+/// `--log-format`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum LogFormatArg {
+    /// One plain line per event.
+    Text,
+    /// One JSON object per line.
+    Json,
 }
 
 /// Runs the service until SIGTERM or Ctrl-C.
 pub fn run(a: ServeArgs) -> anyhow::Result<()> {
-    omniwarp_serve::init_logging(a.log_level);
+    omniwarp_serve::init_logging_as(
+        a.log_level,
+        match a.log_format {
+            LogFormatArg::Text => omniwarp_serve::LogFormat::Text,
+            LogFormatArg::Json => omniwarp_serve::LogFormat::Json,
+        },
+    );
+    let auth = match &a.auth_token_file {
+        Some(w) => Some(omniwarp_serve::AccessTokens::from_files(
+            w,
+            a.read_token_file.clone(),
+        )?),
+        None => None,
+    };
     let engine = open_backend(a.backend)?;
     let config = omniwarp_serve::Config {
         calib_dir: a.calib_dir,
@@ -92,6 +130,7 @@ pub fn run(a: ServeArgs) -> anyhow::Result<()> {
         drain: Duration::from_millis(a.drain_ms),
         timeout: Duration::from_millis(a.timeout_ms),
         cache_bytes: a.cache_bytes,
+        auth,
     };
     Ok(omniwarp_serve::run(a.addr, config)?)
 }

@@ -478,3 +478,149 @@ fn out_of_file_descriptors_closes_idle_connections() -> TestResult {
     drop(idle);
     Ok(())
 }
+
+/// `kill -SIG pid`.
+#[cfg(unix)]
+fn send_signal(child: &Child, sig: &str) -> TestResult {
+    let st = Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()?;
+    if !st.success() {
+        return Err(format!("kill {sig}: {st}").into());
+    }
+    Ok(())
+}
+
+#[cfg(unix)]
+#[test]
+fn tokens_reload_on_sighup_and_logs_are_json_with_the_request_id_and_no_token() -> TestResult {
+    let dir = tmp_dir("sighup");
+    let token_dir = tmp_dir("sighup-tokens");
+    let tokens = token_dir.join("tokens.txt");
+
+    // An empty token file stops the start, with one error line naming it.
+    std::fs::write(&tokens, "# none yet\n")?;
+    let out = Command::new(BIN)
+        .args(["serve", "--addr", "127.0.0.1:0", "--backend", "native"])
+        .arg("--calib-dir")
+        .arg(&dir)
+        .arg("--auth-token-file")
+        .arg(&tokens)
+        .output()?;
+    let err = String::from_utf8_lossy(&out.stderr);
+    if out.status.code() != Some(1)
+        || !err.lines().any(|l| l.starts_with("error: ") && l.contains("tokens.txt"))
+    {
+        return Err(format!("empty token file: exit {:?}, {err}", out.status.code()).into());
+    }
+
+    std::fs::write(&tokens, "old-s3cret\n")?;
+    let mut child = Command::new(BIN)
+        .args(["serve", "--addr", "127.0.0.1:0", "--backend", "native"])
+        .args(["--log-level", "info", "--log-format", "json"])
+        .arg("--calib-dir")
+        .arg(&dir)
+        .arg("--auth-token-file")
+        .arg(&tokens)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()?;
+    let logged = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+    let reader = {
+        let mut stderr = child.stderr.take().ok_or("stderr")?;
+        let logged = logged.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while let Ok(n) = std::io::Read::read(&mut stderr, &mut buf) {
+                if n == 0 {
+                    break;
+                }
+                logged
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push_str(&String::from_utf8_lossy(&buf[..n]));
+            }
+        })
+    };
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().ok_or("stdout")?).read_line(&mut line)?;
+    let base = line
+        .trim()
+        .strip_prefix("listening on ")
+        .ok_or(format!("first line {line:?}"))?
+        .to_string();
+    let client = Client::builder().timeout(WAIT).build()?;
+    let get = |tok: &str| -> Res<Response> {
+        Ok(client
+            .get(format!("{base}/v1/cameras"))
+            .header("authorization", format!("Bearer {tok}"))
+            .send()?)
+    };
+    let r = client
+        .put(format!("{base}/v1/cameras/cam"))
+        .header("authorization", "Bearer old-s3cret")
+        .header("x-request-id", "rid-put-1")
+        .body(small_calib(0.0)?)
+        .send()?;
+    if r.headers().get("x-request-id").and_then(|v| v.to_str().ok()) != Some("rid-put-1") {
+        return Err(format!("x-request-id {:?}", r.headers().get("x-request-id")).into());
+    }
+    expect(r, StatusCode::CREATED, "")?;
+    expect(get("new-s3cret")?, StatusCode::FORBIDDEN, "not accepted")?;
+
+    // SIGHUP with a new file: the new token works, the old one is refused.
+    std::fs::write(&tokens, "new-s3cret\n")?;
+    send_signal(&child, "-HUP")?;
+    let start = Instant::now();
+    while get("new-s3cret")?.status() != StatusCode::OK {
+        if start.elapsed() > WAIT {
+            return Err("the new token was never accepted after SIGHUP".into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    expect(get("old-s3cret")?, StatusCode::FORBIDDEN, "not accepted")?;
+
+    // SIGHUP with an empty file: a warning, the tokens in force stay, the process lives.
+    std::fs::write(&tokens, "\n")?;
+    send_signal(&child, "-HUP")?;
+    let start = Instant::now();
+    while !logged
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .contains("tokens not reloaded")
+    {
+        if start.elapsed() > WAIT {
+            return Err("no warning after a SIGHUP with an empty token file".into());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    expect(get("new-s3cret")?, StatusCode::OK, "")?;
+
+    send_signal(&child, "-TERM")?;
+    let status = child.wait()?;
+    let _ = reader.join();
+    if !status.success() {
+        return Err(format!("exit {status}").into());
+    }
+    let logged = logged.lock().unwrap_or_else(|p| p.into_inner()).clone();
+    if logged.contains("s3cret") {
+        return Err(format!("a token was logged:\n{logged}").into());
+    }
+    // Every line is a JSON object; the PUT's line carries its request id in its span.
+    let mut put_line = None;
+    for l in logged.lines() {
+        let v: serde_json::Value =
+            serde_json::from_str(l).map_err(|e| format!("not JSON: {l:?}: {e}"))?;
+        if v["fields"]["message"]
+            .as_str()
+            .is_some_and(|m| m.contains("camera cam created"))
+        {
+            put_line = Some(v);
+        }
+    }
+    let v = put_line.ok_or(format!("no `camera cam created` line in:\n{logged}"))?;
+    if v["span"]["id"] != "rid-put-1" || v["span"]["method"] != "PUT" || v["level"] != "INFO" {
+        return Err(format!("the PUT's log line {v}").into());
+    }
+    Ok(())
+}

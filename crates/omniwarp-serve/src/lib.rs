@@ -40,6 +40,7 @@
 //! ```
 #![deny(missing_docs)]
 
+mod auth;
 mod cache;
 mod conn;
 mod metrics;
@@ -60,6 +61,7 @@ use std::time::Duration;
 use axum::Router;
 use omniwarp::Engine;
 
+pub use auth::{Access, AccessTokens, TokenError};
 pub use queue::WorkQueue;
 /// A log level, as [`init_logging`] takes it (`error`, `warn`, `info`, `debug`, `trace`).
 pub use tracing::Level;
@@ -129,6 +131,9 @@ pub struct Config {
     pub timeout: Duration,
     /// Bytes of LUTs the cache keeps (0: no cache).
     pub cache_bytes: usize,
+    /// The bearer tokens every `/v1/` route requires (`None`: open to anyone who can reach
+    /// it). `/healthz`, `/readyz`, `/metrics` and `/openapi.json` stay open.
+    pub auth: Option<AccessTokens>,
 }
 
 impl Default for Config {
@@ -147,6 +152,7 @@ impl Default for Config {
             drain: Duration::from_millis(1_000),
             timeout: Duration::from_millis(30_000),
             cache_bytes: 512 << 20,
+            auth: None,
         }
     }
 }
@@ -204,6 +210,8 @@ struct AppState {
     conns: Arc<conn::Registry>,
     /// PUT bodies being read or stored at once (the others wait, within the time limit).
     puts: tokio::sync::Semaphore,
+    /// The tokens `/v1/` requires, when any.
+    auth: Option<AccessTokens>,
 }
 
 /// PUT bodies (at most 1 MiB each) held at once.
@@ -255,6 +263,10 @@ impl Service {
         );
         let backend_name = config.engine.name();
         tracing::info!("backend: {backend_name}");
+        if let Some(t) = &config.auth {
+            let (w, r) = t.counts();
+            tracing::info!("access control: {w} write token(s), {r} read token(s) for /v1/");
+        }
         let queue = queue::WorkQueue::new(config.workers, config.queue)
             .map_err(Error::io("starting the worker threads"))?;
         let ms = |d: Duration| u64::try_from(d.as_millis()).unwrap_or(u64::MAX);
@@ -275,6 +287,7 @@ impl Service {
                 workers: config.workers,
                 draining: AtomicBool::new(false),
                 puts: tokio::sync::Semaphore::new(MAX_PUTS),
+                auth: config.auth.clone(),
                 conns: Arc::new(conn::Registry::new(conn::ConnConfig {
                     header_timeout: config.header_timeout,
                     keep_alive: config.keep_alive,
@@ -305,6 +318,17 @@ impl Service {
     /// The engine the work runs on, as `/readyz` and `/metrics` name it.
     pub fn engine_name(&self) -> &str {
         &self.state.backend_name
+    }
+
+    /// Reads the token files again (what SIGHUP does in `omniwarp serve`): on success the new
+    /// tokens are in force at once and the old ones are refused; on an error the old ones
+    /// stay and the error says what was wrong. Returns the numbers of write and read tokens;
+    /// `Ok(None)` when the service has no access control.
+    pub fn reload_tokens(&self) -> Result<Option<(usize, usize)>, TokenError> {
+        match &self.state.auth {
+            Some(a) => a.reload().map(Some),
+            None => Ok(None),
+        }
     }
 
     /// Starts the shutdown: `/readyz` answers 503 from now on and every answer carries
@@ -370,15 +394,50 @@ pub async fn serve(
         })
 }
 
+/// How log lines are written: [`LogFormat::Text`] (one plain line per event) or
+/// [`LogFormat::Json`] (one JSON object per line, for log shippers).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum LogFormat {
+    /// `2026-01-01T00:00:00Z  INFO request{id=... method=PUT path=/v1/cameras/a}: camera a created`.
+    #[default]
+    Text,
+    /// `{"timestamp":...,"level":"INFO","fields":{"message":...},"span":{"id":...},...}`.
+    Json,
+}
+
+impl std::str::FromStr for LogFormat {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "text" => Ok(LogFormat::Text),
+            "json" => Ok(LogFormat::Json),
+            _ => Err(format!("log format {s:?}: expected text or json")),
+        }
+    }
+}
+
 /// Logs to stderr at `level` and above, one plain line per event (no colours, no module
 /// names), as `omniwarp serve` does. Call once, before [`Service::new`].
 pub fn init_logging(level: Level) {
-    tracing_subscriber::fmt()
+    init_logging_as(level, LogFormat::Text);
+}
+
+/// [`init_logging`] in `format`. A request's lines carry its span: `request{id=...
+/// method=... path=...}` (the id is the `x-request-id` the answer carries). Call once.
+pub fn init_logging_as(level: Level, format: LogFormat) {
+    let b = tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_max_level(level)
         .with_target(false)
-        .with_ansi(false)
-        .init();
+        .with_ansi(false);
+    match format {
+        LogFormat::Text => b.init(),
+        LogFormat::Json => b
+            .json()
+            .with_current_span(true)
+            .with_span_list(false)
+            .init(),
+    }
 }
 
 /// `omniwarp serve`: starts the service, listens on `addr` (port 0: any free one), prints
@@ -386,6 +445,12 @@ pub fn init_logging(level: Level) {
 /// SIGTERM or Ctrl-C; then drains (see [`Service::serve`]; a second signal ends the drain at
 /// once) and stops the workers. Blocks; makes its own async runtime.
 pub fn run(addr: SocketAddr, config: Config) -> Result<(), Error> {
+    if config.auth.is_none() && !addr.ip().is_loopback() {
+        tracing::warn!(
+            "listening on {addr}, not a loopback address, without access control: anyone who \
+             can reach it may replace or delete every camera (--auth-token-file)"
+        );
+    }
     let service = Service::new(config)?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -406,6 +471,18 @@ async fn run_until_signalled(addr: SocketAddr, service: &Service) -> Result<(), 
         .local_addr()
         .map_err(Error::io("reading the bound address"))?;
     let signals = Signals::install();
+    // SIGHUP reloads the tokens; handled before the `listening` line, like the stop signals.
+    #[cfg(unix)]
+    if service.state.auth.is_some() {
+        use tokio::signal::unix::{signal, SignalKind};
+        let mut hup = signal(SignalKind::hangup()).map_err(Error::io("handling SIGHUP"))?;
+        let s = service.clone();
+        tokio::spawn(async move {
+            while hup.recv().await.is_some() {
+                reload_on_signal(&s);
+            }
+        });
+    }
     {
         let mut out = std::io::stdout().lock();
         writeln!(out, "listening on http://{bound}")
@@ -429,6 +506,18 @@ async fn run_until_signalled(addr: SocketAddr, service: &Service) -> Result<(), 
     };
     service.serve(listener, first, second).await;
     Ok(())
+}
+
+/// SIGHUP: the token files read again; on an error the old tokens stay (and a warning says
+/// why).
+fn reload_on_signal(service: &Service) {
+    match service.reload_tokens() {
+        Ok(Some((w, r))) => {
+            tracing::info!("SIGHUP: tokens reloaded: {w} write token(s), {r} read token(s)")
+        }
+        Ok(None) => {}
+        Err(e) => tracing::warn!("SIGHUP: tokens not reloaded, the old ones stay: {e}"),
+    }
 }
 
 /// The signals that stop the service: SIGTERM and SIGINT (Ctrl-C). Made before the

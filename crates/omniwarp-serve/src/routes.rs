@@ -108,6 +108,10 @@ pub fn router(state: Arc<AppState>) -> Router {
         .fallback(not_found)
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
+            authorize,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
             time_limit,
         ))
         .layer(axum::middleware::map_response(json_errors))
@@ -122,12 +126,134 @@ pub fn router(state: Arc<AppState>) -> Router {
         ))
         .layer(
             // Requests at debug level; 5xx answers too (503s under overload are expected and
-            // counted in the metrics; a real failure is logged where it happens).
-            tower_http::trace::TraceLayer::new_for_http().on_failure(
-                tower_http::trace::DefaultOnFailure::new().level(tracing::Level::DEBUG),
-            ),
+            // counted in the metrics; a real failure is logged where it happens). Every line
+            // logged while a request runs is in its span (its id, method and path; never
+            // its headers, which may hold a token).
+            tower_http::trace::TraceLayer::new_for_http()
+                .make_span_with(request_span)
+                .on_failure(
+                    tower_http::trace::DefaultOnFailure::new().level(tracing::Level::DEBUG),
+                ),
         )
+        .layer(axum::middleware::from_fn(request_id))
         .with_state(state)
+}
+
+/// The request id header, accepted from the client (or the load balancer) or generated.
+pub(crate) const REQUEST_ID: &str = "x-request-id";
+
+/// Longest request id accepted; a longer or odd one is replaced by a generated one.
+const MAX_REQUEST_ID: usize = 128;
+
+/// An id as a client may send it: 1 to 128 of `A-Z a-z 0-9 - _ . : / + =` (UUIDs, hex,
+/// base64, HAProxy's `%ID`), nothing that could break a log line.
+fn valid_request_id(v: &[u8]) -> bool {
+    (1..=MAX_REQUEST_ID).contains(&v.len())
+        && v.iter()
+            .all(|b| b.is_ascii_alphanumeric() || b"-_.:/+=".contains(b))
+}
+
+/// A new id: this process's start (unique per replica and restart) and a counter, in hex.
+fn new_request_id() -> String {
+    use std::sync::atomic::AtomicU64;
+    use std::sync::OnceLock;
+    static START: OnceLock<(u64, u32)> = OnceLock::new();
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let (t, pid) = *START.get_or_init(|| {
+        let t = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_micros() as u64)
+            .unwrap_or_default();
+        (t, std::process::id())
+    });
+    format!(
+        "{t:x}-{pid:x}-{:x}",
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// `x-request-id`: the client's when it is sane, else a new one; set on the request (for the
+/// span and the handlers) and returned on the answer.
+async fn request_id(mut req: Request, next: Next) -> Response {
+    let id = match req.headers().get(REQUEST_ID) {
+        Some(v) if valid_request_id(v.as_bytes()) => v.clone(),
+        _ => HeaderValue::from_str(&new_request_id())
+            .unwrap_or_else(|_| HeaderValue::from_static("-")),
+    };
+    req.headers_mut().insert(REQUEST_ID, id.clone());
+    let mut r = next.run(req).await;
+    r.headers_mut().insert(REQUEST_ID, id);
+    r
+}
+
+/// The span of a request: its id, method and path (no query, no headers).
+fn request_span(req: &Request) -> tracing::Span {
+    let id = req
+        .headers()
+        .get(REQUEST_ID)
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("-");
+    tracing::info_span!(
+        "request",
+        id = %id,
+        method = %req.method(),
+        path = %req.uri().path(),
+    )
+}
+
+/// The access a request needs: reading (GET, HEAD, and POST to /undistort and /lut, which
+/// change nothing) or writing (PUT, DELETE, and any other method).
+fn needed_access(method: &axum::http::Method) -> crate::Access {
+    use axum::http::Method;
+    if method == Method::GET || method == Method::HEAD || method == Method::POST {
+        crate::Access::Read
+    } else {
+        crate::Access::Write
+    }
+}
+
+/// With `--auth-token-file`, every `/v1/` route needs `Authorization: Bearer TOKEN`: 401 (and
+/// `WWW-Authenticate: Bearer`) without one, 403 for a token not accepted or a read token on
+/// PUT/DELETE. Checked before the body is read or any work queued. Never logs the token.
+async fn authorize(State(s): State<Arc<AppState>>, req: Request, next: Next) -> Response {
+    let Some(auth) = &s.auth else {
+        return next.run(req).await;
+    };
+    let path = req.uri().path();
+    if !(path == "/v1" || path.starts_with("/v1/")) {
+        return next.run(req).await;
+    }
+    let challenge = |msg: &str| {
+        let mut r = ApiError::new(StatusCode::UNAUTHORIZED, msg).into_response();
+        r.headers_mut().insert(
+            header::WWW_AUTHENTICATE,
+            HeaderValue::from_static("Bearer realm=\"omniwarp\""),
+        );
+        r
+    };
+    let Some(value) = req.headers().get(header::AUTHORIZATION) else {
+        return challenge("this route needs a token: Authorization: Bearer TOKEN");
+    };
+    let Ok(token) = crate::auth::bearer(value.as_bytes()) else {
+        return challenge("the Authorization header is not `Bearer TOKEN`");
+    };
+    let needed = needed_access(req.method());
+    match auth.check(token) {
+        None => {
+            tracing::debug!("refused: a token that is not accepted");
+            ApiError::new(StatusCode::FORBIDDEN, "the token is not accepted").into_response()
+        }
+        Some(have) if have < needed => {
+            tracing::debug!("refused: a read-only token on a write route");
+            ApiError::new(
+                StatusCode::FORBIDDEN,
+                "this token may only read and undistort; PUT and DELETE need a token of \
+                 --auth-token-file",
+            )
+            .into_response()
+        }
+        Some(_) => next.run(req).await,
+    }
 }
 
 fn panicked(_: Box<dyn std::any::Any + Send + 'static>) -> Response {
@@ -265,7 +391,8 @@ async fn json_errors(r: Response) -> Response {
 
 /// Runs blocking work (file system) off the async threads.
 async fn blocking<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> ApiResult<T> {
-    tokio::task::spawn_blocking(f)
+    let span = tracing::Span::current();
+    tokio::task::spawn_blocking(move || span.in_scope(f))
         .await
         .map_err(|e| ApiError::internal(format!("a blocking task failed: {e}")))
 }
@@ -554,9 +681,11 @@ async fn run_job<T: Send + 'static>(
     job: impl FnOnce(&AppState, &Cancel<'_>) -> T + Send + 'static,
 ) -> ApiResult<T> {
     let s2 = s.clone();
+    // The job's log lines (on a worker thread) are in the request's span.
+    let span = tracing::Span::current();
     let rx = s
         .queue
-        .submit(slot, move |c| job(&s2, c))
+        .submit(slot, move |c| span.in_scope(|| job(&s2, c)))
         .map_err(|e| refused(s, e))?;
     rx.await
         .map_err(|_| ApiError::internal("the worker dropped the job"))
@@ -842,6 +971,8 @@ async fn put_camera(
         None
         | Some(
             "text/plain"
+            // curl's default for --data-binary: `curl -X PUT --data-binary @calib_results.txt`.
+            | "application/x-www-form-urlencoded"
             | "application/octet-stream"
             | "application/json"
             | "application/yaml"
