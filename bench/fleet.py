@@ -424,6 +424,8 @@ class Bench:
                     continue
                 want = expected[cid]
                 for name, r in self.fleet.replicas.items():
+                    if not r.alive():
+                        continue
                     st, _, body = request(r.port, "GET", f"/v1/cameras/{cid}",
                                           headers={"Accept": "text/plain"})
                     bad = (st != 404) if want is None else (st != 200 or body != want)

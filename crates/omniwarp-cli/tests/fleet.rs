@@ -93,7 +93,13 @@ fn rolling_restart_and_puts_through_haproxy() -> TestResult {
         return Err(format!("puts {puts}\n{stderr}").into());
     }
     // Every replica was restarted and killed (the log says so).
-    for needle in ["r1 exited 0", "r2 exited 0", "r3 exited 0", "r1 killed", "r3 killed"] {
+    for needle in [
+        "r1 exited 0",
+        "r2 exited 0",
+        "r3 exited 0",
+        "r1 killed",
+        "r3 killed",
+    ] {
         if !stderr.contains(needle) {
             return Err(format!("no {needle:?} in:\n{stderr}").into());
         }

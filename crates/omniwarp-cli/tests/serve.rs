@@ -509,7 +509,9 @@ fn tokens_reload_on_sighup_and_logs_are_json_with_the_request_id_and_no_token() 
         .output()?;
     let err = String::from_utf8_lossy(&out.stderr);
     if out.status.code() != Some(1)
-        || !err.lines().any(|l| l.starts_with("error: ") && l.contains("tokens.txt"))
+        || !err
+            .lines()
+            .any(|l| l.starts_with("error: ") && l.contains("tokens.txt"))
     {
         return Err(format!("empty token file: exit {:?}, {err}", out.status.code()).into());
     }
@@ -562,7 +564,11 @@ fn tokens_reload_on_sighup_and_logs_are_json_with_the_request_id_and_no_token() 
         .header("x-request-id", "rid-put-1")
         .body(small_calib(0.0)?)
         .send()?;
-    if r.headers().get("x-request-id").and_then(|v| v.to_str().ok()) != Some("rid-put-1") {
+    if r.headers()
+        .get("x-request-id")
+        .and_then(|v| v.to_str().ok())
+        != Some("rid-put-1")
+    {
         return Err(format!("x-request-id {:?}", r.headers().get("x-request-id")).into());
     }
     expect(r, StatusCode::CREATED, "")?;

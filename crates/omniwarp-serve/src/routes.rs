@@ -166,10 +166,7 @@ fn new_request_id() -> String {
             .unwrap_or_default();
         (t, std::process::id())
     });
-    format!(
-        "{t:x}-{pid:x}-{:x}",
-        NEXT.fetch_add(1, Ordering::Relaxed)
-    )
+    format!("{t:x}-{pid:x}-{:x}", NEXT.fetch_add(1, Ordering::Relaxed))
 }
 
 /// `x-request-id`: the client's when it is sane, else a new one; set on the request (for the

@@ -73,7 +73,12 @@ fn routes() -> Vec<(Method, &'static str, bool, StatusCode)> {
         ),
         (Method::PUT, "/v1/cameras/cam", true, StatusCode::OK),
         (Method::PUT, "/v1/cameras/new", true, StatusCode::CREATED),
-        (Method::DELETE, "/v1/cameras/new", true, StatusCode::NO_CONTENT),
+        (
+            Method::DELETE,
+            "/v1/cameras/new",
+            true,
+            StatusCode::NO_CONTENT,
+        ),
         // An unknown /v1/ route is guarded too (nothing is told without a token).
         (Method::GET, "/v1/nothing", false, StatusCode::NOT_FOUND),
     ]
@@ -97,32 +102,40 @@ async fn every_route_needs_the_right_kind_of_token() -> TestResult {
         let what = format!("{method} {uri}");
         // No token: 401 and the challenge.
         let r = app.call(request(&method, uri, None)?).await?;
-        expect(&r, StatusCode::UNAUTHORIZED, "needs a token").map_err(|e| format!("{what}: {e}"))?;
+        expect(&r, StatusCode::UNAUTHORIZED, "needs a token")
+            .map_err(|e| format!("{what}: {e}"))?;
         if !r
             .header("www-authenticate")
             .unwrap_or_default()
             .starts_with("Bearer")
         {
-            return Err(format!("{what}: WWW-Authenticate {:?}", r.header("www-authenticate")).into());
+            return Err(format!(
+                "{what}: WWW-Authenticate {:?}",
+                r.header("www-authenticate")
+            )
+            .into());
         }
         // Not a bearer token: 401 too.
         for bad in ["Basic d3JpdGUtb25lOg==", "Bearer", "write-one"] {
             let r = app.call(request(&method, uri, Some(bad))?).await?;
-            expect(&r, StatusCode::UNAUTHORIZED, "Bearer").map_err(|e| format!("{what} {bad:?}: {e}"))?;
+            expect(&r, StatusCode::UNAUTHORIZED, "Bearer")
+                .map_err(|e| format!("{what} {bad:?}: {e}"))?;
         }
         // Wrong tokens (a prefix, an extension, another case, a comment line): 403.
         for bad in ["write-on", "write-one2", "WRITE-ONE", "# admins", "admins"] {
             let r = app
                 .call(request(&method, uri, Some(&format!("Bearer {bad}")))?)
                 .await?;
-            expect(&r, StatusCode::FORBIDDEN, "not accepted").map_err(|e| format!("{what} {bad:?}: {e}"))?;
+            expect(&r, StatusCode::FORBIDDEN, "not accepted")
+                .map_err(|e| format!("{what} {bad:?}: {e}"))?;
         }
         // A read token: allowed to read, 403 on writes (and nothing changed).
         let r = app
             .call(request(&method, uri, Some("Bearer read-one"))?)
             .await?;
         if writes {
-            expect(&r, StatusCode::FORBIDDEN, "only read").map_err(|e| format!("{what} read: {e}"))?;
+            expect(&r, StatusCode::FORBIDDEN, "only read")
+                .map_err(|e| format!("{what} read: {e}"))?;
         } else {
             expect(&r, ok, "").map_err(|e| format!("{what} read: {e}"))?;
         }
@@ -190,24 +203,44 @@ async fn reloaded_tokens_replace_the_old_ones_and_a_bad_file_keeps_them() -> Tes
     }
     expect(&get("fresh").await?, StatusCode::OK, "")?;
     // The old write tokens are refused at once; the read token (its file unchanged) stays.
-    expect(&get("write-one").await?, StatusCode::FORBIDDEN, "not accepted")?;
-    expect(&get("write-two").await?, StatusCode::FORBIDDEN, "not accepted")?;
+    expect(
+        &get("write-one").await?,
+        StatusCode::FORBIDDEN,
+        "not accepted",
+    )?;
+    expect(
+        &get("write-two").await?,
+        StatusCode::FORBIDDEN,
+        "not accepted",
+    )?;
     expect(&get("read-one").await?, StatusCode::OK, "")?;
 
     // An empty file, then a missing one: errors naming the file; the tokens in force stay.
     std::fs::write(&s.write_file, "# rotated\n\n")?;
-    let e = app.service.reload_tokens().err().ok_or("an empty file reloaded")?;
+    let e = app
+        .service
+        .reload_tokens()
+        .err()
+        .ok_or("an empty file reloaded")?;
     if !e.to_string().contains("no token") || !e.to_string().contains("write.txt") {
         return Err(format!("empty file error: {e}").into());
     }
     expect(&get("fresh").await?, StatusCode::OK, "")?;
     std::fs::remove_file(&s.write_file)?;
-    let e = app.service.reload_tokens().err().ok_or("a missing file reloaded")?;
+    let e = app
+        .service
+        .reload_tokens()
+        .err()
+        .ok_or("a missing file reloaded")?;
     if !e.to_string().contains("--auth-token-file") {
         return Err(format!("missing file error: {e}").into());
     }
     expect(&get("fresh").await?, StatusCode::OK, "")?;
-    expect(&get("write-one").await?, StatusCode::FORBIDDEN, "not accepted")?;
+    expect(
+        &get("write-one").await?,
+        StatusCode::FORBIDDEN,
+        "not accepted",
+    )?;
     Ok(())
 }
 
@@ -215,11 +248,19 @@ async fn reloaded_tokens_replace_the_old_ones_and_a_bad_file_keeps_them() -> Tes
 async fn without_token_files_everything_is_open() -> TestResult {
     let dir = tmp_dir("auth-open");
     let app = App::new(config(&dir))?;
-    expect(&app.put_camera("cam", &small_calib(0.0)?).await?, StatusCode::CREATED, "")?;
+    expect(
+        &app.put_camera("cam", &small_calib(0.0)?).await?,
+        StatusCode::CREATED,
+        "",
+    )?;
     expect(&app.get("/v1/cameras/cam").await?, StatusCode::OK, "")?;
     // A token sent to an open service is ignored.
     let r = app
-        .call(request(&Method::DELETE, "/v1/cameras/cam", Some("Bearer x"))?)
+        .call(request(
+            &Method::DELETE,
+            "/v1/cameras/cam",
+            Some("Bearer x"),
+        )?)
         .await?;
     expect(&r, StatusCode::NO_CONTENT, "")?;
     if app.service.reload_tokens()?.is_some() {
@@ -233,7 +274,9 @@ fn unusable_token_files_are_errors_naming_them() -> TestResult {
     let d = tmp_dir("auth-files");
     let empty = d.join("empty.txt");
     std::fs::write(&empty, "\n# only a comment\n")?;
-    let e = AccessTokens::from_files(&empty, None).err().ok_or("empty file accepted")?;
+    let e = AccessTokens::from_files(&empty, None)
+        .err()
+        .ok_or("empty file accepted")?;
     if !e.to_string().contains("empty.txt") || !e.to_string().contains("no token") {
         return Err(format!("{e}").into());
     }
@@ -247,7 +290,9 @@ fn unusable_token_files_are_errors_naming_them() -> TestResult {
     }
     let spaced = d.join("spaced.txt");
     std::fs::write(&spaced, "two words\n")?;
-    let e = AccessTokens::from_files(&spaced, None).err().ok_or("a token with a space")?;
+    let e = AccessTokens::from_files(&spaced, None)
+        .err()
+        .ok_or("a token with a space")?;
     if !e.to_string().contains("line 1") {
         return Err(format!("{e}").into());
     }
