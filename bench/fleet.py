@@ -181,8 +181,9 @@ class Fleet:
             time.sleep(0.05)
         raise RuntimeError("haproxy did not see every replica up within 30 s")
 
-    def status(self):
-        """HAProxy's view of each replica (UP, DOWN, ...), from its stats socket."""
+    def status(self, field="status"):
+        """HAProxy's view of each replica (`status`: UP, DOWN, ...; `scur`: the requests it has
+        on that replica now, one connection each), from its stats socket."""
         with socket.socket(socket.AF_UNIX) as s:
             s.settimeout(5)
             s.connect(self.sock)
@@ -194,7 +195,7 @@ class Fleet:
         out = {}
         for row in csv.DictReader(io.StringIO(text)):
             if row.get("pxname") == "replicas" and row.get("svname") in self.replicas:
-                out[row["svname"]] = row["status"].split(" ")[0]
+                out[row["svname"]] = row[field].split(" ")[0]
         return out
 
     def wait_status(self, name, want, within=30):
@@ -372,11 +373,15 @@ class Bench:
         load = self.load(self.a.concurrency, 600)
         wait_requests(load, 20, 30)
         victim = self.fleet.replicas["r2"]
-        # The requests it serves now (less the /metrics request itself).
-        in_flight = max(0, int(victim.metric("omniwarp_http_requests_in_flight") or 0) - 1)
+        # The requests it has now: HAProxy's open requests on it (one connection each: sent,
+        # being sent or being answered), and at least what the replica itself counts (less
+        # the /metrics request).
+        own = max(0, int(victim.metric("omniwarp_http_requests_in_flight") or 0) - 1)
+        in_flight = max(own, int(self.fleet.status("scur").get("r2", 0)))
         t_kill = time.monotonic()
         victim.kill9()
-        log(f"kill9: r2 killed with {in_flight} request(s) in flight")
+        log(f"kill9: r2 killed with {in_flight} request(s) in flight (HAProxy's count; the "
+            f"replica's own: {own})")
         wait_requests(load, 10, 30)
         self.fleet.restart("r2")
         t_back = time.monotonic()
