@@ -168,6 +168,37 @@ async fn every_route_needs_the_right_kind_of_token() -> TestResult {
     for uri in ["/healthz", "/readyz", "/metrics", "/openapi.json"] {
         expect(&app.get(uri).await?, StatusCode::OK, "").map_err(|e| format!("{uri}: {e}"))?;
     }
+    // The OpenAPI document says so: the bearer scheme, and 401/403 on every /v1/ operation
+    // (with "no requirement" as the other choice: a service without tokens is open), none on
+    // the open routes.
+    let doc: serde_json::Value = serde_json::from_slice(&expect(
+        &app.get("/openapi.json").await?,
+        StatusCode::OK,
+        "",
+    )?)?;
+    if doc["components"]["securitySchemes"]["bearer"]["scheme"] != "bearer" {
+        return Err(format!("no bearer scheme: {}", doc["components"]).into());
+    }
+    let mut guarded = 0;
+    for (path, ops) in doc["paths"].as_object().ok_or("no paths")? {
+        for (method, op) in ops.as_object().ok_or("no operations")? {
+            let codes = op["responses"].as_object().ok_or("no responses")?;
+            let has = codes.contains_key("401") && codes.contains_key("403");
+            let security = op["security"].to_string();
+            if path.starts_with("/v1/") {
+                if !has || security != r#"[{},{"bearer":[]}]"# {
+                    return Err(format!("{method} {path}: {op}").into());
+                }
+                guarded += 1;
+            } else if has || !op["security"].is_null() {
+                return Err(format!("open route {method} {path} documents a token: {op}").into());
+            }
+        }
+    }
+    // GET /v1/cameras, GET PUT DELETE /v1/cameras/{id}, POST .../undistort and .../lut.
+    if guarded != 6 {
+        return Err(format!("{guarded} guarded operations documented").into());
+    }
     // The refusals are counted like any answer.
     let refused = app
         .metric("omniwarp_http_requests_total{route=\"/v1/cameras\",method=\"GET\",status=\"401\"}")
