@@ -40,6 +40,7 @@ import io
 import json
 import os
 import pathlib
+import re
 import shutil
 import signal
 import socket
@@ -99,14 +100,20 @@ class Replica:
         self.fleet, self.name, self.port = fleet, name, port
         self.proc = None
         self.log = open(fleet.tmp / f"{name}.log", "ab")
+        # r2 is the one kill9 kills: it logs every request's start and end (debug), from
+        # which kill9 counts what it had in flight when it died.
+        self.log_level = "debug" if name == "r2" else "warn"
+        self.log_offset = 0
 
     def start(self):
         cmd = [self.fleet.a.bin, "serve", "--addr", f"127.0.0.1:{self.port}",
                "--calib-dir", str(self.fleet.calib_dir), "--backend", self.fleet.a.backend,
                "--workers", str(self.fleet.a.workers), "--queue", str(self.fleet.a.queue),
-               "--drain-ms", str(self.fleet.a.drain_ms), "--log-level", "warn"]
+               "--drain-ms", str(self.fleet.a.drain_ms), "--log-level", self.log_level]
         # A restart may find the port's previous listener still closing: retry the bind.
         for attempt in range(50):
+            self.log.flush()
+            self.log_offset = pathlib.Path(self.log.name).stat().st_size
             self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.log)
             line = self.proc.stdout.readline().decode().strip()
             if line.startswith("listening on http://"):
@@ -146,6 +153,23 @@ class Replica:
     def kill9(self):
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait()
+
+    def unfinished_requests(self):
+        """The requests this process's log (since its start) shows started and not finished
+        (needs --log-level debug: tower-http's `started`/`finished processing request`)."""
+        with open(self.log.name, "rb") as f:
+            f.seek(self.log_offset)
+            text = f.read().decode(errors="replace")
+        started, finished = set(), set()
+        for line in text.splitlines():
+            m = re.search(r"request\{id=(\S+) ", line)
+            if not m:
+                continue
+            if "started processing request" in line:
+                started.add(m.group(1))
+            elif "finished processing request" in line or "response failed" in line:
+                finished.add(m.group(1))
+        return len(started - finished)
 
 
 class Fleet:
@@ -377,11 +401,16 @@ class Bench:
         # being sent or being answered), and at least what the replica itself counts (less
         # the /metrics request).
         own = max(0, int(victim.metric("omniwarp_http_requests_in_flight") or 0) - 1)
-        in_flight = max(own, int(self.fleet.status("scur").get("r2", 0)))
+        before = int(self.fleet.status("scur").get("r2", 0))
         t_kill = time.monotonic()
         victim.kill9()
-        log(f"kill9: r2 killed with {in_flight} request(s) in flight (HAProxy's count; the "
-            f"replica's own: {own})")
+        # What it had in flight when it died: its own log's requests started and not finished
+        # (those it had begun to read), and at least HAProxy's count just before the kill.
+        logged = victim.unfinished_requests()
+        in_flight = max(before, logged, own)
+        log(f"kill9: r2 killed with {in_flight} request(s) in flight (its log: {logged} "
+            f"started and not finished; just before the kill HAProxy had {before} on it, the "
+            f"replica counted {own})")
         wait_requests(load, 10, 30)
         self.fleet.restart("r2")
         t_back = time.monotonic()
