@@ -630,3 +630,41 @@ fn tokens_reload_on_sighup_and_logs_are_json_with_the_request_id_and_no_token() 
     }
     Ok(())
 }
+
+#[test]
+fn a_non_loopback_address_without_tokens_warns_at_start() -> TestResult {
+    let dir = tmp_dir("open-warning");
+    let tokens = tmp_dir("open-warning-tokens").join("tokens.txt");
+    std::fs::write(&tokens, "s3cret\n")?;
+    // (address, token file) -> whether the warning is expected.
+    let cases: [(&str, bool, bool); 3] = [
+        ("0.0.0.0:0", false, true),
+        ("0.0.0.0:0", true, false),
+        ("127.0.0.1:0", false, false),
+    ];
+    for (addr, with_tokens, warns) in cases {
+        let mut cmd = Command::new(BIN);
+        cmd.args(["serve", "--addr", addr, "--backend", "native"])
+            .arg("--calib-dir")
+            .arg(&dir);
+        if with_tokens {
+            cmd.arg("--auth-token-file").arg(&tokens);
+        }
+        let mut child = cmd.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn()?;
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().ok_or("stdout")?).read_line(&mut line)?;
+        child.kill()?;
+        let out = child.wait_with_output()?;
+        let err = String::from_utf8_lossy(&out.stderr);
+        if !line.starts_with("listening on ") {
+            return Err(format!("{addr}: first line {line:?}, stderr {err}").into());
+        }
+        let warned = err
+            .lines()
+            .any(|l| l.contains("WARN") && l.contains("without access control"));
+        if warned != warns {
+            return Err(format!("{addr} tokens={with_tokens}: warned {warned}:\n{err}").into());
+        }
+    }
+    Ok(())
+}
