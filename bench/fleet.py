@@ -451,21 +451,28 @@ class Bench:
         kills = 0
         lines = self.calib.split("\n")
 
+        def mismatches(cid):
+            """The live replicas that do not serve camera `cid` as last acknowledged (its
+            bytes, or 404 after a DELETE): (name, status) each."""
+            want = expected[cid]
+            out = []
+            for name, r in self.fleet.replicas.items():
+                if not r.alive():
+                    continue
+                st, _, body = request(r.port, "GET", f"/v1/cameras/{cid}",
+                                      headers={"Accept": "text/plain"})
+                if (st != 404) if want is None else (st != 200 or body != want):
+                    out.append((name, st))
+            return out
+
         def check_all(when):
             nonlocal lost
             for cid in ids:
                 if cid in unknown or cid not in expected:
                     continue
-                want = expected[cid]
-                for name, r in self.fleet.replicas.items():
-                    if not r.alive():
-                        continue
-                    st, _, body = request(r.port, "GET", f"/v1/cameras/{cid}",
-                                          headers={"Accept": "text/plain"})
-                    bad = (st != 404) if want is None else (st != 200 or body != want)
-                    if bad:
-                        lost += 1
-                        log(f"puts: LOST {cid} on {name} {when}: {st}")
+                for name, st in mismatches(cid):
+                    lost += 1
+                    log(f"puts: LOST {cid} on {name} {when}: {st}")
 
         for i in range(n_ops):
             cid = ids[i % len(ids)]
@@ -502,16 +509,9 @@ class Bench:
             if cid in unknown:
                 continue
             # Every replica's next request serves what was acknowledged.
-            want = expected[cid]
-            for name, r in self.fleet.replicas.items():
-                if not r.alive():
-                    continue
-                st, _, body = request(r.port, "GET", f"/v1/cameras/{cid}",
-                                      headers={"Accept": "text/plain"})
-                bad = (st != 404) if want is None else (st != 200 or body != want)
-                if bad:
-                    stale += 1
-                    log(f"puts: STALE {cid} on {name} after op {i}: {st}")
+            for name, st in mismatches(cid):
+                stale += 1
+                log(f"puts: STALE {cid} on {name} after op {i}: {st}")
             if i % kill_every == kill_every // 2 and kills < len(REPLICAS):
                 name = REPLICAS[kills]
                 kills += 1
