@@ -94,10 +94,7 @@ pub fn write_camchain(
     let mut staged = Staged::new();
     staged.add(out, text.as_bytes())?;
     staged.commit()?;
-    let read = std::fs::read_to_string(out).map_err(|error| Error::Io {
-        path: out.to_path_buf(),
-        error,
-    })?;
+    let read = crate::io::calib::read_text(out)?;
     let chain =
         kalibr::read_chain(&read, &out.display().to_string()).map_err(|e| reread(out, e))?;
     if chain.len() != rig.cameras.len() {
@@ -119,10 +116,7 @@ pub fn write_camchain(
 /// (atomically; [`kalibr::rig_toml_from_camchain`], naming the camchain as
 /// [`calib_path_for`] does) and returns the rig read back from it.
 pub fn write_rig_file(chain: &Path, out: &Path, cam0_pose: Option<&CameraPose>) -> Result<Rig> {
-    let text = std::fs::read_to_string(chain).map_err(|error| Error::Io {
-        path: chain.to_path_buf(),
-        error,
-    })?;
+    let text = crate::io::calib::read_text(chain)?;
     let calib = calib_path_for(out, chain)?;
     let toml =
         kalibr::rig_toml_from_camchain(&text, &chain.display().to_string(), &calib, cam0_pose)?;

@@ -5,7 +5,6 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use clap::Args;
 use omniwarp::camera::ModelKind;
 use omniwarp::convert::{self, FitOptions, FitReport};
@@ -241,8 +240,7 @@ fn run_rig(a: &ConvertArgs, input: &Path) -> anyhow::Result<()> {
         );
         return Ok(());
     }
-    let text =
-        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let text = omniwarp::io::calib::read_text(input)?;
     let rig = kalibr::rig_from_camchain(&text, &input.display().to_string(), cam0.as_ref())?;
     write_chain(a, rig)
 }

@@ -68,12 +68,18 @@ pub struct Select {
 
 /// Reads the calibration file `path` (any format listed in the [module docs](self)).
 pub fn read(path: &Path, sel: &Select) -> Result<LensParams> {
-    let text = super::read_text(path, MAX_FILE_BYTES).map_err(|e| Error::Calib {
+    let text = read_text(path)?;
+    parse_str(&text, &path.to_string_lossy(), sel)
+}
+
+/// The text of the calibration file `path`, as [`read`] reads it (at most [`MAX_FILE_BYTES`],
+/// UTF-8), for a caller that keeps the text (the Python package pickles a camera as its text).
+pub fn read_text(path: &Path) -> Result<String> {
+    super::read_text(path, MAX_FILE_BYTES).map_err(|e| Error::Calib {
         path: path.to_path_buf(),
         line: None,
         msg: e.message("calibration file"),
-    })?;
-    parse_str(&text, &path.to_string_lossy(), sel)
+    })
 }
 
 /// Parses calibration text of any format listed in the [module docs](self); `name` names it
