@@ -15,8 +15,9 @@ skipped with a note). It needs the CLI in release (target/release/omniwarp, or -
    same. Overhead = Python time / library time - 1.
 2. `cv2.remap` with float32 maps (bench's LUT) on the same image, 2 threads, from Python.
 3. Ray: `ray.init(num_cpus=2)`, `read_images` of N JPEGs (the bundled sample with noise), the
-   `omniwarp.ray.Undistort` actor pool (1 and 2 actors, half a CPU each), `write_images` PNG;
-   images/s over the whole job (decode, undistort, encode).
+   `omniwarp.ray.Undistort` actor pool (1 and 2 actors, half a CPU each), then either
+   consumed in the driver (decode and undistortion) or written with `write_images` as PNG;
+   images/s over the whole job.
 """
 
 import argparse
@@ -136,22 +137,29 @@ def ray_rows(n, tmp, batch_size):
     ray.data.DataContext.get_current().enable_progress_bars = False
     rows = []
     try:
-        for actors in (1, 2):
-            out = tmp / f"ray_out{actors}"
-            t = time.perf_counter()
-            ds = ray.data.read_images(str(src))
-            ds.map_batches(
-                omniwarp.ray.Undistort,
-                fn_constructor_kwargs=dict(calib=str(SAMPLE / "calib_results.txt"),
-                                           backend="native", **view),
-                batch_format="numpy", batch_size=batch_size, concurrency=actors, num_cpus=0.5,
-            ).write_images(str(out), column="image", file_format="png")
-            dt = time.perf_counter() - t
-            written = len(list(out.glob("*.png")))
-            if written != n:
-                die(f"Ray with {actors} actors wrote {written} of {n} images")
-            rows.append(dict(actors=actors, images=n, seconds=dt, images_per_s=n / dt,
-                             view="cylindrical hfov 160, 1280x640", batch_size=batch_size))
+        for sink in ("none", "png"):
+            for actors in (1, 2):
+                out = tmp / f"ray_out_{sink}{actors}"
+                t = time.perf_counter()
+                ds = ray.data.read_images(str(src)).map_batches(
+                    omniwarp.ray.Undistort,
+                    fn_constructor_kwargs=dict(calib=str(SAMPLE / "calib_results.txt"),
+                                               backend="native", **view),
+                    batch_format="numpy", batch_size=batch_size, concurrency=actors,
+                    num_cpus=0.5,
+                )
+                if sink == "png":
+                    ds.write_images(str(out), column="image", file_format="png")
+                    done = len(list(out.glob("*.png")))
+                else:
+                    # Consumed in the driver and dropped: decode and undistortion only.
+                    done = sum(len(b["image"]) for b in ds.iter_batches(batch_format="numpy"))
+                dt = time.perf_counter() - t
+                if done != n:
+                    die(f"Ray with {actors} actors ({sink}) gave {done} of {n} images")
+                rows.append(dict(actors=actors, sink=sink, images=n, seconds=dt,
+                                 images_per_s=n / dt, batch_size=batch_size,
+                                 view="cylindrical hfov 160, 1280x640"))
     finally:
         ray.shutdown()
     return rows
@@ -198,10 +206,11 @@ def main():
               f"{r['cv2_median_ms']:.2f} | {r['ratio_vs_cv2']:.2f} |")
     if ray:
         print()
-        print("| Ray actors | images | s | images/s |")
-        print("|---|---|---|---|")
+        print("| Ray actors | output | images | s | images/s |")
+        print("|---|---|---|---|---|")
         for r in ray:
-            print(f"| {r['actors']} | {r['images']} | {r['seconds']:.1f} | "
+            sink = "PNG files (write_images)" if r["sink"] == "png" else "none (iter_batches)"
+            print(f"| {r['actors']} | {sink} | {r['images']} | {r['seconds']:.1f} | "
                   f"{r['images_per_s']:.2f} |")
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1) + "\n")
