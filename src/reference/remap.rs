@@ -116,7 +116,13 @@ mod tests {
         // 0.04725 = 11.342 (a = -0.75 does not reproduce linear functions, only constants).
         // Row 3 (fill) has weight w(2) = 0. Tolerance: 1.3 is not exact in f32.
         let p = plane();
-        let v = one(p.as_image_ref(), 1.3, 1.0, Interp::Bicubic, Border::Constant);
+        let v = one(
+            p.as_image_ref(),
+            1.3,
+            1.0,
+            Interp::Bicubic,
+            Border::Constant,
+        );
         assert!((v - 11.342).abs() < 1e-6, "{v}");
     }
 
@@ -161,7 +167,13 @@ mod tests {
         }
         // Infinities are far outside: Replicate gives the edge.
         assert_eq!(
-            one(p.as_image_ref(), f32::INFINITY, 1.0, Interp::Bilinear, Border::Replicate),
+            one(
+                p.as_image_ref(),
+                f32::INFINITY,
+                1.0,
+                Interp::Bilinear,
+                Border::Replicate
+            ),
             13.0
         );
         Ok(())
