@@ -113,17 +113,7 @@ impl ImageBuf {
 
     /// Wraps existing bytes, checking their length.
     pub fn from_bytes(width: u32, height: u32, format: PixelFormat, data: Vec<u8>) -> Result<Self> {
-        check_size("image size", width, height)?;
-        let want = width as usize * height as usize * format.pixel_bytes() as usize;
-        if data.len() != want {
-            return Err(Error::param(
-                "image data",
-                format!(
-                    "{} bytes for a {width}x{height} {format:?} image (expected {want})",
-                    data.len()
-                ),
-            ));
-        }
+        ImageRef::new(width, height, format, &data)?;
         Ok(ImageBuf {
             width,
             height,
@@ -134,7 +124,7 @@ impl ImageBuf {
 
     /// Bytes per row.
     pub fn stride(&self) -> usize {
-        self.width as usize * self.format.pixel_bytes() as usize
+        self.as_image_ref().stride()
     }
 
     /// Channel `c` of pixel (col `x`, row `y`) as f64 in the format's units (0..255,
