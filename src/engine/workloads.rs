@@ -222,6 +222,12 @@ pub struct Workload<'a> {
     pub name: &'static str,
     /// What varies: projection, pixel format, interpolation.
     pub variant: &'static str,
+    /// The bytes one call must move to and from memory at the least: the source image read
+    /// once (a gather reads each source byte it needs at least once; cache lines shared by
+    /// neighbouring output pixels are not counted again), the LUT read (8 bytes per output
+    /// pixel), the output written once (STREAM's count: no write-allocate read). Divided by a
+    /// call's time it is the workload's effective bandwidth ([`Bandwidth`]).
+    pub bytes: u64,
     /// One call of the operation (its result dropped).
     pub run: Box<dyn Fn() -> Result<()> + 'a>,
 }
@@ -286,14 +292,20 @@ impl Workloads {
     /// A model without an inverse polynomial (not OCamCalib) has one LUT, named `exact`.
     pub fn list<'a>(&'a self, engine: &'a Engine) -> Vec<Workload<'a>> {
         let (model, view, lut) = (&self.model, &self.view, &self.lut);
+        let out_pixels = u64::from(view.width) * u64::from(view.height);
+        let lut_bytes = out_pixels * 8;
+        let image_bytes = |img: &ImageBuf| img.data.len() as u64;
+        let out_bytes = |img: &ImageBuf| out_pixels * u64::from(img.format.pixel_bytes());
         let remap = |variant, src: &'a ImageBuf, opts: SampleOptions| Workload {
             name: "remap",
             variant,
+            bytes: image_bytes(src) + lut_bytes + out_bytes(src),
             run: Box::new(move || engine.remap(src, lut, &opts, None).map(drop)),
         };
         let lut_of = |variant, projection| Workload {
             name: "lut",
             variant,
+            bytes: lut_bytes,
             run: Box::new(move || engine.lut(model, view, projection).map(drop)),
         };
         let bilinear = SampleOptions::default();
@@ -302,6 +314,8 @@ impl Workloads {
             Workload {
                 name: "unproject",
                 variant: "rays",
+                // One f32 unit ray (12 bytes) per fisheye pixel.
+                bytes: u64::from(model.width()) * u64::from(model.height()) * 12,
                 run: Box::new(move || engine.unproject(model, &SO3::identity()).map(drop)),
             },
             lut_of("invpol", Projection::Invpol),
@@ -313,6 +327,8 @@ impl Workloads {
             Workload {
                 name: "undistort",
                 variant: "fused rgba8 bilinear",
+                // No LUT in memory: the source read, the output written.
+                bytes: image_bytes(&self.rgba) + out_bytes(&self.rgba),
                 run: Box::new(move || {
                     let rgba = &self.rgba;
                     engine
@@ -384,6 +400,101 @@ pub fn time(engine: &Engine, runs: usize, f: impl Fn() -> Result<()>) -> Result<
     })
 }
 
+/// This machine's memory bandwidth, measured as STREAM (McCalpin) does: `copy` (`a[i] = b[i]`)
+/// and `triad` (`a[i] = b[i] + s * c[i]`) over f32 arrays far larger than any cache, split
+/// over every core of the native engine's thread pool; the best of the runs, in GB/s (1e9
+/// bytes per second), counting the bytes STREAM counts (8 per element for copy, 12 for triad:
+/// reads and writes once each, no write-allocate read).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bandwidth {
+    /// The copy kernel's best rate, GB/s.
+    pub copy_gbs: f64,
+    /// The triad kernel's best rate, GB/s.
+    pub triad_gbs: f64,
+    /// The elements of each of the three arrays.
+    pub elements: usize,
+}
+
+impl Bandwidth {
+    /// The best of copy and triad: the machine's attainable bandwidth, the figure workloads
+    /// are reported against.
+    pub fn best_gbs(&self) -> f64 {
+        self.copy_gbs.max(self.triad_gbs)
+    }
+
+    /// `bytes` moved in `ms` milliseconds as a percentage of [`best_gbs`](Self::best_gbs).
+    pub fn percent(&self, bytes: u64, ms: f64) -> f64 {
+        bytes as f64 / (ms * 1e-3) / 1e9 / self.best_gbs() * 100.0
+    }
+}
+
+/// The elements of each array of [`cpu_bandwidth`]: 32 Mi f32 (128 MiB), three arrays (384
+/// MiB in all), several times the last-level cache of any current CPU, as STREAM asks.
+pub const STREAM_ELEMENTS: usize = 1 << 25;
+
+/// Measures [`Bandwidth`] with three arrays of `elements` f32 each (allocated here and freed
+/// on return: `3 * 4 * elements` bytes; [`STREAM_ELEMENTS`] for a true figure, fewer in
+/// tests), `runs` timed passes of each kernel (at least one) after one untimed pass that
+/// touches every page. An allocation the system refuses is an error, not an abort.
+///
+/// ```
+/// let bw = omniwarp::workloads::cpu_bandwidth(1 << 16, 2)?;
+/// assert!(bw.copy_gbs > 0.0 && bw.triad_gbs > 0.0);
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+pub fn cpu_bandwidth(elements: usize, runs: usize) -> Result<Bandwidth> {
+    use rayon::prelude::*;
+    let elements = elements.max(1);
+    let alloc = |v: f32| -> Result<Vec<f32>> {
+        let mut a = Vec::new();
+        a.try_reserve_exact(elements).map_err(|e| {
+            crate::Error::param(
+                "bandwidth arrays",
+                format!("{elements} f32 elements could not be allocated: {e}"),
+            )
+        })?;
+        a.resize(elements, v);
+        Ok(a)
+    };
+    let (mut a, b, c) = (alloc(0.0)?, alloc(1.0)?, alloc(2.0)?);
+    // One chunk per thread and then some, so that a slow core does not hold the others.
+    let chunk = elements
+        .div_ceil(rayon::current_num_threads() * 4)
+        .max(1024);
+    let copy = |a: &mut [f32]| {
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks(chunk))
+            .for_each(|(a, b)| a.copy_from_slice(b));
+    };
+    let triad = |a: &mut [f32]| {
+        a.par_chunks_mut(chunk)
+            .zip(b.par_chunks(chunk).zip(c.par_chunks(chunk)))
+            .for_each(|(a, (b, c))| {
+                for ((a, b), c) in a.iter_mut().zip(b).zip(c) {
+                    *a = b + 3.0 * c;
+                }
+            });
+    };
+    let best = |f: &dyn Fn(&mut [f32]), a: &mut Vec<f32>, bytes_per_element: f64| {
+        f(a);
+        let mut best = f64::INFINITY;
+        for _ in 0..runs.max(1) {
+            let s = Instant::now();
+            f(a);
+            best = best.min(s.elapsed().as_secs_f64());
+            std::hint::black_box(&a);
+        }
+        bytes_per_element * elements as f64 / best.max(1e-9) / 1e9
+    };
+    let copy_gbs = best(&copy, &mut a, 8.0);
+    let triad_gbs = best(&triad, &mut a, 12.0);
+    Ok(Bandwidth {
+        copy_gbs,
+        triad_gbs,
+        elements,
+    })
+}
+
 /// How [`Timing::gpu_median_ms`] is measured on `engine`; `None` on the CPU engines.
 pub fn gpu_timing_source(engine: &Engine) -> Option<&'static str> {
     #[cfg(feature = "gpu")]
@@ -444,6 +555,34 @@ mod tests {
         );
         assert!(v[1..].iter().all(|d| d.projection == Projection::Exact));
         assert_ne!(v[1].view.rotation, SO3::identity());
+        Ok(())
+    }
+
+    #[test]
+    fn bandwidth_is_measured_and_workloads_count_their_bytes() -> Result<()> {
+        let bw = cpu_bandwidth(1 << 18, 3)?;
+        assert_eq!(bw.elements, 1 << 18);
+        assert!(bw.copy_gbs.is_finite() && bw.copy_gbs > 0.0, "{bw:?}");
+        assert!(bw.triad_gbs.is_finite() && bw.triad_gbs > 0.0, "{bw:?}");
+        assert_eq!(bw.best_gbs(), bw.copy_gbs.max(bw.triad_gbs));
+        // 1e9 bytes in one second at the best rate is 100 / best %.
+        assert!((bw.percent(1_000_000_000, 1e3) - 100.0 / bw.best_gbs()).abs() < 1e-9);
+        let (w, h) = (40, 30);
+        let data = Workloads::new(&Engine::Native, w, h)?;
+        let px = u64::from(w * h);
+        let bytes = |name: &str, variant: &str| {
+            data.list(&Engine::Native)
+                .iter()
+                .find(|l| l.name == name && l.variant == variant)
+                .map(|l| l.bytes)
+        };
+        // RGBA: the source (the view is the source's size) and the output, 4 bytes a pixel
+        // each, and the 8-byte LUT entries.
+        assert_eq!(bytes("remap", "rgba8 bilinear"), Some(px * (4 + 8 + 4)));
+        assert_eq!(bytes("remap", "gray8 bicubic"), Some(px * (1 + 8 + 1)));
+        assert_eq!(bytes("undistort", "fused rgba8 bilinear"), Some(px * 8));
+        assert_eq!(bytes("lut", "exact"), Some(px * 8));
+        assert_eq!(bytes("unproject", "rays"), Some(px * 12));
         Ok(())
     }
 

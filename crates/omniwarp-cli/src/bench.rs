@@ -8,7 +8,9 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use clap::Args;
-use omniwarp::workloads::{gpu_timing_source, time, Timing, Workloads};
+use omniwarp::workloads::{
+    cpu_bandwidth, gpu_timing_source, time, Timing, Workloads, STREAM_ELEMENTS,
+};
 use serde_json::json;
 
 use crate::warp::{parse_size, Size};
@@ -53,6 +55,19 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let runs = a.runs.unwrap_or(if a.quick { 3 } else { 7 }).max(1);
     let backend = open_backend(a.backend)?;
+    // The CPU engines' limit: this machine's memory bandwidth, measured in this run. A GPU's
+    // own bandwidth is not measured (yet): its workloads get no percentage.
+    let bandwidth = if backend.is_gpu() {
+        None
+    } else {
+        // --quick: 1/8 of the arrays (48 MiB in all), a rough figure.
+        let elements = if a.quick {
+            STREAM_ELEMENTS / 8
+        } else {
+            STREAM_ELEMENTS
+        };
+        Some(cpu_bandwidth(elements, runs.min(5))?)
+    };
     let mut results = vec![];
     let mut out = std::io::stdout().lock();
     if !a.json {
@@ -65,6 +80,15 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         if let Some(source) = gpu_timing_source(&backend) {
             writeln!(out, "gpu: the compute passes alone ({source})")?;
         }
+        if let Some(bw) = &bandwidth {
+            writeln!(
+                out,
+                "memory bandwidth: {:.1} GB/s (STREAM copy {:.1}, triad {:.1}; every core)",
+                bw.best_gbs(),
+                bw.copy_gbs,
+                bw.triad_gbs
+            )?;
+        }
     }
     for size in sizes {
         let (w, h) = (size.width, size.height);
@@ -75,23 +99,25 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             std::fs::create_dir_all(&d).with_context(|| format!("creating {}", d.display()))?;
             data.write_files(&d)?;
         }
-        let workloads: Vec<(&str, &str, Timing)> = data
+        let workloads: Vec<(&str, &str, u64, Timing)> = data
             .list(&backend)
             .into_iter()
-            .map(|w| Ok((w.name, w.variant, time(&backend, runs, &w.run)?)))
+            .map(|w| Ok((w.name, w.variant, w.bytes, time(&backend, runs, &w.run)?)))
             .collect::<anyhow::Result<_>>()?;
         if !a.json {
             writeln!(out, "{w}x{h}:")?;
         }
-        for (name, variant, s) in workloads {
+        for (name, variant, bytes, s) in workloads {
             let mpix = (w as f64 * h as f64) / s.median_ms / 1e3;
+            let pct = bandwidth.map(|bw| bw.percent(bytes, s.median_ms));
             if !a.json {
                 let gpu = s
                     .gpu_median_ms
                     .map_or(String::new(), |g| format!("  gpu {g:.1} ms"));
+                let pct = pct.map_or(String::new(), |p| format!("  {p:5.1}% of bandwidth"));
                 writeln!(
                     out,
-                    "  {:34} {:8.1} ms  (min {:.1}, max {:.1})  {:7.1} Mpixel/s{gpu}",
+                    "  {:34} {:8.1} ms  (min {:.1}, max {:.1})  {:7.1} Mpixel/s{pct}{gpu}",
                     format!("{name} {variant}"),
                     s.median_ms,
                     s.min_ms,
@@ -103,6 +129,7 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
                 "workload": name, "variant": variant, "width": w, "height": h,
                 "median_ms": s.median_ms, "min_ms": s.min_ms, "max_ms": s.max_ms,
                 "mpix_per_s": mpix, "gpu_median_ms": s.gpu_median_ms,
+                "bytes": bytes, "pct_of_bandwidth": pct,
             }));
         }
     }
@@ -114,6 +141,13 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             "runs": runs,
             "timing": "end to end per call: upload, compute, readback",
             "gpu_timing": gpu_timing_source(&backend),
+            "bandwidth_gbs": bandwidth.map(|bw| bw.best_gbs()),
+            "bandwidth": bandwidth.map(|bw| json!({
+                "method": "STREAM copy and triad over three f32 arrays, every core, best run",
+                "copy_gbs": bw.copy_gbs, "triad_gbs": bw.triad_gbs,
+                "bytes_per_array": bw.elements * 4,
+            })),
+            "bytes": "source read once + LUT read (8 bytes per output pixel) + output written once",
             "results": results,
         });
         serde_json::to_writer_pretty(&mut out, &v)?;

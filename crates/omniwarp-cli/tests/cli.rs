@@ -673,6 +673,50 @@ fn bench_names_the_backend_and_auto_skips_software_adapters() -> TestResult {
     Ok(())
 }
 
+/// `bench --json` on a CPU backend reports this machine's memory bandwidth and, per workload,
+/// the bytes it moves and their share of that bandwidth.
+#[test]
+fn bench_json_has_the_bandwidth_and_each_workloads_bytes() -> TestResult {
+    let r = run(
+        &[
+            "bench",
+            "--quick",
+            "--json",
+            "--sizes",
+            "48x32",
+            "--runs",
+            "1",
+            "--backend",
+            "native",
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout)?;
+    let bw = v["bandwidth_gbs"].as_f64().ok_or("no bandwidth_gbs")?;
+    assert!(bw.is_finite() && bw > 0.0, "{v}");
+    assert_eq!(
+        Some(bw),
+        v["bandwidth"]["copy_gbs"]
+            .as_f64()
+            .zip(v["bandwidth"]["triad_gbs"].as_f64())
+            .map(|(c, t)| c.max(t))
+    );
+    let results = v["results"].as_array().ok_or("no results")?;
+    assert!(!results.is_empty());
+    for w in results {
+        let bytes = w["bytes"].as_u64().ok_or("no bytes")?;
+        let ms = w["median_ms"].as_f64().ok_or("no median_ms")?;
+        let pct = w["pct_of_bandwidth"]
+            .as_f64()
+            .ok_or("no pct_of_bandwidth")?;
+        assert!(bytes >= 48 * 32, "{w}");
+        let want = bytes as f64 / (ms * 1e-3) / 1e9 / bw * 100.0;
+        assert!((pct - want).abs() <= 1e-9 * want.max(1.0), "{w}");
+    }
+    Ok(())
+}
+
 /// A JPEG cut at a third, in half, at its last byte, or with entropy-coded bytes overwritten:
 /// `undistort` and `remap` exit 1 naming the file; with `--allow-truncated` they write the
 /// output with one `warning:` line.
