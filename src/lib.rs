@@ -45,6 +45,7 @@ pub use engine::{Engine, EngineChoice, Strategy, Undistorter};
 pub use error::{Error, GpuErrorKind, Result};
 pub use image::{Border, ImageBuf, ImageRef, Interp, PixelFormat, RemapLut, SampleOptions, Size};
 pub use lie::{Sim3, SE3, SO3};
+pub use names::Spelling;
 pub use rig::{OutputSurface, Rig, RigCamera};
 pub use view::fit;
 pub use view::{NamedView, View, ViewKind, ViewName, ViewSpec};

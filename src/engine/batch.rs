@@ -37,6 +37,44 @@ pub use inputs::{
     expand_inputs, is_image_name, is_pattern, plan_outputs, InputFailure, IMAGE_EXTENSIONS,
 };
 
+/// The file format of the outputs a batch names (`NAME.png`, `NAME.jpg`, `NAME.tiff`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OutputFormat {
+    /// Lossless, 8 or 16 bits, gray, RGB or RGBA.
+    #[default]
+    Png,
+    /// 8-bit gray or RGB only (16-bit or alpha images fail, listed).
+    Jpeg,
+    /// Lossless, 8 or 16 bits, gray, RGB or RGBA.
+    Tiff,
+}
+
+crate::names::spelled_enum!(OutputFormat, "output format", {
+    Png => "png",
+    Jpeg => "jpeg" | "jpg",
+    Tiff => "tiff" | "tif",
+});
+
+impl OutputFormat {
+    /// The extension of the output names.
+    pub const fn extension(self) -> &'static str {
+        match self {
+            OutputFormat::Png => "png",
+            OutputFormat::Jpeg => "jpg",
+            OutputFormat::Tiff => "tiff",
+        }
+    }
+
+    /// The `image` crate's format (what [`crate::io::image::format_for`] tells from a name).
+    pub const fn image_format(self) -> ::image::ImageFormat {
+        match self {
+            OutputFormat::Png => ::image::ImageFormat::Png,
+            OutputFormat::Jpeg => ::image::ImageFormat::Jpeg,
+            OutputFormat::Tiff => ::image::ImageFormat::Tiff,
+        }
+    }
+}
+
 /// Decoded or undistorted images waiting between two stages, per queue.
 pub const QUEUE_DEPTH: usize = 2;
 

@@ -71,6 +71,13 @@ pub enum EngineChoice {
     Reference,
 }
 
+crate::names::spelled_enum!(EngineChoice, own_from_str, {
+    Auto => "auto",
+    Gpu => "gpu",
+    Reference => "cpu" | "reference",
+    Native => "native",
+});
+
 impl std::str::FromStr for EngineChoice {
     type Err = crate::Error;
     fn from_str(s: &str) -> Result<Self> {

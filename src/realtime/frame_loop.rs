@@ -66,6 +66,11 @@ pub enum LoopMode {
     Lut,
 }
 
+crate::names::spelled_enum!(LoopMode, "frame loop mode", {
+    Fused => "fused",
+    Lut => "lut",
+});
+
 /// The extrinsics of one frame: where the virtual camera looks.
 ///
 /// Views are direction-only (every output pixel is a ray from the fisheye's centre), so only

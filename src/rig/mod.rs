@@ -211,8 +211,7 @@ impl Birdseye {
 }
 
 /// How a surround panorama lays the directions around its centre out.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SurroundProjection {
     /// Azimuth along the columns, elevation along the rows (a sphere of the given radius).
     #[default]
@@ -221,6 +220,11 @@ pub enum SurroundProjection {
     /// rows (rows linear in tan(elevation)).
     Cylindrical,
 }
+
+crate::names::spelled_enum!(SurroundProjection, "surround projection", {
+    Equirect => "equirect",
+    Cylindrical => "cylindrical",
+});
 
 /// A 360° (or narrower) panorama around a point of the vehicle, projected onto a sphere or
 /// cylinder of `radius` metres, so that cameras at different positions agree exactly for

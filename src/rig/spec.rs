@@ -100,14 +100,18 @@ impl SurroundSpec {
 }
 
 /// Which output of a rig to render.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SurfaceKind {
     /// The ground plane seen from above.
     Birdseye,
     /// A 360° panorama around a point of the vehicle.
     Surround,
 }
+
+crate::names::spelled_enum!(SurfaceKind, "rig output", {
+    Birdseye => "birdseye",
+    Surround => "surround",
+});
 
 impl Rig {
     /// The output rendered when none is asked for: the bird's-eye view, or the surround

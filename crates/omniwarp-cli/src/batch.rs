@@ -6,45 +6,10 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
-use clap::ValueEnum;
 use indicatif::{ProgressBar, ProgressStyle};
 use omniwarp::batch::{BatchJob, BatchOptions, Event};
 use omniwarp::io::image::{Decoded, ReadOptions};
 use omniwarp::{Camera, Undistorter};
-
-/// Output file format of names that omniwarp chooses (`--out-dir`, or the default name).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum FormatArg {
-    /// Lossless, 8 or 16 bits, gray, RGB or RGBA.
-    #[default]
-    Png,
-    /// 8-bit gray or RGB only (16-bit or alpha images fail, listed).
-    #[value(alias = "jpg")]
-    Jpeg,
-    /// Lossless, 8 or 16 bits, gray, RGB or RGBA.
-    #[value(alias = "tif")]
-    Tiff,
-}
-
-impl FormatArg {
-    /// The extension of output names.
-    pub fn extension(self) -> &'static str {
-        match self {
-            FormatArg::Png => "png",
-            FormatArg::Jpeg => "jpg",
-            FormatArg::Tiff => "tiff",
-        }
-    }
-
-    /// The `image` crate's format.
-    pub fn image_format(self) -> image::ImageFormat {
-        match self {
-            FormatArg::Png => image::ImageFormat::Png,
-            FormatArg::Jpeg => image::ImageFormat::Jpeg,
-            FormatArg::Tiff => image::ImageFormat::Tiff,
-        }
-    }
-}
 
 /// One input that failed, printed at the end as `error: PATH: reason`.
 pub use omniwarp::batch::InputFailure as Failure;

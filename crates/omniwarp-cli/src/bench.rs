@@ -13,8 +13,9 @@ use omniwarp::workloads::{
 };
 use serde_json::json;
 
+use crate::open_backend;
 use crate::warp::{parse_size, Size};
-use crate::{open_backend, BackendArg};
+use omniwarp::EngineChoice;
 
 /// Arguments of `omniwarp bench`.
 #[derive(Debug, Args)]
@@ -31,16 +32,15 @@ pub struct BenchArgs {
     /// Timed runs per workload (default 7, or 3 with --quick).
     #[arg(long, value_name = "N")]
     runs: Option<usize>,
-    /// Where the work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = crate::BACKEND_HELP, value_parser = crate::warp::choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
     /// Also write each size's workload (calibration, source image, LUT .npy) into DIR, so other
     /// tools (bench/compare_opencv.py) can time the very same work.
     #[arg(long, value_name = "DIR")]
     write_workload: Option<PathBuf>,
     /// The camera model of the workloads' lens (a synthetic 185° lens of that model filling
     /// the frame's height; radtan 120°).
-    #[arg(long, value_parser = crate::warp::choice(&omniwarp::ModelKind::ALL, omniwarp::ModelKind::name), default_value = "ocamcalib")]
+    #[arg(long, value_parser = crate::warp::choice::<omniwarp::ModelKind>(), default_value = "ocamcalib")]
     model: omniwarp::ModelKind,
 }
 

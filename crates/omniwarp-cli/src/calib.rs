@@ -27,7 +27,7 @@ pub struct CalibArgs {
     pub camera: Option<String>,
     /// The model, where the file leaves it open: an OpenCV vector of 4 coefficients is kb4 or
     /// radtan (for any other file it must agree with the file).
-    #[arg(long, value_name = "MODEL", value_parser = choice(&ModelKind::ALL, ModelKind::name))]
+    #[arg(long, value_name = "MODEL", value_parser = choice::<ModelKind>())]
     pub calib_model: Option<ModelKind>,
 }
 

@@ -27,7 +27,7 @@ pub struct ConvertArgs {
     #[arg(long, value_name = "NAME", requires = "calib")]
     camera: Option<String>,
     /// The model of --calib where the file leaves it open (an OpenCV 4-vector: kb4 or radtan).
-    #[arg(long, value_name = "MODEL", requires = "calib", value_parser = choice(&ModelKind::ALL, ModelKind::name))]
+    #[arg(long, value_name = "MODEL", requires = "calib", value_parser = choice::<ModelKind>())]
     calib_model: Option<ModelKind>,
     /// A rig instead: a Kalibr camchain (-o RIG.toml writes an omniwarp rig file; -o
     /// CHAIN.yaml with --to converts every camera) or an omniwarp rig file (.toml; -o writes a
@@ -35,14 +35,14 @@ pub struct ConvertArgs {
     #[arg(long, value_name = "FILE", conflicts_with = "format")]
     rig: Option<PathBuf>,
     /// The target camera model (with --rig: optional, every camera converted).
-    #[arg(long, value_name = "MODEL", required_unless_present = "rig", value_parser = choice(&ModelKind::ALL, ModelKind::name))]
+    #[arg(long, value_name = "MODEL", required_unless_present = "rig", value_parser = choice::<ModelKind>())]
     to: Option<ModelKind>,
     /// The output file.
     #[arg(short = 'o', long = "out", value_name = "OUT")]
     out: PathBuf,
     /// The output format; default from OUT's name: .txt ocamcalib, .json basalt, .yaml/.yml
     /// opencv (.xml: OpenCV XML).
-    #[arg(long, value_parser = choice(&Format::ALL, Format::name))]
+    #[arg(long, value_parser = choice::<Format>())]
     format: Option<Format>,
     /// Cover only rays within DEG degrees of the optical axis (default: the lens' image
     /// circle, the largest disc about the axis inside the frame).

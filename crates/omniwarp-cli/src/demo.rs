@@ -7,7 +7,8 @@ use anyhow::Context;
 use clap::Args;
 use omniwarp::lie::SO3;
 
-use crate::{info::Report, open_backend, quiet_gpu_env, BackendArg};
+use crate::{info::Report, open_backend, quiet_gpu_env};
+use omniwarp::EngineChoice;
 
 /// Arguments of `omniwarp demo`.
 #[derive(Debug, Args)]
@@ -15,9 +16,8 @@ pub struct DemoArgs {
     /// Folder for the outputs (created if missing; files in it with the same names are replaced).
     #[arg(long, value_name = "DIR", default_value = "omniwarp-demo")]
     out_dir: PathBuf,
-    /// Where per-pixel work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = crate::BACKEND_HELP, value_parser = crate::warp::choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
 }
 
 fn ms(t: Instant) -> String {
@@ -105,10 +105,10 @@ pub fn run(a: DemoArgs) -> anyhow::Result<()> {
         let path = a.out_dir.join(format!("{file}.png"));
         omniwarp::io::image::write(&out, &path)?;
         written.push(path.display().to_string());
-        tiles.push((label.to_string(), crate::sheet::to_rgb8(&out)));
+        tiles.push((label.to_string(), omniwarp_pictures::sheet::to_rgb8(&out)));
     }
     let t = Instant::now();
-    let sheet = crate::sheet::contact_sheet(&tiles, 360);
+    let sheet = omniwarp_pictures::sheet::contact_sheet(&tiles, 360);
     let sheet_png = a.out_dir.join("contact_sheet.png");
     sheet
         .save(&sheet_png)

@@ -33,7 +33,10 @@ pub fn run(a: InfoArgs) -> anyhow::Result<()> {
     let file = a.calib.path().display().to_string();
     // The plot first: a bad plot path fails before anything is printed.
     if let Some(path) = &a.plot {
-        crate::plot::write(&report, &file, path)?;
+        omniwarp_pictures::plot::write(&report, &file, path).map_err(|e| match e {
+            omniwarp_pictures::Error::Library(e) => anyhow::Error::from(e),
+            other => anyhow::anyhow!("--plot: {other}"),
+        })?;
     }
     let mut out = std::io::stdout().lock();
     if a.json {

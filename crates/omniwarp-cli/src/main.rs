@@ -17,15 +17,11 @@ mod stream;
 mod viewargs;
 mod warp;
 
-// Pictures: the embedded font and its plotters backend, `info --plot`, contact sheets.
-mod font;
-mod plot;
-mod sheet;
-
 use std::io::Write;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Parser, Subcommand};
+use omniwarp::EngineChoice;
 
 /// Undistort fisheye and omnidirectional (OCamCalib) images on the GPU.
 #[derive(Debug, Parser)]
@@ -70,20 +66,12 @@ enum Command {
     Serve(serve::ServeArgs),
 }
 
-/// Where per-pixel work runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum BackendArg {
-    /// A hardware GPU when there is one, else the native CPU path (with one warning line when
-    /// there is no adapter at all; a software adapter such as lavapipe is skipped quietly).
-    #[default]
-    Auto,
-    /// The GPU (an error when there is none), software adapters included.
-    Gpu,
-    /// The f64 CPU reference.
-    Cpu,
-    /// The native CPU fast path (f32, every core).
-    Native,
-}
+/// The help of every `--backend`.
+pub const BACKEND_HELP: &str = "Where the work runs: auto (a hardware GPU when there is one, \
+     else the native CPU path, with one warning line when there is no adapter at all; a \
+     software adapter such as lavapipe is skipped quietly), gpu (the GPU, an error when there \
+     is none; software adapters included), cpu (the f64 CPU reference), native (the native CPU \
+     fast path: f32, every core)";
 
 /// The errors were already printed (a batch lists its failures): exit 1 with nothing more.
 #[derive(Debug)]
@@ -103,25 +91,13 @@ pub fn quiet_gpu_env() {
     omniwarp::gpu::use_private_runtime_dir();
 }
 
-impl From<BackendArg> for omniwarp::engine::EngineChoice {
-    fn from(b: BackendArg) -> Self {
-        use omniwarp::engine::EngineChoice as E;
-        match b {
-            BackendArg::Auto => E::Auto,
-            BackendArg::Gpu => E::Gpu,
-            BackendArg::Cpu => E::Reference,
-            BackendArg::Native => E::Native,
-        }
-    }
-}
-
 /// Opens `backend` ([`omniwarp::Engine::open_with_reason`]); `auto` prints one warning line
 /// when no adapter could be opened at all.
-pub fn open_backend(backend: BackendArg) -> anyhow::Result<omniwarp::Engine> {
-    if matches!(backend, BackendArg::Gpu | BackendArg::Auto) {
+pub fn open_backend(backend: EngineChoice) -> anyhow::Result<omniwarp::Engine> {
+    if matches!(backend, EngineChoice::Gpu | EngineChoice::Auto) {
         quiet_gpu_env();
     }
-    let opened = omniwarp::Engine::open_with_reason(backend.into())?;
+    let opened = omniwarp::Engine::open_with_reason(backend)?;
     if let Some(e) = opened.no_gpu {
         eprintln!("warning: {e}; using the native CPU backend");
     }

@@ -2,38 +2,19 @@
 
 use std::io::{BufWriter, Write};
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use glam::{DVec2, DVec3};
 use omniwarp::camera::Axes;
 use omniwarp::io::points_csv;
-use omniwarp::Projection;
+use omniwarp::{EngineChoice, Projection};
 
 use crate::calib::{projection_for, CalibArgs, METHOD_HELP};
 use crate::warp::choice;
 
-/// Where the points commands compute.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum PointsBackend {
-    /// f64 on the CPU, bit for bit the toolbox (the default).
-    #[default]
-    Cpu,
-    /// f32 WGSL kernels on the GPU (about 1e-4 px / 1e-7 rad).
-    Gpu,
-    /// The GPU when there is one, else the CPU.
-    Auto,
-}
-
-impl PointsBackend {
-    /// The GPU context to use, `None` for the f64 CPU (auto also takes the CPU where the only
-    /// GPU is a software one).
-    fn open(self) -> anyhow::Result<omniwarp::Engine> {
-        crate::open_backend(match self {
-            PointsBackend::Cpu => crate::BackendArg::Cpu,
-            PointsBackend::Gpu => crate::BackendArg::Gpu,
-            PointsBackend::Auto => crate::BackendArg::Auto,
-        })
-    }
-}
+/// The help of the points commands' `--backend`.
+const POINTS_BACKEND_HELP: &str = "Where the points are computed: cpu (f64, bit for bit the \
+     toolbox; the default), native (the same f64 on the CPU), gpu (the f32 WGSL kernels: about \
+     1e-4 px / 1e-7 rad), auto (a hardware GPU when there is one, else the CPU)";
 
 /// `--axes`: the points' axes and the pixels' order.
 #[derive(Debug, Args)]
@@ -41,7 +22,7 @@ pub struct AxesArg {
     /// ocamcalib: pixels `row,col`, rays with x down the rows, y along the columns, optical
     /// axis -z (the toolbox's); opencv: pixels `u,v` (u = column, v = row), points with x
     /// right, y down, z forward (OpenCV's, Kalibr's, basalt's).
-    #[arg(long, value_parser = choice(&Axes::ALL, Axes::name), default_value_t)]
+    #[arg(long, value_parser = choice::<Axes>(), default_value_t)]
     axes: Axes,
 }
 
@@ -52,9 +33,8 @@ pub struct Cam2worldArgs {
     calib: CalibArgs,
     #[command(flatten)]
     axes: AxesArg,
-    /// cpu: f64, the toolbox's formula; gpu: the f32 kernel.
-    #[arg(long, value_enum, default_value_t)]
-    backend: PointsBackend,
+    #[arg(long, help = POINTS_BACKEND_HELP, value_parser = choice::<EngineChoice>(), default_value = "cpu")]
+    backend: EngineChoice,
 }
 
 /// Arguments of `omniwarp world2cam`.
@@ -64,11 +44,10 @@ pub struct World2camArgs {
     calib: CalibArgs,
     #[command(flatten)]
     axes: AxesArg,
-    #[arg(long, help = METHOD_HELP, value_parser = choice(&Projection::ALL, Projection::name))]
+    #[arg(long, help = METHOD_HELP, value_parser = choice::<Projection>())]
     method: Option<Projection>,
-    /// cpu: f64, the toolbox's formula; gpu: the f32 kernel.
-    #[arg(long, value_enum, default_value_t)]
-    backend: PointsBackend,
+    #[arg(long, help = POINTS_BACKEND_HELP, value_parser = choice::<EngineChoice>(), default_value = "cpu")]
+    backend: EngineChoice,
 }
 
 /// Every point on stdin ([`omniwarp::io::points_csv::read`]).
@@ -91,7 +70,7 @@ pub fn cam2world(a: Cam2worldArgs) -> anyhow::Result<()> {
     let model = a.calib.load()?;
     let points = read_points::<2>(a.axes.axes.pixel_columns())?;
     let px: Vec<DVec2> = points.iter().map(|&[r, c]| DVec2::new(r, c)).collect();
-    let engine = a.backend.open()?;
+    let engine = crate::open_backend(a.backend)?;
     let rays = engine.cam2world_in(&model, &px, a.axes.axes)?;
     write_out(|out| points_csv::write_triples(out, &rays))
 }
@@ -103,7 +82,7 @@ pub fn world2cam(a: World2camArgs) -> anyhow::Result<()> {
         .into_iter()
         .map(DVec3::from_array)
         .collect();
-    let engine = a.backend.open()?;
+    let engine = crate::open_backend(a.backend)?;
     let pixels = engine.world2cam_in(&model, &rays, projection, a.axes.axes)?;
     write_out(|out| points_csv::write_pairs(out, &pixels))
 }

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use omniwarp::image::{Interp, SampleOptions};
 use omniwarp::rig::{
     Birdseye, BirdseyeSpec, OutputSurface, Rig, RigOptions, SurfaceKind, Surround,
@@ -12,25 +12,8 @@ use omniwarp::rig::{
 use omniwarp::Projection;
 
 use crate::warp::{choice, parse_size, Size};
-use crate::{open_backend, usage, BackendArg};
-
-/// Which output of the rig to render.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum OutputKind {
-    /// The ground plane seen from above.
-    Birdseye,
-    /// A 360° panorama around a point of the vehicle.
-    Surround,
-}
-
-/// The surround projection on the command line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ProjectionArg {
-    /// Azimuth x elevation on a sphere.
-    Equirect,
-    /// Azimuth x height on a vertical cylinder.
-    Cylindrical,
-}
+use crate::{open_backend, usage};
+use omniwarp::EngineChoice;
 
 #[derive(Debug, Args)]
 pub struct RigArgs {
@@ -43,9 +26,11 @@ pub struct RigArgs {
     /// The output image (PNG, JPEG or TIFF by extension).
     #[arg(short, long, value_name = "OUT")]
     output: PathBuf,
-    /// What to render; default: birdseye, or surround when the file has only a [surround].
-    #[arg(long = "view", value_enum, value_name = "KIND")]
-    kind: Option<OutputKind>,
+    /// What to render: birdseye (the ground plane seen from above) or surround (a 360°
+    /// panorama around a point of the vehicle); default: birdseye, or surround when the file
+    /// has only a [surround].
+    #[arg(long = "view", value_name = "KIND", value_parser = choice::<SurfaceKind>())]
+    kind: Option<SurfaceKind>,
     /// Output size WxH (keeps the extent: bird's-eye pixels need not be square).
     #[arg(long, value_parser = parse_size, value_name = "WxH")]
     size: Option<Size>,
@@ -61,9 +46,10 @@ pub struct RigArgs {
     /// Bird's-eye: pixels per metre (instead of --size).
     #[arg(long, value_name = "N")]
     ppm: Option<f64>,
-    /// Surround: equirect or cylindrical.
-    #[arg(long, value_enum)]
-    projection: Option<ProjectionArg>,
+    /// Surround: equirect (azimuth x elevation on a sphere) or cylindrical (azimuth x height on
+    /// a vertical cylinder).
+    #[arg(long, value_parser = choice::<SurroundProjection>())]
+    projection: Option<SurroundProjection>,
     /// Surround: the projection surface's radius (metres).
     #[arg(long, value_name = "R")]
     radius: Option<f64>,
@@ -79,10 +65,10 @@ pub struct RigArgs {
     /// world2cam method: invpol (the toolbox's inverse polynomial) or exact, for the OCamCalib
     /// cameras; invpol is refused when the rig has a camera of another model (they project
     /// exactly). Default: invpol for the OCamCalib cameras, the others exactly.
-    #[arg(long, value_parser = choice(&Projection::ALL, Projection::name))]
+    #[arg(long, value_parser = choice::<Projection>())]
     method: Option<Projection>,
     /// Interpolation.
-    #[arg(long, value_parser = choice(&Interp::ALL, Interp::name), default_value_t)]
+    #[arg(long, value_parser = choice::<Interp>(), default_value_t)]
     interp: Interp,
     /// Value of output pixels no camera sees, in the images' units (one value or one per channel).
     #[arg(long, value_name = "V", default_value = "0")]
@@ -94,9 +80,8 @@ pub struct RigArgs {
     /// with one `warning:` line, instead of failing on it.
     #[arg(long)]
     allow_truncated: bool,
-    /// Where the work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = crate::BACKEND_HELP, value_parser = crate::warp::choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
 }
 
 /// `s` as exactly `N` comma-separated finite numbers (the view flags' parser), or a usage error.
@@ -124,10 +109,7 @@ impl RigArgs {
 
     fn surround(&self, rig: &Rig) -> anyhow::Result<Surround> {
         let spec = SurroundSpec {
-            projection: self.projection.map(|p| match p {
-                ProjectionArg::Equirect => SurroundProjection::Equirect,
-                ProjectionArg::Cylindrical => SurroundProjection::Cylindrical,
-            }),
+            projection: self.projection,
             radius: self.radius,
             centre: self
                 .centre
@@ -156,10 +138,7 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
     rig.check_image_count(a.images.len(), &a.rig)
         .map_err(spec)?;
     let projection = rig.projection_for(a.method).map_err(spec)?;
-    let kind = a.kind.unwrap_or(match rig.default_surface() {
-        SurfaceKind::Birdseye => OutputKind::Birdseye,
-        SurfaceKind::Surround => OutputKind::Surround,
-    });
+    let kind = a.kind.unwrap_or(rig.default_surface());
     let surround_only = a.projection.is_some()
         || a.radius.is_some()
         || a.centre.is_some()
@@ -167,16 +146,16 @@ pub fn run(a: RigArgs) -> anyhow::Result<()> {
         || a.lat.is_some();
     let birdseye_only = a.x.is_some() || a.y.is_some() || a.z.is_some() || a.ppm.is_some();
     let surface = match kind {
-        OutputKind::Birdseye if surround_only => {
+        SurfaceKind::Birdseye if surround_only => {
             return Err(usage(
                 "--projection, --radius, --centre, --lon and --lat apply to --view surround",
             ))
         }
-        OutputKind::Surround if birdseye_only => {
+        SurfaceKind::Surround if birdseye_only => {
             return Err(usage("--x, --y, --z and --ppm apply to --view birdseye"))
         }
-        OutputKind::Birdseye => OutputSurface::Birdseye(a.birdseye(&rig)?),
-        OutputKind::Surround => OutputSurface::Surround(a.surround(&rig)?),
+        SurfaceKind::Birdseye => OutputSurface::Birdseye(a.birdseye(&rig)?),
+        SurfaceKind::Surround => OutputSurface::Surround(a.surround(&rig)?),
     };
     let fill = omniwarp::image::parse_fill(&a.fill).map_err(spec)?;
     {

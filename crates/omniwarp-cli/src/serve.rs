@@ -5,9 +5,11 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use clap::builder::TypedValueParser as _;
 use clap::Args;
 
-use crate::{open_backend, BackendArg};
+use crate::open_backend;
+use omniwarp::EngineChoice;
 
 /// Arguments of `omniwarp serve`.
 #[derive(Debug, Args)]
@@ -27,9 +29,8 @@ pub struct ServeArgs {
     /// if missing. The service's only state.
     #[arg(long, value_name = "DIR", default_value = "cameras")]
     calib_dir: PathBuf,
-    /// Where the work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = crate::BACKEND_HELP, value_parser = crate::warp::choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
     /// Worker threads running backend jobs (decode, LUT, remap, encode).
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..=256))]
     workers: u16,
@@ -75,8 +76,8 @@ pub struct ServeArgs {
     /// Log lines as plain text or as JSON objects, one a line (for log shippers). A request's
     /// lines carry its id (the x-request-id it was sent, or a generated one; the answer
     /// carries it too), method and path.
-    #[arg(long, value_enum, default_value_t = LogFormatArg::Text)]
-    log_format: LogFormatArg,
+    #[arg(long, default_value = "text", value_parser = clap::builder::PossibleValuesParser::new(["text", "json"]).try_map(|s| s.parse::<omniwarp_serve::LogFormat>()))]
+    log_format: omniwarp_serve::LogFormat,
     /// Bearer tokens (one a line; blank lines and # comments ignored) that every /v1/ route
     /// then requires: `Authorization: Bearer TOKEN` (401 without, 403 for a wrong one).
     /// /healthz, /readyz, /metrics and /openapi.json stay open. Read again on SIGHUP (on an
@@ -90,24 +91,9 @@ pub struct ServeArgs {
     read_token_file: Option<PathBuf>,
 }
 
-/// `--log-format`.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum LogFormatArg {
-    /// One plain line per event.
-    Text,
-    /// One JSON object per line.
-    Json,
-}
-
 /// Runs the service until SIGTERM or Ctrl-C.
 pub fn run(a: ServeArgs) -> anyhow::Result<()> {
-    omniwarp_serve::init_logging_as(
-        a.log_level,
-        match a.log_format {
-            LogFormatArg::Text => omniwarp_serve::LogFormat::Text,
-            LogFormatArg::Json => omniwarp_serve::LogFormat::Json,
-        },
-    );
+    omniwarp_serve::init_logging_as(a.log_level, a.log_format);
     let auth = match &a.auth_token_file {
         Some(w) => Some(omniwarp_serve::AccessTokens::from_files(
             w,

@@ -13,7 +13,8 @@ use omniwarp::realtime::{PosePath, MAX_DEPTH};
 
 use crate::viewargs::ViewArgs;
 use crate::warp::{parse_size, SampleArgs, Size};
-use crate::{open_backend, usage, BackendArg, UsageError};
+use crate::{open_backend, usage, UsageError};
+use omniwarp::EngineChoice;
 
 /// Raw pixel formats, named as ffmpeg's `-pix_fmt`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
@@ -35,16 +36,6 @@ impl From<PixFmt> for PixelFormat {
             PixFmt::Rgba => PixelFormat::Rgba8,
         }
     }
-}
-
-/// How each frame is mapped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum ModeArg {
-    /// The fused kernel: mapping and sampling in one pass, no LUT.
-    #[default]
-    Fused,
-    /// Regenerate the LUT every frame, then remap through it.
-    Lut,
 }
 
 /// Arguments of `omniwarp stream`.
@@ -91,15 +82,15 @@ pub struct StreamArgs {
     /// Frame rate of the input, for the frame times of the pose path.
     #[arg(long, value_name = "FPS", default_value_t = 30.0)]
     fps: f64,
-    /// Fused kernel, or LUT then remap, per frame.
-    #[arg(long, value_enum, default_value_t)]
-    mode: ModeArg,
+    /// How each frame is mapped: fused (the fused kernel, mapping and sampling in one pass, no
+    /// LUT) or lut (regenerate the LUT every frame, then remap through it).
+    #[arg(long, value_parser = crate::warp::choice::<LoopMode>(), default_value_t)]
+    mode: LoopMode,
     /// Frames in flight on the GPU (1 to 3).
     #[arg(long, value_name = "N", default_value_t = 2)]
     depth: usize,
-    /// Where the work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = crate::BACKEND_HELP, value_parser = crate::warp::choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
     /// A summary (frames, frames/s) on stderr at the end.
     #[arg(short, long)]
     verbose: bool,
@@ -141,10 +132,7 @@ pub fn run(mut a: StreamArgs) -> anyhow::Result<()> {
     config.sample = a.sample.options()?;
     crate::warp::check_fill(&config.sample, format)?;
     config.depth = a.depth;
-    config.mode = match a.mode {
-        ModeArg::Fused => LoopMode::Fused,
-        ModeArg::Lut => LoopMode::Lut,
-    };
+    config.mode = a.mode;
     let backend = open_backend(a.backend)?;
     let mut frames = FrameLoop::new(&backend, &config)?;
 

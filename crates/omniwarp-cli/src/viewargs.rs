@@ -16,7 +16,7 @@ use crate::UsageError;
 #[derive(Debug, Args)]
 pub struct ViewArgs {
     /// The kind of output view.
-    #[arg(long = "view", value_parser = choice(&ViewName::ALL, ViewName::name), default_value_t)]
+    #[arg(long = "view", value_parser = choice::<ViewName>(), default_value_t)]
     kind: ViewName,
     /// Perspective: OCamCalib-compatible view with this zoom factor (focal length W/sf,
     /// principal point (H/2, W/2)); the toolbox's programs use 4, the default perspective.
@@ -36,7 +36,7 @@ pub struct ViewArgs {
     k: Option<String>,
     /// Perspective / cylindrical: choose the focal length: `valid` = no empty pixel, `all` =
     /// keep every pixel the lens sees (within 85° of the axis).
-    #[arg(long, value_parser = choice(&FitMode::ALL, FitMode::name))]
+    #[arg(long, value_parser = choice::<FitMode>())]
     fit: Option<FitMode>,
     /// Perspective / cylindrical: 0 (= --fit valid) .. 1 (= --fit all), as OpenCV's balance.
     #[arg(long, value_name = "B", value_parser = unit_f64)]
@@ -98,7 +98,7 @@ pub struct ViewArgs {
     /// width x width/2 for the full sphere; panoramic: 2 pi rmax x (rmax - rmin); faces: H x H/2).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     size: Option<Size>,
-    #[arg(long, help = crate::calib::METHOD_HELP, value_parser = choice(&Projection::ALL, Projection::name))]
+    #[arg(long, help = crate::calib::METHOD_HELP, value_parser = choice::<Projection>())]
     method: Option<Projection>,
     /// Also write which output pixels have a source (PNG, 255 = has one, 0 = none).
     #[arg(long, value_name = "FILE.png")]

@@ -8,11 +8,13 @@ use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::{Decoded, ReadOptions};
 use omniwarp::{Engine, Undistorter};
 
-use crate::batch::{self, FormatArg};
+use crate::batch;
 use crate::calib::CalibArgs;
 use crate::viewargs::{usage_if_spec, ViewArgs};
-use crate::{open_backend, usage, BackendArg, Reported};
+use crate::{open_backend, usage, Reported, BACKEND_HELP};
+use omniwarp::batch::OutputFormat;
 use omniwarp::io::outputs::{check_outputs, suffixed};
+use omniwarp::EngineChoice;
 
 /// `WxH`, width first, as in ffmpeg and ImageMagick (the library's [`omniwarp::image::Size`]).
 pub use omniwarp::image::Size;
@@ -22,20 +24,15 @@ pub fn parse_size(s: &str) -> Result<Size, String> {
     Size::parse_message(s)
 }
 
-/// A clap value parser for a library enum: exactly its spellings (`ALL`, `name`), listed in
-/// `--help` and in clap's "possible values", parsed by its `FromStr`.
-pub fn choice<T>(
-    all: &'static [T],
-    name: fn(T) -> &'static str,
-) -> impl clap::builder::TypedValueParser<Value = T>
-where
-    T: Copy + std::str::FromStr + Send + Sync + 'static,
-    T::Err: std::error::Error + Send + Sync + 'static,
-{
-    use clap::builder::TypedValueParser as _;
-    clap::builder::PossibleValuesParser::new(
-        all.iter()
-            .map(|&v| clap::builder::PossibleValue::new(name(v))),
+/// A clap value parser for a library enum: exactly its spellings ([`omniwarp::Spelling`]),
+/// listed in `--help` and in clap's "possible values" (aliases accepted, not listed), parsed
+/// by its `FromStr`.
+pub fn choice<T: omniwarp::Spelling>() -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser as _};
+    PossibleValuesParser::new(
+        T::values()
+            .iter()
+            .map(|&v| PossibleValue::new(v.spelling()).aliases(v.aliases().iter().copied())),
     )
     .try_map(|s| s.parse::<T>())
 }
@@ -44,12 +41,12 @@ where
 #[derive(Debug, Args)]
 pub struct SampleArgs {
     /// Interpolation.
-    #[arg(long, value_parser = choice(&Interp::ALL, Interp::name), default_value_t)]
+    #[arg(long, value_parser = choice::<Interp>(), default_value_t)]
     interp: Interp,
     /// What samples outside the source read: the --fill value, the nearest edge pixel, the
     /// mirror image with the edge repeated (OpenCV BORDER_REFLECT), or the output pixel left
     /// as it was (the fill value on a new output).
-    #[arg(long, value_parser = choice(&Border::ALL, Border::name), default_value_t)]
+    #[arg(long, value_parser = choice::<Border>(), default_value_t)]
     border: Border,
     /// The constant border value in the image's units (0..255 for 8-bit): one value, or one per
     /// channel separated by commas (grey + alpha images take the RGBA form G,G,G,A).
@@ -87,9 +84,8 @@ pub struct LutArgs {
     inverse: bool,
     #[command(flatten)]
     view: ViewArgs,
-    /// Where the work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = BACKEND_HELP, value_parser = choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
 }
 
 /// Arguments of `omniwarp undistort`.
@@ -117,8 +113,8 @@ pub struct UndistortArgs {
     #[arg(long, value_name = "DIR")]
     out_dir: Option<PathBuf>,
     /// Format of the outputs that omniwarp names (default png; -o's extension picks its own).
-    #[arg(long, value_enum)]
-    format: Option<FormatArg>,
+    #[arg(long, value_parser = choice::<OutputFormat>())]
+    format: Option<OutputFormat>,
     #[command(flatten)]
     view: ViewArgs,
     #[command(flatten)]
@@ -127,9 +123,8 @@ pub struct UndistortArgs {
     /// with one `warning:` line, instead of failing on it.
     #[arg(long)]
     allow_truncated: bool,
-    /// Where the work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = BACKEND_HELP, value_parser = choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
 }
 
 /// Arguments of `omniwarp remap`.
@@ -149,13 +144,12 @@ pub struct RemapArgs {
     /// with one `warning:` line, instead of failing on it.
     #[arg(long)]
     allow_truncated: bool,
-    /// Where the work runs.
-    #[arg(long, value_enum, default_value_t)]
-    backend: BackendArg,
+    #[arg(long, help = BACKEND_HELP, value_parser = choice::<EngineChoice>(), default_value_t)]
+    backend: EngineChoice,
 }
 
 fn with_backend<T>(
-    arg: BackendArg,
+    arg: EngineChoice,
     f: impl FnOnce(&Engine) -> anyhow::Result<T>,
 ) -> anyhow::Result<T> {
     f(&open_backend(arg)?)

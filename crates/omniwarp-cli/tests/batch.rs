@@ -209,6 +209,9 @@ fn format_picks_the_extension_and_encoding() -> TestResult {
         ("jpeg", "img001.jpg", image::ImageFormat::Jpeg),
         ("tiff", "img001.tiff", image::ImageFormat::Tiff),
         ("png", "img001.png", image::ImageFormat::Png),
+        // The aliases clap accepted before the CLI took the library's spellings.
+        ("jpg", "img001.jpg", image::ImageFormat::Jpeg),
+        ("tif", "img001.tiff", image::ImageFormat::Tiff),
     ] {
         let out_dir = d.join(format!("out-{format}"));
         let r = undistort(

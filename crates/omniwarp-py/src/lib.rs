@@ -303,6 +303,28 @@ impl Camera {
             .map(Bound::into_any)
     }
 
+    /// The lens profile that `omniwarp info --plot` draws, as an RGB image: uint8
+    /// (1000, 1200, 3), the lens curve (off-axis angle against sensor radius) above the
+    /// inverse polynomial's error against the exact inverse. OCamCalib only: ValueError for
+    /// the other models, which have no inverse polynomial.
+    fn profile_plot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let file = self
+            .path
+            .as_ref()
+            .map_or_else(|| "<string>".to_string(), |p| p.display().to_string());
+        let camera = self.camera.clone();
+        let img = py
+            .detach(|| {
+                let report = omniwarp::report::CalibrationReport::new(camera);
+                omniwarp_pictures::plot::render(&report, &file)
+            })
+            .map_err(|e| value_err(e.to_string()))?;
+        let (h, w) = (img.height as usize, img.width as usize);
+        PyArray1::from_vec(py, img.data)
+            .reshape([h, w, 3])
+            .map(Bound::into_any)
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "omniwarp.Camera(model={:?}, width={}, height={}, format={:?}{})",
@@ -920,16 +942,7 @@ fn undistort_files<'py>(
             .collect::<PyResult<_>>()
             .map_err(|_| value_err("inputs: expected a path or a list of paths"))?
     };
-    let extension = match format.as_str() {
-        "png" => "png",
-        "jpeg" | "jpg" => "jpg",
-        "tiff" | "tif" => "tiff",
-        other => {
-            return Err(value_err(format!(
-                "format {other:?}: expected png, jpeg or tiff"
-            )))
-        }
-    };
+    let extension = parse_name::<omniwarp::batch::OutputFormat>(&format)?.extension();
     let args = ViewArgs::from_kwargs(view)?;
     let cam = camera.get();
     let (v, projection, sample) = args.resolve(py, &cam.camera)?;

@@ -116,3 +116,24 @@ def test_pickle_camera(cam):
     b = omniwarp.Camera.load(CALIB_DIR / "kalibr_models.yaml", camera="cam1")
     assert pickle.loads(pickle.dumps(b)).params == b.params
     assert not math.isnan(again.fov_deg["horizontal"])
+
+
+def test_profile_plot_is_the_cli_plot(cam, cli, tmp_path):
+    img = cam.profile_plot()
+    assert img.shape == (1000, 1200, 3) and img.dtype == np.uint8
+    # White paper, the blue lens curve and the red error curve drawn on it.
+    assert (img[0, 0] == 255).all()
+    assert ((img == [0, 0, 255]).all(axis=-1)).sum() > 500
+    assert ((img == [255, 0, 0]).all(axis=-1)).sum() > 500
+    # The very picture `omniwarp info --plot` writes (same title: the calibration's path).
+    png = tmp_path / "plot.png"
+    cli("info", "--calib", str(SAMPLE_CALIB), "--plot", str(png))
+    cv2 = pytest.importorskip("cv2")
+    from_cli = cv2.cvtColor(cv2.imread(str(png)), cv2.COLOR_BGR2RGB)
+    assert np.array_equal(img, from_cli)
+
+
+def test_profile_plot_needs_an_inverse_polynomial():
+    kb4 = omniwarp.Camera.load(CALIB_DIR / "small_kb4_160x120.yml")
+    with pytest.raises(ValueError, match="no inverse polynomial"):
+        kb4.profile_plot()

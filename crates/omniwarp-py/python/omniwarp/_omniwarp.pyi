@@ -61,6 +61,8 @@ class Camera:
         axes: _Axes = "ocamcalib",
     ) -> npt.NDArray[np.float64]:
         """(N, 3) points -> (N, 2) pixels; NaN rows where the lens cannot see the point."""
+    def profile_plot(self) -> npt.NDArray[np.uint8]:
+        """`omniwarp info --plot`'s picture, uint8 (1000, 1200, 3) RGB; OCamCalib only."""
 
 class Undistorter:
     """One camera, one view and one set of sampling options on one engine, for many images."""

@@ -8,8 +8,10 @@ use omniwarp::{ImageBuf, OcamModel, PixelFormat};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use crate::font;
-use crate::info::Report;
+use crate::{font, Error, Result};
+
+/// What the plot draws: a calibration's report.
+pub use omniwarp::report::CalibrationReport as Report;
 
 /// Picture width in pixels.
 pub const WIDTH: u32 = 1200;
@@ -45,13 +47,9 @@ fn elide_left(s: &str, max_chars: usize) -> String {
 }
 
 /// Draws the plot of `report` (calibration `file`) into an RGB8 buffer of WIDTH x HEIGHT.
-pub fn render(report: &Report, file: &str) -> anyhow::Result<ImageBuf> {
+pub fn render(report: &Report, file: &str) -> Result<ImageBuf> {
     let (Some(m), Some(invpol)) = (report.model.ocam(), report.invpol) else {
-        anyhow::bail!(
-            "--plot draws OCamCalib's lens curve and inverse-polynomial error; a {} \
-             calibration has no inverse polynomial",
-            report.model.kind()
-        );
+        return Err(Error::NoInversePolynomial(report.model.kind()));
     };
     let data = LensProfile::new(m);
     let mut rgb = vec![0u8; WIDTH as usize * HEIGHT as usize * 3];
@@ -233,11 +231,9 @@ pub fn render(report: &Report, file: &str) -> anyhow::Result<ImageBuf> {
 }
 
 /// Draws the plot and writes it to `path` atomically (temporary file, then rename).
-pub fn write(report: &Report, file: &str, path: &Path) -> anyhow::Result<()> {
+pub fn write(report: &Report, file: &str, path: &Path) -> Result<()> {
     let img = render(report, file)?;
-    // The library's message already names the path and the OS error; its source chain would
-    // repeat the OS error in the one `error:` line.
-    omniwarp::io::image::write(&img, path).map_err(anyhow::Error::from)
+    Ok(omniwarp::io::image::write(&img, path)?)
 }
 
 #[cfg(test)]

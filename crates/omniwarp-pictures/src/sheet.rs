@@ -87,7 +87,7 @@ pub fn contact_sheet(tiles: &[(String, RgbImage)], tile_height: u32) -> RgbImage
     sheet
 }
 
-fn draw_labels(sheet: &mut RgbImage, labels: &[Label], size: u32) -> anyhow::Result<()> {
+fn draw_labels(sheet: &mut RgbImage, labels: &[Label], size: u32) -> crate::Result<()> {
     let (w, h) = sheet.dimensions();
     let root = font::Canvas::new(sheet, (w, h)).into_drawing_area();
     let style = TextStyle::from((font::FAMILY, size).into_font())
