@@ -3,9 +3,10 @@
 //! compiled into the crate, so no system font library is needed.
 //!
 //! ```no_run
-//! let camera = omniwarp::io::read_camera("calib_results.txt".as_ref())?;
+//! use std::path::Path;
+//! let camera = omniwarp::io::read_camera(Path::new("calib_results.txt"))?;
 //! let report = omniwarp::report::CalibrationReport::new(camera);
-//! omniwarp_pictures::plot::write(&report, "calib_results.txt", "profile.png".as_ref())?;
+//! omniwarp_pictures::plot::write(&report, "calib_results.txt", Path::new("profile.png"))?;
 //! # Ok::<(), omniwarp_pictures::Error>(())
 //! ```
 
