@@ -72,7 +72,7 @@ def bootstrap():
         marker.write_text(want)
     env = {k: v for k, v in os.environ.items() if k not in STRIP_ENV}
     py = str(venv_python())
-    os.execve(py, [py, str(Path(__file__).resolve()), *sys.argv[1:]], env)
+    os.execve(py, [py, str(Path(sys.argv[0]).resolve()), *sys.argv[1:]], env)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -86,7 +86,7 @@ def target_dir():
 def omniwarp_binary():
     exe = target_dir() / "release" / "omniwarp"
     sources = [ROOT / "Cargo.toml", ROOT / "Cargo.lock"]
-    for d in ("src", "shaders", "assets"):
+    for d in ("src", "shaders", "assets", "crates/omniwarp-cli/src"):
         sources += [p for p in (ROOT / d).rglob("*") if p.is_file()]
     newest = max(p.stat().st_mtime for p in sources if p.exists())
     if not exe.exists() or exe.stat().st_mtime < newest:

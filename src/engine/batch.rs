@@ -21,9 +21,10 @@
 //! ```
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::mpsc::sync_channel;
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
@@ -244,6 +245,30 @@ fn decode<F: FnMut(&Progress<'_>)>(
     Ok(d)
 }
 
+/// Where a batch's time went: each stage's time summed over the threads that ran it (decode
+/// and encode run on [`BatchOptions::codec_threads`] threads each, the warp on the calling
+/// thread), and the batch's wall-clock time.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StageTimes {
+    /// Reading and decoding the inputs (and checking their size).
+    pub decode: Duration,
+    /// Undistorting them ([`Undistorter::run`]).
+    pub warp: Duration,
+    /// Encoding and writing the outputs.
+    pub encode: Duration,
+    /// From the start of the batch to its end.
+    pub wall: Duration,
+}
+
+/// Adds the time `f` takes to `total` (nanoseconds).
+fn timed<T>(total: &AtomicU64, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let r = f();
+    let ns = u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX);
+    total.fetch_add(ns, Ordering::Relaxed);
+    r
+}
+
 /// Undistorts every job through `plan`, decoding and encoding on worker threads while the
 /// engine works on the calling thread: image N+1 is decoded while N is undistorted and N-1
 /// encoded. `progress` is called (from any of the threads, one call at a time) for each
@@ -258,6 +283,21 @@ pub fn run<F>(
 where
     F: FnMut(&Progress<'_>) + Send,
 {
+    run_timed(plan, jobs, opts, progress).0
+}
+
+/// [`run`], also returning where the time went.
+pub fn run_timed<F>(
+    plan: &Undistorter,
+    jobs: &[BatchJob],
+    opts: &BatchOptions,
+    progress: F,
+) -> (Vec<BatchFailure>, StageTimes)
+where
+    F: FnMut(&Progress<'_>) + Send,
+{
+    let started = Instant::now();
+    let (decode_ns, warp_ns, encode_ns) = (AtomicU64::new(0), AtomicU64::new(0), AtomicU64::new(0));
     let threads = opts
         .codec_threads
         .unwrap_or_else(|| {
@@ -279,29 +319,36 @@ where
     std::thread::scope(|s| {
         let (decoded_tx, decoded_rx) = sync_channel::<(usize, Result<Decoded>)>(QUEUE_DEPTH);
         for _ in 0..threads {
-            let (tx, next, reporter) = (decoded_tx.clone(), &next, &reporter);
+            let (tx, next, reporter, decode_ns) =
+                (decoded_tx.clone(), &next, &reporter, &decode_ns);
             s.spawn(move || loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 if i >= jobs.len() {
                     break;
                 }
-                if tx.send((i, decode(plan, opts, reporter, i))).is_err() {
+                let decoded = timed(decode_ns, || decode(plan, opts, reporter, i));
+                if tx.send((i, decoded)).is_err() {
                     break;
                 }
             });
         }
         drop(decoded_tx);
         for _ in 0..threads {
-            let (rx, reporter) = (&warped_rx, &reporter);
+            let (rx, reporter, encode_ns) = (&warped_rx, &reporter, &encode_ns);
             s.spawn(move || loop {
                 let msg = rx.lock().unwrap_or_else(|p| p.into_inner()).recv();
                 let Ok((i, img, layout)) = msg else { break };
-                let written = crate::io::image::write_as(&img, &jobs[i].output, layout);
+                let written = timed(encode_ns, || {
+                    crate::io::image::write_as(&img, &jobs[i].output, layout)
+                });
                 reporter.finish(i, written);
             });
         }
         for (i, src) in decoded_rx {
-            match src.and_then(|src| Ok((plan.run(&src.image)?, src.layout))) {
+            let warped = timed(&warp_ns, || {
+                src.and_then(|src| Ok((plan.run(&src.image)?, src.layout)))
+            });
+            match warped {
                 Ok((img, layout)) => {
                     if warped_tx.send((i, img, layout)).is_err() {
                         break;
@@ -317,5 +364,11 @@ where
         .into_inner()
         .unwrap_or_else(|p| p.into_inner());
     failures.sort_by_key(|f| f.index);
-    failures
+    let times = StageTimes {
+        decode: Duration::from_nanos(decode_ns.into_inner()),
+        warp: Duration::from_nanos(warp_ns.into_inner()),
+        encode: Duration::from_nanos(encode_ns.into_inner()),
+        wall: started.elapsed(),
+    };
+    (failures, times)
 }

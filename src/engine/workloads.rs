@@ -400,26 +400,31 @@ pub fn time(engine: &Engine, runs: usize, f: impl Fn() -> Result<()>) -> Result<
     })
 }
 
-/// This machine's memory bandwidth, measured as STREAM (McCalpin) does: `copy` (`a[i] = b[i]`)
-/// and `triad` (`a[i] = b[i] + s * c[i]`) over f32 arrays far larger than any cache, split
-/// over every core of the native engine's thread pool; the best of the runs, in GB/s (1e9
-/// bytes per second), counting the bytes STREAM counts (8 per element for copy, 12 for triad:
-/// reads and writes once each, no write-allocate read).
+/// A memory bandwidth, in GB/s (1e9 bytes per second). On the CPU ([`cpu_bandwidth`]) as
+/// STREAM (McCalpin) measures it: `copy` (`a[i] = b[i]`) and `triad` (`a[i] = b[i] + s *
+/// c[i]`) over f32 arrays far larger than any cache, split over every core of the native
+/// engine's thread pool, counting the bytes STREAM counts (8 per element for copy, 12 for
+/// triad: reads and writes once each, no write-allocate read). On a GPU ([`gpu_bandwidth`])
+/// buffer-to-buffer copies in device memory, counted the same way (no triad). The best of the
+/// runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bandwidth {
-    /// The copy kernel's best rate, GB/s.
+    /// The copy's best rate, GB/s.
     pub copy_gbs: f64,
-    /// The triad kernel's best rate, GB/s.
-    pub triad_gbs: f64,
-    /// The elements of each of the three arrays.
+    /// The triad kernel's best rate, GB/s (`None` on a GPU).
+    pub triad_gbs: Option<f64>,
+    /// The f32 elements of each array (buffer).
     pub elements: usize,
+    /// How it was measured, in words.
+    pub method: &'static str,
 }
 
 impl Bandwidth {
     /// The best of copy and triad: the machine's attainable bandwidth, the figure workloads
     /// are reported against.
     pub fn best_gbs(&self) -> f64 {
-        self.copy_gbs.max(self.triad_gbs)
+        self.triad_gbs
+            .map_or(self.copy_gbs, |t| self.copy_gbs.max(t))
     }
 
     /// `bytes` moved in `ms` milliseconds as a percentage of [`best_gbs`](Self::best_gbs).
@@ -439,7 +444,7 @@ pub const STREAM_ELEMENTS: usize = 1 << 25;
 ///
 /// ```
 /// let bw = omniwarp::workloads::cpu_bandwidth(1 << 16, 2)?;
-/// assert!(bw.copy_gbs > 0.0 && bw.triad_gbs > 0.0);
+/// assert!(bw.copy_gbs > 0.0 && bw.triad_gbs.is_some_and(|t| t > 0.0));
 /// # Ok::<(), omniwarp::Error>(())
 /// ```
 pub fn cpu_bandwidth(elements: usize, runs: usize) -> Result<Bandwidth> {
@@ -490,9 +495,29 @@ pub fn cpu_bandwidth(elements: usize, runs: usize) -> Result<Bandwidth> {
     let triad_gbs = best(&triad, &mut a, 12.0);
     Ok(Bandwidth {
         copy_gbs,
-        triad_gbs,
+        triad_gbs: Some(triad_gbs),
         elements,
+        method: "STREAM copy and triad over three f32 arrays, every core, best run",
     })
+}
+
+/// The device memory's bandwidth of `engine`'s GPU ([`crate::gpu::GpuContext::copy_bandwidth`]:
+/// copies between two buffers of `bytes`, at most the device's buffer limit), the best of
+/// `runs`; `None` on the CPU engines (see [`cpu_bandwidth`]).
+pub fn gpu_bandwidth(engine: &Engine, bytes: u64, runs: usize) -> Result<Option<Bandwidth>> {
+    #[cfg(feature = "gpu")]
+    if let Some(ctx) = engine.gpu_context() {
+        let (gbs, size) = ctx.copy_bandwidth(bytes, runs)?;
+        return Ok(Some(Bandwidth {
+            copy_gbs: gbs,
+            triad_gbs: None,
+            elements: (size / 4) as usize,
+            method: "buffer-to-buffer copies in device memory, submit to done, best run",
+        }));
+    }
+    #[cfg(not(feature = "gpu"))]
+    let _ = (engine, bytes, runs);
+    Ok(None)
 }
 
 /// How [`Timing::gpu_median_ms`] is measured on `engine`; `None` on the CPU engines.
@@ -563,8 +588,9 @@ mod tests {
         let bw = cpu_bandwidth(1 << 18, 3)?;
         assert_eq!(bw.elements, 1 << 18);
         assert!(bw.copy_gbs.is_finite() && bw.copy_gbs > 0.0, "{bw:?}");
-        assert!(bw.triad_gbs.is_finite() && bw.triad_gbs > 0.0, "{bw:?}");
-        assert_eq!(bw.best_gbs(), bw.copy_gbs.max(bw.triad_gbs));
+        let triad = bw.triad_gbs.unwrap_or(f64::NAN);
+        assert!(triad.is_finite() && triad > 0.0, "{bw:?}");
+        assert_eq!(bw.best_gbs(), bw.copy_gbs.max(triad));
         // 1e9 bytes in one second at the best rate is 100 / best %.
         assert!((bw.percent(1_000_000_000, 1e3) - 100.0 / bw.best_gbs()).abs() < 1e-9);
         let (w, h) = (40, 30);

@@ -146,6 +146,9 @@ impl std::fmt::Debug for GpuContext {
     }
 }
 
+/// Copies per submission in [`GpuContext::copy_bandwidth`] (alternating directions).
+pub const BANDWIDTH_COPIES: u64 = 4;
+
 impl GpuContext {
     /// Opens the adapter chosen by `opts` and creates the device.
     pub fn new(opts: &GpuOptions) -> Result<Self> {
@@ -403,6 +406,38 @@ impl GpuContext {
             GpuErrorKind::Validation
         };
         Err(Error::gpu(kind, what, format!("{what}: {msg}")))
+    }
+
+    /// The device memory's bandwidth as buffer-to-buffer copies see it, in GB/s (1e9 bytes a
+    /// second, each copied byte counted once read and once written, as STREAM's copy counts):
+    /// [`BANDWIDTH_COPIES`] copies between two buffers of `bytes` (at most the device's
+    /// buffer limit, a multiple of 4; created here and dropped on return) per submission,
+    /// timed from submit to done, the best of `runs` after one untimed submission. Returns the
+    /// rate and the buffer size used.
+    pub fn copy_bandwidth(&self, bytes: u64, runs: usize) -> Result<(f64, u64)> {
+        let size = (bytes.min(self.device.limits().max_buffer_size) / 4 * 4).max(4);
+        let usage = wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST;
+        let a = self.create_buffer("bandwidth a", size, usage);
+        let b = self.create_buffer("bandwidth b", size, usage);
+        let pass = || -> Result<f64> {
+            let mut enc = self.encoder();
+            for i in 0..BANDWIDTH_COPIES {
+                let (from, to) = if i % 2 == 0 { (&a, &b) } else { (&b, &a) };
+                enc.copy_buffer_to_buffer(from, 0, to, 0, size);
+            }
+            let t = std::time::Instant::now();
+            self.queue.submit([enc.finish()]);
+            self.wait()?;
+            Ok(t.elapsed().as_secs_f64())
+        };
+        pass()?;
+        let mut best = f64::INFINITY;
+        for _ in 0..runs.max(1) {
+            best = best.min(pass()?);
+        }
+        self.check("bandwidth")?;
+        let moved = 2.0 * (BANDWIDTH_COPIES * size) as f64;
+        Ok((moved / best.max(1e-9) / 1e9, size))
     }
 
     /// Blocks until all submitted work is done.

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use omniwarp::batch::{BatchJob, BatchOptions, Event};
+use omniwarp::batch::{BatchJob, BatchOptions, Event, StageTimes};
 use omniwarp::io::image::{Decoded, ReadOptions};
 use omniwarp::{Camera, Undistorter};
 
@@ -39,7 +39,12 @@ fn one_line(e: omniwarp::Error) -> String {
 /// On the GPU each image goes through the fused kernel (no LUT in memory or in transfer); on
 /// the CPU the plan computed the LUT once and every image is only resampled, which is what
 /// `Engine::undistort` does per image, so the result is identical.
-pub fn run(plan: &Undistorter, jobs: &[BatchJob], calib: &Path, read: ReadOptions) -> Vec<Failure> {
+pub fn run(
+    plan: &Undistorter,
+    jobs: &[BatchJob],
+    calib: &Path,
+    read: ReadOptions,
+) -> (Vec<Failure>, StageTimes) {
     let total = jobs.len();
     let bar = std::io::stderr().is_terminal().then(|| {
         let style = ProgressStyle::with_template(
@@ -53,7 +58,7 @@ pub fn run(plan: &Undistorter, jobs: &[BatchJob], calib: &Path, read: ReadOption
         calib: Some(calib.to_path_buf()),
         codec_threads: None,
     };
-    let failures = omniwarp::batch::run(plan, jobs, &opts, |p| {
+    let (failures, times) = omniwarp::batch::run_timed(plan, jobs, &opts, |p| {
         let (k, job) = (p.done, p.job);
         let line = match p.event {
             Event::Warning(w) => {
@@ -78,10 +83,23 @@ pub fn run(plan: &Undistorter, jobs: &[BatchJob], calib: &Path, read: ReadOption
     if let Some(bar) = &bar {
         bar.finish_and_clear();
     }
-    failures
+    let failures = failures
         .into_iter()
         .map(|f| Failure::new(&f.input, one_line(f.error)))
-        .collect()
+        .collect();
+    (failures, times)
+}
+
+/// `--timings`: where the batch's time went, one line on stderr.
+pub fn print_times(t: &StageTimes) {
+    eprintln!(
+        "timings: decode {:.2} s, warp {:.2} s, encode {:.2} s (each summed over its threads), \
+         wall {:.2} s",
+        t.decode.as_secs_f64(),
+        t.warp.as_secs_f64(),
+        t.encode.as_secs_f64(),
+        t.wall.as_secs_f64()
+    );
 }
 
 /// Prints the summary and the failures (`error: PATH: reason`, one a line) on stderr.

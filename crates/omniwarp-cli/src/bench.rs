@@ -9,8 +9,12 @@ use std::path::PathBuf;
 use anyhow::Context;
 use clap::Args;
 use omniwarp::workloads::{
-    cpu_bandwidth, gpu_timing_source, time, Timing, Workloads, STREAM_ELEMENTS,
+    cpu_bandwidth, gpu_bandwidth, gpu_timing_source, time, Timing, Workloads, STREAM_ELEMENTS,
 };
+
+/// The buffers of the GPU's bandwidth copy: 256 MiB each, far beyond any GPU's cache (an
+/// H100 has 50 MB of L2), within the buffer limit of common drivers (clamped to it).
+const GPU_BANDWIDTH_BYTES: u64 = 256 << 20;
 use serde_json::json;
 
 use crate::open_backend;
@@ -55,17 +59,13 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
     }
     let runs = a.runs.unwrap_or(if a.quick { 3 } else { 7 }).max(1);
     let backend = open_backend(a.backend)?;
-    // The CPU engines' limit: this machine's memory bandwidth, measured in this run. A GPU's
-    // own bandwidth is not measured (yet): its workloads get no percentage.
+    // The limit: this machine's memory bandwidth (the CPU engines) or the device memory's
+    // (a GPU), measured in this run. --quick: arrays of 1/8 the size, a rough figure.
     let bandwidth = if backend.is_gpu() {
-        None
+        let bytes = GPU_BANDWIDTH_BYTES / if a.quick { 8 } else { 1 };
+        gpu_bandwidth(&backend, bytes, runs.min(5))?
     } else {
-        // --quick: 1/8 of the arrays (48 MiB in all), a rough figure.
-        let elements = if a.quick {
-            STREAM_ELEMENTS / 8
-        } else {
-            STREAM_ELEMENTS
-        };
+        let elements = STREAM_ELEMENTS / if a.quick { 8 } else { 1 };
         Some(cpu_bandwidth(elements, runs.min(5))?)
     };
     let mut results = vec![];
@@ -81,12 +81,15 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             writeln!(out, "gpu: the compute passes alone ({source})")?;
         }
         if let Some(bw) = &bandwidth {
+            let triad = bw
+                .triad_gbs
+                .map_or(String::new(), |t| format!(", triad {t:.1}"));
             writeln!(
                 out,
-                "memory bandwidth: {:.1} GB/s (STREAM copy {:.1}, triad {:.1}; every core)",
+                "memory bandwidth: {:.1} GB/s (copy {:.1}{triad}: {})",
                 bw.best_gbs(),
                 bw.copy_gbs,
-                bw.triad_gbs
+                bw.method
             )?;
         }
     }
@@ -109,7 +112,8 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
         }
         for (name, variant, bytes, s) in workloads {
             let mpix = (w as f64 * h as f64) / s.median_ms / 1e3;
-            let pct = bandwidth.map(|bw| bw.percent(bytes, s.median_ms));
+            // On a GPU the share of the compute passes' time (the transfers are PCIe's).
+            let pct = bandwidth.map(|bw| bw.percent(bytes, s.gpu_median_ms.unwrap_or(s.median_ms)));
             if !a.json {
                 let gpu = s
                     .gpu_median_ms
@@ -143,10 +147,11 @@ pub fn run(a: BenchArgs) -> anyhow::Result<()> {
             "gpu_timing": gpu_timing_source(&backend),
             "bandwidth_gbs": bandwidth.map(|bw| bw.best_gbs()),
             "bandwidth": bandwidth.map(|bw| json!({
-                "method": "STREAM copy and triad over three f32 arrays, every core, best run",
+                "method": bw.method,
                 "copy_gbs": bw.copy_gbs, "triad_gbs": bw.triad_gbs,
                 "bytes_per_array": bw.elements * 4,
             })),
+            "pct_of_bandwidth_time": if backend.is_gpu() { "gpu_median_ms (the compute passes; median_ms where absent)" } else { "median_ms" },
             "bytes": "source read once + LUT read (8 bytes per output pixel) + output written once",
             "results": results,
         });

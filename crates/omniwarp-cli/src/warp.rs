@@ -123,6 +123,10 @@ pub struct UndistortArgs {
     /// with one `warning:` line, instead of failing on it.
     #[arg(long)]
     allow_truncated: bool,
+    /// With --out-dir: print where the batch's time went (decode, warp, encode, each summed
+    /// over its threads, and the wall time) as one `timings:` line on stderr.
+    #[arg(long, requires = "out_dir")]
+    timings: bool,
     #[arg(long, help = BACKEND_HELP, value_parser = choice::<EngineChoice>(), default_value_t)]
     backend: EngineChoice,
 }
@@ -261,8 +265,8 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
     let extension = a.format.unwrap_or_default().extension();
     let (jobs, refused) = omniwarp::batch::plan_outputs(inputs, &out_dir, extension, &not_outputs)?;
     failures.extend(refused);
-    let failed = if jobs.is_empty() {
-        Vec::new()
+    let (failed, times) = if jobs.is_empty() {
+        (Vec::new(), None)
     } else {
         std::fs::create_dir_all(&out_dir)
             .with_context(|| format!("{}: cannot create the output folder", out_dir.display()))?;
@@ -278,12 +282,16 @@ pub fn undistort(a: UndistortArgs) -> anyhow::Result<()> {
                 staged.commit()?;
             }
             let read = read_options(a.allow_truncated);
-            Ok(batch::run(&plan, &jobs, a.calib.path(), read))
+            let (failed, times) = batch::run(&plan, &jobs, a.calib.path(), read);
+            Ok((failed, Some(times)))
         })?
     };
     let written = jobs.len() - failed.len();
     failures.extend(failed);
     batch::report(written, &failures, &out_dir, started);
+    if let Some(t) = times.filter(|_| a.timings) {
+        batch::print_times(&t);
+    }
     if failures.is_empty() {
         Ok(())
     } else {

@@ -717,6 +717,50 @@ fn bench_json_has_the_bandwidth_and_each_workloads_bytes() -> TestResult {
     Ok(())
 }
 
+/// `bench --json --backend gpu` measures the device memory's bandwidth (buffer copies, no
+/// triad) and reports each workload's share of it over its compute passes' time.
+#[test]
+fn bench_json_on_a_gpu_has_the_device_bandwidth() -> TestResult {
+    if common::gpu().is_none() {
+        return Ok(());
+    }
+    let r = run(
+        &[
+            "bench",
+            "--quick",
+            "--json",
+            "--sizes",
+            "48x32",
+            "--runs",
+            "1",
+            "--backend",
+            "gpu",
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout)?;
+    let bw = v["bandwidth_gbs"].as_f64().ok_or("no bandwidth_gbs")?;
+    assert!(bw.is_finite() && bw > 0.0, "{v}");
+    assert_eq!(v["bandwidth"]["copy_gbs"].as_f64(), Some(bw));
+    assert!(v["bandwidth"]["triad_gbs"].is_null(), "{v}");
+    let method = v["bandwidth"]["method"].as_str().unwrap_or_default();
+    assert!(method.contains("device memory"), "{method}");
+    for w in v["results"].as_array().ok_or("no results")? {
+        let bytes = w["bytes"].as_u64().ok_or("no bytes")? as f64;
+        let ms = w["gpu_median_ms"]
+            .as_f64()
+            .or(w["median_ms"].as_f64())
+            .ok_or("no time")?;
+        let pct = w["pct_of_bandwidth"]
+            .as_f64()
+            .ok_or("no pct_of_bandwidth")?;
+        let want = bytes / (ms * 1e-3) / 1e9 / bw * 100.0;
+        assert!((pct - want).abs() <= 1e-9 * want.max(1.0), "{w}");
+    }
+    Ok(())
+}
+
 /// A JPEG cut at a third, in half, at its last byte, or with entropy-coded bytes overwritten:
 /// `undistort` and `remap` exit 1 naming the file; with `--allow-truncated` they write the
 /// output with one `warning:` line.
