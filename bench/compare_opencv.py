@@ -302,6 +302,7 @@ def main():
         )
     )
     ow_ms = {(r["width"], r["height"], r["workload"], r["variant"]): r["median_ms"] for r in ow["results"]}
+    ow_bytes = {(r["width"], r["height"], r["workload"], r["variant"]): r.get("bytes") for r in ow["results"]}
 
     machine = dict(
         cpu=cpu_model(),
@@ -340,7 +341,7 @@ def main():
         t_convert = median_ms(runs, lambda: cv2.convertMaps(mapx, mapy, cv2.CV_16SC2))
         per = dict(size=[w, h], convert_maps=t_convert, remap={}, accuracy={}, lut={})
         key = f"{w}x{h}"
-        rows.append((key, "convertMaps 32F -> 16SC2 (maps once)", "cv2.convertMaps", t_convert["median_ms"], None, "", ""))
+        rows.append((key, "convertMaps 32F -> 16SC2 (maps once)", "cv2.convertMaps", t_convert["median_ms"], None, "", "", None))
 
         for fmt in ("gray8", "rgba8"):
             im = imgs[fmt]
@@ -374,8 +375,9 @@ def main():
                     acc_f = f"{ef['max']} / {fmt_mean(ef['mean'])}"
                     acc_x = f"{ex['max']} / {fmt_mean(ex['mean'])}"
                     acc_o = f"{eo['max']} / {fmt_mean(eo['mean'])}"
-                rows.append((key, f"remap {fmt} {iname}", "cv2.remap float32 maps", t_float["median_ms"], o, acc_f, acc_o))
-                rows.append((key, f"remap {fmt} {iname}", "cv2.remap 16SC2 maps", t_fixed["median_ms"], o, acc_x, acc_o))
+                b = ow_bytes.get((w, h, "remap", f"{fmt} {iname}"))
+                rows.append((key, f"remap {fmt} {iname}", "cv2.remap float32 maps", t_float["median_ms"], o, acc_f, acc_o, b))
+                rows.append((key, f"remap {fmt} {iname}", "cv2.remap 16SC2 maps", t_fixed["median_ms"], o, acc_x, acc_o, b))
 
         cal = read_calib(d / "calib_results.txt")
         o_lut = ow_ms.get((w, h, "lut", "invpol"))
@@ -384,7 +386,7 @@ def main():
         lut_diff = float(np.max(np.abs(port - lut.astype(np.float64))))
         per["lut"]["numpy_toolbox_port"] = dict(time=t_np, max_px_diff_vs_omniwarp=lut_diff)
         rows.append((key, "LUT sf = 4 (invpol)", "NumPy port of the toolbox, f64", t_np["median_ms"], o_lut,
-                     f"LUT max diff {lut_diff:.2e} px", "(f32, vs the f64 port)"))
+                     f"LUT max diff {lut_diff:.2e} px", "(f32, vs the f64 port)", ow_bytes.get((w, h, "lut", "invpol"))))
 
         kb = fit_kannala_brandt(np, cal)
         p_new = np.array([[w / SF, 0.0, w / 2.0], [0.0, w / SF, h / 2.0], [0.0, 0.0, 1.0]])
@@ -407,7 +409,8 @@ def main():
         )
         rows.append((key, "LUT sf = 4 view", "cv2.fisheye.initUndistortRectifyMap (K-B fit; timing only)",
                      t_fe["median_ms"], o_lut,
-                     f"K-B fit rms {kb['resid_rms_px']:.2f} px; map vs LUT median {view_diff['median_px']:.2f} px", ""))
+                     f"K-B fit rms {kb['resid_rms_px']:.2f} px; map vs LUT median {view_diff['median_px']:.2f} px", "",
+                     ow_bytes.get((w, h, "lut", "invpol"))))
         rgba = imgs["rgba8"]
 
         def fisheye_undistort():
@@ -419,10 +422,11 @@ def main():
         per["undistort_rgba8_bilinear"] = dict(opencv_fisheye_map_and_remap=t_fu, omniwarp_fused_ms=o_fused)
         rows.append((key, "undistort rgba8 bilinear, mapping every call (omniwarp: fused kernel)",
                      "cv2.fisheye.initUndistortRectifyMap + cv2.remap (K-B fit; timing only)",
-                     t_fu["median_ms"], o_fused, "", ""))
+                     t_fu["median_ms"], o_fused, "", "", ow_bytes.get((w, h, "undistort", "fused rgba8 bilinear"))))
         raw["sizes"].append(per)
 
     machine["loadavg_after"] = list(os.getloadavg())
+    machine["bandwidth_gbs"] = ow.get("bandwidth_gbs")
     print_report(machine, rows, raw)
     if args.json:
         Path(args.json).write_text(json.dumps(raw, indent=2) + "\n")
@@ -440,12 +444,23 @@ def print_report(m, rows, raw):
     print("accuracy: max / mean absolute grey-level error against exact f64 bilinear "
           "(floor, floor+1, outside = 0, round half up)")
     print()
-    print("| size | workload | OpenCV / NumPy | OpenCV ms | omniwarp ms | omniwarp / OpenCV | OpenCV accuracy | omniwarp accuracy |")
-    print("|---|---|---|---:|---:|---:|---|---|")
-    for size, wl, variant, t_cv, t_ow, a_cv, a_ow in rows:
+    bw = m.get("bandwidth_gbs")
+    if bw:
+        print(f"memory bandwidth (omniwarp bench, same run): {bw:.1f} GB/s; '% of bw' = the bytes the "
+              "workload must move (source read once, LUT read, output written once; omniwarp's count, "
+              "used for both sides) per second, as a share of it")
+    print("| size | workload | OpenCV / NumPy | OpenCV ms | omniwarp ms | omniwarp / OpenCV | OpenCV % of bw | omniwarp % of bw | OpenCV accuracy | omniwarp accuracy |")
+    print("|---|---|---|---:|---:|---:|---:|---:|---|---|")
+
+    def pct(nbytes, ms):
+        if not bw or nbytes is None or ms is None or ms <= 0:
+            return "-"
+        return f"{nbytes / (ms * 1e-3) / 1e9 / bw * 100:.1f}%"
+
+    for size, wl, variant, t_cv, t_ow, a_cv, a_ow, nbytes in rows:
         ow = f"{t_ow:.1f}" if t_ow is not None else "-"
         ratio = f"{t_ow / t_cv:.2f}" if t_ow is not None and t_cv > 0 else "-"
-        print(f"| {size} | {wl} | {variant} | {t_cv:.1f} | {ow} | {ratio} | {a_cv} | {a_ow} |")
+        print(f"| {size} | {wl} | {variant} | {t_cv:.1f} | {ow} | {ratio} | {pct(nbytes, t_cv)} | {pct(nbytes, t_ow)} | {a_cv} | {a_ow} |")
     print()
     for s in raw["sizes"]:
         fe = s["lut"]["opencv_fisheye"]

@@ -25,6 +25,6 @@ mod wgsl_tests;
 
 pub use context::{
     list_adapters, use_private_runtime_dir, AdapterSummary, GpuContext, GpuOptions, GpuStats,
-    ADAPTER_ENV, NO_ADAPTER_HINT,
+    ADAPTER_ENV, BANDWIDTH_COPIES, NO_ADAPTER_HINT,
 };
 pub use timer::{GpuTime, GpuTimeSource};
