@@ -387,3 +387,46 @@ fn mutated_jpegs_never_panic() -> TestResult {
     }
     Ok(())
 }
+
+/// JPEG outputs (the `jpeg-encoder` crate, quality 75) decode, through libjpeg-turbo, to the
+/// image that was encoded within JPEG's loss on a smooth picture, gray and RGB, odd sizes
+/// included; a side past JPEG's 65535 is refused by name.
+#[test]
+fn jpeg_outputs_decode_close_to_what_was_encoded() -> TestResult {
+    for (format, (w, h)) in [
+        (PixelFormat::Gray8, (97u32, 61u32)),
+        (PixelFormat::Rgb8, (97, 61)),
+        (PixelFormat::Rgb8, (640, 480)),
+    ] {
+        let ch = format.pixel_bytes() as usize;
+        let mut data = Vec::with_capacity(w as usize * h as usize * ch);
+        for y in 0..h {
+            for x in 0..w {
+                for c in 0..ch {
+                    let v = 128.0
+                        + 60.0 * ((x as f64) / 17.0 + c as f64).sin()
+                        + 50.0 * ((y as f64) / 13.0).cos();
+                    data.push(v.round() as u8);
+                }
+            }
+        }
+        let img = ImageBuf::from_bytes(w, h, format, data)?;
+        let bytes = image::encode(&img, ::image::ImageFormat::Jpeg, "t.jpg")?;
+        let back = image::decode_bytes(&bytes, "t.jpg")?;
+        assert_eq!((back.width, back.height, back.format), (w, h, format));
+        let mean = img
+            .data
+            .iter()
+            .zip(&back.data)
+            .map(|(&a, &b)| f64::from(a.abs_diff(b)))
+            .sum::<f64>()
+            / img.data.len() as f64;
+        assert!(mean < 3.0, "{format:?} {w}x{h}: mean error {mean}");
+    }
+    let wide = ImageBuf::new(65536, 1, PixelFormat::Gray8)?;
+    let e = image::encode(&wide, ::image::ImageFormat::Jpeg, "wide.jpg")
+        .err()
+        .ok_or("a 65536-wide JPEG was encoded")?;
+    assert!(e.to_string().contains("65535"), "{e}");
+    Ok(())
+}

@@ -282,12 +282,43 @@ pub fn encode_as(
             ),
         ));
     }
+    if format == ImageFormat::Jpeg {
+        return encode_jpeg(img, path);
+    }
     let dynamic = to_dynamic(img, path, layout)?;
     let mut bytes = std::io::Cursor::new(Vec::new());
     dynamic
         .write_to(&mut bytes, format)
         .map_err(|e| bad(path, format!("cannot encode: {e}")))?;
     Ok(bytes.into_inner())
+}
+
+/// The quality of the JPEGs omniwarp writes (libjpeg's scale, 1 to 100; the `image` crate's
+/// and PIL's default).
+pub const JPEG_QUALITY: u8 = 75;
+
+/// An 8-bit gray or RGB image as a baseline JPEG of [`JPEG_QUALITY`] (the `jpeg-encoder`
+/// crate: 4:2:0 chroma for RGB).
+fn encode_jpeg(img: &ImageBuf, path: &Path) -> Result<Vec<u8>> {
+    let color = match img.format {
+        PixelFormat::Rgb8 => jpeg_encoder::ColorType::Rgb,
+        _ => jpeg_encoder::ColorType::Luma,
+    };
+    let side = |v: u32| u16::try_from(v).ok().filter(|&v| v > 0);
+    let (Some(w), Some(h)) = (side(img.width), side(img.height)) else {
+        return Err(bad(
+            path,
+            format!(
+                "a JPEG holds at most 65535 x 65535 pixels, not {}x{}; use .png or .tiff",
+                img.width, img.height
+            ),
+        ));
+    };
+    let mut bytes = Vec::new();
+    jpeg_encoder::Encoder::new(&mut bytes, JPEG_QUALITY)
+        .encode(&img.data, w, h, color)
+        .map_err(|e| bad(path, format!("cannot encode: {e}")))?;
+    Ok(bytes)
 }
 
 /// Encodes an image to the format of `path`'s extension and writes it atomically. JPEG takes
