@@ -673,10 +673,9 @@ fn bench_names_the_backend_and_auto_skips_software_adapters() -> TestResult {
     Ok(())
 }
 
-/// `bench --json` on a CPU backend reports this machine's memory bandwidth and, per workload,
-/// the bytes it moves and their share of that bandwidth.
-#[test]
-fn bench_json_has_the_bandwidth_and_each_workloads_bytes() -> TestResult {
+/// `bench --quick --json` of a 48x32 workload on `backend`: the JSON and its `bandwidth_gbs`
+/// (checked finite and positive).
+fn quick_bench_json(backend: &str) -> Result<(serde_json::Value, f64), Box<dyn std::error::Error>> {
     let r = run(
         &[
             "bench",
@@ -687,7 +686,7 @@ fn bench_json_has_the_bandwidth_and_each_workloads_bytes() -> TestResult {
             "--runs",
             "1",
             "--backend",
-            "native",
+            backend,
         ],
         "",
     )?;
@@ -695,6 +694,14 @@ fn bench_json_has_the_bandwidth_and_each_workloads_bytes() -> TestResult {
     let v: serde_json::Value = serde_json::from_slice(&r.stdout)?;
     let bw = v["bandwidth_gbs"].as_f64().ok_or("no bandwidth_gbs")?;
     assert!(bw.is_finite() && bw > 0.0, "{v}");
+    Ok((v, bw))
+}
+
+/// `bench --json` on a CPU backend reports this machine's memory bandwidth and, per workload,
+/// the bytes it moves and their share of that bandwidth.
+#[test]
+fn bench_json_has_the_bandwidth_and_each_workloads_bytes() -> TestResult {
+    let (v, bw) = quick_bench_json("native")?;
     assert_eq!(
         Some(bw),
         v["bandwidth"]["copy_gbs"]
@@ -724,24 +731,7 @@ fn bench_json_on_a_gpu_has_the_device_bandwidth() -> TestResult {
     if common::gpu().is_none() {
         return Ok(());
     }
-    let r = run(
-        &[
-            "bench",
-            "--quick",
-            "--json",
-            "--sizes",
-            "48x32",
-            "--runs",
-            "1",
-            "--backend",
-            "gpu",
-        ],
-        "",
-    )?;
-    assert!(r.status.success(), "{}", text(&r.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&r.stdout)?;
-    let bw = v["bandwidth_gbs"].as_f64().ok_or("no bandwidth_gbs")?;
-    assert!(bw.is_finite() && bw > 0.0, "{v}");
+    let (v, bw) = quick_bench_json("gpu")?;
     assert_eq!(v["bandwidth"]["copy_gbs"].as_f64(), Some(bw));
     assert!(v["bandwidth"]["triad_gbs"].is_null(), "{v}");
     let method = v["bandwidth"]["method"].as_str().unwrap_or_default();
