@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """omniwarp against OpenCV on the very same workloads, in one run.
 
-    python3 bench/compare_opencv.py [--quick] [--sizes WxH,...] [--runs N] [--json FILE]
+    python3 bench/compare_opencv.py [--quick] [--sizes WxH,...] [--runs N] [--rounds R] [--json FILE]
 
 Creates bench/.venv with pinned opencv-python-headless and numpy and re-runs itself there; builds
 omniwarp in release when the binary is missing or older than the sources; runs
@@ -265,6 +265,9 @@ def parse_args():
     p.add_argument("--runs", type=int, help="timed runs per workload on both sides (default 7, 3 with --quick)")
     p.add_argument("--json", metavar="FILE", help="also write the raw figures as JSON")
     p.add_argument("--keep", metavar="DIR", help="write the workloads into DIR and keep them")
+    p.add_argument("--rounds", type=int, default=1,
+                   help="timing rounds, each omniwarp's bench then OpenCV's timings; every figure is the "
+                        "lowest median over the rounds, on both sides (default 1)")
     return p.parse_args()
 
 
@@ -288,19 +291,25 @@ def main():
     if runs < 1:
         raise Failure("--runs must be at least 1")
 
+    rounds = args.rounds
+    if rounds < 1:
+        raise Failure("--rounds must be at least 1")
+
     exe = omniwarp_binary()
     load_before = os.getloadavg()
     version = run_checked([exe, "--version"], "omniwarp --version").strip()
     tmp = tempfile.TemporaryDirectory(prefix="omniwarp-cmp-")
     work = Path(args.keep) if args.keep else Path(tmp.name)
     size_arg = ",".join(f"{w}x{h}" for w, h in sizes)
-    print(f"omniwarp bench --sizes {size_arg} --runs {runs} ...", file=sys.stderr)
-    ow = json.loads(
-        run_checked(
-            [exe, "bench", "--json", "--sizes", size_arg, "--runs", runs, "--write-workload", work],
-            "omniwarp bench",
-        )
-    )
+
+    def omniwarp_bench(r):
+        print(f"round {r + 1}/{rounds}: omniwarp bench --sizes {size_arg} --runs {runs} ...", file=sys.stderr)
+        cmd = [exe, "bench", "--json", "--sizes", size_arg, "--runs", runs]
+        if r == 0:
+            cmd += ["--write-workload", work]
+        return json.loads(run_checked(cmd, "omniwarp bench"))
+
+    ow = omniwarp_bench(0)
     ow_ms = {(r["width"], r["height"], r["workload"], r["variant"]): r["median_ms"] for r in ow["results"]}
     ow_bytes = {(r["width"], r["height"], r["workload"], r["variant"]): r.get("bytes") for r in ow["results"]}
 
@@ -315,16 +324,21 @@ def main():
         numpy=np.__version__,
         python=platform.python_version(),
         runs=runs,
+        rounds=rounds,
         loadavg_before=list(load_before),
         loadavg_after=None,
     )
-    rows = []  # the table
-    raw = dict(machine=machine, omniwarp_bench=ow, sizes=[])
+    raw = dict(machine=machine, omniwarp_bench=ow, omniwarp_rounds=[ow], sizes=[])
     interps = (("bilinear", cv2.INTER_LINEAR), ("bicubic", cv2.INTER_CUBIC))
+    # What OpenCV/NumPy time in every round: (size key, label) -> the function. The data they
+    # use is set up once, and the one-off figures (accuracy, fits) are computed once.
+    timed = {}
+    setups = []
 
     for w, h in sizes:
-        print(f"OpenCV {w}x{h} ...", file=sys.stderr)
+        print(f"OpenCV {w}x{h}: setup and accuracy ...", file=sys.stderr)
         d = work / f"{w}x{h}"
+        key = f"{w}x{h}"
         lut = np.load(d / "lut.npy")
         if lut.shape != (h, w, 2) or lut.dtype != np.float32:
             raise Failure(f"{d / 'lut.npy'}: expected float32 ({h}, {w}, 2), got {lut.dtype} {lut.shape}")
@@ -338,25 +352,15 @@ def main():
                 raise Failure(f"{p}: OpenCV could not read it")
             imgs[fmt] = im
         fixed1, fixed2 = cv2.convertMaps(mapx, mapy, cv2.CV_16SC2)
-        t_convert = median_ms(runs, lambda: cv2.convertMaps(mapx, mapy, cv2.CV_16SC2))
-        per = dict(size=[w, h], convert_maps=t_convert, remap={}, accuracy={}, lut={})
-        key = f"{w}x{h}"
-        rows.append((key, "convertMaps 32F -> 16SC2 (maps once)", "cv2.convertMaps", t_convert["median_ms"], None, "", "", None))
-
+        timed[(key, "convert")] = lambda mapx=mapx, mapy=mapy: cv2.convertMaps(mapx, mapy, cv2.CV_16SC2)
+        per = dict(size=[w, h], convert_maps=None, remap={}, accuracy={}, lut={})
         for fmt in ("gray8", "rgba8"):
             im = imgs[fmt]
             for iname, iflag in interps:
-                t_float = median_ms(
-                    runs,
-                    lambda: cv2.remap(im, mapx, mapy, iflag, borderMode=cv2.BORDER_CONSTANT, borderValue=0),
-                )
-                t_fixed = median_ms(
-                    runs,
-                    lambda: cv2.remap(im, fixed1, fixed2, iflag, borderMode=cv2.BORDER_CONSTANT, borderValue=0),
-                )
-                o = ow_ms.get((w, h, "remap", f"{fmt} {iname}"))
-                per["remap"][f"{fmt} {iname}"] = dict(float_maps=t_float, fixed_maps=t_fixed, omniwarp_ms=o)
-                acc_f = acc_x = acc_o = ""
+                timed[(key, f"{fmt} {iname} float")] = lambda im=im, iflag=iflag, mapx=mapx, mapy=mapy: cv2.remap(
+                    im, mapx, mapy, iflag, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+                timed[(key, f"{fmt} {iname} fixed")] = lambda im=im, iflag=iflag, f1=fixed1, f2=fixed2: cv2.remap(
+                    im, f1, f2, iflag, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
                 if iname == "bilinear":
                     ref = exact_bilinear(np, im, lut)
                     out_f = cv2.remap(im, mapx, mapy, iflag, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
@@ -372,35 +376,77 @@ def main():
                         raise Failure(f"{out_png}: OpenCV could not read omniwarp's output")
                     ef, ex, eo = abs_err(np, out_f, ref), abs_err(np, out_x, ref), abs_err(np, out_o, ref)
                     per["accuracy"][fmt] = dict(opencv_float=ef, opencv_fixed=ex, omniwarp=eo)
+
+        cal = read_calib(d / "calib_results.txt")
+        timed[(key, "toolbox lut")] = lambda cal=cal, w=w, h=h: toolbox_lut(np, cal, w, h, SF)
+        port = toolbox_lut(np, cal, w, h, SF)
+        lut_diff = float(np.max(np.abs(port - lut.astype(np.float64))))
+        del port
+        kb = fit_kannala_brandt(np, cal)
+        p_new = np.array([[w / SF, 0.0, w / 2.0], [0.0, w / SF, h / 2.0], [0.0, 0.0, 1.0]])
+
+        def fisheye_map(kb=kb, p_new=p_new, w=w, h=h):
+            return cv2.fisheye.initUndistortRectifyMap(kb["K"], kb["D"], np.eye(3), p_new, (w, h), cv2.CV_32FC1)
+
+        timed[(key, "fisheye map")] = fisheye_map
+        fx, fy = fisheye_map()
+        # How close the fitted model's view comes to the OCamCalib LUT, inside the source image.
+        inside = (lut[..., 0] >= 0) & (lut[..., 0] <= w - 1) & (lut[..., 1] >= 0) & (lut[..., 1] <= h - 1)
+        dist = np.hypot(fx.astype(np.float64) - lut[..., 0], fy.astype(np.float64) - lut[..., 1])[inside]
+        view_diff = dict(max_px=float(dist.max()), median_px=float(np.median(dist)))
+        del fx, fy, dist, inside
+
+        def fisheye_undistort(fisheye_map=fisheye_map, rgba=imgs["rgba8"]):
+            m1, m2 = fisheye_map()
+            return cv2.remap(rgba, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+        timed[(key, "fisheye undistort")] = fisheye_undistort
+        setups.append((w, h, key, per, lut_diff, kb, view_diff))
+
+    # The timing rounds: omniwarp's bench, then every OpenCV/NumPy timing; each figure is the
+    # lowest median over the rounds (on a shared machine the quietest round), on both sides.
+    best = {}
+    for r in range(rounds):
+        if r > 0:
+            more = omniwarp_bench(r)
+            raw["omniwarp_rounds"].append(more)
+            for res in more["results"]:
+                k = (res["width"], res["height"], res["workload"], res["variant"])
+                if k in ow_ms:
+                    ow_ms[k] = min(ow_ms[k], res["median_ms"])
+        print(f"round {r + 1}/{rounds}: OpenCV and NumPy ...", file=sys.stderr)
+        for k, f in timed.items():
+            t = median_ms(runs, f)
+            if k not in best or t["median_ms"] < best[k]["median_ms"]:
+                best[k] = t
+
+    rows = []  # the table
+    for w, h, key, per, lut_diff, kb, view_diff in setups:
+        t_convert = best[(key, "convert")]
+        per["convert_maps"] = t_convert
+        rows.append((key, "convertMaps 32F -> 16SC2 (maps once)", "cv2.convertMaps", t_convert["median_ms"], None, "", "", None))
+        for fmt in ("gray8", "rgba8"):
+            for iname, _ in interps:
+                t_float = best[(key, f"{fmt} {iname} float")]
+                t_fixed = best[(key, f"{fmt} {iname} fixed")]
+                o = ow_ms.get((w, h, "remap", f"{fmt} {iname}"))
+                per["remap"][f"{fmt} {iname}"] = dict(float_maps=t_float, fixed_maps=t_fixed, omniwarp_ms=o)
+                acc_f = acc_x = acc_o = ""
+                if fmt in per["accuracy"] and iname == "bilinear":
+                    a = per["accuracy"][fmt]
+                    ef, ex, eo = a["opencv_float"], a["opencv_fixed"], a["omniwarp"]
                     acc_f = f"{ef['max']} / {fmt_mean(ef['mean'])}"
                     acc_x = f"{ex['max']} / {fmt_mean(ex['mean'])}"
                     acc_o = f"{eo['max']} / {fmt_mean(eo['mean'])}"
                 b = ow_bytes.get((w, h, "remap", f"{fmt} {iname}"))
                 rows.append((key, f"remap {fmt} {iname}", "cv2.remap float32 maps", t_float["median_ms"], o, acc_f, acc_o, b))
                 rows.append((key, f"remap {fmt} {iname}", "cv2.remap 16SC2 maps", t_fixed["median_ms"], o, acc_x, acc_o, b))
-
-        cal = read_calib(d / "calib_results.txt")
         o_lut = ow_ms.get((w, h, "lut", "invpol"))
-        t_np = median_ms(runs, lambda: toolbox_lut(np, cal, w, h, SF))
-        port = toolbox_lut(np, cal, w, h, SF)
-        lut_diff = float(np.max(np.abs(port - lut.astype(np.float64))))
+        t_np = best[(key, "toolbox lut")]
         per["lut"]["numpy_toolbox_port"] = dict(time=t_np, max_px_diff_vs_omniwarp=lut_diff)
         rows.append((key, "LUT sf = 4 (invpol)", "NumPy port of the toolbox, f64", t_np["median_ms"], o_lut,
                      f"LUT max diff {lut_diff:.2e} px", "(f32, vs the f64 port)", ow_bytes.get((w, h, "lut", "invpol"))))
-
-        kb = fit_kannala_brandt(np, cal)
-        p_new = np.array([[w / SF, 0.0, w / 2.0], [0.0, w / SF, h / 2.0], [0.0, 0.0, 1.0]])
-        eye = np.eye(3)
-
-        def fisheye_map():
-            return cv2.fisheye.initUndistortRectifyMap(kb["K"], kb["D"], eye, p_new, (w, h), cv2.CV_32FC1)
-
-        t_fe = median_ms(runs, fisheye_map)
-        fx, fy = fisheye_map()
-        # How close the fitted model's view comes to the OCamCalib LUT, inside the source image.
-        inside = (lut[..., 0] >= 0) & (lut[..., 0] <= w - 1) & (lut[..., 1] >= 0) & (lut[..., 1] <= h - 1)
-        dist = np.hypot(fx.astype(np.float64) - lut[..., 0], fy.astype(np.float64) - lut[..., 1])[inside]
-        view_diff = dict(max_px=float(dist.max()), median_px=float(np.median(dist)))
+        t_fe = best[(key, "fisheye map")]
         per["lut"]["opencv_fisheye"] = dict(
             time=t_fe,
             fit=dict(f=kb["f"], k=kb["k"], rho_max_px=kb["rho_max"], theta_max_deg=kb["theta_max_deg"],
@@ -411,13 +457,7 @@ def main():
                      t_fe["median_ms"], o_lut,
                      f"K-B fit rms {kb['resid_rms_px']:.2f} px; map vs LUT median {view_diff['median_px']:.2f} px", "",
                      ow_bytes.get((w, h, "lut", "invpol"))))
-        rgba = imgs["rgba8"]
-
-        def fisheye_undistort():
-            m1, m2 = fisheye_map()
-            return cv2.remap(rgba, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-
-        t_fu = median_ms(runs, fisheye_undistort)
+        t_fu = best[(key, "fisheye undistort")]
         o_fused = ow_ms.get((w, h, "undistort", "fused rgba8 bilinear"))
         per["undistort_rgba8_bilinear"] = dict(opencv_fisheye_map_and_remap=t_fu, omniwarp_fused_ms=o_fused)
         rows.append((key, "undistort rgba8 bilinear, mapping every call (omniwarp: fused kernel)",
@@ -439,7 +479,9 @@ def print_report(m, rows, raw):
     print(f"OpenCV {m['opencv']}, NumPy {m['numpy']}, Python {m['python']}")
     lb, la = m["loadavg_before"], m["loadavg_after"]
     print(f"load average (1 min) before {lb[0]:.2f}, after {la[0]:.2f} (near or above the core count: other processes shared the cores)")
-    print(f"median of {m['runs']} runs after one warm-up, same on both sides; omniwarp end to end "
+    rounds = m.get("rounds", 1)
+    over = f", the lowest over {rounds} alternating rounds" if rounds > 1 else ""
+    print(f"median of {m['runs']} runs after one warm-up{over}, same on both sides; omniwarp end to end "
           "(upload, compute, readback), OpenCV/NumPy in memory")
     print("accuracy: max / mean absolute grey-level error against exact f64 bilinear "
           "(floor, floor+1, outside = 0, round half up)")

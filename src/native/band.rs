@@ -1,9 +1,15 @@
 //! The row-band driver shared by remap and undistortion: the output is cut into bands of
 //! [`BAND_ROWS`] rows, one rayon task each; a band reads its rows of a LUT, or computes them
 //! into a band-sized buffer first (the fused undistortion: the LUT never exists whole).
+//!
+//! A new output ([`run_new`]) is reserved without being written ([`super::pages`]): each
+//! band zeroes its own rows just before sampling them, while they are in cache.
+
+use std::mem::MaybeUninit;
 
 use rayon::prelude::*;
 
+use crate::error::Result;
 use crate::image::{ImageBuf, ImageRef, PixelFormat, SampleOptions};
 
 use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
@@ -36,26 +42,86 @@ pub(crate) fn run(
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
+    let data: &mut [u8] = &mut out.data;
+    // SAFETY: the same bytes seen as possibly uninitialised; `dispatch` with `zero = false`
+    // only writes initialised bytes into them.
+    let data = unsafe { &mut *(data as *mut [u8] as *mut [MaybeUninit<u8>]) };
+    dispatch(src, map, width, opts, data, false);
+}
+
+/// A new `width` x `height` output of `src`'s format sampled at every pixel, zero where a
+/// Transparent border samples nothing: [`run`] into an image that is not zeroed first.
+pub(crate) fn run_new(
+    src: ImageRef<'_>,
+    map: &Map<'_>,
+    width: u32,
+    height: u32,
+    opts: &SampleOptions,
+) -> Result<ImageBuf> {
+    crate::image::check_size("image size", width, height)?;
+    let len = width as usize * height as usize * src.format.pixel_bytes() as usize;
+    let mut data = Vec::<u8>::new();
+    super::pages::reserve(&mut data, len, "output image")?;
+    dispatch(
+        src,
+        map,
+        width as usize,
+        opts,
+        &mut data.spare_capacity_mut()[..len],
+        true,
+    );
+    // SAFETY: `dispatch` with `zero = true` initialised all `len` bytes (every band zeroes its
+    // rows before sampling into them).
+    unsafe { data.set_len(len) };
+    ImageBuf::from_bytes(width, height, src.format, data)
+}
+
+/// [`bands`] for `src`'s format and `opts`' interpolation; `zero`: each band's bytes are
+/// uninitialised and are zeroed first.
+fn dispatch(
+    src: ImageRef<'_>,
+    map: &Map<'_>,
+    width: usize,
+    opts: &SampleOptions,
+    out: &mut [MaybeUninit<u8>],
+    zero: bool,
+) {
     let i = interp_code(opts.interp);
     match (src.format, i) {
-        (PixelFormat::Gray8, NEAREST) => bands::<U8, 1, NEAREST>(src, map, width, opts, out),
-        (PixelFormat::Gray8, BILINEAR) => bands::<U8, 1, BILINEAR>(src, map, width, opts, out),
-        (PixelFormat::Gray8, _) => bands::<U8, 1, BICUBIC>(src, map, width, opts, out),
-        (PixelFormat::Rgb8, NEAREST) => bands::<U8, 3, NEAREST>(src, map, width, opts, out),
-        (PixelFormat::Rgb8, BILINEAR) => bands::<U8, 3, BILINEAR>(src, map, width, opts, out),
-        (PixelFormat::Rgb8, _) => bands::<U8, 3, BICUBIC>(src, map, width, opts, out),
-        (PixelFormat::Rgba8, NEAREST) => bands::<U8, 4, NEAREST>(src, map, width, opts, out),
-        (PixelFormat::Rgba8, BILINEAR) => bands::<U8, 4, BILINEAR>(src, map, width, opts, out),
-        (PixelFormat::Rgba8, _) => bands::<U8, 4, BICUBIC>(src, map, width, opts, out),
-        (PixelFormat::Gray16, NEAREST) => bands::<U16, 1, NEAREST>(src, map, width, opts, out),
-        (PixelFormat::Gray16, BILINEAR) => bands::<U16, 1, BILINEAR>(src, map, width, opts, out),
-        (PixelFormat::Gray16, _) => bands::<U16, 1, BICUBIC>(src, map, width, opts, out),
-        (PixelFormat::Rgba16, NEAREST) => bands::<U16, 4, NEAREST>(src, map, width, opts, out),
-        (PixelFormat::Rgba16, BILINEAR) => bands::<U16, 4, BILINEAR>(src, map, width, opts, out),
-        (PixelFormat::Rgba16, _) => bands::<U16, 4, BICUBIC>(src, map, width, opts, out),
-        (PixelFormat::GrayF32, NEAREST) => bands::<F32, 1, NEAREST>(src, map, width, opts, out),
-        (PixelFormat::GrayF32, BILINEAR) => bands::<F32, 1, BILINEAR>(src, map, width, opts, out),
-        (PixelFormat::GrayF32, _) => bands::<F32, 1, BICUBIC>(src, map, width, opts, out),
+        (PixelFormat::Gray8, NEAREST) => bands::<U8, 1, NEAREST>(src, map, width, opts, out, zero),
+        (PixelFormat::Gray8, BILINEAR) => {
+            bands::<U8, 1, BILINEAR>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::Gray8, _) => bands::<U8, 1, BICUBIC>(src, map, width, opts, out, zero),
+        (PixelFormat::Rgb8, NEAREST) => bands::<U8, 3, NEAREST>(src, map, width, opts, out, zero),
+        (PixelFormat::Rgb8, BILINEAR) => bands::<U8, 3, BILINEAR>(src, map, width, opts, out, zero),
+        (PixelFormat::Rgb8, _) => bands::<U8, 3, BICUBIC>(src, map, width, opts, out, zero),
+        (PixelFormat::Rgba8, NEAREST) => bands::<U8, 4, NEAREST>(src, map, width, opts, out, zero),
+        (PixelFormat::Rgba8, BILINEAR) => {
+            bands::<U8, 4, BILINEAR>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::Rgba8, _) => bands::<U8, 4, BICUBIC>(src, map, width, opts, out, zero),
+        (PixelFormat::Gray16, NEAREST) => {
+            bands::<U16, 1, NEAREST>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::Gray16, BILINEAR) => {
+            bands::<U16, 1, BILINEAR>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::Gray16, _) => bands::<U16, 1, BICUBIC>(src, map, width, opts, out, zero),
+        (PixelFormat::Rgba16, NEAREST) => {
+            bands::<U16, 4, NEAREST>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::Rgba16, BILINEAR) => {
+            bands::<U16, 4, BILINEAR>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::Rgba16, _) => bands::<U16, 4, BICUBIC>(src, map, width, opts, out, zero),
+        (PixelFormat::GrayF32, NEAREST) => {
+            bands::<F32, 1, NEAREST>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::GrayF32, BILINEAR) => {
+            bands::<F32, 1, BILINEAR>(src, map, width, opts, out, zero)
+        }
+        (PixelFormat::GrayF32, _) => bands::<F32, 1, BICUBIC>(src, map, width, opts, out, zero),
     }
 }
 
@@ -64,16 +130,22 @@ fn bands<T: Texel, const C: usize, const I: u8>(
     map: &Map<'_>,
     width: usize,
     opts: &SampleOptions,
-    out: &mut ImageBuf,
+    out: &mut [MaybeUninit<u8>],
+    zero: bool,
 ) {
     let source = Source::new(src.data, src.width, src.height, C * T::BYTES, opts);
     let stride = width * C * T::BYTES;
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    out.data
-        .par_chunks_mut(stride * BAND_ROWS)
+    out.par_chunks_mut(stride * BAND_ROWS)
         .enumerate()
         .for_each_init(Vec::new, |scratch, (b, out)| {
+            let out = if zero {
+                super::pages::zeroed(out)
+            } else {
+                // SAFETY: with `zero = false` the bytes are initialised (see `run`).
+                unsafe { &mut *(out as *mut [MaybeUninit<u8>] as *mut [u8]) }
+            };
             let row0 = b * BAND_ROWS;
             let rows = out.len() / stride;
             let coords: &[[f32; 2]] = match map {

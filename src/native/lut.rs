@@ -4,6 +4,7 @@ use rayon::prelude::*;
 
 use crate::camera::ocam::ExactInverse;
 use crate::camera::{Camera, OcamModel, Projector};
+use crate::error::Result;
 use crate::image::NO_SOURCE;
 use crate::view::{Projection, View};
 
@@ -158,18 +159,32 @@ impl Rows for Mapper<'_> {
 }
 
 /// The LUT entries of `view` (a validated model, a checked size) into `map`, resized to the
-/// view's pixel count: the native LUT (also for callers that reuse the table, e.g. the frame loop).
+/// view's pixel count: the native LUT (also for callers that reuse the table, e.g. the frame loop);
+/// an error only when a new table cannot be allocated.
 pub(crate) fn lut_into(
     model: &Camera,
     view: &View,
     projection: Projection,
     map: &mut Vec<[f32; 2]>,
-) {
+) -> Result<()> {
     let proj = model.projector();
     let mapper = Mapper::new(&proj, view, projection);
     let w = view.width as usize;
-    map.resize(w * view.height as usize, [0.0f32; 2]);
-    map.par_chunks_mut(w * BAND_ROWS)
+    let n = w * view.height as usize;
+    if map.len() == n {
+        map.par_chunks_mut(w * BAND_ROWS)
+            .enumerate()
+            .for_each(|(b, band)| mapper.rows(b * BAND_ROWS, band));
+        return Ok(());
+    }
+    // A new table: reserved unwritten, each band zeroed and computed by its thread.
+    map.clear();
+    super::pages::reserve(map, n, "LUT")?;
+    map.spare_capacity_mut()[..n]
+        .par_chunks_mut(w * BAND_ROWS)
         .enumerate()
-        .for_each(|(b, band)| mapper.rows(b * BAND_ROWS, band));
+        .for_each(|(b, band)| mapper.rows(b * BAND_ROWS, super::pages::zeroed(band)));
+    // SAFETY: every one of the `n` entries was zeroed (then computed) above.
+    unsafe { map.set_len(n) };
+    Ok(())
 }

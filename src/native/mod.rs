@@ -17,6 +17,7 @@ mod band;
 mod invpol;
 mod lens_rows;
 mod lut;
+mod pages;
 mod rig;
 mod sample;
 #[cfg(target_arch = "x86_64")]
@@ -26,12 +27,13 @@ mod simd8;
 mod texel;
 mod undistort;
 
+use band::Map;
 use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::error::Result;
-use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
+use crate::image::{Border, ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -55,7 +57,7 @@ impl Kernels for Native {
 
     fn lut(&self, model: &Camera, view: &View, projection: Projection) -> Result<RemapLut> {
         let mut map = Vec::new();
-        lut_into(model, view, projection, &mut map);
+        lut_into(model, view, projection, &mut map)?;
         RemapLut::new(view.width, view.height, map)
     }
 
@@ -66,9 +68,14 @@ impl Kernels for Native {
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf> {
-        let mut out = crate::kernels::initial_output(src, lut.width, lut.height, opts, dst)?;
-        remap_into(src, &lut.map, opts, &mut out);
-        Ok(out)
+        match dst {
+            Some(d) if opts.border == Border::Transparent => {
+                let mut out = d.clone();
+                remap_into(src, &lut.map, opts, &mut out);
+                Ok(out)
+            }
+            _ => band::run_new(src, &Map::Table(&lut.map), lut.width, lut.height, opts),
+        }
     }
 
     fn undistort(
@@ -79,9 +86,7 @@ impl Kernels for Native {
         src: ImageRef<'_>,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
-        let mut out = ImageBuf::new(view.width, view.height, src.format)?;
-        undistort_into(model, view, projection, src, opts, &mut out);
-        Ok(out)
+        undistort::undistort_new(model, view, projection, src, opts)
     }
 
     /// The f64 rays stored in f32 like the GPU kernel's, rows in parallel.

@@ -2,6 +2,7 @@
 //! buffer and samples them at once, so the LUT never exists whole and stays in cache.
 
 use crate::camera::Camera;
+use crate::error::Result;
 use crate::image::{ImageBuf, ImageRef, SampleOptions};
 use crate::view::{Projection, View};
 
@@ -21,6 +22,20 @@ pub(crate) fn undistort_into(
     let proj = model.projector();
     let mapper = Mapper::new(&proj, view, projection);
     band::run(src, &Map::View(&mapper), view.width as usize, opts, out);
+}
+
+/// Undistorts `src` into a new image of `view`'s size (not zeroed first: see
+/// [`band::run_new`]).
+pub(crate) fn undistort_new(
+    model: &Camera,
+    view: &View,
+    projection: Projection,
+    src: ImageRef<'_>,
+    opts: &SampleOptions,
+) -> Result<ImageBuf> {
+    let proj = model.projector();
+    let mapper = Mapper::new(&proj, view, projection);
+    band::run_new(src, &Map::View(&mapper), view.width, view.height, opts)
 }
 
 /// Samples `src` through the LUT entries `map` (`out`'s size, row-major) into `out`, the native remap

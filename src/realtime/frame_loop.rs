@@ -363,7 +363,7 @@ impl FrameLoop {
             ),
             LoopMode::Lut => {
                 if let LoopEngine::Cpu { table, .. } = &mut self.engine {
-                    crate::native::lut_into(&model, view, projection, table);
+                    crate::native::lut_into(&model, view, projection, table)?;
                     crate::native::remap_into(frame.into(), table, &sample, &mut out);
                 }
             }
