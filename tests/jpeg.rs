@@ -2,7 +2,8 @@
 //!
 //! tests/fixtures/jpeg/ holds JPEGs made by PIL (tests/fixtures/gen_jpeg.py) and manifest.txt
 //! with the SHA-256 of the pixels PIL decodes from each (cross-checked there against OpenCV's
-//! imread); every one must decode here to exactly those bytes.
+//! imread); every one must decode here to exactly those bytes. JPEG outputs are what OpenCV's
+//! `imencode` writes at the same quality, byte for byte (where OMNIWARP_PYTHON has cv2).
 
 use std::error::Error;
 use std::path::{Path, PathBuf};
@@ -428,5 +429,63 @@ fn jpeg_outputs_decode_close_to_what_was_encoded() -> TestResult {
         .err()
         .ok_or("a 65536-wide JPEG was encoded")?;
     assert!(e.to_string().contains("65535"), "{e}");
+    Ok(())
+}
+
+/// The JPEG encoder is libjpeg-turbo's with its defaults: for the same pixels, the bytes OpenCV's
+/// `imencode(".jpg", quality 75)` writes (when OMNIWARP_PYTHON names a python with cv2; skipped
+/// with a line otherwise). RGB at an odd size (partial MCUs, 4:2:0) and gray.
+#[test]
+fn jpeg_outputs_are_the_bytes_opencv_writes() -> TestResult {
+    let Some(py) = std::env::var_os("OMNIWARP_PYTHON") else {
+        println!(
+            "skipped: set OMNIWARP_PYTHON to a python with cv2 (opencv-python-headless) to run"
+        );
+        return Ok(());
+    };
+    let dir = std::env::temp_dir().join(format!("omniwarp-jpeg-cv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let mut args = Vec::new();
+    for (format, (w, h)) in [
+        (PixelFormat::Rgb8, (333u32, 217u32)),
+        (PixelFormat::Gray8, (97, 61)),
+    ] {
+        let ch = format.pixel_bytes() as usize;
+        let data = (0..w as usize * h as usize * ch)
+            .map(|i| {
+                let (x, y, c) = (i / ch % w as usize, i / ch / w as usize, i % ch);
+                (128.0 + 90.0 * ((x * (c + 1)) as f64 / 11.0).sin() * ((y as f64) / 7.0).cos())
+                    as u8
+            })
+            .collect();
+        let img = ImageBuf::from_bytes(w, h, format, data)?;
+        let png = dir.join(format!("{format:?}.png"));
+        let jpg = dir.join(format!("{format:?}.jpg"));
+        image::write(&img, &png)?;
+        image::write(&img, &jpg)?;
+        args.extend([png, jpg]);
+    }
+    let script = r#"
+import sys, cv2
+a = sys.argv[1:]
+for png, jpg in zip(a[::2], a[1::2]):
+    ok, ref = cv2.imencode(".jpg", cv2.imread(png, cv2.IMREAD_UNCHANGED), [cv2.IMWRITE_JPEG_QUALITY, 75])
+    ours = open(jpg, "rb").read()
+    print(png, len(ours), len(ref), "same" if ok and ours == ref.tobytes() else "DIFFERENT")
+"#;
+    let out = std::process::Command::new(py)
+        .arg("-c")
+        .arg(script)
+        .args(&args)
+        .output()?;
+    std::fs::remove_dir_all(&dir)?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "python: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(text.lines().count(), 2, "{text}");
+    assert!(text.lines().all(|l| l.ends_with(" same")), "{text}");
     Ok(())
 }

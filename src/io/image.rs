@@ -297,15 +297,14 @@ pub fn encode_as(
 /// and PIL's default).
 pub const JPEG_QUALITY: u8 = 75;
 
-/// An 8-bit gray or RGB image as a baseline JPEG of [`JPEG_QUALITY`] (the `jpeg-encoder`
-/// crate: 4:2:0 chroma for RGB).
+/// An 8-bit gray or RGB image as a baseline JPEG of [`JPEG_QUALITY`]: libjpeg-turbo's encoder
+/// with its defaults (4:2:0 chroma for RGB; see `io::jpeg::encode`).
 fn encode_jpeg(img: &ImageBuf, path: &Path) -> Result<Vec<u8>> {
-    let color = match img.format {
-        PixelFormat::Rgb8 => jpeg_encoder::ColorType::Rgb,
-        _ => jpeg_encoder::ColorType::Luma,
+    let channels = match img.format {
+        PixelFormat::Rgb8 => 3,
+        _ => 1,
     };
-    let side = |v: u32| u16::try_from(v).ok().filter(|&v| v > 0);
-    let (Some(w), Some(h)) = (side(img.width), side(img.height)) else {
+    if img.width > 65535 || img.height > 65535 {
         return Err(bad(
             path,
             format!(
@@ -313,12 +312,9 @@ fn encode_jpeg(img: &ImageBuf, path: &Path) -> Result<Vec<u8>> {
                 img.width, img.height
             ),
         ));
-    };
-    let mut bytes = Vec::new();
-    jpeg_encoder::Encoder::new(&mut bytes, JPEG_QUALITY)
-        .encode(&img.data, w, h, color)
-        .map_err(|e| bad(path, format!("cannot encode: {e}")))?;
-    Ok(bytes)
+    }
+    super::jpeg::encode(&img.data, img.width, img.height, channels, JPEG_QUALITY)
+        .map_err(|e| bad(path, format!("cannot encode: {e}")))
 }
 
 /// Encodes an image to the format of `path`'s extension and writes it atomically. JPEG takes

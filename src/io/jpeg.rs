@@ -1,6 +1,8 @@
 //! JPEG decoding with libjpeg-turbo's decoder (the copy vendored in MozJPEG, compiled from C by
 //! the `mozjpeg-sys` crate), so the pixels are the ones OpenCV's `imread`, PIL and the OCamCalib
 //! toolbox read: accurate integer IDCT (`JDCT_ISLOW`), fancy upsampling, libjpeg's defaults.
+//! Encoding with the same library's encoder in its libjpeg-turbo profile ([`encode`]): what
+//! OpenCV's `imwrite` and PIL write at the same quality.
 //!
 //! libjpeg reports a fatal error through `error_exit`, which must not return. Here it unwinds
 //! (`mozjpeg-sys`'s `unwinding` feature compiles the C with `-fexceptions`, so a Rust unwind may
@@ -13,10 +15,12 @@ use std::ffi::{c_int, c_long, c_ulong, c_void};
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 
 use mozjpeg_sys::{
-    boolean, jpeg_common_struct, jpeg_create_decompress, jpeg_decompress_struct,
-    jpeg_destroy_decompress, jpeg_error_mgr, jpeg_finish_decompress, jpeg_mem_src,
-    jpeg_progress_mgr, jpeg_read_header, jpeg_read_scanlines, jpeg_start_decompress,
-    jpeg_std_error, J_COLOR_SPACE, J_DCT_METHOD,
+    boolean, jpeg_c_set_int_param, jpeg_common_struct, jpeg_compress_struct, jpeg_create_compress,
+    jpeg_create_decompress, jpeg_decompress_struct, jpeg_destroy_compress, jpeg_destroy_decompress,
+    jpeg_error_mgr, jpeg_finish_compress, jpeg_finish_decompress, jpeg_mem_dest, jpeg_mem_src,
+    jpeg_progress_mgr, jpeg_read_header, jpeg_read_scanlines, jpeg_set_defaults, jpeg_set_quality,
+    jpeg_start_compress, jpeg_start_decompress, jpeg_std_error, jpeg_write_scanlines, JCP_FASTEST,
+    JINT_COMPRESS_PROFILE, J_COLOR_SPACE, J_DCT_METHOD,
 };
 
 use crate::image::{check_size, ImageBuf, PixelFormat, MAX_PIXELS};
@@ -60,20 +64,132 @@ pub(crate) fn decode(bytes: &[u8]) -> Result<Decoded, String> {
     // SAFETY: the C structs are plain data that libjpeg initialises (jpeg_std_error,
     // jpeg_create_decompress); they, `state` and `bytes` outlive every libjpeg call, which all
     // happen inside `run`, and `Guard` destroys the decompressor on every exit, unwinds included.
-    let result = catch_unwind(AssertUnwindSafe(|| unsafe { run(bytes, &mut state) }));
+    let result = caught(|| unsafe { run(bytes, &mut state) });
     let mut warnings = state.warnings;
     if state.dropped > 0 {
         warnings.push(format!("... and {} more warnings", state.dropped));
     }
-    match result {
-        Ok(Ok(image)) => Ok(Decoded { image, warnings }),
-        Ok(Err(msg)) => Err(msg),
+    result.map(|image| Decoded { image, warnings })
+}
+
+/// `f`, with a libjpeg fatal error (the unwind from `error_exit`) turned into its message.
+fn caught<T>(f: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+    match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(r) => r,
         Err(payload) => match payload.downcast::<Fatal>() {
             Ok(fatal) => Err(fatal.0),
             // Not libjpeg's error: a bug here, not bad input.
             Err(other) => resume_unwind(other),
         },
     }
+}
+
+/// Encodes `data` (`width` x `height`, `channels` = 1 for gray or 3 for RGB, rows packed) as a
+/// baseline JPEG of `quality` (1..=100) with libjpeg-turbo's defaults: the `JCP_FASTEST`
+/// profile (MozJPEG's own trellis and progressive extensions off), 4:2:0 chroma for RGB, the
+/// accurate integer DCT, the standard Huffman tables. `Err` is libjpeg's message.
+pub(crate) fn encode(
+    data: &[u8],
+    width: u32,
+    height: u32,
+    channels: usize,
+    quality: u8,
+) -> Result<Vec<u8>, String> {
+    let stride = width as usize * channels;
+    if !(channels == 1 || channels == 3) || data.len() != stride * height as usize {
+        return Err(format!(
+            "internal: {} bytes for a {width}x{height} image of {channels} channels",
+            data.len()
+        ));
+    }
+    let mut state = State {
+        warnings: Vec::new(),
+        dropped: 0,
+    };
+    // SAFETY: as in `decode`: the structs, `state`, `data` and the output buffer outlive every
+    // libjpeg call (all inside `compress`), and the guards destroy the compressor and free the
+    // buffer on every exit.
+    caught(|| unsafe { compress(data, width, height, channels, quality, &mut state) })
+}
+
+/// Destroys the compressor, then frees the memory destination's buffer, when dropped.
+struct CompressGuard<'a> {
+    cinfo: &'a mut jpeg_compress_struct,
+    buffer: *mut u8,
+}
+
+impl Drop for CompressGuard<'_> {
+    fn drop(&mut self) {
+        // SAFETY: the struct was set up by jpeg_create_compress; the buffer (null, or malloc'ed
+        // by libjpeg's memory destination) is the caller's to free once the compressor is gone.
+        unsafe {
+            jpeg_destroy_compress(self.cinfo);
+            libc::free(self.buffer.cast());
+        }
+    }
+}
+
+unsafe fn compress(
+    data: &[u8],
+    width: u32,
+    height: u32,
+    channels: usize,
+    quality: u8,
+    state: &mut State,
+) -> Result<Vec<u8>, String> {
+    let mut err = error_manager();
+    let mut cinfo: Box<jpeg_compress_struct> = Box::new(std::mem::zeroed());
+    cinfo.common.err = &mut *err;
+    jpeg_create_compress(&mut *cinfo);
+    let mut guard = CompressGuard {
+        cinfo: &mut cinfo,
+        buffer: std::ptr::null_mut(),
+    };
+    let mut size: c_ulong = 0;
+    let buffer: *mut *mut u8 = &mut guard.buffer;
+    let cinfo = &mut *guard.cinfo;
+    cinfo.common.client_data = state as *mut State as *mut c_void;
+    jpeg_mem_dest(cinfo, buffer, &mut size);
+    cinfo.image_width = width;
+    cinfo.image_height = height;
+    cinfo.input_components = channels as c_int;
+    cinfo.in_color_space = if channels == 1 {
+        J_COLOR_SPACE::JCS_GRAYSCALE
+    } else {
+        J_COLOR_SPACE::JCS_RGB
+    };
+    // Before jpeg_set_defaults: which defaults it sets.
+    jpeg_c_set_int_param(cinfo, JINT_COMPRESS_PROFILE, JCP_FASTEST as c_int);
+    jpeg_set_defaults(cinfo);
+    jpeg_set_quality(cinfo, c_int::from(quality.clamp(1, 100)), true as boolean);
+    cinfo.dct_method = J_DCT_METHOD::JDCT_ISLOW;
+    jpeg_start_compress(cinfo, true as boolean);
+    let stride = width as usize * channels;
+    let rows: Vec<*const u8> = data.chunks_exact(stride).map(|r| r.as_ptr()).collect();
+    while cinfo.next_scanline < height {
+        let done = cinfo.next_scanline as usize;
+        let n = jpeg_write_scanlines(cinfo, rows[done..].as_ptr(), (height as usize - done) as _);
+        if n == 0 {
+            return Err("internal: libjpeg took no scanline".into());
+        }
+    }
+    jpeg_finish_compress(cinfo);
+    let buffer = *buffer;
+    if buffer.is_null() {
+        return Err("internal: libjpeg wrote no output buffer".into());
+    }
+    Ok(std::slice::from_raw_parts(buffer, size as usize).to_vec())
+}
+
+/// A libjpeg error manager whose errors unwind to [`caught`] and whose warnings go to the
+/// [`State`] in `client_data`.
+unsafe fn error_manager() -> Box<jpeg_error_mgr> {
+    let mut err: Box<jpeg_error_mgr> = Box::new(std::mem::zeroed());
+    jpeg_std_error(&mut err);
+    err.error_exit = Some(error_exit);
+    err.emit_message = Some(emit_message);
+    err.output_message = Some(output_message);
+    err
 }
 
 /// Destroys the decompressor when dropped (libjpeg allows destroy after an error).
@@ -87,11 +203,7 @@ impl Drop for Guard<'_> {
 }
 
 unsafe fn run(bytes: &[u8], state: &mut State) -> Result<ImageBuf, String> {
-    let mut err: Box<jpeg_error_mgr> = Box::new(std::mem::zeroed());
-    jpeg_std_error(&mut err);
-    err.error_exit = Some(error_exit);
-    err.emit_message = Some(emit_message);
-    err.output_message = Some(output_message);
+    let mut err = error_manager();
     let mut progress = Box::new(jpeg_progress_mgr {
         progress_monitor: Some(progress_monitor),
         pass_counter: 0,
