@@ -27,6 +27,8 @@ PINNED = ["opencv-python-headless==5.1.0.95", "numpy==2.4.6"]
 STRIP_ENV = ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE")
 # The view of every workload: the toolbox's own perspective undistortion, sf = 4.
 SF = 4.0
+# The source formats of the remap workloads (omniwarp bench has rgb8 with bilinear only).
+FORMATS = ("gray8", "rgb8", "rgba8")
 # Samples of the lens curve used by the Kannala-Brandt least-squares fit.
 KB_FIT_SAMPLES = 2000
 
@@ -345,7 +347,7 @@ def main():
         mapx = np.ascontiguousarray(lut[..., 0])
         mapy = np.ascontiguousarray(lut[..., 1])
         imgs = {}
-        for fmt in ("gray8", "rgba8"):
+        for fmt in FORMATS:
             p = d / f"source_{fmt[:-1]}.png"
             im = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
             if im is None:
@@ -354,9 +356,11 @@ def main():
         fixed1, fixed2 = cv2.convertMaps(mapx, mapy, cv2.CV_16SC2)
         timed[(key, "convert")] = lambda mapx=mapx, mapy=mapy: cv2.convertMaps(mapx, mapy, cv2.CV_16SC2)
         per = dict(size=[w, h], convert_maps=None, remap={}, accuracy={}, lut={})
-        for fmt in ("gray8", "rgba8"):
+        for fmt in FORMATS:
             im = imgs[fmt]
             for iname, iflag in interps:
+                if (w, h, "remap", f"{fmt} {iname}") not in ow_ms:
+                    continue
                 timed[(key, f"{fmt} {iname} float")] = lambda im=im, iflag=iflag, mapx=mapx, mapy=mapy: cv2.remap(
                     im, mapx, mapy, iflag, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
                 timed[(key, f"{fmt} {iname} fixed")] = lambda im=im, iflag=iflag, f1=fixed1, f2=fixed2: cv2.remap(
@@ -425,8 +429,10 @@ def main():
         t_convert = best[(key, "convert")]
         per["convert_maps"] = t_convert
         rows.append((key, "convertMaps 32F -> 16SC2 (maps once)", "cv2.convertMaps", t_convert["median_ms"], None, "", "", None))
-        for fmt in ("gray8", "rgba8"):
+        for fmt in FORMATS:
             for iname, _ in interps:
+                if (key, f"{fmt} {iname} float") not in best:
+                    continue
                 t_float = best[(key, f"{fmt} {iname} float")]
                 t_fixed = best[(key, f"{fmt} {iname} fixed")]
                 o = ow_ms.get((w, h, "remap", f"{fmt} {iname}"))

@@ -476,6 +476,7 @@ fn the_standard_workloads_run_in_bench_order() -> TestResult {
             "lut exact",
             "remap rgba8 bilinear",
             "remap gray8 bilinear",
+            "remap rgb8 bilinear",
             "remap rgba8 bicubic",
             "remap gray8 bicubic",
             "undistort fused rgba8 bilinear",

@@ -212,6 +212,8 @@ pub struct Workloads {
     pub rgba: ImageBuf,
     /// A Gray8 noise source image.
     pub gray: ImageBuf,
+    /// An Rgb8 noise source image.
+    pub rgb: ImageBuf,
     /// The view's invpol LUT, computed on the engine the data was made for.
     pub lut: RemapLut,
 }
@@ -252,6 +254,7 @@ impl Workloads {
         Ok(Workloads {
             rgba: image(w, h, PixelFormat::Rgba8)?,
             gray: image(w, h, PixelFormat::Gray8)?,
+            rgb: image(w, h, PixelFormat::Rgb8)?,
             model,
             view,
             lut,
@@ -262,7 +265,7 @@ impl Workloads {
     /// (bench/compare_opencv.py, bench/compare_kb4.py) can time the very same work
     /// (`omniwarp bench --write-workload`): `calib_results.txt` (OCamCalib lenses),
     /// `camera.json` (every model: `model`, `width`, `height` and its parameters by name),
-    /// `source_rgba.png`, `source_gray.png` and `lut.npy`.
+    /// `source_rgba.png`, `source_gray.png`, `source_rgb.png` and `lut.npy`.
     pub fn write_files(&self, dir: &Path) -> Result<()> {
         if let Some(m) = self.model.ocam() {
             crate::io::ocamcalib::write(m, dir.join("calib_results.txt"))?;
@@ -284,11 +287,13 @@ impl Workloads {
         std::fs::write(&path, text).map_err(|error| crate::Error::Io { path, error })?;
         crate::io::image::write(&self.rgba, dir.join("source_rgba.png"))?;
         crate::io::image::write(&self.gray, dir.join("source_gray.png"))?;
+        crate::io::image::write(&self.rgb, dir.join("source_rgb.png"))?;
         crate::io::npy::write_lut(&self.lut, dir.join("lut.npy"))
     }
 
     /// The standard workloads on `engine`, in `omniwarp bench`'s order: unproject; lut invpol,
-    /// exact; remap rgba8 / gray8, bilinear / bicubic; fused undistortion rgba8 bilinear.
+    /// exact; remap rgba8 / gray8 / rgb8 bilinear, rgba8 / gray8 bicubic; fused undistortion
+    /// rgba8 bilinear.
     /// A model without an inverse polynomial (not OCamCalib) has one LUT, named `exact`.
     pub fn list<'a>(&'a self, engine: &'a Engine) -> Vec<Workload<'a>> {
         let (model, view, lut) = (&self.model, &self.view, &self.lut);
@@ -322,6 +327,7 @@ impl Workloads {
             lut_of("exact", Projection::Exact),
             remap("rgba8 bilinear", &self.rgba, bilinear),
             remap("gray8 bilinear", &self.gray, bilinear),
+            remap("rgb8 bilinear", &self.rgb, bilinear),
             remap("rgba8 bicubic", &self.rgba, bicubic()),
             remap("gray8 bicubic", &self.gray, bicubic()),
             Workload {
