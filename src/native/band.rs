@@ -87,41 +87,31 @@ fn dispatch(
     zero: bool,
 ) {
     let i = interp_code(opts.interp);
+    // One monomorphised band loop per format and interpolation.
+    macro_rules! go {
+        ($t:ty, $c:literal, $i:ident) => {
+            bands::<$t, $c, $i>(src, map, width, opts, out, zero)
+        };
+    }
     match (src.format, i) {
-        (PixelFormat::Gray8, NEAREST) => bands::<U8, 1, NEAREST>(src, map, width, opts, out, zero),
-        (PixelFormat::Gray8, BILINEAR) => {
-            bands::<U8, 1, BILINEAR>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::Gray8, _) => bands::<U8, 1, BICUBIC>(src, map, width, opts, out, zero),
-        (PixelFormat::Rgb8, NEAREST) => bands::<U8, 3, NEAREST>(src, map, width, opts, out, zero),
-        (PixelFormat::Rgb8, BILINEAR) => bands::<U8, 3, BILINEAR>(src, map, width, opts, out, zero),
-        (PixelFormat::Rgb8, _) => bands::<U8, 3, BICUBIC>(src, map, width, opts, out, zero),
-        (PixelFormat::Rgba8, NEAREST) => bands::<U8, 4, NEAREST>(src, map, width, opts, out, zero),
-        (PixelFormat::Rgba8, BILINEAR) => {
-            bands::<U8, 4, BILINEAR>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::Rgba8, _) => bands::<U8, 4, BICUBIC>(src, map, width, opts, out, zero),
-        (PixelFormat::Gray16, NEAREST) => {
-            bands::<U16, 1, NEAREST>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::Gray16, BILINEAR) => {
-            bands::<U16, 1, BILINEAR>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::Gray16, _) => bands::<U16, 1, BICUBIC>(src, map, width, opts, out, zero),
-        (PixelFormat::Rgba16, NEAREST) => {
-            bands::<U16, 4, NEAREST>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::Rgba16, BILINEAR) => {
-            bands::<U16, 4, BILINEAR>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::Rgba16, _) => bands::<U16, 4, BICUBIC>(src, map, width, opts, out, zero),
-        (PixelFormat::GrayF32, NEAREST) => {
-            bands::<F32, 1, NEAREST>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::GrayF32, BILINEAR) => {
-            bands::<F32, 1, BILINEAR>(src, map, width, opts, out, zero)
-        }
-        (PixelFormat::GrayF32, _) => bands::<F32, 1, BICUBIC>(src, map, width, opts, out, zero),
+        (PixelFormat::Gray8, NEAREST) => go!(U8, 1, NEAREST),
+        (PixelFormat::Gray8, BILINEAR) => go!(U8, 1, BILINEAR),
+        (PixelFormat::Gray8, _) => go!(U8, 1, BICUBIC),
+        (PixelFormat::Rgb8, NEAREST) => go!(U8, 3, NEAREST),
+        (PixelFormat::Rgb8, BILINEAR) => go!(U8, 3, BILINEAR),
+        (PixelFormat::Rgb8, _) => go!(U8, 3, BICUBIC),
+        (PixelFormat::Rgba8, NEAREST) => go!(U8, 4, NEAREST),
+        (PixelFormat::Rgba8, BILINEAR) => go!(U8, 4, BILINEAR),
+        (PixelFormat::Rgba8, _) => go!(U8, 4, BICUBIC),
+        (PixelFormat::Gray16, NEAREST) => go!(U16, 1, NEAREST),
+        (PixelFormat::Gray16, BILINEAR) => go!(U16, 1, BILINEAR),
+        (PixelFormat::Gray16, _) => go!(U16, 1, BICUBIC),
+        (PixelFormat::Rgba16, NEAREST) => go!(U16, 4, NEAREST),
+        (PixelFormat::Rgba16, BILINEAR) => go!(U16, 4, BILINEAR),
+        (PixelFormat::Rgba16, _) => go!(U16, 4, BICUBIC),
+        (PixelFormat::GrayF32, NEAREST) => go!(F32, 1, NEAREST),
+        (PixelFormat::GrayF32, BILINEAR) => go!(F32, 1, BILINEAR),
+        (PixelFormat::GrayF32, _) => go!(F32, 1, BICUBIC),
     }
 }
 

@@ -19,9 +19,9 @@ pub(crate) fn undistort_into(
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
-    let proj = model.projector();
-    let mapper = Mapper::new(&proj, view, projection);
-    band::run(src, &Map::View(&mapper), view.width as usize, opts, out);
+    with_view_map(model, view, projection, |map| {
+        band::run(src, map, view.width as usize, opts, out)
+    });
 }
 
 /// Undistorts `src` into a new image of `view`'s size (not zeroed first: see
@@ -33,9 +33,21 @@ pub(crate) fn undistort_new(
     src: ImageRef<'_>,
     opts: &SampleOptions,
 ) -> Result<ImageBuf> {
+    with_view_map(model, view, projection, |map| {
+        band::run_new(src, map, view.width, view.height, opts)
+    })
+}
+
+/// `f` of the band map that computes `view`'s source coordinates through `model` per band.
+fn with_view_map<R>(
+    model: &Camera,
+    view: &View,
+    projection: Projection,
+    f: impl FnOnce(&Map<'_>) -> R,
+) -> R {
     let proj = model.projector();
     let mapper = Mapper::new(&proj, view, projection);
-    band::run_new(src, &Map::View(&mapper), view.width, view.height, opts)
+    f(&Map::View(&mapper))
 }
 
 /// Samples `src` through the LUT entries `map` (`out`'s size, row-major) into `out`, the native remap
