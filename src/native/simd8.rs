@@ -77,15 +77,19 @@ unsafe fn words(base: *const u8, o: &[usize; 8], add: usize) -> __m256i {
     _mm256_setr_epi32(l(0), l(1), l(2), l(3), l(4), l(5), l(6), l(7))
 }
 
-/// The unaligned 64-bit words at `base + o[k] + add` for the four points `k` of `pick`, in
-/// that order (two per 128-bit lane).
+/// The unaligned 64-bit words at `base + o[k]` for the four points `k` of `pick`, in that
+/// order (two per 128-bit lane: one load into each half).
 ///
 /// # Safety
 /// Every word must lie inside the allocation `base` points into.
 #[inline(always)]
-unsafe fn quads(base: *const u8, o: &[usize; 8], add: usize, pick: [usize; 4]) -> __m256i {
-    let l = |k: usize| base.add(o[pick[k]] + add).cast::<i64>().read_unaligned();
-    _mm256_setr_epi64x(l(0), l(1), l(2), l(3))
+unsafe fn quads(base: *const u8, o: &[usize; 8], pick: [usize; 4]) -> __m256i {
+    let at = |k: usize| base.add(o[pick[k]]);
+    let two = |a: *const u8, b: *const u8| {
+        let lo = _mm_castsi128_pd(_mm_loadl_epi64(a.cast()));
+        _mm_castpd_si128(_mm_loadh_pd(lo, b.cast()))
+    };
+    _mm256_inserti128_si256::<1>(_mm256_castsi128_si256(two(at(0), at(1))), two(at(2), at(3)))
 }
 
 /// Bilinear of eight points (1, 3 or 4 channels) into `out`, when all footprints lie inside the
@@ -212,9 +216,10 @@ unsafe fn bilinear8<const C: usize>(
                 0, 3, 1, 4, 2, 5, 3, 6, 8, 11, 9, 12, 10, 13, 11, 14,
             )
         };
-        let pairs = |add, pick| _mm256_shuffle_epi8(quads(base, &o, add, pick), ctl);
-        let (t01, t23) = (pairs(0, [0, 1, 4, 5]), pairs(0, [2, 3, 6, 7]));
-        let (b01, b23) = (pairs(stride, [0, 1, 4, 5]), pairs(stride, [2, 3, 6, 7]));
+        let bottom = base.add(stride);
+        let pairs = |row, pick| _mm256_shuffle_epi8(quads(row, &o, pick), ctl);
+        let (t01, t23) = (pairs(base, [0, 1, 4, 5]), pairs(base, [2, 3, 6, 7]));
+        let (b01, b23) = (pairs(bottom, [0, 1, 4, 5]), pairs(bottom, [2, 3, 6, 7]));
         // Point k (and k + 4 in the high lane): its channels as (left, right) 16-bit pairs,
         // times lane k's packed weights, top plus bottom.
         let sum = |t: __m256i, b: __m256i, wt: __m256i, wb: __m256i| {
