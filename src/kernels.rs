@@ -76,8 +76,17 @@ pub(crate) trait Kernels {
     ) -> Result<CameraMap>;
 }
 
-/// The starting output of a sampling op over checked inputs: `dst` under
-/// [`Border::Transparent`], else a zeroed image of `width` x `height` in the source's format.
+/// The destination image a sampling op starts from, if any: `dst` under
+/// [`Border::Transparent`] (whose unsampled pixels keep it), else none (a zeroed output).
+pub(crate) fn kept_output<'a>(
+    opts: &SampleOptions,
+    dst: Option<&'a ImageBuf>,
+) -> Option<&'a ImageBuf> {
+    dst.filter(|_| opts.border == Border::Transparent)
+}
+
+/// The starting output of a sampling op over checked inputs: [`kept_output`]'s copy, else a
+/// zeroed image of `width` x `height` in the source's format.
 pub(crate) fn initial_output(
     src: ImageRef<'_>,
     width: u32,
@@ -85,8 +94,8 @@ pub(crate) fn initial_output(
     opts: &SampleOptions,
     dst: Option<&ImageBuf>,
 ) -> Result<ImageBuf> {
-    match dst {
-        Some(d) if opts.border == Border::Transparent => Ok(d.clone()),
-        _ => ImageBuf::new(width, height, src.format),
+    match kept_output(opts, dst) {
+        Some(d) => Ok(d.clone()),
+        None => ImageBuf::new(width, height, src.format),
     }
 }

@@ -33,7 +33,7 @@ use rayon::prelude::*;
 
 use crate::camera::Camera;
 use crate::error::Result;
-use crate::image::{Border, ImageBuf, ImageRef, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -68,13 +68,14 @@ impl Kernels for Native {
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf> {
-        match dst {
-            Some(d) if opts.border == Border::Transparent => {
+        match crate::kernels::kept_output(opts, dst) {
+            Some(d) => {
                 let mut out = d.clone();
                 remap_into(src, &lut.map, opts, &mut out);
                 Ok(out)
             }
-            _ => band::run_new(src, &Map::Table(&lut.map), lut.width, lut.height, opts),
+            // A new output, not zeroed first (band::run_new).
+            None => band::run_new(src, &Map::Table(&lut.map), lut.width, lut.height, opts),
         }
     }
 
