@@ -488,8 +488,9 @@ fn native_points_and_rig_maps_equal_the_reference() -> TestResult {
 }
 
 /// 8-bit bilinear runs eight (AVX2) or four (SSE2) pixels at a time where all their
-/// footprints lie inside, one by one elsewhere, and 8-bit bicubic eight at a time (AVX2)
-/// or one by one: all must give the same bytes. The LUT's rows
+/// footprints lie inside, one by one elsewhere, 8-bit bicubic eight at a time (AVX2) or one by
+/// one, and nearest (every format) eight at a time (AVX2) or one by one, copying texels where
+/// they lie inside: all must give the same bytes (nearest: the twin's bytes). The LUT's rows
 /// come in threes: row 3k holds points inside the image (the widest path), row 3k + 1 the same
 /// points with every eighth one moved outside (so its groups of eight fail and the first four
 /// of each take the four-pixel path), row 3k + 2 with every fourth one outside (the rest go
@@ -504,7 +505,6 @@ fn native_group_paths_equal_the_per_pixel_path() -> TestResult {
         rng ^= rng << 17;
         (rng >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut map = Vec::with_capacity((w * h) as usize);
     let outside = |row: &[[f32; 2]], every: usize| -> Vec<[f32; 2]> {
         let moved = |(i, &p): (usize, &[f32; 2])| {
             if i % every == every - 1 {
@@ -515,44 +515,76 @@ fn native_group_paths_equal_the_per_pixel_path() -> TestResult {
         };
         row.iter().enumerate().map(moved).collect()
     };
-    for _ in 0..h / 3 {
-        // Anywhere inside, including the last column and row's margin and exact integers.
-        let row: Vec<[f32; 2]> = (0..w)
-            .map(|i| match i % 16 {
-                0 => [0.0, 0.0],
-                1 => [(sw - 2) as f32, (sh - 2) as f32],
-                2 => [(sw - 1) as f32 - 1e-3, (sh - 1) as f32 - 1e-3],
-                _ => [
-                    (next() * f64::from(sw - 1)) as f32,
-                    (next() * f64::from(sh - 1)) as f32,
-                ],
-            })
-            .collect();
-        map.extend_from_slice(&row);
-        map.extend(outside(&row, 8));
-        map.extend(outside(&row, 4));
-    }
-    let lut = RemapLut::new(w, h, map)?;
+    // Each row starts every 16 points with the `special` ones, the rest random inside.
+    let mut lut = |special: &[[f32; 2]]| {
+        let mut map = Vec::with_capacity((w * h) as usize);
+        for _ in 0..h / 3 {
+            let row: Vec<[f32; 2]> = (0..w as usize)
+                .map(|i| match special.get(i % 16) {
+                    Some(&p) => p,
+                    None => [
+                        (next() * f64::from(sw - 1)) as f32,
+                        (next() * f64::from(sh - 1)) as f32,
+                    ],
+                })
+                .collect();
+            map.extend_from_slice(&row);
+            map.extend(outside(&row, 8));
+            map.extend(outside(&row, 4));
+        }
+        RemapLut::new(w, h, map)
+    };
+    // Anywhere inside bilinear's and bicubic's margins, exact integers included.
+    let (fw, fh) = ((sw - 1) as f32, (sh - 1) as f32);
+    let inside = [[0.0, 0.0], [fw - 1.0, fh - 1.0], [fw - 1e-3, fh - 1e-3]];
+    // Nearest's group path takes the last column and row too, and ties round up.
+    let below_half = f32::from_bits(0.5f32.to_bits() - 1);
+    let nearest = [
+        [0.0, 0.0],
+        [fw, fh],
+        [fw - 0.5, fh - 0.5],
+        [10.5, 20.5],
+        [below_half, fh - below_half],
+        [fw - 1e-3, 0.5],
+    ];
+    let (lut, lut_nearest) = (lut(&inside)?, lut(&nearest)?);
     let cases = [
         (PixelFormat::Gray8, Interp::Bilinear),
         (PixelFormat::Rgba8, Interp::Bilinear),
         (PixelFormat::Rgb8, Interp::Bilinear),
         (PixelFormat::Gray8, Interp::Bicubic),
         (PixelFormat::Rgba8, Interp::Bicubic),
+        (PixelFormat::Gray8, Interp::Nearest),
+        (PixelFormat::Rgb8, Interp::Nearest),
+        (PixelFormat::Rgba8, Interp::Nearest),
+        (PixelFormat::Gray16, Interp::Nearest),
+        (PixelFormat::Rgba16, Interp::Nearest),
+        (PixelFormat::GrayF32, Interp::Nearest),
     ];
     for (format, interp) in cases {
         let src = random_image(sw, sh, format, 41);
         let px = format.pixel_bytes() as usize;
+        let lut = if interp == Interp::Nearest {
+            &lut_nearest
+        } else {
+            &lut
+        };
         for border in BORDERS {
             let o = opts(format, interp, border);
-            let out = Engine::Native.remap(&src, &lut, &o, None)?;
-            let cpu = Engine::Reference.remap(&src, &lut, &o, None)?;
+            let out = Engine::Native.remap(&src, lut, &o, None)?;
+            let cpu = Engine::Reference.remap(&src, lut, &o, None)?;
             compare(
                 &format!("{format:?} {interp:?} {border:?}"),
                 &out,
                 &cpu,
                 &src,
             )?;
+            // Nearest copies texels: the twin's bytes exactly.
+            if interp == Interp::Nearest && out.data != cpu.data {
+                return Err(
+                    format!("{format:?} nearest {border:?}: bytes differ from the twin").into(),
+                );
+            }
             let row_bytes = w as usize * px;
             for (k, rows) in out.data.chunks_exact(3 * row_bytes).enumerate() {
                 let (wide, rest) = rows.split_at(row_bytes);

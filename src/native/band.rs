@@ -175,6 +175,22 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 }
                 done += (coords.len() - done) / 4 * 4;
             }
+            // Nearest where the texel lies inside: a copy of its bytes.
+            if I == NEAREST {
+                let single = |o: &mut [u8], col, row| pixel::<T, C, I>(&source, o, col, row);
+                #[cfg(target_arch = "x86_64")]
+                let simd = avx2;
+                #[cfg(not(target_arch = "x86_64"))]
+                let simd = false;
+                done = match px {
+                    1 => nearest::<1>(&source, out, coords, simd, single),
+                    2 => nearest::<2>(&source, out, coords, simd, single),
+                    3 => nearest::<3>(&source, out, coords, simd, single),
+                    4 => nearest::<4>(&source, out, coords, simd, single),
+                    8 => nearest::<8>(&source, out, coords, simd, single),
+                    _ => 0,
+                };
+            }
             #[cfg(target_arch = "x86_64")]
             if T::BYTES == 1 && (C == 1 || C == 4) && I == BICUBIC && avx2 {
                 let single = |o: &mut [u8], col, row| pixel::<T, C, I>(&source, o, col, row);
@@ -185,6 +201,37 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 pixel::<T, C, I>(&source, o, col, row);
             }
         });
+}
+
+/// Nearest sampling of `coords` into `out`, `P` bytes per pixel: a copy of the nearest texel's
+/// bytes where [`Source::nearest_offset`] finds it inside (eight points at a time with
+/// `simd`, AVX2), `single(out, col, row)` elsewhere. Returns the number of points done (all).
+fn nearest<const P: usize>(
+    source: &Source<'_>,
+    out: &mut [u8],
+    coords: &[[f32; 2]],
+    simd: bool,
+    single: impl Fn(&mut [u8], f32, f32),
+) -> usize {
+    let one = |o: &mut [u8], col: f32, row: f32| {
+        let texel = source.nearest_offset(col, row, P);
+        match texel.and_then(|i| source.data().get(i..i + P)) {
+            Some(t) => o.copy_from_slice(t),
+            None => single(o, col, row),
+        }
+    };
+    let mut done = 0;
+    #[cfg(target_arch = "x86_64")]
+    if simd {
+        // SAFETY: `simd` is set only where the CPU has AVX2 (detected at run time).
+        done = unsafe { super::simd8::nearest_avx2::<P>(source, out, coords, &one) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = simd;
+    for (o, &[col, row]) in out[done * P..].chunks_exact_mut(P).zip(&coords[done..]) {
+        one(o, col, row);
+    }
+    coords.len()
 }
 
 /// Samples one output pixel `o` at (`col`, `row`); leaves it where a Transparent border

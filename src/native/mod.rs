@@ -11,7 +11,8 @@
 //! computed in f64 per pixel ([`crate::view::View::source`], the exact projection through an
 //! elevation table and Newton steps) and stored in f32; `sample` is the twin's sampler in f32,
 //! monomorphised per format and interpolation, with in-image fast paths (8-bit bilinear in fixed
-//! point, RGBA8 bilinear and gray8 bicubic in SSE2) and the twin's border rules elsewhere.
+//! point, RGBA8 bilinear and gray8 bicubic in SSE2, 8-bit bilinear and bicubic and nearest
+//! texel copies in AVX2) and the twin's border rules elsewhere.
 
 mod band;
 mod invpol;

@@ -109,6 +109,23 @@ impl<'a> Source<'a> {
         std::array::from_fn(|c| self.fill[c])
     }
 
+    /// The byte offset of the nearest texel (round half up, as [`Source::sample`]) of (`col`,
+    /// `row`), `px` bytes per texel, where the point lies in [0, w - 1] x [0, h - 1]: there
+    /// every border (Transparent included) samples that texel, so nearest sampling is a copy
+    /// of its bytes. `None` elsewhere, NaN and [`NO_SOURCE`] included.
+    #[inline(always)]
+    pub(crate) fn nearest_offset(&self, col: f32, row: f32, px: usize) -> Option<usize> {
+        let (wm, hm) = ((self.w - 1) as f32, (self.h - 1) as f32);
+        if !(col >= 0.0 && row >= 0.0 && col <= wm && row <= hm) {
+            return None;
+        }
+        // (Truncation is the floor of these non-negative values; the fraction is exact.)
+        let (ix, iy) = (col as i32, row as i32);
+        let x = ix + i32::from(col - ix as f32 >= 0.5);
+        let y = iy + i32::from(row - iy as f32 >= 0.5);
+        Some(y as usize * self.stride + x as usize * px)
+    }
+
     /// The pixel at in-image index (x, y).
     #[inline(always)]
     fn pixel<T: Texel, const C: usize>(&self, x: i32, y: i32) -> [f32; C] {

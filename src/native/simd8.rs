@@ -2,7 +2,8 @@
 //! the CPU has it): [`Source::bilinear_u8`]'s arithmetic (the same pixel index, fixed-point
 //! fractions, 2^-14 weights and rounding, so the same bytes) with the footprints fetched by
 //! scalar loads into vector lanes. Groups that fail the bounds test fall back to the
-//! four-pixel SSE2 path, then to single pixels.
+//! four-pixel SSE2 path, then to single pixels. Nearest sampling (every format) computes
+//! eight texel offsets at a time and copies the texels.
 //!
 //! No gathers: `vpgatherdd` is microcoded on the many Intel CPUs with the Gather Data Sampling
 //! mitigation (Skylake to Tiger Lake, most cloud hosts). On the Cascade Lake VM this was
@@ -269,6 +270,76 @@ unsafe fn bilinear8<const C: usize>(
         }
     }
     true
+}
+
+/// Nearest sampling of `coords` (`P` bytes per texel, any format) eight points at a time:
+/// the nearest texels' byte offsets as [`Source::nearest_offset`] computes them (the same
+/// truncation, fraction test and bounds) and a copy of each texel; the points of a group with
+/// one outside go to `one(out, col, row)`. Returns the number of points done (a multiple of 8).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn nearest_avx2<const P: usize>(
+    s: &Source<'_>,
+    out: &mut [u8],
+    coords: &[[f32; 2]],
+    one: &impl Fn(&mut [u8], f32, f32),
+) -> usize {
+    let (w, h) = s.size();
+    let (data, stride) = (s.data(), s.stride());
+    let n = coords.len() / 8 * 8;
+    // Offsets live in 32-bit lanes.
+    if data.len() > i32::MAX as usize || out.len() < n * P {
+        return 0;
+    }
+    let (wm, hm) = (
+        _mm256_set1_ps((w - 1) as f32),
+        _mm256_set1_ps((h - 1) as f32),
+    );
+    let (zero, half) = (_mm256_setzero_ps(), _mm256_set1_ps(0.5));
+    for (o, c) in out.chunks_exact_mut(8 * P).zip(coords[..n].chunks_exact(8)) {
+        let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
+            continue;
+        };
+        let (col, row) = load8(c);
+        let inside = _mm256_and_ps(
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GE_OQ>(col, zero),
+                _mm256_cmp_ps::<_CMP_GE_OQ>(row, zero),
+            ),
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_LE_OQ>(col, wm),
+                _mm256_cmp_ps::<_CMP_LE_OQ>(row, hm),
+            ),
+        );
+        if _mm256_movemask_ps(inside) != 0xff {
+            for (o, &[col, row]) in o.chunks_exact_mut(P).zip(c) {
+                one(o, col, row);
+            }
+            continue;
+        }
+        // Index + (fraction >= 0.5): the compare's all-ones lanes are -1.
+        let round = |v: __m256| {
+            let i = _mm256_cvttps_epi32(v);
+            let up = _mm256_cmp_ps::<_CMP_GE_OQ>(_mm256_sub_ps(v, _mm256_cvtepi32_ps(i)), half);
+            _mm256_sub_epi32(i, _mm256_castps_si256(up))
+        };
+        let (x, y) = (round(col), round(row));
+        // (At most (h - 1) * stride + (w - 1) * P < data.len() <= i32::MAX.)
+        let off = _mm256_add_epi32(
+            _mm256_mullo_epi32(y, _mm256_set1_epi32(stride as i32)),
+            _mm256_mullo_epi32(x, _mm256_set1_epi32(P as i32)),
+        );
+        let at = offsets(off);
+        for ((o, &i), &[col, row]) in o.chunks_exact_mut(P).zip(&at).zip(c) {
+            match data.get(i..i + P) {
+                Some(t) => o.copy_from_slice(t),
+                None => one(o, col, row),
+            }
+        }
+    }
+    n
 }
 
 /// Samples `coords` of an 8-bit image with `C` = 1 (gray) or 4 (RGBA) channels into `out` by
