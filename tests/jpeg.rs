@@ -389,9 +389,10 @@ fn mutated_jpegs_never_panic() -> TestResult {
     Ok(())
 }
 
-/// JPEG outputs (the `jpeg-encoder` crate, quality 75) decode, through libjpeg-turbo, to the
+/// JPEG outputs (libjpeg-turbo's encoder, quality 75) decode, through libjpeg-turbo, to the
 /// image that was encoded within JPEG's loss on a smooth picture, gray and RGB, odd sizes
-/// included; a side past JPEG's 65535 is refused by name.
+/// included; a side past libjpeg's 65500 is refused with that limit named, 65500 itself is
+/// written.
 #[test]
 fn jpeg_outputs_decode_close_to_what_was_encoded() -> TestResult {
     for (format, (w, h)) in [
@@ -424,11 +425,15 @@ fn jpeg_outputs_decode_close_to_what_was_encoded() -> TestResult {
             / img.data.len() as f64;
         assert!(mean < 3.0, "{format:?} {w}x{h}: mean error {mean}");
     }
-    let wide = ImageBuf::new(65536, 1, PixelFormat::Gray8)?;
+    let wide = ImageBuf::new(65501, 1, PixelFormat::Gray8)?;
     let e = image::encode(&wide, ::image::ImageFormat::Jpeg, "wide.jpg")
         .err()
-        .ok_or("a 65536-wide JPEG was encoded")?;
-    assert!(e.to_string().contains("65535"), "{e}");
+        .ok_or("a 65501-wide JPEG was encoded")?;
+    assert!(e.to_string().contains("at most 65500 x 65500"), "{e}");
+    let widest = ImageBuf::new(65500, 1, PixelFormat::Gray8)?;
+    let bytes = image::encode(&widest, ::image::ImageFormat::Jpeg, "widest.jpg")?;
+    let back = image::decode_bytes(&bytes, "widest.jpg")?;
+    assert_eq!((back.width, back.height), (65500, 1));
     Ok(())
 }
 

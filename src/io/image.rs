@@ -297,6 +297,10 @@ pub fn encode_as(
 /// and PIL's default).
 pub const JPEG_QUALITY: u8 = 75;
 
+/// The widest and tallest JPEG libjpeg(-turbo) writes (its `JPEG_MAX_DIMENSION`; the format's
+/// own 16-bit fields would allow 65535).
+pub const JPEG_MAX_SIDE: u32 = 65500;
+
 /// An 8-bit gray or RGB image as a baseline JPEG of [`JPEG_QUALITY`]: libjpeg-turbo's encoder
 /// with its defaults (4:2:0 chroma for RGB; see `io::jpeg::encode`).
 fn encode_jpeg(img: &ImageBuf, path: &Path) -> Result<Vec<u8>> {
@@ -304,11 +308,12 @@ fn encode_jpeg(img: &ImageBuf, path: &Path) -> Result<Vec<u8>> {
         PixelFormat::Rgb8 => 3,
         _ => 1,
     };
-    if img.width > 65535 || img.height > 65535 {
+    if img.width > JPEG_MAX_SIDE || img.height > JPEG_MAX_SIDE {
         return Err(bad(
             path,
             format!(
-                "a JPEG holds at most 65535 x 65535 pixels, not {}x{}; use .png or .tiff",
+                "libjpeg writes at most {JPEG_MAX_SIDE} x {JPEG_MAX_SIDE} pixels, not {}x{}; use \
+                 .png or .tiff",
                 img.width, img.height
             ),
         ));
