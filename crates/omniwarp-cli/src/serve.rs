@@ -76,7 +76,7 @@ pub struct ServeArgs {
     /// Log lines as plain text or as JSON objects, one a line (for log shippers). A request's
     /// lines carry its id (the x-request-id it was sent, or a generated one; the answer
     /// carries it too), method and path.
-    #[arg(long, default_value = "text", value_parser = clap::builder::PossibleValuesParser::new(["text", "json"]).try_map(|s| s.parse::<omniwarp_serve::LogFormat>()))]
+    #[arg(long, default_value = "text", value_parser = clap::builder::PossibleValuesParser::new(omniwarp_serve::LogFormat::NAMES).try_map(|s| s.parse::<omniwarp_serve::LogFormat>()))]
     log_format: omniwarp_serve::LogFormat,
     /// Bearer tokens (one a line; blank lines and # comments ignored) that every /v1/ route
     /// then requires: `Authorization: Bearer TOKEN` (401 without, 403 for a wrong one).

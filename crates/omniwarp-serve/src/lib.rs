@@ -396,6 +396,16 @@ pub async fn serve(
 
 /// How log lines are written: [`LogFormat::Text`] (one plain line per event) or
 /// [`LogFormat::Json`] (one JSON object per line, for log shippers).
+///
+/// ```
+/// use omniwarp_serve::LogFormat;
+/// for (name, format) in LogFormat::NAMES.iter().zip(LogFormat::ALL) {
+///     assert_eq!(name.parse::<LogFormat>(), Ok(format));
+/// }
+/// assert_eq!("json".parse::<LogFormat>(), Ok(LogFormat::Json));
+/// let e = "xml".parse::<LogFormat>().unwrap_err();
+/// assert_eq!(e, r#"log format "xml": expected text or json"#);
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LogFormat {
     /// `2026-01-01T00:00:00Z  INFO request{id=... method=PUT path=/v1/cameras/a}: camera a created`.
@@ -405,14 +415,21 @@ pub enum LogFormat {
     Json,
 }
 
+impl LogFormat {
+    /// Every format, in the order of [`LogFormat::NAMES`].
+    pub const ALL: [LogFormat; 2] = [LogFormat::Text, LogFormat::Json];
+    /// The names `from_str` takes (and `omniwarp serve --log-format` lists).
+    pub const NAMES: [&'static str; 2] = ["text", "json"];
+}
+
 impl std::str::FromStr for LogFormat {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "text" => Ok(LogFormat::Text),
-            "json" => Ok(LogFormat::Json),
-            _ => Err(format!("log format {s:?}: expected text or json")),
-        }
+        let i = Self::NAMES
+            .iter()
+            .position(|&n| n == s)
+            .ok_or_else(|| format!("log format {s:?}: expected {}", Self::NAMES.join(" or ")))?;
+        Ok(Self::ALL[i])
     }
 }
 
