@@ -298,6 +298,11 @@ pub(crate) unsafe fn nearest_avx2<const P: usize>(
         _mm256_set1_ps((h - 1) as f32),
     );
     let (zero, half) = (_mm256_setzero_ps(), _mm256_set1_ps(0.5));
+    // Offsets below `end` have their P bytes inside the data.
+    let Ok(end) = i32::try_from(data.len() + 1 - P.min(data.len() + 1)) else {
+        return 0;
+    };
+    let end = _mm256_set1_epi32(end);
     for (o, c) in out.chunks_exact_mut(8 * P).zip(coords[..n].chunks_exact(8)) {
         let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
             continue;
@@ -326,17 +331,23 @@ pub(crate) unsafe fn nearest_avx2<const P: usize>(
             _mm256_sub_epi32(i, _mm256_castps_si256(up))
         };
         let (x, y) = (round(col), round(row));
-        // (At most (h - 1) * stride + (w - 1) * P < data.len() <= i32::MAX.)
+        // (At most (h - 1) * stride + (w - 1) * P <= i32::MAX: no overflow.)
         let off = _mm256_add_epi32(
             _mm256_mullo_epi32(y, _mm256_set1_epi32(stride as i32)),
             _mm256_mullo_epi32(x, _mm256_set1_epi32(P as i32)),
         );
-        let at = offsets(off);
-        for ((o, &i), &[col, row]) in o.chunks_exact_mut(P).zip(&at).zip(c) {
-            match data.get(i..i + P) {
-                Some(t) => o.copy_from_slice(t),
-                None => one(o, col, row),
+        // Every texel must end inside the data (true for a whole image; checked once per
+        // group so that the copies need no check).
+        if _mm256_movemask_epi8(_mm256_cmpgt_epi32(end, off)) != -1 {
+            for (o, &[col, row]) in o.chunks_exact_mut(P).zip(c) {
+                one(o, col, row);
             }
+            continue;
+        }
+        let (at, dst) = (offsets(off), o.as_mut_ptr());
+        for (k, &i) in at.iter().enumerate() {
+            // SAFETY: i + P <= data.len() (checked above) and k * P + P <= o.len() = 8 * P.
+            std::ptr::copy_nonoverlapping(data.as_ptr().add(i), dst.add(k * P), P);
         }
     }
     n
