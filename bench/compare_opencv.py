@@ -331,7 +331,7 @@ def main():
         loadavg_after=None,
     )
     raw = dict(machine=machine, omniwarp_bench=ow, omniwarp_rounds=[ow], sizes=[])
-    interps = (("bilinear", cv2.INTER_LINEAR), ("bicubic", cv2.INTER_CUBIC))
+    interps = (("bilinear", cv2.INTER_LINEAR), ("bicubic", cv2.INTER_CUBIC), ("nearest", cv2.INTER_NEAREST))
     # What OpenCV/NumPy time in every round: (size key, label) -> the function. The data they
     # use is set up once, and the one-off figures (accuracy, fits) are computed once.
     timed = {}

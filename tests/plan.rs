@@ -479,6 +479,8 @@ fn the_standard_workloads_run_in_bench_order() -> TestResult {
             "remap rgb8 bilinear",
             "remap rgba8 bicubic",
             "remap gray8 bicubic",
+            "remap rgba8 nearest",
+            "remap gray8 nearest",
             "undistort fused rgba8 bilinear",
         ]
     );

@@ -147,6 +147,15 @@ pub fn bicubic() -> SampleOptions {
     }
 }
 
+/// The nearest-neighbour sampling of the standard workloads (constant zero border).
+pub fn nearest() -> SampleOptions {
+    SampleOptions {
+        interp: Interp::Nearest,
+        border: Border::Constant,
+        ..Default::default()
+    }
+}
+
 /// One view of `omniwarp demo`: the file name (without `.png`), what the demo prints, the view
 /// and the projection it is computed with.
 #[derive(Debug, Clone, PartialEq)]
@@ -292,8 +301,8 @@ impl Workloads {
     }
 
     /// The standard workloads on `engine`, in `omniwarp bench`'s order: unproject; lut invpol,
-    /// exact; remap rgba8 / gray8 / rgb8 bilinear, rgba8 / gray8 bicubic; fused undistortion
-    /// rgba8 bilinear.
+    /// exact; remap rgba8 / gray8 / rgb8 bilinear, rgba8 / gray8 bicubic, rgba8 / gray8
+    /// nearest; fused undistortion rgba8 bilinear.
     /// A model without an inverse polynomial (not OCamCalib) has one LUT, named `exact`.
     pub fn list<'a>(&'a self, engine: &'a Engine) -> Vec<Workload<'a>> {
         let (model, view, lut) = (&self.model, &self.view, &self.lut);
@@ -330,6 +339,8 @@ impl Workloads {
             remap("rgb8 bilinear", &self.rgb, bilinear),
             remap("rgba8 bicubic", &self.rgba, bicubic()),
             remap("gray8 bicubic", &self.gray, bicubic()),
+            remap("rgba8 nearest", &self.rgba, nearest()),
+            remap("gray8 nearest", &self.gray, nearest()),
             Workload {
                 name: "undistort",
                 variant: "fused rgba8 bilinear",
