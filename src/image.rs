@@ -290,12 +290,17 @@ pub enum Interp {
     Bilinear,
     /// Bicubic convolution with OpenCV's a = -0.75 over 4 x 4 pixels.
     Bicubic,
+    /// Footprint-aware anti-aliasing: bilinear where the view does not minify, an elliptical
+    /// weighted average over the source footprint where it does (see [`crate::footprint`];
+    /// bounded by [`SampleOptions::max_footprint`]).
+    Area,
 }
 
 crate::names::spelled_enum!(Interp, "interpolation", {
     Nearest => "nearest",
     Bilinear => "bilinear",
     Bicubic => "bicubic",
+    Area => "area",
 });
 
 /// What a sample outside the source image reads.
@@ -345,6 +350,11 @@ pub struct SampleOptions {
     /// The constant border value per channel, in the format's units (0..255 for 8-bit).
     #[serde(deserialize_with = "de_fill")]
     pub fill: [f64; 4],
+    /// [`Interp::Area`]'s bound on the footprint's axes, in source pixels per output pixel
+    /// (1 to [`crate::footprint::MAX_FOOTPRINT`]; default
+    /// [`crate::footprint::DEFAULT_MAX_FOOTPRINT`]): a view that minifies more reads at most a
+    /// fixed ellipse per pixel. Ignored by the other interpolations.
+    pub max_footprint: f64,
 }
 
 /// A fill value as the CLI's `--fill` takes it: one value (every channel), three (RGB, alpha
@@ -482,6 +492,16 @@ impl SampleOptions {
     /// Checks the fill against the pixel format it will be written in: finite, and for 8- and
     /// 16-bit formats a whole number in 0..=255 or 0..=65535 (no silent clamping or rounding).
     pub fn validate(&self, format: PixelFormat) -> crate::error::Result<()> {
+        let m = self.max_footprint;
+        if !(1.0..=crate::footprint::MAX_FOOTPRINT).contains(&m) {
+            return Err(crate::error::Error::param(
+                "max_footprint",
+                format!(
+                    "{m}: needs 1 to {} source pixels",
+                    crate::footprint::MAX_FOOTPRINT
+                ),
+            ));
+        }
         for &v in &self.fill {
             let ok = v.is_finite()
                 && match format.max_value() {
@@ -509,6 +529,7 @@ impl Default for SampleOptions {
             interp: Interp::Bilinear,
             border: Border::Constant,
             fill: [0.0; 4],
+            max_footprint: crate::footprint::DEFAULT_MAX_FOOTPRINT,
         }
     }
 }

@@ -24,6 +24,7 @@ pub mod convert;
 pub(crate) mod de;
 pub mod engine;
 pub mod error;
+pub mod footprint;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod image;

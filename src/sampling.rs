@@ -106,7 +106,8 @@ pub(crate) fn footprint(c: f64, interp: Interp) -> (i64, i64) {
             let k = i + i64::from(c - n >= 0.5);
             (k, k)
         }
-        Interp::Bilinear => (i, i + 1),
+        // Area's point sample (no footprint known) is bilinear's.
+        Interp::Bilinear | Interp::Area => (i, i + 1),
         Interp::Bicubic => (i - 1, i + 2),
     }
 }

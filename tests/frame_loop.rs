@@ -132,6 +132,7 @@ fn configs(model: &Camera) -> omniwarp::Result<Vec<FrameLoopConfig>> {
                 interp,
                 border,
                 fill: [10.0, 20.0, 30.0, 40.0],
+                max_footprint: omniwarp::footprint::DEFAULT_MAX_FOOTPRINT,
             };
             out.push(c);
         }

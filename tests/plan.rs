@@ -69,6 +69,7 @@ fn samplings() -> Vec<SampleOptions> {
                 interp,
                 border,
                 fill: [0.0, 1.0, 0.0, 1.0],
+                max_footprint: omniwarp::footprint::DEFAULT_MAX_FOOTPRINT,
             });
         }
     }
@@ -481,7 +482,13 @@ fn the_standard_workloads_run_in_bench_order() -> TestResult {
             "remap gray8 bicubic",
             "remap rgba8 nearest",
             "remap gray8 nearest",
+            "remap gray8 area",
+            "remap gray8 bilinear equirect",
+            "remap gray8 area equirect",
+            "remap gray8 bilinear pinhole60",
+            "remap gray8 area pinhole60",
             "undistort fused rgba8 bilinear",
+            "undistort rgba8 area",
         ]
     );
     for w in data.list(&engine) {

@@ -64,6 +64,7 @@ fn fused_kernel_matches_lut_then_remap_for_every_format_and_border() -> TestResu
                     interp,
                     border,
                     fill: [40.0, 80.0, 120.0, 200.0],
+                    max_footprint: omniwarp::footprint::DEFAULT_MAX_FOOTPRINT,
                 };
                 let gpu = ctx.undistort(&model, &view, Projection::Exact, &src, &opts)?;
                 let lut = omniwarp::Engine::Reference.lut(&model, &view, Projection::Exact)?;

@@ -22,6 +22,8 @@ const FMT_GRAYF32: u32 = 5u;
 const INTERP_NEAREST: u32 = 0u;
 const INTERP_BILINEAR: u32 = 1u;
 const INTERP_BICUBIC: u32 = 2u;
+// Area (shaders/remap_area.wgsl) samples its bilinear part with INTERP = INTERP_BILINEAR.
+const INTERP_AREA: u32 = 3u;
 
 const BORDER_CONSTANT: u32 = 0u;
 const BORDER_REPLICATE: u32 = 1u;

@@ -225,6 +225,20 @@ pub struct Workloads {
     pub rgb: ImageBuf,
     /// The view's invpol LUT, computed on the engine the data was made for.
     pub lut: RemapLut,
+    /// The exact LUT of the full sphere (equirect) at the same size: a view that minifies
+    /// the periphery (the area workloads).
+    pub equirect_lut: RemapLut,
+    /// The exact LUT of a 60° pinhole at the same size: a view that magnifies (the area
+    /// workloads: bilinear's cost plus the footprint).
+    pub pinhole_lut: RemapLut,
+}
+
+/// The area-filtered sampling of the area workloads (constant zero border).
+pub fn area() -> SampleOptions {
+    SampleOptions {
+        interp: Interp::Area,
+        ..Default::default()
+    }
 }
 
 /// One workload: its name and variant (as `omniwarp bench` prints them) and the call to time.
@@ -260,7 +274,13 @@ impl Workloads {
         let model = camera(kind, w, h)?;
         let view = view(w, h)?;
         let lut = engine.lut(&model, &view, Projection::Invpol)?;
+        let equirect = View::full_sphere(w, h)?;
+        let equirect_lut = engine.lut(&model, &equirect, Projection::Exact)?;
+        let pinhole = View::pinhole(Pinhole::from_hfov(w, h, 60f64.to_radians())?, w, h)?;
+        let pinhole_lut = engine.lut(&model, &pinhole, Projection::Exact)?;
         Ok(Workloads {
+            equirect_lut,
+            pinhole_lut,
             rgba: image(w, h, PixelFormat::Rgba8)?,
             gray: image(w, h, PixelFormat::Gray8)?,
             rgb: image(w, h, PixelFormat::Rgb8)?,
@@ -302,7 +322,9 @@ impl Workloads {
 
     /// The standard workloads on `engine`, in `omniwarp bench`'s order: unproject; lut invpol,
     /// exact; remap rgba8 / gray8 / rgb8 bilinear, rgba8 / gray8 bicubic, rgba8 / gray8
-    /// nearest; fused undistortion rgba8 bilinear.
+    /// nearest; remap gray8 area (sf = 4), then
+    /// bilinear and area on the full sphere and on a 60° pinhole (the area filter's cost where
+    /// the view minifies and where it does not); fused undistortion rgba8 bilinear, and area.
     /// A model without an inverse polynomial (not OCamCalib) has one LUT, named `exact`.
     pub fn list<'a>(&'a self, engine: &'a Engine) -> Vec<Workload<'a>> {
         let (model, view, lut) = (&self.model, &self.view, &self.lut);
@@ -315,6 +337,12 @@ impl Workloads {
             variant,
             bytes: image_bytes(src) + lut_bytes + out_bytes(src),
             run: Box::new(move || engine.remap(src, lut, &opts, None).map(drop)),
+        };
+        let gray = &self.gray;
+        let remap_on = |variant, lut: &'a RemapLut, opts: SampleOptions| Workload {
+            name: "remap",
+            variant,
+            run: Box::new(move || engine.remap(gray, lut, &opts, None).map(drop)),
         };
         let lut_of = |variant, projection| Workload {
             name: "lut",
@@ -341,6 +369,11 @@ impl Workloads {
             remap("gray8 bicubic", &self.gray, bicubic()),
             remap("rgba8 nearest", &self.rgba, nearest()),
             remap("gray8 nearest", &self.gray, nearest()),
+            remap("gray8 area", &self.gray, area()),
+            remap_on("gray8 bilinear equirect", &self.equirect_lut, bilinear),
+            remap_on("gray8 area equirect", &self.equirect_lut, area()),
+            remap_on("gray8 bilinear pinhole60", &self.pinhole_lut, bilinear),
+            remap_on("gray8 area pinhole60", &self.pinhole_lut, area()),
             Workload {
                 name: "undistort",
                 variant: "fused rgba8 bilinear",
@@ -350,6 +383,16 @@ impl Workloads {
                     let rgba = &self.rgba;
                     engine
                         .undistort(model, view, Projection::Invpol, rgba, &bilinear)
+                        .map(drop)
+                }),
+            },
+            Workload {
+                name: "undistort",
+                variant: "rgba8 area",
+                run: Box::new(move || {
+                    let rgba = &self.rgba;
+                    engine
+                        .undistort(model, view, Projection::Invpol, rgba, &area())
                         .map(drop)
                 }),
             },

@@ -100,6 +100,14 @@ impl GpuFrames {
     /// Compiles the pipelines and creates every buffer and bind group of `c` on `ctx`.
     pub(crate) fn new(ctx: Arc<GpuContext>, c: &FrameSetup<'_>) -> Result<Self> {
         use wgpu::BufferUsages as U;
+        if c.sample.interp == crate::image::Interp::Area {
+            // No silent fallback: the GPU frame loop's kernels have no footprint yet.
+            return Err(crate::error::Error::param(
+                "interp",
+                "interp area is not supported by the GPU frame loop yet (use the native engine, \
+                 or `Engine::undistort` per frame)",
+            ));
+        }
         let (w, h) = (c.view.width, c.view.height);
         let lut_mode = c.lut_mode;
         let format = c.format;

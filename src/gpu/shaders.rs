@@ -179,6 +179,7 @@ pub const ALL: &[KernelSource] = &[
     CAM2WORLD_POINTS,
     WORLD2CAM_POINTS,
     REMAP,
+    REMAP_AREA,
     UNDISTORT,
     RIG_MAP,
 ];
@@ -190,6 +191,13 @@ const SAMPLE: &str = include_str!("../../shaders/common/sample.wgsl");
 pub const REMAP: KernelSource = KernelSource {
     name: "remap",
     parts: &[CONSTS, SAMPLE, include_str!("../../shaders/remap.wgsl")],
+};
+
+/// The area-filtered remap ([`crate::footprint`]): the footprint from the LUT's differences,
+/// bilinear or the EWA per pixel.
+pub const REMAP_AREA: KernelSource = KernelSource {
+    name: "remap_area",
+    parts: &[CONSTS, SAMPLE, include_str!("../../shaders/remap_area.wgsl")],
 };
 
 /// The fused undistortion kernel (mapping and sampling in one pass, no LUT).

@@ -485,6 +485,27 @@ pub struct SampleParams {
     pub border: u32,
 }
 
+/// `AreaParams` in `shaders/remap_area.wgsl`: the LUT rows of a band with a one-row halo and
+/// the area filter's constants ([`crate::footprint`]).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct AreaParams {
+    /// The global LUT row of the first row in the band's LUT buffer.
+    pub lut_row0: u32,
+    /// The LUT's height (rows beyond it have no neighbour).
+    pub lut_height: u32,
+    /// The bound on the footprint's axes (source pixels).
+    pub max_footprint: f32,
+    /// Output-space prefilter variance.
+    pub out_var: f32,
+    /// Source-space reconstruction variance.
+    pub src_var: f32,
+    /// Squared Mahalanobis cut.
+    pub r2: f32,
+    /// Padding to 32 bytes.
+    pub _pad: [u32; 2],
+}
+
 /// Surface kinds in `RigParams.kind` (`shaders/common/rig.wgsl`).
 pub mod surface_kind {
     /// The ground plane: k = (x_max, dx per row, y_max, dy per col), k2.x = z.
@@ -599,6 +620,7 @@ pub(crate) const fn interp_code(i: Interp) -> u32 {
         Interp::Nearest => 0,
         Interp::Bilinear => 1,
         Interp::Bicubic => 2,
+        Interp::Area => 3,
     }
 }
 

@@ -5,7 +5,7 @@ use std::mem::{offset_of, size_of};
 
 use crate::gpu::shaders;
 use crate::gpu::uniforms::{
-    CameraParams, PointsParams, RigParams, SampleParams, UnprojectParams, ViewParams,
+    AreaParams, CameraParams, PointsParams, RigParams, SampleParams, UnprojectParams, ViewParams,
 };
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
@@ -94,7 +94,21 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
     let lut = parse(&shaders::LUT)?;
     let points = parse(&shaders::WORLD2CAM_POINTS)?;
     let rig_map = parse(&shaders::RIG_MAP)?;
+    let remap_area = parse(&shaders::REMAP_AREA)?;
     let checks = [
+        (
+            &remap_area,
+            "AreaParams",
+            rust_layout!(AreaParams {
+                lut_row0,
+                lut_height,
+                max_footprint,
+                out_var,
+                src_var,
+                r2,
+                _pad
+            }),
+        ),
         (
             &unproject,
             "CameraParams",

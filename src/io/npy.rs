@@ -17,19 +17,43 @@ fn npy_err(path: &Path, msg: impl Into<String>) -> Error {
 
 /// The `.npy` file of a LUT, in memory.
 pub fn encode_lut(lut: &RemapLut) -> Result<Vec<u8>> {
+    encode_pairs(lut.width, lut.height, &lut.map)
+}
+
+/// The `.npy` file of per-pixel pairs of a `width` x `height` image, in memory: float32
+/// (H, W, 2), C order. [`crate::footprint::singular_values`] in this layout is what
+/// `omniwarp lut --footprint` writes.
+pub fn encode_pairs(width: u32, height: u32, pairs: &[[f32; 2]]) -> Result<Vec<u8>> {
+    if pairs.len() != width as usize * height as usize {
+        return Err(Error::param(
+            "npy pairs",
+            format!("{} pairs for {width}x{height}", pairs.len()),
+        ));
+    }
     use npyz::WriterBuilder;
-    let mut bytes = Vec::with_capacity(lut.map.len() * 8 + 128);
+    let mut bytes = Vec::with_capacity(pairs.len() * 8 + 128);
     npyz::WriteOptions::<f32>::new()
         .default_dtype()
-        .shape(&[u64::from(lut.height), u64::from(lut.width), 2])
+        .shape(&[u64::from(height), u64::from(width), 2])
         .writer(&mut bytes)
         .begin_nd()
         .and_then(|mut w| {
-            w.extend(lut.map.iter().flatten().copied())?;
+            w.extend(pairs.iter().flatten().copied())?;
             w.finish()
         })
         .map_err(|e| npy_err(Path::new("<memory>"), format!("encoding: {e}")))?;
     Ok(bytes)
+}
+
+/// The footprint of a LUT ([`crate::footprint::singular_values`]: major and minor axis in
+/// source pixels per output pixel, NaN where there is no source) as a float32 (H, W, 2)
+/// `.npy`, in memory.
+pub fn encode_footprint(lut: &RemapLut) -> Result<Vec<u8>> {
+    encode_pairs(
+        lut.width,
+        lut.height,
+        &crate::footprint::singular_values(lut),
+    )
 }
 
 /// Writes a LUT as `.npy` atomically (temporary file + rename).

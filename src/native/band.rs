@@ -10,7 +10,7 @@ use std::mem::MaybeUninit;
 use rayon::prelude::*;
 
 use crate::error::Result;
-use crate::image::{ImageBuf, ImageRef, PixelFormat, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, Interp, PixelFormat, SampleOptions};
 
 use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
 use super::texel::{Texel, F32, U16, U8};
@@ -42,6 +42,10 @@ pub(crate) fn run(
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
+    if opts.interp == Interp::Area {
+        super::area::run(src, &table(map, width, out.height as usize), width, opts, out);
+        return;
+    }
     let data: &mut [u8] = &mut out.data;
     // SAFETY: the same bytes seen as possibly uninitialised; `dispatch` with `zero = false`
     // only writes initialised bytes into them.
@@ -59,6 +63,13 @@ pub(crate) fn run_new(
     opts: &SampleOptions,
 ) -> Result<ImageBuf> {
     crate::image::check_size("image size", width, height)?;
+    if opts.interp == Interp::Area {
+        // The area filter reads whole rows of the table around each pixel: a zeroed output
+        // (what a Transparent border keeps on a new image), then `run`.
+        let mut out = ImageBuf::new(width, height, src.format)?;
+        run(src, map, width as usize, opts, &mut out);
+        return Ok(out);
+    }
     let len = width as usize * height as usize * src.format.pixel_bytes() as usize;
     let mut data = Vec::<u8>::new();
     super::pages::reserve(&mut data, len, "output image")?;
@@ -74,6 +85,21 @@ pub(crate) fn run_new(
     // rows before sampling into them).
     unsafe { data.set_len(len) };
     ImageBuf::from_bytes(width, height, src.format, data)
+}
+
+/// The whole table of `rows` x `width` entries that `map` gives: the area filter's footprint
+/// needs each entry's neighbours, across bands.
+fn table<'a>(map: &Map<'a>, width: usize, rows: usize) -> std::borrow::Cow<'a, [[f32; 2]]> {
+    match map {
+        Map::Table(t) => std::borrow::Cow::Borrowed(*t),
+        Map::View(m) => {
+            let mut t = vec![[0.0f32; 2]; rows * width];
+            t.par_chunks_mut(width * BAND_ROWS)
+                .enumerate()
+                .for_each(|(b, chunk)| m.rows(b * BAND_ROWS, chunk));
+            std::borrow::Cow::Owned(t)
+        }
+    }
 }
 
 /// [`bands`] for `src`'s format and `opts`' interpolation; `zero`: each band's bytes are
@@ -237,7 +263,7 @@ fn nearest<const P: usize>(
 /// Samples one output pixel `o` at (`col`, `row`); leaves it where a Transparent border
 /// samples nothing.
 #[inline(always)]
-fn pixel<T: Texel, const C: usize, const I: u8>(
+pub(super) fn pixel<T: Texel, const C: usize, const I: u8>(
     source: &Source<'_>,
     o: &mut [u8],
     col: f32,

@@ -14,6 +14,7 @@
 //! point, RGBA8 bilinear and gray8 bicubic in SSE2, 8-bit bilinear and bicubic and nearest
 //! texel copies in AVX2) and the twin's border rules elsewhere.
 
+mod area;
 mod band;
 mod invpol;
 mod lens_rows;

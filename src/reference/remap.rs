@@ -1,7 +1,8 @@
 //! f64 twin of `shaders/remap.wgsl`.
 
 use crate::error::Result;
-use crate::image::{quantize, ImageBuf, ImageRef, RemapLut, SampleOptions};
+use crate::footprint;
+use crate::image::{quantize, ImageBuf, ImageRef, Interp, RemapLut, SampleOptions};
 
 use super::sample::Sampler;
 
@@ -22,10 +23,20 @@ pub(super) fn remap(
     let sampler = Sampler::new(src, opts);
     let channels = src.format.channels();
     let mut px = [0.0; 4];
+    let area = opts.interp == Interp::Area;
+    let (w, h) = (lut.width as usize, lut.height as usize);
     for y in 0..lut.height {
         for x in 0..lut.width {
             let [col, row] = lut.at(x, y);
-            if sampler.sample(f64::from(col), f64::from(row), &mut px) {
+            let (col, row) = (f64::from(col), f64::from(row));
+            let written = if area {
+                let e = footprint::jacobian::<f64>(&lut.map, w, h, x as usize, y as usize)
+                    .and_then(|j| footprint::ellipse(j, opts.max_footprint));
+                sampler.sample_area(col, row, e.as_ref(), &mut px)
+            } else {
+                sampler.sample(col, row, &mut px)
+            };
+            if written {
                 for (c, v) in px.iter().enumerate().take(channels as usize) {
                     out.set(x, y, c as u32, quantize(src.format, *v));
                 }
@@ -38,7 +49,7 @@ pub(super) fn remap(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::image::{Border, Interp, PixelFormat, NO_SOURCE};
+    use crate::image::{Border, PixelFormat, NO_SOURCE};
 
     /// A 4 x 3 gray f32 image with value 10 * row + col (a plane: every interpolation of a
     /// plane inside the image is exact).
@@ -58,6 +69,7 @@ mod tests {
             interp,
             border,
             fill: [-1.0; 4],
+            max_footprint: crate::footprint::DEFAULT_MAX_FOOTPRINT,
         };
         remap(src, &lut, &opts, None).unwrap().get(0, 0, 0)
     }
@@ -148,6 +160,7 @@ mod tests {
             interp: Interp::Bicubic,
             border: Border::Transparent,
             fill: [7.0; 4],
+            max_footprint: crate::footprint::DEFAULT_MAX_FOOTPRINT,
         };
         let out = remap(p.as_image_ref(), &lut, &opts, Some(&dst))?;
         let got: Vec<f64> = (0..5).map(|x| out.get(x, 0, 0)).collect();
@@ -202,6 +215,7 @@ mod tests {
                 interp,
                 border: Border::Constant,
                 fill: [128.5; 4],
+                max_footprint: crate::footprint::DEFAULT_MAX_FOOTPRINT,
             };
             assert_eq!(
                 remap(src.as_image_ref(), &lut, &opts, None)?.data,
@@ -209,6 +223,133 @@ mod tests {
                 "{interp:?}"
             );
         }
+        Ok(())
+    }
+
+    /// A `w` x `h` LUT of `f(x, y)`.
+    fn lut_of(w: u32, h: u32, f: impl Fn(f32, f32) -> [f32; 2]) -> RemapLut {
+        let map = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| f(x as f32, y as f32))
+            .collect();
+        RemapLut::new(w, h, map).unwrap()
+    }
+
+    /// A gray 8-bit image from `f(col, row)` in 0..1.
+    fn gray(w: u32, h: u32, f: impl Fn(f64, f64) -> f64) -> ImageBuf {
+        let mut img = ImageBuf::new(w, h, PixelFormat::Gray8).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                img.set(x, y, 0, quantize(img.format, 255.0 * f(f64::from(x), f64::from(y))));
+            }
+        }
+        img
+    }
+
+    fn area_opts(interp: Interp, border: Border) -> SampleOptions {
+        SampleOptions {
+            interp,
+            border,
+            fill: [9.0; 4],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn area_is_bilinear_exactly_where_the_view_does_not_minify() -> Result<()> {
+        // A rotation by 20 degrees with scale 0.9 (singular values 0.9 < 1) over a noisy
+        // texture, running off the image on two sides, under every border.
+        let src = gray(40, 30, |x, y| ((x * 12.9898 + y * 78.233).sin() * 43758.5).fract().abs());
+        let (s, c) = 20f32.to_radians().sin_cos();
+        let lut = lut_of(48, 36, |x, y| {
+            let (x, y) = (0.9 * x - 3.0, 0.9 * y - 2.0);
+            [c * x - s * y + 5.0, s * x + c * y]
+        });
+        for border in [Border::Constant, Border::Replicate, Border::Reflect, Border::Transparent] {
+            let a = remap(&src, &lut, &area_opts(Interp::Area, border), None)?;
+            let b = remap(&src, &lut, &area_opts(Interp::Bilinear, border), None)?;
+            assert_eq!(a, b, "{border:?}");
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn area_keeps_a_constant_image_constant() -> Result<()> {
+        // 4x and 11x downscales, rotated, partly outside under Replicate/Reflect.
+        let src = gray(64, 48, |_, _| 77.0 / 255.0);
+        for k in [4.0f32, 11.0] {
+            let lut = lut_of(12, 9, |x, y| [k * x - 0.3 * k * y + 1.7, 0.3 * k * x + k * y - 2.2]);
+            for border in [Border::Replicate, Border::Reflect] {
+                let out = remap(&src, &lut, &area_opts(Interp::Area, border), None)?;
+                assert!(out.data.iter().all(|&v| v == 77), "{k} {border:?}: {:?}", out.data);
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn area_averages_a_checkerboard_that_bilinear_aliases() -> Result<()> {
+        // One-pixel checks sampled every 4 pixels on pixel centres: bilinear sees one colour
+        // (full aliasing), the area filter the mean.
+        let src = gray(64, 64, |x, y| ((x + y) as i64 % 2) as f64);
+        let lut = lut_of(14, 14, |x, y| [4.0 * x + 4.0, 4.0 * y + 4.0]);
+        let b = remap(&src, &lut, &area_opts(Interp::Bilinear, Border::Reflect), None)?;
+        assert!(b.data.iter().all(|&v| v == 0), "{:?}", b.data);
+        let a = remap(&src, &lut, &area_opts(Interp::Area, Border::Reflect), None)?;
+        for &v in &a.data {
+            assert!((i32::from(v) - 128).abs() <= 8, "{:?}", a.data);
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn area_follows_the_box_average_of_a_zone_plate() -> Result<()> {
+        // A zone plate up to 0.45 cycles/pixel at the corner, 4x downscaled: against the mean
+        // of each 4 x 4 block (the box filter), the area filter's RMS error is less than half
+        // bilinear's (measured: area 10.6, bilinear 43.2 levels).
+        let n = 128u32;
+        let zp = |x: f64, y: f64| 0.5 + 0.5 * (std::f64::consts::PI * 0.45 * (x * x + y * y) / f64::from(n)).cos();
+        let src = gray(n, n, zp);
+        let m = n / 4;
+        let lut = lut_of(m, m, |x, y| [4.0 * x + 1.5, 4.0 * y + 1.5]);
+        let rms = |img: &ImageBuf| {
+            let mut e = 0.0;
+            for y in 0..m {
+                for x in 0..m {
+                    let mut box_mean = 0.0;
+                    for j in 0..4 {
+                        for i in 0..4 {
+                            box_mean += src.get(4 * x + i, 4 * y + j, 0) / 16.0;
+                        }
+                    }
+                    e += (img.get(x, y, 0) - box_mean).powi(2);
+                }
+            }
+            (e / f64::from(m * m)).sqrt()
+        };
+        let a = rms(&remap(&src, &lut, &area_opts(Interp::Area, Border::Reflect), None)?);
+        let b = rms(&remap(&src, &lut, &area_opts(Interp::Bilinear, Border::Reflect), None)?);
+        assert!(a < 0.5 * b, "area {a} bilinear {b}");
+        Ok(())
+    }
+
+    #[test]
+    fn a_degenerate_lut_reads_a_bounded_ellipse() -> Result<()> {
+        // Jumps of 1e6 pixels between neighbours, infinities and no-source entries: the
+        // footprint is clamped, the result the edge's value (Replicate) or the fill.
+        let src = gray(16, 16, |x, _| x / 15.0);
+        let lut = RemapLut::new(
+            4,
+            1,
+            vec![[3.0, 3.0], [1e6, 3.0], [f32::INFINITY, 2.0], [NO_SOURCE, NO_SOURCE]],
+        )?;
+        let out = remap(&src, &lut, &area_opts(Interp::Area, Border::Replicate), None)?;
+        assert_eq!(out.data[1..], [255, 255, 9]);
+        let bad = SampleOptions {
+            max_footprint: 0.5,
+            ..Default::default()
+        };
+        assert!(bad.validate(PixelFormat::Gray8).is_err());
         Ok(())
     }
 }

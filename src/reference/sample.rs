@@ -17,6 +17,7 @@
 //!   indices); Transparent leaves the destination pixel unchanged when the point lies outside
 //!   the pixel-centre rectangle [0, W-1] x [0, H-1] and reads neighbours as Replicate inside it.
 
+use crate::footprint::{span, weight, Ellipse};
 use crate::image::{Border, ImageRef, Interp, SampleOptions};
 use crate::sampling::{border_index, cubic_weights, footprint, is_no_source, COORD_LIMIT};
 
@@ -98,7 +99,7 @@ impl<'a> Sampler<'a> {
                 let (y, _) = footprint(row, Interp::Nearest);
                 self.add(out, x, y, 1.0);
             }
-            Interp::Bilinear => {
+            Interp::Bilinear | Interp::Area => {
                 let wx = [1.0 - tx, tx];
                 let wy = [1.0 - ty, ty];
                 for (j, wy) in wy.iter().enumerate() {
@@ -118,5 +119,67 @@ impl<'a> Sampler<'a> {
             }
         }
         true
+    }
+
+    /// [`Interp::Area`] at (`col`, `row`) with the pixel's filter `e` (`None`: bilinear
+    /// exactly): bilinear blended with the EWA by `e.t` (see [`crate::footprint`]); `false`
+    /// where the destination pixel stays (Transparent), as [`Self::sample`].
+    pub(crate) fn sample_area(
+        &self,
+        col: f64,
+        row: f64,
+        e: Option<&Ellipse<f64>>,
+        out: &mut [f64; 4],
+    ) -> bool {
+        let bilinear = Sampler {
+            opts: SampleOptions {
+                interp: Interp::Bilinear,
+                ..self.opts
+            },
+            ..*self
+        };
+        if !bilinear.sample(col, row, out) {
+            return false;
+        }
+        let Some(e) = e else { return true };
+        if is_no_source(col, row) {
+            return true;
+        }
+        let col = col.clamp(-COORD_LIMIT, COORD_LIMIT);
+        let row = row.clamp(-COORD_LIMIT, COORD_LIMIT);
+        let ewa = self.ewa(col, row, e);
+        for (o, v) in out.iter_mut().zip(ewa).take(self.channels) {
+            *o += e.t * (v - *o);
+        }
+        true
+    }
+
+    /// The elliptical weighted average around (`col`, `row`) (clamped coordinates).
+    fn ewa(&self, col: f64, row: f64, e: &Ellipse<f64>) -> [f64; 4] {
+        let (x0, x1) = span(col, e.half[0]);
+        let (y0, y1) = span(row, e.half[1]);
+        let (w, h) = (i64::from(self.src.width), i64::from(self.src.height));
+        if self.opts.border == Border::Constant && (x1 < 0 || y1 < 0 || x0 >= w || y0 >= h) {
+            return self.opts.fill;
+        }
+        let mut acc = [0.0; 4];
+        let mut sum = 0.0;
+        for iy in y0..=y1 {
+            let dy = iy as f64 - row;
+            for ix in x0..=x1 {
+                let wt = weight(e, ix as f64 - col, dy);
+                if wt > 0.0 {
+                    self.add(&mut acc, ix, iy, wt);
+                    sum += wt;
+                }
+            }
+        }
+        // The pixel nearest the point always lies inside the cut (Sigma >= SRC_VAR I), so
+        // `sum` > 0; kept safe regardless.
+        if sum > 0.0 {
+            acc.map(|a| a / sum)
+        } else {
+            acc
+        }
     }
 }

@@ -188,5 +188,6 @@ pub fn opts(format: PixelFormat, interp: Interp, border: Border) -> SampleOption
         interp,
         border,
         fill: fill(format),
+        max_footprint: omniwarp::footprint::DEFAULT_MAX_FOOTPRINT,
     }
 }

@@ -40,9 +40,15 @@ pub fn choice<T: omniwarp::Spelling>() -> impl clap::builder::TypedValueParser<V
 /// How the source is sampled.
 #[derive(Debug, Args)]
 pub struct SampleArgs {
-    /// Interpolation.
+    /// Interpolation. `area` filters over each output pixel's source footprint (an elliptical
+    /// weighted average where the view minifies, bilinear exactly where it does not): the
+    /// anti-aliased choice for views smaller or wider than the fisheye.
     #[arg(long, value_parser = choice::<Interp>(), default_value_t)]
     interp: Interp,
+    /// `--interp area`'s bound on the footprint, in source pixels per output pixel (1 to 64):
+    /// a view that minifies more reads at most a fixed ellipse per pixel (31 x 31 at 16).
+    #[arg(long, value_name = "PX", default_value_t = omniwarp::footprint::DEFAULT_MAX_FOOTPRINT)]
+    max_footprint: f64,
     /// What samples outside the source read: the --fill value, the nearest edge pixel, the
     /// mirror image with the edge repeated (OpenCV BORDER_REFLECT), or the output pixel left
     /// as it was (the fill value on a new output).
@@ -56,10 +62,18 @@ pub struct SampleArgs {
 
 impl SampleArgs {
     pub fn options(&self) -> anyhow::Result<SampleOptions> {
+        let max = omniwarp::footprint::MAX_FOOTPRINT;
+        if !(1.0..=max).contains(&self.max_footprint) {
+            return Err(usage(format!(
+                "--max-footprint {}: must be 1 to {max} source pixels",
+                self.max_footprint
+            )));
+        }
         Ok(SampleOptions {
             interp: self.interp,
             border: self.border,
             fill: omniwarp::image::parse_fill(&self.fill).map_err(usage_if_spec)?,
+            max_footprint: self.max_footprint,
         })
     }
 }
@@ -82,6 +96,12 @@ pub struct LutArgs {
     /// still describe the view.
     #[arg(long)]
     inverse: bool,
+    /// Also write the footprint of each (forward) LUT: float32 (H, W, 2) .npy, per output
+    /// pixel the singular values (major, minor) of the mapping's Jacobian from the LUT's
+    /// differences, in source pixels per output pixel (> 1: the view minifies there; what
+    /// `--interp area` filters over); NaN where there is no source.
+    #[arg(long, value_name = "FILE.npy")]
+    footprint: Option<PathBuf>,
     #[command(flatten)]
     view: ViewArgs,
     #[arg(long, help = BACKEND_HELP, value_parser = choice::<EngineChoice>(), default_value_t)]
@@ -165,10 +185,11 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     let projection = a.view.projection(&model)?;
     let names: Vec<_> = views.iter().map(|(n, _)| n.clone()).collect();
     let side = a.view.side_outputs();
-    check_outputs(
-        &side.with_main(&a.out, "--out", &names),
-        &[(a.calib.path(), "calibration")],
-    )?;
+    let mut outputs = side.with_main(&a.out, "--out", &names);
+    if let Some(fp) = &a.footprint {
+        outputs.extend(names.iter().map(|n| (suffixed(fp, n.as_deref()), "--footprint")));
+    }
+    check_outputs(&outputs, &[(a.calib.path(), "calibration")])?;
     let encode = |lut: &omniwarp::RemapLut, (w, h): (u32, u32)| {
         if omniwarp::io::stmap::is_stmap_path(&a.out) {
             omniwarp::io::stmap::encode_stmap(lut, w, h)
@@ -176,7 +197,7 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
             omniwarp::io::npy::encode_lut(lut)
         }
     };
-    if a.inverse && !side.any() {
+    if a.inverse && !side.any() && a.footprint.is_none() {
         // The inverse is computed in f64 on the CPU: no engine to open.
         let mut staged = omniwarp::io::outputs::Staged::new();
         for (name, view) in &views {
@@ -198,6 +219,10 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
                 encode(&lut, (model.width(), model.height()))?
             };
             staged.add(suffixed(&a.out, name.as_deref()), &bytes)?;
+            if let Some(fp) = &a.footprint {
+                let bytes = omniwarp::io::npy::encode_footprint(&lut)?;
+                staged.add(suffixed(fp, name.as_deref()), &bytes)?;
+            }
             luts.push(lut);
         }
         let views: Vec<_> = views

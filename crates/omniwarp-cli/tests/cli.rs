@@ -883,3 +883,79 @@ fn undistort_keeps_rgb16_and_grey_alpha_pngs() -> TestResult {
     std::fs::remove_dir_all(&d)?;
     Ok(())
 }
+
+#[test]
+fn lut_footprint_writes_the_singular_values() -> TestResult {
+    let d = tmp("lut_footprint");
+    let (out, fp) = (d.join("lut.npy"), d.join("footprint.npy"));
+    let c = calib();
+    let r = run(
+        &[
+            "lut",
+            "--calib",
+            s(&c),
+            "--view",
+            "equirect",
+            "--size",
+            "300x150",
+            "--out",
+            s(&out),
+            "--footprint",
+            s(&fp),
+            "--backend",
+            "cpu",
+        ],
+        "",
+    )?;
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let lut = omniwarp::io::npy::read_lut(&out)?;
+    // The footprint file is float32 (H, W, 2), as a LUT is: the same reader reads it.
+    let f = omniwarp::io::npy::read_lut(&fp)?;
+    assert_eq!((f.width, f.height), (300, 150));
+    assert_eq!(
+        f.map.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>(),
+        omniwarp::footprint::singular_values(&lut)
+            .iter()
+            .map(|p| p.map(f32::to_bits))
+            .collect::<Vec<_>>()
+    );
+    // Where the lens sees, major >= minor >= 0; the full sphere minifies somewhere; no source:
+    // NaN.
+    let mut minified = 0;
+    for (p, l) in f.map.iter().zip(&lut.map) {
+        if l[0] == omniwarp::image::NO_SOURCE {
+            assert!(p[0].is_nan() && p[1].is_nan());
+        } else {
+            assert!(p[0] >= p[1] && p[1] >= 0.0, "{p:?}");
+            minified += usize::from(p[0] > 1.0);
+        }
+    }
+    assert!(minified > 100, "{minified}");
+    // --max-footprint out of range is a usage error.
+    let img = d.join("in.png");
+    omniwarp::io::image::write(&omniwarp::ImageBuf::new(1600, 1600, omniwarp::PixelFormat::Gray8)?, &img)?;
+    for (m, code) in [("0.5", 2), ("65", 2), ("4", 0)] {
+        let r = run(
+            &[
+                "undistort",
+                "--calib",
+                s(&c),
+                s(&img),
+                "-o",
+                s(&d.join("o.png")),
+                "--size",
+                "64x48",
+                "--interp",
+                "area",
+                "--max-footprint",
+                m,
+                "--backend",
+                "native",
+            ],
+            "",
+        )?;
+        assert_eq!(r.status.code(), Some(code), "{m}: {}", text(&r.stderr));
+    }
+    std::fs::remove_dir_all(&d)?;
+    Ok(())
+}

@@ -12,7 +12,7 @@ use glam::{DVec2, DVec3, Vec3};
 use crate::camera::Camera;
 use crate::error::Result;
 use crate::gpu::GpuContext;
-use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, Interp, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -48,6 +48,11 @@ impl Kernels for GpuContext {
         src: ImageRef<'_>,
         opts: &SampleOptions,
     ) -> Result<ImageBuf> {
+        if opts.interp == Interp::Area {
+            // The footprint needs the neighbours' mapping: the GPU LUT, then the area remap.
+            let lut = lut::lut(self, model, view, projection)?;
+            return remap::remap(self, src, &lut, opts, None);
+        }
         undistort::undistort(self, model, view, projection, src, opts, None)
     }
 

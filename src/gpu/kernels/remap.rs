@@ -5,7 +5,8 @@ use crate::error::Result;
 use crate::gpu::sampler::{run_sampler, ExtraBuffer, SamplerJob, WINDOW_MARGIN};
 use crate::gpu::shaders;
 use crate::gpu::GpuContext;
-use crate::image::{Border, ImageBuf, ImageRef, RemapLut, SampleOptions};
+use crate::gpu::uniforms::AreaParams;
+use crate::image::{Border, ImageBuf, ImageRef, Interp, RemapLut, SampleOptions};
 use crate::sampling::{border_range, footprint, is_no_source, COORD_LIMIT};
 
 /// The source rows that LUT rows `[y0, y0 + rows)` read under `opts` for a `src_height`-row
@@ -26,6 +27,11 @@ pub(crate) fn lut_source_rows(
         .unwrap_or_default();
     let (max_col, max_row) = (f64::from(src_width - 1), f64::from(src_height - 1));
     let h = i64::from(src_height);
+    let pad = if opts.interp == Interp::Area {
+        crate::footprint::max_half_width(opts.max_footprint).ceil() as i64
+    } else {
+        0
+    };
     let (mut lo, mut hi) = (i64::MAX, i64::MIN);
     for &[c, r] in entries {
         let (c, r) = (f64::from(c), f64::from(r));
@@ -42,7 +48,8 @@ pub(crate) fn lut_source_rows(
             continue;
         }
         let (a, b) = footprint(r, opts.interp);
-        if let Some((a, b)) = border_range(a - WINDOW_MARGIN, b + WINDOW_MARGIN, h, opts.border) {
+        let m = WINDOW_MARGIN + pad;
+        if let Some((a, b)) = border_range(a - m, b + m, h, opts.border) {
             lo = lo.min(a);
             hi = hi.max(b);
         }
@@ -88,26 +95,56 @@ fn with_remap_job<'c, R>(
 ) -> Result<R> {
     let w = lut.width as usize;
     let entry_bytes = std::mem::size_of::<[f32; 2]>();
+    let area = opts.interp == Interp::Area;
     let source_rows = |y0, rows| lut_source_rows(lut, src.width, src.height, opts, y0, rows);
     let extra = |y0: u32, rows: u32| -> Result<Vec<ExtraBuffer<'c>>> {
-        let part = &lut.map[y0 as usize * w..(y0 + rows) as usize * w];
+        // Area reads the neighbours' entries: one LUT row of halo on each side.
+        let (r0, r1) = if area {
+            (y0.saturating_sub(1), (y0 + rows + 1).min(lut.height))
+        } else {
+            (y0, y0 + rows)
+        };
+        let part = &lut.map[r0 as usize * w..r1 as usize * w];
         let buf = ctx.buffer(
             "remap lut",
             std::mem::size_of_val(part) as u64,
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         );
         ctx.queue.write_buffer(&buf, 0, bytemuck::cast_slice(part));
-        Ok(vec![buf.into()])
+        let mut out: Vec<ExtraBuffer<'c>> = vec![buf.into()];
+        if area {
+            let params = AreaParams {
+                lut_row0: r0,
+                lut_height: lut.height,
+                max_footprint: opts.max_footprint as f32,
+                out_var: crate::footprint::OUT_VAR as f32,
+                src_var: crate::footprint::SRC_VAR as f32,
+                r2: crate::footprint::R2 as f32,
+                _pad: [0; 2],
+            };
+            out.push(ctx.uniform("area params", &params).into());
+        }
+        Ok(out)
+    };
+    // The area kernel's bilinear part is the bilinear pipeline's arithmetic.
+    let bilinear = SampleOptions {
+        interp: Interp::Bilinear,
+        ..*opts
     };
     f(&SamplerJob {
-        kernel: &shaders::REMAP,
+        kernel: if area {
+            &shaders::REMAP_AREA
+        } else {
+            &shaders::REMAP
+        },
         src,
         out_width: lut.width,
         out_height: lut.height,
-        opts,
+        opts: if area { &bilinear } else { opts },
         dst,
         source_rows: &source_rows,
-        extra_bytes_per_row: (w * entry_bytes) as u64,
+        // The halo: two rows more than the band's (the planner sizes by the band's rows).
+        extra_bytes_per_row: (w * entry_bytes * if area { 3 } else { 1 }) as u64,
         extra: &extra,
     })
 }
@@ -123,6 +160,7 @@ mod tests {
             interp,
             border,
             fill: [0.0; 4],
+            max_footprint: crate::footprint::DEFAULT_MAX_FOOTPRINT,
         };
         let lut = RemapLut::new(
             3,
