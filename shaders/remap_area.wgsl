@@ -74,8 +74,10 @@ fn ellipse_at(x: u32, y: u32, c: vec2<f32>) -> Ellipse {
     if y + 1u < ap.lut_height {
         d = source_coord(x, y + 1u);
     }
-    let jx = diff(x > 0u && usable(l), l, c, x + 1u < w && usable(r), r);
-    let jy = diff(y > 0u && usable(u), u, c, y + 1u < ap.lut_height && usable(d), d);
+    // Entries clamped to +-2^20 (JACOBIAN_LIMIT in src/footprint.rs).
+    let lim = vec2(1048576.0);
+    let jx = clamp(diff(x > 0u && usable(l), l, c, x + 1u < w && usable(r), r), -lim, lim);
+    let jy = clamp(diff(y > 0u && usable(u), u, c, y + 1u < ap.lut_height && usable(d), d), -lim, lim);
     // M = J J^T with J's columns jx = d(col, row)/dx, jy = d(col, row)/dy.
     let m00 = jx.x * jx.x + jy.x * jy.x;
     let m11 = jx.y * jx.y + jy.y * jy.y;

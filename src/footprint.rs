@@ -78,6 +78,9 @@ pub(crate) const SRC_VAR: f64 = 0.09;
 /// The squared Mahalanobis radius at which the Gaussian is cut (3 sigma).
 pub(crate) const R2: f64 = 9.0;
 
+/// Jacobian entries are clamped to +-this before the eigen-decomposition.
+pub(crate) const JACOBIAN_LIMIT: f64 = 1_048_576.0;
+
 /// The default bound on the footprint's axes, in source pixels per output pixel.
 pub const DEFAULT_MAX_FOOTPRINT: f64 = 16.0;
 /// The largest bound accepted (a 145 x 145 pixel ellipse).
@@ -250,7 +253,10 @@ pub(crate) struct Ellipse<T> {
 /// `max_footprint` (module docs).
 #[inline(always)]
 pub(crate) fn ellipse<T: AreaFloat>(j: [T; 4], max_footprint: T) -> Option<Ellipse<T>> {
-    let (l1, l2, [ux, uy]) = eigen(j);
+    // Entries beyond 2^20 px per px (a jump, an infinity) are clamped first, so the squares
+    // below stay finite in f32.
+    let lim = T::of(JACOBIAN_LIMIT);
+    let (l1, l2, [ux, uy]) = eigen(j.map(|v| v.max(-lim).min(lim)));
     let s1 = l1.sqrt();
     let one = T::of(1.0);
     // `!(>)` also catches NaN: bilinear.

@@ -306,7 +306,7 @@ mod tests {
     fn area_follows_the_box_average_of_a_zone_plate() -> Result<()> {
         // A zone plate up to 0.45 cycles/pixel at the corner, 4x downscaled: against the mean
         // of each 4 x 4 block (the box filter), the area filter's RMS error is less than half
-        // bilinear's (measured: area 10.6, bilinear 43.2 levels).
+        // bilinear's.
         let n = 128u32;
         let zp = |x: f64, y: f64| 0.5 + 0.5 * (std::f64::consts::PI * 0.45 * (x * x + y * y) / f64::from(n)).cos();
         let src = gray(n, n, zp);
