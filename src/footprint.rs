@@ -93,7 +93,9 @@ pub fn max_half_width(max_footprint: f64) -> f64 {
 }
 
 /// A float the footprint arithmetic runs in: f64 (reference) or f32 (native).
-pub(crate) trait AreaFloat: Float + Div<Output = Self> + Neg<Output = Self> + PartialOrd {
+pub(crate) trait AreaFloat:
+    Float + Div<Output = Self> + Neg<Output = Self> + PartialOrd
+{
     fn sqrt(self) -> Self;
     fn exp(self) -> Self;
     fn of(v: f64) -> Self;
@@ -346,7 +348,10 @@ mod tests {
             [(c * x - s * y) as f32 + 50.0, (s * x + c * y) as f32 + 50.0]
         });
         for sv in singular_values(&l) {
-            assert!((sv[0] - 3.0).abs() < 1e-4 && (sv[1] - 0.5).abs() < 1e-4, "{sv:?}");
+            assert!(
+                (sv[0] - 3.0).abs() < 1e-4 && (sv[1] - 0.5).abs() < 1e-4,
+                "{sv:?}"
+            );
         }
         // Identity: 1, 1 (no minification: bilinear).
         let id = lut(5, 5, |x, y| [x, y]);
@@ -372,7 +377,12 @@ mod tests {
         assert_eq!(sv[3][0], 7.0);
         assert_eq!(sv[1][0], 1.0);
         // Infinite neighbours count as missing; an isolated pixel has a zero Jacobian.
-        let l = RemapLut::new(3, 1, vec![[f32::INFINITY, 0.0], [5.0, 5.0], [f32::NAN, 0.0]]).unwrap();
+        let l = RemapLut::new(
+            3,
+            1,
+            vec![[f32::INFINITY, 0.0], [5.0, 5.0], [f32::NAN, 0.0]],
+        )
+        .unwrap();
         assert_eq!(singular_values(&l)[1], [0.0, 0.0]);
     }
 

@@ -27,11 +27,20 @@ fn area_beats_bilinear_where_the_view_minifies_and_equals_it_where_not() {
         assert!(r.pixels > 1000, "{}: {} pixels compared", r.name, r.pixels);
         let gain = r.psnr[3] - r.psnr[1];
         if r.minifies {
-            assert!(r.minified > 0.5, "{}: {:.0}% minified", r.name, 100.0 * r.minified);
+            assert!(
+                r.minified > 0.5,
+                "{}: {:.0}% minified",
+                r.name,
+                100.0 * r.minified
+            );
             assert!(gain >= 3.0, "{}: area - bilinear = {gain:.2} dB", r.name);
         } else {
             assert_eq!(r.minified, 0.0, "{}", r.name);
-            assert!(gain.abs() <= 0.1, "{}: area - bilinear = {gain:.2} dB", r.name);
+            assert!(
+                gain.abs() <= 0.1,
+                "{}: area - bilinear = {gain:.2} dB",
+                r.name
+            );
         }
     }
 }
@@ -52,7 +61,9 @@ fn max_level_diff(engine: &Engine) -> f64 {
     ];
     let mut worst = 0.0f64;
     for view in &views {
-        let lut = Engine::Reference.lut(&model, view, Projection::Exact).unwrap();
+        let lut = Engine::Reference
+            .lut(&model, view, Projection::Exact)
+            .unwrap();
         for src in [&gray, &rgba] {
             for border in omniwarp::Border::ALL {
                 let opts = SampleOptions {

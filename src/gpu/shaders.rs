@@ -197,7 +197,11 @@ pub const REMAP: KernelSource = KernelSource {
 /// bilinear or the EWA per pixel.
 pub const REMAP_AREA: KernelSource = KernelSource {
     name: "remap_area",
-    parts: &[CONSTS, SAMPLE, include_str!("../../shaders/remap_area.wgsl")],
+    parts: &[
+        CONSTS,
+        SAMPLE,
+        include_str!("../../shaders/remap_area.wgsl"),
+    ],
 };
 
 /// The fused undistortion kernel (mapping and sampling in one pass, no LUT).

@@ -240,7 +240,12 @@ mod tests {
         let mut img = ImageBuf::new(w, h, PixelFormat::Gray8).unwrap();
         for y in 0..h {
             for x in 0..w {
-                img.set(x, y, 0, quantize(img.format, 255.0 * f(f64::from(x), f64::from(y))));
+                img.set(
+                    x,
+                    y,
+                    0,
+                    quantize(img.format, 255.0 * f(f64::from(x), f64::from(y))),
+                );
             }
         }
         img
@@ -259,13 +264,20 @@ mod tests {
     fn area_is_bilinear_exactly_where_the_view_does_not_minify() -> Result<()> {
         // A rotation by 20 degrees with scale 0.9 (singular values 0.9 < 1) over a noisy
         // texture, running off the image on two sides, under every border.
-        let src = gray(40, 30, |x, y| ((x * 12.9898 + y * 78.233).sin() * 43758.5).fract().abs());
+        let src = gray(40, 30, |x, y| {
+            ((x * 12.9898 + y * 78.233).sin() * 43758.5).fract().abs()
+        });
         let (s, c) = 20f32.to_radians().sin_cos();
         let lut = lut_of(48, 36, |x, y| {
             let (x, y) = (0.9 * x - 3.0, 0.9 * y - 2.0);
             [c * x - s * y + 5.0, s * x + c * y]
         });
-        for border in [Border::Constant, Border::Replicate, Border::Reflect, Border::Transparent] {
+        for border in [
+            Border::Constant,
+            Border::Replicate,
+            Border::Reflect,
+            Border::Transparent,
+        ] {
             let a = remap(&src, &lut, &area_opts(Interp::Area, border), None)?;
             let b = remap(&src, &lut, &area_opts(Interp::Bilinear, border), None)?;
             assert_eq!(a, b, "{border:?}");
@@ -278,10 +290,16 @@ mod tests {
         // 4x and 11x downscales, rotated, partly outside under Replicate/Reflect.
         let src = gray(64, 48, |_, _| 77.0 / 255.0);
         for k in [4.0f32, 11.0] {
-            let lut = lut_of(12, 9, |x, y| [k * x - 0.3 * k * y + 1.7, 0.3 * k * x + k * y - 2.2]);
+            let lut = lut_of(12, 9, |x, y| {
+                [k * x - 0.3 * k * y + 1.7, 0.3 * k * x + k * y - 2.2]
+            });
             for border in [Border::Replicate, Border::Reflect] {
                 let out = remap(&src, &lut, &area_opts(Interp::Area, border), None)?;
-                assert!(out.data.iter().all(|&v| v == 77), "{k} {border:?}: {:?}", out.data);
+                assert!(
+                    out.data.iter().all(|&v| v == 77),
+                    "{k} {border:?}: {:?}",
+                    out.data
+                );
             }
         }
         Ok(())
@@ -293,7 +311,12 @@ mod tests {
         // (full aliasing), the area filter the mean.
         let src = gray(64, 64, |x, y| ((x + y) as i64 % 2) as f64);
         let lut = lut_of(14, 14, |x, y| [4.0 * x + 4.0, 4.0 * y + 4.0]);
-        let b = remap(&src, &lut, &area_opts(Interp::Bilinear, Border::Reflect), None)?;
+        let b = remap(
+            &src,
+            &lut,
+            &area_opts(Interp::Bilinear, Border::Reflect),
+            None,
+        )?;
         assert!(b.data.iter().all(|&v| v == 0), "{:?}", b.data);
         let a = remap(&src, &lut, &area_opts(Interp::Area, Border::Reflect), None)?;
         for &v in &a.data {
@@ -308,7 +331,9 @@ mod tests {
         // of each 4 x 4 block (the box filter), the area filter's RMS error is less than half
         // bilinear's.
         let n = 128u32;
-        let zp = |x: f64, y: f64| 0.5 + 0.5 * (std::f64::consts::PI * 0.45 * (x * x + y * y) / f64::from(n)).cos();
+        let zp = |x: f64, y: f64| {
+            0.5 + 0.5 * (std::f64::consts::PI * 0.45 * (x * x + y * y) / f64::from(n)).cos()
+        };
         let src = gray(n, n, zp);
         let m = n / 4;
         let lut = lut_of(m, m, |x, y| [4.0 * x + 1.5, 4.0 * y + 1.5]);
@@ -327,8 +352,18 @@ mod tests {
             }
             (e / f64::from(m * m)).sqrt()
         };
-        let a = rms(&remap(&src, &lut, &area_opts(Interp::Area, Border::Reflect), None)?);
-        let b = rms(&remap(&src, &lut, &area_opts(Interp::Bilinear, Border::Reflect), None)?);
+        let a = rms(&remap(
+            &src,
+            &lut,
+            &area_opts(Interp::Area, Border::Reflect),
+            None,
+        )?);
+        let b = rms(&remap(
+            &src,
+            &lut,
+            &area_opts(Interp::Bilinear, Border::Reflect),
+            None,
+        )?);
         assert!(a < 0.5 * b, "area {a} bilinear {b}");
         Ok(())
     }
@@ -341,9 +376,19 @@ mod tests {
         let lut = RemapLut::new(
             4,
             1,
-            vec![[3.0, 3.0], [1e6, 3.0], [f32::INFINITY, 2.0], [NO_SOURCE, NO_SOURCE]],
+            vec![
+                [3.0, 3.0],
+                [1e6, 3.0],
+                [f32::INFINITY, 2.0],
+                [NO_SOURCE, NO_SOURCE],
+            ],
         )?;
-        let out = remap(&src, &lut, &area_opts(Interp::Area, Border::Replicate), None)?;
+        let out = remap(
+            &src,
+            &lut,
+            &area_opts(Interp::Area, Border::Replicate),
+            None,
+        )?;
         assert_eq!(out.data[1..], [255, 255, 9]);
         let bad = SampleOptions {
             max_footprint: 0.5,

@@ -187,7 +187,11 @@ pub fn lut(a: LutArgs) -> anyhow::Result<()> {
     let side = a.view.side_outputs();
     let mut outputs = side.with_main(&a.out, "--out", &names);
     if let Some(fp) = &a.footprint {
-        outputs.extend(names.iter().map(|n| (suffixed(fp, n.as_deref()), "--footprint")));
+        outputs.extend(
+            names
+                .iter()
+                .map(|n| (suffixed(fp, n.as_deref()), "--footprint")),
+        );
     }
     check_outputs(&outputs, &[(a.calib.path(), "calibration")])?;
     let encode = |lut: &omniwarp::RemapLut, (w, h): (u32, u32)| {

@@ -913,7 +913,10 @@ fn lut_footprint_writes_the_singular_values() -> TestResult {
     let f = omniwarp::io::npy::read_lut(&fp)?;
     assert_eq!((f.width, f.height), (300, 150));
     assert_eq!(
-        f.map.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>(),
+        f.map
+            .iter()
+            .map(|p| p.map(f32::to_bits))
+            .collect::<Vec<_>>(),
         omniwarp::footprint::singular_values(&lut)
             .iter()
             .map(|p| p.map(f32::to_bits))
@@ -933,7 +936,10 @@ fn lut_footprint_writes_the_singular_values() -> TestResult {
     assert!(minified > 100, "{minified}");
     // --max-footprint out of range is a usage error.
     let img = d.join("in.png");
-    omniwarp::io::image::write(&omniwarp::ImageBuf::new(1600, 1600, omniwarp::PixelFormat::Gray8)?, &img)?;
+    omniwarp::io::image::write(
+        &omniwarp::ImageBuf::new(1600, 1600, omniwarp::PixelFormat::Gray8)?,
+        &img,
+    )?;
     for (m, code) in [("0.5", 2), ("65", 2), ("4", 0)] {
         let r = run(
             &[

@@ -4,8 +4,8 @@
 use crate::error::Result;
 use crate::gpu::sampler::{run_sampler, ExtraBuffer, SamplerJob, WINDOW_MARGIN};
 use crate::gpu::shaders;
-use crate::gpu::GpuContext;
 use crate::gpu::uniforms::AreaParams;
+use crate::gpu::GpuContext;
 use crate::image::{Border, ImageBuf, ImageRef, Interp, RemapLut, SampleOptions};
 use crate::sampling::{border_range, footprint, is_no_source, COORD_LIMIT};
 
