@@ -1,5 +1,5 @@
 //! Issue 19's quality table at full size: PSNR (dB) of nearest, bilinear, bicubic and area
-//! against a supersampled ground truth (a zone plate on the 1600 x 1600 fisheye's image plane,
+//! against a supersampled ground truth (a zone plate and a checkerboard on the 1600 x 1600 fisheye's image plane,
 //! see tests/common/antialias.rs), on the native engine.
 //!
 //! `cargo run --release --example antialias_table [SIDE]` (SIDE: the fisheye's side, 1600).
@@ -13,11 +13,13 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(1600);
     let model = antialias::camera(side);
-    let src = antialias::source(side);
     let engine = omniwarp::Engine::Native;
-    let rows: Vec<_> = antialias::cases(side)
-        .iter()
-        .map(|c| antialias::measure(&engine, &model, &src, c))
-        .collect();
+    let mut rows = Vec::new();
+    for tex in antialias::Texture::ALL {
+        let src = antialias::source(tex, side);
+        for c in antialias::cases(side) {
+            rows.push(antialias::measure(&engine, &model, tex, &src, &c));
+        }
+    }
     print!("{}", antialias::table(&rows));
 }

@@ -1,7 +1,7 @@
 // Area-filtered remap (Interp::Area): per output pixel the footprint from the LUT's
 // differences (central, one-sided at the edges and next to entries with no source), bilinear
-// where it does not minify, else bilinear blended with an elliptical weighted average (EWA,
-// truncated Gaussian). f32 twin of src/footprint.rs + src/reference/sample.rs (`sample_area`);
+// where it does not minify, else bilinear blended with the mean of bicubic samples over the
+// pixel's footprint (a midpoint rule, one sample per source pixel along each side). f32 twin of src/footprint.rs + src/reference/sample.rs (`sample_area`);
 // the design is documented in src/footprint.rs. Runs with INTERP = INTERP_BILINEAR.
 
 @group(0) @binding(0) var<uniform> sp: SampleParams;
@@ -15,12 +15,8 @@
 struct AreaParams {
     lut_row0: u32,        // global LUT row of lut[0]
     lut_height: u32,      // the LUT's height
-    max_footprint: f32,   // bound on the footprint's axes (source pixels)
-    out_var: f32,         // output-space prefilter variance
-    src_var: f32,         // source-space reconstruction variance
-    r2: f32,              // squared Mahalanobis cut
-    _pad0: u32,
-    _pad1: u32,
+    max_footprint: f32,   // bound on the footprint's sides (source pixels)
+    blend: f32,           // the blend's width in s1 (BLEND in src/footprint.rs)
 }
 
 fn source_coord(x: u32, y: u32) -> vec2<f32> {
@@ -48,15 +44,28 @@ fn diff(a_ok: bool, a: vec2<f32>, c: vec2<f32>, b_ok: bool, b: vec2<f32>) -> vec
     return vec2(0.0);
 }
 
-struct Ellipse {
+struct BoxFilter {
     ok: bool,             // false: bilinear exactly
-    t: f32,               // blend from bilinear (0) to the EWA (1)
-    q: vec3<f32>,         // q(d) = q.x dx^2 + q.y dx dy + q.z dy^2
-    half: vec2<f32>,      // bounding box half-widths
+    t: f32,               // blend from bilinear (0) to the box mean (1)
+    a: vec2<f32>,         // the pixel's sides in the source (J's columns, shortened)
+    b: vec2<f32>,
+    n: vec2<u32>,         // samples along each side
+}
+
+// One side of the box: shortened to the bound, and its sample count.
+fn box_side(j: vec2<f32>, n: ptr<function, u32>) -> vec2<f32> {
+    let len = sqrt(j.x * j.x + j.y * j.y);
+    var k = 1.0;
+    if len > ap.max_footprint {
+        k = ap.max_footprint / len;
+    }
+    let l = min(len, ap.max_footprint);
+    *n = u32(max(ceil(l - 1.0 / 1024.0), 1.0));
+    return j * k;
 }
 
 // The filter of output pixel (x, y) at its entry c (usable).
-fn ellipse_at(x: u32, y: u32, c: vec2<f32>) -> Ellipse {
+fn box_at(x: u32, y: u32, c: vec2<f32>) -> BoxFilter {
     let w = sp.dst_width;
     var l = vec2(0.0);
     var r = vec2(0.0);
@@ -78,91 +87,80 @@ fn ellipse_at(x: u32, y: u32, c: vec2<f32>) -> Ellipse {
     let lim = vec2(1048576.0);
     let jx = clamp(diff(x > 0u && usable(l), l, c, x + 1u < w && usable(r), r), -lim, lim);
     let jy = clamp(diff(y > 0u && usable(u), u, c, y + 1u < ap.lut_height && usable(d), d), -lim, lim);
-    // M = J J^T with J's columns jx = d(col, row)/dx, jy = d(col, row)/dy.
+    // The largest eigenvalue of J J^T, J's columns jx = d(col, row)/dx, jy = d(col, row)/dy.
     let m00 = jx.x * jx.x + jy.x * jy.x;
     let m11 = jx.y * jx.y + jy.y * jy.y;
     let m01 = jx.x * jx.y + jy.x * jy.y;
     let m = (m00 + m11) * 0.5;
     let dd = (m00 - m11) * 0.5;
     let h = sqrt(dd * dd + m01 * m01);
-    let l1 = m + h;
-    let l2 = max(m - h, 0.0);
-    var e: Ellipse;
-    let s1 = sqrt(l1);
+    let s1 = sqrt(m + h);
+    var e: BoxFilter;
     // `!(s1 > 1)` also catches NaN.
     if !(s1 > 1.0) {
         e.ok = false;
         return e;
     }
-    var v = vec2(m01, h - dd);
-    if dd >= 0.0 {
-        v = vec2(h + dd, m01);
-    }
-    let n = sqrt(v.x * v.x + v.y * v.y);
-    var uv = vec2(1.0, 0.0);
-    if n > 0.0 {
-        uv = vec2(v.x / n, v.y / n);
-    }
-    let cap = ap.max_footprint * ap.max_footprint;
-    let c1 = min(l1, cap);
-    let c2 = min(l2, cap);
-    let dl = c1 - c2;
-    let a = ap.out_var * (c2 + dl * uv.x * uv.x) + ap.src_var;
-    let b = ap.out_var * dl * uv.x * uv.y;
-    let cc = ap.out_var * (c2 + dl * uv.y * uv.y) + ap.src_var;
-    let det = a * cc - b * b;
     e.ok = true;
-    e.t = min(s1 - 1.0, 1.0);
-    e.q = vec3(cc / det, -(2.0 * b) / det, a / det);
-    e.half = vec2(sqrt(a * ap.r2), sqrt(cc * ap.r2));
+    e.t = min((s1 - 1.0) / ap.blend, 1.0);
+    var na = 1u;
+    var nb = 1u;
+    e.a = box_side(jx, &na);
+    e.b = box_side(jy, &nb);
+    e.n = vec2(na, nb);
     return e;
 }
 
-// The elliptical weighted average around c (clamped), through the border.
-fn ewa(c: vec2<f32>, e: Ellipse) -> vec4<f32> {
-    let lo = vec2<i32>(ceil(c - e.half));
-    let hi = vec2<i32>(floor(c + e.half));
+// Bicubic at c (finite), through the border; Transparent reads the nearest edge pixel (fetch).
+fn cubic_at(c: vec2<f32>) -> vec4<f32> {
+    let n = floor(c);
+    let f = c - n;
+    let i = vec2<i32>(n);
     if BORDER == BORDER_CONSTANT {
+        // A footprint wholly outside reads exactly the fill (as sample_at).
+        let lo = i - vec2(1);
+        let hi = i + vec2(2);
         if any(hi < vec2(0)) || any(lo >= vec2<i32>(vec2(sp.src_width, sp.src_height))) {
             return sp.fill;
         }
     }
-    let cut = exp(-(ap.r2 * 0.5));
+    let wx = cubic_weights(f.x);
+    let wy = cubic_weights(f.y);
     var acc = vec4(0.0);
-    var sum = 0.0;
-    for (var iy = lo.y; iy <= hi.y; iy++) {
-        let dy = f32(iy) - c.y;
-        for (var ix = lo.x; ix <= hi.x; ix++) {
-            let dx = f32(ix) - c.x;
-            let q = e.q.x * dx * dx + e.q.y * dx * dy + e.q.z * dy * dy;
-            if q < ap.r2 {
-                let wt = exp(-(q * 0.5)) - cut;
-                if wt > 0.0 {
-                    acc += wt * fetch(ix, iy);
-                    sum += wt;
-                }
-            }
+    for (var j = 0; j < 4; j++) {
+        for (var k = 0; k < 4; k++) {
+            acc += (wx[k] * wy[j]) * fetch(i.x - 1 + k, i.y - 1 + j);
         }
-    }
-    if sum > 0.0 {
-        return acc / sum;
     }
     return acc;
 }
 
-// Output pixel (x, y): bilinear, blended with the EWA where the footprint minifies.
+// The mean of the box's bicubic samples around c (clamped).
+fn box_mean(c: vec2<f32>, e: BoxFilter) -> vec4<f32> {
+    var acc = vec4(0.0);
+    for (var j = 0u; j < e.n.y; j++) {
+        let v = (f32(j) + 0.5) / f32(e.n.y) - 0.5;
+        for (var i = 0u; i < e.n.x; i++) {
+            let u = (f32(i) + 0.5) / f32(e.n.x) - 0.5;
+            acc += cubic_at(vec2(c.x + u * e.a.x + v * e.b.x, c.y + u * e.a.y + v * e.b.y));
+        }
+    }
+    return acc * (1.0 / f32(e.n.x * e.n.y));
+}
+
+// Output pixel (x, y): bilinear, blended with the box mean where the footprint minifies.
 fn sample_area(x: u32, y: u32) -> Sample {
     let c0 = source_coord(x, y);
     let s = sample_at(c0);
     if !s.write || !usable(c0) {
         return s;
     }
-    let e = ellipse_at(x, y, c0);
+    let e = box_at(x, y, c0);
     if !e.ok {
         return s;
     }
     let c = clamp(c0, vec2(-COORD_LIMIT), vec2(COORD_LIMIT));
-    let a = ewa(c, e);
+    let a = box_mean(c, e);
     return Sample(s.value + e.t * (a - s.value), true);
 }
 

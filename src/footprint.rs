@@ -23,36 +23,47 @@
 //! ([`singular_values`], `omniwarp lut --footprint`): s1 > 1 means the view minifies along
 //! some direction.
 //!
-//! # The filter: EWA with a Gaussian, bilinear where the view does not minify
+//! # The filter: the box over the footprint, bilinear where the view does not minify
 //!
-//! Where s1 <= 1 the result **is bilinear's** (the same code path, exactly): sampling a
-//! magnified or 1:1 source needs no prefilter, so `area` costs nothing extra there beyond the
-//! footprint (four LUT reads and a 2 x 2 eigen-decomposition) and can be the safe choice
-//! everywhere. Where s1 > 1 the filter is Heckbert's elliptical weighted average (EWA): the
-//! source pixels p in the ellipse around the sample point c, weighted by a truncated Gaussian
+//! An output pixel's value is the mean of the scene over the pixel (the ground truth of the
+//! quality table is exactly that: the scene supersampled over each output pixel). Its source
+//! footprint is, to first order, the parallelogram P = m(x, y) + J [-1/2, 1/2]^2, so the area
+//! filter computes the **mean of the source over P**: a midpoint rule of n0 x n1 bicubic
+//! samples (OpenCV's a = -0.75, the same samples as `Interp::Bicubic`)
 //!
 //! ```text
-//!     Sigma = OUT_VAR * J' J'^T + SRC_VAR * I        w(p) = exp(-q / 2) - exp(-R2 / 2),
-//!     q = (p - c)^T Sigma^-1 (p - c) < R2            value = sum w(p) v(p) / sum w(p)
+//!     p_ij = m + ((i + 1/2) / n0 - 1/2) J0 + ((j + 1/2) / n1 - 1/2) J1
+//!     n_k  = max(1, ceil(|J_k| - 1/1024))            value = mean_ij bicubic(p_ij)
 //! ```
 //!
-//! i.e. an output-space Gaussian prefilter of variance [`OUT_VAR`] (about a one-pixel box's
-//! 1/12) carried into the source by J, convolved with a source-space reconstruction Gaussian of
-//! variance [`SRC_VAR`] (so the ellipse never falls between pixels), cut at Mahalanobis radius
-//! sqrt([`R2`]) = 3 (the weight goes to 0 continuously at the cut). J' is J with its singular
-//! values clamped to the footprint bound (below). Between s1 = 1 and s1 = 2 the result blends
-//! linearly from bilinear to the EWA (`t = s1 - 1`), so the filter is continuous in the mapping:
-//! the f32 engines and the f64 reference never take visibly different branches at the seam.
-//! Pixels outside the image read per the border, as bilinear's neighbours do (Constant: the fill;
-//! an ellipse wholly outside reads exactly the fill).
+//! (J0, J1: J's columns, the pixel's sides in the source), one sample per source pixel along
+//! each side: the density at which the source itself is sampled, so the rule resolves all the
+//! detail the source has. It is OpenCV's `INTER_AREA` (the box over each output pixel when
+//! downscaling) for any mapping: rotated, sheared, anisotropic, varying per pixel.
+//!
+//! Where s1 <= 1 the result **is bilinear's** (the same code path, exactly): a magnified or 1:1
+//! source needs no prefilter, so `area` costs nothing there beyond the footprint (four LUT
+//! reads and a 2 x 2 eigenvalue problem) and can be the safe choice everywhere. Between s1 = 1
+//! and s1 = 1 + [`BLEND`] the result blends linearly from bilinear to the box mean
+//! (t = (s1 - 1) / BLEND), so the filter is continuous in the mapping. Pixels outside the
+//! image read per the border, as bicubic's neighbours do (Constant: the fill; Transparent:
+//! the pixel is left where its own point is outside, as bilinear's, and the samples read the
+//! nearest edge pixel).
+//!
+//! Why a box and bicubic samples: in the quality table (README, `antialias_table`) the
+//! measured alternatives did worse against the supersampled truth: a Gaussian EWA (the
+//! earlier design of this module) gained 0.3-1.1 dB over bilinear on the mildly minified
+//! views where this filter gains 3-9 dB, because bilinear's own blur of near-Nyquist detail,
+//! not aliasing, is most of bilinear's error there; bilinear samples over the box add that blur
+//! again (worse than bilinear alone below 3x).
 //!
 //! # The bound
 //!
-//! The singular values are clamped to [`SampleOptions::max_footprint`](crate::SampleOptions)
+//! Each side J_k is shortened to at most [`SampleOptions::max_footprint`](crate::SampleOptions)
 //! source pixels (default [`DEFAULT_MAX_FOOTPRINT`] = 16, allowed 1 to [`MAX_FOOTPRINT`]), so
-//! the ellipse's bounding box is at most 2 * 3 * sqrt(OUT_VAR * m^2 + SRC_VAR) + 1 pixels wide:
-//! 31 x 31 = 961 reads for m = 16, whatever the view (a degenerate view, a LUT with jumps, an
-//! infinite coordinate). A view that minifies more than m aliases again, less.
+//! a pixel takes at most ceil(m)^2 bicubic samples (256 at the default: 4096 texel reads),
+//! within [`max_reach`] (m + 2) pixels of its point, whatever the view (a degenerate view, a
+//! LUT with jumps, an infinite coordinate). A view that minifies more aliases again, less.
 //!
 //! # Why not a mip pyramid
 //!
@@ -61,22 +72,17 @@
 //! periphery in an equirect view is minified along one direction only and rotated, which a
 //! pyramid either blurs (level from s1) or aliases (from s2) unless it takes many probes along
 //! the major axis, and its result near s1 = 1 is not bilinear's without a special case anyway.
-//! The EWA is exact for the stated filter on every engine with no extra buffers (the GPU needs
-//! no pyramid textures in the frame loop), at a cost that grows with s1 * s2 (the ellipse's
-//! area): measured in `omniwarp bench` (the `area` workloads, README).
+//! The box rule is exact for its filter on every engine with no extra buffers (the GPU needs
+//! no pyramid textures), at a cost that grows with the footprint's area: measured in
+//! `omniwarp bench` (the `area` workloads, BENCHMARKS.md).
 
 use std::ops::{Div, Neg};
 
 use crate::image::{RemapLut, NO_SOURCE};
 use crate::sampling::Float;
 
-/// Variance of the output-space Gaussian prefilter, in output pixels^2 (a one-pixel box has
-/// 1/12).
-pub(crate) const OUT_VAR: f64 = 0.09;
-/// Variance of the source-space reconstruction Gaussian, in source pixels^2.
-pub(crate) const SRC_VAR: f64 = 0.09;
-/// The squared Mahalanobis radius at which the Gaussian is cut (3 sigma).
-pub(crate) const R2: f64 = 9.0;
+/// The width of the blend from bilinear (s1 = 1) to the box mean (s1 = 1 + BLEND).
+pub(crate) const BLEND: f64 = 0.125;
 
 /// Jacobian entries are clamped to +-this before the eigen-decomposition.
 pub(crate) const JACOBIAN_LIMIT: f64 = 1_048_576.0;
@@ -86,10 +92,10 @@ pub const DEFAULT_MAX_FOOTPRINT: f64 = 16.0;
 /// The largest bound accepted (a 145 x 145 pixel ellipse).
 pub const MAX_FOOTPRINT: f64 = 64.0;
 
-/// The largest half-width of an ellipse's bounding box under the bound `max_footprint`:
-/// sqrt(R2 * (OUT_VAR * m^2 + SRC_VAR)) source pixels (15 for the default 16).
-pub fn max_half_width(max_footprint: f64) -> f64 {
-    (R2 * (OUT_VAR * max_footprint * max_footprint + SRC_VAR)).sqrt()
+/// The farthest a pixel's filter reads from its sample point under the bound `max_footprint`,
+/// in source pixels along each axis: m / 2 + m / 2 for the samples, 2 for bicubic's taps.
+pub fn max_reach(max_footprint: f64) -> f64 {
+    max_footprint + 2.0
 }
 
 /// A float the footprint arithmetic runs in: f64 (reference) or f32 (native).
@@ -97,10 +103,8 @@ pub(crate) trait AreaFloat:
     Float + Div<Output = Self> + Neg<Output = Self> + PartialOrd
 {
     fn sqrt(self) -> Self;
-    fn exp(self) -> Self;
     fn of(v: f64) -> Self;
     fn of32(v: f32) -> Self;
-    fn floor(self) -> Self;
     fn ceil(self) -> Self;
     fn to_i64(self) -> i64;
     fn min(self, o: Self) -> Self {
@@ -127,20 +131,12 @@ macro_rules! area_float {
                 <$t>::sqrt(self)
             }
             #[inline(always)]
-            fn exp(self) -> Self {
-                <$t>::exp(self)
-            }
-            #[inline(always)]
             fn of(v: f64) -> Self {
                 v as $t
             }
             #[inline(always)]
             fn of32(v: f32) -> Self {
                 v as $t
-            }
-            #[inline(always)]
-            fn floor(self) -> Self {
-                <$t>::floor(self)
             }
             #[inline(always)]
             fn ceil(self) -> Self {
@@ -239,65 +235,65 @@ pub(crate) fn axes<T: AreaFloat>(j: [T; 4]) -> [T; 2] {
     [l1.sqrt(), l2.sqrt()]
 }
 
-/// The EWA filter of one output pixel where it minifies.
+/// The box filter of one output pixel where it minifies.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Ellipse<T> {
-    /// The blend from bilinear (0) to the EWA (1).
+pub(crate) struct BoxFilter<T> {
+    /// The blend from bilinear (0) to the box mean (1).
     pub(crate) t: T,
-    /// q(dx, dy) = qa dx^2 + qb dx dy + qc dy^2 (Sigma^-1).
-    pub(crate) q: [T; 3],
-    /// Half-widths of the bounding box of q < R2, in source pixels (col, row).
-    pub(crate) half: [T; 2],
+    /// The pixel's sides in the source, J's columns (d(col, row)/dx, d(col, row)/dy), each
+    /// shortened to the bound.
+    pub(crate) side: [[T; 2]; 2],
+    /// Samples along each side.
+    pub(crate) n: [u32; 2],
+}
+
+impl<T: AreaFloat> BoxFilter<T> {
+    /// The sample point (i, j) of the midpoint rule around `c` (module docs).
+    #[inline(always)]
+    pub(crate) fn point(&self, c: [T; 2], i: u32, j: u32) -> [T; 2] {
+        let half = T::of(0.5);
+        let u = (T::of(f64::from(i)) + half) / T::of(f64::from(self.n[0])) - half;
+        let v = (T::of(f64::from(j)) + half) / T::of(f64::from(self.n[1])) - half;
+        let [a, b] = self.side;
+        [c[0] + u * a[0] + v * b[0], c[1] + u * a[1] + v * b[1]]
+    }
 }
 
 /// The filter of a pixel with Jacobian `j`: `None` where the footprint's major axis is at
-/// most 1 source pixel (bilinear exactly), else the ellipse with the axes clamped to
+/// most 1 source pixel (bilinear exactly), else the box with its sides shortened to
 /// `max_footprint` (module docs).
 #[inline(always)]
-pub(crate) fn ellipse<T: AreaFloat>(j: [T; 4], max_footprint: T) -> Option<Ellipse<T>> {
+pub(crate) fn box_filter<T: AreaFloat>(j: [T; 4], max_footprint: T) -> Option<BoxFilter<T>> {
     // Entries beyond 2^20 px per px (a jump, an infinity) are clamped first, so the squares
     // below stay finite in f32.
     let lim = T::of(JACOBIAN_LIMIT);
-    let (l1, l2, [ux, uy]) = eigen(j.map(|v| v.max(-lim).min(lim)));
+    let j = j.map(|v| v.max(-lim).min(lim));
+    let (l1, _, _) = eigen(j);
     let s1 = l1.sqrt();
     let one = T::of(1.0);
     // `!(>)` also catches NaN: bilinear.
     if !(s1 > one) {
         return None;
     }
-    let t = (s1 - one).min(one);
-    let cap = max_footprint * max_footprint;
-    let (l1, l2) = (l1.min(cap), l2.min(cap));
-    let (ov, sv) = (T::of(OUT_VAR), T::of(SRC_VAR));
-    let dl = l1 - l2;
-    let a = ov * (l2 + dl * ux * ux) + sv;
-    let b = ov * dl * ux * uy;
-    let c = ov * (l2 + dl * uy * uy) + sv;
-    let det = a * c - b * b;
-    let r2 = T::of(R2);
-    Some(Ellipse {
+    let t = ((s1 - one) / T::of(BLEND)).min(one);
+    let side = |a: T, b: T| -> ([T; 2], u32) {
+        let len = (a * a + b * b).sqrt();
+        let k = if len > max_footprint {
+            max_footprint / len
+        } else {
+            one
+        };
+        let len = len.min(max_footprint);
+        let n = (len - T::of(1.0 / 1024.0)).ceil().max(one).to_i64() as u32;
+        ([a * k, b * k], n)
+    };
+    let (a, na) = side(j[0], j[1]);
+    let (b, nb) = side(j[2], j[3]);
+    Some(BoxFilter {
         t,
-        q: [c / det, -(T::of(2.0) * b) / det, a / det],
-        half: [(a * r2).sqrt(), (c * r2).sqrt()],
+        side: [a, b],
+        n: [na, nb],
     })
-}
-
-/// The EWA weight at offset (`dx`, `dy`) from the sample point, 0 outside the cut.
-#[inline(always)]
-pub(crate) fn weight<T: AreaFloat>(e: &Ellipse<T>, dx: T, dy: T) -> T {
-    let q = e.q[0] * dx * dx + e.q[1] * dx * dy + e.q[2] * dy * dy;
-    let r2 = T::of(R2);
-    if q < r2 {
-        (-(q * T::of(0.5))).exp() - (-(r2 * T::of(0.5))).exp()
-    } else {
-        T::of(0.0)
-    }
-}
-
-/// The raw index range `lo..=hi` of the ellipse's bounding box around `c` along one axis.
-#[inline(always)]
-pub(crate) fn span<T: AreaFloat>(c: T, half: T) -> (i64, i64) {
-    ((c - half).ceil().to_i64(), (c + half).floor().to_i64())
 }
 
 /// The singular values (major, minor) of the Jacobian of every output pixel of `lut`, row-major:
@@ -357,7 +353,7 @@ mod tests {
         let id = lut(5, 5, |x, y| [x, y]);
         assert!(singular_values(&id).iter().all(|s| *s == [1.0, 1.0]));
         let j = jacobian::<f64>(&id.map, 5, 5, 2, 2).unwrap();
-        assert!(ellipse(j, 16.0).is_none());
+        assert!(box_filter(j, 16.0).is_none());
     }
 
     #[test]
@@ -387,27 +383,37 @@ mod tests {
     }
 
     #[test]
-    fn the_ellipse_is_bounded_whatever_the_jacobian() {
+    fn the_box_is_bounded_whatever_the_jacobian() {
         for j in [
             [1e30f64, 0.0, 0.0, 1e30],
             [1e6, 3e5, -2e6, 7.0],
             [f64::MAX, 0.0, 0.0, 0.0],
         ] {
-            let e = ellipse(j, DEFAULT_MAX_FOOTPRINT).unwrap();
-            let bound = 3.0 * (OUT_VAR * 256.0 + SRC_VAR).sqrt() + 1e-9;
-            assert!(e.half[0] <= bound && e.half[1] <= bound, "{j:?}: {e:?}");
+            let e = box_filter(j, DEFAULT_MAX_FOOTPRINT).unwrap();
+            for k in 0..2 {
+                let len = e.side[k][0].hypot(e.side[k][1]);
+                assert!(len <= DEFAULT_MAX_FOOTPRINT * (1.0 + 1e-12), "{j:?}: {e:?}");
+                assert!(e.n[k] <= 16, "{j:?}: {e:?}");
+            }
             assert_eq!(e.t, 1.0);
         }
         // NaN: bilinear.
-        assert!(ellipse([f64::NAN, 0.0, 0.0, 1.0], 16.0).is_none());
-        // f32 and f64 agree.
+        assert!(box_filter([f64::NAN, 0.0, 0.0, 1.0], 16.0).is_none());
+        // An integer downscale takes one sample per source pixel; f32 and f64 agree.
+        let e = box_filter([4.0f64, 0.0, 0.0, 2.0], 16.0).unwrap();
+        assert_eq!(e.n, [4, 2]);
+        assert_eq!(e.point([10.0, 20.0], 0, 0), [8.5, 19.5]);
+        assert_eq!(e.point([10.0, 20.0], 3, 1), [11.5, 20.5]);
         let j = [2.7, 0.3, -1.1, 4.2];
         let (a, b) = (
-            ellipse(j, 16.0).unwrap(),
-            ellipse(j.map(|v| v as f32), 16.0).unwrap(),
+            box_filter(j, 16.0).unwrap(),
+            box_filter(j.map(|v| v as f32), 16.0).unwrap(),
         );
-        for k in 0..3 {
-            assert!((a.q[k] - f64::from(b.q[k])).abs() < 1e-5 * a.q[k].abs().max(1.0));
-        }
+        assert_eq!(a.n, b.n);
+        assert!((a.t - f64::from(b.t)).abs() < 1e-6);
+        // Just past s1 = 1: a small blend.
+        let e = box_filter([1.01f64, 0.0, 0.0, 0.5], 16.0).unwrap();
+        assert!((e.t - 0.08).abs() < 1e-9, "{}", e.t);
+        assert_eq!(e.n, [2, 1]);
     }
 }

@@ -290,9 +290,10 @@ pub enum Interp {
     Bilinear,
     /// Bicubic convolution with OpenCV's a = -0.75 over 4 x 4 pixels.
     Bicubic,
-    /// Footprint-aware anti-aliasing: bilinear where the view does not minify, an elliptical
-    /// weighted average over the source footprint where it does (see [`crate::footprint`];
-    /// bounded by [`SampleOptions::max_footprint`]).
+    /// Footprint-aware anti-aliasing: bilinear where the view does not minify, the mean of the
+    /// source over each output pixel's footprint (bicubic samples, one per source pixel along
+    /// each side) where it does (see [`crate::footprint`]; bounded by
+    /// [`SampleOptions::max_footprint`]).
     Area,
 }
 
@@ -353,7 +354,8 @@ pub struct SampleOptions {
     /// [`Interp::Area`]'s bound on the footprint's axes, in source pixels per output pixel
     /// (1 to [`crate::footprint::MAX_FOOTPRINT`]; default
     /// [`crate::footprint::DEFAULT_MAX_FOOTPRINT`]): a view that minifies more reads at most a
-    /// fixed ellipse per pixel. Ignored by the other interpolations.
+    /// fixed box per pixel (at most ceil(m)^2 bicubic samples). Ignored by the other
+    /// interpolations.
     pub max_footprint: f64,
 }
 

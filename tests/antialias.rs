@@ -8,7 +8,7 @@
 mod antialias;
 mod common;
 
-use antialias::{camera, cases, measure, source, table};
+use antialias::{camera, cases, measure, source, table, Texture};
 use omniwarp::{Engine, Interp, Projection, SampleOptions};
 
 const SIDE: u32 = 400;
@@ -16,31 +16,40 @@ const SIDE: u32 = 400;
 #[test]
 fn area_beats_bilinear_where_the_view_minifies_and_equals_it_where_not() {
     let model = camera(SIDE);
-    let src = source(SIDE);
     let engine = Engine::Native;
-    let rows: Vec<_> = cases(SIDE)
-        .iter()
-        .map(|c| measure(&engine, &model, &src, c))
-        .collect();
-    println!("{}", table(&rows));
-    for r in &rows {
-        assert!(r.pixels > 1000, "{}: {} pixels compared", r.name, r.pixels);
+    let mut rows = Vec::new();
+    for (t, tex) in Texture::ALL.into_iter().enumerate() {
+        let src = source(tex, SIDE);
+        for c in cases(SIDE) {
+            rows.push((
+                measure(&engine, &model, tex, &src, &c),
+                c.minifies,
+                c.floor[t],
+            ));
+        }
+    }
+    println!(
+        "{}",
+        table(&rows.iter().map(|r| r.0.clone()).collect::<Vec<_>>())
+    );
+    for (r, minifies, floor) in &rows {
+        let what = format!("{} ({})", r.name, r.texture.name());
+        assert!(r.pixels > 1000, "{what}: {} pixels compared", r.pixels);
         let gain = r.psnr[3] - r.psnr[1];
-        if r.minifies {
+        // The case's label agrees with its measured footprints.
+        assert_eq!(
+            *minifies,
+            r.median_s1 > 1.0,
+            "{what}: median s1 {}",
+            r.median_s1
+        );
+        if *minifies {
             assert!(
-                r.minified > 0.5,
-                "{}: {:.0}% minified",
-                r.name,
-                100.0 * r.minified
+                gain >= *floor,
+                "{what}: area - bilinear = {gain:.2} dB < {floor}"
             );
-            assert!(gain >= 3.0, "{}: area - bilinear = {gain:.2} dB", r.name);
         } else {
-            assert_eq!(r.minified, 0.0, "{}", r.name);
-            assert!(
-                gain.abs() <= 0.1,
-                "{}: area - bilinear = {gain:.2} dB",
-                r.name
-            );
+            assert!(gain.abs() <= 0.1, "{what}: area - bilinear = {gain:.2} dB");
         }
     }
 }
@@ -49,7 +58,7 @@ fn area_beats_bilinear_where_the_view_minifies_and_equals_it_where_not() {
 /// two minifying views (and one that does not minify): the largest difference in levels.
 fn max_level_diff(engine: &Engine) -> f64 {
     let model = camera(200);
-    let gray = source(200);
+    let gray = source(Texture::ZonePlate, 200);
     let mut rgba = omniwarp::ImageBuf::new(200, 200, omniwarp::PixelFormat::Rgba8).unwrap();
     for (k, v) in gray.data.iter().enumerate() {
         rgba.data[4 * k..4 * k + 4].copy_from_slice(&[*v, 255 - *v, v / 2, 200]);

@@ -342,6 +342,7 @@ impl Workloads {
         let remap_on = |variant, lut: &'a RemapLut, opts: SampleOptions| Workload {
             name: "remap",
             variant,
+            bytes: image_bytes(gray) + lut.map.len() as u64 * 8 + lut.map.len() as u64,
             run: Box::new(move || engine.remap(gray, lut, &opts, None).map(drop)),
         };
         let lut_of = |variant, projection| Workload {
@@ -389,6 +390,7 @@ impl Workloads {
             Workload {
                 name: "undistort",
                 variant: "rgba8 area",
+                bytes: image_bytes(&self.rgba) + out_bytes(&self.rgba),
                 run: Box::new(move || {
                     let rgba = &self.rgba;
                     engine

@@ -494,16 +494,10 @@ pub struct AreaParams {
     pub lut_row0: u32,
     /// The LUT's height (rows beyond it have no neighbour).
     pub lut_height: u32,
-    /// The bound on the footprint's axes (source pixels).
+    /// The bound on the footprint's sides (source pixels).
     pub max_footprint: f32,
-    /// Output-space prefilter variance.
-    pub out_var: f32,
-    /// Source-space reconstruction variance.
-    pub src_var: f32,
-    /// Squared Mahalanobis cut.
-    pub r2: f32,
-    /// Padding to 32 bytes.
-    pub _pad: [u32; 2],
+    /// The width of the blend from bilinear to the box mean, in s1.
+    pub blend: f32,
 }
 
 /// Surface kinds in `RigParams.kind` (`shaders/common/rig.wgsl`).

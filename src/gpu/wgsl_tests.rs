@@ -103,10 +103,7 @@ fn uniform_structs_match_naga_layouts() -> TestResult {
                 lut_row0,
                 lut_height,
                 max_footprint,
-                out_var,
-                src_var,
-                r2,
-                _pad
+                blend
             }),
         ),
         (

@@ -1,11 +1,11 @@
 //! The native [`Interp::Area`](crate::Interp::Area): the f32 twin of the reference's
-//! footprint + EWA ([`crate::footprint`]), rows in parallel. Where a pixel's footprint does not
+//! footprint + box mean ([`crate::footprint`]), rows in parallel. Where a pixel's footprint does not
 //! minify it is the native bilinear exactly (the same per-pixel path as `band.rs`); elsewhere
-//! the f32 bilinear blended with the EWA, within 1 level of the reference on 8-bit images.
+//! the f32 bilinear blended with the box mean, within 1 level of the reference on 8-bit images.
 
 use rayon::prelude::*;
 
-use crate::footprint::{ellipse, jacobian};
+use crate::footprint::{box_filter, jacobian};
 use crate::image::{ImageBuf, ImageRef, PixelFormat, SampleOptions};
 
 use super::band::pixel;
@@ -48,7 +48,7 @@ fn rows<T: Texel, const C: usize>(
         .for_each(|(y, line)| {
             for (x, o) in line.chunks_exact_mut(px).enumerate() {
                 let [col, row] = map[y * width + x];
-                let e = jacobian::<f32>(map, width, height, x, y).and_then(|j| ellipse(j, max));
+                let e = jacobian::<f32>(map, width, height, x, y).and_then(|j| box_filter(j, max));
                 let Some(e) = e else {
                     pixel::<T, C, BILINEAR>(&source, o, col, row);
                     continue;
@@ -56,7 +56,7 @@ fn rows<T: Texel, const C: usize>(
                 let Some(b) = source.sample::<T, C, BILINEAR>(col, row) else {
                     continue;
                 };
-                let a = source.ewa::<T, C>(col, row, &e);
+                let a = source.box_mean::<T, C>(col, row, &e);
                 for c in 0..C {
                     T::store(o, c * T::BYTES, b[c] + e.t * (a[c] - b[c]));
                 }

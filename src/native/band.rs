@@ -43,7 +43,13 @@ pub(crate) fn run(
     out: &mut ImageBuf,
 ) {
     if opts.interp == Interp::Area {
-        super::area::run(src, &table(map, width, out.height as usize), width, opts, out);
+        super::area::run(
+            src,
+            &table(map, width, out.height as usize),
+            width,
+            opts,
+            out,
+        );
         return;
     }
     let data: &mut [u8] = &mut out.data;

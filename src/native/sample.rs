@@ -3,7 +3,7 @@
 //! inside the image, which needs no border mapping. Monomorphised per sample type, channel
 //! count and interpolation, so the per-channel loops unroll and vectorise.
 
-use crate::footprint::{span, weight, Ellipse};
+use crate::footprint::BoxFilter;
 use crate::image::{Border, Interp, SampleOptions, NO_SOURCE};
 use crate::sampling::{cubic_weights, reflect_index, COORD_LIMIT};
 
@@ -272,57 +272,38 @@ impl<'a> Source<'a> {
         }
     }
 
-    /// The elliptical weighted average of [`crate::footprint`] around (`col`, `row`) (finite
-    /// coordinates, clamped here), through the border; an ellipse wholly outside reads exactly
-    /// the fill under a Constant border.
-    pub(crate) fn ewa<T: Texel, const C: usize>(
+    /// The box mean of [`crate::footprint`] around (`col`, `row`) (finite coordinates,
+    /// clamped here): the mean of `f`'s bicubic samples through the border, a Transparent
+    /// border reading the nearest edge pixel.
+    pub(crate) fn box_mean<T: Texel, const C: usize>(
         &self,
         col: f32,
         row: f32,
-        e: &Ellipse<f32>,
+        f: &BoxFilter<f32>,
     ) -> [f32; C] {
         let lim = COORD_LIMIT as f32;
-        let (col, row) = (col.clamp(-lim, lim), row.clamp(-lim, lim));
-        let (x0, x1) = span(col, e.half[0]);
-        let (y0, y1) = span(row, e.half[1]);
-        let (w, h) = (i64::from(self.w), i64::from(self.h));
-        if self.border == Border::Constant && (x1 < 0 || y1 < 0 || x0 >= w || y0 >= h) {
-            return self.fill();
-        }
-        let inside = x0 >= 0 && y0 >= 0 && x1 < w && y1 < h;
+        let c = [col.clamp(-lim, lim), row.clamp(-lim, lim)];
+        let cubic = Source {
+            border: match self.border {
+                Border::Transparent => Border::Replicate,
+                b => b,
+            },
+            ..*self
+        };
         let mut acc = [0.0f32; C];
-        let mut sum = 0.0f32;
-        for iy in y0..=y1 {
-            let dy = iy as f32 - row;
-            let my = if inside {
-                Some(iy as i32)
-            } else {
-                self.map(iy as i32, self.h)
-            };
-            for ix in x0..=x1 {
-                let wt = weight(e, ix as f32 - col, dy);
-                if wt > 0.0 {
-                    let mx = if inside {
-                        Some(ix as i32)
-                    } else {
-                        self.map(ix as i32, self.w)
-                    };
-                    let p = match (mx, my) {
-                        (Some(x), Some(y)) => self.pixel::<T, C>(x, y),
-                        _ => self.fill(),
-                    };
-                    for c in 0..C {
-                        acc[c] += wt * p[c];
+        for j in 0..f.n[1] {
+            for i in 0..f.n[0] {
+                let [x, y] = f.point(c, i, j);
+                // Some: the border is not Transparent.
+                if let Some(p) = cubic.sample::<T, C, BICUBIC>(x, y) {
+                    for k in 0..C {
+                        acc[k] += p[k];
                     }
-                    sum += wt;
                 }
             }
         }
-        if sum > 0.0 {
-            acc.map(|a| a / sum)
-        } else {
-            acc
-        }
+        let k = 1.0 / (f.n[0] * f.n[1]) as f32;
+        acc.map(|a| a * k)
     }
 
     /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).

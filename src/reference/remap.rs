@@ -31,7 +31,7 @@ pub(super) fn remap(
             let (col, row) = (f64::from(col), f64::from(row));
             let written = if area {
                 let e = footprint::jacobian::<f64>(&lut.map, w, h, x as usize, y as usize)
-                    .and_then(|j| footprint::ellipse(j, opts.max_footprint));
+                    .and_then(|j| footprint::box_filter(j, opts.max_footprint));
                 sampler.sample_area(col, row, e.as_ref(), &mut px)
             } else {
                 sampler.sample(col, row, &mut px)
@@ -278,8 +278,18 @@ mod tests {
             Border::Reflect,
             Border::Transparent,
         ] {
-            let a = remap(&src, &lut, &area_opts(Interp::Area, border), None)?;
-            let b = remap(&src, &lut, &area_opts(Interp::Bilinear, border), None)?;
+            let a = remap(
+                src.as_image_ref(),
+                &lut,
+                &area_opts(Interp::Area, border),
+                None,
+            )?;
+            let b = remap(
+                src.as_image_ref(),
+                &lut,
+                &area_opts(Interp::Bilinear, border),
+                None,
+            )?;
             assert_eq!(a, b, "{border:?}");
         }
         Ok(())
@@ -294,7 +304,12 @@ mod tests {
                 [k * x - 0.3 * k * y + 1.7, 0.3 * k * x + k * y - 2.2]
             });
             for border in [Border::Replicate, Border::Reflect] {
-                let out = remap(&src, &lut, &area_opts(Interp::Area, border), None)?;
+                let out = remap(
+                    src.as_image_ref(),
+                    &lut,
+                    &area_opts(Interp::Area, border),
+                    None,
+                )?;
                 assert!(
                     out.data.iter().all(|&v| v == 77),
                     "{k} {border:?}: {:?}",
@@ -312,13 +327,18 @@ mod tests {
         let src = gray(64, 64, |x, y| ((x + y) as i64 % 2) as f64);
         let lut = lut_of(14, 14, |x, y| [4.0 * x + 4.0, 4.0 * y + 4.0]);
         let b = remap(
-            &src,
+            src.as_image_ref(),
             &lut,
             &area_opts(Interp::Bilinear, Border::Reflect),
             None,
         )?;
         assert!(b.data.iter().all(|&v| v == 0), "{:?}", b.data);
-        let a = remap(&src, &lut, &area_opts(Interp::Area, Border::Reflect), None)?;
+        let a = remap(
+            src.as_image_ref(),
+            &lut,
+            &area_opts(Interp::Area, Border::Reflect),
+            None,
+        )?;
         for &v in &a.data {
             assert!((i32::from(v) - 128).abs() <= 8, "{:?}", a.data);
         }
@@ -353,13 +373,13 @@ mod tests {
             (e / f64::from(m * m)).sqrt()
         };
         let a = rms(&remap(
-            &src,
+            src.as_image_ref(),
             &lut,
             &area_opts(Interp::Area, Border::Reflect),
             None,
         )?);
         let b = rms(&remap(
-            &src,
+            src.as_image_ref(),
             &lut,
             &area_opts(Interp::Bilinear, Border::Reflect),
             None,
@@ -369,7 +389,7 @@ mod tests {
     }
 
     #[test]
-    fn a_degenerate_lut_reads_a_bounded_ellipse() -> Result<()> {
+    fn a_degenerate_lut_reads_a_bounded_box() -> Result<()> {
         // Jumps of 1e6 pixels between neighbours, infinities and no-source entries: the
         // footprint is clamped, the result the edge's value (Replicate) or the fill.
         let src = gray(16, 16, |x, _| x / 15.0);
@@ -384,7 +404,7 @@ mod tests {
             ],
         )?;
         let out = remap(
-            &src,
+            src.as_image_ref(),
             &lut,
             &area_opts(Interp::Area, Border::Replicate),
             None,

@@ -17,7 +17,7 @@
 //!   indices); Transparent leaves the destination pixel unchanged when the point lies outside
 //!   the pixel-centre rectangle [0, W-1] x [0, H-1] and reads neighbours as Replicate inside it.
 
-use crate::footprint::{span, weight, Ellipse};
+use crate::footprint::BoxFilter;
 use crate::image::{Border, ImageRef, Interp, SampleOptions};
 use crate::sampling::{border_index, cubic_weights, footprint, is_no_source, COORD_LIMIT};
 
@@ -121,65 +121,57 @@ impl<'a> Sampler<'a> {
         true
     }
 
-    /// [`Interp::Area`] at (`col`, `row`) with the pixel's filter `e` (`None`: bilinear
-    /// exactly): bilinear blended with the EWA by `e.t` (see [`crate::footprint`]); `false`
-    /// where the destination pixel stays (Transparent), as [`Self::sample`].
+    /// [`Interp::Area`] at (`col`, `row`) with the pixel's filter `f` (`None`: bilinear
+    /// exactly): bilinear blended with the box mean by `f.t` (see [`crate::footprint`]);
+    /// `false` where the destination pixel stays (Transparent), as [`Self::sample`].
     pub(crate) fn sample_area(
         &self,
         col: f64,
         row: f64,
-        e: Option<&Ellipse<f64>>,
+        f: Option<&BoxFilter<f64>>,
         out: &mut [f64; 4],
     ) -> bool {
-        let bilinear = Sampler {
+        let with = |interp, border| Sampler {
             opts: SampleOptions {
-                interp: Interp::Bilinear,
+                interp,
+                border,
                 ..self.opts
             },
             ..*self
         };
-        if !bilinear.sample(col, row, out) {
+        if !with(Interp::Bilinear, self.opts.border).sample(col, row, out) {
             return false;
         }
-        let Some(e) = e else { return true };
+        let Some(f) = f else { return true };
         if is_no_source(col, row) {
             return true;
         }
-        let col = col.clamp(-COORD_LIMIT, COORD_LIMIT);
-        let row = row.clamp(-COORD_LIMIT, COORD_LIMIT);
-        let ewa = self.ewa(col, row, e);
-        for (o, v) in out.iter_mut().zip(ewa).take(self.channels) {
-            *o += e.t * (v - *o);
-        }
-        true
-    }
-
-    /// The elliptical weighted average around (`col`, `row`) (clamped coordinates).
-    fn ewa(&self, col: f64, row: f64, e: &Ellipse<f64>) -> [f64; 4] {
-        let (x0, x1) = span(col, e.half[0]);
-        let (y0, y1) = span(row, e.half[1]);
-        let (w, h) = (i64::from(self.src.width), i64::from(self.src.height));
-        if self.opts.border == Border::Constant && (x1 < 0 || y1 < 0 || x0 >= w || y0 >= h) {
-            return self.opts.fill;
-        }
+        let c = [
+            col.clamp(-COORD_LIMIT, COORD_LIMIT),
+            row.clamp(-COORD_LIMIT, COORD_LIMIT),
+        ];
+        // The samples read the nearest edge pixel where a Transparent border keeps the pixel
+        // only for its own point.
+        let border = match self.opts.border {
+            Border::Transparent => Border::Replicate,
+            b => b,
+        };
+        let cubic = with(Interp::Bicubic, border);
         let mut acc = [0.0; 4];
-        let mut sum = 0.0;
-        for iy in y0..=y1 {
-            let dy = iy as f64 - row;
-            for ix in x0..=x1 {
-                let wt = weight(e, ix as f64 - col, dy);
-                if wt > 0.0 {
-                    self.add(&mut acc, ix, iy, wt);
-                    sum += wt;
+        let mut px = [0.0; 4];
+        for j in 0..f.n[1] {
+            for i in 0..f.n[0] {
+                let [x, y] = f.point(c, i, j);
+                cubic.sample(x, y, &mut px);
+                for (a, v) in acc.iter_mut().zip(px) {
+                    *a += v;
                 }
             }
         }
-        // The pixel nearest the point always lies inside the cut (Sigma >= SRC_VAR I), so
-        // `sum` > 0; kept safe regardless.
-        if sum > 0.0 {
-            acc.map(|a| a / sum)
-        } else {
-            acc
+        let k = 1.0 / f64::from(f.n[0] * f.n[1]);
+        for (o, a) in out.iter_mut().zip(acc).take(self.channels) {
+            *o += f.t * (a * k - *o);
         }
+        true
     }
 }

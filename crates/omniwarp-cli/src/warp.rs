@@ -40,13 +40,13 @@ pub fn choice<T: omniwarp::Spelling>() -> impl clap::builder::TypedValueParser<V
 /// How the source is sampled.
 #[derive(Debug, Args)]
 pub struct SampleArgs {
-    /// Interpolation. `area` filters over each output pixel's source footprint (an elliptical
-    /// weighted average where the view minifies, bilinear exactly where it does not): the
-    /// anti-aliased choice for views smaller or wider than the fisheye.
+    /// Interpolation. `area` averages the source over each output pixel's footprint where the
+    /// view minifies (bilinear exactly where it does not): the anti-aliased choice for views
+    /// smaller or wider than the fisheye.
     #[arg(long, value_parser = choice::<Interp>(), default_value_t)]
     interp: Interp,
     /// `--interp area`'s bound on the footprint, in source pixels per output pixel (1 to 64):
-    /// a view that minifies more reads at most a fixed ellipse per pixel (31 x 31 at 16).
+    /// a view that minifies more takes at most ceil(PX)^2 bicubic samples per pixel (256 at 16).
     #[arg(long, value_name = "PX", default_value_t = omniwarp::footprint::DEFAULT_MAX_FOOTPRINT)]
     max_footprint: f64,
     /// What samples outside the source read: the --fill value, the nearest edge pixel, the

@@ -28,7 +28,7 @@ pub(crate) fn lut_source_rows(
     let (max_col, max_row) = (f64::from(src_width - 1), f64::from(src_height - 1));
     let h = i64::from(src_height);
     let pad = if opts.interp == Interp::Area {
-        crate::footprint::max_half_width(opts.max_footprint).ceil() as i64
+        crate::footprint::max_reach(opts.max_footprint).ceil() as i64
     } else {
         0
     };
@@ -117,10 +117,7 @@ fn with_remap_job<'c, R>(
                 lut_row0: r0,
                 lut_height: lut.height,
                 max_footprint: opts.max_footprint as f32,
-                out_var: crate::footprint::OUT_VAR as f32,
-                src_var: crate::footprint::SRC_VAR as f32,
-                r2: crate::footprint::R2 as f32,
-                _pad: [0; 2],
+                blend: crate::footprint::BLEND as f32,
             };
             out.push(ctx.uniform("area params", &params).into());
         }
