@@ -271,8 +271,8 @@ pub(crate) fn box_filter<T: AreaFloat>(j: [T; 4], max_footprint: T) -> Option<Bo
     let (l1, _, _) = eigen(j);
     let s1 = l1.sqrt();
     let one = T::of(1.0);
-    // `!(>)` also catches NaN: bilinear.
-    if !(s1 > one) {
+    // Not greater (NaN included): bilinear.
+    if s1.partial_cmp(&one) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let t = ((s1 - one) / T::of(BLEND)).min(one);

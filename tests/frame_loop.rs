@@ -99,6 +99,8 @@ fn configs(model: &Camera) -> omniwarp::Result<Vec<FrameLoopConfig>> {
     let persp = View::pinhole(Pinhole::from_hfov(96, 64, 100f64.to_radians())?, 96, 64)?;
     let odd = View::perspective_sf(3.0, 97, 61)?;
     let cyl = View::cylindrical(200f64.to_radians(), Some(70f64.to_radians()), 90, 40)?;
+    // Minified: the area filter's box path as well as its bilinear one.
+    let sphere = View::full_sphere(64, 32)?;
     let mut out = vec![];
     let cases = [
         (
@@ -121,6 +123,13 @@ fn configs(model: &Camera) -> omniwarp::Result<Vec<FrameLoopConfig>> {
             Interp::Nearest,
             Border::Transparent,
             Projection::Invpol,
+        ),
+        (
+            sphere,
+            PixelFormat::Rgba8,
+            Interp::Area,
+            Border::Reflect,
+            Projection::Exact,
         ),
     ];
     for (view, format, interp, border, projection) in cases {

@@ -13,10 +13,10 @@ use crate::error::{Error, GpuErrorKind, Result};
 use crate::gpu::readback::{request_map, wait_mapping, MapResult};
 use crate::gpu::sampler::{align4, group_shape, MAX_SAMPLER_BINDING, WORKGROUP};
 use crate::gpu::uniforms::{
-    border_code, format_code, interp_code, CameraParams, SampleParams, ViewParams,
+    border_code, format_code, interp_code, AreaParams, CameraParams, SampleParams, ViewParams,
 };
 use crate::gpu::{shaders, GpuContext};
-use crate::image::{Border, ImageBuf, PixelFormat, SampleOptions};
+use crate::image::{Border, ImageBuf, Interp, PixelFormat, SampleOptions};
 use crate::view::{Projection, View};
 
 /// The operation errors name.
@@ -100,16 +100,11 @@ impl GpuFrames {
     /// Compiles the pipelines and creates every buffer and bind group of `c` on `ctx`.
     pub(crate) fn new(ctx: Arc<GpuContext>, c: &FrameSetup<'_>) -> Result<Self> {
         use wgpu::BufferUsages as U;
-        if c.sample.interp == crate::image::Interp::Area {
-            // No silent fallback: the GPU frame loop's kernels have no footprint yet.
-            return Err(crate::error::Error::param(
-                "interp",
-                "interp area is not supported by the GPU frame loop yet (use the native engine, \
-                 or `Engine::undistort` per frame)",
-            ));
-        }
+        // The area filter's footprint needs the neighbours' mapping: it always runs as the LUT
+        // pass, then the area kernel over the whole LUT.
+        let area = c.sample.interp == Interp::Area;
         let (w, h) = (c.view.width, c.view.height);
-        let lut_mode = c.lut_mode;
+        let lut_mode = c.lut_mode || area;
         let format = c.format;
         let (group_px, group_words) = group_shape(format);
         let groups_per_row = w.div_ceil(group_px);
@@ -140,14 +135,22 @@ impl GpuFrames {
         if lut_mode {
             fits("LUT", lut_bytes)?;
         }
-        let kernel = if lut_mode {
+        let kernel = if area {
+            &shaders::REMAP_AREA
+        } else if lut_mode {
             &shaders::REMAP
         } else {
             &shaders::UNDISTORT
         };
+        // The area kernel's point sample is bilinear's.
+        let interp = if area {
+            Interp::Bilinear
+        } else {
+            c.sample.interp
+        };
         let constants = [
             ("FORMAT", f64::from(format_code(format))),
-            ("INTERP", f64::from(interp_code(c.sample.interp))),
+            ("INTERP", f64::from(interp_code(interp))),
             ("BORDER", f64::from(border_code(c.sample.border))),
         ];
         let sample_pipeline = ctx.pipeline(kernel.name, &kernel.source(), &constants)?;
@@ -167,10 +170,19 @@ impl GpuFrames {
             dst_row0: 0,
             dst_row_words: groups_per_row * group_words,
             format: format_code(format),
-            interp: interp_code(c.sample.interp),
+            interp: interp_code(interp),
             border: border_code(c.sample.border),
         };
         let sp = ctx.uniform("frame loop sample params", &params);
+        let area_params = ctx.uniform(
+            "frame loop area params",
+            &AreaParams {
+                lut_row0: 0,
+                lut_height: h,
+                max_footprint: c.sample.max_footprint as f32,
+                blend: crate::footprint::BLEND as f32,
+            },
+        );
         let cam = ctx.uniform("frame loop ocam", &CameraParams::new(c.model));
         let view_offset = src_bytes.div_ceil(UPLOAD_ALIGN) * UPLOAD_ALIGN;
         let view_size = std::mem::size_of::<ViewParams>() as u64;
@@ -194,7 +206,11 @@ impl GpuFrames {
                 Some(lp) => {
                     let lut = ctx.create_buffer("frame loop lut", lut_bytes, U::STORAGE);
                     let lb = ctx.bind_group(lp, &[&cam, &view, &lut]);
-                    let sb = ctx.bind_group(&sample_pipeline, &[&sp, &src, &dst, &lut]);
+                    let sb = if area {
+                        ctx.bind_group(&sample_pipeline, &[&sp, &src, &dst, &lut, &area_params])
+                    } else {
+                        ctx.bind_group(&sample_pipeline, &[&sp, &src, &dst, &lut])
+                    };
                     (Some(lb), sb)
                 }
                 None => (

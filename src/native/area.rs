@@ -38,7 +38,7 @@ fn rows<T: Texel, const C: usize>(
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
-    let source = Source::new(&src.data, src.width, src.height, C * T::BYTES, opts);
+    let source = Source::new(src.data, src.width, src.height, C * T::BYTES, opts);
     let px = C * T::BYTES;
     let height = map.len() / width.max(1);
     let max = opts.max_footprint as f32;
