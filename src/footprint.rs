@@ -14,7 +14,7 @@
 //! taken here from **differences of the mapping at the neighbouring output pixels**: central
 //! differences `(m(x+1) - m(x-1)) / 2`, one-sided (`m(x+1) - m(x)` or `m(x) - m(x-1)`) at the
 //! image edges and where a neighbour has no source (NaN, infinite or
-//! [`NO_SOURCE`](crate::image::NO_SOURCE)), zero along an axis where neither neighbour has one.
+//! [`NO_SOURCE`]), zero along an axis where neither neighbour has one.
 //! The same arithmetic serves every op: a remap through an external LUT (`remap --lut`) has
 //! nothing else, and the fused undistortion gives the same numbers from its own mapping (an
 //! analytic Jacobian of each model and view would need 8 lens models x 7 projections of
@@ -82,15 +82,14 @@ use crate::image::{RemapLut, NO_SOURCE};
 use crate::sampling::Float;
 
 /// The width of the blend from bilinear (s1 = 1) to the box mean (s1 = 1 + BLEND).
-pub(crate) const BLEND: f64 = 0.125;
+pub const BLEND: f64 = 0.125;
 
 /// Jacobian entries are clamped to +-this before the eigen-decomposition.
 pub(crate) const JACOBIAN_LIMIT: f64 = 1_048_576.0;
 
-/// The default bound on the footprint's axes, in source pixels per output pixel.
-pub const DEFAULT_MAX_FOOTPRINT: f64 = 16.0;
-/// The largest bound accepted (a 145 x 145 pixel ellipse).
-pub const MAX_FOOTPRINT: f64 = 64.0;
+/// The bound on the footprint's sides (defined beside [`SampleOptions`](crate::SampleOptions),
+/// which carries it).
+pub use crate::image::{DEFAULT_MAX_FOOTPRINT, MAX_FOOTPRINT};
 
 /// The farthest a pixel's filter reads from its sample point under the bound `max_footprint`,
 /// in source pixels along each axis: m / 2 + m / 2 for the samples, 2 for bicubic's taps.

@@ -304,6 +304,12 @@ crate::names::spelled_enum!(Interp, "interpolation", {
     Area => "area",
 });
 
+/// The default bound on [`Interp::Area`]'s footprint, in source pixels per output pixel
+/// ([`SampleOptions::max_footprint`]).
+pub const DEFAULT_MAX_FOOTPRINT: f64 = 16.0;
+/// The largest bound accepted (at most 64 x 64 bicubic samples per pixel).
+pub const MAX_FOOTPRINT: f64 = 64.0;
+
 /// What a sample outside the source image reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Border {
@@ -352,8 +358,8 @@ pub struct SampleOptions {
     #[serde(deserialize_with = "de_fill")]
     pub fill: [f64; 4],
     /// [`Interp::Area`]'s bound on the footprint's axes, in source pixels per output pixel
-    /// (1 to [`crate::footprint::MAX_FOOTPRINT`]; default
-    /// [`crate::footprint::DEFAULT_MAX_FOOTPRINT`]): a view that minifies more reads at most a
+    /// (1 to [`MAX_FOOTPRINT`]; default
+    /// [`DEFAULT_MAX_FOOTPRINT`]): a view that minifies more reads at most a
     /// fixed box per pixel (at most ceil(m)^2 bicubic samples). Ignored by the other
     /// interpolations.
     pub max_footprint: f64,
@@ -495,13 +501,10 @@ impl SampleOptions {
     /// 16-bit formats a whole number in 0..=255 or 0..=65535 (no silent clamping or rounding).
     pub fn validate(&self, format: PixelFormat) -> crate::error::Result<()> {
         let m = self.max_footprint;
-        if !(1.0..=crate::footprint::MAX_FOOTPRINT).contains(&m) {
+        if !(1.0..=MAX_FOOTPRINT).contains(&m) {
             return Err(crate::error::Error::param(
                 "max_footprint",
-                format!(
-                    "{m}: needs 1 to {} source pixels",
-                    crate::footprint::MAX_FOOTPRINT
-                ),
+                format!("{m}: needs 1 to {} source pixels", MAX_FOOTPRINT),
             ));
         }
         for &v in &self.fill {
@@ -531,7 +534,7 @@ impl Default for SampleOptions {
             interp: Interp::Bilinear,
             border: Border::Constant,
             fill: [0.0; 4],
-            max_footprint: crate::footprint::DEFAULT_MAX_FOOTPRINT,
+            max_footprint: DEFAULT_MAX_FOOTPRINT,
         }
     }
 }

@@ -603,3 +603,44 @@ fn surface_specs_change_only_what_they_name() {
     };
     assert!(bad.resolve(&rig).is_err());
 }
+
+/// `interp area` through a rig: a coarse bird's-eye patch (40 m x 40 m at 4 px/m) minifies the
+/// cameras' images far from the vehicle; the area filter runs there (it differs from bilinear)
+/// and every engine agrees with the f64 twin within the rig tests' bound.
+#[test]
+fn area_renders_the_rig_on_every_engine() -> TestResult {
+    let model = rig_scene::lens();
+    let cameras = rig_scene::rig_cameras(&model);
+    let scene = rig_scene::ground_scene(0.0);
+    let images: Vec<ImageBuf> = cameras
+        .iter()
+        .map(|c| rig_scene::render_camera(c, &scene))
+        .collect();
+    let b = Birdseye::with_resolution(0.0, [-20.0, 20.0], [-20.0, 20.0], 4.0)?;
+    let surface = OutputSurface::Birdseye(b);
+    let rig = synthetic_rig(cameras);
+    let opts = |interp| RigOptions {
+        sample: omniwarp::SampleOptions {
+            interp,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let want =
+        Engine::Reference.render_rig(&rig, &surface, &images, &opts(omniwarp::Interp::Area))?;
+    let bilinear =
+        Engine::Reference.render_rig(&rig, &surface, &images, &opts(omniwarp::Interp::Bilinear))?;
+    let (d, at) = max_level_difference(&want.image, &bilinear.image);
+    println!("rig area vs bilinear: up to {d} levels at {at:?}");
+    assert!(
+        d >= 8.0,
+        "area equals bilinear on a minified bird's-eye: {d}"
+    );
+    for backend in backends() {
+        let got = backend.render_rig(&rig, &surface, &images, &opts(omniwarp::Interp::Area))?;
+        let (d, at) = max_level_difference(&want.image, &got.image);
+        println!("rig area, {}: worst {d} levels at {at:?}", backend.name());
+        assert!(d <= BACKEND_MAX_LEVELS, "{}: {d} at {at:?}", backend.name());
+    }
+    Ok(())
+}
