@@ -164,38 +164,12 @@ fn sample_area(x: u32, y: u32) -> Sample {
     return Sample(s.value + e.t * (a - s.value), true);
 }
 
-// remap_group of common/sample.wgsl with `sample_area` per pixel.
-fn area_group(gid: vec2<u32>) {
-    let n = group_pixels();
-    let nw = group_words();
-    let x0 = gid.x * n;
-    if x0 >= sp.dst_width || gid.y >= sp.dst_rows {
-        return;
-    }
-    let base = gid.y * sp.dst_row_words + gid.x * nw;
-    var words: array<u32, 3>;
-    if BORDER == BORDER_TRANSPARENT {
-        for (var i = 0u; i < nw; i++) {
-            words[i] = dst[base + i];
-        }
-    }
-    let y = sp.dst_row0 + gid.y;
-    for (var p = 0u; p < n; p++) {
-        let x = x0 + p;
-        if x >= sp.dst_width {
-            break;
-        }
-        let s = sample_area(x, y);
-        if s.write {
-            store_pixel(&words, p, s.value);
-        }
-    }
-    for (var i = 0u; i < nw; i++) {
-        dst[base + i] = words[i];
-    }
+// common/sample.wgsl's remap_group samples each pixel here.
+fn sample_pixel(x: u32, y: u32) -> Sample {
+    return sample_area(x, y);
 }
 
 @compute @workgroup_size(16, 16)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    area_group(gid.xy);
+    remap_group(gid.xy);
 }

@@ -11,6 +11,10 @@ fn source_coord(x: u32, y: u32) -> vec2<f32> {
     return view_source(x, y);
 }
 
+fn sample_pixel(x: u32, y: u32) -> Sample {
+    return sample_at(source_coord(x, y));
+}
+
 @compute @workgroup_size(16, 16)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     remap_group(gid.xy);

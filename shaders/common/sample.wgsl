@@ -283,8 +283,9 @@ fn store_pixel(words: ptr<function, array<u32, 3>>, p: u32, v: vec4<f32>) {
     }
 }
 
-// All the work of invocation `gid`: group gid.x of output row gid.y of the tile. Transparent
-// reads the group's words from `dst` first and rewrites only the pixels it samples.
+// All the work of invocation `gid`: group gid.x of output row gid.y of the tile, each pixel
+// from the kernel's `sample_pixel(x, y)`. Transparent reads the group's words from `dst` first
+// and rewrites only the pixels it samples.
 fn remap_group(gid: vec2<u32>) {
     let n = group_pixels();
     let nw = group_words();
@@ -305,7 +306,7 @@ fn remap_group(gid: vec2<u32>) {
         if x >= sp.dst_width {
             break;
         }
-        let s = sample_at(source_coord(x, y));
+        let s = sample_pixel(x, y);
         if s.write {
             store_pixel(&words, p, s.value);
         }
