@@ -1,19 +1,20 @@
 //! The native [`Interp::Area`](crate::Interp::Area): the f32 twin of the reference's
-//! footprint + box mean ([`crate::footprint`]), rows in parallel. Where a pixel's footprint does not
-//! minify it is the native bilinear exactly (the same per-pixel path as `band.rs`); elsewhere
-//! the f32 bilinear blended with the box mean, within 1 level of the reference on 8-bit images.
+//! footprint + box mean ([`crate::footprint`]), rows in parallel, run after `band.rs`'s
+//! bilinear pass over the whole output: pixels whose footprint does not minify keep that
+//! bilinear value; the others get the f32 bilinear blended with the box mean, within 1 level of
+//! the reference on 8-bit images.
 
 use rayon::prelude::*;
 
 use crate::footprint::{box_filter, jacobian};
 use crate::image::{ImageBuf, ImageRef, PixelFormat, SampleOptions};
 
-use super::band::pixel;
 use super::sample::{Source, BILINEAR};
 use super::texel::{Texel, F32, U16, U8};
 
-/// Samples `src` with the area filter at every entry of the whole table `map` (`width` per
-/// row, `out`'s size) into `out` (holding what a Transparent border keeps).
+/// Overwrites the pixels of `out` (bilinear already, or what a Transparent border keeps) whose
+/// footprint in the whole table `map` (`width` per row, `out`'s size) minifies with the area
+/// filter's value.
 pub(crate) fn run(
     src: ImageRef<'_>,
     map: &[[f32; 2]],
@@ -49,8 +50,8 @@ fn rows<T: Texel, const C: usize>(
             for (x, o) in line.chunks_exact_mut(px).enumerate() {
                 let [col, row] = map[y * width + x];
                 let e = jacobian::<f32>(map, width, height, x, y).and_then(|j| box_filter(j, max));
+                // Not minified: the bilinear pass's value stays.
                 let Some(e) = e else {
-                    pixel::<T, C, BILINEAR>(&source, o, col, row);
                     continue;
                 };
                 let Some(b) = source.sample::<T, C, BILINEAR>(col, row) else {

@@ -43,13 +43,15 @@ pub(crate) fn run(
     out: &mut ImageBuf,
 ) {
     if opts.interp == Interp::Area {
-        super::area::run(
-            src,
-            &table(map, width, out.height as usize),
-            width,
-            opts,
-            out,
-        );
+        // Bilinear everywhere through the band path (its SIMD groups), then the box mean
+        // where the footprint minifies: area is bilinear exactly elsewhere.
+        let table = table(map, width, out.height as usize);
+        let bilinear = SampleOptions {
+            interp: Interp::Bilinear,
+            ..*opts
+        };
+        run(src, &Map::Table(&table), width, &bilinear, out);
+        super::area::run(src, &table, width, opts, out);
         return;
     }
     let data: &mut [u8] = &mut out.data;
