@@ -199,38 +199,24 @@ pub(crate) fn jacobian<T: AreaFloat>(
     Some([a, b, cc, d])
 }
 
-/// The eigenvalues l1 >= l2 of J J^T and the unit eigenvector of l1.
+/// The eigenvalues l1 >= l2 of J J^T.
 #[inline(always)]
-fn eigen<T: AreaFloat>(j: [T; 4]) -> (T, T, [T; 2]) {
+fn eigen<T: AreaFloat>(j: [T; 4]) -> (T, T) {
     let [jxc, jxr, jyc, jyr] = j;
     let m00 = jxc * jxc + jyc * jyc;
     let m11 = jxr * jxr + jyr * jyr;
     let m01 = jxc * jxr + jyc * jyr;
     let half = T::of(0.5);
-    let zero = T::of(0.0);
     let m = (m00 + m11) * half;
     let dd = (m00 - m11) * half;
     let h = (dd * dd + m01 * m01).sqrt();
-    let l1 = m + h;
-    let l2 = (m - h).max(zero);
-    let (ux, uy) = if dd >= zero {
-        (h + dd, m01)
-    } else {
-        (m01, h - dd)
-    };
-    let n = (ux * ux + uy * uy).sqrt();
-    let u = if n > zero {
-        [ux / n, uy / n]
-    } else {
-        [T::of(1.0), zero]
-    };
-    (l1, l2, u)
+    (m + h, (m - h).max(T::of(0.0)))
 }
 
 /// The singular values (major, minor) of a Jacobian.
 #[inline(always)]
 pub(crate) fn axes<T: AreaFloat>(j: [T; 4]) -> [T; 2] {
-    let (l1, l2, _) = eigen(j);
+    let (l1, l2) = eigen(j);
     [l1.sqrt(), l2.sqrt()]
 }
 
@@ -267,7 +253,7 @@ pub(crate) fn box_filter<T: AreaFloat>(j: [T; 4], max_footprint: T) -> Option<Bo
     // below stay finite in f32.
     let lim = T::of(JACOBIAN_LIMIT);
     let j = j.map(|v| v.max(-lim).min(lim));
-    let (l1, _, _) = eigen(j);
+    let (l1, _) = eigen(j);
     let s1 = l1.sqrt();
     let one = T::of(1.0);
     // Not greater (NaN included): bilinear.

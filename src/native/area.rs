@@ -1,66 +1,373 @@
 //! The native [`Interp::Area`](crate::Interp::Area): the f32 twin of the reference's
-//! footprint + box mean ([`crate::footprint`]), rows in parallel, run after `band.rs`'s
-//! bilinear pass over the whole output: pixels whose footprint does not minify keep that
-//! bilinear value; the others get the f32 bilinear blended with the box mean, within 1 level of
-//! the reference on 8-bit images.
-
-use rayon::prelude::*;
+//! footprint + box mean ([`crate::footprint`]), run by `band.rs` on each band right after its
+//! bilinear pass, while the band's LUT rows are in cache: pixels whose footprint does not
+//! minify keep that bilinear value; the others get the f32 bilinear blended with the box mean,
+//! within 1 level of the reference on 8-bit images.
+//!
+//! Most pixels of most views do not minify, so the test comes first and cheap: for a pixel
+//! inside the table, the central differences and a test of J J^T's larger eigenvalue against
+//! 1 without a square root (l1 <= L exactly when L - m00, L - m11 and
+//! (L - m00)(L - m11) - m01^2 are all >= 0), with L a little below 1 so that f32 rounding can
+//! only send a pixel to the full path ([`box_filter`]), never skip one it would filter. A
+//! neighbour with no source (NaN, infinite, or the far-away
+//! [`NO_SOURCE`](crate::image::NO_SOURCE)) makes the test fail (NaN or a huge difference), so
+//! the full path, with its one-sided differences, decides there.
+//!
+//! The minified pixels' box samples are gathered per band and sampled together, eight at a
+//! time in AVX2 for 8-bit gray and RGBA where their 4 x 4 taps lie inside.
 
 use crate::footprint::{box_filter, jacobian};
-use crate::image::{ImageBuf, ImageRef, PixelFormat, SampleOptions};
 
-use super::sample::{Source, BILINEAR};
-use super::texel::{Texel, F32, U16, U8};
+use super::sample::{Source, BICUBIC, BILINEAR};
+use super::texel::Texel;
 
-/// Overwrites the pixels of `out` (bilinear already, or what a Transparent border keeps) whose
-/// footprint in the whole table `map` (`width` per row, `out`'s size) minifies with the area
-/// filter's value.
-pub(crate) fn run(
-    src: ImageRef<'_>,
+/// The quick test's bound on J J^T's larger eigenvalue: below 1 by far more than f32
+/// rounding of these few products, far less than matters (s1 in 0.9995..1 takes the full path,
+/// which also finds bilinear there).
+const SURELY_BELOW: f32 = 0.999;
+
+/// Whether the footprint with central differences `a`, `b` (d(col, row)/dx) and `c`, `e`
+/// (d(col, row)/dy) surely does not minify (module docs): `false` sends the pixel to the full
+/// path. NaN anywhere gives `false`.
+#[inline(always)]
+fn surely_not_minified(a: f32, b: f32, c: f32, e: f32) -> bool {
+    let p = SURELY_BELOW - (a * a + c * c);
+    let q = SURELY_BELOW - (b * b + e * e);
+    let m01 = a * b + c * e;
+    (p >= 0.0) & (q >= 0.0) & (p * q >= m01 * m01)
+}
+
+/// Pixels of a row whose quick test is computed at once (a loop the compiler vectorises).
+const CHUNK: usize = 64;
+
+/// For interior entries `x0..x0 + n` of row `y` (n <= [`CHUNK`]): bit k set where entry
+/// x0 + k needs the full path. `avx2`: the CPU has it (four entries per vector).
+#[inline(always)]
+fn full_path_bits(
     map: &[[f32; 2]],
     width: usize,
-    opts: &SampleOptions,
-    out: &mut ImageBuf,
+    y: usize,
+    x0: usize,
+    n: usize,
+    avx2: bool,
+) -> u64 {
+    // Every read below lies in rows y - 1..=y + 1, columns x0 - 1..=x0 + n.
+    assert!(y >= 1 && x0 >= 1 && n <= CHUNK && (y + 1) * width + x0 + n < map.len() + 1);
+    let mut done = 0;
+    let mut bits = 0;
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: the CPU has AVX2 (detected at run time); the reads are in bounds (assert).
+        (bits, done) = unsafe { full_path_bits_avx2(map, width, y * width + x0, n) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = avx2;
+    let (x0, n) = (x0 + done, n - done);
+    let row = |dy: usize, dx: usize| &map[(y + dy - 1) * width + x0 + dx - 1..][..n];
+    let (up, down, left, right) = (row(0, 1), row(2, 1), row(1, 0), row(1, 2));
+    let mut need = [false; CHUNK];
+    for ((((f, u), d), l), r) in need.iter_mut().zip(up).zip(down).zip(left).zip(right) {
+        let a = (r[0] - l[0]) * 0.5;
+        let b = (r[1] - l[1]) * 0.5;
+        let c = (d[0] - u[0]) * 0.5;
+        let e = (d[1] - u[1]) * 0.5;
+        *f = !surely_not_minified(a, b, c, e);
+    }
+    need[..n]
+        .iter()
+        .enumerate()
+        .fold(bits, |m, (k, &f)| m | (u64::from(f) << (k + done)))
+}
+
+/// [`full_path_bits`] eight entries at a time from table index `i`, on the entries as they
+/// lie (col, row interleaved), the differences unhalved, so every term is 4 or 16 times the
+/// scalar test's, exactly (powers of two). First the Frobenius norm: s1^2 <= m00 + m11, so
+/// m00 + m11 <= L skips sixteen entries at half the work (every pixel of a view that
+/// magnifies); where one fails, they take the exact test. Returns the bits and the entries
+/// done.
+///
+/// # Safety
+/// The CPU must have AVX2; entries `i - width .. i + width + n` must be in `map`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn full_path_bits_avx2(map: &[[f32; 2]], width: usize, i: usize, n: usize) -> (u64, usize) {
+    use std::arch::x86_64::*;
+    let p = map.as_ptr().cast::<f32>();
+    let bound = _mm256_set1_ps(4.0 * SURELY_BELOW);
+    let zero = _mm256_setzero_ps();
+    // Swaps the two floats of each entry.
+    let swap = |v: __m256| _mm256_permute_ps::<0b10_11_00_01>(v);
+    let at = |j: usize| _mm256_loadu_ps(p.add(2 * j));
+    // The differences of the four entries from j, and (4 m00, 4 m11) of each.
+    let diffs = |j: usize| {
+        let dx = _mm256_sub_ps(at(j + 1), at(j - 1));
+        let dy = _mm256_sub_ps(at(j + width), at(j - width));
+        (
+            dx,
+            dy,
+            _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+        )
+    };
+    // The exact test of four entries: lanes pass in pairs.
+    let exact = |(dx, dy, sq): (__m256, __m256, __m256)| {
+        let cross = _mm256_add_ps(_mm256_mul_ps(dx, swap(dx)), _mm256_mul_ps(dy, swap(dy)));
+        let pq = _mm256_sub_ps(bound, sq);
+        let det = _mm256_mul_ps(pq, swap(pq));
+        let ok = _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_GE_OQ>(pq, zero),
+            _mm256_cmp_ps::<_CMP_GE_OQ>(det, _mm256_mul_ps(cross, cross)),
+        );
+        _mm256_and_ps(ok, swap(ok))
+    };
+    // One bit per entry of the even lanes of a (entries j..j + 4) and b (j + 4..j + 8).
+    let mask8 = |a: __m256, b: __m256| {
+        let even = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
+        // (0 1 4 5 | 2 3 6 7) -> (0 1 2 3 4 5 6 7).
+        let even = _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(
+            even,
+        )));
+        _mm256_movemask_ps(even) as u32
+    };
+    let frob = |sq: __m256| _mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_add_ps(sq, swap(sq)), bound);
+    // The exact bits of eight entries from j.
+    let bits8 = |j: usize| {
+        let (a, b) = (diffs(j), diffs(j + 4));
+        !mask8(exact(a), exact(b)) & 0xFF
+    };
+    let mut bits = 0u64;
+    let mut k = 0;
+    // Sixteen entries at a time by the norm alone where all pass, the usual case.
+    while k + 16 <= n {
+        let j = i + k;
+        let all = _mm256_and_ps(
+            _mm256_and_ps(frob(diffs(j).2), frob(diffs(j + 4).2)),
+            _mm256_and_ps(frob(diffs(j + 8).2), frob(diffs(j + 12).2)),
+        );
+        if _mm256_movemask_ps(all) != 0xFF {
+            bits |= u64::from(bits8(j) | bits8(j + 8) << 8) << k;
+        }
+        k += 16;
+    }
+    while k + 8 <= n {
+        bits |= u64::from(bits8(i + k)) << k;
+        k += 8;
+    }
+    (bits, k)
+}
+
+/// Overwrites the pixels of one band `out` (bilinear already, or what a Transparent border
+/// keeps) whose footprint minifies with the area filter's value, each side of the box at most
+/// `max` source pixels. `map` (`width` per row) holds the band's rows from its row `row0`
+/// and the rows next to them that the image has: its first and last rows are the image's
+/// edges when the band has no row beyond them.
+pub(super) fn band<T: Texel, const C: usize>(
+    source: &Source<'_>,
+    map: &[[f32; 2]],
+    width: usize,
+    row0: usize,
+    out: &mut [u8],
+    max: f32,
 ) {
-    match src.format {
-        PixelFormat::Gray8 => rows::<U8, 1>(src, map, width, opts, out),
-        PixelFormat::Rgb8 => rows::<U8, 3>(src, map, width, opts, out),
-        PixelFormat::Rgba8 => rows::<U8, 4>(src, map, width, opts, out),
-        PixelFormat::Gray16 => rows::<U16, 1>(src, map, width, opts, out),
-        PixelFormat::Rgba16 => rows::<U16, 4>(src, map, width, opts, out),
-        PixelFormat::GrayF32 => rows::<F32, 1>(src, map, width, opts, out),
+    let px = C * T::BYTES;
+    let height = map.len() / width.max(1);
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    let cubic = source.box_source();
+    let mut batch = Batch::<C>::new();
+    let stride = width * px;
+    for r in 0..out.len() / stride.max(1) {
+        let y = row0 + r;
+        let mut full = |x: usize, out: &mut [u8]| {
+            let at = r * stride + x * px;
+            batch.pixel::<T>(source, map, width, height, x, y, at, max);
+            if batch.points.len() >= FLUSH_POINTS {
+                batch.flush::<T>(&cubic, out, avx2);
+            }
+        };
+        if y == 0 || y + 1 >= height || width < 3 {
+            (0..width).for_each(|x| full(x, out));
+            continue;
+        }
+        // The edge columns take the full path (one-sided differences), the inside the quick
+        // test first.
+        full(0, out);
+        full(width - 1, out);
+        let mut x0 = 1;
+        while x0 < width - 1 {
+            let n = CHUNK.min(width - 1 - x0);
+            let mut bits = full_path_bits(map, width, y, x0, n, avx2);
+            while bits != 0 {
+                let k = bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                full(x0 + k, out);
+            }
+            x0 += n;
+        }
+    }
+    batch.flush::<T>(&cubic, out, avx2);
+}
+
+/// Box sample points gathered before they are sampled together (a band's worth at most).
+const FLUSH_POINTS: usize = 2048;
+
+/// A pixel whose box samples are gathered: its byte offset in the band, its blend, its
+/// bilinear value and its samples' range in [`Batch::points`].
+struct Pending<const C: usize> {
+    at: usize,
+    t: f32,
+    bilinear: [f32; C],
+    points: std::ops::Range<usize>,
+}
+
+/// The minified pixels of a band waiting for their box means, and their sample points: the
+/// samples are taken together, eight at a time (AVX2, 8-bit gray and RGBA) where they lie
+/// inside. Empty (no allocation) in a band that does not minify.
+struct Batch<const C: usize> {
+    pending: Vec<Pending<C>>,
+    points: Vec<[f32; 2]>,
+    values: Vec<[f32; C]>,
+}
+
+impl<const C: usize> Batch<C> {
+    fn new() -> Self {
+        Batch {
+            pending: Vec::new(),
+            points: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+
+    /// The full path of pixel (`x`, `y`) of `map` (its byte offset `at` in `out`): its
+    /// Jacobian, and where it minifies its bilinear value and box points, queued.
+    #[allow(clippy::too_many_arguments)]
+    fn pixel<T: Texel>(
+        &mut self,
+        source: &Source<'_>,
+        map: &[[f32; 2]],
+        width: usize,
+        height: usize,
+        x: usize,
+        y: usize,
+        at: usize,
+        max: f32,
+    ) {
+        let e = jacobian::<f32>(map, width, height, x, y).and_then(|j| box_filter(j, max));
+        // Not minified: the bilinear pass's value stays.
+        let Some(e) = e else {
+            return;
+        };
+        let [col, row] = map[y * width + x];
+        let Some(bilinear) = source.sample::<T, C, BILINEAR>(col, row) else {
+            return;
+        };
+        let from = self.points.len();
+        Source::box_points(col, row, &e, &mut self.points);
+        self.pending.push(Pending {
+            at,
+            t: e.t,
+            bilinear,
+            points: from..self.points.len(),
+        });
+    }
+
+    /// Samples the queued points (through `cubic`, [`Source::box_source`]) and writes each
+    /// queued pixel's blend of bilinear and box mean into `out`.
+    fn flush<T: Texel>(&mut self, cubic: &Source<'_>, out: &mut [u8], avx2: bool) {
+        if self.pending.is_empty() {
+            return;
+        }
+        let single = |[x, y]: [f32; 2], o: &mut [f32; C]| {
+            // Some: the border is not Transparent.
+            *o = cubic.sample::<T, C, BICUBIC>(x, y).unwrap_or([0.0; C]);
+        };
+        self.values.clear();
+        self.values.resize(self.points.len(), [0.0; C]);
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if avx2 && T::BYTES == 1 && (C == 1 || C == 4) {
+            // SAFETY: the CPU has AVX2 (detected at run time).
+            done = unsafe {
+                super::simd8::bicubic_values_u8_avx2::<C>(
+                    cubic,
+                    &self.points,
+                    &mut self.values,
+                    single,
+                )
+            };
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = avx2;
+        for (p, o) in self.points[done..].iter().zip(&mut self.values[done..]) {
+            single(*p, o);
+        }
+        for p in self.pending.drain(..) {
+            let mut acc = [0.0f32; C];
+            for v in &self.values[p.points.clone()] {
+                for k in 0..C {
+                    acc[k] += v[k];
+                }
+            }
+            let n = 1.0 / p.points.len() as f32;
+            let o = &mut out[p.at..];
+            for (c, (a, b)) in acc.iter().zip(&p.bilinear).enumerate() {
+                T::store(o, c * T::BYTES, b + p.t * (a * n - b));
+            }
+        }
+        self.points.clear();
     }
 }
 
-fn rows<T: Texel, const C: usize>(
-    src: ImageRef<'_>,
-    map: &[[f32; 2]],
-    width: usize,
-    opts: &SampleOptions,
-    out: &mut ImageBuf,
-) {
-    let source = Source::new(src.data, src.width, src.height, C * T::BYTES, opts);
-    let px = C * T::BYTES;
-    let height = map.len() / width.max(1);
-    let max = opts.max_footprint as f32;
-    out.data
-        .par_chunks_mut(width * px)
-        .enumerate()
-        .for_each(|(y, line)| {
-            for (x, o) in line.chunks_exact_mut(px).enumerate() {
-                let [col, row] = map[y * width + x];
-                let e = jacobian::<f32>(map, width, height, x, y).and_then(|j| box_filter(j, max));
-                // Not minified: the bilinear pass's value stays.
-                let Some(e) = e else {
-                    continue;
-                };
-                let Some(b) = source.sample::<T, C, BILINEAR>(col, row) else {
-                    continue;
-                };
-                let a = source.box_mean::<T, C>(col, row, &e);
-                for c in 0..C {
-                    T::store(o, c * T::BYTES, b[c] + e.t * (a[c] - b[c]));
-                }
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::footprint::jacobian;
+
+    /// The quick test never skips a pixel that the full path filters, on Jacobians around
+    /// s1 = 1 in every direction and shear.
+    #[test]
+    fn the_quick_test_only_skips_what_the_full_path_skips() {
+        let mut skipped = 0;
+        let mut n = 0;
+        for k in 0..4000u32 {
+            let f =
+                |s: u32| ((k.wrapping_mul(2654435761).wrapping_add(s) % 10007) as f32) / 10007.0;
+            let s1 = 0.9 + 0.2 * f(1);
+            let s2 = s1 * f(2);
+            let (th, ph) = (6.3 * f(3), 6.3 * f(4));
+            // J = R(th) diag(s1, s2) R(ph), as a 3x3 table around its centre.
+            let (st, ct) = th.sin_cos();
+            let (sp, cp) = ph.sin_cos();
+            let j = [
+                ct * s1 * cp - st * s2 * sp,
+                st * s1 * cp + ct * s2 * sp,
+                -ct * s1 * sp - st * s2 * cp,
+                -st * s1 * sp + ct * s2 * cp,
+            ];
+            let map: Vec<[f32; 2]> = (0..9)
+                .map(|i| {
+                    let (dx, dy) = ((i % 3) as f32 - 1.0, (i / 3) as f32 - 1.0);
+                    [100.0 + j[0] * dx + j[2] * dy, 80.0 + j[1] * dx + j[3] * dy]
+                })
+                .collect();
+            let full = jacobian::<f32>(&map, 3, 3, 1, 1).and_then(|j| box_filter(j, 16.0));
+            if full_path_bits(&map, 3, 1, 1, 1, false) == 0 {
+                skipped += 1;
+                assert!(full.is_none(), "{j:?}: skipped, but s1 = {s1}");
             }
-        });
+            n += usize::from(full.is_none());
+        }
+        // Both kinds occur, and the quick test skips nearly all the bilinear ones.
+        assert!(
+            skipped > 1000 && skipped as f64 >= 0.95 * n as f64,
+            "{skipped} of {n}"
+        );
+        // No source around: never skipped by the quick test unless the full path skips too.
+        for bad in [f32::NAN, f32::INFINITY, crate::image::NO_SOURCE] {
+            let mut map = vec![[10.0f32, 10.0]; 9];
+            map[5] = [bad, bad];
+            assert_eq!(full_path_bits(&map, 3, 1, 1, 1, false), 1, "{bad}");
+        }
+    }
 }

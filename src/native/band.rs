@@ -4,6 +4,11 @@
 //!
 //! A new output ([`run_new`]) is reserved without being written ([`super::pages`]): each
 //! band zeroes its own rows just before sampling them, while they are in cache.
+//!
+//! [`Interp::Area`] runs as bilinear (the SIMD groups included), then each band hands its rows
+//! to [`super::area`], which overwrites the pixels whose footprint minifies while the band's
+//! LUT rows are still in cache. Its footprint reads the neighbouring rows, so a band of a
+//! computed map computes one more row above and below (where the image has them).
 
 use std::mem::MaybeUninit;
 
@@ -19,6 +24,9 @@ use super::texel::{Texel, F32, U16, U8};
 /// per thread for balance.
 pub(crate) const BAND_ROWS: usize = 8;
 
+/// Output rows per task of an area-filtered computed map (see `bands`).
+const AREA_VIEW_ROWS: usize = 32;
+
 /// Source coordinates computed a band at a time.
 pub(crate) trait Rows: Sync {
     /// The (col, row) of output rows `row0..` into `out` (whole rows).
@@ -26,6 +34,7 @@ pub(crate) trait Rows: Sync {
 }
 
 /// Where a band's source coordinates come from.
+#[derive(Clone, Copy)]
 pub(crate) enum Map<'a> {
     /// A whole LUT, row-major, `width` entries per row.
     Table(&'a [[f32; 2]]),
@@ -42,18 +51,6 @@ pub(crate) fn run(
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
-    if opts.interp == Interp::Area {
-        // Bilinear everywhere through the band path (its SIMD groups), then the box mean
-        // where the footprint minifies: area is bilinear exactly elsewhere.
-        let table = table(map, width, out.height as usize);
-        let bilinear = SampleOptions {
-            interp: Interp::Bilinear,
-            ..*opts
-        };
-        run(src, &Map::Table(&table), width, &bilinear, out);
-        super::area::run(src, &table, width, opts, out);
-        return;
-    }
     let data: &mut [u8] = &mut out.data;
     // SAFETY: the same bytes seen as possibly uninitialised; `dispatch` with `zero = false`
     // only writes initialised bytes into them.
@@ -71,13 +68,6 @@ pub(crate) fn run_new(
     opts: &SampleOptions,
 ) -> Result<ImageBuf> {
     crate::image::check_size("image size", width, height)?;
-    if opts.interp == Interp::Area {
-        // The area filter reads whole rows of the table around each pixel: a zeroed output
-        // (what a Transparent border keeps on a new image), then `run`.
-        let mut out = ImageBuf::new(width, height, src.format)?;
-        run(src, map, width as usize, opts, &mut out);
-        return Ok(out);
-    }
     let len = width as usize * height as usize * src.format.pixel_bytes() as usize;
     let mut data = Vec::<u8>::new();
     super::pages::reserve(&mut data, len, "output image")?;
@@ -93,21 +83,6 @@ pub(crate) fn run_new(
     // rows before sampling into them).
     unsafe { data.set_len(len) };
     ImageBuf::from_bytes(width, height, src.format, data)
-}
-
-/// The whole table of `rows` x `width` entries that `map` gives: the area filter's footprint
-/// needs each entry's neighbours, across bands.
-fn table<'a>(map: &Map<'a>, width: usize, rows: usize) -> std::borrow::Cow<'a, [[f32; 2]]> {
-    match map {
-        Map::Table(t) => std::borrow::Cow::Borrowed(*t),
-        Map::View(m) => {
-            let mut t = vec![[0.0f32; 2]; rows * width];
-            t.par_chunks_mut(width * BAND_ROWS)
-                .enumerate()
-                .for_each(|(b, chunk)| m.rows(b * BAND_ROWS, chunk));
-            std::borrow::Cow::Owned(t)
-        }
-    }
 }
 
 /// [`bands`] for `src`'s format and `opts`' interpolation; `zero`: each band's bytes are
@@ -159,9 +134,18 @@ fn bands<T: Texel, const C: usize, const I: u8>(
 ) {
     let source = Source::new(src.data, src.width, src.height, C * T::BYTES, opts);
     let stride = width * C * T::BYTES;
+    let height = out.len() / stride.max(1);
+    // Area's point sample is bilinear's (`interp_code`); its box runs after it per band.
+    let area = (opts.interp == Interp::Area).then_some(opts.max_footprint as f32);
     #[cfg(target_arch = "x86_64")]
     let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    out.par_chunks_mut(stride * BAND_ROWS)
+    // A computed map with area computes a row above and below each band: taller bands
+    // make that 2 / AREA_VIEW_ROWS more of the mapper's work.
+    let band_rows = match map {
+        Map::View(_) if area.is_some() => AREA_VIEW_ROWS,
+        _ => BAND_ROWS,
+    };
+    out.par_chunks_mut(stride * band_rows)
         .enumerate()
         .for_each_init(Vec::new, |scratch, (b, out)| {
             let out = if zero {
@@ -170,16 +154,22 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 // SAFETY: with `zero = false` the bytes are initialised (see `run`).
                 unsafe { &mut *(out as *mut [MaybeUninit<u8>] as *mut [u8]) }
             };
-            let row0 = b * BAND_ROWS;
+            let row0 = b * band_rows;
             let rows = out.len() / stride;
-            let coords: &[[f32; 2]] = match map {
-                Map::Table(t) => &t[row0 * width..(row0 + rows) * width],
+            // The table the area filter differences (whole, or the band's rows with one more
+            // above and below where the image has them), and the band's first row in it.
+            let (table, first): (&[[f32; 2]], usize) = match map {
+                Map::Table(t) => (t, row0),
                 Map::View(m) => {
-                    scratch.resize(rows * width, [0.0; 2]);
-                    m.rows(row0, scratch);
-                    scratch
+                    let halo = usize::from(area.is_some());
+                    let start = row0.saturating_sub(halo);
+                    let end = (row0 + rows + halo).min(height);
+                    scratch.resize((end - start) * width, [0.0; 2]);
+                    m.rows(start, scratch);
+                    (scratch, row0 - start)
                 }
             };
+            let coords = &table[first * width..(first + rows) * width];
             let px = C * T::BYTES;
             let mut done = 0;
             // The hot case: 8-bit bilinear, eight (AVX2) or four (SSE2) pixels at a time where
@@ -233,6 +223,11 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             }
             for (o, &[col, row]) in out[done * px..].chunks_exact_mut(px).zip(&coords[done..]) {
                 pixel::<T, C, I>(&source, o, col, row);
+            }
+            // Area: the box mean where the footprint minifies, over the bilinear values just
+            // written (its table is whole: `area_table`).
+            if let Some(max) = area {
+                super::area::band::<T, C>(&source, table, width, first, out, max);
             }
         });
 }

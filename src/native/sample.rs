@@ -272,38 +272,35 @@ impl<'a> Source<'a> {
         }
     }
 
-    /// The box mean of [`crate::footprint`] around (`col`, `row`) (finite coordinates,
-    /// clamped here): the mean of `f`'s bicubic samples through the border, a Transparent
-    /// border reading the nearest edge pixel.
-    pub(crate) fn box_mean<T: Texel, const C: usize>(
-        &self,
-        col: f32,
-        row: f32,
-        f: &BoxFilter<f32>,
-    ) -> [f32; C] {
-        let lim = COORD_LIMIT as f32;
-        let c = [col.clamp(-lim, lim), row.clamp(-lim, lim)];
-        let cubic = Source {
+    /// The source the box mean of [`crate::footprint`] samples by bicubic: this one, a
+    /// Transparent border reading the nearest edge pixel instead (so every sample has a value).
+    pub(crate) fn box_source(&self) -> Source<'a> {
+        Source {
             border: match self.border {
                 Border::Transparent => Border::Replicate,
                 b => b,
             },
             ..*self
-        };
-        let mut acc = [0.0f32; C];
-        for j in 0..f.n[1] {
-            for i in 0..f.n[0] {
-                let [x, y] = f.point(c, i, j);
-                // Some: the border is not Transparent.
-                if let Some(p) = cubic.sample::<T, C, BICUBIC>(x, y) {
-                    for k in 0..C {
-                        acc[k] += p[k];
-                    }
-                }
-            }
         }
-        let k = 1.0 / (f.n[0] * f.n[1]) as f32;
-        acc.map(|a| a * k)
+    }
+
+    /// Appends the sample points of `f`'s box mean around (`col`, `row`) (finite coordinates,
+    /// clamped here) to `points`, row by row of the midpoint rule.
+    pub(crate) fn box_points(col: f32, row: f32, f: &BoxFilter<f32>, points: &mut Vec<[f32; 2]>) {
+        let lim = COORD_LIMIT as f32;
+        let c = [col.clamp(-lim, lim), row.clamp(-lim, lim)];
+        // `BoxFilter::point` with the divisions by n made products by 1 / n.
+        let [a, b] = f.side;
+        let step = f.n.map(|n| 1.0 / n as f32);
+        points.reserve(f.n[0] as usize * f.n[1] as usize);
+        for j in 0..f.n[1] {
+            let v = (j as f32 + 0.5) * step[1] - 0.5;
+            let row = [c[0] + v * b[0], c[1] + v * b[1]];
+            points.extend((0..f.n[0]).map(|i| {
+                let u = (i as f32 + 0.5) * step[0] - 0.5;
+                [row[0] + u * a[0], row[1] + u * a[1]]
+            }));
+        }
     }
 
     /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).

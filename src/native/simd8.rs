@@ -455,10 +455,26 @@ unsafe fn bicubic_group<const C: usize>(
 /// lie inside (`bicubic_gray8`'s test); `false` (and `out` untouched) otherwise.
 #[inline(always)]
 unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
-    let (data, stride) = (s.data(), s.stride());
-    let Some((off, wx, wy)) = bicubic_group::<1>(s, coords).filter(|_| out.len() == 8) else {
+    let Some(sum) = bicubic8_gray_values(s, coords).filter(|_| out.len() == 8) else {
         return false;
     };
+    // + 0.5, truncated and saturated to a byte.
+    let r = _mm256_cvttps_epi32(_mm256_add_ps(sum, _mm256_set1_ps(0.5)));
+    let r = _mm256_packs_epi32(r, r);
+    let r = _mm256_packus_epi16(r, r);
+    let lo = _mm_cvtsi128_si32(_mm256_castsi256_si128(r)) as u32;
+    let hi = _mm_cvtsi128_si32(_mm256_extracti128_si256::<1>(r)) as u32;
+    out.copy_from_slice(&(u64::from(hi) << 32 | u64::from(lo)).to_le_bytes());
+    true
+}
+
+/// The bicubic values (not rounded) of eight points of a gray 8-bit image when all
+/// footprints lie inside, `bicubic_gray8`'s arithmetic: per tap column the rows' weighted
+/// sum, then (a0 + a2) + (a1 + a3).
+#[inline(always)]
+unsafe fn bicubic8_gray_values(s: &Source<'_>, coords: &[[f32; 2]; 8]) -> Option<__m256> {
+    let (data, stride) = (s.data(), s.stride());
+    let (off, wx, wy) = bicubic_group::<1>(s, coords)?;
     let (base, o) = (data.as_ptr(), offsets(off));
     let byte = _mm256_set1_epi32(0xff);
     let mut acc = [_mm256_setzero_ps(); 4];
@@ -475,29 +491,92 @@ unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bo
             acc[k] = _mm256_add_ps(acc[k], _mm256_mul_ps(v, *wy));
         }
     }
-    // bicubic_gray8's horizontal sum (a0 + a2) + (a1 + a3), then + 0.5, truncated and
-    // saturated to a byte.
-    let sum = _mm256_add_ps(_mm256_add_ps(acc[0], acc[2]), _mm256_add_ps(acc[1], acc[3]));
-    let r = _mm256_cvttps_epi32(_mm256_add_ps(sum, _mm256_set1_ps(0.5)));
-    let r = _mm256_packs_epi32(r, r);
-    let r = _mm256_packus_epi16(r, r);
-    let lo = _mm_cvtsi128_si32(_mm256_castsi256_si128(r)) as u32;
-    let hi = _mm_cvtsi128_si32(_mm256_extracti128_si256::<1>(r)) as u32;
-    out.copy_from_slice(&(u64::from(hi) << 32 | u64::from(lo)).to_le_bytes());
-    true
+    Some(_mm256_add_ps(
+        _mm256_add_ps(acc[0], acc[2]),
+        _mm256_add_ps(acc[1], acc[3]),
+    ))
+}
+
+/// The bicubic values (not rounded) of `coords` of an 8-bit image with `C` = 1 (gray) or 4
+/// (RGBA) channels into `out`, eight points at a time where all eight footprints lie inside,
+/// calling `single(point, out)` for the points of the other groups. Returns the number of
+/// points done (a multiple of 8); the caller does the rest.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn bicubic_values_u8_avx2<const C: usize>(
+    source: &Source<'_>,
+    coords: &[[f32; 2]],
+    out: &mut [[f32; C]],
+    single: impl Fn([f32; 2], &mut [f32; C]),
+) -> usize {
+    let n = coords.len().min(out.len()) / 8 * 8;
+    for (o, c) in out[..n].chunks_exact_mut(8).zip(coords.chunks_exact(8)) {
+        let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
+            continue;
+        };
+        let mut lanes = [[0.0f32; 8]; 4];
+        let done = match C {
+            1 => {
+                bicubic8_gray_values(source, c).map(|v| _mm256_storeu_ps(lanes[0].as_mut_ptr(), v))
+            }
+            4 => bicubic8_rgba_values(source, c).map(|v| {
+                for (l, v) in lanes.iter_mut().zip(v) {
+                    _mm256_storeu_ps(l.as_mut_ptr(), v);
+                }
+            }),
+            _ => None,
+        };
+        if done.is_none() {
+            for (o, &p) in o.iter_mut().zip(c) {
+                single(p, o);
+            }
+            continue;
+        }
+        for (k, o) in o.iter_mut().enumerate() {
+            for (ch, v) in o.iter_mut().enumerate() {
+                *v = lanes[ch][k];
+            }
+        }
+    }
+    n
 }
 
 /// Bicubic of eight points of an RGBA 8-bit image into `out` (32 bytes) when all footprints
-/// lie inside; `false` (and `out` untouched) otherwise. The f32 operations of the per-pixel
-/// path (`Source::sample`) in the same order, per channel, with the eight points in lanes:
-/// per footprint row the taps' weighted sum left to right, then the rows' weighted sum top
-/// to bottom, rounded half up and saturated.
+/// lie inside; `false` (and `out` untouched) otherwise.
 #[inline(always)]
 unsafe fn bicubic8_rgba(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
-    let (data, stride) = (s.data(), s.stride());
-    let Some((off, wx, wy)) = bicubic_group::<4>(s, coords).filter(|_| out.len() == 32) else {
+    let Some(acc) = bicubic8_rgba_values(s, coords).filter(|_| out.len() == 32) else {
         return false;
     };
+    // (v + 0.5) truncated and saturated to 0..=255 per channel, then the channels of each
+    // point packed into its 4 bytes.
+    let (lo, hi) = (_mm256_setzero_si256(), _mm256_set1_epi32(255));
+    let q = |v: __m256| {
+        let r = _mm256_cvttps_epi32(_mm256_add_ps(v, _mm256_set1_ps(0.5)));
+        _mm256_max_epi32(_mm256_min_epi32(r, hi), lo)
+    };
+    let px = _mm256_or_si256(
+        _mm256_or_si256(q(acc[0]), _mm256_slli_epi32::<8>(q(acc[1]))),
+        _mm256_or_si256(
+            _mm256_slli_epi32::<16>(q(acc[2])),
+            _mm256_slli_epi32::<24>(q(acc[3])),
+        ),
+    );
+    _mm256_storeu_si256(out.as_mut_ptr().cast(), px);
+    true
+}
+
+/// The bicubic values (not rounded) of eight points of an RGBA 8-bit image, one vector per
+/// channel, when all footprints lie inside. The f32 operations of the per-pixel path
+/// (`Source::sample`) in the same order, per channel, with the eight points in lanes: per
+/// footprint row the taps' weighted sum left to right, then the rows' weighted sum top to
+/// bottom.
+#[inline(always)]
+unsafe fn bicubic8_rgba_values(s: &Source<'_>, coords: &[[f32; 2]; 8]) -> Option<[__m256; 4]> {
+    let (data, stride) = (s.data(), s.stride());
+    let (off, wx, wy) = bicubic_group::<4>(s, coords)?;
     let (base, o) = (data.as_ptr(), offsets(off));
     let byte = _mm256_set1_epi32(0xff);
     let channel = |g: __m256i, c: usize| {
@@ -521,20 +600,5 @@ unsafe fn bicubic8_rgba(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) 
             *a = _mm256_add_ps(*a, _mm256_mul_ps(*wy, *r));
         }
     }
-    // (v + 0.5) truncated and saturated to 0..=255 per channel, then the channels of each
-    // point packed into its 4 bytes.
-    let (lo, hi) = (_mm256_setzero_si256(), _mm256_set1_epi32(255));
-    let q = |v: __m256| {
-        let r = _mm256_cvttps_epi32(_mm256_add_ps(v, _mm256_set1_ps(0.5)));
-        _mm256_max_epi32(_mm256_min_epi32(r, hi), lo)
-    };
-    let px = _mm256_or_si256(
-        _mm256_or_si256(q(acc[0]), _mm256_slli_epi32::<8>(q(acc[1]))),
-        _mm256_or_si256(
-            _mm256_slli_epi32::<16>(q(acc[2])),
-            _mm256_slli_epi32::<24>(q(acc[3])),
-        ),
-    );
-    _mm256_storeu_si256(out.as_mut_ptr().cast(), px);
-    true
+    Some(acc)
 }

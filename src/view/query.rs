@@ -42,8 +42,9 @@ pub const VIEW_KEYS: [&str; 19] = [
     "view_camera",
 ];
 
-/// Keys of the sampling options.
-pub const SAMPLE_KEYS: [&str; 3] = ["interp", "border", "fill"];
+/// Keys of the sampling options (`max_footprint`: `interp=area`'s bound, as the CLI's
+/// `--max-footprint`).
+pub const SAMPLE_KEYS: [&str; 4] = ["interp", "border", "fill", "max_footprint"];
 
 /// The pairs whose keys are in `keys`.
 pub fn only(pairs: &[(String, String)], keys: &[&str]) -> Vec<(String, String)> {

@@ -493,7 +493,8 @@ fn open_engine(py: Python<'_>, backend: &str) -> PyResult<Engine> {
 /// when there is one, else the native CPU path), `"gpu"`, `"native"` or `"cpu"` (the f64
 /// reference); `view` are the service's query keys (`view`, `sf`, `hfov`, `vfov`, `focal`,
 /// `k`, `fit`, `balance`, `yaw`, `pitch`, `roll`, `rotvec`, `lon`, `lat`, `rmin`, `rmax`,
-/// `size`, `method`, `interp`, `border`, `fill`, and `view_camera` as an `omniwarp.Camera`)
+/// `size`, `method`, `interp`, `border`, `fill`, `max_footprint`, and `view_camera` as an
+/// `omniwarp.Camera`)
 /// as Python values: `size=(w, h)`, `k=(fx, fy, cx, cy)`, `rotvec=(x, y, z)`,
 /// `lon=(min, max)`, `fill=(r, g, b)`. Pickles as its camera, backend name and view (the
 /// engine is opened again where it is unpickled).

@@ -26,6 +26,9 @@ CASES = [
     (dict(sf=3, method="exact", fill=(0, 128, 255), interp="nearest"),
      ["--sf", "3", "--method", "exact", "--fill", "0,128,255", "--interp", "nearest"]),
     (dict(fit="valid", size=(400, 300)), ["--fit", "valid", "--size", "400x300"]),
+    # A thumbnail: the area filter where the view minifies the lens.
+    (dict(size=(160, 120), interp="area", max_footprint=8),
+     ["--size", "160x120", "--interp", "area", "--max-footprint", "8"]),
 ]
 
 

@@ -144,7 +144,7 @@ def test_every_key_is_accepted(small_cam, cam):
     assert set(omniwarp.VIEW_KEYS) == {
         "view", "sf", "hfov", "vfov", "focal", "k", "fit", "balance", "yaw", "pitch", "roll",
         "rotvec", "lon", "lat", "rmin", "rmax", "size", "method", "view_camera", "interp",
-        "border", "fill",
+        "border", "fill", "max_footprint",
     }
     s = small_cam
     ok = [
@@ -158,6 +158,7 @@ def test_every_key_is_accepted(small_cam, cam):
         dict(view="equirect", lon=(-90, 90), lat=(-45, 45), size=(64, 32)),
         dict(view="cylindrical", hfov=180, method="exact"),
         dict(interp="bicubic", border="replicate"),
+        dict(interp="area", max_footprint=4, size=(40, 30)),
         dict(border="constant", fill=(10, 20, 30)),
         dict(fill=7, size=(32, 24), sf=None),
         dict(view="camera", view_camera=s, size=(80, 60)),

@@ -351,6 +351,30 @@ async fn undistort_and_lut_match_the_library() -> TestResult {
     if (img.width, img.height) != (64, 32) {
         return Err(format!("equirect is {}x{}", img.width, img.height).into());
     }
+    // interp=area on a thumbnail (the lens minified about 8 times): the library's area
+    // filter, not its bilinear.
+    let r = s
+        .undistort(
+            "cam",
+            "size=20x15&interp=area&max_footprint=6",
+            "image/png",
+            png(&src)?,
+        )
+        .await?;
+    let got = decode(&expect(&r, StatusCode::OK, "")?)?;
+    let thumb = View::perspective_sf(4.0, 20, 15)?;
+    let lut = Engine::Native.lut(&model.clone().into(), &thumb, Projection::Invpol)?;
+    let area = SampleOptions {
+        interp: Interp::Area,
+        max_footprint: 6.0,
+        ..SampleOptions::default()
+    };
+    if got != Engine::Native.remap(&src, &lut, &area, None)? {
+        return Err("interp=area served another image than the library's area filter".into());
+    }
+    if got == reference(&model, &src, 20, 15)? {
+        return Err("interp=area served bilinear's image on a minified view".into());
+    }
 
     // The LUT as .npy, equal to the library's.
     let r = s
@@ -512,6 +536,9 @@ async fn bad_uploads_and_queries_are_4xx() -> TestResult {
         ("hfov=180", "hfov"),
         ("fill=999", "fill"),
         ("fill=255.5", "fill"),
+        ("interp=area&max_footprint=65", "max_footprint"),
+        ("max_footprint=0.5", "max_footprint"),
+        ("max_footprint=big", "invalid value"),
     ] {
         let r = s.undistort("cam", q, "image/png", body.clone()).await?;
         expect(&r, StatusCode::BAD_REQUEST, needle).map_err(|e| format!("?{q}: {e}"))?;

@@ -91,9 +91,10 @@ class Undistorter:
         size: Optional[Tuple[int, int]] = ...,
         method: Optional[_Method] = ...,
         view_camera: Optional[Camera] = ...,
-        interp: Optional[Literal["nearest", "bilinear", "bicubic"]] = ...,
+        interp: Optional[Literal["nearest", "bilinear", "bicubic", "area"]] = ...,
         border: Optional[Literal["constant", "replicate", "reflect", "transparent"]] = ...,
         fill: Optional[Union[_Number, Sequence[_Number]]] = ...,
+        max_footprint: Optional[_Number] = ...,
     ) -> None: ...
     def __call__(self, image: _Image) -> _Image:
         """Same as undistort."""
