@@ -87,15 +87,21 @@ fn max_level_difference(a: &ImageBuf, b: &ImageBuf) -> (f64, (u32, u32)) {
     worst
 }
 
-#[test]
-fn birdseye_reproduces_the_ground_texture() -> TestResult {
+/// The synthetic rig's cameras and their images of the textured ground plane.
+fn ground_images() -> (Vec<RigCamera>, Vec<ImageBuf>) {
     let model = rig_scene::lens();
     let cameras = rig_scene::rig_cameras(&model);
     let scene = rig_scene::ground_scene(0.0);
-    let images: Vec<ImageBuf> = cameras
+    let images = cameras
         .iter()
         .map(|c| rig_scene::render_camera(c, &scene))
         .collect();
+    (cameras, images)
+}
+
+#[test]
+fn birdseye_reproduces_the_ground_texture() -> TestResult {
+    let (cameras, images) = ground_images();
     let b = birdseye()?;
     let truth = rig_scene::render_ground_truth(b.x, b.y, b.width, b.height);
     let surface = OutputSurface::Birdseye(b);
@@ -609,13 +615,7 @@ fn surface_specs_change_only_what_they_name() {
 /// and every engine agrees with the f64 twin within the rig tests' bound.
 #[test]
 fn area_renders_the_rig_on_every_engine() -> TestResult {
-    let model = rig_scene::lens();
-    let cameras = rig_scene::rig_cameras(&model);
-    let scene = rig_scene::ground_scene(0.0);
-    let images: Vec<ImageBuf> = cameras
-        .iter()
-        .map(|c| rig_scene::render_camera(c, &scene))
-        .collect();
+    let (cameras, images) = ground_images();
     let b = Birdseye::with_resolution(0.0, [-20.0, 20.0], [-20.0, 20.0], 4.0)?;
     let surface = OutputSurface::Birdseye(b);
     let rig = synthetic_rig(cameras);

@@ -34,7 +34,6 @@ pub(crate) trait Rows: Sync {
 }
 
 /// Where a band's source coordinates come from.
-#[derive(Clone, Copy)]
 pub(crate) enum Map<'a> {
     /// A whole LUT, row-major, `width` entries per row.
     Table(&'a [[f32; 2]]),
@@ -225,7 +224,7 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 pixel::<T, C, I>(&source, o, col, row);
             }
             // Area: the box mean where the footprint minifies, over the bilinear values just
-            // written (its table is whole: `area_table`).
+            // written (`table` holds the rows next to the band's that the image has).
             if let Some(max) = area {
                 super::area::band::<T, C>(&source, table, width, first, out, max);
             }
