@@ -1,6 +1,6 @@
-//! Issue 19's quality table at full size: PSNR (dB) of nearest, bilinear, bicubic and area
-//! against a supersampled ground truth (a zone plate and a checkerboard on the 1600 x 1600 fisheye's image plane,
-//! see tests/common/antialias.rs), on the native engine.
+//! Issue 19's quality table at full size: PSNR (dB) and SSIM of nearest, bilinear, bicubic and
+//! area against a supersampled ground truth (a zone plate and a checkerboard on the 1600 x 1600
+//! fisheye's image plane, see tests/common/antialias.rs), on the native engine.
 //!
 //! `cargo run --release --example antialias_table [SIDE]` (SIDE: the fisheye's side, 1600).
 

@@ -1,6 +1,6 @@
 //! Issue 19's quality measurement at small sizes (a 400 x 400 fisheye, every view scaled by
-//! 1/4; `cargo run --release --example antialias_table` prints the full-size table): PSNR of
-//! nearest, bilinear, bicubic and area against the supersampled ground truth
+//! 1/4; `cargo run --release --example antialias_table` prints the full-size table): PSNR and
+//! SSIM of nearest, bilinear, bicubic and area against the supersampled ground truth
 //! (tests/common/antialias.rs), with a floor per case; and area on every engine within 1 level
 //! of the f64 reference.
 
@@ -43,15 +43,60 @@ fn area_beats_bilinear_where_the_view_minifies_and_equals_it_where_not() {
             "{what}: median s1 {}",
             r.median_s1
         );
+        // SSIM: area above bilinear by at least 0.01 wherever the view minifies (0.019 to
+        // 0.318 measured), the same within 0.005 where it does not (0.003 at most).
+        let ssim_gain = r.ssim[3] - r.ssim[1];
         if *minifies {
             assert!(
                 gain >= *floor,
                 "{what}: area - bilinear = {gain:.2} dB < {floor}"
             );
+            assert!(
+                ssim_gain >= 0.01,
+                "{what}: SSIM area - bilinear = {ssim_gain:.4}"
+            );
         } else {
             assert!(gain.abs() <= 0.1, "{what}: area - bilinear = {gain:.2} dB");
+            assert!(
+                ssim_gain.abs() <= 0.005,
+                "{what}: SSIM area - bilinear = {ssim_gain:.4}"
+            );
         }
     }
+}
+
+#[test]
+fn masked_ssim_is_one_for_the_truth_and_falls_with_noise_and_blur() {
+    let (w, h) = (40, 30);
+    let img: Vec<u8> = (0..w * h)
+        .map(|k| ((k % w) * 6 + (k / w) * 3) as u8 ^ ((k * 7) as u8 & 0x30))
+        .collect();
+    let mut truth: Vec<Option<f64>> = img.iter().map(|v| Some(f64::from(*v))).collect();
+    // A masked corner is not compared, whatever the image has there.
+    truth[0] = None;
+    let mut other = img.clone();
+    other[0] = 255 - other[0];
+    let one = antialias::ssim(&other, &truth, w, h);
+    assert!((one - 1.0).abs() < 1e-9, "{one}");
+    let noisy: Vec<u8> = img
+        .iter()
+        .enumerate()
+        .map(|(k, v)| v.saturating_add(((k * 2654435761) % 41) as u8))
+        .collect();
+    let blurred: Vec<u8> = (0..w * h)
+        .map(|k| {
+            let (a, b) = (img[k], img[if k % w + 1 < w { k + 1 } else { k }]);
+            ((u16::from(a) + u16::from(b)) / 2) as u8
+        })
+        .collect();
+    let (n, b) = (
+        antialias::ssim(&noisy, &truth, w, h),
+        antialias::ssim(&blurred, &truth, w, h),
+    );
+    assert!(
+        n < 0.95 && b < 0.99 && n > 0.0 && b > 0.0,
+        "noise {n}, blur {b}"
+    );
 }
 
 /// Area on `engine` against the f64 reference, every format's 8-bit kind and every border, on

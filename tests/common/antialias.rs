@@ -6,8 +6,8 @@
 //! The source image is T box-filtered over each source pixel (4 x 4 samples: rendered at 4x
 //! and box-downsampled); the view's exact answer is T averaged over each output pixel (4 x 4 =
 //! 16 samples through the exact mapping of the model and view, `View::source` in f64). PSNR
-//! (peak 255) of each interpolation's output against it, over the pixels whose 16 samples all
-//! land at least 2 pixels inside the source.
+//! (peak 255) and SSIM ([`ssim`], masked) of each interpolation's output against it, over the
+//! pixels whose 16 samples all land at least 2 pixels inside the source.
 
 #![allow(dead_code)]
 
@@ -230,6 +230,8 @@ pub struct Row {
     pub minifies: bool,
     /// PSNR (dB) of nearest, bilinear, bicubic, area.
     pub psnr: [f64; 4],
+    /// SSIM ([`ssim`]) of nearest, bilinear, bicubic, area.
+    pub ssim: [f64; 4],
     /// The median major footprint axis (source px per output px) over the compared pixels.
     pub median_s1: f64,
     /// The share of compared pixels whose footprint minifies (s1 > 1).
@@ -261,41 +263,98 @@ pub fn measure(engine: &Engine, model: &Camera, tex: Texture, src: &ImageBuf, ca
         .collect();
     s1.sort_by(f64::total_cmp);
     let pixels = s1.len();
-    let psnr = INTERPS.map(|interp| {
+    let outs = INTERPS.map(|interp| {
         let opts = SampleOptions {
             interp,
             ..Default::default()
         };
-        let out = engine.remap(src, &lut, &opts, None).expect("remap");
+        engine.remap(src, &lut, &opts, None).expect("remap")
+    });
+    let psnr = std::array::from_fn(|i| {
         let mut se = 0.0;
         for (k, t) in truth.iter().enumerate() {
             if let Some(t) = t {
-                se += (f64::from(out.data[k]) - t).powi(2);
+                se += (f64::from(outs[i].data[k]) - t).powi(2);
             }
         }
         let mse = se / pixels.max(1) as f64;
         10.0 * (255.0f64 * 255.0 / mse.max(1e-12)).log10()
     });
+    let (w, h) = (case.view.width as usize, case.view.height as usize);
+    let ssim = std::array::from_fn(|i| ssim(&outs[i].data, &truth, w, h));
     Row {
         name: case.name.clone(),
         texture: tex,
         minifies: case.minifies,
         psnr,
+        ssim,
         median_s1: s1.get(pixels / 2).copied().unwrap_or(f64::NAN),
         minified: s1.iter().filter(|&&s| s > 1.0).count() as f64 / pixels.max(1) as f64,
         pixels,
     }
 }
 
+/// The mean SSIM (Wang et al. 2004: 11 x 11 Gaussian window, sigma 1.5, C1 = (0.01 * 255)^2,
+/// C2 = (0.03 * 255)^2) of the 8-bit `image` against `truth` (`w` x `h`, `None` where the truth
+/// is not compared), masked: each window's statistics weigh only compared pixels (the
+/// Gaussian's weights renormalised over them), and the mean is over compared centres.
+pub fn ssim(image: &[u8], truth: &[Option<f64>], w: usize, h: usize) -> f64 {
+    const R: usize = 5;
+    let g: Vec<f64> = (0..=2 * R)
+        .map(|i| (-((i as f64 - R as f64).powi(2)) / (2.0 * 1.5 * 1.5)).exp())
+        .collect();
+    // The masked moments m, m x, m y, m x^2, m y^2, m x y, each blurred by the separable window.
+    let mut f = vec![[0.0f64; 6]; w * h];
+    for (k, t) in truth.iter().enumerate() {
+        if let Some(y) = *t {
+            let x = f64::from(image[k]);
+            f[k] = [1.0, x, y, x * x, y * y, x * y];
+        }
+    }
+    let blur = |f: &[[f64; 6]], step: usize, len: usize| -> Vec<[f64; 6]> {
+        let mut out = vec![[0.0f64; 6]; w * h];
+        for (k, o) in out.iter_mut().enumerate() {
+            let at = if step == 1 { k % w } else { k / w };
+            for (i, gi) in g.iter().enumerate() {
+                let Some(p) = (at + i).checked_sub(R).filter(|&p| p < len) else {
+                    continue;
+                };
+                let src = &f[k - at * step + p * step];
+                for (o, s) in o.iter_mut().zip(src) {
+                    *o += gi * s;
+                }
+            }
+        }
+        out
+    };
+    let s = blur(&blur(&f, 1, w), w, h);
+    let (c1, c2) = ((0.01f64 * 255.0).powi(2), (0.03f64 * 255.0).powi(2));
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (k, t) in truth.iter().enumerate() {
+        if t.is_none() {
+            continue;
+        }
+        let [m, sx, sy, sxx, syy, sxy] = s[k];
+        let (mx, my) = (sx / m, sy / m);
+        let (vx, vy, cxy) = (sxx / m - mx * mx, syy / m - my * my, sxy / m - mx * my);
+        sum +=
+            (2.0 * mx * my + c1) * (2.0 * cxy + c2) / ((mx * mx + my * my + c1) * (vx + vy + c2));
+        n += 1;
+    }
+    sum / n.max(1) as f64
+}
+
 /// The table's header and one line per row (Markdown).
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| view | scene | median s1 | minified | nearest | bilinear | bicubic | area | area - bilinear |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
+        "| view | scene | median s1 | minified | nearest | bilinear | bicubic | area | area - bilinear \
+         | SSIM nearest | bilinear | bicubic | area |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         s += &format!(
-            "| {} | {} | {:.2} | {:.0}% | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} dB |\n",
+            "| {} | {} | {:.2} | {:.0}% | {:.2} | {:.2} | {:.2} | {:.2} | {:+.2} dB \
+             | {:.3} | {:.3} | {:.3} | {:.3} |\n",
             r.name,
             r.texture.name(),
             r.median_s1,
@@ -304,7 +363,11 @@ pub fn table(rows: &[Row]) -> String {
             r.psnr[1],
             r.psnr[2],
             r.psnr[3],
-            r.psnr[3] - r.psnr[1]
+            r.psnr[3] - r.psnr[1],
+            r.ssim[0],
+            r.ssim[1],
+            r.ssim[2],
+            r.ssim[3],
         );
     }
     s
