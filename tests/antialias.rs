@@ -131,13 +131,11 @@ fn max_level_diff(engine: &Engine) -> f64 {
                 for (a, b) in want.data.iter().zip(&got.data) {
                     worst = worst.max((f64::from(*a) - f64::from(*b)).abs());
                 }
-                // The fused op gives the remap of its own LUT.
-                if border == omniwarp::Border::Constant && src.format == gray.format {
-                    let fused = engine.undistort(&model, view, Projection::Exact, src, &opts);
-                    let fused = fused.unwrap();
-                    for (a, b) in want.data.iter().zip(&fused.data) {
-                        worst = worst.max((f64::from(*a) - f64::from(*b)).abs());
-                    }
+                // The fused op gives the remap of its own LUT (every border and format: the
+                // native bands compute a halo row each side for the footprint).
+                let fused = engine.undistort(&model, view, Projection::Exact, src, &opts);
+                for (a, b) in want.data.iter().zip(&fused.unwrap().data) {
+                    worst = worst.max((f64::from(*a) - f64::from(*b)).abs());
                 }
             }
         }
