@@ -52,7 +52,7 @@ fn full_path_bits(
     avx2: bool,
 ) -> u64 {
     // Every read below lies in rows y - 1..=y + 1, columns x0 - 1..=x0 + n.
-    assert!(y >= 1 && x0 >= 1 && n <= CHUNK && (y + 1) * width + x0 + n < map.len() + 1);
+    assert!(y >= 1 && x0 >= 1 && n <= CHUNK && (y + 1) * width + x0 + n <= map.len());
     let mut done = 0;
     let mut bits = 0;
     #[cfg(target_arch = "x86_64")]

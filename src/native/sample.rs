@@ -289,18 +289,7 @@ impl<'a> Source<'a> {
     pub(crate) fn box_points(col: f32, row: f32, f: &BoxFilter<f32>, points: &mut Vec<[f32; 2]>) {
         let lim = COORD_LIMIT as f32;
         let c = [col.clamp(-lim, lim), row.clamp(-lim, lim)];
-        // `BoxFilter::point` with the divisions by n made products by 1 / n.
-        let [a, b] = f.side;
-        let step = f.n.map(|n| 1.0 / n as f32);
-        points.reserve(f.n[0] as usize * f.n[1] as usize);
-        for j in 0..f.n[1] {
-            let v = (j as f32 + 0.5) * step[1] - 0.5;
-            let row = [c[0] + v * b[0], c[1] + v * b[1]];
-            points.extend((0..f.n[0]).map(|i| {
-                let u = (i as f32 + 0.5) * step[0] - 0.5;
-                [row[0] + u * a[0], row[1] + u * a[1]]
-            }));
-        }
+        points.extend((0..f.n[1]).flat_map(|j| (0..f.n[0]).map(move |i| f.point(c, i, j))));
     }
 
     /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).
