@@ -310,7 +310,8 @@ impl<const C: usize> Batch<C> {
                 }
             }
             let n = 1.0 / p.points.len() as f32;
-            let o = &mut out[p.at..];
+            // SAFETY: `Texel::store` writes initialised values only.
+            let o = unsafe { super::texel::as_out(&mut out[p.at..]) };
             for (c, (a, b)) in acc.iter().zip(&p.bilinear).enumerate() {
                 T::store(o, c * T::BYTES, b + p.t * (a * n - b));
             }

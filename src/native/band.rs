@@ -2,8 +2,13 @@
 //! [`BAND_ROWS`] rows, one rayon task each; a band reads its rows of a LUT, or computes them
 //! into a band-sized buffer first (the fused undistortion: the LUT never exists whole).
 //!
-//! A new output ([`run_new`]) is reserved without being written ([`super::pages`]): each
-//! band zeroes its own rows just before sampling them, while they are in cache.
+//! A new output ([`run_new`]) is reserved without being written ([`super::pages`]) and the
+//! samplers write every pixel of it: every border but Transparent gives each pixel a value
+//! (the fill where the source has none), so only a Transparent border's bands are zeroed
+//! first (the pixels it leaves), each just before it is sampled, while its rows are in cache.
+//! The samplers take the output as [`Out`] bytes, which they only write. Not zeroing a
+//! buffer that is about to be overwritten took 10-15% off the RGBA8 bilinear and nearest
+//! remaps (BENCHMARKS.md).
 //!
 //! [`Interp::Area`] runs as bilinear (the SIMD groups included), then each band hands its rows
 //! to [`super::area`], which overwrites the pixels whose footprint minifies while the band's
@@ -15,10 +20,10 @@ use std::mem::MaybeUninit;
 use rayon::prelude::*;
 
 use crate::error::Result;
-use crate::image::{ImageBuf, ImageRef, Interp, PixelFormat, SampleOptions};
+use crate::image::{Border, ImageBuf, ImageRef, Interp, PixelFormat, SampleOptions};
 
 use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
-use super::texel::{Texel, F32, U16, U8};
+use super::texel::{put, Out, Texel, F32, U16, U8};
 
 /// Output rows per task: a few hundred KiB of LUT and output per band at 1080p, many bands
 /// per thread for balance.
@@ -50,15 +55,14 @@ pub(crate) fn run(
     opts: &SampleOptions,
     out: &mut ImageBuf,
 ) {
-    let data: &mut [u8] = &mut out.data;
-    // SAFETY: the same bytes seen as possibly uninitialised; `dispatch` with `zero = false`
-    // only writes initialised bytes into them.
-    let data = unsafe { &mut *(data as *mut [u8] as *mut [MaybeUninit<u8>]) };
+    // SAFETY: `dispatch` only writes initialised values into the bytes.
+    let data = unsafe { super::texel::as_out(&mut out.data) };
     dispatch(src, map, width, opts, data, false);
 }
 
 /// A new `width` x `height` output of `src`'s format sampled at every pixel, zero where a
-/// Transparent border samples nothing: [`run`] into an image that is not zeroed first.
+/// Transparent border samples nothing: [`run`] into an image that is not written first
+/// (zeroed band by band with a Transparent border).
 pub(crate) fn run_new(
     src: ImageRef<'_>,
     map: &Map<'_>,
@@ -78,14 +82,16 @@ pub(crate) fn run_new(
         &mut data.spare_capacity_mut()[..len],
         true,
     );
-    // SAFETY: `dispatch` with `zero = true` initialised all `len` bytes (every band zeroes its
-    // rows before sampling into them).
+    // SAFETY: `dispatch` with `zero = true` initialised all `len` bytes: with a Transparent
+    // border every band zeroes its rows before sampling into them, with any other border the
+    // samplers write every byte (`pixel`: `Source::sample` gives a value unless the border is
+    // Transparent).
     unsafe { data.set_len(len) };
     ImageBuf::from_bytes(width, height, src.format, data)
 }
 
 /// [`bands`] for `src`'s format and `opts`' interpolation; `zero`: each band's bytes are
-/// uninitialised and are zeroed first.
+/// uninitialised, and are zeroed first where the border is Transparent.
 fn dispatch(
     src: ImageRef<'_>,
     map: &Map<'_>,
@@ -147,12 +153,9 @@ fn bands<T: Texel, const C: usize, const I: u8>(
     out.par_chunks_mut(stride * band_rows)
         .enumerate()
         .for_each_init(Vec::new, |scratch, (b, out)| {
-            let out = if zero {
-                super::pages::zeroed(out)
-            } else {
-                // SAFETY: with `zero = false` the bytes are initialised (see `run`).
-                unsafe { &mut *(out as *mut [MaybeUninit<u8>] as *mut [u8]) }
-            };
+            if zero && opts.border == Border::Transparent {
+                super::pages::zeroed(out);
+            }
             let row0 = b * band_rows;
             let rows = out.len() / stride;
             // The table the area filter differences (whole, or the band's rows with one more
@@ -175,7 +178,7 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             // all their footprints lie inside (byte for byte the per-pixel fixed point below).
             #[cfg(target_arch = "x86_64")]
             if T::BYTES == 1 && (C == 1 || C == 3 || C == 4) && I == BILINEAR {
-                let four = |o: &mut [u8], c: &[[f32; 2]; 4]| {
+                let four = |o: &mut [Out], c: &[[f32; 2]; 4]| {
                     // (SSE2 groups of four for gray and RGBA; RGB one by one.)
                     if C == 3 || !source.bilinear4_u8::<C>(c, o) {
                         for (o, &[col, row]) in o.chunks_exact_mut(px).zip(c) {
@@ -200,7 +203,7 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             }
             // Nearest where the texel lies inside: a copy of its bytes.
             if I == NEAREST {
-                let single = |o: &mut [u8], col, row| pixel::<T, C, I>(&source, o, col, row);
+                let single = |o: &mut [Out], col, row| pixel::<T, C, I>(&source, o, col, row);
                 #[cfg(target_arch = "x86_64")]
                 let simd = avx2;
                 #[cfg(not(target_arch = "x86_64"))]
@@ -216,7 +219,7 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             }
             #[cfg(target_arch = "x86_64")]
             if T::BYTES == 1 && (C == 1 || C == 4) && I == BICUBIC && avx2 {
-                let single = |o: &mut [u8], col, row| pixel::<T, C, I>(&source, o, col, row);
+                let single = |o: &mut [Out], col, row| pixel::<T, C, I>(&source, o, col, row);
                 // SAFETY: the CPU has AVX2 (detected at run time).
                 done = unsafe { super::simd8::bicubic_u8_avx2::<C>(&source, out, coords, single) };
             }
@@ -226,6 +229,9 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             // Area: the box mean where the footprint minifies, over the bilinear values just
             // written (`table` holds the rows next to the band's that the image has).
             if let Some(max) = area {
+                // SAFETY: the band is initialised: zeroed or initialised before (a Transparent
+                // border, `run`), or every byte written above (see `run_new`).
+                let out = unsafe { &mut *(out as *mut [Out] as *mut [u8]) };
                 super::area::band::<T, C>(&source, table, width, first, out, max);
             }
         });
@@ -236,15 +242,15 @@ fn bands<T: Texel, const C: usize, const I: u8>(
 /// `simd`, AVX2), `single(out, col, row)` elsewhere. Returns the number of points done (all).
 fn nearest<const P: usize>(
     source: &Source<'_>,
-    out: &mut [u8],
+    out: &mut [Out],
     coords: &[[f32; 2]],
     simd: bool,
-    single: impl Fn(&mut [u8], f32, f32),
+    single: impl Fn(&mut [Out], f32, f32),
 ) -> usize {
-    let one = |o: &mut [u8], col: f32, row: f32| {
+    let one = |o: &mut [Out], col: f32, row: f32| {
         let texel = source.nearest_offset(col, row, P);
         match texel.and_then(|i| source.data().get(i..i + P)) {
-            Some(t) => o.copy_from_slice(t),
+            Some(t) => put(o, t),
             None => single(o, col, row),
         }
     };
@@ -263,11 +269,11 @@ fn nearest<const P: usize>(
 }
 
 /// Samples one output pixel `o` at (`col`, `row`); leaves it where a Transparent border
-/// samples nothing.
+/// samples nothing, and only there (new outputs rely on it: [`run_new`]).
 #[inline(always)]
 pub(super) fn pixel<T: Texel, const C: usize, const I: u8>(
     source: &Source<'_>,
-    o: &mut [u8],
+    o: &mut [Out],
     col: f32,
     row: f32,
 ) {
@@ -275,20 +281,121 @@ pub(super) fn pixel<T: Texel, const C: usize, const I: u8>(
     // border reads the same pixels there).
     if T::BYTES == 1 && (C == 1 || C == 3 || C == 4) && I == BILINEAR {
         if let Some(v) = source.bilinear_u8::<C>(col, row) {
-            o.copy_from_slice(&v);
+            put(o, &v);
             return;
         }
     }
     #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
     if T::BYTES == 1 && C == 1 && I == BICUBIC {
         if let Some(v) = source.bicubic_gray8(col, row) {
-            o[0] = v;
+            o[0] = MaybeUninit::new(v);
             return;
         }
     }
     if let Some(v) = source.sample::<T, C, I>(col, row) {
         for (c, v) in v.iter().enumerate() {
             T::store(o, c * T::BYTES, *v);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::NO_SOURCE;
+
+    /// A new output is not written before the samplers fill it (`run_new`): every border but
+    /// Transparent must write every byte, Transparent's bands are zeroed first. Sampled into
+    /// buffers of two different sentinels, the results must agree byte for byte, for every
+    /// format, interpolation and border, on points inside, on and beyond the edges, far
+    /// outside, NaN, infinite and NO_SOURCE, with minifying stretches and jumps for area.
+    #[test]
+    fn a_new_output_gets_every_byte_written() {
+        let (sw, sh) = (13u32, 9u32);
+        let special = [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            NO_SOURCE,
+            -1e9,
+            1e9,
+            -0.6,
+            -0.5,
+            0.0,
+            12.0,
+            12.4,
+            12.6,
+            8.0,
+            8.6,
+        ];
+        // 37 columns: groups of 8 and 4 with tails.
+        let (w, h) = (37usize, 19usize);
+        let map: Vec<[f32; 2]> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                let (k, xf, yf) = (y * w + x, x as f32, y as f32);
+                match (y % 3, k % 5) {
+                    (_, 0) => [special[k % special.len()], yf * 0.45],
+                    (_, 1) => [xf * 0.33, special[(k / 3) % special.len()]],
+                    // A 3x stretch that wraps around (jumps), and a magnified patch.
+                    (0, _) => [(xf * 3.0) % 15.0 - 1.0, yf * 0.5],
+                    _ => [xf * 0.37 - 0.7, yf * 0.48 - 0.3],
+                }
+            })
+            .collect();
+        let formats = [
+            PixelFormat::Gray8,
+            PixelFormat::Rgb8,
+            PixelFormat::Rgba8,
+            PixelFormat::Gray16,
+            PixelFormat::Rgba16,
+            PixelFormat::GrayF32,
+        ];
+        for format in formats {
+            let n = (sw * sh) as usize * format.pixel_bytes() as usize;
+            let data: Vec<u8> = if format == PixelFormat::GrayF32 {
+                (0..n / 4)
+                    .flat_map(|i| ((i * 37 % 101) as f32 / 100.0).to_le_bytes())
+                    .collect()
+            } else {
+                (0..n).map(|i| (i * 73 % 251) as u8).collect()
+            };
+            let src = ImageRef::new(sw, sh, format, &data).unwrap();
+            let len = w * h * format.pixel_bytes() as usize;
+            for interp in [
+                Interp::Nearest,
+                Interp::Bilinear,
+                Interp::Bicubic,
+                Interp::Area,
+            ] {
+                for border in [
+                    Border::Constant,
+                    Border::Replicate,
+                    Border::Reflect,
+                    Border::Transparent,
+                ] {
+                    let opts = SampleOptions {
+                        interp,
+                        border,
+                        fill: [7.0, 8.0, 9.0, 10.0],
+                        max_footprint: 4.0,
+                    };
+                    let sample = |sentinel: u8| {
+                        let mut buf = vec![MaybeUninit::new(sentinel); len];
+                        dispatch(src, &Map::Table(&map), w, &opts, &mut buf, true);
+                        // SAFETY: the buffer was initialised (the sentinel) before.
+                        buf.iter()
+                            .map(|b| unsafe { b.assume_init() })
+                            .collect::<Vec<u8>>()
+                    };
+                    let (a, b) = (sample(0xa5), sample(0x5a));
+                    let first = a.iter().zip(&b).position(|(a, b)| a != b);
+                    assert!(
+                        first.is_none(),
+                        "{format:?} {interp:?} {border:?}: byte {first:?} not written"
+                    );
+                }
+            }
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Memory for the native engine's large outputs (images, LUTs): reserved without being
-//! written, advised for transparent huge pages, and zeroed band by band by the threads that
-//! then fill the bands.
+//! written, advised for transparent huge pages, and written band by band by the threads that
+//! fill the bands: zeroed first only where the writer takes initialised memory (a LUT's
+//! bands) or leaves bytes (an image under a Transparent border; `super::band`).
 //!
 //! Why: a fresh allocation of tens of MiB is new memory from the system, and its first write
 //! faults once per 4 KiB page. On the 2-core VM this was measured on, touching a fresh 8K RGBA

@@ -6,6 +6,7 @@
 use std::arch::x86_64::*;
 
 use super::sample::{Source, FRAC_BITS, WEIGHT_BITS};
+use super::texel::{put, Out};
 
 /// The four points' `(col, row)` in fixed point (units of 2^-FRAC_BITS px), when all four
 /// footprints lie inside a `w` x `h` image with `bilinear_u8`'s margin (false for NaN and
@@ -89,7 +90,7 @@ impl Source<'_> {
     pub(crate) fn bilinear4_u8<const C: usize>(
         &self,
         coords: &[[f32; 2]; 4],
-        out: &mut [u8],
+        out: &mut [Out],
     ) -> bool {
         let (w, h) = self.size();
         let (data, stride) = (self.data(), self.stride());
@@ -168,7 +169,7 @@ impl Source<'_> {
                 let r = round(sum);
                 let r = _mm_packs_epi32(r, r);
                 let bytes = _mm_cvtsi128_si32(_mm_packus_epi16(r, r)) as u32;
-                out.copy_from_slice(&bytes.to_le_bytes()[..4 * C]);
+                put(out, &bytes.to_le_bytes()[..4 * C]);
             }
         }
         true

@@ -14,6 +14,7 @@
 use std::arch::x86_64::*;
 
 use super::sample::{Source, CUBIC_A_F32, FRAC_BITS, WEIGHT_BITS};
+use super::texel::{put, Out};
 
 /// Samples `coords` into `out` (`C` bytes per point) eight at a time where all eight
 /// footprints lie inside, calling `single(out, point)` for the others. Returns the number of
@@ -24,9 +25,9 @@ use super::sample::{Source, CUBIC_A_F32, FRAC_BITS, WEIGHT_BITS};
 #[target_feature(enable = "avx2")]
 pub(crate) unsafe fn bilinear_u8_avx2<const C: usize>(
     source: &Source<'_>,
-    out: &mut [u8],
+    out: &mut [Out],
     coords: &[[f32; 2]],
-    single: impl Fn(&mut [u8], &[[f32; 2]; 4]),
+    single: impl Fn(&mut [Out], &[[f32; 2]; 4]),
 ) -> usize {
     let n = coords.len() / 8 * 8;
     for (o, c) in out.chunks_exact_mut(8 * C).zip(coords.chunks_exact(8)) {
@@ -100,7 +101,7 @@ unsafe fn quads(base: *const u8, o: &[usize; 8], pick: [usize; 4]) -> __m256i {
 unsafe fn bilinear8<const C: usize>(
     s: &Source<'_>,
     coords: &[[f32; 2]; 8],
-    out: &mut [u8],
+    out: &mut [Out],
 ) -> bool {
     let (w, h) = s.size();
     let (data, stride) = (s.data(), s.stride());
@@ -200,7 +201,7 @@ unsafe fn bilinear8<const C: usize>(
         let lo = _mm_cvtsi128_si32(_mm256_castsi256_si128(r)) as u32;
         let hi = _mm_cvtsi128_si32(_mm256_extracti128_si256::<1>(r)) as u32;
         let bytes = (u64::from(hi) << 32 | u64::from(lo)).to_le_bytes();
-        out.copy_from_slice(&bytes[..8 * C]);
+        put(out, &bytes[..8 * C]);
     } else {
         // Each point's top pair (and bottom pair) as one 64-bit word: the left pixel's 4 bytes
         // then the right one's (RGB: bytes 0..3 and 3..6 of the word, the fourth byte of each
@@ -265,8 +266,8 @@ unsafe fn bilinear8<const C: usize>(
             );
             let mut bytes = [0u8; 32];
             _mm256_storeu_si256(bytes.as_mut_ptr().cast(), _mm256_shuffle_epi8(r, keep));
-            out[..12].copy_from_slice(&bytes[..12]);
-            out[12..24].copy_from_slice(&bytes[16..28]);
+            put(out, &bytes[..12]);
+            put(&mut out[12..], &bytes[16..28]);
         }
     }
     true
@@ -282,9 +283,9 @@ unsafe fn bilinear8<const C: usize>(
 #[target_feature(enable = "avx2")]
 pub(crate) unsafe fn nearest_avx2<const P: usize>(
     s: &Source<'_>,
-    out: &mut [u8],
+    out: &mut [Out],
     coords: &[[f32; 2]],
-    one: &impl Fn(&mut [u8], f32, f32),
+    one: &impl Fn(&mut [Out], f32, f32),
 ) -> usize {
     let (w, h) = s.size();
     let (data, stride) = (s.data(), s.stride());
@@ -344,7 +345,7 @@ pub(crate) unsafe fn nearest_avx2<const P: usize>(
             }
             continue;
         }
-        let (at, dst) = (offsets(off), o.as_mut_ptr());
+        let (at, dst) = (offsets(off), o.as_mut_ptr().cast::<u8>());
         for (k, &i) in at.iter().enumerate() {
             // SAFETY: i + P <= data.len() (checked above) and k * P + P <= o.len() = 8 * P.
             std::ptr::copy_nonoverlapping(data.as_ptr().add(i), dst.add(k * P), P);
@@ -363,9 +364,9 @@ pub(crate) unsafe fn nearest_avx2<const P: usize>(
 #[target_feature(enable = "avx2")]
 pub(crate) unsafe fn bicubic_u8_avx2<const C: usize>(
     source: &Source<'_>,
-    out: &mut [u8],
+    out: &mut [Out],
     coords: &[[f32; 2]],
-    single: impl Fn(&mut [u8], f32, f32),
+    single: impl Fn(&mut [Out], f32, f32),
 ) -> usize {
     let n = coords.len() / 8 * 8;
     for (o, c) in out.chunks_exact_mut(8 * C).zip(coords.chunks_exact(8)) {
@@ -454,7 +455,7 @@ unsafe fn bicubic_group<const C: usize>(
 /// Bicubic of eight points of a gray 8-bit image into `out` (8 bytes) when all footprints
 /// lie inside (`bicubic_gray8`'s test); `false` (and `out` untouched) otherwise.
 #[inline(always)]
-unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
+unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [Out]) -> bool {
     let Some(sum) = bicubic8_gray_values(s, coords).filter(|_| out.len() == 8) else {
         return false;
     };
@@ -464,7 +465,7 @@ unsafe fn bicubic8(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bo
     let r = _mm256_packus_epi16(r, r);
     let lo = _mm_cvtsi128_si32(_mm256_castsi256_si128(r)) as u32;
     let hi = _mm_cvtsi128_si32(_mm256_extracti128_si256::<1>(r)) as u32;
-    out.copy_from_slice(&(u64::from(hi) << 32 | u64::from(lo)).to_le_bytes());
+    put(out, &(u64::from(hi) << 32 | u64::from(lo)).to_le_bytes());
     true
 }
 
@@ -546,7 +547,7 @@ pub(crate) unsafe fn bicubic_values_u8_avx2<const C: usize>(
 /// Bicubic of eight points of an RGBA 8-bit image into `out` (32 bytes) when all footprints
 /// lie inside; `false` (and `out` untouched) otherwise.
 #[inline(always)]
-unsafe fn bicubic8_rgba(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [u8]) -> bool {
+unsafe fn bicubic8_rgba(s: &Source<'_>, coords: &[[f32; 2]; 8], out: &mut [Out]) -> bool {
     let Some(acc) = bicubic8_rgba_values(s, coords).filter(|_| out.len() == 32) else {
         return false;
     };

@@ -1,5 +1,33 @@
 //! One channel sample of each pixel format: load as f32, store rounded half up and clamped
 //! (integer formats) or as is (f32), as [`crate::image::quantize`] does.
+//!
+//! Samplers write into [`Out`] bytes: a new output is not written before they fill it (see
+//! [`super::band`]), so they never read it and only ever store initialised values.
+
+use std::mem::MaybeUninit;
+
+/// An output byte, initialised or not; samplers only write it.
+pub(crate) type Out = MaybeUninit<u8>;
+
+/// Writes `v` into the first `v.len()` bytes of `d` (panics where `d` is shorter).
+#[inline(always)]
+pub(crate) fn put(d: &mut [Out], v: &[u8]) {
+    let d = &mut d[..v.len()];
+    // SAFETY: `d` has `v.len()` bytes (the slice above) that `v` cannot overlap (`d` is a
+    // unique borrow); a `u8` is a valid `MaybeUninit<u8>`.
+    unsafe { std::ptr::copy_nonoverlapping(v.as_ptr(), d.as_mut_ptr().cast::<u8>(), v.len()) };
+}
+
+/// Initialised bytes seen as [`Out`], for a sampler to overwrite.
+///
+/// # Safety
+/// Only initialised values may be written through the result (every sampler of this engine
+/// stores initialised values only: `put`, `Texel::store`, SIMD stores of computed vectors).
+#[inline(always)]
+pub(crate) unsafe fn as_out(d: &mut [u8]) -> &mut [Out] {
+    // SAFETY: same layout; the caller keeps the bytes initialised.
+    &mut *(d as *mut [u8] as *mut [Out])
+}
 
 /// A channel sample type, read from and written to little-endian bytes.
 pub(crate) trait Texel: Copy + Send + Sync + 'static {
@@ -8,7 +36,7 @@ pub(crate) trait Texel: Copy + Send + Sync + 'static {
     /// The sample at byte offset `i`.
     fn load(d: &[u8], i: usize) -> f32;
     /// Writes `v` (rounded and clamped for integer formats) at byte offset `i`.
-    fn store(d: &mut [u8], i: usize, v: f32);
+    fn store(d: &mut [Out], i: usize, v: f32);
 }
 
 /// 8-bit unsigned samples.
@@ -32,8 +60,8 @@ impl Texel for U8 {
         f32::from(d[i])
     }
     #[inline(always)]
-    fn store(d: &mut [u8], i: usize, v: f32) {
-        d[i] = (v + 0.5) as u8;
+    fn store(d: &mut [Out], i: usize, v: f32) {
+        d[i] = MaybeUninit::new((v + 0.5) as u8);
     }
 }
 
@@ -44,8 +72,8 @@ impl Texel for U16 {
         f32::from(u16::from_le_bytes([d[i], d[i + 1]]))
     }
     #[inline(always)]
-    fn store(d: &mut [u8], i: usize, v: f32) {
-        d[i..i + 2].copy_from_slice(&((v + 0.5) as u16).to_le_bytes());
+    fn store(d: &mut [Out], i: usize, v: f32) {
+        put(&mut d[i..], &((v + 0.5) as u16).to_le_bytes());
     }
 }
 
@@ -56,7 +84,7 @@ impl Texel for F32 {
         f32::from_le_bytes([d[i], d[i + 1], d[i + 2], d[i + 3]])
     }
     #[inline(always)]
-    fn store(d: &mut [u8], i: usize, v: f32) {
-        d[i..i + 4].copy_from_slice(&v.to_le_bytes());
+    fn store(d: &mut [Out], i: usize, v: f32) {
+        put(&mut d[i..], &v.to_le_bytes());
     }
 }
