@@ -1,7 +1,9 @@
 // Area-filtered remap (Interp::Area): per output pixel the footprint from the LUT's
 // differences (central, one-sided at the edges and next to entries with no source), bilinear
-// where it does not minify, else bilinear blended with the mean of bicubic samples over the
-// pixel's footprint (a midpoint rule, one sample per source pixel along each side). f32 twin of src/footprint.rs + src/reference/sample.rs (`sample_area`);
+// where it does not minify, else bilinear blended with the mean of bicubic samples over a
+// box along the footprint's axes, each side sqrt(s^2 - 1) for the footprint's axis s (a
+// midpoint rule, one sample per source pixel of s). f32 twin of src/footprint.rs +
+// src/reference/sample.rs (`sample_area`);
 // the design is documented in src/footprint.rs. Runs with INTERP = INTERP_BILINEAR.
 
 @group(0) @binding(0) var<uniform> sp: SampleParams;
@@ -47,21 +49,18 @@ fn diff(a_ok: bool, a: vec2<f32>, c: vec2<f32>, b_ok: bool, b: vec2<f32>) -> vec
 struct BoxFilter {
     ok: bool,             // false: bilinear exactly
     t: f32,               // blend from bilinear (0) to the box mean (1)
-    a: vec2<f32>,         // the pixel's sides in the source (J's columns, shortened)
+    a: vec2<f32>,         // the box's sides in the source (the footprint's axes, shortened)
     b: vec2<f32>,
     n: vec2<u32>,         // samples along each side
 }
 
-// One side of the box: shortened to the bound, and its sample count.
-fn box_side(j: vec2<f32>, n: ptr<function, u32>) -> vec2<f32> {
-    let len = sqrt(j.x * j.x + j.y * j.y);
-    var k = 1.0;
-    if len > ap.max_footprint {
-        k = ap.max_footprint / len;
-    }
-    let l = min(len, ap.max_footprint);
-    *n = u32(max(ceil(l - 1.0 / 1024.0), 1.0));
-    return j * k;
+// One side of the box along the unit axis ax of the footprint, l that axis's squared length:
+// the side sqrt(l - 1) (the source's own pixels already average over one pixel), one sample
+// per source pixel of the axis's length sqrt(l), both bounded.
+fn box_side(ax: vec2<f32>, l: f32, n: ptr<function, u32>) -> vec2<f32> {
+    let len = min(sqrt(max(l - 1.0, 0.0)), ap.max_footprint);
+    *n = u32(max(ceil(min(sqrt(l), ap.max_footprint) - 1.0 / 1024.0), 1.0));
+    return ax * len;
 }
 
 // The filter of output pixel (x, y) at its entry c (usable).
@@ -103,10 +102,21 @@ fn box_at(x: u32, y: u32, c: vec2<f32>) -> BoxFilter {
     }
     e.ok = true;
     e.t = min((s1 - 1.0) / ap.blend, 1.0);
+    // The major axis (J J^T's eigenvector of m + h, from the better conditioned row of
+    // J J^T - (m + h) I), the minor one at 90 degrees.
+    var ax = vec2(1.0, 0.0);
+    if h > 0.0 {
+        if dd >= 0.0 {
+            ax = vec2(dd + h, m01);
+        } else {
+            ax = vec2(m01, h - dd);
+        }
+        ax = ax / sqrt(ax.x * ax.x + ax.y * ax.y);
+    }
     var na = 1u;
     var nb = 1u;
-    e.a = box_side(jx, &na);
-    e.b = box_side(jy, &nb);
+    e.a = box_side(ax, m + h, &na);
+    e.b = box_side(vec2(-ax.y, ax.x), max(m - h, 0.0), &nb);
     e.n = vec2(na, nb);
     return e;
 }

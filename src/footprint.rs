@@ -23,23 +23,31 @@
 //! ([`singular_values`], `omniwarp lut --footprint`): s1 > 1 means the view minifies along
 //! some direction.
 //!
-//! # The filter: the box over the footprint, bilinear where the view does not minify
+//! # The filter: the box the source's pixels leave, bilinear where the view does not minify
 //!
 //! An output pixel's value is the mean of the scene over the pixel (the ground truth of the
 //! quality table is exactly that: the scene supersampled over each output pixel). Its source
-//! footprint is, to first order, the parallelogram P = m(x, y) + J [-1/2, 1/2]^2, so the area
-//! filter computes the **mean of the source over P**: a midpoint rule of n0 x n1 bicubic
-//! samples (OpenCV's a = -0.75, the same samples as `Interp::Bicubic`)
+//! footprint is, to first order, the parallelogram P = m(x, y) + J [-1/2, 1/2]^2, whose
+//! second moments are J J^T / 12. But each source pixel is already the mean of the scene over
+//! that pixel (a camera's sensor integrates, and so does the table's render): moments I / 12.
+//! Averaging a reconstruction of the source over all of P would blur by both, so the filter
+//! averages over the box that is left: the rectangle along J J^T's eigenvectors u1, u2 (the
+//! footprint's axes) with sides sqrt(s_k^2 - 1), whose moments add up with the pixel's to
+//! P's exactly (a side is 0 where s_k <= 1). It is a midpoint rule of n1 x n2 bicubic samples
+//! (OpenCV's a = -0.75, the same samples as `Interp::Bicubic`)
 //!
 //! ```text
-//!     p_ij = m + ((i + 1/2) / n0 - 1/2) J0 + ((j + 1/2) / n1 - 1/2) J1
-//!     n_k  = max(1, ceil(|J_k| - 1/1024))            value = mean_ij bicubic(p_ij)
+//!     B_k  = sqrt(max(s_k^2 - 1, 0)) u_k               n_k = max(1, ceil(s_k - 1/1024))
+//!     p_ij = m + ((i + 1/2) / n1 - 1/2) B_1 + ((j + 1/2) / n2 - 1/2) B_2
+//!     value = mean_ij bicubic(p_ij)
 //! ```
 //!
-//! (J0, J1: J's columns, the pixel's sides in the source), one sample per source pixel along
-//! each side: the density at which the source itself is sampled, so the rule resolves all the
-//! detail the source has. It is OpenCV's `INTER_AREA` (the box over each output pixel when
-//! downscaling) for any mapping: rotated, sheared, anisotropic, varying per pixel.
+//! one sample per source pixel of the footprint's axis (at least one per pixel of the box), so
+//! the rule resolves the detail the source has. Without the correction (the box over all of
+//! P, J's columns as its sides: this module's previous rule, OpenCV's `INTER_AREA` for any
+//! mapping) the quality table's gain over bilinear (400 x 400) was 0.3-3.4 dB lower in every
+//! minifying view but the checkerboard thumbnail (0.6 dB higher there, s = 4, whose squares
+//! are all above the output's Nyquist limit).
 //!
 //! Where s1 <= 1 the result **is bilinear's** (the same code path, exactly): a magnified or 1:1
 //! source needs no prefilter, so `area` costs nothing there beyond the footprint (four LUT
@@ -55,13 +63,15 @@
 //! Why a box and bicubic samples: in the quality table (README, `antialias_table`) the
 //! measured alternatives did worse against the supersampled truth: a Gaussian EWA (the
 //! earlier design of this module) gained 0.3-1.1 dB over bilinear on the mildly minified
-//! views where this filter gains 3-9 dB, because bilinear's own blur of near-Nyquist detail,
-//! not aliasing, is most of bilinear's error there; bilinear samples over the box add that blur
-//! again (worse than bilinear alone below 3x).
+//! views where this filter gains 3.7-6.5 dB (zone plate, cylinder and bird's-eye), because
+//! bilinear's own blur of near-Nyquist detail, not aliasing, is most of bilinear's error
+//! there; bilinear samples over the box add that blur again (worse than bilinear alone below
+//! 3x).
 //!
 //! # The bound
 //!
-//! Each side J_k is shortened to at most [`SampleOptions::max_footprint`](crate::SampleOptions)
+//! Each side B_k, and the length s_k that sets its samples, is shortened to at most
+//! [`SampleOptions::max_footprint`](crate::SampleOptions)
 //! source pixels (default [`DEFAULT_MAX_FOOTPRINT`] = 16, allowed 1 to [`MAX_FOOTPRINT`]), so
 //! a pixel takes at most ceil(m)^2 bicubic samples (256 at the default: 4096 texel reads),
 //! within [`max_reach`] (m + 2) pixels of its point, whatever the view (a degenerate view, a
@@ -201,9 +211,11 @@ pub(crate) fn jacobian<T: AreaFloat>(
     Some([a, b, cc, d])
 }
 
-/// The eigenvalues l1 >= l2 of J J^T.
+/// J J^T = [m00 m01; m01 m11] of a Jacobian [dcol/dx, drow/dx, dcol/dy, drow/dy] as
+/// [m, dd, m01, h]: m = (m00 + m11) / 2, dd = (m00 - m11) / 2, h = sqrt(dd^2 + m01^2); its
+/// eigenvalues are m + h and m - h.
 #[inline(always)]
-fn eigen<T: AreaFloat>(j: [T; 4]) -> (T, T) {
+fn moments<T: AreaFloat>(j: [T; 4]) -> [T; 4] {
     let [jxc, jxr, jyc, jyr] = j;
     let m00 = jxc * jxc + jyc * jyc;
     let m11 = jxr * jxr + jyr * jyr;
@@ -211,7 +223,13 @@ fn eigen<T: AreaFloat>(j: [T; 4]) -> (T, T) {
     let half = T::of(0.5);
     let m = (m00 + m11) * half;
     let dd = (m00 - m11) * half;
-    let h = (dd * dd + m01 * m01).sqrt();
+    [m, dd, m01, (dd * dd + m01 * m01).sqrt()]
+}
+
+/// The eigenvalues l1 >= l2 of J J^T.
+#[inline(always)]
+fn eigen<T: AreaFloat>(j: [T; 4]) -> (T, T) {
+    let [m, _, _, h] = moments(j);
     (m + h, (m - h).max(T::of(0.0)))
 }
 
@@ -227,8 +245,9 @@ pub(crate) fn axes<T: AreaFloat>(j: [T; 4]) -> [T; 2] {
 pub(crate) struct BoxFilter<T> {
     /// The blend from bilinear (0) to the box mean (1).
     pub(crate) t: T,
-    /// The pixel's sides in the source, J's columns (d(col, row)/dx, d(col, row)/dy), each
-    /// shortened to the bound.
+    /// The box's sides in the source: the footprint's major and minor axes (J J^T's
+    /// eigenvectors), each sqrt(s^2 - 1) long for the footprint's axis s, shortened to the
+    /// bound (module docs).
     pub(crate) side: [[T; 2]; 2],
     /// Samples along each side.
     pub(crate) n: [u32; 2],
@@ -247,35 +266,48 @@ impl<T: AreaFloat> BoxFilter<T> {
 }
 
 /// The filter of a pixel with Jacobian `j`: `None` where the footprint's major axis is at
-/// most 1 source pixel (bilinear exactly), else the box with its sides shortened to
-/// `max_footprint` (module docs).
+/// most 1 source pixel (bilinear exactly), else the box that the source's own pixels leave to
+/// integrate, its sides shortened to `max_footprint` (module docs).
 #[inline(always)]
 pub(crate) fn box_filter<T: AreaFloat>(j: [T; 4], max_footprint: T) -> Option<BoxFilter<T>> {
     // Entries beyond 2^20 px per px (a jump, an infinity) are clamped first, so the squares
     // below stay finite in f32.
     let lim = T::of(JACOBIAN_LIMIT);
     let j = j.map(|v| v.max(-lim).min(lim));
-    let (l1, _) = eigen(j);
+    let [m, dd, m01, h] = moments(j);
+    let (zero, one) = (T::of(0.0), T::of(1.0));
+    let (l1, l2) = (m + h, (m - h).max(zero));
     let s1 = l1.sqrt();
-    let one = T::of(1.0);
     // Not greater (NaN included): bilinear.
     if s1.partial_cmp(&one) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
     let t = ((s1 - one) / T::of(BLEND)).min(one);
-    let side = |a: T, b: T| -> ([T; 2], u32) {
-        let len = (a * a + b * b).sqrt();
-        let k = if len > max_footprint {
-            max_footprint / len
+    // The major axis u (J J^T's eigenvector of l1, from whichever row of J J^T - l1 I is
+    // better conditioned) and the minor one, u rotated by 90 degrees.
+    let (ux, uy) = if h > zero {
+        let (x, y) = if dd >= zero {
+            (dd + h, m01)
         } else {
-            one
+            (m01, h - dd)
         };
-        let len = len.min(max_footprint);
-        let n = (len - T::of(1.0 / 1024.0)).ceil().max(one).to_i64() as u32;
-        ([a * k, b * k], n)
+        let n = (x * x + y * y).sqrt();
+        (x / n, y / n)
+    } else {
+        (one, zero)
     };
-    let (a, na) = side(j[0], j[1]);
-    let (b, nb) = side(j[2], j[3]);
+    // Axis (x, y) of the footprint, l its squared length: the box's side sqrt(l - 1), and one
+    // sample per source pixel of the footprint's own length sqrt(l), both bounded.
+    let side = |x: T, y: T, l: T| -> ([T; 2], u32) {
+        let len = (l - one).max(zero).sqrt().min(max_footprint);
+        let n = (l.sqrt().min(max_footprint) - T::of(1.0 / 1024.0))
+            .ceil()
+            .max(one)
+            .to_i64() as u32;
+        ([x * len, y * len], n)
+    };
+    let (a, na) = side(ux, uy, l1);
+    let (b, nb) = side(-uy, ux, l2);
     Some(BoxFilter {
         t,
         side: [a, b],
@@ -386,11 +418,34 @@ mod tests {
         }
         // NaN: bilinear.
         assert!(box_filter([f64::NAN, 0.0, 0.0, 1.0], 16.0).is_none());
-        // An integer downscale takes one sample per source pixel; f32 and f64 agree.
+        // An integer downscale takes one sample per source pixel of the footprint, over a box
+        // of sides sqrt(s^2 - 1) (the source's pixels average over one already).
         let e = box_filter([4.0f64, 0.0, 0.0, 2.0], 16.0).unwrap();
         assert_eq!(e.n, [4, 2]);
-        assert_eq!(e.point([10.0, 20.0], 0, 0), [8.5, 19.5]);
-        assert_eq!(e.point([10.0, 20.0], 3, 1), [11.5, 20.5]);
+        assert_eq!(e.side, [[15f64.sqrt(), 0.0], [0.0, 3f64.sqrt()]]);
+        let p = e.point([10.0, 20.0], 0, 0);
+        assert!(
+            (p[0] - (10.0 - 0.375 * 15f64.sqrt())).abs() < 1e-12,
+            "{p:?}"
+        );
+        assert!((p[1] - (20.0 - 0.25 * 3f64.sqrt())).abs() < 1e-12, "{p:?}");
+        let q = e.point([10.0, 20.0], 3, 1);
+        assert!((q[0] + p[0] - 20.0).abs() < 1e-12 && (q[1] + p[1] - 40.0).abs() < 1e-12);
+        // A rotated, anisotropic footprint (30 degrees, axes 3 and 0.5): the box lies along
+        // the major axis, sqrt(8) long, and is a line (no extent across: 0.5 < 1).
+        let (sn, cs) = 30f64.to_radians().sin_cos();
+        let e = box_filter([3.0 * cs, 3.0 * sn, -0.5 * sn, 0.5 * cs], 16.0).unwrap();
+        assert_eq!(e.n, [3, 1]);
+        let [a, b] = e.side;
+        assert!((a[0].hypot(a[1]) - 8f64.sqrt()).abs() < 1e-12, "{a:?}");
+        assert!(
+            (a[0] * sn - a[1] * cs).abs() < 1e-12,
+            "{a:?} not along the major axis"
+        );
+        assert_eq!(b[0].hypot(b[1]), 0.0);
+        // Isotropic: any axes, the same box.
+        let e = box_filter([3.0f64, 0.0, 0.0, 3.0], 16.0).unwrap();
+        assert_eq!(e.side, [[8f64.sqrt(), 0.0], [0.0, 8f64.sqrt()]]);
         let j = [2.7, 0.3, -1.1, 4.2];
         let (a, b) = (
             box_filter(j, 16.0).unwrap(),

@@ -61,25 +61,25 @@ pub fn cases(side: u32) -> Vec<Case> {
             format!("perspective sf=4, {}x{} preview", s(640), s(480)),
             View::perspective_sf(4.0, s(640), s(480)),
             true,
-            [9.0, 1.7],
+            [11.0, 2.5],
         ),
         case(
             format!("equirect full sphere, {}x{}", side, side / 2),
             View::full_sphere(side, side / 2),
             true,
-            [3.0, 3.0],
+            [3.5, 3.5],
         ),
         case(
             format!("cylindrical 200x100 deg, {}x{}", side, side / 2),
             View::cylindrical(deg(200.0), Some(deg(100.0)), side, side / 2),
             true,
-            [3.0, 0.8],
+            [3.5, 1.0],
         ),
         case(
             format!("perspective sf=4, {}x{} thumbnail", s(320), s(240)),
             View::perspective_sf(4.0, s(320), s(240)),
             true,
-            [13.5, 14.5],
+            [17.0, 14.0],
         ),
         case(
             format!("bird's-eye 120 deg down, {}x{}", s(800), s(800)),
@@ -90,7 +90,7 @@ pub fn cases(side: u32) -> Vec<Case> {
             )
             .map(|v| v.rotated(omniwarp::view::rotation_from_ypr(0.0, deg(90.0), 0.0))),
             true,
-            [3.8, 1.2],
+            [6.0, 1.5],
         ),
         case(
             format!("pinhole 60 deg, {}x{} (magnifies)", s(800), s(800)),
