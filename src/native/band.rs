@@ -362,18 +362,8 @@ mod tests {
             };
             let src = ImageRef::new(sw, sh, format, &data).unwrap();
             let len = w * h * format.pixel_bytes() as usize;
-            for interp in [
-                Interp::Nearest,
-                Interp::Bilinear,
-                Interp::Bicubic,
-                Interp::Area,
-            ] {
-                for border in [
-                    Border::Constant,
-                    Border::Replicate,
-                    Border::Reflect,
-                    Border::Transparent,
-                ] {
+            for interp in Interp::ALL {
+                for border in Border::ALL {
                     let opts = SampleOptions {
                         interp,
                         border,
