@@ -41,12 +41,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for (k, t) in truth.iter().enumerate() {
                 let Some(t) = t else { continue };
                 let s1 = sv[k][0];
-                let part = if !(s1 > 1.0) {
-                    0
-                } else if s1 <= 2.0 {
-                    1
-                } else {
-                    2
+                // (NaN, no footprint: with the bilinear pixels.)
+                let part = match s1 {
+                    s if s > 2.0 => 2,
+                    s if s > 1.0 => 1,
+                    _ => 0,
                 };
                 count[part] += 1;
                 for (e, out) in se[part].iter_mut().zip(&outs) {
