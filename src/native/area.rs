@@ -371,4 +371,46 @@ mod tests {
             assert_eq!(full_path_bits(&map, 3, 1, 1, 1, false), 1, "{bad}");
         }
     }
+
+    /// The AVX2 quick test gives the scalar one's bits, on rows of mixed Jacobians (some
+    /// minifying, some not, some next to no source) for every chunk length.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_quick_test_gives_the_scalar_bits() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let width = CHUNK + 2;
+        let mut map = vec![[0.0f32; 2]; 3 * width];
+        let mut seed = 12345u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let (mut set, mut all) = (0, 0);
+        for trial in 0..200 {
+            // Each entry: a point near a per-trial scale, so the differences straddle s1 = 1.
+            let scale = 0.6 + 0.8 * rnd();
+            for (k, e) in map.iter_mut().enumerate() {
+                let (x, y) = ((k % width) as f32, (k / width) as f32);
+                *e = [
+                    50.0 + scale * (x + 0.3 * y) + 0.2 * rnd(),
+                    40.0 + scale * (y - 0.2 * x) + 0.2 * rnd(),
+                ];
+            }
+            if trial % 5 == 0 {
+                let k = (rnd() * (3 * width) as f32) as usize % (3 * width);
+                map[k] = [f32::NAN, f32::NAN];
+            }
+            for n in 1..=CHUNK {
+                let want = full_path_bits(&map, width, 1, 1, n, false);
+                let got = full_path_bits(&map, width, 1, 1, n, true);
+                assert_eq!(got, want, "trial {trial}, n {n}");
+                set += want.count_ones();
+                all += n as u32;
+            }
+        }
+        // Both kinds of entry occur, in good numbers.
+        assert!(set > all / 10 && set < all * 9 / 10, "{set} of {all}");
+    }
 }
