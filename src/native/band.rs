@@ -343,15 +343,7 @@ mod tests {
                 }
             })
             .collect();
-        let formats = [
-            PixelFormat::Gray8,
-            PixelFormat::Rgb8,
-            PixelFormat::Rgba8,
-            PixelFormat::Gray16,
-            PixelFormat::Rgba16,
-            PixelFormat::GrayF32,
-        ];
-        for format in formats {
+        for format in PixelFormat::ALL {
             let n = (sw * sh) as usize * format.pixel_bytes() as usize;
             let data: Vec<u8> = if format == PixelFormat::GrayF32 {
                 (0..n / 4)
