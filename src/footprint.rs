@@ -52,8 +52,8 @@
 //! Where s1 <= 1 the result **is bilinear's** (the same code path, exactly): a magnified or 1:1
 //! source needs no prefilter, so `area` costs nothing there beyond the footprint (four LUT
 //! reads and a test of J J^T's larger eigenvalue against 1, which needs no square root: the
-//! native engine runs it sixteen pixels at a time, 1.1-1.3x bilinear's time in
-//! BENCHMARKS.md) and can be the safe choice everywhere. Between s1 = 1
+//! native engine runs it sixteen pixels at a time, 1.1-1.3x bilinear's time and 1.18x its
+//! instructions in BENCHMARKS.md) and can be the safe choice everywhere. Between s1 = 1
 //! and s1 = 1 + [`BLEND`] the result blends linearly from bilinear to the box mean
 //! (t = (s1 - 1) / BLEND), so the filter is continuous in the mapping. Pixels outside the
 //! image read per the border, as bicubic's neighbours do (Constant: the fill; Transparent:

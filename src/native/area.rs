@@ -79,60 +79,110 @@ fn full_path_bits(
         .fold(bits, |m, (k, &f)| m | (u64::from(f) << (k + done)))
 }
 
-/// [`full_path_bits`] eight entries at a time from table index `i`, on the entries as they
-/// lie (col, row interleaved), the differences unhalved, so every term is 4 or 16 times the
-/// scalar test's, exactly (powers of two). First the Frobenius norm: s1^2 <= m00 + m11, so
-/// m00 + m11 <= L skips sixteen entries at half the work (every pixel of a view that
-/// magnifies); where one fails, they take the exact test. Returns the bits and the entries
-/// done.
-///
-/// # Safety
-/// The CPU must have AVX2; entries `i - width .. i + width + n` must be in `map`.
+/// The AVX2 pieces of the quick test, on the table's entries as they lie (col, row
+/// interleaved, four entries per vector) with the differences unhalved, so every term is 4 or
+/// 16 times the scalar test's, exactly (powers of two).
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn full_path_bits_avx2(map: &[[f32; 2]], width: usize, i: usize, n: usize) -> (u64, usize) {
+mod quick {
     use std::arch::x86_64::*;
-    let p = map.as_ptr().cast::<f32>();
-    let bound = _mm256_set1_ps(4.0 * SURELY_BELOW);
-    let zero = _mm256_setzero_ps();
-    // Swaps the two floats of each entry.
-    let swap = |v: __m256| _mm256_permute_ps::<0b10_11_00_01>(v);
-    let at = |j: usize| _mm256_loadu_ps(p.add(2 * j));
-    // The differences of the four entries from j, and (4 m00, 4 m11) of each.
-    let diffs = |j: usize| {
-        let dx = _mm256_sub_ps(at(j + 1), at(j - 1));
-        let dy = _mm256_sub_ps(at(j + width), at(j - width));
-        (
-            dx,
-            dy,
-            _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
-        )
-    };
-    // The exact test of four entries: lanes pass in pairs.
-    let exact = |(dx, dy, sq): (__m256, __m256, __m256)| {
+
+    use super::SURELY_BELOW;
+
+    /// The table's floats from `p`.
+    pub(super) struct Table {
+        pub(super) p: *const f32,
+        pub(super) width: usize,
+    }
+
+    impl Table {
+        /// The differences of the four entries from `j` along x and y, and (4 m00, 4 m11)
+        /// of each.
+        ///
+        /// # Safety
+        /// AVX2; entries `j - width - 1..j + width + 5` lie in the table.
+        #[inline(always)]
+        pub(super) unsafe fn diffs(&self, j: usize) -> (__m256, __m256, __m256) {
+            let at = |j: usize| _mm256_loadu_ps(self.p.add(2 * j));
+            let dx = _mm256_sub_ps(at(j + 1), at(j - 1));
+            let dy = _mm256_sub_ps(at(j + self.width), at(j - self.width));
+            (
+                dx,
+                dy,
+                _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)),
+            )
+        }
+
+        /// The exact test's bits of the eight entries from `j`: set where the entry needs
+        /// the full path.
+        ///
+        /// # Safety
+        /// As [`Table::diffs`] for `j` and `j + 4`.
+        #[inline(always)]
+        pub(super) unsafe fn bits8(&self, j: usize) -> u32 {
+            !mask8(exact(self.diffs(j)), exact(self.diffs(j + 4))) & 0xFF
+        }
+    }
+
+    /// 4 L, the bound of every unhalved test.
+    #[inline(always)]
+    pub(super) unsafe fn bound() -> __m256 {
+        _mm256_set1_ps(4.0 * SURELY_BELOW)
+    }
+
+    /// Swaps the two floats of each entry.
+    #[inline(always)]
+    unsafe fn swap(v: __m256) -> __m256 {
+        _mm256_permute_ps::<0b10_11_00_01>(v)
+    }
+
+    /// The exact test of four entries: lanes pass in pairs.
+    #[inline(always)]
+    unsafe fn exact((dx, dy, sq): (__m256, __m256, __m256)) -> __m256 {
+        let bound = bound();
         let cross = _mm256_add_ps(_mm256_mul_ps(dx, swap(dx)), _mm256_mul_ps(dy, swap(dy)));
         let pq = _mm256_sub_ps(bound, sq);
         let det = _mm256_mul_ps(pq, swap(pq));
         let ok = _mm256_and_ps(
-            _mm256_cmp_ps::<_CMP_GE_OQ>(pq, zero),
+            _mm256_cmp_ps::<_CMP_GE_OQ>(pq, _mm256_setzero_ps()),
             _mm256_cmp_ps::<_CMP_GE_OQ>(det, _mm256_mul_ps(cross, cross)),
         );
         _mm256_and_ps(ok, swap(ok))
-    };
-    // One bit per entry of the even lanes of a (entries j..j + 4) and b (j + 4..j + 8).
-    let mask8 = |a: __m256, b: __m256| {
+    }
+
+    /// One bit per entry of the even lanes of a (entries j..j + 4) and b (j + 4..j + 8).
+    #[inline(always)]
+    unsafe fn mask8(a: __m256, b: __m256) -> u32 {
         let even = _mm256_shuffle_ps::<0b10_00_10_00>(a, b);
         // (0 1 4 5 | 2 3 6 7) -> (0 1 2 3 4 5 6 7).
         let even = _mm256_castpd_ps(_mm256_permute4x64_pd::<0b11_01_10_00>(_mm256_castps_pd(
             even,
         )));
         _mm256_movemask_ps(even) as u32
-    };
-    let frob = |sq: __m256| _mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_add_ps(sq, swap(sq)), bound);
-    // The exact bits of eight entries from j.
-    let bits8 = |j: usize| {
-        let (a, b) = (diffs(j), diffs(j + 4));
-        !mask8(exact(a), exact(b)) & 0xFF
+    }
+
+    /// The Frobenius bound of four entries' (4 m00, 4 m11): all-ones lanes where
+    /// 4 (m00 + m11) <= 4 L, so s1^2 <= m00 + m11 <= L (in pairs).
+    #[inline(always)]
+    pub(super) unsafe fn frob(sq: __m256) -> __m256 {
+        _mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_add_ps(sq, swap(sq)), bound())
+    }
+}
+
+/// [`full_path_bits`] eight entries at a time from table index `i`: first the Frobenius norm
+/// (s1^2 <= m00 + m11, so m00 + m11 <= L skips sixteen entries at half the work: every pixel
+/// of a view that magnifies); where one fails, they take the exact test. Returns the bits and
+/// the entries done.
+///
+/// # Safety
+/// The CPU must have AVX2; entries `i - width - 1 .. i + width + n + 1` must be in `map`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn full_path_bits_avx2(map: &[[f32; 2]], width: usize, i: usize, n: usize) -> (u64, usize) {
+    use quick::frob;
+    use std::arch::x86_64::*;
+    let t = quick::Table {
+        p: map.as_ptr().cast::<f32>(),
+        width,
     };
     let mut bits = 0u64;
     let mut k = 0;
@@ -140,19 +190,108 @@ unsafe fn full_path_bits_avx2(map: &[[f32; 2]], width: usize, i: usize, n: usize
     while k + 16 <= n {
         let j = i + k;
         let all = _mm256_and_ps(
-            _mm256_and_ps(frob(diffs(j).2), frob(diffs(j + 4).2)),
-            _mm256_and_ps(frob(diffs(j + 8).2), frob(diffs(j + 12).2)),
+            _mm256_and_ps(frob(t.diffs(j).2), frob(t.diffs(j + 4).2)),
+            _mm256_and_ps(frob(t.diffs(j + 8).2), frob(t.diffs(j + 12).2)),
         );
         if _mm256_movemask_ps(all) != 0xFF {
-            bits |= u64::from(bits8(j) | bits8(j + 8) << 8) << k;
+            bits |= u64::from(t.bits8(j) | t.bits8(j + 8) << 8) << k;
         }
         k += 16;
     }
     while k + 8 <= n {
-        bits |= u64::from(bits8(i + k)) << k;
+        bits |= u64::from(t.bits8(i + k)) << k;
         k += 8;
     }
     (bits, k)
+}
+
+/// The quick test of a whole row's interior, sixteen entries at a time from x = 1: calls
+/// `full(x)` for each entry that needs the full path, and returns the number of entries
+/// covered (a multiple of 16). The first test of sixteen entries is the cheapest: every lane
+/// of (4 m00, 4 m11) at most 2 L (so 4 (m00 + m11) <= 4 L; one maximum per vector instead of
+/// the pairs' sums, true of every pixel of a view that magnifies by 1.5 or more), then the
+/// Frobenius bound, then the exact test ([`full_path_bits_avx2`]'s).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_avx2(
+    map: &[[f32; 2]],
+    width: usize,
+    y: usize,
+    full: &mut impl FnMut(usize),
+) -> usize {
+    use std::arch::x86_64::*;
+    let n = width.saturating_sub(2) / 16 * 16;
+    // Every read lies in rows y - 1..=y + 1 (entries (y - 1) width .. (y + 2) width).
+    if y == 0 || (y + 2) * width > map.len() || n == 0 {
+        return 0;
+    }
+    let t = quick::Table {
+        p: map.as_ptr().cast::<f32>(),
+        width,
+    };
+    let i = y * width + 1;
+    // The rows above, at and below entry i, read by constant offsets from one index.
+    let (up, mid, down) = (
+        t.p.add(2 * (i - width)),
+        t.p.add(2 * i),
+        t.p.add(2 * (i + width)),
+    );
+    let half = _mm256_castps_si256(_mm256_set1_ps(2.0 * SURELY_BELOW));
+    let mut k = 0;
+    while k < n {
+        // (4 m00, 4 m11) of the four entries from k + e.
+        let sq = |e: usize| {
+            let f = 2 * (k + e);
+            let dx = _mm256_sub_ps(
+                _mm256_loadu_ps(mid.add(f + 2)),
+                _mm256_loadu_ps(mid.add(f - 2)),
+            );
+            let dy = _mm256_sub_ps(_mm256_loadu_ps(down.add(f)), _mm256_loadu_ps(up.add(f)));
+            _mm256_castps_si256(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)))
+        };
+        // The maximum as unsigned integers: the squares' sums are +0 or more, ordered as
+        // their bits are, and a NaN (either sign) or infinity has bits above 2 L, so it
+        // reaches the next tests (a float maximum would drop a NaN operand).
+        let most = _mm256_max_epu32(
+            _mm256_max_epu32(sq(0), sq(4)),
+            _mm256_max_epu32(sq(8), sq(12)),
+        );
+        let above = _mm256_xor_si256(_mm256_max_epu32(most, half), half);
+        if _mm256_testz_si256(above, above) == 0 {
+            row_avx2_slow(&t, i + k, 1 + k, full);
+        }
+        k += 16;
+    }
+    n
+}
+
+/// [`row_avx2`]'s sixteen entries from table index `j` (column `x` of its row) where the
+/// cheapest test fails: the Frobenius bound, then the exact test, and `full(x + k)` for each
+/// entry k that needs the full path. Out of line, so that the loop keeps its registers.
+///
+/// # Safety
+/// As [`row_avx2`]'s reads of those entries.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn row_avx2_slow(t: &quick::Table, j: usize, x: usize, full: &mut impl FnMut(usize)) {
+    use quick::frob;
+    use std::arch::x86_64::*;
+    let all = _mm256_and_ps(
+        _mm256_and_ps(frob(t.diffs(j).2), frob(t.diffs(j + 4).2)),
+        _mm256_and_ps(frob(t.diffs(j + 8).2), frob(t.diffs(j + 12).2)),
+    );
+    if _mm256_movemask_ps(all) == 0xFF {
+        return;
+    }
+    let mut bits = t.bits8(j) | t.bits8(j + 8) << 8;
+    while bits != 0 {
+        full(x + bits.trailing_zeros() as usize);
+        bits &= bits - 1;
+    }
 }
 
 /// Overwrites the pixels of one band `out` (bilinear already, or what a Transparent border
@@ -194,19 +333,39 @@ pub(super) fn band<T: Texel, const C: usize>(
         // test first.
         full(0, out);
         full(width - 1, out);
-        let mut x0 = 1;
-        while x0 < width - 1 {
-            let n = CHUNK.min(width - 1 - x0);
-            let mut bits = full_path_bits(map, width, y, x0, n, avx2);
-            while bits != 0 {
-                let k = bits.trailing_zeros() as usize;
-                bits &= bits - 1;
-                full(x0 + k, out);
-            }
-            x0 += n;
-        }
+        interior_full_path(map, width, y, avx2, |x| full(x, out));
     }
     batch.flush::<T>(&cubic, out, avx2);
+}
+
+/// Calls `full(x)` for each interior entry x (1..width - 1) of row `y` (0 < y < height - 1)
+/// that the quick test sends to the full path, in increasing x: sixteen entries at a time
+/// over the whole row in AVX2 ([`row_avx2`]) where the CPU has it, the rest by
+/// [`full_path_bits`] in chunks.
+#[inline(always)]
+fn interior_full_path(
+    map: &[[f32; 2]],
+    width: usize,
+    y: usize,
+    avx2: bool,
+    mut full: impl FnMut(usize),
+) {
+    let mut x0 = 1;
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: the CPU has AVX2 (detected at run time); `row_avx2` checks its bounds.
+        x0 += unsafe { row_avx2(map, width, y, &mut full) };
+    }
+    while x0 < width - 1 {
+        let n = CHUNK.min(width - 1 - x0);
+        let mut bits = full_path_bits(map, width, y, x0, n, avx2);
+        while bits != 0 {
+            let k = bits.trailing_zeros() as usize;
+            bits &= bits - 1;
+            full(x0 + k);
+        }
+        x0 += n;
+    }
 }
 
 /// Box sample points gathered before they are sampled together (a band's worth at most).
@@ -370,6 +529,82 @@ mod tests {
             map[5] = [bad, bad];
             assert_eq!(full_path_bits(&map, 3, 1, 1, 1, false), 1, "{bad}");
         }
+    }
+
+    /// The whole-row AVX2 quick test ([`interior_full_path`]) sends the pixels the scalar test
+    /// sends to the full path, in order, on rows of every width from 3 to 70 and beyond, with
+    /// Jacobians of every shape (anisotropic ones whose larger eigenvalue alone is above 1,
+    /// which the cheapest test's per-lane bound must not skip) and NaN, infinite or
+    /// `NO_SOURCE` entries in any lane.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_row_test_finds_the_scalar_pixels() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let mut seed = 987654u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        };
+        let (mut set, mut all, mut lone) = (0, 0, 0);
+        let widths: Vec<usize> = (3..=70).chain([97, 130, 131, 257]).collect();
+        for trial in 0..600 {
+            let width = widths[trial % widths.len()];
+            // J = R(th) diag(s1, s2) R(ph): s1 around 1, s2 anywhere below it; every fourth
+            // trial nearly rank 1 with its axis at 45 degrees and s1 just above 1, where
+            // J J^T's diagonal entries are both about s1^2 / 2: the closest case for the
+            // cheapest test (a bound 10% looser skips some of these).
+            let (s1, s2, th) = if trial % 4 == 1 {
+                (
+                    0.98 + 0.08 * rnd(),
+                    0.05 * rnd(),
+                    std::f32::consts::FRAC_PI_4 + 0.02 * rnd(),
+                )
+            } else {
+                let s1 = 0.5 + 1.0 * rnd();
+                (s1, s1 * rnd(), 6.3 * rnd())
+            };
+            let ph = 6.3 * rnd();
+            let (st, ct) = th.sin_cos();
+            let (sp, cp) = ph.sin_cos();
+            let j = [
+                ct * s1 * cp - st * s2 * sp,
+                st * s1 * cp + ct * s2 * sp,
+                -ct * s1 * sp - st * s2 * cp,
+                -st * s1 * sp + ct * s2 * cp,
+            ];
+            let noise = 0.05 * rnd();
+            let mut map: Vec<[f32; 2]> = (0..3 * width)
+                .map(|k| {
+                    let (x, y) = ((k % width) as f32, (k / width) as f32);
+                    [
+                        300.0 + j[0] * x + j[2] * y + noise * rnd(),
+                        200.0 + j[1] * x + j[3] * y + noise * rnd(),
+                    ]
+                })
+                .collect();
+            if trial % 3 == 0 {
+                let bad = [f32::NAN, f32::INFINITY, -f32::NAN, crate::image::NO_SOURCE][trial % 4];
+                let k = (rnd() * (3 * width) as f32) as usize % (3 * width);
+                map[k][(trial / 3) % 2] = bad;
+            }
+            let mut want = Vec::new();
+            interior_full_path(&map, width, 1, false, |x| want.push(x));
+            let mut got = Vec::new();
+            interior_full_path(&map, width, 1, true, |x| got.push(x));
+            assert_eq!(got, want, "trial {trial}, width {width}, J {j:?}");
+            set += want.len();
+            all += width - 2;
+            // Pixels that need the full path with one of J J^T's diagonal entries below 1/2
+            // (the per-lane bound's own case).
+            let (m00, m11) = (j[0] * j[0] + j[2] * j[2], j[1] * j[1] + j[3] * j[3]);
+            if !want.is_empty() && m00.min(m11) < 0.5 {
+                lone += 1;
+            }
+        }
+        assert!(set > all / 10 && set < all * 9 / 10, "{set} of {all}");
+        assert!(lone > 50, "{lone}");
     }
 
     /// The AVX2 quick test gives the scalar one's bits, on rows of mixed Jacobians (some
