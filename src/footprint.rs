@@ -149,9 +149,22 @@ macro_rules! area_float {
             fn of32(v: f32) -> Self {
                 v as $t
             }
+            /// The ceiling, exactly (but -0.0 for -1 < x < 0 is +0.0), without a call: `ceil`
+            /// is a libm call on x86-64 below SSE4.1, which was 6% of the instructions of a
+            /// minifying area remap.
             #[inline(always)]
             fn ceil(self) -> Self {
-                <$t>::ceil(self)
+                // At and beyond 2^(digits - 1) every float is an integer; NaN passes too.
+                let big = (1u64 << (<$t>::MANTISSA_DIGITS - 1)) as $t;
+                if !(self.abs() < big) {
+                    return self;
+                }
+                let t = self as i64 as $t;
+                if t < self {
+                    t + 1.0
+                } else {
+                    t
+                }
             }
             #[inline(always)]
             fn to_i64(self) -> i64 {
@@ -345,6 +358,62 @@ pub fn singular_values(lut: &RemapLut) -> Vec<[f32; 2]> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The call-free ceiling is the standard one (up to the sign of a zero) on integers,
+    /// halves, neighbours of 2^23 and 2^52, large and tiny values, infinities and NaN.
+    #[test]
+    fn ceil_is_the_standard_ceiling() {
+        let mut v32: Vec<f32> = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            1.0 + f32::EPSILON,
+            2.5,
+            -2.5,
+            15.999,
+            16.0,
+            8388607.5,
+            8388608.0,
+            -8388607.5,
+            1e30,
+            -1e30,
+            f32::MIN_POSITIVE,
+            1e-40,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+        ];
+        v32.extend((0..2000).map(|k| (k as f32 - 1000.0) * 0.0371));
+        for x in v32 {
+            let (got, want) = (AreaFloat::ceil(x), x.ceil());
+            assert!(
+                got == want || got.is_nan() && want.is_nan(),
+                "{x}: {got} vs {want}"
+            );
+        }
+        let mut v64: Vec<f64> = vec![
+            0.5,
+            -0.5,
+            4503599627370495.5,
+            4503599627370496.0,
+            -4503599627370495.5,
+            1e300,
+            f64::INFINITY,
+            f64::NAN,
+            3.0 - 1e-15,
+        ];
+        v64.extend((0..2000).map(|k| (k as f64 - 1000.0) * 0.0371));
+        for x in v64 {
+            let (got, want) = (AreaFloat::ceil(x), x.ceil());
+            assert!(
+                got == want || got.is_nan() && want.is_nan(),
+                "{x}: {got} vs {want}"
+            );
+        }
+    }
 
     fn lut(w: u32, h: u32, f: impl Fn(f32, f32) -> [f32; 2]) -> RemapLut {
         let map = (0..h)

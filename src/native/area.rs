@@ -418,8 +418,18 @@ impl<const C: usize> Batch<C> {
             return;
         };
         let [col, row] = map[y * width + x];
-        let Some(bilinear) = source.sample::<T, C, BILINEAR>(col, row) else {
-            return;
+        let bilinear = if e.t < 1.0 {
+            let Some(v) = source.sample::<T, C, BILINEAR>(col, row) else {
+                return;
+            };
+            v
+        } else {
+            // Wholly the box mean (b + 1 (mean - b) is the mean): no bilinear value, only
+            // whether the pixel stays.
+            if source.stays(col, row) {
+                return;
+            }
+            [0.0; C]
         };
         let from = self.points.len();
         Source::box_points(col, row, &e, &mut self.points);

@@ -286,10 +286,34 @@ impl<'a> Source<'a> {
 
     /// Appends the sample points of `f`'s box mean around (`col`, `row`) (finite coordinates,
     /// clamped here) to `points`, row by row of the midpoint rule.
+    #[inline(always)]
     pub(crate) fn box_points(col: f32, row: f32, f: &BoxFilter<f32>, points: &mut Vec<[f32; 2]>) {
         let lim = COORD_LIMIT as f32;
         let c = [col.clamp(-lim, lim), row.clamp(-lim, lim)];
-        points.extend((0..f.n[1]).flat_map(|j| (0..f.n[0]).map(move |i| f.point(c, i, j))));
+        // [`BoxFilter::point`]'s arithmetic, in its order, on f32 indices.
+        let [a, b] = f.side;
+        let (n0, n1) = (f.n[0], f.n[1]);
+        let (d0, d1) = (n0 as f32, n1 as f32);
+        points.reserve(n0 as usize * n1 as usize);
+        for j in 0..n1 {
+            let v = (j as f32 + 0.5) / d1 - 0.5;
+            for i in 0..n0 {
+                let u = (i as f32 + 0.5) / d0 - 0.5;
+                points.push([c[0] + u * a[0] + v * b[0], c[1] + u * a[1] + v * b[1]]);
+            }
+        }
+    }
+
+    /// Whether [`Source::sample`] at (`col`, `row`) gives `None` (the destination pixel
+    /// stays): a Transparent border and a point outside the image, NaN and
+    /// [`NO_SOURCE`] included.
+    #[inline(always)]
+    pub(crate) fn stays(&self, col: f32, row: f32) -> bool {
+        self.border == Border::Transparent
+            && !(col >= 0.0
+                && row >= 0.0
+                && col <= (self.w - 1) as f32
+                && row <= (self.h - 1) as f32)
     }
 
     /// The value at (`col`, `row`), or `None` where the destination pixel stays (Transparent).
