@@ -154,9 +154,10 @@ macro_rules! area_float {
             /// minifying area remap.
             #[inline(always)]
             fn ceil(self) -> Self {
-                // At and beyond 2^(digits - 1) every float is an integer; NaN passes too.
+                // At and beyond 2^(digits - 1) every float is an integer.
                 let big = (1u64 << (<$t>::MANTISSA_DIGITS - 1)) as $t;
-                if !(self.abs() < big) {
+                // (Not below 2^(digits - 1), NaN included: the input is its own ceiling.)
+                if self.is_nan() || self.abs() >= big {
                     return self;
                 }
                 let t = self as i64 as $t;
