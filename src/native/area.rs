@@ -233,10 +233,12 @@ unsafe fn row_avx2(
         width,
     };
     let i = y * width + 1;
-    // The rows above, at and below entry i, read by constant offsets from one index.
-    let (up, mid, down) = (
+    // The entries left of, right of, above and below entry i (x = 1, so the left one is
+    // the row's first), read by constant offsets from one index.
+    let (left, right, up, down) = (
+        t.p.add(2 * (i - 1)),
+        t.p.add(2 * (i + 1)),
         t.p.add(2 * (i - width)),
-        t.p.add(2 * i),
         t.p.add(2 * (i + width)),
     );
     let half = _mm256_castps_si256(_mm256_set1_ps(2.0 * SURELY_BELOW));
@@ -245,10 +247,7 @@ unsafe fn row_avx2(
         // (4 m00, 4 m11) of the four entries from k + e.
         let sq = |e: usize| {
             let f = 2 * (k + e);
-            let dx = _mm256_sub_ps(
-                _mm256_loadu_ps(mid.add(f + 2)),
-                _mm256_loadu_ps(mid.add(f - 2)),
-            );
+            let dx = _mm256_sub_ps(_mm256_loadu_ps(right.add(f)), _mm256_loadu_ps(left.add(f)));
             let dy = _mm256_sub_ps(_mm256_loadu_ps(down.add(f)), _mm256_loadu_ps(up.add(f)));
             _mm256_castps_si256(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)))
         };
@@ -541,8 +540,9 @@ mod tests {
         }
     }
 
-    /// The whole-row AVX2 quick test ([`interior_full_path`]) sends the pixels the scalar test
-    /// sends to the full path, in order, on rows of every width from 3 to 70 and beyond, with
+    /// The whole-row AVX2 quick test ([`interior_full_path`]) sends every pixel the full path
+    /// filters to it, in order, and otherwise the scalar test's pixels but for rounding at
+    /// s1^2 = L ([`check_quick`]), on rows of every width from 3 to 70 and beyond, with
     /// Jacobians of every shape (anisotropic ones whose larger eigenvalue alone is above 1,
     /// which the cheapest test's per-lane bound must not skip) and NaN, infinite or
     /// `NO_SOURCE` entries in any lane.
@@ -557,7 +557,7 @@ mod tests {
             seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
             (seed >> 8) as f32 / (1u32 << 24) as f32
         };
-        let (mut set, mut all, mut lone) = (0, 0, 0);
+        let (mut set, mut all, mut lone, mut differ) = (0, 0, 0, 0);
         let widths: Vec<usize> = (3..=70).chain([97, 130, 131, 257]).collect();
         for trial in 0..600 {
             let width = widths[trial % widths.len()];
@@ -603,7 +603,14 @@ mod tests {
             interior_full_path(&map, width, 1, false, |x| want.push(x));
             let mut got = Vec::new();
             interior_full_path(&map, width, 1, true, |x| got.push(x));
-            assert_eq!(got, want, "trial {trial}, width {width}, J {j:?}");
+            differ += check_quick(
+                &map,
+                width,
+                1..width - 1,
+                &got,
+                &want,
+                &format!("trial {trial}, J {j:?}"),
+            );
             set += want.len();
             all += width - 2;
             // Pixels that need the full path with one of J J^T's diagonal entries below 1/2
@@ -615,10 +622,12 @@ mod tests {
         }
         assert!(set > all / 10 && set < all * 9 / 10, "{set} of {all}");
         assert!(lone > 50, "{lone}");
+        assert!(differ <= all / 1000, "{differ} of {all} differ");
     }
 
-    /// The AVX2 quick test gives the scalar one's bits, on rows of mixed Jacobians (some
-    /// minifying, some not, some next to no source) for every chunk length.
+    /// The AVX2 chunk test gives the scalar one's bits but for rounding at s1^2 = L
+    /// ([`check_quick`]), on rows of mixed Jacobians (some minifying, some not, some next to
+    /// no source) for every chunk length.
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn the_avx2_quick_test_gives_the_scalar_bits() {
@@ -632,7 +641,13 @@ mod tests {
             seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
             (seed >> 8) as f32 / (1u32 << 24) as f32
         };
-        let (mut set, mut all) = (0, 0);
+        let (mut set, mut all, mut differ) = (0, 0, 0);
+        let xs = |bits: u64| {
+            (0..64)
+                .filter(|k| bits >> k & 1 == 1)
+                .map(|k| 1 + k)
+                .collect::<Vec<_>>()
+        };
         for trial in 0..200 {
             // Each entry: a point near a per-trial scale, so the differences straddle s1 = 1.
             let scale = 0.6 + 0.8 * rnd();
@@ -650,12 +665,98 @@ mod tests {
             for n in 1..=CHUNK {
                 let want = full_path_bits(&map, width, 1, 1, n, false);
                 let got = full_path_bits(&map, width, 1, 1, n, true);
-                assert_eq!(got, want, "trial {trial}, n {n}");
+                let what = format!("trial {trial}, n {n}");
+                differ += check_quick(&map, width, 1..1 + n, &xs(got), &xs(want), &what);
                 set += want.count_ones();
                 all += n as u32;
             }
         }
         // Both kinds of entry occur, in good numbers.
         assert!(set > all / 10 && set < all * 9 / 10, "{set} of {all}");
+        assert!(differ as u32 <= all / 1000, "{differ} of {all} differ");
+    }
+
+    /// The invariant of the AVX2 quick tests against the scalar one, on row 1 of a 3-row
+    /// `map`: `got` (AVX2) is increasing and holds every pixel of `tested` that the full path
+    /// filters; where
+    /// it differs from `want` (scalar), the full path leaves the pixel alone. They may differ:
+    /// the Frobenius and per-lane bounds round differently from the exact test where s1^2 is
+    /// within an ulp or so of L, and L < 1 keeps those pixels bilinear. Returns the number of
+    /// pixels that differ.
+    #[cfg(target_arch = "x86_64")]
+    fn check_quick(
+        map: &[[f32; 2]],
+        width: usize,
+        tested: std::ops::Range<usize>,
+        got: &[usize],
+        want: &[usize],
+        what: &str,
+    ) -> usize {
+        assert!(got.windows(2).all(|w| w[0] < w[1]), "{what}: {got:?}");
+        let filters = |x: usize| {
+            jacobian::<f32>(map, width, 3, x, 1)
+                .and_then(|j| box_filter(j, 16.0))
+                .is_some()
+        };
+        for x in tested {
+            assert!(!filters(x) || got.contains(&x), "{what}: pixel {x} skipped");
+        }
+        let only = |a: &[usize], b: &[usize]| a.iter().filter(|x| !b.contains(x)).count();
+        for &x in want.iter().filter(|x| !got.contains(x)) {
+            assert!(!filters(x), "{what}: pixel {x}");
+        }
+        only(got, want) + only(want, got)
+    }
+
+    /// A pixel whose neighbour above has no source (NaN, infinite or `NO_SOURCE`) and whose
+    /// neighbour below jumps, in a view that magnifies elsewhere, at each of a block's sixteen
+    /// positions: only its own lane of the quick tests sees either, and its full path
+    /// differences one-sidedly across the jump (s1 = 3), so no quick test may skip it (a
+    /// float maximum of the lanes, which drops a NaN operand, would).
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn no_source_above_a_jump_is_not_skipped_in_any_lane() {
+        let width = 40;
+        for avx2 in [false, std::arch::is_x86_feature_detected!("avx2")] {
+            for bad in [f32::NAN, -f32::NAN, f32::INFINITY, crate::image::NO_SOURCE] {
+                for x in 1..=17 {
+                    let mut map: Vec<[f32; 2]> = (0..3 * width)
+                        .map(|k| [0.3 * (k % width) as f32, 0.3 * (k / width) as f32])
+                        .collect();
+                    map[x] = [bad, bad];
+                    map[2 * width + x][1] += 3.0;
+                    let mut got = Vec::new();
+                    interior_full_path(&map, width, 1, avx2, |x| got.push(x));
+                    let j = jacobian::<f32>(&map, width, 3, x, 1).unwrap();
+                    assert!(box_filter(j, 16.0).is_some(), "{j:?}");
+                    assert!(got.contains(&x), "avx2 {avx2}, {bad}, pixel {x}: {got:?}");
+                }
+            }
+        }
+    }
+
+    /// A Jacobian at the rounding boundary (found by a review's search: nearly rank 1, J J^T's
+    /// diagonal entries both about L / 2): the scalar exact test sends the pixel to the full
+    /// path, the Frobenius bound in the AVX2 tests skips it, and the full path leaves it
+    /// bilinear (s1 < 1), so both are right.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn a_pixel_at_the_rounding_boundary_is_bilinear_either_way() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let [a, b, c, e] = [0x3f2490b3u32, 0x3f2490b4, 0x3e966137, 0x3e966133].map(f32::from_bits);
+        let width = 18;
+        let mut map = vec![[0.0f32; 2]; 3 * width];
+        // Central differences at pixel (1, 1): (map[w + 2] - map[w]) / 2 and
+        // (map[2w + 1] - map[1]) / 2.
+        map[width + 2] = [2.0 * a, 2.0 * b];
+        map[2 * width + 1] = [2.0 * c, 2.0 * e];
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        interior_full_path(&map, width, 1, true, |x| got.push(x));
+        interior_full_path(&map, width, 1, false, |x| want.push(x));
+        check_quick(&map, width, 1..width - 1, &got, &want, "boundary");
+        let j = jacobian::<f32>(&map, width, 3, 1, 1).unwrap();
+        assert!(box_filter(j, 16.0).is_none(), "{j:?}");
     }
 }
