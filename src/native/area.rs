@@ -493,6 +493,18 @@ mod tests {
     use super::*;
     use crate::footprint::jacobian;
 
+    /// J = R(th) diag(s1, s2) R(ph) as [dcol/dx, drow/dx, dcol/dy, drow/dy].
+    fn rotated(s1: f32, s2: f32, th: f32, ph: f32) -> [f32; 4] {
+        let (st, ct) = th.sin_cos();
+        let (sp, cp) = ph.sin_cos();
+        [
+            ct * s1 * cp - st * s2 * sp,
+            st * s1 * cp + ct * s2 * sp,
+            -ct * s1 * sp - st * s2 * cp,
+            -st * s1 * sp + ct * s2 * cp,
+        ]
+    }
+
     /// The quick test never skips a pixel that the full path filters, on Jacobians around
     /// s1 = 1 in every direction and shear.
     #[test]
@@ -505,15 +517,8 @@ mod tests {
             let s1 = 0.9 + 0.2 * f(1);
             let s2 = s1 * f(2);
             let (th, ph) = (6.3 * f(3), 6.3 * f(4));
-            // J = R(th) diag(s1, s2) R(ph), as a 3x3 table around its centre.
-            let (st, ct) = th.sin_cos();
-            let (sp, cp) = ph.sin_cos();
-            let j = [
-                ct * s1 * cp - st * s2 * sp,
-                st * s1 * cp + ct * s2 * sp,
-                -ct * s1 * sp - st * s2 * cp,
-                -st * s1 * sp + ct * s2 * cp,
-            ];
+            // J as a 3x3 table around its centre.
+            let j = rotated(s1, s2, th, ph);
             let map: Vec<[f32; 2]> = (0..9)
                 .map(|i| {
                     let (dx, dy) = ((i % 3) as f32 - 1.0, (i / 3) as f32 - 1.0);
@@ -575,15 +580,7 @@ mod tests {
                 let s1 = 0.5 + 1.0 * rnd();
                 (s1, s1 * rnd(), 6.3 * rnd())
             };
-            let ph = 6.3 * rnd();
-            let (st, ct) = th.sin_cos();
-            let (sp, cp) = ph.sin_cos();
-            let j = [
-                ct * s1 * cp - st * s2 * sp,
-                st * s1 * cp + ct * s2 * sp,
-                -ct * s1 * sp - st * s2 * cp,
-                -st * s1 * sp + ct * s2 * cp,
-            ];
+            let j = rotated(s1, s2, th, 6.3 * rnd());
             let noise = 0.05 * rnd();
             let mut map: Vec<[f32; 2]> = (0..3 * width)
                 .map(|k| {
