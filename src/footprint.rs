@@ -216,6 +216,16 @@ pub(crate) fn jacobian<T: AreaFloat>(
     if !usable(c) {
         return None;
     }
+    // Inside, with every neighbour usable (nearly every pixel): the central differences, as
+    // `diff` computes them.
+    if x > 0 && x + 1 < width && y > 0 && y + 1 < height {
+        let (l, r, u, d) = (map[i - 1], map[i + 1], map[i - width], map[i + width]);
+        if usable(l) && usable(r) && usable(u) && usable(d) {
+            let half = T::of(0.5);
+            let k = |p: [f32; 2], q: [f32; 2], k: usize| (T::of32(p[k]) - T::of32(q[k])) * half;
+            return Some([k(r, l, 0), k(r, l, 1), k(d, u, 0), k(d, u, 1)]);
+        }
+    }
     let left = (x > 0).then(|| map[i - 1]);
     let right = (x + 1 < width).then(|| map[i + 1]);
     let up = (y > 0).then(|| map[i - width]);
