@@ -190,14 +190,21 @@ fn diff<T: AreaFloat>(a: Option<[f32; 2]>, c: [f32; 2], b: Option<[f32; 2]>) -> 
     let (a, b) = (a.filter(|&p| usable(p)), b.filter(|&p| usable(p)));
     let d = |p: [f32; 2], q: [f32; 2], k: usize| T::of32(p[k]) - T::of32(q[k]);
     match (a, b) {
-        (Some(a), Some(b)) => {
-            let half = T::of(0.5);
-            [d(b, a, 0) * half, d(b, a, 1) * half]
-        }
+        (Some(a), Some(b)) => central(a, b),
         (None, Some(b)) => [d(b, c, 0), d(b, c, 1)],
         (Some(a), None) => [d(c, a, 0), d(c, a, 1)],
         (None, None) => [T::of(0.0); 2],
     }
+}
+
+/// The central difference (b - a) / 2 of the entries before (`a`) and after (`b`) a pixel.
+#[inline(always)]
+fn central<T: AreaFloat>(a: [f32; 2], b: [f32; 2]) -> [T; 2] {
+    let half = T::of(0.5);
+    [
+        (T::of32(b[0]) - T::of32(a[0])) * half,
+        (T::of32(b[1]) - T::of32(a[1])) * half,
+    ]
 }
 
 /// The Jacobian of output pixel (`x`, `y`) of a `width`-wide row-major `map` (`height` rows)
@@ -221,9 +228,8 @@ pub(crate) fn jacobian<T: AreaFloat>(
     if x > 0 && x + 1 < width && y > 0 && y + 1 < height {
         let (l, r, u, d) = (map[i - 1], map[i + 1], map[i - width], map[i + width]);
         if usable(l) && usable(r) && usable(u) && usable(d) {
-            let half = T::of(0.5);
-            let k = |p: [f32; 2], q: [f32; 2], k: usize| (T::of32(p[k]) - T::of32(q[k])) * half;
-            return Some([k(r, l, 0), k(r, l, 1), k(d, u, 0), k(d, u, 1)]);
+            let ([a, b], [cc, e]) = (central::<T>(l, r), central::<T>(u, d));
+            return Some([a, b, cc, e]);
         }
     }
     let left = (x > 0).then(|| map[i - 1]);
@@ -374,56 +380,55 @@ mod tests {
     /// halves, neighbours of 2^23 and 2^52, large and tiny values, infinities and NaN.
     #[test]
     fn ceil_is_the_standard_ceiling() {
-        let mut v32: Vec<f32> = vec![
-            0.0,
-            -0.0,
-            0.5,
-            -0.5,
-            1.0,
-            -1.0,
-            1.0 + f32::EPSILON,
-            2.5,
-            -2.5,
-            15.999,
-            16.0,
-            8388607.5,
-            8388608.0,
-            -8388607.5,
-            1e30,
-            -1e30,
-            f32::MIN_POSITIVE,
-            1e-40,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::NAN,
-        ];
-        v32.extend((0..2000).map(|k| (k as f32 - 1000.0) * 0.0371));
-        for x in v32 {
-            let (got, want) = (AreaFloat::ceil(x), x.ceil());
-            assert!(
-                got == want || got.is_nan() && want.is_nan(),
-                "{x}: {got} vs {want}"
-            );
+        fn agree<T: AreaFloat + std::fmt::Display>(mut v: Vec<T>, ceil: fn(T) -> T) {
+            v.extend((0..2000).map(|k| T::of((f64::from(k) - 1000.0) * 0.0371)));
+            for x in v {
+                let (got, want) = (AreaFloat::ceil(x), ceil(x));
+                // (NaN is the only value unequal to itself.)
+                let both_nan = got.partial_cmp(&got).is_none() && want.partial_cmp(&want).is_none();
+                assert!(got == want || both_nan, "{x}: {got} vs {want}");
+            }
         }
-        let mut v64: Vec<f64> = vec![
-            0.5,
-            -0.5,
-            4503599627370495.5,
-            4503599627370496.0,
-            -4503599627370495.5,
-            1e300,
-            f64::INFINITY,
-            f64::NAN,
-            3.0 - 1e-15,
-        ];
-        v64.extend((0..2000).map(|k| (k as f64 - 1000.0) * 0.0371));
-        for x in v64 {
-            let (got, want) = (AreaFloat::ceil(x), x.ceil());
-            assert!(
-                got == want || got.is_nan() && want.is_nan(),
-                "{x}: {got} vs {want}"
-            );
-        }
+        agree::<f32>(
+            vec![
+                0.0,
+                -0.0,
+                0.5,
+                -0.5,
+                1.0,
+                -1.0,
+                1.0 + f32::EPSILON,
+                2.5,
+                -2.5,
+                15.999,
+                16.0,
+                8388607.5,
+                8388608.0,
+                -8388607.5,
+                1e30,
+                -1e30,
+                f32::MIN_POSITIVE,
+                1e-40,
+                f32::INFINITY,
+                f32::NEG_INFINITY,
+                f32::NAN,
+            ],
+            f32::ceil,
+        );
+        agree::<f64>(
+            vec![
+                0.5,
+                -0.5,
+                4503599627370495.5,
+                4503599627370496.0,
+                -4503599627370495.5,
+                1e300,
+                f64::INFINITY,
+                f64::NAN,
+                3.0 - 1e-15,
+            ],
+            f64::ceil,
+        );
     }
 
     fn lut(w: u32, h: u32, f: impl Fn(f32, f32) -> [f32; 2]) -> RemapLut {

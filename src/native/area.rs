@@ -121,6 +121,24 @@ mod quick {
         pub(super) unsafe fn bits8(&self, j: usize) -> u32 {
             !mask8(exact(self.diffs(j)), exact(self.diffs(j + 4))) & 0xFF
         }
+
+        /// The bits of the sixteen entries from `j`: none where the Frobenius bound passes
+        /// for all sixteen (half the work of the exact test, every pixel of a view that
+        /// magnifies), else the exact test's.
+        ///
+        /// # Safety
+        /// As [`Table::diffs`] for `j`, `j + 4`, `j + 8` and `j + 12`.
+        #[inline(always)]
+        pub(super) unsafe fn bits16(&self, j: usize) -> u32 {
+            let all = _mm256_and_ps(
+                _mm256_and_ps(frob(self.diffs(j).2), frob(self.diffs(j + 4).2)),
+                _mm256_and_ps(frob(self.diffs(j + 8).2), frob(self.diffs(j + 12).2)),
+            );
+            if _mm256_movemask_ps(all) == 0xFF {
+                return 0;
+            }
+            self.bits8(j) | self.bits8(j + 8) << 8
+        }
     }
 
     /// 4 L, the bound of every unhalved test.
@@ -163,7 +181,7 @@ mod quick {
     /// The Frobenius bound of four entries' (4 m00, 4 m11): all-ones lanes where
     /// 4 (m00 + m11) <= 4 L, so s1^2 <= m00 + m11 <= L (in pairs).
     #[inline(always)]
-    pub(super) unsafe fn frob(sq: __m256) -> __m256 {
+    unsafe fn frob(sq: __m256) -> __m256 {
         _mm256_cmp_ps::<_CMP_LE_OQ>(_mm256_add_ps(sq, swap(sq)), bound())
     }
 }
@@ -178,8 +196,6 @@ mod quick {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn full_path_bits_avx2(map: &[[f32; 2]], width: usize, i: usize, n: usize) -> (u64, usize) {
-    use quick::frob;
-    use std::arch::x86_64::*;
     let t = quick::Table {
         p: map.as_ptr().cast::<f32>(),
         width,
@@ -188,14 +204,7 @@ unsafe fn full_path_bits_avx2(map: &[[f32; 2]], width: usize, i: usize, n: usize
     let mut k = 0;
     // Sixteen entries at a time by the norm alone where all pass, the usual case.
     while k + 16 <= n {
-        let j = i + k;
-        let all = _mm256_and_ps(
-            _mm256_and_ps(frob(t.diffs(j).2), frob(t.diffs(j + 4).2)),
-            _mm256_and_ps(frob(t.diffs(j + 8).2), frob(t.diffs(j + 12).2)),
-        );
-        if _mm256_movemask_ps(all) != 0xFF {
-            bits |= u64::from(t.bits8(j) | t.bits8(j + 8) << 8) << k;
-        }
+        bits |= u64::from(t.bits16(i + k)) << k;
         k += 16;
     }
     while k + 8 <= n {
@@ -277,16 +286,7 @@ unsafe fn row_avx2(
 #[target_feature(enable = "avx2")]
 #[inline(never)]
 unsafe fn row_avx2_slow(t: &quick::Table, j: usize, x: usize, full: &mut impl FnMut(usize)) {
-    use quick::frob;
-    use std::arch::x86_64::*;
-    let all = _mm256_and_ps(
-        _mm256_and_ps(frob(t.diffs(j).2), frob(t.diffs(j + 4).2)),
-        _mm256_and_ps(frob(t.diffs(j + 8).2), frob(t.diffs(j + 12).2)),
-    );
-    if _mm256_movemask_ps(all) == 0xFF {
-        return;
-    }
-    let mut bits = t.bits8(j) | t.bits8(j + 8) << 8;
+    let mut bits = t.bits16(j);
     while bits != 0 {
         full(x + bits.trailing_zeros() as usize);
         bits &= bits - 1;

@@ -330,12 +330,7 @@ impl<'a> Source<'a> {
         let lim = COORD_LIMIT as f32;
         let col = col.clamp(-lim, lim);
         let row = row.clamp(-lim, lim);
-        if transparent
-            && !(col >= 0.0
-                && row >= 0.0
-                && col <= (self.w - 1) as f32
-                && row <= (self.h - 1) as f32)
-        {
+        if self.stays(col, row) {
             return None;
         }
         let (ix, iy) = (floor(col), floor(row));
