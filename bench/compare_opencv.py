@@ -428,7 +428,10 @@ def main():
     for w, h, key, per, lut_diff, kb, view_diff in setups:
         t_convert = best[(key, "convert")]
         per["convert_maps"] = t_convert
-        rows.append((key, "convertMaps 32F -> 16SC2 (maps once)", "cv2.convertMaps", t_convert["median_ms"], None, "", "", None))
+        # omniwarp's counterpart: a PreparedLut and its nearest table (the LUT copied, then indexed).
+        rows.append((key, "convertMaps 32F -> 16SC2 (maps once); omniwarp: PreparedLut + nearest table",
+                     "cv2.convertMaps", t_convert["median_ms"], ow_ms.get((w, h, "prepare", "nearest table")),
+                     "", "", (None, ow_bytes.get((w, h, "prepare", "nearest table")))))
         for fmt in FORMATS:
             for iname, _ in interps:
                 if (key, f"{fmt} {iname} float") not in best:
@@ -447,6 +450,16 @@ def main():
                 b = ow_bytes.get((w, h, "remap", f"{fmt} {iname}"))
                 rows.append((key, f"remap {fmt} {iname}", "cv2.remap float32 maps", t_float["median_ms"], o, acc_f, acc_o, b))
                 rows.append((key, f"remap {fmt} {iname}", "cv2.remap 16SC2 maps", t_fixed["median_ms"], o, acc_x, acc_o, b))
+                # omniwarp's nearest through its prepared LUT (the index table built once, as
+                # the 16SC2 maps are; `prepare nearest table` times the build).
+                o_p = ow_ms.get((w, h, "remap", f"{fmt} {iname} prepared"))
+                if o_p is not None:
+                    b_p = ow_bytes.get((w, h, "remap", f"{fmt} {iname} prepared"))
+                    per["remap"][f"{fmt} {iname} prepared"] = dict(float_maps=t_float, fixed_maps=t_fixed, omniwarp_ms=o_p)
+                    label = f"remap {fmt} {iname}, omniwarp through its prepared LUT"
+                    # Each side's own bytes: OpenCV reads the float maps, omniwarp its table.
+                    rows.append((key, label, "cv2.remap float32 maps", t_float["median_ms"], o_p, "", "", (b, b_p)))
+                    rows.append((key, label, "cv2.remap 16SC2 maps", t_fixed["median_ms"], o_p, "", "", (b, b_p)))
         o_lut = ow_ms.get((w, h, "lut", "invpol"))
         t_np = best[(key, "toolbox lut")]
         per["lut"]["numpy_toolbox_port"] = dict(time=t_np, max_px_diff_vs_omniwarp=lut_diff)
@@ -508,7 +521,9 @@ def print_report(m, rows, raw):
     for size, wl, variant, t_cv, t_ow, a_cv, a_ow, nbytes in rows:
         ow = f"{t_ow:.1f}" if t_ow is not None else "-"
         ratio = f"{t_ow / t_cv:.2f}" if t_ow is not None and t_cv > 0 else "-"
-        print(f"| {size} | {wl} | {variant} | {t_cv:.1f} | {ow} | {ratio} | {pct(nbytes, t_cv)} | {pct(nbytes, t_ow)} | {a_cv} | {a_ow} |")
+        # One count for both sides, or (OpenCV's, omniwarp's) where they move different bytes.
+        b_cv, b_ow = nbytes if isinstance(nbytes, tuple) else (nbytes, nbytes)
+        print(f"| {size} | {wl} | {variant} | {t_cv:.1f} | {ow} | {ratio} | {pct(b_cv, t_cv)} | {pct(b_ow, t_ow)} | {a_cv} | {a_ow} |")
     print()
     for s in raw["sizes"]:
         fe = s["lut"]["opencv_fisheye"]

@@ -42,7 +42,7 @@ pub mod view;
 
 pub use camera::{Camera, LensParams, ModelKind, OcamCoeffs, OcamModel, Pinhole, Projection};
 pub use engine::{batch, workloads};
-pub use engine::{Engine, EngineChoice, Strategy, Undistorter};
+pub use engine::{Engine, EngineChoice, PreparedLut, Strategy, Undistorter};
 pub use error::{Error, GpuErrorKind, Result};
 pub use image::{Border, ImageBuf, ImageRef, Interp, PixelFormat, RemapLut, SampleOptions, Size};
 pub use lie::{Sim3, SE3, SO3};

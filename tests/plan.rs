@@ -12,7 +12,7 @@ use omniwarp::batch::{self, BatchJob, BatchOptions, Event};
 use omniwarp::image::{Border, Interp, PixelFormat, SampleOptions};
 use omniwarp::io::image::ReadOptions;
 use omniwarp::workloads::{self, Workloads};
-use omniwarp::{Engine, ImageBuf, Projection, Strategy, Undistorter, View};
+use omniwarp::{Engine, ImageBuf, PreparedLut, Projection, Strategy, Undistorter, View};
 
 type TestResult = Result<(), Box<dyn std::error::Error>>;
 
@@ -482,6 +482,9 @@ fn the_standard_workloads_run_in_bench_order() -> TestResult {
             "remap gray8 bicubic",
             "remap rgba8 nearest",
             "remap gray8 nearest",
+            "remap rgba8 nearest prepared",
+            "remap gray8 nearest prepared",
+            "prepare nearest table",
             "remap gray8 area",
             "remap gray8 bilinear equirect",
             "remap gray8 area equirect",
@@ -498,5 +501,47 @@ fn the_standard_workloads_run_in_bench_order() -> TestResult {
     let a = workloads::image(16, 8, PixelFormat::Gray8)?;
     assert_eq!(a, workloads::image(16, 8, PixelFormat::Gray8)?);
     assert!(a.data.iter().any(|&b| b != a.data[0]));
+    Ok(())
+}
+
+/// A prepared LUT remaps byte for byte as its LUT does (new outputs and kept ones, every
+/// format, interpolation and border, views with pixels outside the image circle), holds its
+/// nearest table only once a nearest remap or `prepare` asked for it, and refuses a source
+/// of another size.
+#[test]
+fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
+    let model = small_model()?;
+    let engine = Engine::Native;
+    for view in views()? {
+        let lut = engine.lut(&model, &view, Projection::Exact)?;
+        let prepared = PreparedLut::new(lut.clone(), model.width(), model.height())?;
+        assert_eq!(prepared.table_bytes(), 0);
+        assert_eq!(prepared.source_size(), (model.width(), model.height()));
+        for (fi, format) in PixelFormat::ALL.into_iter().enumerate() {
+            let src = noise(model.width(), model.height(), format, 7 + fi as u64)?;
+            let dst = noise(view.width, view.height, format, 99)?;
+            for opts in samplings() {
+                for kept in [None, Some(&dst)] {
+                    let want = engine.remap(&src, &lut, &opts, kept)?;
+                    let got = engine.remap_prepared(&src, &prepared, &opts, kept)?;
+                    let what = format!("{format:?} {view:?} {opts:?} kept {}", kept.is_some());
+                    assert_eq!(got, want, "{what}: {}", first_diff(&got, &want));
+                }
+            }
+        }
+        // The nearest remaps above built the table: 4 bytes per output pixel.
+        assert_eq!(prepared.table_bytes(), lut.map.len() * 4);
+        let other = noise(model.width() + 1, model.height(), PixelFormat::Gray8, 1)?;
+        let e = engine
+            .remap_prepared(&other, &prepared, &SampleOptions::default(), None)
+            .unwrap_err();
+        assert!(e.to_string().contains("prepared for 81x79"), "{e}");
+    }
+    let lut = engine.lut(&model, &views()?[0], Projection::Exact)?;
+    let prepared = PreparedLut::new(lut, model.width(), model.height())?;
+    prepared.prepare(Interp::Bilinear);
+    assert_eq!(prepared.table_bytes(), 0);
+    prepared.prepare(Interp::Nearest);
+    assert!(prepared.table_bytes() > 0);
     Ok(())
 }

@@ -23,10 +23,12 @@
 pub mod batch;
 pub(crate) mod contract;
 mod plan;
+mod prepared;
 mod rig;
 pub mod workloads;
 
 pub use plan::{Strategy, Undistorter};
+pub use prepared::PreparedLut;
 
 #[cfg(feature = "gpu")]
 use std::sync::Arc;
@@ -248,6 +250,36 @@ impl Engine {
         let src = src.into();
         contract::remap(src, lut, opts, dst)?;
         self.kernels().remap(src, lut, opts, dst)
+    }
+
+    /// [`Engine::remap`] through a [`PreparedLut`]: the same output, byte for byte; on the
+    /// native engine nearest sampling copies the texels of the LUT's nearest table (4 bytes
+    /// per output pixel read instead of the LUT's 8; built on the first such call, see
+    /// [`PreparedLut`]). `src` must have the size the LUT was prepared for.
+    ///
+    /// ```
+    /// use omniwarp::{Engine, ImageBuf, Interp, PixelFormat, PreparedLut, RemapLut, SampleOptions};
+    /// let lut = RemapLut::new(2, 1, vec![[0.0, 0.0], [1.0, 0.0]])?;
+    /// let prepared = PreparedLut::new(lut, 2, 1)?;
+    /// let src = ImageBuf::from_bytes(2, 1, PixelFormat::Gray8, vec![10, 20])?;
+    /// let opts = SampleOptions { interp: Interp::Nearest, ..Default::default() };
+    /// assert_eq!(Engine::Native.remap_prepared(&src, &prepared, &opts, None)?.data, vec![10, 20]);
+    /// // A source of another size is refused.
+    /// let other = ImageBuf::new(3, 1, PixelFormat::Gray8)?;
+    /// assert!(Engine::Native.remap_prepared(&other, &prepared, &opts, None).is_err());
+    /// # Ok::<(), omniwarp::Error>(())
+    /// ```
+    pub fn remap_prepared<'a>(
+        &self,
+        src: impl Into<ImageRef<'a>>,
+        lut: &PreparedLut,
+        opts: &SampleOptions,
+        dst: Option<&ImageBuf>,
+    ) -> Result<ImageBuf> {
+        let src = src.into();
+        lut.check_source(src)?;
+        contract::remap(src, lut.lut(), opts, dst)?;
+        self.kernels().remap_prepared(src, lut, opts, dst)
     }
 
     /// Undistorts `src` into `view`: on the GPU the fused kernel (mapping computed per pixel,

@@ -8,7 +8,7 @@ use crate::error::{Error, Result};
 use crate::image::{ImageBuf, ImageRef, PixelFormat, RemapLut, SampleOptions};
 use crate::view::{Projection, View};
 
-use super::Engine;
+use super::{Engine, PreparedLut};
 
 /// How an [`Undistorter`] turns an image into its view.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -75,9 +75,10 @@ struct Inner {
     projection: Projection,
     opts: SampleOptions,
     strategy: Strategy,
-    /// The view's LUT: computed by `new` for [`Strategy::CachedLut`], on the first
+    /// The view's LUT, prepared for the camera's images ([`PreparedLut`]: a nearest remap
+    /// copies texels by index): computed by `new` for [`Strategy::CachedLut`], on the first
     /// [`Undistorter::lut`] call for [`Strategy::Fused`].
-    lut: OnceLock<RemapLut>,
+    lut: OnceLock<PreparedLut>,
 }
 
 impl Undistorter {
@@ -110,7 +111,13 @@ impl Undistorter {
         opts.validate(PixelFormat::GrayF32)?;
         let lut = OnceLock::new();
         if strategy == Strategy::CachedLut {
-            let _ = lut.set(engine.lut(&model, &view, projection)?);
+            let prepared = PreparedLut::new(
+                engine.lut(&model, &view, projection)?,
+                model.width(),
+                model.height(),
+            )?;
+            prepared.prepare(opts.interp);
+            let _ = lut.set(prepared);
         }
         Ok(Undistorter {
             inner: Arc::new(Inner {
@@ -144,7 +151,7 @@ impl Undistorter {
         opts.validate(src.format)?;
         let i = &*self.inner;
         match (i.strategy, i.lut.get()) {
-            (Strategy::CachedLut, Some(lut)) => i.engine.remap(src, lut, opts, None),
+            (Strategy::CachedLut, Some(lut)) => i.engine.remap_prepared(src, lut, opts, None),
             _ => i
                 .engine
                 .undistort(&i.model, &i.view, i.projection, src, opts),
@@ -188,10 +195,11 @@ impl Undistorter {
     pub fn lut(&self) -> Result<&RemapLut> {
         let i = &*self.inner;
         if let Some(lut) = i.lut.get() {
-            return Ok(lut);
+            return Ok(lut.lut());
         }
         let lut = i.engine.lut(&i.model, &i.view, i.projection)?;
-        Ok(i.lut.get_or_init(|| lut))
+        let prepared = PreparedLut::new(lut, i.model.width(), i.model.height())?;
+        Ok(i.lut.get_or_init(|| prepared).lut())
     }
 
     /// How this plan undistorts.

@@ -33,7 +33,7 @@ use crate::image::{Border, ImageBuf, Interp, PixelFormat, RemapLut, SampleOption
 use crate::lie::SO3;
 use crate::view::{Projection, View};
 
-use super::Engine;
+use super::{Engine, PreparedLut};
 use crate::camera::lens::lens_struct;
 
 /// The bundled 185° lens scaled so that its image circle fills a `w` x `h` frame's height,
@@ -231,6 +231,10 @@ pub struct Workloads {
     /// The exact LUT of a 60° pinhole at the same size: a view that magnifies (the area
     /// workloads: bilinear's cost plus the footprint).
     pub pinhole_lut: RemapLut,
+    /// The view's LUT prepared for the source's size, its nearest table built (the
+    /// `nearest prepared` workloads: the remap through it, the table's build not timed, as
+    /// OpenCV's `convertMaps` is not in its 16SC2 remaps).
+    pub prepared: PreparedLut,
 }
 
 /// The area-filtered sampling of the area workloads (constant zero border).
@@ -278,7 +282,10 @@ impl Workloads {
         let equirect_lut = engine.lut(&model, &equirect, Projection::Exact)?;
         let pinhole = View::pinhole(Pinhole::from_hfov(w, h, 60f64.to_radians())?, w, h)?;
         let pinhole_lut = engine.lut(&model, &pinhole, Projection::Exact)?;
+        let prepared = PreparedLut::new(lut.clone(), model.width(), model.height())?;
+        prepared.prepare(Interp::Nearest);
         Ok(Workloads {
+            prepared,
             equirect_lut,
             pinhole_lut,
             rgba: image(w, h, PixelFormat::Rgba8)?,
@@ -322,7 +329,8 @@ impl Workloads {
 
     /// The standard workloads on `engine`, in `omniwarp bench`'s order: unproject; lut invpol,
     /// exact; remap rgba8 / gray8 / rgb8 bilinear, rgba8 / gray8 bicubic, rgba8 / gray8
-    /// nearest; remap gray8 area (sf = 4), then
+    /// nearest, and rgba8 / gray8 nearest through the prepared LUT ([`PreparedLut`]); the
+    /// prepared LUT's nearest table built; remap gray8 area (sf = 4), then
     /// bilinear and area on the full sphere and on a 60° pinhole (the area filter's cost where
     /// the view minifies and where it does not); fused undistortion rgba8 bilinear, and area.
     /// A model without an inverse polynomial (not OCamCalib) has one LUT, named `exact`.
@@ -337,6 +345,15 @@ impl Workloads {
             variant,
             bytes: image_bytes(src) + lut_bytes + out_bytes(src),
             run: Box::new(move || engine.remap(src, lut, &opts, None).map(drop)),
+        };
+        let prepared = &self.prepared;
+        // The nearest table's 4 bytes per output pixel instead of the LUT's 8 (the LUT's point
+        // is read only outside the source, which this view has none of).
+        let remap_prepared = |variant, src: &'a ImageBuf, opts: SampleOptions| Workload {
+            name: "remap",
+            variant,
+            bytes: image_bytes(src) + out_pixels * 4 + out_bytes(src),
+            run: Box::new(move || engine.remap_prepared(src, prepared, &opts, None).map(drop)),
         };
         let gray = &self.gray;
         let remap_on = |variant, lut: &'a RemapLut, opts: SampleOptions| Workload {
@@ -370,6 +387,21 @@ impl Workloads {
             remap("gray8 bicubic", &self.gray, bicubic()),
             remap("rgba8 nearest", &self.rgba, nearest()),
             remap("gray8 nearest", &self.gray, nearest()),
+            remap_prepared("rgba8 nearest prepared", &self.rgba, nearest()),
+            remap_prepared("gray8 nearest prepared", &self.gray, nearest()),
+            Workload {
+                name: "prepare",
+                variant: "nearest table",
+                // The LUT read, the table written (what `PreparedLut::prepare` does; on the CPU
+                // whatever the engine).
+                bytes: out_pixels * (8 + 4),
+                run: Box::new(move || {
+                    let table =
+                        crate::native::nearest_table(&lut.map, model.width(), model.height());
+                    drop(std::hint::black_box(table));
+                    Ok(())
+                }),
+            },
             remap("gray8 area", &self.gray, area()),
             remap_on("gray8 bilinear equirect", &self.equirect_lut, bilinear),
             remap_on("gray8 area equirect", &self.equirect_lut, area()),

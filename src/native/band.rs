@@ -44,6 +44,61 @@ pub(crate) enum Map<'a> {
     Table(&'a [[f32; 2]]),
     /// Computed per band (from a view: the native LUT's mapper).
     View(&'a dyn Rows),
+    /// A whole LUT and its nearest texels ([`nearest_table`]): nearest sampling copies the
+    /// texel an entry names and samples the LUT's point only where the entry is
+    /// [`OUTSIDE`]; every other interpolation samples the LUT as [`Map::Table`] does.
+    Indexed(&'a [[f32; 2]], &'a [u32]),
+}
+
+/// A [`nearest_table`] entry whose point does not lie inside the source's pixel centres (or
+/// has no source): nearest sampling takes it through the LUT's point and the border.
+pub(crate) const OUTSIDE: u32 = u32::MAX;
+
+/// The nearest texel of every entry of `map` over a `width` x `height` source, as the index
+/// y * width + x of the texel that nearest sampling copies where the point lies inside the
+/// pixel centres ([`Source::nearest_texel`], every border samples that texel there), else
+/// [`OUTSIDE`]. `None` where the source has `u32::MAX` texels or more (no index would fit).
+/// Half the bytes of the LUT: a remap through it reads 4 bytes per output pixel, not 8.
+pub(crate) fn nearest_table(map: &[[f32; 2]], width: u32, height: u32) -> Option<Vec<u32>> {
+    if u64::from(width) * u64::from(height) >= u64::from(OUTSIDE) {
+        return None;
+    }
+    let mut table = Vec::new();
+    super::pages::reserve(&mut table, map.len(), "nearest table").ok()?;
+    let spare = &mut table.spare_capacity_mut()[..map.len()];
+    let (wm, hm) = ((width - 1) as f32, (height - 1) as f32);
+    const CHUNK: usize = 1 << 14;
+    spare
+        .par_chunks_mut(CHUNK)
+        .zip(map.par_chunks(CHUNK))
+        .for_each(|(t, m)| {
+            let mut done = 0;
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2; the size was checked above (and sides are at
+                // most 2^16 by the callers' image checks).
+                done = unsafe { super::simd8::nearest_table_avx2(m, width, height, t) };
+            }
+            let (t, m) = (&mut t[done..], &m[done..]);
+            // `Source::nearest_texel` without branches (a loop the compiler vectorises): the
+            // point clamped into the image (NaN to 0) is the point itself where it lies
+            // inside, and a valid index elsewhere, where OUTSIDE replaces it.
+            for (t, &[col, row]) in t.iter_mut().zip(m) {
+                let inside = (col >= 0.0) & (row >= 0.0) & (col <= wm) & (row <= hm);
+                let (c, r) = (col.max(0.0).min(wm), row.max(0.0).min(hm));
+                // SAFETY: c and r are finite, in 0..=65535 (the image sides are at most 2^16).
+                let (ix, iy) =
+                    unsafe { (c.to_int_unchecked::<i32>(), r.to_int_unchecked::<i32>()) };
+                let x = ix as u32 + u32::from(c - ix as f32 >= 0.5);
+                let y = iy as u32 + u32::from(r - iy as f32 >= 0.5);
+                // x <= width - 1 and y <= height - 1 (a fraction >= 0.5 needs room above), so
+                // y * width + x < width * height < OUTSIDE.
+                t.write(if inside { y * width + x } else { OUTSIDE });
+            }
+        });
+    // SAFETY: every one of the `map.len()` entries was written above.
+    unsafe { table.set_len(map.len()) };
+    Some(table)
 }
 
 /// Samples `src` at every output pixel into `out` (the output image, already holding the
@@ -150,6 +205,11 @@ fn bands<T: Texel, const C: usize, const I: u8>(
         Map::View(_) if area.is_some() => AREA_VIEW_ROWS,
         _ => BAND_ROWS,
     };
+    // The band's nearest texels, where the map has them.
+    let indexed = match map {
+        Map::Indexed(_, t) if I == NEAREST => Some(*t),
+        _ => None,
+    };
     out.par_chunks_mut(stride * band_rows)
         .enumerate()
         .for_each_init(Vec::new, |scratch, (b, out)| {
@@ -161,7 +221,7 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             // The table the area filter differences (whole, or the band's rows with one more
             // above and below where the image has them), and the band's first row in it.
             let (table, first): (&[[f32; 2]], usize) = match map {
-                Map::Table(t) => (t, row0),
+                Map::Table(t) | Map::Indexed(t, _) => (t, row0),
                 Map::View(m) => {
                     let halo = usize::from(area.is_some());
                     let start = row0.saturating_sub(halo);
@@ -208,12 +268,23 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 let simd = avx2;
                 #[cfg(not(target_arch = "x86_64"))]
                 let simd = false;
-                done = match px {
-                    1 => nearest::<1>(&source, out, coords, simd, single),
-                    2 => nearest::<2>(&source, out, coords, simd, single),
-                    3 => nearest::<3>(&source, out, coords, simd, single),
-                    4 => nearest::<4>(&source, out, coords, simd, single),
-                    8 => nearest::<8>(&source, out, coords, simd, single),
+                done = match (indexed, px) {
+                    (Some(t), _) => {
+                        let texels = &t[row0 * width..(row0 + rows) * width];
+                        match px {
+                            1 => copy_texels::<1>(&source, out, texels, coords, single),
+                            2 => copy_texels::<2>(&source, out, texels, coords, single),
+                            3 => copy_texels::<3>(&source, out, texels, coords, single),
+                            4 => copy_texels::<4>(&source, out, texels, coords, single),
+                            8 => copy_texels::<8>(&source, out, texels, coords, single),
+                            _ => 0,
+                        }
+                    }
+                    (None, 1) => nearest::<1>(&source, out, coords, simd, single),
+                    (None, 2) => nearest::<2>(&source, out, coords, simd, single),
+                    (None, 3) => nearest::<3>(&source, out, coords, simd, single),
+                    (None, 4) => nearest::<4>(&source, out, coords, simd, single),
+                    (None, 8) => nearest::<8>(&source, out, coords, simd, single),
                     _ => 0,
                 };
             }
@@ -268,6 +339,65 @@ fn nearest<const P: usize>(
     coords.len()
 }
 
+/// Nearest sampling through a band's [`nearest_table`] entries `texels` (`P` bytes per
+/// texel): a copy of the texel an entry names, `single(out, col, row)` at the LUT's point
+/// `coords` where the entry is [`OUTSIDE`]. Byte for byte [`nearest`]'s result (the same
+/// texel where the point lies inside, the same call elsewhere). Returns the points done (all).
+fn copy_texels<const P: usize>(
+    source: &Source<'_>,
+    out: &mut [Out],
+    texels: &[u32],
+    coords: &[[f32; 2]],
+    single: impl Fn(&mut [Out], f32, f32),
+) -> usize {
+    let data = source.data();
+    // Texels below `n` lie wholly in the data (an entry of another source's size is not
+    // copied: it takes the LUT's point, so a stale table cannot read out of bounds).
+    let n = data.len() / P;
+    let one = |o: &mut [Out], k: usize, e: u32| {
+        let e = e as usize;
+        if e < n {
+            // SAFETY: e < n = len / P, so e * P + P <= len.
+            put(o, unsafe { data.get_unchecked(e * P..e * P + P) });
+        } else if let Some(&[col, row]) = coords.get(k) {
+            single(o, col, row);
+        }
+    };
+    // Eight at a time, one test of the group's largest entry (OUTSIDE is the largest).
+    let groups = out.chunks_exact_mut(8 * P).zip(texels.chunks_exact(8));
+    for (g, (o, t)) in groups.enumerate() {
+        let Ok(t) = <&[u32; 8]>::try_from(t) else {
+            continue;
+        };
+        if (t.iter().fold(0, |m, &e| m.max(e)) as usize) < n {
+            let dst = o.as_mut_ptr().cast::<u8>();
+            for (k, &e) in t.iter().enumerate() {
+                // SAFETY: e < n, so e * P + P <= data.len(); k * P + P <= o.len() = 8 * P.
+                unsafe {
+                    std::ptr::copy_nonoverlapping(
+                        data.as_ptr().add(e as usize * P),
+                        dst.add(k * P),
+                        P,
+                    )
+                };
+            }
+        } else {
+            for (k, (o, &e)) in o.chunks_exact_mut(P).zip(t).enumerate() {
+                one(o, 8 * g + k, e);
+            }
+        }
+    }
+    let done = texels.len() / 8 * 8;
+    for (k, (o, &e)) in out[done * P..]
+        .chunks_exact_mut(P)
+        .zip(&texels[done..])
+        .enumerate()
+    {
+        one(o, done + k, e);
+    }
+    texels.len()
+}
+
 /// Samples one output pixel `o` at (`col`, `row`); leaves it where a Transparent border
 /// samples nothing, and only there (new outputs rely on it: [`run_new`]).
 #[inline(always)]
@@ -309,9 +439,9 @@ mod tests {
     /// buffers of two different sentinels, the results must agree byte for byte, for every
     /// format, interpolation and border, on points inside, on and beyond the edges, far
     /// outside, NaN, infinite and NO_SOURCE, with minifying stretches and jumps for area.
-    #[test]
-    fn a_new_output_gets_every_byte_written() {
-        let (sw, sh) = (13u32, 9u32);
+    /// [`a_new_output_gets_every_byte_written`]'s LUT over a 13 x 9 source: points inside, on
+    /// and beyond the edges, far outside, NaN, infinite and NO_SOURCE, stretches and jumps.
+    fn odd_map(w: usize, h: usize) -> Vec<[f32; 2]> {
         let special = [
             f32::NAN,
             f32::INFINITY,
@@ -328,9 +458,7 @@ mod tests {
             8.0,
             8.6,
         ];
-        // 37 columns: groups of 8 and 4 with tails.
-        let (w, h) = (37usize, 19usize);
-        let map: Vec<[f32; 2]> = (0..h)
+        (0..h)
             .flat_map(|y| (0..w).map(move |x| (x, y)))
             .map(|(x, y)| {
                 let (k, xf, yf) = (y * w + x, x as f32, y as f32);
@@ -342,16 +470,35 @@ mod tests {
                     _ => [xf * 0.37 - 0.7, yf * 0.48 - 0.3],
                 }
             })
-            .collect();
+            .collect()
+    }
+
+    /// A `sw` x `sh` source of `format`: bytes in a pattern, or for f32 values with -0.0 and
+    /// NaN among them.
+    fn odd_source(sw: u32, sh: u32, format: PixelFormat) -> Vec<u8> {
+        let n = (sw * sh) as usize * format.pixel_bytes() as usize;
+        if format == PixelFormat::GrayF32 {
+            (0..n / 4)
+                .map(|i| match i % 11 {
+                    3 => -0.0,
+                    7 => f32::NAN,
+                    _ => (i * 37 % 101) as f32 / 100.0,
+                })
+                .flat_map(f32::to_le_bytes)
+                .collect()
+        } else {
+            (0..n).map(|i| (i * 73 % 251) as u8).collect()
+        }
+    }
+
+    #[test]
+    fn a_new_output_gets_every_byte_written() {
+        let (sw, sh) = (13u32, 9u32);
+        // 37 columns: groups of 8 and 4 with tails.
+        let (w, h) = (37usize, 19usize);
+        let map = odd_map(w, h);
         for format in PixelFormat::ALL {
-            let n = (sw * sh) as usize * format.pixel_bytes() as usize;
-            let data: Vec<u8> = if format == PixelFormat::GrayF32 {
-                (0..n / 4)
-                    .flat_map(|i| ((i * 37 % 101) as f32 / 100.0).to_le_bytes())
-                    .collect()
-            } else {
-                (0..n).map(|i| (i * 73 % 251) as u8).collect()
-            };
+            let data = odd_source(sw, sh, format);
             let src = ImageRef::new(sw, sh, format, &data).unwrap();
             let len = w * h * format.pixel_bytes() as usize;
             for interp in Interp::ALL {
@@ -379,5 +526,70 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The nearest table gives the LUT's result byte for byte (`copy_texels` against
+    /// `nearest`), for every format and border, new outputs and kept ones, on the odd LUT;
+    /// the other interpolations ignore it.
+    #[test]
+    fn the_nearest_table_gives_the_lut_bytes() {
+        let (sw, sh) = (13u32, 9u32);
+        let (w, h) = (37usize, 19usize);
+        let map = odd_map(w, h);
+        let table = nearest_table(&map, sw, sh).unwrap();
+        assert!(table.contains(&OUTSIDE) && table.iter().any(|&e| e != OUTSIDE));
+        for format in PixelFormat::ALL {
+            let data = odd_source(sw, sh, format);
+            let src = ImageRef::new(sw, sh, format, &data).unwrap();
+            let len = w * h * format.pixel_bytes() as usize;
+            for interp in Interp::ALL {
+                for border in Border::ALL {
+                    let opts = SampleOptions {
+                        interp,
+                        border,
+                        fill: [7.0, 8.0, 9.0, 10.0],
+                        max_footprint: 4.0,
+                    };
+                    for zero in [true, false] {
+                        let sample = |m: &Map<'_>| {
+                            let mut buf = vec![MaybeUninit::new(0x3c); len];
+                            dispatch(src, m, w, &opts, &mut buf, zero);
+                            // SAFETY: the buffer was initialised (0x3c) before.
+                            buf.iter()
+                                .map(|b| unsafe { b.assume_init() })
+                                .collect::<Vec<u8>>()
+                        };
+                        let (a, b) = (
+                            sample(&Map::Table(&map)),
+                            sample(&Map::Indexed(&map, &table)),
+                        );
+                        let first = a.iter().zip(&b).position(|(a, b)| a != b);
+                        assert!(
+                            first.is_none(),
+                            "{format:?} {interp:?} {border:?} zero {zero}: byte {first:?}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// The table names the texel `Source::nearest_offset` finds, and OUTSIDE where it finds
+    /// none; a source too large for 32-bit indices gets no table.
+    #[test]
+    fn the_nearest_table_holds_the_nearest_texels() {
+        let (sw, sh) = (13u32, 9u32);
+        let map = odd_map(37, 19);
+        let table = nearest_table(&map, sw, sh).unwrap();
+        let data = vec![0u8; (sw * sh) as usize];
+        let source = Source::new(&data, sw, sh, 1, &SampleOptions::default());
+        for (&[col, row], &e) in map.iter().zip(&table) {
+            let want = source
+                .nearest_offset(col, row, 1)
+                .map_or(OUTSIDE, |o| o as u32);
+            assert_eq!(e, want, "({col}, {row})");
+        }
+        assert!(nearest_table(&map, 65536, 65536).is_none());
+        assert!(nearest_table(&map, 65535, 65535).is_some());
     }
 }

@@ -34,13 +34,15 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
+use crate::engine::PreparedLut;
 use crate::error::Result;
-use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, Interp, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
 use crate::view::{Projection, View};
 
+pub(crate) use band::nearest_table;
 pub(crate) use lut::lut_into;
 pub(crate) use undistort::{remap_into, undistort_into};
 
@@ -78,6 +80,34 @@ impl Kernels for Native {
             }
             // A new output, not zeroed first (band::run_new).
             None => band::run_new(src, &Map::Table(&lut.map), lut.width, lut.height, opts),
+        }
+    }
+
+    /// Nearest through the LUT's nearest table where it has one (`band::copy_texels`), every
+    /// other interpolation through the LUT.
+    fn remap_prepared(
+        &self,
+        src: ImageRef<'_>,
+        lut: &PreparedLut,
+        opts: &SampleOptions,
+        dst: Option<&ImageBuf>,
+    ) -> Result<ImageBuf> {
+        let table = match opts.interp {
+            Interp::Nearest => lut.nearest(),
+            _ => None,
+        };
+        let Some(table) = table else {
+            return self.remap(src, lut.lut(), opts, dst);
+        };
+        let lut = lut.lut();
+        let map = Map::Indexed(&lut.map, table);
+        match crate::kernels::kept_output(opts, dst) {
+            Some(d) => {
+                let mut out = d.clone();
+                band::run(src, &map, lut.width as usize, opts, &mut out);
+                Ok(out)
+            }
+            None => band::run_new(src, &map, lut.width, lut.height, opts),
         }
     }
 

@@ -118,15 +118,22 @@ impl<'a> Source<'a> {
     /// of its bytes. `None` elsewhere, NaN and [`NO_SOURCE`] included.
     #[inline(always)]
     pub(crate) fn nearest_offset(&self, col: f32, row: f32, px: usize) -> Option<usize> {
+        let (x, y) = self.nearest_texel(col, row)?;
+        Some(y as usize * self.stride + x as usize * px)
+    }
+
+    /// [`Self::nearest_offset`]'s texel as (x, y), where the point lies inside.
+    #[inline(always)]
+    pub(crate) fn nearest_texel(&self, col: f32, row: f32) -> Option<(u32, u32)> {
         let (wm, hm) = ((self.w - 1) as f32, (self.h - 1) as f32);
         if !(col >= 0.0 && row >= 0.0 && col <= wm && row <= hm) {
             return None;
         }
         // (Truncation is the floor of these non-negative values; the fraction is exact.)
-        let (ix, iy) = (col as i32, row as i32);
-        let x = ix + i32::from(col - ix as f32 >= 0.5);
-        let y = iy + i32::from(row - iy as f32 >= 0.5);
-        Some(y as usize * self.stride + x as usize * px)
+        let (ix, iy) = (col as u32, row as u32);
+        let x = ix + u32::from(col - ix as f32 >= 0.5);
+        let y = iy + u32::from(row - iy as f32 >= 0.5);
+        Some((x, y))
     }
 
     /// The pixel at in-image index (x, y).

@@ -273,6 +273,62 @@ unsafe fn bilinear8<const C: usize>(
     true
 }
 
+/// The nearest table's entries ([`super::band::nearest_table`]) of `coords` eight at a time
+/// into `out`: y * width + x of the texel `Source::nearest_texel` finds (the same
+/// truncation, fraction test and bounds), `OUTSIDE` where it finds none (NaN and far
+/// points: every compare is false). Returns the number of entries done (a multiple of 8).
+///
+/// # Safety
+/// The CPU must have AVX2; `width` x `height` must be at most 2^16 x 2^16 with
+/// width * height < `OUTSIDE`.
+#[target_feature(enable = "avx2")]
+pub(crate) unsafe fn nearest_table_avx2(
+    coords: &[[f32; 2]],
+    width: u32,
+    height: u32,
+    out: &mut [std::mem::MaybeUninit<u32>],
+) -> usize {
+    let n = coords.len().min(out.len()) / 8 * 8;
+    let (wm, hm) = (
+        _mm256_set1_ps((width - 1) as f32),
+        _mm256_set1_ps((height - 1) as f32),
+    );
+    let (zero, half) = (_mm256_setzero_ps(), _mm256_set1_ps(0.5));
+    let (w, outside) = (
+        _mm256_set1_epi32(width as i32),
+        _mm256_set1_epi32(super::band::OUTSIDE as i32),
+    );
+    for (o, c) in out[..n]
+        .chunks_exact_mut(8)
+        .zip(coords[..n].chunks_exact(8))
+    {
+        let Ok(c) = <&[[f32; 2]; 8]>::try_from(c) else {
+            continue;
+        };
+        let (col, row) = load8(c);
+        let inside = _mm256_and_ps(
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_GE_OQ>(col, zero),
+                _mm256_cmp_ps::<_CMP_GE_OQ>(row, zero),
+            ),
+            _mm256_and_ps(
+                _mm256_cmp_ps::<_CMP_LE_OQ>(col, wm),
+                _mm256_cmp_ps::<_CMP_LE_OQ>(row, hm),
+            ),
+        );
+        // Index + (fraction >= 0.5), as `nearest_avx2`; lanes outside are replaced below.
+        let round = |v: __m256| {
+            let i = _mm256_cvttps_epi32(v);
+            let up = _mm256_cmp_ps::<_CMP_GE_OQ>(_mm256_sub_ps(v, _mm256_cvtepi32_ps(i)), half);
+            _mm256_sub_epi32(i, _mm256_castps_si256(up))
+        };
+        let e = _mm256_add_epi32(_mm256_mullo_epi32(round(row), w), round(col));
+        let e = _mm256_blendv_epi8(outside, e, _mm256_castps_si256(inside));
+        _mm256_storeu_si256(o.as_mut_ptr().cast(), e);
+    }
+    n
+}
+
 /// Nearest sampling of `coords` (`P` bytes per texel, any format) eight points at a time:
 /// the nearest texels' byte offsets as [`Source::nearest_offset`] computes them (the same
 /// truncation, fraction test and bounds) and a copy of each texel; the points of a group with

@@ -1,0 +1,119 @@
+//! One LUT, many images: [`PreparedLut`], a remap LUT checked once against its source's
+//! size, and the tables derived from it that make every later remap cheaper.
+//!
+//! A remap through an external LUT (OpenCV's `cv2.remap` with float maps, `omniwarp remap
+//! --lut`) reads 8 bytes of LUT per output pixel every call. Where the same LUT serves many
+//! images of one size (video, a batch, a service's cached view), some of that work depends
+//! on the LUT alone and can be done once, as OpenCV's `convertMaps` does for its 16SC2 maps,
+//! but without giving up any exactness:
+//!
+//! - **Nearest**: the texel each output pixel copies, as one 32-bit index y * width + x
+//!   (4 bytes per pixel, half the LUT's). The native engine's nearest remap then reads the
+//!   index and copies the texel; it reads the LUT's point only where the point lies outside
+//!   the source's pixel centres (or has none), where the border decides. The result is the
+//!   one-shot remap's, byte for byte, for every format and border.
+//!
+//! The tables are built on the first remap that needs one (or by [`PreparedLut::prepare`]),
+//! kept for the LUT's life, and shared by clones; [`PreparedLut::table_bytes`] says what they
+//! hold. The f64 reference and the GPU remap through the LUT itself.
+
+use std::sync::{Arc, OnceLock};
+
+use crate::error::{Error, Result};
+use crate::image::{ImageRef, Interp, RemapLut};
+
+/// A LUT prepared for many remaps of sources of one size (see the [module docs](self)).
+///
+/// ```
+/// use omniwarp::{Engine, ImageBuf, Interp, PixelFormat, PreparedLut, RemapLut, SampleOptions};
+/// // A 2x2 output reading a 4x4 source at (3, 0), (0, 3), (1.4, 1.6) and outside.
+/// let lut = RemapLut::new(2, 2, vec![[3.0, 0.0], [0.0, 3.0], [1.4, 1.6], [-5.0, 0.0]])?;
+/// let prepared = PreparedLut::new(lut, 4, 4)?;
+/// let src = ImageBuf::from_bytes(4, 4, PixelFormat::Gray8, (0..16).collect())?;
+/// let opts = SampleOptions { interp: Interp::Nearest, ..Default::default() };
+/// let out = Engine::Native.remap_prepared(&src, &prepared, &opts, None)?;
+/// assert_eq!(out.data, vec![3, 12, 9, 0]); // the last one outside: the fill
+/// // The same bytes as the one-shot remap through the LUT.
+/// assert_eq!(out, Engine::Native.remap(&src, prepared.lut(), &opts, None)?);
+/// # Ok::<(), omniwarp::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct PreparedLut {
+    inner: Arc<Inner>,
+}
+
+#[derive(Debug)]
+struct Inner {
+    lut: RemapLut,
+    source: (u32, u32),
+    /// The nearest texel of every entry (`crate::native` builds and reads it); `None` where
+    /// the source has too many texels for a 32-bit index.
+    nearest: OnceLock<Option<Vec<u32>>>,
+}
+
+impl PreparedLut {
+    /// `lut` for sources of `source_width` x `source_height`: checks both sizes (and the
+    /// LUT's length); derives nothing yet.
+    pub fn new(lut: RemapLut, source_width: u32, source_height: u32) -> Result<Self> {
+        super::contract::check_lut(&lut)?;
+        crate::image::check_size("source size", source_width, source_height)?;
+        Ok(PreparedLut {
+            inner: Arc::new(Inner {
+                lut,
+                source: (source_width, source_height),
+                nearest: OnceLock::new(),
+            }),
+        })
+    }
+
+    /// The LUT.
+    pub fn lut(&self) -> &RemapLut {
+        &self.inner.lut
+    }
+
+    /// The source size the LUT is prepared for: (width, height).
+    pub fn source_size(&self) -> (u32, u32) {
+        self.inner.source
+    }
+
+    /// Builds now what remaps with `interp` use (the nearest table for [`Interp::Nearest`];
+    /// nothing for the others), instead of on the first such remap.
+    pub fn prepare(&self, interp: Interp) {
+        if interp == Interp::Nearest {
+            let _ = self.nearest();
+        }
+    }
+
+    /// The bytes the derived tables hold now (0 before the first one is built).
+    pub fn table_bytes(&self) -> usize {
+        self.inner
+            .nearest
+            .get()
+            .and_then(Option::as_ref)
+            .map_or(0, |t| std::mem::size_of_val(t.as_slice()))
+    }
+
+    /// The nearest table, built on the first call.
+    pub(crate) fn nearest(&self) -> Option<&[u32]> {
+        let (w, h) = self.inner.source;
+        self.inner
+            .nearest
+            .get_or_init(|| crate::native::nearest_table(&self.inner.lut.map, w, h))
+            .as_deref()
+    }
+
+    /// Checks that `src` has the size the LUT is prepared for.
+    pub(crate) fn check_source(&self, src: ImageRef<'_>) -> Result<()> {
+        let (w, h) = self.inner.source;
+        if (src.width, src.height) != (w, h) {
+            return Err(Error::param(
+                "source image",
+                format!(
+                    "the image is {}x{} but the LUT is prepared for {w}x{h} sources",
+                    src.width, src.height
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
