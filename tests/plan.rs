@@ -490,6 +490,8 @@ fn the_standard_workloads_run_in_bench_order() -> TestResult {
             "remap gray8 area equirect",
             "remap gray8 bilinear pinhole60",
             "remap gray8 area pinhole60",
+            "remap gray8 area equirect prepared",
+            "remap gray8 area pinhole60 prepared",
             "undistort fused rgba8 bilinear",
             "undistort rgba8 area",
         ]
@@ -505,9 +507,9 @@ fn the_standard_workloads_run_in_bench_order() -> TestResult {
 }
 
 /// A prepared LUT remaps byte for byte as its LUT does (new outputs and kept ones, every
-/// format, interpolation and border, views with pixels outside the image circle), holds its
-/// nearest table only once a nearest remap or `prepare` asked for it, and refuses a source
-/// of another size.
+/// format, interpolation and border, area under its table's bound and another, views with
+/// pixels outside the image circle and views that minify), holds a table only once a remap
+/// or `prepare` asked for it, and refuses a source of another size.
 #[test]
 fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
     let model = small_model()?;
@@ -520,7 +522,19 @@ fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
         for (fi, format) in PixelFormat::ALL.into_iter().enumerate() {
             let src = noise(model.width(), model.height(), format, 7 + fi as u64)?;
             let dst = noise(view.width, view.height, format, 99)?;
-            for opts in samplings() {
+            // Area under the default bound (the table's, built by the first such remap) and
+            // under another one (decided per pixel).
+            let area = Border::ALL.into_iter().flat_map(|border| {
+                [omniwarp::footprint::DEFAULT_MAX_FOOTPRINT, 2.5].map(|max_footprint| {
+                    SampleOptions {
+                        interp: Interp::Area,
+                        border,
+                        fill: [0.0, 1.0, 0.0, 1.0],
+                        max_footprint,
+                    }
+                })
+            });
+            for opts in samplings().into_iter().chain(area) {
                 for kept in [None, Some(&dst)] {
                     let want = engine.remap(&src, &lut, &opts, kept)?;
                     let got = engine.remap_prepared(&src, &prepared, &opts, kept)?;
@@ -529,8 +543,13 @@ fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
                 }
             }
         }
-        // The nearest remaps above built the table: 4 bytes per output pixel.
-        assert_eq!(prepared.table_bytes(), lut.map.len() * 4);
+        // The nearest remaps above built its table (4 bytes per output pixel), the area
+        // remaps theirs (32 bytes per minified pixel, and the rows' starts).
+        assert!(prepared.table_bytes() >= lut.map.len() * 4, "{view:?}");
+        assert!(
+            prepared.table_bytes()
+                <= lut.map.len() * 4 + (lut.map.len() + 1) * 8 + lut.map.len() * 32
+        );
         let other = noise(model.width() + 1, model.height(), PixelFormat::Gray8, 1)?;
         let e = engine
             .remap_prepared(&other, &prepared, &SampleOptions::default(), None)
@@ -539,9 +558,13 @@ fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
     }
     let lut = engine.lut(&model, &views()?[0], Projection::Exact)?;
     let prepared = PreparedLut::new(lut, model.width(), model.height())?;
-    prepared.prepare(Interp::Bilinear);
+    let with = |interp| SampleOptions {
+        interp,
+        ..Default::default()
+    };
+    prepared.prepare(&with(Interp::Bilinear))?;
     assert_eq!(prepared.table_bytes(), 0);
-    prepared.prepare(Interp::Nearest);
+    prepared.prepare(&with(Interp::Nearest))?;
     assert!(prepared.table_bytes() > 0);
     Ok(())
 }

@@ -116,7 +116,7 @@ impl Undistorter {
                 model.width(),
                 model.height(),
             )?;
-            prepared.prepare(opts.interp);
+            prepared.prepare(&opts)?;
             let _ = lut.set(prepared);
         }
         Ok(Undistorter {

@@ -12,6 +12,13 @@
 //!   index and copies the texel; it reads the LUT's point only where the point lies outside
 //!   the source's pixel centres (or has none), where the border decides. The result is the
 //!   one-shot remap's, byte for byte, for every format and border.
+//! - **Area** ([`Interp::Area`]): which output pixels' footprints minify, and each one's box
+//!   (the footprint's Jacobian from the LUT's differences, its axes and its samples), under
+//!   one footprint bound (the first one asked for; remaps with another bound decide per
+//!   pixel as the one-shot remap does). A remap then samples bilinear and the listed boxes
+//!   only: where the view does not minify, bilinear's work and nothing else. The same bytes
+//!   as the one-shot remap. At most 32 bytes per output pixel (4x the LUT), only for the
+//!   pixels that minify.
 //!
 //! The tables are built on the first remap that needs one (or by [`PreparedLut::prepare`]),
 //! kept for the LUT's life, and shared by clones; [`PreparedLut::table_bytes`] says what they
@@ -20,7 +27,8 @@
 use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
-use crate::image::{ImageRef, Interp, RemapLut};
+use crate::image::{ImageRef, Interp, RemapLut, SampleOptions};
+use crate::native::AreaTable;
 
 /// A LUT prepared for many remaps of sources of one size (see the [module docs](self)).
 ///
@@ -49,6 +57,8 @@ struct Inner {
     /// The nearest texel of every entry (`crate::native` builds and reads it); `None` where
     /// the source has too many texels for a 32-bit index.
     nearest: OnceLock<Option<Vec<u32>>>,
+    /// The area filter's decisions under the first bound asked for.
+    area: OnceLock<AreaTable>,
 }
 
 impl PreparedLut {
@@ -62,6 +72,7 @@ impl PreparedLut {
                 lut,
                 source: (source_width, source_height),
                 nearest: OnceLock::new(),
+                area: OnceLock::new(),
             }),
         })
     }
@@ -76,21 +87,46 @@ impl PreparedLut {
         self.inner.source
     }
 
-    /// Builds now what remaps with `interp` use (the nearest table for [`Interp::Nearest`];
-    /// nothing for the others), instead of on the first such remap.
-    pub fn prepare(&self, interp: Interp) {
-        if interp == Interp::Nearest {
-            let _ = self.nearest();
+    /// Builds now what remaps with `opts` use (the nearest table for [`Interp::Nearest`], the
+    /// area table for [`Interp::Area`] under `opts.max_footprint`; nothing for the others),
+    /// instead of on the first such remap. An error only where a table's memory cannot be had.
+    pub fn prepare(&self, opts: &SampleOptions) -> Result<()> {
+        match opts.interp {
+            Interp::Nearest => {
+                let _ = self.nearest();
+            }
+            Interp::Area => {
+                self.area(opts.max_footprint)?;
+            }
+            _ => {}
         }
+        Ok(())
     }
 
     /// The bytes the derived tables hold now (0 before the first one is built).
     pub fn table_bytes(&self) -> usize {
-        self.inner
+        let nearest = self
+            .inner
             .nearest
             .get()
             .and_then(Option::as_ref)
-            .map_or(0, |t| std::mem::size_of_val(t.as_slice()))
+            .map_or(0, |t| std::mem::size_of_val(t.as_slice()));
+        nearest + self.inner.area.get().map_or(0, AreaTable::bytes)
+    }
+
+    /// The area table under `max_footprint`: built on the first call; `None` where it was
+    /// built under another bound.
+    pub(crate) fn area(&self, max_footprint: f64) -> Result<Option<&AreaTable>> {
+        let max = max_footprint as f32;
+        let table = match self.inner.area.get() {
+            Some(t) => t,
+            None => {
+                let l = &self.inner.lut;
+                let t = crate::native::area_table(&l.map, l.width as usize, max)?;
+                self.inner.area.get_or_init(|| t)
+            }
+        };
+        Ok((table.max == max).then_some(table))
     }
 
     /// The nearest table, built on the first call.

@@ -226,11 +226,12 @@ pub struct Workloads {
     /// The view's invpol LUT, computed on the engine the data was made for.
     pub lut: RemapLut,
     /// The exact LUT of the full sphere (equirect) at the same size: a view that minifies
-    /// the periphery (the area workloads).
-    pub equirect_lut: RemapLut,
+    /// the periphery (the area workloads), prepared (its area table built on the first
+    /// prepared area remap).
+    pub equirect_lut: PreparedLut,
     /// The exact LUT of a 60° pinhole at the same size: a view that magnifies (the area
-    /// workloads: bilinear's cost plus the footprint).
-    pub pinhole_lut: RemapLut,
+    /// workloads: bilinear's cost plus the footprint), prepared as `equirect_lut`.
+    pub pinhole_lut: PreparedLut,
     /// The view's LUT prepared for the source's size, its nearest table built (the
     /// `nearest prepared` workloads: the remap through it, the table's build not timed, as
     /// OpenCV's `convertMaps` is not in its 16SC2 remaps).
@@ -282,8 +283,11 @@ impl Workloads {
         let equirect_lut = engine.lut(&model, &equirect, Projection::Exact)?;
         let pinhole = View::pinhole(Pinhole::from_hfov(w, h, 60f64.to_radians())?, w, h)?;
         let pinhole_lut = engine.lut(&model, &pinhole, Projection::Exact)?;
-        let prepared = PreparedLut::new(lut.clone(), model.width(), model.height())?;
-        prepared.prepare(Interp::Nearest);
+        let (sw, sh) = (model.width(), model.height());
+        let prepared = PreparedLut::new(lut.clone(), sw, sh)?;
+        prepared.prepare(&nearest())?;
+        let equirect_lut = PreparedLut::new(equirect_lut, sw, sh)?;
+        let pinhole_lut = PreparedLut::new(pinhole_lut, sw, sh)?;
         Ok(Workloads {
             prepared,
             equirect_lut,
@@ -356,11 +360,19 @@ impl Workloads {
             run: Box::new(move || engine.remap_prepared(src, prepared, &opts, None).map(drop)),
         };
         let gray = &self.gray;
-        let remap_on = |variant, lut: &'a RemapLut, opts: SampleOptions| Workload {
+        let remap_on = |variant, lut: &'a PreparedLut, opts: SampleOptions| Workload {
             name: "remap",
             variant,
-            bytes: image_bytes(gray) + lut.map.len() as u64 * 8 + lut.map.len() as u64,
-            run: Box::new(move || engine.remap(gray, lut, &opts, None).map(drop)),
+            bytes: image_bytes(gray) + lut.lut().map.len() as u64 * 9,
+            run: Box::new(move || engine.remap(gray, lut.lut(), &opts, None).map(drop)),
+        };
+        // Through the prepared LUT (its area table built before the timing: `Workloads::new`
+        // does not build it, the warm-up call does).
+        let prepared_on = |variant, lut: &'a PreparedLut, opts: SampleOptions| Workload {
+            name: "remap",
+            variant,
+            bytes: image_bytes(gray) + lut.lut().map.len() as u64 * 9,
+            run: Box::new(move || engine.remap_prepared(gray, lut, &opts, None).map(drop)),
         };
         let lut_of = |variant, projection| Workload {
             name: "lut",
@@ -407,6 +419,8 @@ impl Workloads {
             remap_on("gray8 area equirect", &self.equirect_lut, area()),
             remap_on("gray8 bilinear pinhole60", &self.pinhole_lut, bilinear),
             remap_on("gray8 area pinhole60", &self.pinhole_lut, area()),
+            prepared_on("gray8 area equirect prepared", &self.equirect_lut, area()),
+            prepared_on("gray8 area pinhole60 prepared", &self.pinhole_lut, area()),
             Workload {
                 name: "undistort",
                 variant: "fused rgba8 bilinear",

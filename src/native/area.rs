@@ -16,7 +16,10 @@
 //! The minified pixels' box samples are gathered per band and sampled together, eight at a
 //! time in AVX2 for 8-bit gray and RGBA where their 4 x 4 taps lie inside.
 
-use crate::footprint::{box_filter, jacobian};
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::footprint::{box_filter, jacobian, BoxFilter};
 
 use super::sample::{Source, BICUBIC, BILINEAR};
 use super::texel::Texel;
@@ -324,15 +327,9 @@ pub(super) fn band<T: Texel, const C: usize>(
                 batch.flush::<T>(&cubic, out, avx2);
             }
         };
-        if y == 0 || y + 1 >= height || width < 3 {
-            (0..width).for_each(|x| full(x, out));
-            continue;
-        }
         // The edge columns take the full path (one-sided differences), the inside the quick
         // test first.
-        full(0, out);
-        full(width - 1, out);
-        interior_full_path(map, width, y, avx2, |x| full(x, out));
+        candidates(map, width, height, y, avx2, |x| full(x, out));
     }
     batch.flush::<T>(&cubic, out, avx2);
 }
@@ -365,6 +362,148 @@ fn interior_full_path(
         }
         x0 += n;
     }
+}
+
+/// The box of pixel (`x`, `y`) where its footprint minifies (the full path's decision).
+#[inline(always)]
+fn minified(
+    map: &[[f32; 2]],
+    width: usize,
+    height: usize,
+    x: usize,
+    y: usize,
+    max: f32,
+) -> Option<BoxFilter<f32>> {
+    jacobian::<f32>(map, width, height, x, y).and_then(|j| box_filter(j, max))
+}
+
+/// Calls `full(x)` for every pixel of row `y` that the full path must decide: every pixel of
+/// the first and last rows (and of images under 3 wide), else the two edge columns and the
+/// interior pixels the quick test sends ([`interior_full_path`]).
+#[inline(always)]
+fn candidates(
+    map: &[[f32; 2]],
+    width: usize,
+    height: usize,
+    y: usize,
+    avx2: bool,
+    mut full: impl FnMut(usize),
+) {
+    if y == 0 || y + 1 >= height || width < 3 {
+        (0..width).for_each(full);
+        return;
+    }
+    full(0);
+    full(width - 1);
+    interior_full_path(map, width, y, avx2, full);
+}
+
+/// A pixel of an [`AreaTable`]: its column and its box.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Listed {
+    x: u32,
+    f: BoxFilter<f32>,
+}
+
+/// The pixels of a whole LUT whose footprint minifies under one bound, with their boxes,
+/// row by row: what a remap through the LUT decides per pixel before it samples, done once
+/// (`crate::engine::PreparedLut`). A remap through it samples the listed pixels' boxes only.
+#[derive(Debug)]
+pub(crate) struct AreaTable {
+    /// The footprint bound it was built for.
+    pub(crate) max: f32,
+    /// Row y's pixels are `pixels[starts[y]..starts[y + 1]]`.
+    starts: Vec<usize>,
+    pixels: Vec<Listed>,
+}
+
+impl AreaTable {
+    /// Row `y`'s listed pixels.
+    fn row(&self, y: usize) -> &[Listed] {
+        match (self.starts.get(y), self.starts.get(y + 1)) {
+            (Some(&a), Some(&b)) => &self.pixels[a..b],
+            _ => &[],
+        }
+    }
+
+    /// The bytes it holds.
+    pub(crate) fn bytes(&self) -> usize {
+        std::mem::size_of_val(self.pixels.as_slice())
+            + std::mem::size_of_val(self.starts.as_slice())
+    }
+}
+
+/// The [`AreaTable`] of `map` (`width` entries per row) under the footprint bound `max`: the
+/// decisions of [`band`], row by row in parallel. At most one entry (32 bytes) per output
+/// pixel; an error naming it where that memory cannot be had.
+pub(crate) fn area_table(map: &[[f32; 2]], width: usize, max: f32) -> Result<AreaTable> {
+    let height = map.len() / width.max(1);
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    let rows: Vec<Vec<Listed>> = (0..height)
+        .into_par_iter()
+        .map(|y| {
+            let mut row = Vec::new();
+            candidates(map, width, height, y, avx2, |x| {
+                if let Some(f) = minified(map, width, height, x, y, max) {
+                    row.push(Listed { x: x as u32, f });
+                }
+            });
+            row
+        })
+        .collect();
+    let total: usize = rows.iter().map(Vec::len).sum();
+    let mut pixels = Vec::new();
+    pixels.try_reserve_exact(total).map_err(|e| {
+        Error::param(
+            "area table",
+            format!("{total} pixels of 32 bytes could not be allocated: {e}"),
+        )
+    })?;
+    let mut starts = Vec::with_capacity(height + 1);
+    starts.push(0);
+    for r in rows {
+        pixels.extend_from_slice(&r);
+        starts.push(pixels.len());
+    }
+    Ok(AreaTable {
+        max,
+        starts,
+        pixels,
+    })
+}
+
+/// [`band`] with the decisions taken from `table` (the same pixels, boxes and values):
+/// only the listed pixels of the band's rows are sampled.
+pub(super) fn band_listed<T: Texel, const C: usize>(
+    source: &Source<'_>,
+    map: &[[f32; 2]],
+    width: usize,
+    row0: usize,
+    out: &mut [u8],
+    table: &AreaTable,
+) {
+    let px = C * T::BYTES;
+    #[cfg(target_arch = "x86_64")]
+    let avx2 = std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    let avx2 = false;
+    let cubic = source.box_source();
+    let mut batch = Batch::<C>::new();
+    let stride = width * px;
+    for r in 0..out.len() / stride.max(1) {
+        let y = row0 + r;
+        for l in table.row(y) {
+            let x = l.x as usize;
+            batch.queue::<T>(source, map[y * width + x], r * stride + x * px, &l.f);
+            if batch.points.len() >= FLUSH_POINTS {
+                batch.flush::<T>(&cubic, out, avx2);
+            }
+        }
+    }
+    batch.flush::<T>(&cubic, out, avx2);
 }
 
 /// Box sample points gathered before they are sampled together (a band's worth at most).
@@ -400,6 +539,7 @@ impl<const C: usize> Batch<C> {
     /// The full path of pixel (`x`, `y`) of `map` (its byte offset `at` in `out`): its
     /// Jacobian, and where it minifies its bilinear value and box points, queued.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn pixel<T: Texel>(
         &mut self,
         source: &Source<'_>,
@@ -411,12 +551,24 @@ impl<const C: usize> Batch<C> {
         at: usize,
         max: f32,
     ) {
-        let e = jacobian::<f32>(map, width, height, x, y).and_then(|j| box_filter(j, max));
         // Not minified: the bilinear pass's value stays.
-        let Some(e) = e else {
-            return;
-        };
-        let [col, row] = map[y * width + x];
+        if let Some(e) = minified(map, width, height, x, y, max) {
+            self.queue::<T>(source, map[y * width + x], at, &e);
+        }
+    }
+
+    /// Queues the pixel at `point` (its byte offset `at` in the band) whose footprint
+    /// minifies with box `e`: its bilinear value (unless the blend is wholly the box mean) and
+    /// its box points; nothing where the pixel stays (Transparent).
+    #[inline(always)]
+    fn queue<T: Texel>(
+        &mut self,
+        source: &Source<'_>,
+        point: [f32; 2],
+        at: usize,
+        e: &BoxFilter<f32>,
+    ) {
+        let [col, row] = point;
         let bilinear = if e.t < 1.0 {
             let Some(v) = source.sample::<T, C, BILINEAR>(col, row) else {
                 return;
@@ -431,7 +583,7 @@ impl<const C: usize> Batch<C> {
             [0.0; C]
         };
         let from = self.points.len();
-        Source::box_points(col, row, &e, &mut self.points);
+        Source::box_points(col, row, e, &mut self.points);
         self.pending.push(Pending {
             at,
             t: e.t,

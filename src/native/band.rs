@@ -22,6 +22,7 @@ use rayon::prelude::*;
 use crate::error::Result;
 use crate::image::{Border, ImageBuf, ImageRef, Interp, PixelFormat, SampleOptions};
 
+use super::area::AreaTable;
 use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
 use super::texel::{put, Out, Texel, F32, U16, U8};
 
@@ -44,10 +45,16 @@ pub(crate) enum Map<'a> {
     Table(&'a [[f32; 2]]),
     /// Computed per band (from a view: the native LUT's mapper).
     View(&'a dyn Rows),
-    /// A whole LUT and its nearest texels ([`nearest_table`]): nearest sampling copies the
-    /// texel an entry names and samples the LUT's point only where the entry is
-    /// [`OUTSIDE`]; every other interpolation samples the LUT as [`Map::Table`] does.
-    Indexed(&'a [[f32; 2]], &'a [u32]),
+    /// A whole LUT with tables prepared from it (`crate::engine::PreparedLut`), each used
+    /// where it applies, with the same result as [`Map::Table`]'s: its nearest texels
+    /// ([`nearest_table`]: nearest sampling copies the texel an entry names and samples the
+    /// LUT's point only where the entry is [`OUTSIDE`]), and the area filter's decisions
+    /// ([`AreaTable`], used where its bound is the options' one).
+    Prepared {
+        map: &'a [[f32; 2]],
+        nearest: Option<&'a [u32]>,
+        area: Option<&'a AreaTable>,
+    },
 }
 
 /// A [`nearest_table`] entry whose point does not lie inside the source's pixel centres (or
@@ -207,7 +214,12 @@ fn bands<T: Texel, const C: usize, const I: u8>(
     };
     // The band's nearest texels, where the map has them.
     let indexed = match map {
-        Map::Indexed(_, t) if I == NEAREST => Some(*t),
+        Map::Prepared { nearest, .. } if I == NEAREST => *nearest,
+        _ => None,
+    };
+    // The area filter's decisions, where the map has them for this bound.
+    let listed = match map {
+        Map::Prepared { area: Some(t), .. } if area == Some(t.max) => Some(*t),
         _ => None,
     };
     out.par_chunks_mut(stride * band_rows)
@@ -221,7 +233,7 @@ fn bands<T: Texel, const C: usize, const I: u8>(
             // The table the area filter differences (whole, or the band's rows with one more
             // above and below where the image has them), and the band's first row in it.
             let (table, first): (&[[f32; 2]], usize) = match map {
-                Map::Table(t) | Map::Indexed(t, _) => (t, row0),
+                Map::Table(t) | Map::Prepared { map: t, .. } => (t, row0),
                 Map::View(m) => {
                     let halo = usize::from(area.is_some());
                     let start = row0.saturating_sub(halo);
@@ -303,7 +315,12 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 // SAFETY: the band is initialised: zeroed or initialised before (a Transparent
                 // border, `run`), or every byte written above (see `run_new`).
                 let out = unsafe { &mut *(out as *mut [Out] as *mut [u8]) };
-                super::area::band::<T, C>(&source, table, width, first, out, max);
+                match listed {
+                    Some(l) => {
+                        super::area::band_listed::<T, C>(&source, table, width, first, out, l)
+                    }
+                    None => super::area::band::<T, C>(&source, table, width, first, out, max),
+                }
             }
         });
 }
@@ -528,9 +545,9 @@ mod tests {
         }
     }
 
-    /// The nearest table gives the LUT's result byte for byte (`copy_texels` against
-    /// `nearest`), for every format and border, new outputs and kept ones, on the odd LUT;
-    /// the other interpolations ignore it.
+    /// The prepared tables give the LUT's result byte for byte (`copy_texels` against
+    /// `nearest`, `area::band_listed` against `area::band`), for every format and border, new
+    /// outputs and kept ones, on the odd LUT; an area table of another bound is not used.
     #[test]
     fn the_nearest_table_gives_the_lut_bytes() {
         let (sw, sh) = (13u32, 9u32);
@@ -538,6 +555,10 @@ mod tests {
         let map = odd_map(w, h);
         let table = nearest_table(&map, sw, sh).unwrap();
         assert!(table.contains(&OUTSIDE) && table.iter().any(|&e| e != OUTSIDE));
+        // The area decisions under the options' bound (4), and under another one (ignored).
+        let area = super::super::area::area_table(&map, w, 4.0).unwrap();
+        let other = super::super::area::area_table(&map, w, 2.0).unwrap();
+        assert!(area.bytes() > 0);
         for format in PixelFormat::ALL {
             let data = odd_source(sw, sh, format);
             let src = ImageRef::new(sw, sh, format, &data).unwrap();
@@ -559,15 +580,20 @@ mod tests {
                                 .map(|b| unsafe { b.assume_init() })
                                 .collect::<Vec<u8>>()
                         };
-                        let (a, b) = (
-                            sample(&Map::Table(&map)),
-                            sample(&Map::Indexed(&map, &table)),
-                        );
-                        let first = a.iter().zip(&b).position(|(a, b)| a != b);
-                        assert!(
-                            first.is_none(),
-                            "{format:?} {interp:?} {border:?} zero {zero}: byte {first:?}"
-                        );
+                        let want = sample(&Map::Table(&map));
+                        for area in [&area, &other] {
+                            let got = sample(&Map::Prepared {
+                                map: &map,
+                                nearest: Some(&table),
+                                area: Some(area),
+                            });
+                            let first = want.iter().zip(&got).position(|(a, b)| a != b);
+                            assert!(
+                                first.is_none(),
+                                "{format:?} {interp:?} {border:?} zero {zero} bound {}: byte {first:?}",
+                                area.max
+                            );
+                        }
                     }
                 }
             }

@@ -42,6 +42,7 @@ use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
 use crate::view::{Projection, View};
 
+pub(crate) use area::{area_table, AreaTable};
 pub(crate) use band::nearest_table;
 pub(crate) use lut::lut_into;
 pub(crate) use undistort::{remap_into, undistort_into};
@@ -83,8 +84,8 @@ impl Kernels for Native {
         }
     }
 
-    /// Nearest through the LUT's nearest table where it has one (`band::copy_texels`), every
-    /// other interpolation through the LUT.
+    /// Nearest through the LUT's nearest table, area through its area table (where its bound
+    /// is the options'), every other interpolation through the LUT.
     fn remap_prepared(
         &self,
         src: ImageRef<'_>,
@@ -92,15 +93,20 @@ impl Kernels for Native {
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf> {
-        let table = match opts.interp {
-            Interp::Nearest => lut.nearest(),
-            _ => None,
+        let (nearest, area) = match opts.interp {
+            Interp::Nearest => (lut.nearest(), None),
+            Interp::Area => (None, lut.area(opts.max_footprint)?),
+            _ => (None, None),
         };
-        let Some(table) = table else {
+        if nearest.is_none() && area.is_none() {
             return self.remap(src, lut.lut(), opts, dst);
-        };
+        }
         let lut = lut.lut();
-        let map = Map::Indexed(&lut.map, table);
+        let map = Map::Prepared {
+            map: &lut.map,
+            nearest,
+            area,
+        };
         match crate::kernels::kept_output(opts, dst) {
             Some(d) => {
                 let mut out = d.clone();
