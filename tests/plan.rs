@@ -564,7 +564,19 @@ fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
     };
     prepared.prepare(&with(Interp::Bilinear))?;
     assert_eq!(prepared.table_bytes(), 0);
-    prepared.prepare(&with(Interp::Nearest))?;
+    // A remap that could use a table goes through the LUT the first time, builds the table
+    // the second (a LUT that serves one image gains nothing from it).
+    let src = noise(model.width(), model.height(), PixelFormat::Gray8, 3)?;
+    let first = engine.remap_prepared(&src, &prepared, &with(Interp::Area), None)?;
+    assert_eq!(prepared.table_bytes(), 0);
+    let second = engine.remap_prepared(&src, &prepared, &with(Interp::Area), None)?;
     assert!(prepared.table_bytes() > 0);
+    assert_eq!(first, second);
+    let area_bytes = prepared.table_bytes();
+    prepared.prepare(&with(Interp::Nearest))?;
+    assert_eq!(
+        prepared.table_bytes(),
+        area_bytes + prepared.lut().map.len() * 4
+    );
     Ok(())
 }

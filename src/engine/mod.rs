@@ -254,7 +254,7 @@ impl Engine {
 
     /// [`Engine::remap`] through a [`PreparedLut`]: the same output, byte for byte; on the
     /// native engine nearest sampling copies the texels of the LUT's nearest table (4 bytes
-    /// per output pixel read instead of the LUT's 8; built on the first such call, see
+    /// per output pixel read instead of the LUT's 8; built by the second such call, see
     /// [`PreparedLut`]). `src` must have the size the LUT was prepared for.
     ///
     /// ```

@@ -116,7 +116,6 @@ impl Undistorter {
                 model.width(),
                 model.height(),
             )?;
-            prepared.prepare(&opts)?;
             let _ = lut.set(prepared);
         }
         Ok(Undistorter {

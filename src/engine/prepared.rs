@@ -20,10 +20,12 @@
 //!   as the one-shot remap. At most 32 bytes per output pixel (4x the LUT), only for the
 //!   pixels that minify.
 //!
-//! The tables are built on the first remap that needs one (or by [`PreparedLut::prepare`]),
-//! kept for the LUT's life, and shared by clones; [`PreparedLut::table_bytes`] says what they
-//! hold. The f64 reference and the GPU remap through the LUT itself.
+//! A table is built by the second remap that can use it (the first goes through the LUT: a
+//! LUT that serves one image gains nothing from a table), or at once by
+//! [`PreparedLut::prepare`]; it is kept for the LUT's life and shared by clones;
+//! [`PreparedLut::table_bytes`] says what they hold. The f64 reference and the GPU remap through the LUT itself.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, OnceLock};
 
 use crate::error::{Error, Result};
@@ -59,6 +61,10 @@ struct Inner {
     nearest: OnceLock<Option<Vec<u32>>>,
     /// The area filter's decisions under the first bound asked for.
     area: OnceLock<AreaTable>,
+    /// Whether a remap could have used the nearest / area table and found none: the next
+    /// one builds it (a LUT that serves one image gains nothing from a table).
+    nearest_asked: AtomicBool,
+    area_asked: AtomicBool,
 }
 
 impl PreparedLut {
@@ -73,6 +79,8 @@ impl PreparedLut {
                 source: (source_width, source_height),
                 nearest: OnceLock::new(),
                 area: OnceLock::new(),
+                nearest_asked: AtomicBool::new(false),
+                area_asked: AtomicBool::new(false),
             }),
         })
     }
@@ -89,14 +97,14 @@ impl PreparedLut {
 
     /// Builds now what remaps with `opts` use (the nearest table for [`Interp::Nearest`], the
     /// area table for [`Interp::Area`] under `opts.max_footprint`; nothing for the others),
-    /// instead of on the first such remap. An error only where a table's memory cannot be had.
+    /// instead of on the second such remap. An error only where a table's memory cannot be had.
     pub fn prepare(&self, opts: &SampleOptions) -> Result<()> {
         match opts.interp {
             Interp::Nearest => {
-                let _ = self.nearest();
+                let _ = self.nearest(true);
             }
             Interp::Area => {
-                self.area(opts.max_footprint)?;
+                self.area(opts.max_footprint, true)?;
             }
             _ => {}
         }
@@ -114,12 +122,15 @@ impl PreparedLut {
         nearest + self.inner.area.get().map_or(0, AreaTable::bytes)
     }
 
-    /// The area table under `max_footprint`: built on the first call; `None` where it was
-    /// built under another bound.
-    pub(crate) fn area(&self, max_footprint: f64) -> Result<Option<&AreaTable>> {
+    /// The area table under `max_footprint`, built now where `build` or where an earlier
+    /// call found none; `None` where it is not built yet or was built under another bound.
+    pub(crate) fn area(&self, max_footprint: f64, build: bool) -> Result<Option<&AreaTable>> {
         let max = max_footprint as f32;
         let table = match self.inner.area.get() {
             Some(t) => t,
+            None if !build && !self.inner.area_asked.swap(true, Ordering::Relaxed) => {
+                return Ok(None)
+            }
             None => {
                 let l = &self.inner.lut;
                 let t = crate::native::area_table(&l.map, l.width as usize, max)?;
@@ -129,8 +140,14 @@ impl PreparedLut {
         Ok((table.max == max).then_some(table))
     }
 
-    /// The nearest table, built on the first call.
-    pub(crate) fn nearest(&self) -> Option<&[u32]> {
+    /// The nearest table, built now where `build` or where an earlier call found none.
+    pub(crate) fn nearest(&self, build: bool) -> Option<&[u32]> {
+        if self.inner.nearest.get().is_none()
+            && !build
+            && !self.inner.nearest_asked.swap(true, Ordering::Relaxed)
+        {
+            return None;
+        }
         let (w, h) = self.inner.source;
         self.inner
             .nearest

@@ -226,8 +226,8 @@ pub struct Workloads {
     /// The view's invpol LUT, computed on the engine the data was made for.
     pub lut: RemapLut,
     /// The exact LUT of the full sphere (equirect) at the same size: a view that minifies
-    /// the periphery (the area workloads), prepared (its area table built on the first
-    /// prepared area remap).
+    /// the periphery (the area workloads), prepared (its area table built by the first
+    /// prepared area workload's warm-up call).
     pub equirect_lut: PreparedLut,
     /// The exact LUT of a 60° pinhole at the same size: a view that magnifies (the area
     /// workloads: bilinear's cost plus the footprint), prepared as `equirect_lut`.
@@ -366,13 +366,16 @@ impl Workloads {
             bytes: image_bytes(gray) + lut.lut().map.len() as u64 * 9,
             run: Box::new(move || engine.remap(gray, lut.lut(), &opts, None).map(drop)),
         };
-        // Through the prepared LUT (its area table built before the timing: `Workloads::new`
-        // does not build it, the warm-up call does).
+        // Through the prepared LUT: `prepare` builds its area table in the untimed warm-up
+        // call and is a no-op afterwards.
         let prepared_on = |variant, lut: &'a PreparedLut, opts: SampleOptions| Workload {
             name: "remap",
             variant,
             bytes: image_bytes(gray) + lut.lut().map.len() as u64 * 9,
-            run: Box::new(move || engine.remap_prepared(gray, lut, &opts, None).map(drop)),
+            run: Box::new(move || {
+                lut.prepare(&opts)?;
+                engine.remap_prepared(gray, lut, &opts, None).map(drop)
+            }),
         };
         let lut_of = |variant, projection| Workload {
             name: "lut",

@@ -94,8 +94,8 @@ impl Kernels for Native {
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf> {
         let (nearest, area) = match opts.interp {
-            Interp::Nearest => (lut.nearest(), None),
-            Interp::Area => (None, lut.area(opts.max_footprint)?),
+            Interp::Nearest => (lut.nearest(false), None),
+            Interp::Area => (None, lut.area(opts.max_footprint, false)?),
             _ => (None, None),
         };
         if nearest.is_none() && area.is_none() {
