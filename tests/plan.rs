@@ -580,3 +580,43 @@ fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
     );
     Ok(())
 }
+
+/// A native plan builds its cached LUT's tables by the second remap that can use one, unless
+/// they are turned off (the service's cache); the images are the same either way.
+#[test]
+fn a_plan_builds_tables_unless_told_not_to() -> TestResult {
+    let model = small_model()?;
+    let view = View::full_sphere(33, 17)?;
+    let src = noise(model.width(), model.height(), PixelFormat::Rgba8, 5)?;
+    let mut outs = vec![];
+    for allowed in [true, false] {
+        let plan = Undistorter::new(
+            Engine::Native,
+            model.clone(),
+            view.clone(),
+            Projection::Exact,
+            SampleOptions::default(),
+        )?
+        .with_prepared_tables(allowed);
+        for interp in [Interp::Nearest, Interp::Area] {
+            let opts = SampleOptions {
+                interp,
+                ..Default::default()
+            };
+            for _ in 0..2 {
+                outs.push((interp, plan.run_with(&src, &opts)?));
+            }
+        }
+        let bytes = plan.prepared_lut()?.table_bytes();
+        assert_eq!(
+            bytes > 0,
+            allowed,
+            "tables allowed: {allowed}, {bytes} bytes"
+        );
+    }
+    for (interp, img) in &outs {
+        let first = &outs.iter().find(|(i, _)| i == interp).unwrap().1;
+        assert_eq!(img, first, "{interp:?}");
+    }
+    Ok(())
+}

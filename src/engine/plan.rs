@@ -67,7 +67,7 @@ pub struct Undistorter {
     inner: Arc<Inner>,
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct Inner {
     engine: Engine,
     model: Camera,
@@ -79,6 +79,8 @@ struct Inner {
     /// copies texels by index): computed by `new` for [`Strategy::CachedLut`], on the first
     /// [`Undistorter::lut`] call for [`Strategy::Fused`].
     lut: OnceLock<PreparedLut>,
+    /// Whether remaps through the cached LUT may build its tables ([`PreparedLut`]).
+    tables: bool,
 }
 
 impl Undistorter {
@@ -127,6 +129,7 @@ impl Undistorter {
                 opts,
                 strategy,
                 lut,
+                tables: true,
             }),
         })
     }
@@ -150,7 +153,10 @@ impl Undistorter {
         opts.validate(src.format)?;
         let i = &*self.inner;
         match (i.strategy, i.lut.get()) {
-            (Strategy::CachedLut, Some(lut)) => i.engine.remap_prepared(src, lut, opts, None),
+            (Strategy::CachedLut, Some(lut)) if i.tables => {
+                i.engine.remap_prepared(src, lut, opts, None)
+            }
+            (Strategy::CachedLut, Some(lut)) => i.engine.remap(src, lut.lut(), opts, None),
             _ => i
                 .engine
                 .undistort(&i.model, &i.view, i.projection, src, opts),
@@ -192,13 +198,29 @@ impl Undistorter {
     /// The view's remap LUT: the cached one with [`Strategy::CachedLut`]; with
     /// [`Strategy::Fused`] computed on the first call and kept.
     pub fn lut(&self) -> Result<&RemapLut> {
+        Ok(self.prepared_lut()?.lut())
+    }
+
+    /// The view's LUT as the [`PreparedLut`] the plan remaps through ([`Undistorter::lut`]'s,
+    /// with the tables it has built; [`PreparedLut::table_bytes`] says what they hold).
+    pub fn prepared_lut(&self) -> Result<&PreparedLut> {
         let i = &*self.inner;
         if let Some(lut) = i.lut.get() {
-            return Ok(lut.lut());
+            return Ok(lut);
         }
         let lut = i.engine.lut(&i.model, &i.view, i.projection)?;
         let prepared = PreparedLut::new(lut, i.model.width(), i.model.height())?;
-        Ok(i.lut.get_or_init(|| prepared).lut())
+        Ok(i.lut.get_or_init(|| prepared))
+    }
+
+    /// The plan with its cached LUT's tables allowed or not (allowed by default): a
+    /// [`PreparedLut`] builds, by the second remap that can use one, a nearest table (4 bytes
+    /// per output pixel) and an area table (up to 32 per pixel), which make later remaps
+    /// cheaper and the same bytes. Without them the plan holds its LUT and nothing more (the
+    /// service's plan cache, which bounds its memory by the LUTs' bytes, turns them off).
+    pub fn with_prepared_tables(mut self, allowed: bool) -> Self {
+        Arc::make_mut(&mut self.inner).tables = allowed;
+        self
     }
 
     /// How this plan undistorts.

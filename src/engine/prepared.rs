@@ -3,7 +3,7 @@
 //!
 //! A remap through an external LUT (OpenCV's `cv2.remap` with float maps, `omniwarp remap
 //! --lut`) reads 8 bytes of LUT per output pixel every call. Where the same LUT serves many
-//! images of one size (video, a batch, a service's cached view), some of that work depends
+//! images of one size (video, a batch), some of that work depends
 //! on the LUT alone and can be done once, as OpenCV's `convertMaps` does for its 16SC2 maps,
 //! but without giving up any exactness:
 //!

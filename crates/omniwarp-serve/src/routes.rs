@@ -642,6 +642,8 @@ fn plan_for(
         SampleOptions::default(),
         Strategy::CachedLut,
     )
+    // The cache bounds its memory by the LUTs' bytes: no tables beside them.
+    .map(|p| p.with_prepared_tables(false))
     .map_err(|e| ApiError::internal(format!("computing the LUT: {e}")))?;
     s.metrics
         .record_backend("lut", start.elapsed().as_secs_f64());
