@@ -522,8 +522,9 @@ fn a_prepared_lut_remaps_as_its_lut() -> TestResult {
         for (fi, format) in PixelFormat::ALL.into_iter().enumerate() {
             let src = noise(model.width(), model.height(), format, 7 + fi as u64)?;
             let dst = noise(view.width, view.height, format, 99)?;
-            // Area under the default bound (the table's, built by the first such remap) and
-            // under another one (decided per pixel).
+            // Area under the default bound and another one: the first remap that can use the
+            // table goes through the LUT, the second (default bound, kept output) builds it
+            // under its bound; the other bound's remaps then decide per pixel.
             let area = Border::ALL.into_iter().flat_map(|border| {
                 [omniwarp::footprint::DEFAULT_MAX_FOOTPRINT, 2.5].map(|max_footprint| {
                     SampleOptions {
@@ -618,5 +619,43 @@ fn a_plan_builds_tables_unless_told_not_to() -> TestResult {
         let first = &outs.iter().find(|(i, _)| i == interp).unwrap().1;
         assert_eq!(img, first, "{interp:?}");
     }
+    Ok(())
+}
+
+/// Remaps through one prepared LUT from rayon's own threads (frames in parallel) while its
+/// tables are built on those threads; every result is the one-shot remap's. (The tables are
+/// built outside their `OnceLock`'s initialiser: a review reproduced a deadlock, with 16
+/// threads and an 8M-entry LUT, when a building thread stole a remap through the same LUT
+/// that waited on the lock it held. This smaller case did not hang on 2 or 16 threads
+/// either way, so it checks the results, not that fix.)
+#[test]
+fn parallel_remaps_through_one_prepared_lut_finish_and_agree() -> TestResult {
+    use rayon::prelude::*;
+    let model = small_model()?;
+    let view = View::full_sphere(512, 256)?;
+    let engine = Engine::Native;
+    let lut = engine.lut(&model, &view, Projection::Exact)?;
+    let src = noise(model.width(), model.height(), PixelFormat::Gray8, 11)?;
+    let opts = |interp| SampleOptions {
+        interp,
+        ..Default::default()
+    };
+    let want = [Interp::Nearest, Interp::Area].map(|i| engine.remap(&src, &lut, &opts(i), None));
+    let prepared = PreparedLut::new(lut, model.width(), model.height())?;
+    engine.remap_prepared(&src, &prepared, &opts(Interp::Nearest), None)?;
+    let results: Vec<_> = (0..64)
+        .into_par_iter()
+        .map(|k| {
+            let i = [Interp::Nearest, Interp::Area][k % 2];
+            (
+                k % 2,
+                engine.remap_prepared(&src, &prepared, &opts(i), None),
+            )
+        })
+        .collect();
+    for (k, got) in results {
+        assert_eq!(got?, *want[k].as_ref().map_err(|e| e.to_string())?, "{k}");
+    }
+    assert!(prepared.table_bytes() > 0);
     Ok(())
 }

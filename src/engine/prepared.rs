@@ -14,11 +14,12 @@
 //!   one-shot remap's, byte for byte, for every format and border.
 //! - **Area** ([`Interp::Area`]): which output pixels' footprints minify, and each one's box
 //!   (the footprint's Jacobian from the LUT's differences, its axes and its samples), under
-//!   one footprint bound (the first one asked for; remaps with another bound decide per
-//!   pixel as the one-shot remap does). A remap then samples bilinear and the listed boxes
+//!   one footprint bound (that of the remap or `prepare` that builds it; remaps with another
+//!   bound decide per pixel as the one-shot remap does). A remap then samples bilinear and the listed boxes
 //!   only: where the view does not minify, bilinear's work and nothing else. The same bytes
 //!   as the one-shot remap. At most 32 bytes per output pixel (4x the LUT), only for the
-//!   pixels that minify.
+//!   pixels that minify (and 24 per row); where that memory cannot be had, remaps go
+//!   through the LUT.
 //!
 //! A table is built by the second remap that can use it (the first goes through the LUT: a
 //! LUT that serves one image gains nothing from a table), or at once by
@@ -59,8 +60,9 @@ struct Inner {
     /// The nearest texel of every entry (`crate::native` builds and reads it); `None` where
     /// the source has too many texels for a 32-bit index.
     nearest: OnceLock<Option<Vec<u32>>>,
-    /// The area filter's decisions under the first bound asked for.
-    area: OnceLock<AreaTable>,
+    /// The area filter's decisions under the bound of the remap (or `prepare`) that built
+    /// it; `None` where its memory could not be had.
+    area: OnceLock<Option<AreaTable>>,
     /// Whether a remap could have used the nearest / area table and found none: the next
     /// one builds it (a LUT that serves one image gains nothing from a table).
     nearest_asked: AtomicBool,
@@ -119,25 +121,37 @@ impl PreparedLut {
             .get()
             .and_then(Option::as_ref)
             .map_or(0, |t| std::mem::size_of_val(t.as_slice()));
-        nearest + self.inner.area.get().map_or(0, AreaTable::bytes)
+        let area = self.inner.area.get().and_then(Option::as_ref);
+        nearest + area.map_or(0, AreaTable::bytes)
     }
 
-    /// The area table under `max_footprint`, built now where `build` or where an earlier
-    /// call found none; `None` where it is not built yet or was built under another bound.
+    /// The area table under `max_footprint`, built now (under that bound) where `build` or
+    /// where an earlier call found none; `None` where it is not built yet, was built under
+    /// another bound, or could not be had (the error, once: later calls find `None`).
+    ///
+    /// Built outside the `OnceLock`'s initialiser: the build runs on rayon's threads, and a
+    /// thread waiting in it may steal another remap through this LUT, which must not find the
+    /// lock held by its own thread (a deadlock). Two threads may so both build it; one keeps
+    /// its table.
     pub(crate) fn area(&self, max_footprint: f64, build: bool) -> Result<Option<&AreaTable>> {
         let max = max_footprint as f32;
         let table = match self.inner.area.get() {
-            Some(t) => t,
+            Some(t) => t.as_ref(),
             None if !build && !self.inner.area_asked.swap(true, Ordering::Relaxed) => {
                 return Ok(None)
             }
             None => {
                 let l = &self.inner.lut;
-                let t = crate::native::area_table(&l.map, l.width as usize, max)?;
-                self.inner.area.get_or_init(|| t)
+                match crate::native::area_table(&l.map, l.width as usize, max) {
+                    Ok(t) => self.inner.area.get_or_init(|| Some(t)).as_ref(),
+                    Err(e) => {
+                        let _ = self.inner.area.set(None);
+                        return Err(e);
+                    }
+                }
             }
         };
-        Ok((table.max == max).then_some(table))
+        Ok(table.filter(|t| t.max == max))
     }
 
     /// The nearest table, built now where `build` or where an earlier call found none.
@@ -148,11 +162,13 @@ impl PreparedLut {
         {
             return None;
         }
+        if let Some(t) = self.inner.nearest.get() {
+            return t.as_deref();
+        }
+        // Built outside the initialiser, as the area table (see `area`).
         let (w, h) = self.inner.source;
-        self.inner
-            .nearest
-            .get_or_init(|| crate::native::nearest_table(&self.inner.lut.map, w, h))
-            .as_deref()
+        let t = crate::native::nearest_table(&self.inner.lut.map, w, h);
+        self.inner.nearest.get_or_init(|| t).as_deref()
     }
 
     /// Checks that `src` has the size the LUT is prepared for.

@@ -40,6 +40,15 @@ fn surely_not_minified(a: f32, b: f32, c: f32, e: f32) -> bool {
     (p >= 0.0) & (q >= 0.0) & (p * q >= m01 * m01)
 }
 
+/// Whether the CPU has AVX2 (detected at run time; false off x86-64).
+#[inline(always)]
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
 /// Pixels of a row whose quick test is computed at once (a loop the compiler vectorises).
 const CHUNK: usize = 64;
 
@@ -296,40 +305,103 @@ unsafe fn row_avx2_slow(t: &quick::Table, j: usize, x: usize, full: &mut impl Fn
     }
 }
 
+/// Where a band's boxes come from: decided per pixel under the footprint bound (the LUT's
+/// differences, [`minified`]), or listed in a LUT's [`AreaTable`].
+#[derive(Clone, Copy)]
+pub(super) enum Boxes<'a> {
+    Decide(f32),
+    Listed(&'a AreaTable),
+}
+
+/// The boxes of a row's pixels that minify, in increasing x.
+trait RowBoxes {
+    fn each(&self, y: usize, f: impl FnMut(usize, &BoxFilter<f32>));
+}
+
+/// [`Boxes::Decide`]: the quick test, then the full path.
+struct Decided<'a> {
+    map: &'a [[f32; 2]],
+    width: usize,
+    height: usize,
+    max: f32,
+    avx2: bool,
+}
+
+impl RowBoxes for Decided<'_> {
+    #[inline(always)]
+    fn each(&self, y: usize, mut f: impl FnMut(usize, &BoxFilter<f32>)) {
+        let (map, width, height) = (self.map, self.width, self.height);
+        // The edge columns take the full path (one-sided differences), the inside the quick
+        // test first.
+        candidates(map, width, height, y, self.avx2, |x| {
+            if let Some(e) = minified(map, width, height, x, y, self.max) {
+                f(x, &e);
+            }
+        });
+    }
+}
+
+impl RowBoxes for AreaTable {
+    #[inline(always)]
+    fn each(&self, y: usize, mut f: impl FnMut(usize, &BoxFilter<f32>)) {
+        for l in self.row(y) {
+            f(l.x as usize, &l.f);
+        }
+    }
+}
+
 /// Overwrites the pixels of one band `out` (bilinear already, or what a Transparent border
-/// keeps) whose footprint minifies with the area filter's value, each side of the box at most
-/// `max` source pixels. `map` (`width` per row) holds the band's rows from its row `row0`
-/// and the rows next to them that the image has: its first and last rows are the image's
-/// edges when the band has no row beyond them.
+/// keeps) whose footprint minifies with the area filter's value, their boxes from `boxes`.
+/// `map` (`width` per row) holds the band's rows from its row `row0` and the rows next to
+/// them that the image has: its first and last rows are the image's edges when the band has
+/// no row beyond them (a listed table is the whole LUT's).
 pub(super) fn band<T: Texel, const C: usize>(
     source: &Source<'_>,
     map: &[[f32; 2]],
     width: usize,
     row0: usize,
     out: &mut [u8],
-    max: f32,
+    boxes: Boxes<'_>,
+) {
+    let avx2 = has_avx2();
+    match boxes {
+        Boxes::Decide(max) => {
+            let height = map.len() / width.max(1);
+            let d = Decided {
+                map,
+                width,
+                height,
+                max,
+                avx2,
+            };
+            band_of::<T, C>(source, map, width, row0, out, avx2, &d);
+        }
+        Boxes::Listed(t) => band_of::<T, C>(source, map, width, row0, out, avx2, t),
+    }
+}
+
+/// [`band`] with the boxes of `boxes` (one monomorphised loop for each source of boxes).
+fn band_of<T: Texel, const C: usize>(
+    source: &Source<'_>,
+    map: &[[f32; 2]],
+    width: usize,
+    row0: usize,
+    out: &mut [u8],
+    avx2: bool,
+    boxes: &impl RowBoxes,
 ) {
     let px = C * T::BYTES;
-    let height = map.len() / width.max(1);
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
     let cubic = source.box_source();
     let mut batch = Batch::<C>::new();
     let stride = width * px;
     for r in 0..out.len() / stride.max(1) {
         let y = row0 + r;
-        let mut full = |x: usize, out: &mut [u8]| {
-            let at = r * stride + x * px;
-            batch.pixel::<T>(source, map, width, height, x, y, at, max);
+        boxes.each(y, |x, e| {
+            batch.queue::<T>(source, map[y * width + x], r * stride + x * px, e);
             if batch.points.len() >= FLUSH_POINTS {
                 batch.flush::<T>(&cubic, out, avx2);
             }
-        };
-        // The edge columns take the full path (one-sided differences), the inside the quick
-        // test first.
-        candidates(map, width, height, y, avx2, |x| full(x, out));
+        });
     }
     batch.flush::<T>(&cubic, out, avx2);
 }
@@ -412,98 +484,60 @@ pub(crate) struct Listed {
 pub(crate) struct AreaTable {
     /// The footprint bound it was built for.
     pub(crate) max: f32,
-    /// Row y's pixels are `pixels[starts[y]..starts[y + 1]]`.
-    starts: Vec<usize>,
-    pixels: Vec<Listed>,
+    /// Row y's pixels.
+    rows: Vec<Vec<Listed>>,
 }
 
 impl AreaTable {
     /// Row `y`'s listed pixels.
     fn row(&self, y: usize) -> &[Listed] {
-        match (self.starts.get(y), self.starts.get(y + 1)) {
-            (Some(&a), Some(&b)) => &self.pixels[a..b],
-            _ => &[],
-        }
+        self.rows.get(y).map_or(&[], Vec::as_slice)
     }
 
     /// The bytes it holds.
     pub(crate) fn bytes(&self) -> usize {
-        std::mem::size_of_val(self.pixels.as_slice())
-            + std::mem::size_of_val(self.starts.as_slice())
+        let listed: usize = self.rows.iter().map(|r| r.capacity()).sum();
+        listed * std::mem::size_of::<Listed>()
+            + self.rows.capacity() * std::mem::size_of::<Vec<Listed>>()
     }
 }
 
 /// The [`AreaTable`] of `map` (`width` entries per row) under the footprint bound `max`: the
 /// decisions of [`band`], row by row in parallel. At most one entry (32 bytes) per output
-/// pixel; an error naming it where that memory cannot be had.
+/// pixel and 24 bytes per row, each row reserved fallibly (at most twice its entries while it
+/// is built): an error naming it where that memory cannot be had.
 pub(crate) fn area_table(map: &[[f32; 2]], width: usize, max: f32) -> Result<AreaTable> {
     let height = map.len() / width.max(1);
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
-    let rows: Vec<Vec<Listed>> = (0..height)
+    let avx2 = has_avx2();
+    let failed = |e: std::collections::TryReserveError| {
+        Error::param(
+            "area table",
+            format!("a row of 32-byte entries could not be allocated: {e}"),
+        )
+    };
+    let mut rows = Vec::new();
+    rows.try_reserve_exact(height).map_err(failed)?;
+    (0..height)
         .into_par_iter()
         .map(|y| {
             let mut row = Vec::new();
+            let mut result = Ok(());
             candidates(map, width, height, y, avx2, |x| {
                 if let Some(f) = minified(map, width, height, x, y, max) {
-                    row.push(Listed { x: x as u32, f });
+                    if row.len() == row.capacity() && result.is_ok() {
+                        result = row.try_reserve(row.len().max(8)).map_err(failed);
+                    }
+                    if result.is_ok() {
+                        row.push(Listed { x: x as u32, f });
+                    }
                 }
             });
-            row
+            row.shrink_to_fit();
+            result.map(|()| row)
         })
-        .collect();
-    let total: usize = rows.iter().map(Vec::len).sum();
-    let mut pixels = Vec::new();
-    pixels.try_reserve_exact(total).map_err(|e| {
-        Error::param(
-            "area table",
-            format!("{total} pixels of 32 bytes could not be allocated: {e}"),
-        )
-    })?;
-    let mut starts = Vec::with_capacity(height + 1);
-    starts.push(0);
-    for r in rows {
-        pixels.extend_from_slice(&r);
-        starts.push(pixels.len());
-    }
-    Ok(AreaTable {
-        max,
-        starts,
-        pixels,
-    })
-}
-
-/// [`band`] with the decisions taken from `table` (the same pixels, boxes and values):
-/// only the listed pixels of the band's rows are sampled.
-pub(super) fn band_listed<T: Texel, const C: usize>(
-    source: &Source<'_>,
-    map: &[[f32; 2]],
-    width: usize,
-    row0: usize,
-    out: &mut [u8],
-    table: &AreaTable,
-) {
-    let px = C * T::BYTES;
-    #[cfg(target_arch = "x86_64")]
-    let avx2 = std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    let avx2 = false;
-    let cubic = source.box_source();
-    let mut batch = Batch::<C>::new();
-    let stride = width * px;
-    for r in 0..out.len() / stride.max(1) {
-        let y = row0 + r;
-        for l in table.row(y) {
-            let x = l.x as usize;
-            batch.queue::<T>(source, map[y * width + x], r * stride + x * px, &l.f);
-            if batch.points.len() >= FLUSH_POINTS {
-                batch.flush::<T>(&cubic, out, avx2);
-            }
-        }
-    }
-    batch.flush::<T>(&cubic, out, avx2);
+        .collect_into_vec(&mut rows);
+    let rows = rows.into_iter().collect::<Result<Vec<_>>>()?;
+    Ok(AreaTable { max, rows })
 }
 
 /// Box sample points gathered before they are sampled together (a band's worth at most).
@@ -533,27 +567,6 @@ impl<const C: usize> Batch<C> {
             pending: Vec::new(),
             points: Vec::new(),
             values: Vec::new(),
-        }
-    }
-
-    /// The full path of pixel (`x`, `y`) of `map` (its byte offset `at` in `out`): its
-    /// Jacobian, and where it minifies its bilinear value and box points, queued.
-    #[allow(clippy::too_many_arguments)]
-    #[inline(always)]
-    fn pixel<T: Texel>(
-        &mut self,
-        source: &Source<'_>,
-        map: &[[f32; 2]],
-        width: usize,
-        height: usize,
-        x: usize,
-        y: usize,
-        at: usize,
-        max: f32,
-    ) {
-        // Not minified: the bilinear pass's value stays.
-        if let Some(e) = minified(map, width, height, x, y, max) {
-            self.queue::<T>(source, map[y * width + x], at, &e);
         }
     }
 

@@ -22,7 +22,7 @@ use rayon::prelude::*;
 use crate::error::Result;
 use crate::image::{Border, ImageBuf, ImageRef, Interp, PixelFormat, SampleOptions};
 
-use super::area::AreaTable;
+use super::area::{AreaTable, Boxes};
 use super::sample::{interp_code, Source, BICUBIC, BILINEAR, NEAREST};
 use super::texel::{put, Out, Texel, F32, U16, U8};
 
@@ -67,6 +67,11 @@ pub(crate) const OUTSIDE: u32 = u32::MAX;
 /// [`OUTSIDE`]. `None` where the source has `u32::MAX` texels or more (no index would fit).
 /// Half the bytes of the LUT: a remap through it reads 4 bytes per output pixel, not 8.
 pub(crate) fn nearest_table(map: &[[f32; 2]], width: u32, height: u32) -> Option<Vec<u32>> {
+    nearest_table_with(map, width, height, true)
+}
+
+/// [`nearest_table`], eight entries at a time in AVX2 where `simd` and the CPU has it.
+fn nearest_table_with(map: &[[f32; 2]], width: u32, height: u32, simd: bool) -> Option<Vec<u32>> {
     if u64::from(width) * u64::from(height) >= u64::from(OUTSIDE) {
         return None;
     }
@@ -81,7 +86,7 @@ pub(crate) fn nearest_table(map: &[[f32; 2]], width: u32, height: u32) -> Option
         .for_each(|(t, m)| {
             let mut done = 0;
             #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if simd && std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: the CPU has AVX2; the size was checked above (and sides are at
                 // most 2^16 by the callers' image checks).
                 done = unsafe { super::simd8::nearest_table_avx2(m, width, height, t) };
@@ -315,12 +320,11 @@ fn bands<T: Texel, const C: usize, const I: u8>(
                 // SAFETY: the band is initialised: zeroed or initialised before (a Transparent
                 // border, `run`), or every byte written above (see `run_new`).
                 let out = unsafe { &mut *(out as *mut [Out] as *mut [u8]) };
-                match listed {
-                    Some(l) => {
-                        super::area::band_listed::<T, C>(&source, table, width, first, out, l)
-                    }
-                    None => super::area::band::<T, C>(&source, table, width, first, out, max),
-                }
+                let boxes = match listed {
+                    Some(l) => Boxes::Listed(l),
+                    None => Boxes::Decide(max),
+                };
+                super::area::band::<T, C>(&source, table, width, first, out, boxes);
             }
         });
 }
@@ -508,12 +512,17 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_new_output_gets_every_byte_written() {
-        let (sw, sh) = (13u32, 9u32);
-        // 37 columns: groups of 8 and 4 with tails.
-        let (w, h) = (37usize, 19usize);
-        let map = odd_map(w, h);
+    /// The odd cases' source size and output width and height.
+    const ODD: (u32, u32, usize, usize) = (13, 9, 37, 19);
+
+    /// Calls `f(src, opts, sample)` for every format, interpolation and border on a 13 x 9
+    /// [`odd_source`], where `sample(map, fill, zero)` samples it through `map` (37 x 19 entries)
+    /// with those options into a buffer of `fill` bytes (`dispatch`'s `zero`) and returns the
+    /// bytes.
+    fn each_odd_case(
+        mut f: impl FnMut(ImageRef<'_>, SampleOptions, &dyn Fn(&Map<'_>, u8, bool) -> Vec<u8>),
+    ) {
+        let (sw, sh, w, h) = ODD;
         for format in PixelFormat::ALL {
             let data = odd_source(sw, sh, format);
             let src = ImageRef::new(sw, sh, format, &data).unwrap();
@@ -526,32 +535,46 @@ mod tests {
                         fill: [7.0, 8.0, 9.0, 10.0],
                         max_footprint: 4.0,
                     };
-                    let sample = |sentinel: u8| {
-                        let mut buf = vec![MaybeUninit::new(sentinel); len];
-                        dispatch(src, &Map::Table(&map), w, &opts, &mut buf, true);
-                        // SAFETY: the buffer was initialised (the sentinel) before.
+                    let sample = |m: &Map<'_>, fill: u8, zero: bool| {
+                        let mut buf = vec![MaybeUninit::new(fill); len];
+                        dispatch(src, m, w, &opts, &mut buf, zero);
+                        // SAFETY: the buffer was initialised (`fill`) before.
                         buf.iter()
                             .map(|b| unsafe { b.assume_init() })
                             .collect::<Vec<u8>>()
                     };
-                    let (a, b) = (sample(0xa5), sample(0x5a));
-                    let first = a.iter().zip(&b).position(|(a, b)| a != b);
-                    assert!(
-                        first.is_none(),
-                        "{format:?} {interp:?} {border:?}: byte {first:?} not written"
-                    );
+                    f(src, opts, &sample);
                 }
             }
         }
     }
 
+    #[test]
+    fn a_new_output_gets_every_byte_written() {
+        // 37 columns: groups of 8 and 4 with tails.
+        let (_, _, w, h) = ODD;
+        let map = odd_map(w, h);
+        each_odd_case(|src, opts, sample| {
+            let (a, b) = (
+                sample(&Map::Table(&map), 0xa5, true),
+                sample(&Map::Table(&map), 0x5a, true),
+            );
+            let first = a.iter().zip(&b).position(|(a, b)| a != b);
+            assert!(
+                first.is_none(),
+                "{:?} {opts:?}: byte {first:?} not written",
+                src.format
+            );
+        });
+    }
+
     /// The prepared tables give the LUT's result byte for byte (`copy_texels` against
-    /// `nearest`, `area::band_listed` against `area::band`), for every format and border, new
-    /// outputs and kept ones, on the odd LUT; an area table of another bound is not used.
+    /// `nearest`, `area::band`'s listed boxes against its decided ones), for every format and
+    /// border, new outputs and kept ones, on the odd LUT; an area table of another bound is
+    /// not used.
     #[test]
     fn the_nearest_table_gives_the_lut_bytes() {
-        let (sw, sh) = (13u32, 9u32);
-        let (w, h) = (37usize, 19usize);
+        let (sw, sh, w, h) = ODD;
         let map = odd_map(w, h);
         let table = nearest_table(&map, sw, sh).unwrap();
         assert!(table.contains(&OUTSIDE) && table.iter().any(|&e| e != OUTSIDE));
@@ -559,53 +582,34 @@ mod tests {
         let area = super::super::area::area_table(&map, w, 4.0).unwrap();
         let other = super::super::area::area_table(&map, w, 2.0).unwrap();
         assert!(area.bytes() > 0);
-        for format in PixelFormat::ALL {
-            let data = odd_source(sw, sh, format);
-            let src = ImageRef::new(sw, sh, format, &data).unwrap();
-            let len = w * h * format.pixel_bytes() as usize;
-            for interp in Interp::ALL {
-                for border in Border::ALL {
-                    let opts = SampleOptions {
-                        interp,
-                        border,
-                        fill: [7.0, 8.0, 9.0, 10.0],
-                        max_footprint: 4.0,
+        each_odd_case(|src, opts, sample| {
+            for zero in [true, false] {
+                let want = sample(&Map::Table(&map), 0x3c, zero);
+                for area in [&area, &other] {
+                    let prepared = Map::Prepared {
+                        map: &map,
+                        nearest: Some(&table),
+                        area: Some(area),
                     };
-                    for zero in [true, false] {
-                        let sample = |m: &Map<'_>| {
-                            let mut buf = vec![MaybeUninit::new(0x3c); len];
-                            dispatch(src, m, w, &opts, &mut buf, zero);
-                            // SAFETY: the buffer was initialised (0x3c) before.
-                            buf.iter()
-                                .map(|b| unsafe { b.assume_init() })
-                                .collect::<Vec<u8>>()
-                        };
-                        let want = sample(&Map::Table(&map));
-                        for area in [&area, &other] {
-                            let got = sample(&Map::Prepared {
-                                map: &map,
-                                nearest: Some(&table),
-                                area: Some(area),
-                            });
-                            let first = want.iter().zip(&got).position(|(a, b)| a != b);
-                            assert!(
-                                first.is_none(),
-                                "{format:?} {interp:?} {border:?} zero {zero} bound {}: byte {first:?}",
-                                area.max
-                            );
-                        }
-                    }
+                    let got = sample(&prepared, 0x3c, zero);
+                    let first = want.iter().zip(&got).position(|(a, b)| a != b);
+                    assert!(
+                        first.is_none(),
+                        "{:?} {opts:?} zero {zero} bound {}: byte {first:?}",
+                        src.format,
+                        area.max
+                    );
                 }
             }
-        }
+        });
     }
 
     /// The table names the texel `Source::nearest_offset` finds, and OUTSIDE where it finds
     /// none; a source too large for 32-bit indices gets no table.
     #[test]
     fn the_nearest_table_holds_the_nearest_texels() {
-        let (sw, sh) = (13u32, 9u32);
-        let map = odd_map(37, 19);
+        let (sw, sh, w, h) = ODD;
+        let map = odd_map(w, h);
         let table = nearest_table(&map, sw, sh).unwrap();
         let data = vec![0u8; (sw * sh) as usize];
         let source = Source::new(&data, sw, sh, 1, &SampleOptions::default());
@@ -615,6 +619,8 @@ mod tests {
                 .map_or(OUTSIDE, |o| o as u32);
             assert_eq!(e, want, "({col}, {row})");
         }
+        // The scalar loop gives the vector loop's entries.
+        assert_eq!(nearest_table_with(&map, sw, sh, false).unwrap(), table);
         assert!(nearest_table(&map, 65536, 65536).is_none());
         assert!(nearest_table(&map, 65535, 65535).is_some());
     }

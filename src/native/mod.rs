@@ -95,7 +95,8 @@ impl Kernels for Native {
     ) -> Result<ImageBuf> {
         let (nearest, area) = match opts.interp {
             Interp::Nearest => (lut.nearest(false), None),
-            Interp::Area => (None, lut.area(opts.max_footprint, false)?),
+            // Without the table's memory (an error once), through the LUT as the one-shot remap.
+            Interp::Area => (None, lut.area(opts.max_footprint, false).ok().flatten()),
             _ => (None, None),
         };
         if nearest.is_none() && area.is_none() {

@@ -60,6 +60,31 @@ unsafe fn load8(coords: &[[f32; 2]; 8]) -> (__m256, __m256) {
     )
 }
 
+/// Lanes of the points (`col`, `row`) in [0, `wm`] x [0, `hm`] (all ones), false for NaN.
+#[inline(always)]
+unsafe fn inside8(col: __m256, row: __m256, wm: __m256, hm: __m256) -> __m256 {
+    let zero = _mm256_setzero_ps();
+    _mm256_and_ps(
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_GE_OQ>(col, zero),
+            _mm256_cmp_ps::<_CMP_GE_OQ>(row, zero),
+        ),
+        _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LE_OQ>(col, wm),
+            _mm256_cmp_ps::<_CMP_LE_OQ>(row, hm),
+        ),
+    )
+}
+
+/// The nearest index of non-negative lanes `v`: truncated, plus 1 where the fraction is at
+/// least `half` (0.5 in every lane; the compare's all-ones lanes are -1).
+#[inline(always)]
+unsafe fn round8(v: __m256, half: __m256) -> __m256i {
+    let i = _mm256_cvttps_epi32(v);
+    let up = _mm256_cmp_ps::<_CMP_GE_OQ>(_mm256_sub_ps(v, _mm256_cvtepi32_ps(i)), half);
+    _mm256_sub_epi32(i, _mm256_castps_si256(up))
+}
+
 /// The eight lanes of `off` as byte offsets (non-negative, checked by the caller).
 #[inline(always)]
 unsafe fn offsets(off: __m256i) -> [usize; 8] {
@@ -293,7 +318,7 @@ pub(crate) unsafe fn nearest_table_avx2(
         _mm256_set1_ps((width - 1) as f32),
         _mm256_set1_ps((height - 1) as f32),
     );
-    let (zero, half) = (_mm256_setzero_ps(), _mm256_set1_ps(0.5));
+    let half = _mm256_set1_ps(0.5);
     let (w, outside) = (
         _mm256_set1_epi32(width as i32),
         _mm256_set1_epi32(super::band::OUTSIDE as i32),
@@ -306,22 +331,9 @@ pub(crate) unsafe fn nearest_table_avx2(
             continue;
         };
         let (col, row) = load8(c);
-        let inside = _mm256_and_ps(
-            _mm256_and_ps(
-                _mm256_cmp_ps::<_CMP_GE_OQ>(col, zero),
-                _mm256_cmp_ps::<_CMP_GE_OQ>(row, zero),
-            ),
-            _mm256_and_ps(
-                _mm256_cmp_ps::<_CMP_LE_OQ>(col, wm),
-                _mm256_cmp_ps::<_CMP_LE_OQ>(row, hm),
-            ),
-        );
+        let inside = inside8(col, row, wm, hm);
         // Index + (fraction >= 0.5), as `nearest_avx2`; lanes outside are replaced below.
-        let round = |v: __m256| {
-            let i = _mm256_cvttps_epi32(v);
-            let up = _mm256_cmp_ps::<_CMP_GE_OQ>(_mm256_sub_ps(v, _mm256_cvtepi32_ps(i)), half);
-            _mm256_sub_epi32(i, _mm256_castps_si256(up))
-        };
+        let round = |v: __m256| round8(v, half);
         let e = _mm256_add_epi32(_mm256_mullo_epi32(round(row), w), round(col));
         let e = _mm256_blendv_epi8(outside, e, _mm256_castps_si256(inside));
         _mm256_storeu_si256(o.as_mut_ptr().cast(), e);
@@ -354,7 +366,7 @@ pub(crate) unsafe fn nearest_avx2<const P: usize>(
         _mm256_set1_ps((w - 1) as f32),
         _mm256_set1_ps((h - 1) as f32),
     );
-    let (zero, half) = (_mm256_setzero_ps(), _mm256_set1_ps(0.5));
+    let half = _mm256_set1_ps(0.5);
     // Offsets below `end` have their P bytes inside the data.
     let Ok(end) = i32::try_from(data.len() + 1 - P.min(data.len() + 1)) else {
         return 0;
@@ -365,16 +377,7 @@ pub(crate) unsafe fn nearest_avx2<const P: usize>(
             continue;
         };
         let (col, row) = load8(c);
-        let inside = _mm256_and_ps(
-            _mm256_and_ps(
-                _mm256_cmp_ps::<_CMP_GE_OQ>(col, zero),
-                _mm256_cmp_ps::<_CMP_GE_OQ>(row, zero),
-            ),
-            _mm256_and_ps(
-                _mm256_cmp_ps::<_CMP_LE_OQ>(col, wm),
-                _mm256_cmp_ps::<_CMP_LE_OQ>(row, hm),
-            ),
-        );
+        let inside = inside8(col, row, wm, hm);
         if _mm256_movemask_ps(inside) != 0xff {
             for (o, &[col, row]) in o.chunks_exact_mut(P).zip(c) {
                 one(o, col, row);
@@ -382,11 +385,7 @@ pub(crate) unsafe fn nearest_avx2<const P: usize>(
             continue;
         }
         // Index + (fraction >= 0.5): the compare's all-ones lanes are -1.
-        let round = |v: __m256| {
-            let i = _mm256_cvttps_epi32(v);
-            let up = _mm256_cmp_ps::<_CMP_GE_OQ>(_mm256_sub_ps(v, _mm256_cvtepi32_ps(i)), half);
-            _mm256_sub_epi32(i, _mm256_castps_si256(up))
-        };
+        let round = |v: __m256| round8(v, half);
         let (x, y) = (round(col), round(row));
         // (At most (h - 1) * stride + (w - 1) * P <= i32::MAX: no overflow.)
         let off = _mm256_add_epi32(
