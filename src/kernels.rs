@@ -7,7 +7,6 @@
 use glam::{DVec2, DVec3, Vec3};
 
 use crate::camera::Camera;
-use crate::engine::PreparedLut;
 use crate::error::Result;
 use crate::image::{Border, ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::lie::SO3;
@@ -31,17 +30,6 @@ pub(crate) trait Kernels {
         opts: &SampleOptions,
         dst: Option<&ImageBuf>,
     ) -> Result<ImageBuf>;
-
-    /// [`Self::remap`] through a prepared LUT (the same output); by default through its LUT.
-    fn remap_prepared(
-        &self,
-        src: ImageRef<'_>,
-        lut: &PreparedLut,
-        opts: &SampleOptions,
-        dst: Option<&ImageBuf>,
-    ) -> Result<ImageBuf> {
-        self.remap(src, lut.lut(), opts, dst)
-    }
 
     /// Undistorts `src` into `view`.
     fn undistort(

@@ -39,7 +39,7 @@ use crate::camera::{Axes, Camera};
 use crate::error::Result;
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuContext, GpuOptions};
-use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, Interp, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -279,7 +279,21 @@ impl Engine {
         let src = src.into();
         lut.check_source(src)?;
         contract::remap(src, lut.lut(), opts, dst)?;
-        self.kernels().remap_prepared(src, lut, opts, dst)
+        // The native engine reads the tables that apply; the others remap through the LUT.
+        let tables = match (self, opts.interp) {
+            (Engine::Native, Interp::Nearest) => Some((lut.nearest(false), None)),
+            // Without the area table's memory (an error once), through the LUT.
+            (Engine::Native, Interp::Area) => {
+                Some((None, lut.area(opts.max_footprint, false).ok().flatten()))
+            }
+            _ => None,
+        };
+        match tables {
+            Some((nearest, area)) if nearest.is_some() || area.is_some() => {
+                crate::native::remap_with_tables(src, lut.lut(), nearest, area, opts, dst)
+            }
+            _ => self.kernels().remap(src, lut.lut(), opts, dst),
+        }
     }
 
     /// Undistorts `src` into `view`: on the GPU the fused kernel (mapping computed per pixel,

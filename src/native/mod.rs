@@ -34,9 +34,8 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::camera::Camera;
-use crate::engine::PreparedLut;
 use crate::error::Result;
-use crate::image::{ImageBuf, ImageRef, Interp, RemapLut, SampleOptions};
+use crate::image::{ImageBuf, ImageRef, RemapLut, SampleOptions};
 use crate::kernels::Kernels;
 use crate::lie::SO3;
 use crate::rig::{BlendOptions, CameraMap, OutputSurface, RigCamera};
@@ -84,40 +83,6 @@ impl Kernels for Native {
         }
     }
 
-    /// Nearest through the LUT's nearest table, area through its area table (where its bound
-    /// is the options'), every other interpolation through the LUT.
-    fn remap_prepared(
-        &self,
-        src: ImageRef<'_>,
-        lut: &PreparedLut,
-        opts: &SampleOptions,
-        dst: Option<&ImageBuf>,
-    ) -> Result<ImageBuf> {
-        let (nearest, area) = match opts.interp {
-            Interp::Nearest => (lut.nearest(false), None),
-            // Without the table's memory (an error once), through the LUT as the one-shot remap.
-            Interp::Area => (None, lut.area(opts.max_footprint, false).ok().flatten()),
-            _ => (None, None),
-        };
-        if nearest.is_none() && area.is_none() {
-            return self.remap(src, lut.lut(), opts, dst);
-        }
-        let lut = lut.lut();
-        let map = Map::Prepared {
-            map: &lut.map,
-            nearest,
-            area,
-        };
-        match crate::kernels::kept_output(opts, dst) {
-            Some(d) => {
-                let mut out = d.clone();
-                band::run(src, &map, lut.width as usize, opts, &mut out);
-                Ok(out)
-            }
-            None => band::run_new(src, &map, lut.width, lut.height, opts),
-        }
-    }
-
     fn undistort(
         &self,
         model: &Camera,
@@ -152,5 +117,31 @@ impl Kernels for Native {
         projection: Projection,
     ) -> Result<CameraMap> {
         rig::rig_map(camera, surface, blend, projection)
+    }
+}
+
+/// The native remap through `lut` with tables prepared from it (`crate::engine::PreparedLut`,
+/// which decides which apply): nearest copies the texels of `nearest`, area takes its boxes
+/// from `area` (built under the options' bound); the bytes of [`Native`]'s remap.
+pub(crate) fn remap_with_tables(
+    src: ImageRef<'_>,
+    lut: &RemapLut,
+    nearest: Option<&[u32]>,
+    area: Option<&AreaTable>,
+    opts: &SampleOptions,
+    dst: Option<&ImageBuf>,
+) -> Result<ImageBuf> {
+    let map = Map::Prepared {
+        map: &lut.map,
+        nearest,
+        area,
+    };
+    match crate::kernels::kept_output(opts, dst) {
+        Some(d) => {
+            let mut out = d.clone();
+            band::run(src, &map, lut.width as usize, opts, &mut out);
+            Ok(out)
+        }
+        None => band::run_new(src, &map, lut.width, lut.height, opts),
     }
 }
