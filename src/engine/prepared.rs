@@ -33,7 +33,12 @@ use crate::error::{Error, Result};
 use crate::image::{ImageRef, Interp, RemapLut, SampleOptions};
 use crate::native::AreaTable;
 
-/// A LUT prepared for many remaps of sources of one size (see the [module docs](self)).
+/// A LUT prepared for many remaps of sources of one size: what depends on the LUT alone (on
+/// the native engine a nearest texel index per output pixel, 4 bytes instead of the LUT's 8,
+/// and the area filter's decisions, up to 32 bytes per minified pixel) is built once, by the
+/// second remap that can use it or by [`PreparedLut::prepare`];
+/// [`Engine::remap_prepared`](crate::Engine::remap_prepared) through it gives
+/// [`Engine::remap`](crate::Engine::remap)'s bytes.
 ///
 /// ```
 /// use omniwarp::{Engine, ImageBuf, Interp, PixelFormat, PreparedLut, RemapLut, SampleOptions};
