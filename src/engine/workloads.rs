@@ -477,8 +477,8 @@ fn median(t: &mut [f64]) -> f64 {
 
 /// Times `f`: one warm-up call (pipeline compilation, buffer pool), then `runs` timed calls
 /// (at least one), end to end, and on a GPU engine also the compute passes alone (timestamp
-/// queries where the adapter has them, else submit-to-done). The first error of `f` is
-/// returned.
+/// queries where the adapter has them, else submit-to-done; none where `f` runs no pass).
+/// The first error of `f` is returned.
 pub fn time(engine: &Engine, runs: usize, f: impl Fn() -> Result<()>) -> Result<Timing> {
     #[cfg(feature = "gpu")]
     let gpu = engine.gpu_context();
@@ -498,7 +498,10 @@ pub fn time(engine: &Engine, runs: usize, f: impl Fn() -> Result<()>) -> Result<
         t.push(s.elapsed().as_secs_f64() * 1e3);
         #[cfg(feature = "gpu")]
         if let Some(time) = gpu.map(|ctx| ctx.take_gpu_time()).transpose()?.flatten() {
-            g.push(time.total.as_secs_f64() * 1e3);
+            // A workload that runs no compute pass (a table built on the CPU) has no GPU time.
+            if time.passes > 0 {
+                g.push(time.total.as_secs_f64() * 1e3);
+            }
         }
     }
     let gpu_median_ms = (!g.is_empty()).then(|| median(&mut g));
